@@ -1,0 +1,114 @@
+//! A `VkBuffer` with its gpu-allocator memory, host-mapped.
+//!
+//! Every buffer here is small or read back (uniforms, mesh, readback), so all are
+//! host-visible and dedicated: a dedicated allocation starts at offset 0, which
+//! makes flushing and invalidating non-coherent memory a whole-range call.
+
+use super::error::{GpuError, VkResultExt};
+use super::Context;
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+pub(crate) struct Buffer {
+    pub(crate) handle: vk::Buffer,
+    allocation: Allocation,
+    pub(crate) size: u64,
+}
+
+impl Buffer {
+    /// `location` is `CpuToGpu` for data we write, `GpuToCpu` for readback.
+    pub(crate) fn new(
+        ctx: &mut Context,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer, GpuError> {
+        let info = vk::BufferCreateInfo::default()
+            .size(size.max(4))
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: valid device and create info.
+        let handle = unsafe { ctx.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        // SAFETY: handle was just created on this device.
+        let requirements = unsafe { ctx.device.get_buffer_memory_requirements(handle) };
+        let allocation = ctx
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::DedicatedBuffer(handle),
+            })
+            .map_err(|source| GpuError::Memory { what: name.to_string(), source });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                // SAFETY: unused, unbound buffer.
+                unsafe { ctx.device.destroy_buffer(handle, None) };
+                return Err(e);
+            }
+        };
+        // SAFETY: memory from this device's allocator, sized by the requirements.
+        let bound = unsafe { ctx.device.bind_buffer_memory(handle, allocation.memory(), allocation.offset()) };
+        let buffer = Buffer { handle, allocation, size };
+        if let Err(result) = bound {
+            buffer.destroy(ctx);
+            return Err(GpuError::Vulkan { call: "vkBindBufferMemory", result });
+        }
+        Ok(buffer)
+    }
+
+    /// A buffer holding `bytes`.
+    pub(crate) fn with_data(ctx: &mut Context, name: &str, bytes: &[u8], usage: vk::BufferUsageFlags) -> Result<Buffer, GpuError> {
+        let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, usage, MemoryLocation::CpuToGpu)?;
+        if let Err(e) = buffer.write(ctx, bytes) {
+            buffer.destroy(ctx);
+            return Err(e);
+        }
+        Ok(buffer)
+    }
+
+    /// Copies `bytes` to the start of the buffer and makes them visible to the device.
+    pub(crate) fn write(&mut self, ctx: &Context, bytes: &[u8]) -> Result<(), GpuError> {
+        let mapped = self.allocation.mapped_slice_mut().expect("host-visible buffers are mapped");
+        mapped[..bytes.len()].copy_from_slice(bytes);
+        if !self.coherent() {
+            let range = self.whole_range();
+            // SAFETY: dedicated allocation at offset 0, mapped.
+            unsafe { ctx.device.flush_mapped_memory_ranges(&[range]) }.vk("vkFlushMappedMemoryRanges")?;
+        }
+        Ok(())
+    }
+
+    /// The first `len` bytes, after the device's writes were made available to the
+    /// host (by a `HOST_READ` barrier and a fence wait).
+    pub(crate) fn read(&self, ctx: &Context, len: usize) -> Result<&[u8], GpuError> {
+        if !self.coherent() {
+            let range = self.whole_range();
+            // SAFETY: dedicated allocation at offset 0, mapped.
+            unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }.vk("vkInvalidateMappedMemoryRanges")?;
+        }
+        Ok(&self.allocation.mapped_slice().expect("host-visible buffers are mapped")[..len])
+    }
+
+    fn coherent(&self) -> bool {
+        self.allocation.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)
+    }
+
+    fn whole_range(&self) -> vk::MappedMemoryRange<'static> {
+        // SAFETY: the allocation's memory handle is valid while it lives.
+        vk::MappedMemoryRange::default().memory(unsafe { self.allocation.memory() }).offset(0).size(vk::WHOLE_SIZE)
+    }
+
+    /// Destroys the buffer and frees its memory; the device must be done with it.
+    pub(crate) fn destroy(self, ctx: &mut Context) {
+        // SAFETY: the caller guarantees no pending GPU use.
+        unsafe { ctx.device.destroy_buffer(self.handle, None) };
+        if let Err(e) = ctx.allocator().free(self.allocation) {
+            log::error!("freeing buffer memory: {e}");
+        }
+    }
+}

@@ -1,0 +1,335 @@
+//! Instance, debug messenger, physical-device choice, device, queue and allocator:
+//! the one owner of the Vulkan device.
+//!
+//! [`Context::headless`] is the single constructor (no surface, no window). Device
+//! choice is by policy: prefer a CPU device (lavapipe), since this is a batch tool
+//! whose images must match across machines; `DeviceChoice::Index`/`Name` override
+//! it (`--device`, `BUMPMAP_DEVICE`). Vulkan is loaded at run time, so a missing
+//! loader is an error message, not a link failure.
+//!
+//! Drop order follows ash's examples and gpu-allocator's: wait idle, command pool,
+//! allocator, device, messenger, instance. Everything the renderer created on the
+//! device is destroyed by the renderer before this drops.
+
+use super::error::{GpuError, VkResultExt};
+use super::validation::{debug_callback, Validation, ValidationLog, LAYER_NAME};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::CStr;
+
+/// Which physical device to use.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub enum DeviceChoice {
+    /// Prefer a CPU device (lavapipe), then discrete, integrated, virtual, other.
+    #[default]
+    PreferCpu,
+    /// The device at this index in `vkEnumeratePhysicalDevices` order (see `bumpmap info`).
+    Index(usize),
+    /// The first device whose name contains this text (case-insensitive).
+    Name(String),
+}
+
+impl DeviceChoice {
+    /// Parses `--device`: a number is an index, anything else a name fragment.
+    pub fn parse(text: &str) -> DeviceChoice {
+        match text.trim().parse::<usize>() {
+            Ok(index) => DeviceChoice::Index(index),
+            Err(_) => DeviceChoice::Name(text.trim().to_string()),
+        }
+    }
+}
+
+/// How to create a [`Context`].
+#[derive(Clone, Debug, Default)]
+pub struct ContextOptions {
+    pub device: DeviceChoice,
+    pub validation: Validation,
+}
+
+/// What a physical device is, for `bumpmap info` and reports.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub device_type: String,
+    pub driver_name: String,
+    pub driver_info: String,
+    pub api_version: String,
+    pub max_image_dimension_2d: u32,
+}
+
+/// The instance and its debug messenger; dropped after everything on the device.
+struct InstanceOwner {
+    _entry: ash::Entry,
+    instance: ash::Instance,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// Boxed so the messenger's user-data pointer stays valid; dropped after it.
+    validation_log: Box<ValidationLog>,
+}
+
+impl Drop for InstanceOwner {
+    fn drop(&mut self) {
+        // SAFETY: the device (if any) is already destroyed; messenger before instance.
+        unsafe {
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+pub struct Context {
+    pub(crate) device: ash::Device,
+    pub(crate) queue: vk::Queue,
+    pub(crate) command_pool: vk::CommandPool,
+    /// `Option` only so that Drop can drop it before `vkDestroyDevice`.
+    allocator: Option<Allocator>,
+    info: DeviceInfo,
+    validation_active: bool,
+    /// Declared last: dropped after `Drop for Context` has destroyed the device.
+    base: InstanceOwner,
+}
+
+impl Context {
+    /// Creates the instance and device for offscreen rendering.
+    pub fn headless(options: &ContextOptions) -> Result<Context, GpuError> {
+        // SAFETY: loading the system loader library; its symbols are used through ash.
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
+        let layer_present = validation_layer_present(&entry)?;
+        let use_layer = match options.validation {
+            Validation::Off => false,
+            Validation::IfAvailable => layer_present,
+            Validation::Required if layer_present => true,
+            Validation::Required => return Err(GpuError::NoValidationLayer),
+        };
+        if options.validation == Validation::IfAvailable && !layer_present {
+            log::info!("{} not installed; running without validation", LAYER_NAME.to_string_lossy());
+        }
+        let base = create_instance(entry, use_layer, options.validation == Validation::Required)?;
+
+        let devices = enumerate(&base.instance)?;
+        let chosen = choose_device(&devices, &options.device)?;
+        if vk::api_version_major(chosen.api) == 1 && vk::api_version_minor(chosen.api) < 3 {
+            return Err(GpuError::DeviceTooOld { name: chosen.info.name.clone(), version: chosen.info.api_version.clone() });
+        }
+        let family = chosen.graphics_family.expect("choose_device keeps devices with a graphics queue");
+        let priorities = [1.0];
+        let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+        let mut features13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut features13);
+        // SAFETY: valid physical device from this instance; create info lives across the call.
+        let device = unsafe { base.instance.create_device(chosen.handle, &device_info, None) }.vk("vkCreateDevice")?;
+        // SAFETY: queue family and index 0 were requested above.
+        let queue = unsafe { device.get_device_queue(family, 0) };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // From here on Context's Drop cleans up whatever a failure leaves behind.
+        let mut context = Context {
+            device,
+            queue,
+            command_pool: vk::CommandPool::null(),
+            allocator: None,
+            info: chosen.info.clone(),
+            validation_active: use_layer,
+            base,
+        };
+        // SAFETY: valid device.
+        context.command_pool = unsafe { context.device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: context.base.instance.clone(),
+            device: context.device.clone(),
+            physical_device: chosen.handle,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|source| GpuError::Memory { what: "the allocator".into(), source })?;
+        context.allocator = Some(allocator);
+        let i = &context.info;
+        log::info!("using device {} \"{}\" ({}, {} {})", i.index, i.name, i.device_type, i.driver_name, i.driver_info);
+        Ok(context)
+    }
+
+    /// The chosen device.
+    pub fn device_info(&self) -> &DeviceInfo {
+        &self.info
+    }
+
+    /// Whether the validation layer is loaded.
+    pub fn validation_active(&self) -> bool {
+        self.validation_active
+    }
+
+    pub(crate) fn allocator(&mut self) -> &mut Allocator {
+        self.allocator.as_mut().expect("allocator lives until Drop")
+    }
+
+    /// Validation errors since the last call: their count and the first messages.
+    pub(crate) fn take_validation_errors(&self) -> (usize, Vec<String>) {
+        self.base.validation_log.take_errors()
+    }
+
+    /// Every physical device, for `bumpmap info`, and whether the validation layer
+    /// is installed.
+    pub fn list_devices() -> Result<(Vec<DeviceInfo>, bool), GpuError> {
+        // SAFETY: as in `headless`.
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
+        let layer = validation_layer_present(&entry)?;
+        let base = create_instance(entry, false, false)?;
+        let devices = enumerate(&base.instance)?.into_iter().map(|d| d.info).collect();
+        Ok((devices, layer))
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: the renderer destroyed its objects already; pool, allocator, device.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            if self.command_pool != vk::CommandPool::null() {
+                self.device.destroy_command_pool(self.command_pool, None);
+            }
+            drop(self.allocator.take());
+            self.device.destroy_device(None);
+        }
+    }
+}
+
+fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) -> Result<InstanceOwner, GpuError> {
+    let app_info = vk::ApplicationInfo::default()
+        .application_name(c"bumpmap")
+        .engine_name(c"bumpmap")
+        .api_version(vk::API_VERSION_1_3);
+    let layers = if use_layer { vec![LAYER_NAME.as_ptr()] } else { vec![] };
+    let extensions = if use_layer { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+    // Synchronization validation is opt-in (VK_EXT_validation_features, provided
+    // by the layer itself).
+    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    let mut instance_info = vk::InstanceCreateInfo::default()
+        .application_info(&app_info)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&extensions);
+    if use_layer && sync_validation {
+        instance_info = instance_info.push_next(&mut features);
+    }
+    // SAFETY: the create info and everything it points to live across the call.
+    let instance = unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
+    let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log: Box::default() };
+    if use_layer {
+        let loader = ash::ext::debug_utils::Instance::new(&base._entry, &base.instance);
+        let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::INFO,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(debug_callback))
+            .user_data(&*base.validation_log as *const ValidationLog as *mut std::ffi::c_void);
+        // SAFETY: the boxed log outlives the messenger (InstanceOwner's Drop order).
+        let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }
+            .vk("vkCreateDebugUtilsMessengerEXT")?;
+        base.debug = Some((loader, messenger));
+    }
+    Ok(base)
+}
+
+/// A physical device with what we need to know to choose it.
+struct Candidate {
+    handle: vk::PhysicalDevice,
+    info: DeviceInfo,
+    api: u32,
+    device_type: vk::PhysicalDeviceType,
+    graphics_family: Option<u32>,
+}
+
+fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
+    // SAFETY: valid instance.
+    let handles = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+    let mut out = Vec::new();
+    for (index, handle) in handles.into_iter().enumerate() {
+        let mut driver = vk::PhysicalDeviceDriverProperties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+        // SAFETY: valid handle; props2 chain lives across the call.
+        unsafe { instance.get_physical_device_properties2(handle, &mut props2) };
+        let props = props2.properties;
+        let families = unsafe { instance.get_physical_device_queue_family_properties(handle) };
+        let graphics_family = families
+            .iter()
+            .position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
+            .map(|i| i as u32);
+        let api = props.api_version;
+        out.push(Candidate {
+            handle,
+            info: DeviceInfo {
+                index,
+                name: c_text(&props.device_name),
+                device_type: format!("{:?}", props.device_type).to_lowercase().replace('_', " "),
+                driver_name: c_text(&driver.driver_name),
+                driver_info: c_text(&driver.driver_info),
+                api_version: format!(
+                    "{}.{}.{}",
+                    vk::api_version_major(api),
+                    vk::api_version_minor(api),
+                    vk::api_version_patch(api)
+                ),
+                max_image_dimension_2d: props.limits.max_image_dimension2_d,
+            },
+            api,
+            device_type: props.device_type,
+            graphics_family,
+        });
+    }
+    Ok(out)
+}
+
+fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<&'a Candidate, GpuError> {
+    let usable: Vec<&Candidate> = devices.iter().filter(|d| d.graphics_family.is_some()).collect();
+    let listing = || {
+        let names: Vec<String> = devices.iter().map(|d| format!("{}: \"{}\"", d.info.index, d.info.name)).collect();
+        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+    };
+    match choice {
+        DeviceChoice::PreferCpu => {
+            let rank = |t: vk::PhysicalDeviceType| match t {
+                vk::PhysicalDeviceType::CPU => 0,
+                vk::PhysicalDeviceType::DISCRETE_GPU => 1,
+                vk::PhysicalDeviceType::INTEGRATED_GPU => 2,
+                vk::PhysicalDeviceType::VIRTUAL_GPU => 3,
+                _ => 4,
+            };
+            usable.into_iter().min_by_key(|d| (rank(d.device_type), d.info.index)).ok_or_else(|| GpuError::NoDevice {
+                detail: if devices.is_empty() { String::new() } else { format!(" with a graphics queue (found {})", listing()) },
+            })
+        }
+        DeviceChoice::Index(i) => usable
+            .into_iter()
+            .find(|d| d.info.index == *i)
+            .ok_or_else(|| GpuError::DeviceNotFound { wanted: i.to_string(), available: listing() }),
+        DeviceChoice::Name(name) => {
+            let wanted = name.to_lowercase();
+            usable
+                .into_iter()
+                .find(|d| d.info.name.to_lowercase().contains(&wanted))
+                .ok_or_else(|| GpuError::DeviceNotFound { wanted: name.clone(), available: listing() })
+        }
+    }
+}
+
+fn validation_layer_present(entry: &ash::Entry) -> Result<bool, GpuError> {
+    // SAFETY: plain enumeration through the loaded entry.
+    let layers = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
+    Ok(layers.iter().any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == LAYER_NAME)))
+}
+
+fn c_text(chars: &[std::ffi::c_char]) -> String {
+    // SAFETY: Vulkan's fixed-size name arrays are NUL-terminated.
+    unsafe { CStr::from_ptr(chars.as_ptr()) }.to_string_lossy().into_owned()
+}

@@ -1,0 +1,85 @@
+//! Validation-layer messages routed into `log`, with errors counted.
+//!
+//! The debug messenger's user data points at a [`ValidationLog`] owned by the
+//! context, so every message reaches the log and every error is counted; the
+//! renderer checks the count after each frame and, when validation is required,
+//! turns any error into a failure (as wgpu's tests do).
+
+use ash::vk;
+use std::ffi::{c_void, CStr};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Whether the Khronos validation layer is used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Validation {
+    /// Never load the layer (benchmarks).
+    Off,
+    /// Load the layer when it is installed; its messages go to the log.
+    #[default]
+    IfAvailable,
+    /// Require the layer, with synchronization validation; any validation error
+    /// fails the frame that produced it (`--validate`, tests).
+    Required,
+}
+
+pub(crate) const LAYER_NAME: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Messages the layer reported, counted by severity.
+#[derive(Default)]
+pub(crate) struct ValidationLog {
+    errors: AtomicUsize,
+    first_errors: Mutex<Vec<String>>,
+}
+
+impl ValidationLog {
+    /// Takes the errors reported since the last call: their count and the first few.
+    pub(crate) fn take_errors(&self) -> (usize, Vec<String>) {
+        let count = self.errors.swap(0, Ordering::SeqCst);
+        let messages = std::mem::take(&mut *self.first_errors.lock().unwrap_or_else(|e| e.into_inner()));
+        (count, messages)
+    }
+
+    fn record_error(&self, message: String) {
+        self.errors.fetch_add(1, Ordering::SeqCst);
+        let mut first = self.first_errors.lock().unwrap_or_else(|e| e.into_inner());
+        if first.len() < 8 {
+            first.push(message);
+        }
+    }
+}
+
+/// The debug-utils callback. `user_data` is a `*const ValidationLog` that outlives
+/// the messenger (the context destroys the messenger first).
+pub(crate) unsafe extern "system" fn debug_callback(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    user_data: *mut c_void,
+) -> vk::Bool32 {
+    if std::thread::panicking() || data.is_null() {
+        return vk::FALSE;
+    }
+    // SAFETY: the layer passes a valid callback-data struct for the call's duration.
+    let data = unsafe { &*data };
+    let message = if data.p_message.is_null() {
+        String::from("(no message)")
+    } else {
+        // SAFETY: p_message is a NUL-terminated string owned by the layer.
+        unsafe { CStr::from_ptr(data.p_message) }.to_string_lossy().into_owned()
+    };
+    if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
+        log::error!("vulkan {types:?}: {message}");
+        if !user_data.is_null() {
+            // SAFETY: user_data is the context's boxed ValidationLog (see above).
+            unsafe { &*(user_data as *const ValidationLog) }.record_error(message);
+        }
+    } else if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {
+        log::warn!("vulkan {types:?}: {message}");
+    } else if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::INFO) {
+        log::debug!("vulkan {types:?}: {message}");
+    } else {
+        log::trace!("vulkan {types:?}: {message}");
+    }
+    vk::FALSE
+}

@@ -1,0 +1,263 @@
+//! The scene: everything one frame needs, as plain data.
+//!
+//! A [`Scene`] is what a TOML scene file says (see `scenes/` and the README's key
+//! table), after strict parsing and range checks ([`Scene::parse`]). It never touches
+//! Vulkan: the GPU layer reads it, the CPU reference reads it, tests build it by hand.
+//!
+//! Coordinates: eye space has the viewer at the origin looking down −z, +x right,
+//! +y up. The model transform maps model coordinates to eye coordinates as
+//! `translate · Rz · Ry · Rx · scale` (scale first, then rotate about x, y, z, then
+//! translate).
+
+mod parse;
+
+pub use parse::{SceneError, DEFAULT_SCENE_TOML};
+
+use glam::{DMat4, DVec3};
+
+/// Which quantity is converted between eye and surface-local coordinates.
+///
+/// See `DESIGN.md`: `SurfaceLocal` converts L and E per vertex with the rows-B,T,N
+/// matrix (the Orange Book); `Eye` converts the bump normal per fragment with the
+/// columns-B,T,N matrix (the seed author's preference).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Convention {
+    SurfaceLocal,
+    Eye,
+}
+
+impl Convention {
+    pub const ALL: [Convention; 2] = [Convention::SurfaceLocal, Convention::Eye];
+
+    /// The scene-file spelling: `"surface-local"` or `"eye"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Convention::SurfaceLocal => "surface-local",
+            Convention::Eye => "eye",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
+impl std::fmt::Display for Convention {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `[camera]`: projection from eye coordinates to the image.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Projection {
+    /// `left, right, bottom, top` are eye-space x/y extents of the view volume.
+    Orthographic { left: f64, right: f64, bottom: f64, top: f64 },
+    /// Vertical field of view; the aspect ratio is the image's width / height.
+    Perspective { fov_y_deg: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    pub projection: Projection,
+    /// Distance to the near clip plane (> 0 for perspective, ≥ 0 for orthographic).
+    pub near: f64,
+    /// Distance to the far clip plane (> near).
+    pub far: f64,
+}
+
+/// `[model]`: model → eye transform.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelTransform {
+    pub translate: DVec3,
+    /// Euler angles in degrees, applied about x, then y, then z.
+    pub rotate_deg: DVec3,
+    /// Per-axis scale (non-zero).
+    pub scale: DVec3,
+}
+
+impl ModelTransform {
+    /// `translate · Rz · Ry · Rx · scale`.
+    pub fn matrix(&self) -> DMat4 {
+        let r = self.rotate_deg * (std::f64::consts::PI / 180.0);
+        DMat4::from_translation(self.translate)
+            * DMat4::from_rotation_z(r.z)
+            * DMat4::from_rotation_y(r.y)
+            * DMat4::from_rotation_x(r.x)
+            * DMat4::from_scale(self.scale)
+    }
+}
+
+/// `[mesh]`: the surface and its tessellation. (s,t) parametrizations are documented
+/// on each analytic surface in `crate::mesh`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshSpec {
+    /// Model x,y in `[min, max]`, z = 0, `subdivisions` quads per side.
+    Plane { min: [f64; 2], max: [f64; 2], subdivisions: u32 },
+    /// `segments = [around, pole to pole]`.
+    Sphere { radius: f64, segments: [u32; 2] },
+    /// Axis along model z; `segments = [around, around the tube]`.
+    Torus { major_radius: f64, minor_radius: f64, segments: [u32; 2] },
+}
+
+/// `[light]`, in eye coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// A point light at `position`; L = normalize(position − P).
+    Point { position: DVec3 },
+    /// A light at infinity in the direction `direction` (the scene key is `position`,
+    /// as OpenGL's w = 0 light position); L = normalize(direction).
+    Directional { direction: DVec3 },
+}
+
+/// `[bump]`: the procedural bump pattern, evaluated at the fragment's (s,t).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BumpPattern {
+    None,
+    /// Planar ripple: wave travelling along (−sin Θ, cos Θ) in (s,t).
+    RipplePlanar { amplitude: f64, period: f64, angle_deg: f64, time: f64 },
+    /// Radial ripple about `center` in (s,t).
+    RippleRadial { amplitude: f64, period: f64, center: [f64; 2], time: f64 },
+    /// The Orange Book procedural bumps: `density` bumps per unit of s and t, `size`
+    /// the squared radius threshold in cell units (0 < size ≤ 0.5 covers a cell).
+    OrangeBook { density: f64, size: f64 },
+}
+
+impl BumpPattern {
+    /// The scene-file spelling.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BumpPattern::None => "none",
+            BumpPattern::RipplePlanar { .. } => "ripple-planar",
+            BumpPattern::RippleRadial { .. } => "ripple-radial",
+            BumpPattern::OrangeBook { .. } => "orange-book",
+        }
+    }
+
+    /// The same pattern at another animation time (patterns without time are unchanged).
+    pub fn at_time(self, t: f64) -> Self {
+        match self {
+            BumpPattern::RipplePlanar { amplitude, period, angle_deg, .. } => {
+                BumpPattern::RipplePlanar { amplitude, period, angle_deg, time: t }
+            }
+            BumpPattern::RippleRadial { amplitude, period, center, .. } => {
+                BumpPattern::RippleRadial { amplitude, period, center, time: t }
+            }
+            other => other,
+        }
+    }
+}
+
+/// `[shading] model`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShadingModel {
+    /// ka·C + kd·max(n·L,0)·C + ks·spec·C_spec (the seed author's usual model).
+    Ads,
+    /// C·max(n·L,0) + specular_factor·pow(max(Ê·reflect(L,n),0), exponent) (3Dlabs).
+    OrangeBook,
+}
+
+impl ShadingModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            ShadingModel::Ads => "ads",
+            ShadingModel::OrangeBook => "orange-book",
+        }
+    }
+}
+
+/// `[shading]`: the model and all its coefficients (each model reads its own).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shading {
+    pub model: ShadingModel,
+    /// Surface colour C, each channel in [0,1].
+    pub color: DVec3,
+    /// Specular colour C_spec (ads), each channel in [0,1].
+    pub specular_color: DVec3,
+    pub ka: f64,
+    pub kd: f64,
+    pub ks: f64,
+    /// ads specular exponent (> 0).
+    pub shininess: f64,
+    /// orange-book specular factor (≥ 0).
+    pub specular_factor: f64,
+    /// orange-book specular exponent (> 0; 1 in 3Dlabs' files, 6 in the printed book).
+    pub specular_exponent: f64,
+    /// Renormalize the interpolated L and E per fragment in the surface-local
+    /// convention. Off by default: the Orange Book does not.
+    pub renormalize: bool,
+}
+
+/// One frame's full description.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Image width in pixels (1 ..= device limit).
+    pub width: u32,
+    /// Image height in pixels (1 ..= device limit).
+    pub height: u32,
+    pub convention: Convention,
+    /// Clear colour, each channel in [0,1].
+    pub background: DVec3,
+    pub camera: Camera,
+    pub model: ModelTransform,
+    pub mesh: MeshSpec,
+    pub light: Light,
+    pub bump: BumpPattern,
+    pub shading: Shading,
+    /// Where each key was set (`file:line` or `--set key=…`), for errors found after
+    /// parsing, such as an image size beyond a device's limit. Empty for scenes built
+    /// in code.
+    pub origins: std::collections::BTreeMap<String, String>,
+}
+
+impl Scene {
+    /// The built-in default scene (`scenes/default.toml`): a radial ripple on a plane
+    /// under a point light.
+    pub fn default_scene() -> Scene {
+        Scene::parse(DEFAULT_SCENE_TOML, "scenes/default.toml", &[])
+            .expect("the built-in default scene parses")
+    }
+
+    /// Reads and parses a scene file; `overrides` are `key=value` strings as given to
+    /// `--set` (dotted key paths, TOML values; a bare word is taken as a string).
+    pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Scene::parse(&text, &path.display().to_string(), overrides)
+    }
+
+    /// Parses scene text; `origin` names the source in error messages.
+    pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+        parse::parse_scene(text, origin, overrides)
+    }
+
+    /// Where `key` (dotted path) was set, if known.
+    pub fn origin_of(&self, key: &str) -> Option<&str> {
+        self.origins.get(key).map(String::as_str)
+    }
+
+    /// Model → eye matrix.
+    pub fn model_matrix(&self) -> DMat4 {
+        self.model.matrix()
+    }
+
+    /// Eye → Vulkan clip matrix (depth in [0,1]), with y flipped so that eye +y is
+    /// image row 0 (Vulkan's framebuffer y points down).
+    pub fn projection_matrix(&self) -> DMat4 {
+        let c = &self.camera;
+        let proj = match c.projection {
+            Projection::Orthographic { left, right, bottom, top } => {
+                DMat4::orthographic_rh(left, right, bottom, top, c.near, c.far)
+            }
+            Projection::Perspective { fov_y_deg } => DMat4::perspective_rh(
+                fov_y_deg.to_radians(),
+                self.width as f64 / self.height as f64,
+                c.near,
+                c.far,
+            ),
+        };
+        DMat4::from_scale(DVec3::new(1.0, -1.0, 1.0)) * proj
+    }
+}

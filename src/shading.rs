@@ -1,0 +1,69 @@
+//! The two lighting models, in f64, and the light and view vectors they take.
+//!
+//! [`shade`] is space-agnostic: `n`, `l` and `v` only have to be in the same space
+//! (eye coordinates in the `eye` convention, surface-local in `surface-local`). It
+//! uses the vectors as given and normalizes nothing, so a caller can reproduce the
+//! Orange Book's interpolated, not renormalized, light and eye vectors.
+//!
+//! The two models differ in more than their terms: `ads` gates its highlight on
+//! `n·L > 0`, `orange-book` does not (3Dlabs' shader has no such test), so with the
+//! light just below the horizon an orange-book highlight can still show. Both reflect
+//! the same way: `Ê·reflect(L, n) = v·reflect(−L, n)` with `Ê = −v`.
+
+use crate::scene::{Light, Shading, ShadingModel};
+use glam::DVec3;
+
+/// GLSL `reflect(I, N) = I − 2·dot(N, I)·N` (`n` should be unit length).
+#[inline]
+pub fn reflect(i: DVec3, n: DVec3) -> DVec3 {
+    i - 2.0 * n.dot(i) * n
+}
+
+/// The colour of a surface point, each channel clamped to [0, 1].
+///
+/// `n`: unit normal; `l`: unit surface → light vector; `v`: unit surface → viewer
+/// vector, all in one space.
+///
+/// - ads: `ka·C + kd·max(n·l, 0)·C + ks·spec·C_spec`, with
+///   `spec = pow(max(v·reflect(−l, n), 0), shininess)` if `n·l > 0`, else 0.
+/// - orange-book: `C·max(n·l, 0) + specular_factor·pow(max(Ê·reflect(l, n), 0),
+///   specular_exponent)` added to every channel, with `Ê = −v` (the Orange Book's
+///   `EyeDir`, eye → surface).
+pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
+    let n_dot_l = n.dot(l);
+    let color = match shading.model {
+        ShadingModel::Ads => {
+            let spec = if n_dot_l > 0.0 {
+                v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess)
+            } else {
+                0.0
+            };
+            shading.ka * shading.color
+                + shading.kd * n_dot_l.max(0.0) * shading.color
+                + shading.ks * spec * shading.specular_color
+        }
+        ShadingModel::OrangeBook => {
+            let eye_dir = -v;
+            let spec = eye_dir.dot(reflect(l, n)).max(0.0).powf(shading.specular_exponent);
+            shading.color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
+        }
+    };
+    color.clamp(DVec3::ZERO, DVec3::ONE)
+}
+
+/// Unit surface → light vector at the eye-space point `p_eye`: `normalize(position −
+/// p_eye)` for a point light, `normalize(direction)` for a directional one.
+pub fn light_vector(light: &Light, p_eye: DVec3) -> DVec3 {
+    match *light {
+        Light::Point { position } => (position - p_eye).normalize(),
+        Light::Directional { direction } => direction.normalize(),
+    }
+}
+
+/// Unit surface → viewer vector at the eye-space point `p_eye`: `normalize(−p_eye)`.
+///
+/// The viewer is at the eye-space origin also under an orthographic camera, as in
+/// the classic shaders (the Orange Book's `EyeDir` is the eye-space position).
+pub fn view_vector(p_eye: DVec3) -> DVec3 {
+    (-p_eye).normalize()
+}
