@@ -98,23 +98,14 @@ pub fn unnormalized_normal(pattern: &BumpPattern, s: f64, t: f64) -> DVec3 {
     }
 }
 
-/// The unit surface-local normal of the bumped surface at `(s, t)`.
+/// The unit surface-local normal of the bumped surface at `(s, t)`:
+/// `normalize(unnormalized_normal(pattern, s, t))`.
 ///
-/// Orange Book bumps: `(p.x, p.y, 1)·f` with `f = 1/sqrt(d + 1)` inside a bump
-/// (`d = p·p < S`), `(0, 0, 1)` outside, as the shader writes it.
+/// For the Orange Book bumps this is the shader's `(p.x, p.y, 1)·f`,
+/// `f = 1/sqrt(d + 1)`, since `|(p.x, p.y, 1)|² = d + 1`.
+#[inline]
 pub fn normal(pattern: &BumpPattern, s: f64, t: f64) -> DVec3 {
-    match *pattern {
-        BumpPattern::OrangeBook { density, size } => {
-            let p = orange_book_offset(density, s, t);
-            let d = p.length_squared();
-            if d >= size {
-                DVec3::Z
-            } else {
-                p.extend(1.0) / (d + 1.0).sqrt()
-            }
-        }
-        _ => unnormalized_normal(pattern, s, t).normalize(),
-    }
+    unnormalized_normal(pattern, s, t).normalize()
 }
 
 /// Orange Book: `p = fract(D·(s,t)) − ½`, the offset from the cell centre in cell units.

@@ -296,6 +296,7 @@ fn orange_book_known_values() {
     let rim = BumpPattern::OrangeBook { density: 4.0, size: 0.0625 };
     // c = (0.75, 0.5): p = (0.25, 0), d = 0.0625.
     assert_eq!(bump::normal(&rim, 0.1875, 0.125), DVec3::Z);
+    assert_eq!(bump::unnormalized_normal(&rim, 0.1875, 0.125), DVec3::Z);
     // Just inside the rim the slope is p.x ≈ 0.25: the rim is a crease.
     let n = bump::normal(&rim, 0.1875 - 1e-9, 0.125);
     assert!((n.x / n.z - 0.25).abs() < 1e-8, "{n}");

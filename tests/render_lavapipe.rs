@@ -1,0 +1,287 @@
+//! Rendering on lavapipe with the validation layer required: any validation
+//! message of error severity fails the frame, and so the test.
+//!
+//! Known answers are computed by hand from DESIGN.md's formulas at pixel centres;
+//! the tolerance is stated per test in 8-bit levels (1 level = 1/255).
+//! Pixel (col, row) has its centre at x = (col + ½)/W, y = 1 − (row + ½)/H for the
+//! orthographic unit-square camera used here: row 0 is the top (+y).
+
+use bumpmap::gpu::Validation;
+use bumpmap::render::{Renderer, RendererOptions, Shader};
+use bumpmap::scene::{Convention, Scene};
+
+fn renderer() -> Renderer {
+    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() })
+        .expect("lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)")
+}
+
+fn scene(text: &str) -> Scene {
+    Scene::parse(text, "test scene", &[]).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn load(path: &str) -> Scene {
+    Scene::load(std::path::Path::new(path), &[]).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Asserts a pixel's RGB is within `tol` levels of the exact `expected` (in levels).
+fn assert_pixel(img: &image::RgbaImage, col: u32, row: u32, expected: [f64; 3], tol: f64, what: &str) {
+    let p = img.get_pixel(col, row).0;
+    for c in 0..3 {
+        let diff = (p[c] as f64 - expected[c]).abs();
+        assert!(
+            diff <= tol,
+            "{what}: pixel ({col},{row}) channel {c} = {} but the exact value is {:.3} levels (|diff| {diff:.3} > {tol})",
+            p[c],
+            expected[c]
+        );
+    }
+}
+
+fn max_channel_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
+    a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+}
+
+#[test]
+fn orange_book_scene_known_answer_pixels_in_both_conventions() {
+    // C = (0.7, 0.6, 0.18), L = normalize(-1,-1,2), Ê = normalize(x, y, -0.5),
+    // colour = C·max(n·L,0) + 0.5·max(Ê·reflect(L,n),0), clamped; ×255.
+    let s = load("scenes/orange-book-bumps.toml");
+    let mut r = renderer();
+    let cases = [
+        // (col,row), (s,t), n, exact levels
+        ((0, 99), "flat corner of a cell at (0.005, 0.005), n = (0,0,1)", [248.797, 227.976, 140.529]),
+        ((12, 87), "bump centre (0.125, 0.125), n = (0,0,1)", [219.357, 198.536, 111.089]),
+        ((17, 87), "on a bump at (0.175, 0.125): p = (0.2, 0), n = (0.2,0,1)/√1.04", [158.232, 139.858, 62.684]),
+        ((12, 92), "on a bump at (0.125, 0.075): p = (0, -0.2), red clamps", [255.0, 232.576, 138.253]),
+    ];
+    for convention in Convention::ALL {
+        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        assert_eq!(img.dimensions(), (100, 100));
+        for ((col, row), what, expected) in cases {
+            // 1 level: UNORM rounding of an f32 result, plus the per-vertex
+            // interpolation of the normalized eye vector in surface-local.
+            assert_pixel(&img, col, row, expected, 1.0, &format!("{convention}: {what}"));
+        }
+    }
+}
+
+/// 100×100 orthographic view of the unit plane at z = -0.5, lit by a directional
+/// light from (0, 0.6, 0.8), diffuse only: colour = C·(ka + kd·n·L).
+const RIPPLE: &str = r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = 0.0
+right = 1.0
+bottom = 0.0
+top = 1.0
+[model]
+translate = [0.0, 0.0, -0.5]
+[mesh]
+shape = "plane"
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+subdivisions = 50
+[light]
+kind = "directional"
+position = [0.0, 0.6, 0.8]
+[bump]
+pattern = "ripple-planar"
+amplitude = 0.01
+period = 0.2
+angle_deg = 0.0
+time = 0.025
+[shading]
+model = "ads"
+color = [0.8, 0.5, 0.2]
+ka = 0.1
+kd = 0.7
+ks = 0.0
+"#;
+
+#[test]
+fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
+    // φ = 2π(t/P − Time), P = 0.2, Time = 0.025, A·k = 0.01·2π/0.2 = 0.314159.
+    //   row 89: t = 0.105, φ = π (crest): n = (0,0,1), n·L = 0.8
+    //   row 94: t = 0.055, φ = π/2: n = (0,-0.314159,1)/1.048187, n·L = 0.583394
+    //   row 84: t = 0.155, φ = 3π/2: n = (0, 0.314159,1)/1.048187, n·L = 0.943052
+    let crest = [0.8 * 0.66 * 255.0, 0.5 * 0.66 * 255.0, 0.2 * 0.66 * 255.0];
+    let f_down = 0.1 + 0.7 * 0.583394;
+    let f_up = 0.1 + 0.7 * 0.943052;
+    let down = [0.8 * f_down * 255.0, 0.5 * f_down * 255.0, 0.2 * f_down * 255.0];
+    let up = [0.8 * f_up * 255.0, 0.5 * f_up * 255.0, 0.2 * f_up * 255.0];
+    let s = scene(RIPPLE);
+    let mut r = renderer();
+    for convention in Convention::ALL {
+        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        for col in [3, 50, 96] {
+            // 1 level: f32 evaluation of the same formula, then UNORM rounding.
+            assert_pixel(&img, col, 89, crest, 1.0, &format!("{convention}: crest"));
+            assert_pixel(&img, col, 94, down, 1.0, &format!("{convention}: slope facing away from the light"));
+            assert_pixel(&img, col, 84, up, 1.0, &format!("{convention}: slope facing the light"));
+        }
+    }
+}
+
+#[test]
+fn planar_ripple_at_90_degrees_travels_along_minus_s() {
+    // Θ = 90°: w = −s, so the image varies along columns and is constant down each one.
+    let s = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()]).unwrap();
+    let mut r = renderer();
+    let img = r.render(&s).unwrap();
+    let column_spread = (0..100).map(|row| img.get_pixel(50, row).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let row_spread = (0..100).map(|col| img.get_pixel(col, 50).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    assert!(column_spread.1 - column_spread.0 <= 1, "down a column: {column_spread:?}");
+    assert!(row_spread.1 - row_spread.0 >= 40, "along a row: {row_spread:?}");
+}
+
+#[test]
+fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light() {
+    // Perspective, tilted plane, radial ripple, ads with specular: per-vertex L is
+    // exact (directional), and at 128 subdivisions the interpolated eye vector's
+    // error is far below a level.
+    let s = Scene::parse(
+        bumpmap::scene::DEFAULT_SCENE_TOML,
+        "default",
+        &[
+            "light.kind=directional".into(),
+            "light.position=[0.3,0.8,0.6]".into(),
+            "mesh.subdivisions=128".into(),
+            "width=256".into(),
+            "height=256".into(),
+        ],
+    )
+    .unwrap();
+    let mut r = renderer();
+    let a = r.render_with(&s, Shader::Convention(Convention::SurfaceLocal)).unwrap();
+    let b = r.render_with(&s, Shader::Convention(Convention::Eye)).unwrap();
+    let lit = a.pixels().filter(|p| p.0 != a.get_pixel(0, 0).0).count();
+    assert!(lit > 256 * 256 / 4, "the plane covers a good part of the image ({lit} pixels)");
+    let diff = max_channel_diff(&a, &b);
+    assert!(diff <= 1, "max difference {diff} levels");
+}
+
+#[test]
+fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
+    // The point of the program: per-vertex L, interpolated, is not the per-fragment L.
+    let s = Scene::parse(
+        bumpmap::scene::DEFAULT_SCENE_TOML,
+        "default",
+        &["mesh.subdivisions=2".into(), "width=128".into(), "height=128".into()],
+    )
+    .unwrap();
+    let mut r = renderer();
+    let a = r.render_with(&s, Shader::Convention(Convention::SurfaceLocal)).unwrap();
+    let b = r.render_with(&s, Shader::Convention(Convention::Eye)).unwrap();
+    let diff = max_channel_diff(&a, &b);
+    assert!(diff >= 10, "max difference only {diff} levels");
+}
+
+#[test]
+fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
+    // A plane over the top-left quarter of the view (x ∈ [0, ½], y ∈ [½, 1]) on a
+    // black background.
+    let s = scene(
+        &RIPPLE
+            .replace("min = [0.0, 0.0]\nmax = [1.0, 1.0]", "min = [0.0, 0.5]\nmax = [0.5, 1.0]")
+            .replace("pattern = \"ripple-planar\"\namplitude = 0.01\nperiod = 0.2\nangle_deg = 0.0\ntime = 0.025", "pattern = \"none\""),
+    );
+    let mut r = renderer();
+    for convention in Convention::ALL {
+        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        let lit = |col: u32, row: u32| img.get_pixel(col, row).0[0] > 0;
+        assert!(lit(0, 0) && lit(49, 49), "{convention}: top-left quarter is the plane");
+        assert!(!lit(50, 0) && !lit(0, 50) && !lit(99, 99), "{convention}: the rest is background");
+    }
+}
+
+#[test]
+fn every_shipped_scene_renders_cleanly_in_both_conventions() {
+    let mut r = renderer();
+    let mut paths: Vec<_> = std::fs::read_dir("scenes").unwrap().map(|e| e.unwrap().path()).collect();
+    paths.sort();
+    assert!(paths.len() >= 5, "scenes/ ships at least five scenes");
+    for path in paths {
+        let s = Scene::load(&path, &[]).unwrap();
+        for convention in Convention::ALL {
+            let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+            let bg = [s.background.x, s.background.y, s.background.z].map(|c| (c * 255.0).round() as u8);
+            let covered = img.pixels().filter(|p| p.0[..3] != bg).count();
+            assert!(covered > (s.width * s.height / 20) as usize, "{}: {convention} covers {covered} pixels", path.display());
+        }
+    }
+}
+
+#[test]
+fn sphere_silhouette_is_where_the_geometry_says() {
+    // Unit sphere at z = -3, orthographic view of [-2, 2]²: a disc of radius 1
+    // = 25 pixels on a 100-pixel image, centred.
+    let s = scene(
+        r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = -2.0
+right = 2.0
+bottom = -2.0
+top = 2.0
+[model]
+translate = [0.0, 0.0, -3.0]
+[mesh]
+shape = "sphere"
+radius = 1.0
+segments = [96, 48]
+[light]
+position = [1.0, 1.0, 2.0]
+[bump]
+pattern = "none"
+[shading]
+model = "ads"
+"#,
+    );
+    let mut r = renderer();
+    let img = r.render(&s).unwrap();
+    let lit = |col: u32, row: u32| img.get_pixel(col, row).0[..3] != [0, 0, 0];
+    assert!(lit(50, 50) && lit(50, 27) && lit(27, 50) && lit(72, 50) && lit(50, 72));
+    assert!(!lit(50, 22) && !lit(22, 50) && !lit(77, 50) && !lit(50, 77) && !lit(0, 0));
+}
+
+#[test]
+fn animation_time_moves_the_ripple_and_one_period_brings_it_back() {
+    let s = scene(RIPPLE);
+    let mut r = renderer();
+    let base = r.render(&s).unwrap();
+    let mut later = s.clone();
+    later.bump = s.bump.at_time(0.025 + 0.5);
+    let half = r.render(&later).unwrap();
+    later.bump = s.bump.at_time(0.025 + 1.0);
+    let full = r.render(&later).unwrap();
+    assert!(max_channel_diff(&base, &half) > 20, "half a period later the image differs");
+    assert!(max_channel_diff(&base, &full) <= 1, "one period later the image is back");
+}
+
+#[test]
+fn an_image_beyond_the_device_limit_names_the_key_and_line() {
+    let mut s = scene(RIPPLE);
+    s.width = 20000;
+    s.origins.insert("width".into(), "big.toml:2".into());
+    let mut r = renderer();
+    let err = r.render(&s).unwrap_err().to_string();
+    assert!(err.contains("big.toml:2") && err.contains("width = 20000") && err.contains("1..=16384"), "{err}");
+}
+
+#[test]
+fn renderer_reuses_its_device_across_sizes_and_meshes() {
+    let mut r = renderer();
+    let a = scene(RIPPLE);
+    let mut b = a.clone();
+    b.width = 37;
+    b.height = 23;
+    let first = r.render(&a).unwrap();
+    assert_eq!(r.render(&b).unwrap().dimensions(), (37, 23));
+    let torus = load("scenes/torus.toml");
+    r.render(&torus).unwrap();
+    assert_eq!(r.render(&a).unwrap(), first, "the same scene renders the same image again");
+}
