@@ -26,7 +26,8 @@ use std::f64::consts::TAU;
 /// tilts cancel), and is exact when the slope at the centre is zero.
 pub const RADIAL_CENTER_EPSILON: f64 = 1e-6;
 
-/// GLSL `fract`: `x − floor(x)`, in `[0, 1)`.
+/// GLSL `fract`: `x − floor(x)`, in `[0, 1)` (or exactly 1.0 by rounding, for a negative
+/// x of magnitude below half an ulp of 1, as in GLSL).
 #[inline]
 pub fn fract(x: f64) -> f64 {
     x - x.floor()

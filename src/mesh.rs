@@ -157,8 +157,8 @@ pub enum Surface {
     /// `P = (s, t, 0)`: (s, t) are model x and y, over `[min, max]`. Normal +z,
     /// direction of increasing s +x, of increasing t +y.
     Plane { min: DVec2, max: DVec2 },
-    /// Pole axis = model y. Longitude `φ = 2π·s` (s ∈ [0,1] around), latitude
-    /// `λ = π·(t − ½)` (t ∈ [0,1] from the south pole t = 0 to the north pole t = 1):
+    /// Pole axis = model y. Longitude `φ = 2π·s` (`s ∈ [0, 1]` around), latitude
+    /// `λ = π·(t − ½)` (`t ∈ [0, 1]` from the south pole t = 0 to the north pole t = 1):
     /// `P = r·(cos λ·sin φ, sin λ, cos λ·cos φ)`. At (s, t) = (0, ½) the point faces
     /// +z with s along +x, t along +y, normal +z, as on the plane. The direction of
     /// increasing s is `(cos φ, 0, −sin φ)` everywhere, at the poles too (there ∂P/∂s
@@ -231,8 +231,7 @@ impl Surface {
             Surface::Sphere { radius } => {
                 let (sin_phi, cos_phi) = (TAU * s).sin_cos();
                 let (sin_lambda, cos_lambda) = (PI * (t - 0.5)).sin_cos();
-                PI * radius
-                    * DVec3::new(-sin_lambda * sin_phi, cos_lambda, -sin_lambda * cos_phi)
+                PI * radius * DVec3::new(-sin_lambda * sin_phi, cos_lambda, -sin_lambda * cos_phi)
             }
             Surface::Torus { minor_radius, .. } => {
                 let (sin_phi, cos_phi) = (TAU * s).sin_cos();

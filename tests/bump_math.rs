@@ -68,7 +68,12 @@ fn planar_ripple_normal_is_the_normal_of_its_height_field() {
                     for _ in 0..20 {
                         let (s, t) = (rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
                         let n = bump::normal(&pattern, s, t);
-                        assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
+                        assert_near(
+                            n,
+                            fd_normal(&pattern, s, t),
+                            FD_TOL,
+                            &format!("{pattern:?} at ({s}, {t})"),
+                        );
                         checked += 1;
                     }
                 }
@@ -94,7 +99,12 @@ fn radial_ripple_normal_is_the_normal_of_its_height_field_away_from_the_centre()
                             continue;
                         }
                         let n = bump::normal(&pattern, s, t);
-                        assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
+                        assert_near(
+                            n,
+                            fd_normal(&pattern, s, t),
+                            FD_TOL,
+                            &format!("{pattern:?} at ({s}, {t})"),
+                        );
                     }
                 }
             }
@@ -114,12 +124,22 @@ fn orange_book_normal_is_the_normal_of_its_height_field_inside_and_outside_bumps
                 let p = DVec2::new(bump::fract(density * s), bump::fract(density * t)) - 0.5;
                 // Skip the cell edges (fract jumps) and the rim (slope jumps).
                 let edge = 0.5 - 1e-4;
-                if p.x.abs() > edge || p.y.abs() > edge || (p.length_squared() - size).abs() < 1e-4 {
+                if p.x.abs() > edge || p.y.abs() > edge || (p.length_squared() - size).abs() < 1e-4
+                {
                     continue;
                 }
-                if p.length_squared() < size { inside += 1 } else { outside += 1 }
+                if p.length_squared() < size {
+                    inside += 1
+                } else {
+                    outside += 1
+                }
                 let n = bump::normal(&pattern, s, t);
-                assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
+                assert_near(
+                    n,
+                    fd_normal(&pattern, s, t),
+                    FD_TOL,
+                    &format!("{pattern:?} at ({s}, {t})"),
+                );
             }
         }
     }
@@ -227,7 +247,8 @@ fn time_moves_the_waves_one_period_per_unit_time() {
     for r in [0.05, 0.4, 1.3] {
         for dt in [0.1, 0.5, 1.0] {
             let h = bump::height(&now, center[0] + r, center[1]);
-            let h_later = bump::height(&now.at_time(0.3 + dt), center[0], center[1] + r + dt * period);
+            let h_later =
+                bump::height(&now.at_time(0.3 + dt), center[0], center[1] + r + dt * period);
             assert!((h_later - h).abs() < 1e-12, "r = {r}, dt = {dt}");
         }
     }
@@ -258,7 +279,8 @@ fn radial_ripple_cone_point_is_flat_and_neighbours_approach_the_radial_slope() {
     let inside = 0.5 * RADIAL_CENTER_EPSILON;
     assert_eq!(bump::normal(&pattern, center[0] + inside, center[1]), DVec3::Z);
 
-    // It is a real cone point: the limit slope −A·k·sin(−2π·Time) = 0.5π·sin(0.2π) = 0.923291 is not 0.
+    // It is a real cone point: the limit slope −A·k·sin(−2π·Time) = 0.5π·sin(0.2π)
+    // = 0.923291 is not 0.
     let k = TAU / p;
     let limit = -a * k * (-TAU * time).sin();
     assert!((limit - 0.923_291).abs() < 1e-6, "{limit}");
@@ -305,7 +327,10 @@ fn orange_book_known_values() {
 #[test]
 fn orange_book_height_is_continuous_across_the_rim() {
     let pattern = BumpPattern::OrangeBook { density: 4.0, size: 0.0625 };
-    let (inside, outside) = (bump::height(&pattern, 0.1875 - 1e-9, 0.125), bump::height(&pattern, 0.1875 + 1e-9, 0.125));
+    let (inside, outside) = (
+        bump::height(&pattern, 0.1875 - 1e-9, 0.125),
+        bump::height(&pattern, 0.1875 + 1e-9, 0.125),
+    );
     assert!((inside - outside).abs() < 1e-9, "{inside} vs {outside}");
     assert_eq!(outside, -0.0625 / 8.0);
 }
@@ -327,7 +352,10 @@ fn orange_book_bumps_repeat_across_zero_like_glsl_fract() {
         // Equal up to the rounding of s + shift, except where that rounding crosses an edge.
         if (a - b).abs().max_element() > 1e-9 {
             let p = DVec2::new(bump::fract(density * s), bump::fract(density * t)) - 0.5;
-            assert!(p.abs().max_element() > 0.5 - 1e-9 || (p.length_squared() - 0.2).abs() < 1e-9, "({s}, {t}): {a} vs {b}");
+            assert!(
+                p.abs().max_element() > 0.5 - 1e-9 || (p.length_squared() - 0.2).abs() < 1e-9,
+                "({s}, {t}): {a} vs {b}"
+            );
         }
     }
 }

@@ -84,7 +84,10 @@ fn to_surface_local_and_to_eye_are_the_rows_and_columns_matrices() {
         assert_vec_near(frame.to_surface_local(v), frame.rows_matrix() * v, 1e-14);
         assert_vec_near(frame.to_eye(v), frame.columns_matrix() * v, 1e-14);
         assert_mat_near(frame.rows_matrix(), frame.columns_matrix().transpose(), 0.0);
-        assert_eq!(frame.rows_matrix().x_axis, DVec3::new(frame.tangent_s.x, frame.tangent_t.x, frame.normal.x));
+        assert_eq!(
+            frame.rows_matrix().x_axis,
+            DVec3::new(frame.tangent_s.x, frame.tangent_t.x, frame.normal.x)
+        );
     }
 }
 
@@ -94,11 +97,8 @@ fn both_conventions_give_the_same_n_dot_l_at_a_point_for_any_matrix() {
     // or the normal surface-local → eye (columns) gives the same n·L, before any
     // normalization, even for a sheared, scaled frame.
     let mut rng = Rng(4);
-    let frame = Frame::new(
-        DVec3::new(1.0, 0.3, 0.0),
-        DVec3::new(0.2, 1.5, 0.1),
-        DVec3::new(0.0, 0.4, 0.9),
-    );
+    let frame =
+        Frame::new(DVec3::new(1.0, 0.3, 0.0), DVec3::new(0.2, 1.5, 0.1), DVec3::new(0.0, 0.4, 0.9));
     assert!(!frame.is_orthonormal(0.1));
     for _ in 0..100 {
         let n_local = rng.vec3();

@@ -68,7 +68,7 @@ fn default_scene_parses_with_the_values_in_scenes_default_toml() {
         }
     );
     assert_eq!(s.mesh, MeshSpec::Plane { min: [-1.0, -1.0], max: [1.0, 1.0], subdivisions: 8 });
-    assert_eq!(s.light, Light::Point { position: DVec3::new(0.6, 0.8, -2.2) });
+    assert_eq!(s.light, Light::Point { position: DVec3::new(0.2, 0.3, -2.9) });
     assert_eq!(
         s.bump,
         BumpPattern::RippleRadial { amplitude: 0.012, period: 0.2, center: [0.0, 0.0], time: 0.0 }

@@ -216,7 +216,12 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
         instance_info = instance_info.push_next(&mut features);
     }
     // SAFETY: the create info and everything it points to live across the call.
-    let instance = unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
+    let instance = unsafe { entry.create_instance(&instance_info, None) }.map_err(|result| match result {
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER => {
+            GpuError::NoDevice { detail: ": the Vulkan loader found no driver".into() }
+        }
+        result => GpuError::Vulkan { call: "vkCreateInstance", result },
+    })?;
     let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log: Box::default() };
     if use_layer {
         let loader = ash::ext::debug_utils::Instance::new(&base._entry, &base.instance);

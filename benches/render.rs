@@ -1,0 +1,24 @@
+//! `cargo bench`: the same measurement as `bumpmap bench` (each convention against
+//! the flat-colour floor, in one run), at 1024×1024 on the default scene.
+//! `BUMPMAP_BENCH_SIZE` and `BUMPMAP_BENCH_FRAMES` change the size and frame count.
+
+use bumpmap::gpu::Validation;
+use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::scene::Scene;
+
+fn env_or(name: &str, default: usize) -> usize {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+fn main() {
+    // `cargo test --benches` runs this with no `--bench` flag: keep that quick.
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let size = if quick { 64 } else { env_or("BUMPMAP_BENCH_SIZE", 1024) } as u32;
+    let frames = if quick { 1 } else { env_or("BUMPMAP_BENCH_FRAMES", 30) };
+    let mut scene = Scene::default_scene();
+    (scene.width, scene.height) = (size, size);
+    let mut renderer = Renderer::new(&RendererOptions { validation: Validation::Off, ..Default::default() })
+        .unwrap_or_else(|e| panic!("{e}"));
+    let report = bumpmap::bench::run(&mut renderer, &scene, frames).unwrap_or_else(|e| panic!("{e}"));
+    print!("{report}");
+}
