@@ -20,7 +20,12 @@ pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputErro
         _ => Path::new("."),
     };
     std::fs::create_dir_all(parent).map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
-    let mut file = tempfile::Builder::new()
+    let mut builder = tempfile::Builder::new();
+    // A temporary file is private (0600) by default; the result is an ordinary
+    // output file, so ask for 0666 and let the umask decide, as for any new file.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut file = builder
         .prefix(".bumpmap-")
         .suffix(".png.tmp")
         .tempfile_in(parent)
@@ -51,6 +56,15 @@ mod tests {
         assert_eq!(back, img);
         let names: Vec<_> = std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.png")]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // Same mode as a file made the ordinary way under the same umask.
+            let plain = dir.path().join("plain");
+            std::fs::write(&plain, b"").unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&path), mode(&plain), "output mode {:o}", mode(&path));
+        }
     }
 
     #[test]

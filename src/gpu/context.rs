@@ -338,3 +338,26 @@ fn c_text(chars: &[std::ffi::c_char]) -> String {
     // SAFETY: Vulkan's fixed-size name arrays are NUL-terminated.
     unsafe { CStr::from_ptr(chars.as_ptr()) }.to_string_lossy().into_owned()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_validation_error_is_counted_with_its_message() {
+        let ctx = Context::headless(&ContextOptions { validation: Validation::Required, ..Default::default() })
+            .expect("lavapipe and the validation layer");
+        assert!(ctx.validation_active());
+        assert_eq!(ctx.take_validation_errors().0, 0, "a clean device setup reports nothing");
+        // VUID-VkBufferCreateInfo-size-00912: size must be greater than 0.
+        let info = vk::BufferCreateInfo::default().size(0).usage(vk::BufferUsageFlags::UNIFORM_BUFFER);
+        // SAFETY: deliberately invalid create info; a buffer, if made, is destroyed.
+        if let Ok(buffer) = unsafe { ctx.device.create_buffer(&info, None) } {
+            unsafe { ctx.device.destroy_buffer(buffer, None) };
+        }
+        let (count, messages) = ctx.take_validation_errors();
+        assert!(count >= 1, "the layer reported {count} errors");
+        assert!(messages[0].contains("VUID-VkBufferCreateInfo-size-00912"), "{messages:?}");
+        assert_eq!(ctx.take_validation_errors().0, 0, "taking the errors resets the count");
+    }
+}

@@ -25,7 +25,7 @@ pub enum Validation {
 
 pub(crate) const LAYER_NAME: &CStr = c"VK_LAYER_KHRONOS_validation";
 
-/// Messages the layer reported, counted by severity.
+/// What the layer reported that fails a frame under `Validation::Required`.
 #[derive(Default)]
 pub(crate) struct ValidationLog {
     errors: AtomicUsize,
@@ -68,7 +68,12 @@ pub(crate) unsafe extern "system" fn debug_callback(
         // SAFETY: p_message is a NUL-terminated string owned by the layer.
         unsafe { CStr::from_ptr(data.p_message) }.to_string_lossy().into_owned()
     };
-    if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
+    // Errors, and warnings from the validation checks themselves (not the loader's
+    // general chatter), count as failures.
+    let counts = severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
+        || (severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING)
+            && types.contains(vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION));
+    if counts {
         log::error!("vulkan {types:?}: {message}");
         if !user_data.is_null() {
             // SAFETY: user_data is the context's boxed ValidationLog (see above).
