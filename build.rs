@@ -12,10 +12,8 @@ fn main() {
     let glsl = Path::new("glsl");
     println!("cargo:rerun-if-changed=glsl");
 
-    let mut sources: Vec<PathBuf> = std::fs::read_dir(glsl)
-        .expect("glsl/ is readable")
-        .map(|e| e.expect("glsl/ entry").path())
-        .collect();
+    let mut sources: Vec<PathBuf> =
+        std::fs::read_dir(glsl).expect("glsl/ is readable").map(|e| e.expect("glsl/ entry").path()).collect();
     sources.sort();
 
     let compiler = shaderc::Compiler::new().expect("shaderc compiler");
@@ -57,17 +55,12 @@ fn compile(compiler: &shaderc::Compiler, path: &Path, kind: shaderc::ShaderKind)
         let include = Path::new("glsl").join(requested);
         let content = std::fs::read_to_string(&include)
             .map_err(|e| format!("cannot include \"{requested}\": {}: {e}", include.display()))?;
-        Ok(shaderc::ResolvedInclude {
-            resolved_name: include.to_string_lossy().replace('\\', "/"),
-            content,
-        })
+        Ok(shaderc::ResolvedInclude { resolved_name: include.to_string_lossy().replace('\\', "/"), content })
     });
-    let artifact = compiler
-        .compile_into_spirv(&source, kind, &name, "main", Some(&options))
-        .map_err(|e| match e {
-            shaderc::Error::CompilationError(_, text) => text,
-            other => format!("{name}: {other}"),
-        })?;
+    let artifact = compiler.compile_into_spirv(&source, kind, &name, "main", Some(&options)).map_err(|e| match e {
+        shaderc::Error::CompilationError(_, text) => text,
+        other => format!("{name}: {other}"),
+    })?;
     if artifact.get_num_warnings() > 0 {
         return Err(artifact.get_warning_messages());
     }

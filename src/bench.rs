@@ -30,11 +30,8 @@ pub struct BenchReport {
     pub rows: Vec<BenchRow>,
 }
 
-pub const SHADERS: [Shader; 3] = [
-    Shader::Convention(Convention::SurfaceLocal),
-    Shader::Convention(Convention::Eye),
-    Shader::FlatFloor,
-];
+pub const SHADERS: [Shader; 3] =
+    [Shader::Convention(Convention::SurfaceLocal), Shader::Convention(Convention::Eye), Shader::FlatFloor];
 
 /// Times `frames` frames of each shader on `scene`.
 pub fn run(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<BenchReport, crate::gpu::GpuError> {
@@ -60,11 +57,8 @@ pub fn run(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Benc
         .map(|(shader, mut s)| {
             s.sort();
             let ms = |d: Duration| d.as_secs_f64() * 1e3;
-            let median_ms = if s.len() % 2 == 1 {
-                ms(s[s.len() / 2])
-            } else {
-                (ms(s[s.len() / 2 - 1]) + ms(s[s.len() / 2])) / 2.0
-            };
+            let median_ms =
+                if s.len() % 2 == 1 { ms(s[s.len() / 2]) } else { (ms(s[s.len() / 2 - 1]) + ms(s[s.len() / 2])) / 2.0 };
             let mean_ms = s.iter().map(|d| ms(*d)).sum::<f64>() / s.len() as f64;
             BenchRow { shader, frames: s.len(), median_ms, mean_ms }
         })

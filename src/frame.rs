@@ -41,8 +41,7 @@ pub struct Frame {
 
 impl Frame {
     /// The frame of the untransformed plane mesh: s along +x, t along +y, normal +z.
-    pub const IDENTITY: Frame =
-        Frame { tangent_s: DVec3::X, tangent_t: DVec3::Y, normal: DVec3::Z };
+    pub const IDENTITY: Frame = Frame { tangent_s: DVec3::X, tangent_t: DVec3::Y, normal: DVec3::Z };
 
     /// A frame from its three vectors as given (no normalization).
     pub fn new(tangent_s: DVec3, tangent_t: DVec3, normal: DVec3) -> Frame {

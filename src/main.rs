@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
-#[command(name = "bumpmap", version, about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions")]
+#[command(
+    name = "bumpmap",
+    version,
+    about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions"
+)]
 struct Cli {
     /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).
     #[arg(long, global = true, env = "BUMPMAP_DEVICE")]
@@ -130,7 +134,10 @@ fn load_scene(path: Option<&Path>, overrides: &[String]) -> Result<(Scene, Strin
             let stem = p.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
             Ok((scene, stem))
         }
-        None => Ok((Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "built-in default scene", overrides)?, "default".into())),
+        None => Ok((
+            Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "built-in default scene", overrides)?,
+            "default".into(),
+        )),
     }
 }
 
@@ -177,14 +184,20 @@ fn info() -> Result<()> {
     let chosen = Renderer::new(&RendererOptions { device: DeviceChoice::PreferCpu, validation: gpu::Validation::Off })
         .map(|r| r.device_info().index)
         .ok();
-    println!("validation layer VK_LAYER_KHRONOS_validation: {}", if layer { "installed" } else { "not installed (apt-get install vulkan-validationlayers)" });
+    println!(
+        "validation layer VK_LAYER_KHRONOS_validation: {}",
+        if layer { "installed" } else { "not installed (apt-get install vulkan-validationlayers)" }
+    );
     if devices.is_empty() {
         println!("no Vulkan devices; install the CPU driver: apt-get install {}", gpu::DRIVER_PACKAGES);
     }
     for d in &devices {
         let mark = if Some(d.index) == chosen { " (default)" } else { "" };
         println!("device {}{mark}: {}", d.index, d.name);
-        println!("  type: {}, Vulkan {}, max image {}x{}", d.device_type, d.api_version, d.max_image_dimension_2d, d.max_image_dimension_2d);
+        println!(
+            "  type: {}, Vulkan {}, max image {}x{}",
+            d.device_type, d.api_version, d.max_image_dimension_2d, d.max_image_dimension_2d
+        );
         println!("  driver: {} {}", d.driver_name, d.driver_info);
     }
     Ok(())

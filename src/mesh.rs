@@ -179,9 +179,7 @@ impl Surface {
                 Surface::Plane { min: DVec2::from_array(min), max: DVec2::from_array(max) }
             }
             MeshSpec::Sphere { radius, .. } => Surface::Sphere { radius },
-            MeshSpec::Torus { major_radius, minor_radius, .. } => {
-                Surface::Torus { major_radius, minor_radius }
-            }
+            MeshSpec::Torus { major_radius, minor_radius, .. } => Surface::Torus { major_radius, minor_radius },
         }
     }
 
@@ -236,8 +234,7 @@ impl Surface {
             Surface::Torus { minor_radius, .. } => {
                 let (sin_phi, cos_phi) = (TAU * s).sin_cos();
                 let (sin_theta, cos_theta) = (TAU * t).sin_cos();
-                TAU * minor_radius
-                    * DVec3::new(-sin_theta * cos_phi, -sin_theta * sin_phi, cos_theta)
+                TAU * minor_radius * DVec3::new(-sin_theta * cos_phi, -sin_theta * sin_phi, cos_theta)
             }
         }
     }
@@ -255,10 +252,7 @@ impl Surface {
             Surface::Torus { .. } => {
                 let (sin_phi, cos_phi) = (TAU * s).sin_cos();
                 let (sin_theta, cos_theta) = (TAU * t).sin_cos();
-                (
-                    DVec3::new(-sin_phi, cos_phi, 0.0),
-                    DVec3::new(cos_theta * cos_phi, cos_theta * sin_phi, sin_theta),
-                )
+                (DVec3::new(-sin_phi, cos_phi, 0.0), DVec3::new(cos_theta * cos_phi, cos_theta * sin_phi, sin_theta))
             }
         };
         Frame::new(tangent_s, normal.cross(tangent_s), normal)

@@ -32,9 +32,7 @@ pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputErro
         .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
     {
         let mut writer = std::io::BufWriter::new(file.as_file_mut());
-        image
-            .write_to(&mut writer, image::ImageFormat::Png)
-            .map_err(|e| fail(format!("PNG encoding: {e}")))?;
+        image.write_to(&mut writer, image::ImageFormat::Png).map_err(|e| fail(format!("PNG encoding: {e}")))?;
         std::io::Write::flush(&mut writer).map_err(|e| fail(e.to_string()))?;
     }
     file.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
@@ -54,7 +52,8 @@ mod tests {
         write_png(&path, &img).unwrap();
         let back = image::open(&path).unwrap().to_rgba8();
         assert_eq!(back, img);
-        let names: Vec<_> = std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> =
+            std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.png")]);
         #[cfg(unix)]
         {
@@ -114,7 +113,10 @@ mod path_tests {
     #[test]
     fn png_path_is_used_as_is_and_folders_get_named_files() {
         assert_eq!(output_path(Path::new("a/b.png"), "s", Convention::Eye, None), PathBuf::from("a/b.png"));
-        assert_eq!(output_path(Path::new("out"), "default", Convention::Eye, None), PathBuf::from("out/default-eye.png"));
+        assert_eq!(
+            output_path(Path::new("out"), "default", Convention::Eye, None),
+            PathBuf::from("out/default-eye.png")
+        );
         assert_eq!(
             output_path(Path::new("out/"), "torus", Convention::SurfaceLocal, Some(7)),
             PathBuf::from("out/torus-surface-local-0007.png")

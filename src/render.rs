@@ -79,8 +79,8 @@ impl Renderer {
         renderer.command_buffer =
             unsafe { renderer.ctx.device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
         // SAFETY: valid device.
-        renderer.fence = unsafe { renderer.ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .vk("vkCreateFence")?;
+        renderer.fence =
+            unsafe { renderer.ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
         renderer.check_validation("device setup")?;
         Ok(renderer)
     }
@@ -155,8 +155,18 @@ impl Renderer {
             old.indices.destroy(&mut self.ctx);
         }
         let mesh = Mesh::build(spec);
-        let vertices = Buffer::with_data(&mut self.ctx, "mesh vertices", mesh.vertex_bytes(), vk::BufferUsageFlags::VERTEX_BUFFER)?;
-        let indices = match Buffer::with_data(&mut self.ctx, "mesh indices", mesh.index_bytes(), vk::BufferUsageFlags::INDEX_BUFFER) {
+        let vertices = Buffer::with_data(
+            &mut self.ctx,
+            "mesh vertices",
+            mesh.vertex_bytes(),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )?;
+        let indices = match Buffer::with_data(
+            &mut self.ctx,
+            "mesh indices",
+            mesh.index_bytes(),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+        ) {
             Ok(b) => b,
             Err(e) => {
                 vertices.destroy(&mut self.ctx);
@@ -182,7 +192,14 @@ impl Renderer {
             d.begin_command_buffer(cmd, &begin).vk("vkBeginCommandBuffer")?;
             target.begin(&self.ctx, cmd, [bg.x as f32, bg.y as f32, bg.z as f32, 1.0]);
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, pipelines.layout, 0, &[pipelines.set], &[]);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                pipelines.layout,
+                0,
+                &[pipelines.set],
+                &[],
+            );
             d.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
             d.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
             d.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);

@@ -33,11 +33,7 @@ pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
     let n_dot_l = n.dot(l);
     let color = match shading.model {
         ShadingModel::Ads => {
-            let spec = if n_dot_l > 0.0 {
-                v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess)
-            } else {
-                0.0
-            };
+            let spec = if n_dot_l > 0.0 { v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess) } else { 0.0 };
             shading.ka * shading.color
                 + shading.kd * n_dot_l.max(0.0) * shading.color
                 + shading.ks * spec * shading.specular_color

@@ -2,25 +2,12 @@
 //! the ripples rotate, travel and animate as specified, and the special points (the
 //! radial cone point, the Orange Book cell corners and rims) are defined.
 
+mod common;
 use bumpmap::bump::{self, RADIAL_CENTER_EPSILON};
 use bumpmap::scene::BumpPattern;
+use common::Rng;
 use glam::{DVec2, DVec3};
 use std::f64::consts::TAU;
-
-/// SplitMix64: deterministic numbers without a dependency.
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
 
 /// Finite-difference step for ∂h/∂s, ∂h/∂t.
 const STEP: f64 = 1e-6;
@@ -58,7 +45,7 @@ const PERIODS: [f64; 3] = [0.1, 0.37, 1.0];
 
 #[test]
 fn planar_ripple_normal_is_the_normal_of_its_height_field() {
-    let mut rng = Rng(10);
+    let mut rng = Rng::new(10);
     let mut checked = 0;
     for angle in ANGLES {
         for time in TIMES {
@@ -68,12 +55,7 @@ fn planar_ripple_normal_is_the_normal_of_its_height_field() {
                     for _ in 0..20 {
                         let (s, t) = (rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
                         let n = bump::normal(&pattern, s, t);
-                        assert_near(
-                            n,
-                            fd_normal(&pattern, s, t),
-                            FD_TOL,
-                            &format!("{pattern:?} at ({s}, {t})"),
-                        );
+                        assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
                         checked += 1;
                     }
                 }
@@ -85,7 +67,7 @@ fn planar_ripple_normal_is_the_normal_of_its_height_field() {
 
 #[test]
 fn radial_ripple_normal_is_the_normal_of_its_height_field_away_from_the_centre() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let centers = [[0.0, 0.0], [0.5, 0.5], [-0.3, 1.2]];
     for center in centers {
         for time in TIMES {
@@ -99,12 +81,7 @@ fn radial_ripple_normal_is_the_normal_of_its_height_field_away_from_the_centre()
                             continue;
                         }
                         let n = bump::normal(&pattern, s, t);
-                        assert_near(
-                            n,
-                            fd_normal(&pattern, s, t),
-                            FD_TOL,
-                            &format!("{pattern:?} at ({s}, {t})"),
-                        );
+                        assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
                     }
                 }
             }
@@ -114,7 +91,7 @@ fn radial_ripple_normal_is_the_normal_of_its_height_field_away_from_the_centre()
 
 #[test]
 fn orange_book_normal_is_the_normal_of_its_height_field_inside_and_outside_bumps() {
-    let mut rng = Rng(12);
+    let mut rng = Rng::new(12);
     let (mut inside, mut outside) = (0, 0);
     for density in [1.0, 4.0, 10.5] {
         for size in [0.05, 0.15, 0.25, 0.5] {
@@ -124,8 +101,7 @@ fn orange_book_normal_is_the_normal_of_its_height_field_inside_and_outside_bumps
                 let p = DVec2::new(bump::fract(density * s), bump::fract(density * t)) - 0.5;
                 // Skip the cell edges (fract jumps) and the rim (slope jumps).
                 let edge = 0.5 - 1e-4;
-                if p.x.abs() > edge || p.y.abs() > edge || (p.length_squared() - size).abs() < 1e-4
-                {
+                if p.x.abs() > edge || p.y.abs() > edge || (p.length_squared() - size).abs() < 1e-4 {
                     continue;
                 }
                 if p.length_squared() < size {
@@ -134,12 +110,7 @@ fn orange_book_normal_is_the_normal_of_its_height_field_inside_and_outside_bumps
                     outside += 1
                 }
                 let n = bump::normal(&pattern, s, t);
-                assert_near(
-                    n,
-                    fd_normal(&pattern, s, t),
-                    FD_TOL,
-                    &format!("{pattern:?} at ({s}, {t})"),
-                );
+                assert_near(n, fd_normal(&pattern, s, t), FD_TOL, &format!("{pattern:?} at ({s}, {t})"));
             }
         }
     }
@@ -148,7 +119,7 @@ fn orange_book_normal_is_the_normal_of_its_height_field_inside_and_outside_bumps
 
 #[test]
 fn every_normal_is_unit_and_matches_the_normalized_unnormalized_normal() {
-    let mut rng = Rng(13);
+    let mut rng = Rng::new(13);
     let patterns = [
         BumpPattern::None,
         planar(0.1, 0.3, 30.0, 0.2),
@@ -175,7 +146,7 @@ fn no_bump_is_flat() {
 
 #[test]
 fn planar_ripple_at_angle_theta_is_the_unrotated_ripple_rotated_by_theta() {
-    let mut rng = Rng(14);
+    let mut rng = Rng::new(14);
     for angle in ANGLES {
         let (sin, cos) = angle.to_radians().sin_cos();
         for _ in 0..50 {
@@ -193,7 +164,7 @@ fn planar_ripple_at_angle_theta_is_the_unrotated_ripple_rotated_by_theta() {
 
 #[test]
 fn planar_ripple_travels_along_minus_sin_cos_and_is_constant_across() {
-    let mut rng = Rng(15);
+    let mut rng = Rng::new(15);
     let period = 0.3;
     for angle in ANGLES {
         let (sin, cos) = angle.to_radians().sin_cos();
@@ -222,7 +193,7 @@ fn planar_ripple_travels_along_minus_sin_cos_and_is_constant_across() {
 
 #[test]
 fn time_moves_the_waves_one_period_per_unit_time() {
-    let mut rng = Rng(16);
+    let mut rng = Rng::new(16);
     let period = 0.3;
     for angle in [0.0_f64, 45.0, 133.0] {
         let (sin, cos) = angle.to_radians().sin_cos();
@@ -247,8 +218,7 @@ fn time_moves_the_waves_one_period_per_unit_time() {
     for r in [0.05, 0.4, 1.3] {
         for dt in [0.1, 0.5, 1.0] {
             let h = bump::height(&now, center[0] + r, center[1]);
-            let h_later =
-                bump::height(&now.at_time(0.3 + dt), center[0], center[1] + r + dt * period);
+            let h_later = bump::height(&now.at_time(0.3 + dt), center[0], center[1] + r + dt * period);
             assert!((h_later - h).abs() < 1e-12, "r = {r}, dt = {dt}");
         }
     }
@@ -327,10 +297,8 @@ fn orange_book_known_values() {
 #[test]
 fn orange_book_height_is_continuous_across_the_rim() {
     let pattern = BumpPattern::OrangeBook { density: 4.0, size: 0.0625 };
-    let (inside, outside) = (
-        bump::height(&pattern, 0.1875 - 1e-9, 0.125),
-        bump::height(&pattern, 0.1875 + 1e-9, 0.125),
-    );
+    let (inside, outside) =
+        (bump::height(&pattern, 0.1875 - 1e-9, 0.125), bump::height(&pattern, 0.1875 + 1e-9, 0.125));
     assert!((inside - outside).abs() < 1e-9, "{inside} vs {outside}");
     assert_eq!(outside, -0.0625 / 8.0);
 }
@@ -341,7 +309,7 @@ fn orange_book_bumps_repeat_across_zero_like_glsl_fract() {
     // pattern for negative s, t.
     assert_eq!(bump::fract(-0.25), 0.75);
     assert_eq!(bump::fract(1.25), 0.25);
-    let mut rng = Rng(17);
+    let mut rng = Rng::new(17);
     let density = 4.0;
     let pattern = BumpPattern::OrangeBook { density, size: 0.2 };
     for _ in 0..500 {

@@ -4,11 +4,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn bumpmap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bumpmap"))
-        .args(args)
-        .env("BUMPMAP_VALIDATE", "1")
-        .output()
-        .expect("run bumpmap")
+    Command::new(env!("CARGO_BIN_EXE_bumpmap")).args(args).env("BUMPMAP_VALIDATE", "1").output().expect("run bumpmap")
 }
 
 fn stderr(o: &Output) -> String {
@@ -26,7 +22,17 @@ fn files_in(dir: &Path) -> Vec<String> {
 fn render_both_conventions_of_the_built_in_scene_into_a_folder() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = bumpmap(&["render", "--convention", "both", "--set", "width=48", "--set", "height=32", "-o", out.to_str().unwrap()]);
+    let o = bumpmap(&[
+        "render",
+        "--convention",
+        "both",
+        "--set",
+        "width=48",
+        "--set",
+        "height=32",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(files_in(&out), ["default-eye.png", "default-surface-local.png"]);
     let img = image::open(out.join("default-eye.png")).unwrap();
@@ -46,8 +52,18 @@ fn render_one_png_with_a_convention_override() {
 fn animation_writes_numbered_frames() {
     let dir = tempfile::tempdir().unwrap();
     let o = bumpmap(&[
-        "render", "scenes/default.toml", "--frames", "3", "--fps", "12", "--set", "width=16", "--set", "height=16",
-        "-o", dir.path().to_str().unwrap(),
+        "render",
+        "scenes/default.toml",
+        "--frames",
+        "3",
+        "--fps",
+        "12",
+        "--set",
+        "width=16",
+        "--set",
+        "height=16",
+        "-o",
+        dir.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
@@ -63,7 +79,11 @@ fn animation_writes_numbered_frames() {
 fn a_scene_error_names_key_and_line_and_exits_nonzero() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("bad.toml");
-    std::fs::write(&scene, "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\nperiod = 0\n[shading]\nmodel = \"ads\"\n").unwrap();
+    std::fs::write(
+        &scene,
+        "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\nperiod = 0\n[shading]\nmodel = \"ads\"\n",
+    )
+    .unwrap();
     let out = dir.path().join("x.png");
     let o = bumpmap(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));

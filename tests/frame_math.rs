@@ -1,36 +1,11 @@
 //! Frame conversions: the rows matrix (eye → surface-local) and the columns matrix
 //! (surface-local → eye) are transposes; they are inverses only for orthonormal frames.
 
+mod common;
 use bumpmap::frame::Frame;
-use glam::{DMat3, DQuat, DVec3};
+use common::Rng;
+use glam::{DMat3, DVec3};
 use std::f64::consts::FRAC_1_SQRT_2;
-
-/// SplitMix64: deterministic numbers without a dependency.
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn vec3(&mut self) -> DVec3 {
-        DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0))
-    }
-    fn rotation(&mut self) -> DQuat {
-        let axis = loop {
-            let v = self.vec3();
-            if v.length() > 0.1 {
-                break v.normalize();
-            }
-        };
-        DQuat::from_axis_angle(axis, self.range(-std::f64::consts::PI, std::f64::consts::PI))
-    }
-}
 
 fn assert_mat_near(a: DMat3, b: DMat3, tol: f64) {
     let (a, b) = (a.to_cols_array(), b.to_cols_array());
@@ -45,7 +20,7 @@ fn assert_vec_near(a: DVec3, b: DVec3, tol: f64) {
 
 #[test]
 fn rows_times_columns_is_identity_for_rotated_orthonormal_frames() {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     for _ in 0..200 {
         let r = rng.rotation();
         let frame = Frame::new(r * DVec3::X, r * DVec3::Y, r * DVec3::Z);
@@ -61,7 +36,7 @@ fn rows_times_columns_is_identity_for_rotated_orthonormal_frames() {
 
 #[test]
 fn from_normal_tangent_with_perpendicular_inputs_is_orthonormal_and_right_handed() {
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     for _ in 0..200 {
         let r = rng.rotation();
         // Unnormalized inputs: the constructor normalizes them.
@@ -76,7 +51,7 @@ fn from_normal_tangent_with_perpendicular_inputs_is_orthonormal_and_right_handed
 
 #[test]
 fn to_surface_local_and_to_eye_are_the_rows_and_columns_matrices() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     for _ in 0..100 {
         // Arbitrary, not orthonormal.
         let frame = Frame::new(rng.vec3(), rng.vec3(), rng.vec3());
@@ -84,10 +59,7 @@ fn to_surface_local_and_to_eye_are_the_rows_and_columns_matrices() {
         assert_vec_near(frame.to_surface_local(v), frame.rows_matrix() * v, 1e-14);
         assert_vec_near(frame.to_eye(v), frame.columns_matrix() * v, 1e-14);
         assert_mat_near(frame.rows_matrix(), frame.columns_matrix().transpose(), 0.0);
-        assert_eq!(
-            frame.rows_matrix().x_axis,
-            DVec3::new(frame.tangent_s.x, frame.tangent_t.x, frame.normal.x)
-        );
+        assert_eq!(frame.rows_matrix().x_axis, DVec3::new(frame.tangent_s.x, frame.tangent_t.x, frame.normal.x));
     }
 }
 
@@ -96,9 +68,8 @@ fn both_conventions_give_the_same_n_dot_l_at_a_point_for_any_matrix() {
     // dot(n_local, M·L) == dot(Mᵀ·n_local, L): converting L eye → surface-local (rows)
     // or the normal surface-local → eye (columns) gives the same n·L, before any
     // normalization, even for a sheared, scaled frame.
-    let mut rng = Rng(4);
-    let frame =
-        Frame::new(DVec3::new(1.0, 0.3, 0.0), DVec3::new(0.2, 1.5, 0.1), DVec3::new(0.0, 0.4, 0.9));
+    let mut rng = Rng::new(4);
+    let frame = Frame::new(DVec3::new(1.0, 0.3, 0.0), DVec3::new(0.2, 1.5, 0.1), DVec3::new(0.0, 0.4, 0.9));
     assert!(!frame.is_orthonormal(0.1));
     for _ in 0..100 {
         let n_local = rng.vec3();
@@ -144,7 +115,7 @@ fn a_sheared_frame_has_transpose_not_inverse_and_the_conventions_diverge_once_no
 
 #[test]
 fn handedness_minus_one_flips_tangent_t_only() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for _ in 0..50 {
         let r = rng.rotation();
         let (n, t) = (r * DVec3::Z, r * DVec3::X);

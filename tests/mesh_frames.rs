@@ -129,11 +129,7 @@ fn triangles_are_counter_clockwise_seen_from_the_normal_side() {
             assert!(face.length() > 1e-6, "{spec:?}: degenerate triangle {tri:?}");
             for v in [a, b, c] {
                 let cos = face.normalize().dot(v3(v.normal));
-                assert!(
-                    cos > 0.0,
-                    "{spec:?}: triangle {tri:?} faces away from vertex st {:?} (cos {cos})",
-                    v.st
-                );
+                assert!(cos > 0.0, "{spec:?}: triangle {tri:?} faces away from vertex st {:?} (cos {cos})", v.st);
             }
         }
     }
@@ -147,10 +143,7 @@ fn st_covers_the_parameter_rectangle_exactly() {
             MeshSpec::Plane { min, max, .. } => (min, max),
             _ => ([0.0, 0.0], [1.0, 1.0]),
         };
-        assert_eq!(
-            Surface::from_spec(&spec).param_range(),
-            (DVec2::from_array(lo), DVec2::from_array(hi))
-        );
+        assert_eq!(Surface::from_spec(&spec).param_range(), (DVec2::from_array(lo), DVec2::from_array(hi)));
         for axis in 0..2 {
             let values = mesh.vertices.iter().map(|v| v.st[axis]);
             let min = values.clone().fold(f32::INFINITY, f32::min);
@@ -162,8 +155,7 @@ fn st_covers_the_parameter_rectangle_exactly() {
 
 #[test]
 fn plane_st_is_model_x_y() {
-    let mesh =
-        Mesh::build(&MeshSpec::Plane { min: [-1.0, -2.0], max: [3.0, 0.5], subdivisions: 4 });
+    let mesh = Mesh::build(&MeshSpec::Plane { min: [-1.0, -2.0], max: [3.0, 0.5], subdivisions: 4 });
     for v in &mesh.vertices {
         assert_eq!([v.position[0], v.position[1], v.position[2]], [v.st[0], v.st[1], 0.0]);
         assert_eq!((v.normal, v.tangent), ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0]));
@@ -215,10 +207,7 @@ fn analytic_partials_match_finite_differences() {
                     } else {
                         1.0
                     };
-                    assert!(
-                        (sign * cross.normalize() - frame.normal).length() < 1e-12,
-                        "{surface:?}"
-                    );
+                    assert!((sign * cross.normalize() - frame.normal).length() < 1e-12, "{surface:?}");
                 }
             }
         }
@@ -272,8 +261,7 @@ fn vertex_layout_and_byte_views() {
         [Vertex::POSITION_OFFSET, Vertex::NORMAL_OFFSET, Vertex::TANGENT_OFFSET, Vertex::ST_OFFSET],
         [0, 12, 24, 40]
     );
-    let mesh =
-        Mesh::build(&MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [5, 7] });
+    let mesh = Mesh::build(&MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [5, 7] });
     let bytes = mesh.vertex_bytes();
     assert_eq!(bytes.len(), mesh.vertices.len() * 48);
     let v = &mesh.vertices[9];
@@ -281,10 +269,7 @@ fn vertex_layout_and_byte_views() {
         let o = 9 * 48 + offset as usize + 4 * k;
         f32::from_ne_bytes(bytes[o..o + 4].try_into().unwrap())
     };
-    assert_eq!(
-        [at(Vertex::POSITION_OFFSET, 0), at(Vertex::POSITION_OFFSET, 2)],
-        [v.position[0], v.position[2]]
-    );
+    assert_eq!([at(Vertex::POSITION_OFFSET, 0), at(Vertex::POSITION_OFFSET, 2)], [v.position[0], v.position[2]]);
     assert_eq!(at(Vertex::NORMAL_OFFSET, 1), v.normal[1]);
     assert_eq!(at(Vertex::TANGENT_OFFSET, 3), v.tangent[3]);
     assert_eq!([at(Vertex::ST_OFFSET, 0), at(Vertex::ST_OFFSET, 1)], v.st);

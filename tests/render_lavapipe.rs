@@ -11,8 +11,9 @@ use bumpmap::render::{Renderer, RendererOptions, Shader};
 use bumpmap::scene::{Convention, Scene};
 
 fn renderer() -> Renderer {
-    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() })
-        .expect("lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)")
+    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
+        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
+    )
 }
 
 fn scene(text: &str) -> Scene {
@@ -127,11 +128,14 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
 #[test]
 fn planar_ripple_at_90_degrees_travels_along_minus_s() {
     // Θ = 90°: w = −s, so the image varies along columns and is constant down each one.
-    let s = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()]).unwrap();
+    let s = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()])
+        .unwrap();
     let mut r = renderer();
     let img = r.render(&s).unwrap();
-    let column_spread = (0..100).map(|row| img.get_pixel(50, row).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let row_spread = (0..100).map(|col| img.get_pixel(col, 50).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let column_spread =
+        (0..100).map(|row| img.get_pixel(50, row).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let row_spread =
+        (0..100).map(|col| img.get_pixel(col, 50).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
     assert!(column_spread.1 - column_spread.0 <= 1, "down a column: {column_spread:?}");
     assert!(row_spread.1 - row_spread.0 >= 40, "along a row: {row_spread:?}");
 }
@@ -182,11 +186,10 @@ fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
 fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
     // A plane over the top-left quarter of the view (x ∈ [0, ½], y ∈ [½, 1]) on a
     // black background.
-    let s = scene(
-        &RIPPLE
-            .replace("min = [0.0, 0.0]\nmax = [1.0, 1.0]", "min = [0.0, 0.5]\nmax = [0.5, 1.0]")
-            .replace("pattern = \"ripple-planar\"\namplitude = 0.01\nperiod = 0.2\nangle_deg = 0.0\ntime = 0.025", "pattern = \"none\""),
-    );
+    let s = scene(&RIPPLE.replace("min = [0.0, 0.0]\nmax = [1.0, 1.0]", "min = [0.0, 0.5]\nmax = [0.5, 1.0]").replace(
+        "pattern = \"ripple-planar\"\namplitude = 0.01\nperiod = 0.2\nangle_deg = 0.0\ntime = 0.025",
+        "pattern = \"none\"",
+    ));
     let mut r = renderer();
     for convention in Convention::ALL {
         let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
@@ -208,7 +211,11 @@ fn every_shipped_scene_renders_cleanly_in_both_conventions() {
             let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
             let bg = [s.background.x, s.background.y, s.background.z].map(|c| (c * 255.0).round() as u8);
             let covered = img.pixels().filter(|p| p.0[..3] != bg).count();
-            assert!(covered > (s.width * s.height / 20) as usize, "{}: {convention} covers {covered} pixels", path.display());
+            assert!(
+                covered > (s.width * s.height / 20) as usize,
+                "{}: {convention} covers {covered} pixels",
+                path.display()
+            );
         }
     }
 }

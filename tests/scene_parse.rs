@@ -5,8 +5,7 @@ use bumpmap::scene::*;
 use glam::DVec3;
 
 /// The three required keys, as the last six lines of a scene.
-const REQUIRED: &str =
-    "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+const REQUIRED: &str = "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
 
 fn parse(text: &str) -> Result<Scene, SceneError> {
     Scene::parse(text, "x.toml", &[])
@@ -55,10 +54,7 @@ fn default_scene_parses_with_the_values_in_scenes_default_toml() {
     assert_eq!((s.width, s.height), (512, 512));
     assert_eq!(s.convention, Convention::SurfaceLocal);
     assert_eq!(s.background, DVec3::new(0.08, 0.08, 0.1));
-    assert_eq!(
-        s.camera,
-        Camera { projection: Projection::Perspective { fov_y_deg: 40.0 }, near: 0.1, far: 20.0 }
-    );
+    assert_eq!(s.camera, Camera { projection: Projection::Perspective { fov_y_deg: 40.0 }, near: 0.1, far: 20.0 });
     assert_eq!(
         s.model,
         ModelTransform {
@@ -69,10 +65,7 @@ fn default_scene_parses_with_the_values_in_scenes_default_toml() {
     );
     assert_eq!(s.mesh, MeshSpec::Plane { min: [-1.0, -1.0], max: [1.0, 1.0], subdivisions: 8 });
     assert_eq!(s.light, Light::Point { position: DVec3::new(0.2, 0.3, -2.9) });
-    assert_eq!(
-        s.bump,
-        BumpPattern::RippleRadial { amplitude: 0.012, period: 0.2, center: [0.0, 0.0], time: 0.0 }
-    );
+    assert_eq!(s.bump, BumpPattern::RippleRadial { amplitude: 0.012, period: 0.2, center: [0.0, 0.0], time: 0.0 });
     assert_eq!(
         s.shading,
         Shading {
@@ -96,14 +89,8 @@ fn minimal_scene_with_only_the_required_keys_gets_every_default() {
     assert_eq!((s.width, s.height), (512, 512));
     assert_eq!(s.convention, Convention::SurfaceLocal);
     assert_eq!(s.background, DVec3::ZERO);
-    assert_eq!(
-        s.camera,
-        Camera { projection: Projection::Perspective { fov_y_deg: 45.0 }, near: 0.1, far: 100.0 }
-    );
-    assert_eq!(
-        s.model,
-        ModelTransform { translate: DVec3::ZERO, rotate_deg: DVec3::ZERO, scale: DVec3::ONE }
-    );
+    assert_eq!(s.camera, Camera { projection: Projection::Perspective { fov_y_deg: 45.0 }, near: 0.1, far: 100.0 });
+    assert_eq!(s.model, ModelTransform { translate: DVec3::ZERO, rotate_deg: DVec3::ZERO, scale: DVec3::ONE });
     assert_eq!(s.mesh, MeshSpec::Plane { min: [-1.0, -1.0], max: [1.0, 1.0], subdivisions: 32 });
     assert_eq!(s.light, Light::Point { position: DVec3::new(1.0, 1.0, 2.0) });
     assert_eq!(s.bump, BumpPattern::None);
@@ -136,18 +123,12 @@ fn each_variant_gets_its_own_defaults() {
         }
     );
     assert_eq!(s.mesh, MeshSpec::Sphere { radius: 1.0, segments: [64, 32] });
-    assert_eq!(
-        s.bump,
-        BumpPattern::RipplePlanar { amplitude: 0.01, period: 0.1, angle_deg: 0.0, time: 0.0 }
-    );
+    assert_eq!(s.bump, BumpPattern::RipplePlanar { amplitude: 0.01, period: 0.1, angle_deg: 0.0, time: 0.0 });
     assert_eq!(s.shading.model, ShadingModel::OrangeBook);
     assert_eq!((s.shading.specular_factor, s.shading.specular_exponent), (0.5, 1.0));
 
     let s = ok("[mesh]\nshape = \"torus\"\n[bump]\npattern = \"orange-book\"\n[shading]\nmodel = \"ads\"\n");
-    assert_eq!(
-        s.mesh,
-        MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.25, segments: [64, 32] }
-    );
+    assert_eq!(s.mesh, MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.25, segments: [64, 32] });
     assert_eq!(s.bump, BumpPattern::OrangeBook { density: 4.0, size: 0.15 });
 }
 
@@ -197,10 +178,7 @@ specular_exponent = 6.0
         }
     );
     assert_eq!(s.model.scale, DVec3::new(2.0, -1.0, 0.5));
-    assert_eq!(
-        s.mesh,
-        MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [96, 48] }
-    );
+    assert_eq!(s.mesh, MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [96, 48] });
     assert_eq!(s.light, Light::Directional { direction: DVec3::Z });
     assert_eq!(s.bump, BumpPattern::OrangeBook { density: 8.0, size: 0.5 });
     assert!(s.shading.renormalize);
@@ -226,22 +204,14 @@ ks = 0.2
 shininess = 8.0
 "#);
     assert_eq!(s.mesh, MeshSpec::Sphere { radius: 0.5, segments: [3, 2] });
-    assert_eq!(
-        s.bump,
-        BumpPattern::RipplePlanar { amplitude: -0.02, period: 0.5, angle_deg: 30.0, time: 0.25 }
-    );
+    assert_eq!(s.bump, BumpPattern::RipplePlanar { amplitude: -0.02, period: 0.5, angle_deg: 30.0, time: 0.25 });
     assert_eq!(s.shading.specular_color, DVec3::new(0.5, 0.5, 0.0));
-    assert_eq!(
-        (s.shading.ka, s.shading.kd, s.shading.ks, s.shading.shininess),
-        (0.0, 1.0, 0.2, 8.0)
-    );
+    assert_eq!((s.shading.ka, s.shading.kd, s.shading.ks, s.shading.shininess), (0.0, 1.0, 0.2, 8.0));
 }
 
 #[test]
 fn integer_is_accepted_for_a_float_key() {
-    let s = ok(&with_required(
-        "[camera]\nnear = 1\nfar = 20\nfov_y_deg = 60\n[model]\ntranslate = [0, 1, -3]",
-    ));
+    let s = ok(&with_required("[camera]\nnear = 1\nfar = 20\nfov_y_deg = 60\n[model]\ntranslate = [0, 1, -3]"));
     assert_eq!((s.camera.near, s.camera.far), (1.0, 20.0));
     assert_eq!(s.camera.projection, Projection::Perspective { fov_y_deg: 60.0 });
     assert_eq!(s.model.translate, DVec3::new(0.0, 1.0, -3.0));
@@ -275,13 +245,8 @@ fn every_scene_file_in_scenes_parses() {
         .filter(|path| path.extension().is_some_and(|e| e == "toml"))
         .collect();
     paths.sort();
-    assert!(
-        paths.iter().any(|p| p.ends_with("default.toml")),
-        "no default.toml in {}",
-        dir.display()
-    );
-    let failures: Vec<String> =
-        paths.iter().filter_map(|p| Scene::load(p, &[]).err()).map(|e| e.to_string()).collect();
+    assert!(paths.iter().any(|p| p.ends_with("default.toml")), "no default.toml in {}", dir.display());
+    let failures: Vec<String> = paths.iter().filter_map(|p| Scene::load(p, &[]).err()).map(|e| e.to_string()).collect();
     assert!(failures.is_empty(), "scene files that do not parse:\n{}", failures.join("\n"));
 }
 
@@ -297,7 +262,10 @@ fn unreadable_file_is_an_io_error_naming_the_path() {
 #[test]
 fn unknown_top_level_key_is_an_error_listing_the_top_level_keys() {
     let e = error(&with_required("width = 64\ncolour = \"red\""));
-    assert_has(&e, &["x.toml:2: unknown key colour; the top level takes width, height, convention, background", "[camera]"]);
+    assert_has(
+        &e,
+        &["x.toml:2: unknown key colour; the top level takes width, height, convention, background", "[camera]"],
+    );
 }
 
 #[test]
@@ -327,10 +295,7 @@ fn a_table_given_as_a_value_is_a_type_error() {
 
 #[test]
 fn wrong_type_names_the_key_line_and_expected_type() {
-    assert_eq!(
-        error(&with_required("width = \"big\"")),
-        "x.toml:1: width = \"big\": expected an integer in 1..=16384"
-    );
+    assert_eq!(error(&with_required("width = \"big\"")), "x.toml:1: width = \"big\": expected an integer in 1..=16384");
     assert_eq!(
         error(&with_required("[camera]\nnear = \"0.1\"")),
         "x.toml:2: camera.near = \"0.1\": expected a number > 0"
@@ -351,34 +316,30 @@ fn wrong_type_names_the_key_line_and_expected_type() {
         &error(&with_required("background = 0.5")),
         &["x.toml:1: background = 0.5: expected an array of 3 numbers, each in [0, 1]"],
     );
-    assert_has(
-        &error(&with_required("background = [0, \"a\", 0]")),
-        &["x.toml:1:", "expected an array of 3 numbers"],
-    );
+    assert_has(&error(&with_required("background = [0, \"a\", 0]")), &["x.toml:1:", "expected an array of 3 numbers"]);
 }
 
 #[test]
 fn float_is_rejected_for_an_integer_key() {
-    assert_eq!(
-        error(&with_required("width = 512.0")),
-        "x.toml:1: width = 512: expected an integer in 1..=16384"
+    assert_eq!(error(&with_required("width = 512.0")), "x.toml:1: width = 512: expected an integer in 1..=16384");
+    let e = error(
+        "[mesh]\nshape = \"plane\"\nsubdivisions = 8.5\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
     );
-    let e = error("[mesh]\nshape = \"plane\"\nsubdivisions = 8.5\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
     assert_eq!(e, "x.toml:3: mesh.subdivisions = 8.5: expected an integer in 1..=2048");
-    let e = error("[mesh]\nshape = \"sphere\"\nsegments = [64.0, 32]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
+    let e = error(
+        "[mesh]\nshape = \"sphere\"\nsegments = [64.0, 32]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
+    );
     assert_has(&e, &["x.toml:3: mesh.segments = [64, 32]: expected an array of 2 integers [around in 3..=4096, pole_to_pole in 2..=4096]"]);
 }
 
 #[test]
 fn wrong_array_length_is_an_error_naming_the_length() {
     let e = error(&with_required("background = [1.0, 0.0]"));
-    assert_eq!(
-        e,
-        "x.toml:1: background = [1, 0]: expected an array of 3 numbers, each in [0, 1]; it has 2"
-    );
+    assert_eq!(e, "x.toml:1: background = [1, 0]: expected an array of 3 numbers, each in [0, 1]; it has 2");
     let e = error(&with_required("[model]\ntranslate = [0, 0, 0, 1]"));
     assert_has(&e, &["x.toml:2: model.translate", "expected an array of 3 numbers", "it has 4"]);
-    let e = error("[mesh]\nshape = \"torus\"\nsegments = [64]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
+    let e =
+        error("[mesh]\nshape = \"torus\"\nsegments = [64]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
     assert_has(&e, &["x.toml:3: mesh.segments = [64]: expected an array of 2 integers [around in 3..=4096, around_tube in 3..=4096]"]);
 }
 
@@ -386,12 +347,13 @@ fn wrong_array_length_is_an_error_naming_the_length() {
 fn non_finite_numbers_are_rejected() {
     let e = error(&with_required("[camera]\nfar = inf"));
     assert_eq!(e, "x.toml:2: camera.far = inf is not a finite number: expected a finite number");
-    let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\namplitude = nan\n[shading]\nmodel = \"ads\"\n");
-    assert_eq!(
-        e,
-        "x.toml:5: bump.amplitude = nan is not a finite number: expected a finite number"
+    let e = error(
+        "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\namplitude = nan\n[shading]\nmodel = \"ads\"\n",
     );
-    let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\nperiod = inf\n[shading]\nmodel = \"ads\"\n");
+    assert_eq!(e, "x.toml:5: bump.amplitude = nan is not a finite number: expected a finite number");
+    let e = error(
+        "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\nperiod = inf\n[shading]\nmodel = \"ads\"\n",
+    );
     assert_has(&e, &["x.toml:5: bump.period = inf is not a finite number: expected a number > 0"]);
     let e = error(&with_required("[light]\nposition = [0, -inf, 1]"));
     assert_has(&e, &["x.toml:2: light.position = [0, -inf, 1] has a non-finite component"]);
@@ -401,18 +363,12 @@ fn non_finite_numbers_are_rejected() {
 
 #[test]
 fn image_size_must_be_in_1_to_16384() {
-    assert_eq!(
-        error(&with_required("width = 0")),
-        "x.toml:1: width = 0 is out of range: must be in 1..=16384"
-    );
+    assert_eq!(error(&with_required("width = 0")), "x.toml:1: width = 0 is out of range: must be in 1..=16384");
     assert_eq!(
         error(&with_required("width = 8\nheight = 16385")),
         "x.toml:2: height = 16385 is out of range: must be in 1..=16384"
     );
-    assert_has(
-        &error(&with_required("height = -4")),
-        &["x.toml:1: height = -4 is out of range: must be in 1..=16384"],
-    );
+    assert_has(&error(&with_required("height = -4")), &["x.toml:1: height = -4 is out of range: must be in 1..=16384"]);
     assert_eq!(ok(&with_required("width = 16384\nheight = 1")).width, 16384);
 }
 
@@ -462,31 +418,21 @@ fn near_must_be_positive_for_perspective_and_non_negative_for_orthographic() {
     assert_eq!(e, "x.toml:2: camera.near = 0 is out of range: must be > 0");
     let e = error(&with_required("[camera]\nprojection = \"orthographic\"\nnear = -1"));
     assert_eq!(e, "x.toml:3: camera.near = -1 is out of range: must be >= 0");
-    assert_eq!(
-        ok(&with_required("[camera]\nprojection = \"orthographic\"\nnear = 0")).camera.near,
-        0.0
-    );
+    assert_eq!(ok(&with_required("[camera]\nprojection = \"orthographic\"\nnear = 0")).camera.near, 0.0);
 }
 
 #[test]
 fn field_of_view_must_be_between_0_and_180() {
     for fov in ["0", "180", "-10"] {
         let e = error(&with_required(&format!("[camera]\nfov_y_deg = {fov}")));
-        assert_eq!(
-            e,
-            format!("x.toml:2: camera.fov_y_deg = {fov} is out of range: must be in (0, 180)")
-        );
+        assert_eq!(e, format!("x.toml:2: camera.fov_y_deg = {fov} is out of range: must be in (0, 180)"));
     }
 }
 
 #[test]
 fn orthographic_extents_must_be_ordered() {
-    let e =
-        error(&with_required("[camera]\nprojection = \"orthographic\"\nleft = 1.0\nright = -1.0"));
-    assert_eq!(
-        e,
-        "x.toml:4: camera.right = -1 is out of range: must be greater than camera.left = 1"
-    );
+    let e = error(&with_required("[camera]\nprojection = \"orthographic\"\nleft = 1.0\nright = -1.0"));
+    assert_eq!(e, "x.toml:4: camera.right = -1 is out of range: must be greater than camera.left = 1");
     let e = error(&with_required("[camera]\nprojection = \"orthographic\"\ntop = -1.0"));
     assert_eq!(e, "x.toml:3: camera.top = -1 is out of range: must be greater than camera.bottom = -1 (the default)");
 }
@@ -498,9 +444,15 @@ fn mesh_error(mesh: &str) -> String {
 #[test]
 fn torus_minor_radius_must_be_less_than_major() {
     let e = mesh_error("shape = \"torus\"\nminor_radius = 1.5");
-    assert_eq!(e, "x.toml:3: mesh.minor_radius = 1.5 is out of range: must be less than mesh.major_radius = 1 (the default)");
+    assert_eq!(
+        e,
+        "x.toml:3: mesh.minor_radius = 1.5 is out of range: must be less than mesh.major_radius = 1 (the default)"
+    );
     let e = mesh_error("shape = \"torus\"\nmajor_radius = 0.5\nminor_radius = 0.5");
-    assert_has(&e, &["x.toml:3: mesh.major_radius = 0.5 is out of range: must be greater than mesh.minor_radius = 0.5"]);
+    assert_has(
+        &e,
+        &["x.toml:3: mesh.major_radius = 0.5 is out of range: must be greater than mesh.minor_radius = 0.5"],
+    );
 }
 
 #[test]
@@ -530,19 +482,13 @@ fn mesh_sizes_and_counts_must_be_in_range() {
 #[test]
 fn model_scale_components_must_be_non_zero() {
     let e = error(&with_required("[model]\nscale = [1.0, 0.0, 1.0]"));
-    assert_eq!(
-        e,
-        "x.toml:2: model.scale = [1, 0, 1] is out of range: each component must be non-zero"
-    );
+    assert_eq!(e, "x.toml:2: model.scale = [1, 0, 1] is out of range: each component must be non-zero");
 }
 
 #[test]
 fn colours_must_be_in_0_to_1() {
     let e = error(&with_required("background = [0.0, 1.5, 0.0]"));
-    assert_eq!(
-        e,
-        "x.toml:1: background = [0, 1.5, 0] is out of range: each component must be in [0, 1]"
-    );
+    assert_eq!(e, "x.toml:1: background = [0, 1.5, 0] is out of range: each component must be in [0, 1]");
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\nks = 2\n");
     assert_eq!(e, "x.toml:7: shading.ks = 2 is out of range: must be in [0, 1]");
 }
@@ -552,10 +498,7 @@ fn directional_light_needs_a_non_zero_direction() {
     let e = error(&with_required("[light]\nkind = \"directional\"\nposition = [0, 0, 0]"));
     assert_has(&e, &["x.toml:3: light.position = [0, 0, 0] is out of range", "must be non-zero"]);
     // A point light may sit at the eye.
-    assert_eq!(
-        ok(&with_required("[light]\nposition = [0, 0, 0]")).light,
-        Light::Point { position: DVec3::ZERO }
-    );
+    assert_eq!(ok(&with_required("[light]\nposition = [0, 0, 0]")).light, Light::Point { position: DVec3::ZERO });
 }
 
 // ---- keys of another variant --------------------------------------------------
@@ -574,7 +517,9 @@ fn key_of_another_variant_is_an_error_listing_what_the_chosen_variant_takes() {
         bump_error("pattern = \"none\"\namplitude = 0.1"),
         "x.toml:5: bump.amplitude does not apply when pattern = \"none\"; [bump] then takes pattern"
     );
-    let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"orange-book\"\nshininess = 40\n");
+    let e = error(
+        "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"orange-book\"\nshininess = 40\n",
+    );
     assert_eq!(
         e,
         "x.toml:7: shading.shininess does not apply when model = \"orange-book\"; [shading] then takes model, color, renormalize, specular_factor, specular_exponent"
@@ -587,10 +532,7 @@ fn key_of_another_variant_is_an_error_listing_what_the_chosen_variant_takes() {
     let e = error(&with_required("[camera]\nprojection = \"orthographic\"\nfov_y_deg = 30"));
     assert_has(
         &e,
-        &[
-            "x.toml:3: camera.fov_y_deg does not apply when projection = \"orthographic\"",
-            "left, right, bottom, top",
-        ],
+        &["x.toml:3: camera.fov_y_deg does not apply when projection = \"orthographic\"", "left, right, bottom, top"],
     );
 }
 
@@ -601,7 +543,10 @@ fn missing_required_key_names_the_key_and_its_choices() {
     let e = error("[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
     assert_eq!(e, "x.toml: missing key mesh.shape: one of \"plane\", \"sphere\", \"torus\"");
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\namplitude = 1\n[shading]\nmodel = \"ads\"\n");
-    assert_eq!(e, "x.toml: missing key bump.pattern: one of \"none\", \"ripple-planar\", \"ripple-radial\", \"orange-book\"");
+    assert_eq!(
+        e,
+        "x.toml: missing key bump.pattern: one of \"none\", \"ripple-planar\", \"ripple-radial\", \"orange-book\""
+    );
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n");
     assert_eq!(e, "x.toml: missing key shading.model: one of \"ads\", \"orange-book\"");
 }
@@ -625,20 +570,14 @@ fn syntax_error_names_line_and_column() {
 #[test]
 fn override_changes_the_value_and_the_origin() {
     let s = parse_with(DEFAULT_SCENE_TOML, &["bump.amplitude=0.03"]);
-    assert_eq!(
-        s.bump,
-        BumpPattern::RippleRadial { amplitude: 0.03, period: 0.2, center: [0.0, 0.0], time: 0.0 }
-    );
+    assert_eq!(s.bump, BumpPattern::RippleRadial { amplitude: 0.03, period: 0.2, center: [0.0, 0.0], time: 0.0 });
     assert_eq!(s.origin_of("bump.amplitude"), Some("--set bump.amplitude=0.03"));
     assert_eq!(s.origin_of("bump.period"), Some("x.toml:31"));
 }
 
 #[test]
 fn override_takes_a_bare_word_as_a_string() {
-    let s = parse_with(
-        REQUIRED,
-        &["convention=eye", "shading.model=orange-book", "background = [1, 1, 1]"],
-    );
+    let s = parse_with(REQUIRED, &["convention=eye", "shading.model=orange-book", "background = [1, 1, 1]"]);
     assert_eq!(s.convention, Convention::Eye);
     assert_eq!(s.shading.model, ShadingModel::OrangeBook);
     assert_eq!(s.background, DVec3::ONE);
@@ -662,10 +601,7 @@ fn override_of_an_unknown_key_is_an_error_naming_the_set_argument() {
         &error_with(REQUIRED, &["lens.zoom=2"]),
         &["--set lens.zoom=2: unknown key lens.zoom; the tables are camera, model"],
     );
-    assert_has(
-        &error_with(REQUIRED, &["hieght=2"]),
-        &["--set hieght=2: unknown key hieght; the top level takes"],
-    );
+    assert_has(&error_with(REQUIRED, &["hieght=2"]), &["--set hieght=2: unknown key hieght; the top level takes"]);
 }
 
 #[test]
@@ -680,10 +616,7 @@ fn override_with_a_bad_value_names_the_set_argument_and_the_range() {
 fn override_without_equals_sign_or_key_is_an_error() {
     let e = error_with(REQUIRED, &["bump.amplitude"]);
     assert_has(&e, &["--set bump.amplitude: expected key=value", "--set bump.amplitude=0.03"]);
-    assert!(matches!(
-        Scene::parse(REQUIRED, "x.toml", &["=3".to_string()]),
-        Err(SceneError::Override { .. })
-    ));
+    assert!(matches!(Scene::parse(REQUIRED, "x.toml", &["=3".to_string()]), Err(SceneError::Override { .. })));
     assert_has(&error_with(REQUIRED, &["camera=1"]), &["--set camera=1: camera is a table"]);
 }
 

@@ -25,10 +25,8 @@ impl Buffer {
         usage: vk::BufferUsageFlags,
         location: MemoryLocation,
     ) -> Result<Buffer, GpuError> {
-        let info = vk::BufferCreateInfo::default()
-            .size(size.max(4))
-            .usage(usage)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let info =
+            vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid device and create info.
         let handle = unsafe { ctx.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
         // SAFETY: handle was just created on this device.
@@ -62,7 +60,12 @@ impl Buffer {
     }
 
     /// A buffer holding `bytes`.
-    pub(crate) fn with_data(ctx: &mut Context, name: &str, bytes: &[u8], usage: vk::BufferUsageFlags) -> Result<Buffer, GpuError> {
+    pub(crate) fn with_data(
+        ctx: &mut Context,
+        name: &str,
+        bytes: &[u8],
+        usage: vk::BufferUsageFlags,
+    ) -> Result<Buffer, GpuError> {
         let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, usage, MemoryLocation::CpuToGpu)?;
         if let Err(e) = buffer.write(ctx, bytes) {
             buffer.destroy(ctx);

@@ -111,12 +111,16 @@ impl Context {
         let devices = enumerate(&base.instance)?;
         let chosen = choose_device(&devices, &options.device)?;
         if vk::api_version_major(chosen.api) == 1 && vk::api_version_minor(chosen.api) < 3 {
-            return Err(GpuError::DeviceTooOld { name: chosen.info.name.clone(), version: chosen.info.api_version.clone() });
+            return Err(GpuError::DeviceTooOld {
+                name: chosen.info.name.clone(),
+                version: chosen.info.api_version.clone(),
+            });
         }
         let family = chosen.graphics_family.expect("choose_device keeps devices with a graphics queue");
         let priorities = [1.0];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
-        let mut features13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
+        let mut features13 =
+            vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
         let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut features13);
         // SAFETY: valid physical device from this instance; create info lives across the call.
         let device = unsafe { base.instance.create_device(chosen.handle, &device_info, None) }.vk("vkCreateDevice")?;
@@ -136,7 +140,8 @@ impl Context {
             base,
         };
         // SAFETY: valid device.
-        context.command_pool = unsafe { context.device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        context.command_pool =
+            unsafe { context.device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: context.base.instance.clone(),
             device: context.device.clone(),
@@ -239,8 +244,8 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
             .pfn_user_callback(Some(debug_callback))
             .user_data(&*base.validation_log as *const ValidationLog as *mut std::ffi::c_void);
         // SAFETY: the boxed log outlives the messenger (InstanceOwner's Drop order).
-        let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }
-            .vk("vkCreateDebugUtilsMessengerEXT")?;
+        let messenger =
+            unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
         base.debug = Some((loader, messenger));
     }
     Ok(base)
@@ -266,10 +271,8 @@ fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
         unsafe { instance.get_physical_device_properties2(handle, &mut props2) };
         let props = props2.properties;
         let families = unsafe { instance.get_physical_device_queue_family_properties(handle) };
-        let graphics_family = families
-            .iter()
-            .position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
-            .map(|i| i as u32);
+        let graphics_family =
+            families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS)).map(|i| i as u32);
         let api = props.api_version;
         out.push(Candidate {
             handle,
@@ -299,7 +302,11 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
     let usable: Vec<&Candidate> = devices.iter().filter(|d| d.graphics_family.is_some()).collect();
     let listing = || {
         let names: Vec<String> = devices.iter().map(|d| format!("{}: \"{}\"", d.info.index, d.info.name)).collect();
-        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
     };
     match choice {
         DeviceChoice::PreferCpu => {
@@ -311,7 +318,11 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
                 _ => 4,
             };
             usable.into_iter().min_by_key(|d| (rank(d.device_type), d.info.index)).ok_or_else(|| GpuError::NoDevice {
-                detail: if devices.is_empty() { String::new() } else { format!(" with a graphics queue (found {})", listing()) },
+                detail: if devices.is_empty() {
+                    String::new()
+                } else {
+                    format!(" with a graphics queue (found {})", listing())
+                },
             })
         }
         DeviceChoice::Index(i) => usable

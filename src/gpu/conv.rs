@@ -59,12 +59,7 @@ impl PipelineKey {
 
     /// The specialization data, laid out as `SPEC_ENTRIES` says.
     pub(crate) fn spec_data(&self) -> [u32; 4] {
-        [
-            self.bump_pattern as u32,
-            self.shading_model as u32,
-            self.directional_light as u32,
-            self.renormalize as u32,
-        ]
+        [self.bump_pattern as u32, self.shading_model as u32, self.directional_light as u32, self.renormalize as u32]
     }
 }
 

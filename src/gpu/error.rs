@@ -13,7 +13,9 @@ pub enum GpuError {
     NoDevice { detail: String },
     #[error("device {wanted:?} not found; available: {available}")]
     DeviceNotFound { wanted: String, available: String },
-    #[error("device \"{name}\" supports Vulkan {version}; bumpmap needs Vulkan 1.3 (dynamic rendering, synchronization2)")]
+    #[error(
+        "device \"{name}\" supports Vulkan {version}; bumpmap needs Vulkan 1.3 (dynamic rendering, synchronization2)"
+    )]
     DeviceTooOld { name: String, version: String },
     #[error("validation was required but {LAYER} is not installed; install it with: apt-get install vulkan-validationlayers")]
     NoValidationLayer,

@@ -18,6 +18,6 @@ mod validation;
 
 pub(crate) use buffer::Buffer;
 pub use context::{Context, ContextOptions, DeviceChoice, DeviceInfo};
-pub use error::{GpuError, DRIVER_PACKAGES};
 pub(crate) use error::VkResultExt;
+pub use error::{GpuError, DRIVER_PACKAGES};
 pub use validation::Validation;

@@ -115,12 +115,25 @@ pub enum Light {
 pub enum BumpPattern {
     None,
     /// Planar ripple: wave travelling along (−sin Θ, cos Θ) in (s,t).
-    RipplePlanar { amplitude: f64, period: f64, angle_deg: f64, time: f64 },
+    RipplePlanar {
+        amplitude: f64,
+        period: f64,
+        angle_deg: f64,
+        time: f64,
+    },
     /// Radial ripple about `center` in (s,t).
-    RippleRadial { amplitude: f64, period: f64, center: [f64; 2], time: f64 },
+    RippleRadial {
+        amplitude: f64,
+        period: f64,
+        center: [f64; 2],
+        time: f64,
+    },
     /// The Orange Book procedural bumps: `density` bumps per unit of s and t, `size`
     /// the squared radius threshold in cell units (0 < size ≤ 0.5 covers a cell).
-    OrangeBook { density: f64, size: f64 },
+    OrangeBook {
+        density: f64,
+        size: f64,
+    },
 }
 
 impl BumpPattern {
@@ -214,17 +227,14 @@ impl Scene {
     /// The built-in default scene (`scenes/default.toml`): a radial ripple on a plane
     /// under a point light.
     pub fn default_scene() -> Scene {
-        Scene::parse(DEFAULT_SCENE_TOML, "scenes/default.toml", &[])
-            .expect("the built-in default scene parses")
+        Scene::parse(DEFAULT_SCENE_TOML, "scenes/default.toml", &[]).expect("the built-in default scene parses")
     }
 
     /// Reads and parses a scene file; `overrides` are `key=value` strings as given to
     /// `--set` (dotted key paths, TOML values; a bare word is taken as a string).
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::Io { path: path.display().to_string(), message: e.to_string() })?;
         Scene::parse(&text, &path.display().to_string(), overrides)
     }
 
@@ -251,12 +261,9 @@ impl Scene {
             Projection::Orthographic { left, right, bottom, top } => {
                 DMat4::orthographic_rh(left, right, bottom, top, c.near, c.far)
             }
-            Projection::Perspective { fov_y_deg } => DMat4::perspective_rh(
-                fov_y_deg.to_radians(),
-                self.width as f64 / self.height as f64,
-                c.near,
-                c.far,
-            ),
+            Projection::Perspective { fov_y_deg } => {
+                DMat4::perspective_rh(fov_y_deg.to_radians(), self.width as f64 / self.height as f64, c.near, c.far)
+            }
         };
         DMat4::from_scale(DVec3::new(1.0, -1.0, 1.0)) * proj
     }

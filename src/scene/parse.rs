@@ -20,8 +20,7 @@ use glam::DVec3;
 use toml_edit::{ImDocument, Item, Key, Table, Value};
 
 use super::{
-    BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading,
-    ShadingModel,
+    BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading, ShadingModel,
 };
 
 /// The built-in default scene, `scenes/default.toml`.
@@ -92,10 +91,7 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
     for arg in overrides {
         apply_override(arg, &mut tables)?;
     }
-    let origins = tables
-        .iter()
-        .flat_map(|(t, es)| es.iter().map(move |(k, e)| (dotted(t, k), e.at.clone())))
-        .collect();
+    let origins = tables.iter().flat_map(|(t, es)| es.iter().map(move |(k, e)| (dotted(t, k), e.at.clone()))).collect();
     let mut reader = |table: &'static str| Reader {
         table,
         entries: tables.remove(table).unwrap_or_default(),
@@ -108,11 +104,10 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
     let mut top = reader("");
     let width = top.int("width", 512, 1, 16384)?;
     let height = top.int("height", 512, 1, 16384)?;
-    let convention =
-        match top.choice("convention", Some("surface-local"), &["surface-local", "eye"])? {
-            "eye" => Convention::Eye,
-            _ => Convention::SurfaceLocal,
-        };
+    let convention = match top.choice("convention", Some("surface-local"), &["surface-local", "eye"])? {
+        "eye" => Convention::Eye,
+        _ => Convention::SurfaceLocal,
+    };
     let background = DVec3::from(top.nums("background", [0.0; 3], Num::Unit)?);
     top.finish()?;
 
@@ -132,8 +127,7 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
 }
 
 fn read_camera(mut r: Reader) -> Result<Camera> {
-    let ortho = r.choice("projection", Some("perspective"), &["orthographic", "perspective"])?
-        == "orthographic";
+    let ortho = r.choice("projection", Some("perspective"), &["orthographic", "perspective"])? == "orthographic";
     let projection = if ortho {
         let (left, right) = (r.num("left", -1.0, Num::Finite)?, r.num("right", 1.0, Num::Finite)?);
         r.less("left", &fmt_f64(left), "right", &fmt_f64(right), left < right)?;
@@ -163,38 +157,20 @@ fn read_model(mut r: Reader) -> Result<ModelTransform> {
 fn read_mesh(mut r: Reader) -> Result<MeshSpec> {
     let mesh = match r.choice("shape", None, &["plane", "sphere", "torus"])? {
         "plane" => {
-            let (min, max) =
-                (r.nums("min", [-1.0; 2], Num::Finite)?, r.nums("max", [1.0; 2], Num::Finite)?);
-            r.less(
-                "min",
-                &fmt_arr(&min),
-                "max",
-                &fmt_arr(&max),
-                min[0] < max[0] && min[1] < max[1],
-            )?;
+            let (min, max) = (r.nums("min", [-1.0; 2], Num::Finite)?, r.nums("max", [1.0; 2], Num::Finite)?);
+            r.less("min", &fmt_arr(&min), "max", &fmt_arr(&max), min[0] < max[0] && min[1] < max[1])?;
             MeshSpec::Plane { min, max, subdivisions: r.int("subdivisions", 32, 1, 2048)? }
         }
         "sphere" => MeshSpec::Sphere {
             radius: r.num("radius", 1.0, Num::Positive)?,
-            segments: r.ints(
-                "segments",
-                [64, 32],
-                [("around", 3, 4096), ("pole_to_pole", 2, 4096)],
-            )?,
+            segments: r.ints("segments", [64, 32], [("around", 3, 4096), ("pole_to_pole", 2, 4096)])?,
         },
         _ => {
             let major_radius = r.num("major_radius", 1.0, Num::Positive)?;
             let minor_radius = r.num("minor_radius", 0.25, Num::Positive)?;
             let ok = minor_radius < major_radius;
-            r.less(
-                "minor_radius",
-                &fmt_f64(minor_radius),
-                "major_radius",
-                &fmt_f64(major_radius),
-                ok,
-            )?;
-            let segments =
-                r.ints("segments", [64, 32], [("around", 3, 4096), ("around_tube", 3, 4096)])?;
+            r.less("minor_radius", &fmt_f64(minor_radius), "major_radius", &fmt_f64(major_radius), ok)?;
+            let segments = r.ints("segments", [64, 32], [("around", 3, 4096), ("around_tube", 3, 4096)])?;
             MeshSpec::Torus { major_radius, minor_radius, segments }
         }
     };
@@ -210,19 +186,11 @@ fn read_light(mut r: Reader) -> Result<Light> {
         return Err(r.fail("position", &fmt_arr(&position.to_array()), why));
     }
     r.finish()?;
-    Ok(if directional {
-        Light::Directional { direction: position }
-    } else {
-        Light::Point { position }
-    })
+    Ok(if directional { Light::Directional { direction: position } } else { Light::Point { position } })
 }
 
 fn read_bump(mut r: Reader) -> Result<BumpPattern> {
-    let bump = match r.choice(
-        "pattern",
-        None,
-        &["none", "ripple-planar", "ripple-radial", "orange-book"],
-    )? {
+    let bump = match r.choice("pattern", None, &["none", "ripple-planar", "ripple-radial", "orange-book"])? {
         "none" => BumpPattern::None,
         "ripple-planar" => BumpPattern::RipplePlanar {
             amplitude: r.num("amplitude", 0.01, Num::Finite)?,
@@ -278,10 +246,7 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
 fn collect(root: &Table, text: &str, origin: &str) -> Result<Tables> {
     let mut tables: Tables = TABLES.iter().map(|&(t, _)| (t, BTreeMap::new())).collect();
     let entry = |key: Option<&Key>, item: &Item| {
-        let line = key
-            .and_then(Key::span)
-            .or_else(|| item.span())
-            .map_or(0, |s| line_col(text, s.start).0);
+        let line = key.and_then(Key::span).or_else(|| item.span()).map_or(0, |s| line_col(text, s.start).0);
         let at = if line == 0 { origin.to_owned() } else { format!("{origin}:{line}") };
         Entry { item: item.clone(), at, line }
     };
@@ -306,15 +271,12 @@ fn collect(root: &Table, text: &str, origin: &str) -> Result<Tables> {
 /// Applies one `--set key=value`: the value is TOML, or else taken as a bare string.
 fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     let bad = |message: String| SceneError::Override { arg: arg.to_owned(), message };
-    let (key, value) = arg.split_once('=').ok_or_else(|| {
-        bad("expected key=value with a dotted key, e.g. --set bump.amplitude=0.03".into())
-    })?;
+    let (key, value) = arg
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value with a dotted key, e.g. --set bump.amplitude=0.03".into()))?;
     let parts: Vec<&str> = key.trim().split('.').map(str::trim).collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(bad(format!(
-            "empty key in {:?}; expected key=value, e.g. --set bump.amplitude=0.03",
-            key.trim()
-        )));
+        return Err(bad(format!("empty key in {:?}; expected key=value, e.g. --set bump.amplitude=0.03", key.trim())));
     }
     let at = format!("--set {arg}");
     let unknown = || {
@@ -324,9 +286,7 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     };
     let (table, key) = match parts[..] {
         [t] if section(t).is_some() => {
-            return Err(bad(format!(
-                "{t} is a table: set its keys one at a time, e.g. --set {t}.<key>=<value>"
-            )));
+            return Err(bad(format!("{t} is a table: set its keys one at a time, e.g. --set {t}.<key>=<value>")));
         }
         [k] => ("", k),
         [t, k] => (section(t).ok_or_else(unknown)?, k),
@@ -413,11 +373,7 @@ impl Reader<'_> {
             Some(at) => (at.clone(), ""),
             None => (self.origin.to_owned(), " (the default)"),
         };
-        SceneError::Key {
-            at,
-            key: self.path(key),
-            message: format!("{} = {shown}{default}{rest}", self.path(key)),
-        }
+        SceneError::Key { at, key: self.path(key), message: format!("{} = {shown}{default}{rest}", self.path(key)) }
     }
 
     /// Removes `key` from the entries, recording that the table takes it.
@@ -433,24 +389,15 @@ impl Reader<'_> {
         let shown = show(&item);
         match number(&item) {
             None => Err(self.fail(key, &shown, &format!(": expected {}", n.noun()))),
-            Some(v) if !v.is_finite() => Err(self.fail(
-                key,
-                &shown,
-                &format!(" is not a finite number: expected {}", n.noun()),
-            )),
-            Some(v) if !n.ok(v) => {
-                Err(self.fail(key, &shown, &format!(" is out of range: must be {}", n.rule())))
+            Some(v) if !v.is_finite() => {
+                Err(self.fail(key, &shown, &format!(" is not a finite number: expected {}", n.noun())))
             }
+            Some(v) if !n.ok(v) => Err(self.fail(key, &shown, &format!(" is out of range: must be {}", n.rule()))),
             Some(v) => Ok(v),
         }
     }
 
-    fn nums<const N: usize>(
-        &mut self,
-        key: &'static str,
-        default: [f64; N],
-        n: Num,
-    ) -> Result<[f64; N]> {
+    fn nums<const N: usize>(&mut self, key: &'static str, default: [f64; N], n: Num) -> Result<[f64; N]> {
         let Some(item) = self.get(key) else { return Ok(default) };
         let shown = show(&item);
         let expected = format!(": expected an array of {N} numbers, each {}", n.rule());
@@ -469,11 +416,7 @@ impl Reader<'_> {
             return Err(self.fail(key, &shown, &format!(" has a non-finite component{expected}")));
         }
         if !out.iter().all(|&v| n.ok(v)) {
-            return Err(self.fail(
-                key,
-                &shown,
-                &format!(" is out of range: each component must be {}", n.rule()),
-            ));
+            return Err(self.fail(key, &shown, &format!(" is out of range: each component must be {}", n.rule())));
         }
         Ok(out)
     }
@@ -481,9 +424,9 @@ impl Reader<'_> {
     fn int(&mut self, key: &'static str, default: u32, lo: u32, hi: u32) -> Result<u32> {
         let Some(item) = self.get(key) else { return Ok(default) };
         let shown = show(&item);
-        let v = item.as_integer().ok_or_else(|| {
-            self.fail(key, &shown, &format!(": expected an integer in {lo}..={hi}"))
-        })?;
+        let v = item
+            .as_integer()
+            .ok_or_else(|| self.fail(key, &shown, &format!(": expected an integer in {lo}..={hi}")))?;
         match u32::try_from(v) {
             Ok(v) if (lo..=hi).contains(&v) => Ok(v),
             _ => Err(self.fail(key, &shown, &format!(" is out of range: must be in {lo}..={hi}"))),
@@ -499,19 +442,16 @@ impl Reader<'_> {
     ) -> Result<[u32; N]> {
         let Some(item) = self.get(key) else { return Ok(default) };
         let shown = show(&item);
-        let parts: Vec<String> =
-            ranges.iter().map(|(name, lo, hi)| format!("{name} in {lo}..={hi}")).collect();
+        let parts: Vec<String> = ranges.iter().map(|(name, lo, hi)| format!("{name} in {lo}..={hi}")).collect();
         let expected = format!(": expected an array of {N} integers [{}]", parts.join(", "));
-        let array = item
-            .as_array()
-            .filter(|a| a.len() == N)
-            .ok_or_else(|| self.fail(key, &shown, &expected))?;
+        let array = item.as_array().filter(|a| a.len() == N).ok_or_else(|| self.fail(key, &shown, &expected))?;
         let mut out = default;
         for ((o, v), (name, lo, hi)) in out.iter_mut().zip(array.iter()).zip(ranges) {
             let v = v.as_integer().ok_or_else(|| self.fail(key, &shown, &expected))?;
-            *o = u32::try_from(v).ok().filter(|v| (lo..=hi).contains(v)).ok_or_else(|| {
-                self.fail(key, &shown, &format!(" is out of range: {name} must be in {lo}..={hi}"))
-            })?;
+            *o = u32::try_from(v)
+                .ok()
+                .filter(|v| (lo..=hi).contains(v))
+                .ok_or_else(|| self.fail(key, &shown, &format!(" is out of range: {name} must be in {lo}..={hi}")))?;
         }
         Ok(out)
     }
@@ -535,8 +475,7 @@ impl Reader<'_> {
             return Ok(name);
         };
         let name = item.as_str().and_then(|s| names.iter().copied().find(|n| *n == s));
-        let name =
-            name.ok_or_else(|| self.fail(key, &show(&item), &format!(": expected one of {list}")))?;
+        let name = name.ok_or_else(|| self.fail(key, &show(&item), &format!(": expected one of {list}")))?;
         self.variant = Some(format!("{key} = {name:?}"));
         Ok(name)
     }
@@ -554,18 +493,12 @@ impl Reader<'_> {
         let default = |k: &str| if self.seen.contains_key(k) { "" } else { " (the default)" };
         let each = if lo.starts_with('[') { " in each component" } else { "" };
         Err(if self.seen.contains_key(hi_key) || !self.seen.contains_key(lo_key) {
-            let rest = format!(
-                " is out of range: must be greater than {} = {lo}{}{each}",
-                self.path(lo_key),
-                default(lo_key)
-            );
+            let rest =
+                format!(" is out of range: must be greater than {} = {lo}{}{each}", self.path(lo_key), default(lo_key));
             self.fail(hi_key, hi, &rest)
         } else {
-            let rest = format!(
-                " is out of range: must be less than {} = {hi}{}{each}",
-                self.path(hi_key),
-                default(hi_key)
-            );
+            let rest =
+                format!(" is out of range: must be less than {} = {hi}{}{each}", self.path(hi_key), default(hi_key));
             self.fail(lo_key, lo, &rest)
         })
     }
@@ -579,11 +512,7 @@ impl Reader<'_> {
         let path = self.path(key);
         let message = match &self.variant {
             Some(variant) if all.contains(&key.as_str()) => {
-                format!(
-                    "{path} does not apply when {variant}; [{}] then takes {}",
-                    self.table,
-                    self.asked.join(", ")
-                )
+                format!("{path} does not apply when {variant}; [{}] then takes {}", self.table, self.asked.join(", "))
             }
             _ if self.table.is_empty() => {
                 format!("unknown key {path}; the top level takes {TOP_TAKES}")
