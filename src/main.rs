@@ -164,6 +164,9 @@ fn render(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
             .expect("valid progress template"),
     );
+    if scene.bump.at_time(1.0) == scene.bump.at_time(0.0) {
+        log::warn!("bump.pattern = \"{}\" does not move with time: every frame is the same", scene.bump.name());
+    }
     let mut frame_scene = scene.clone();
     for n in 0..frames {
         frame_scene.bump = scene.bump.at_time(n as f64 / fps);

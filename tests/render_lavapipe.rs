@@ -292,3 +292,23 @@ fn renderer_reuses_its_device_across_sizes_and_meshes() {
     r.render(&torus).unwrap();
     assert_eq!(r.render(&a).unwrap(), first, "the same scene renders the same image again");
 }
+
+#[test]
+fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alone() {
+    // Coarse plane, near point light: the interpolated LightDir/EyeDir are short of
+    // unit length mid-triangle; renormalizing them removes that part of the gap.
+    let mean_diff = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| x.abs_diff(*y) as f64).sum::<f64>() / a.as_raw().len() as f64
+    };
+    let coarse = ["mesh.subdivisions=2".to_string(), "width=128".into(), "height=128".into()];
+    let base = Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "default", &coarse).unwrap();
+    let mut renorm = base.clone();
+    renorm.shading.renormalize = true;
+    let mut r = renderer();
+    let eye = r.render_with(&base, Shader::Convention(Convention::Eye)).unwrap();
+    let local = r.render_with(&base, Shader::Convention(Convention::SurfaceLocal)).unwrap();
+    let local_renorm = r.render_with(&renorm, Shader::Convention(Convention::SurfaceLocal)).unwrap();
+    assert_eq!(r.render_with(&renorm, Shader::Convention(Convention::Eye)).unwrap(), eye);
+    let (before, after) = (mean_diff(&local, &eye), mean_diff(&local_renorm, &eye));
+    assert!(after < before * 0.97, "mean |surface-local − eye| {before:.3} → {after:.3} levels");
+}
