@@ -13,6 +13,7 @@ layout(std140, set = 0, binding = 0) uniform Uniforms {
     float BumpDensity, BumpSize;            // orange-book bumps
     float Amplitude, Period, Angle, Time;   // ripples (Angle in radians)
     vec2  Center;                           // radial ripple centre in (s,t)
+    float ModelViewHandedness;              // sign(det(MVMatrix)): -1 for a mirroring transform
 };
 
 // Variants are specialization constants, so each pipeline compiles only its own path.

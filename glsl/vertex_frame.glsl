@@ -5,7 +5,8 @@
 //   N: the normal
 // The tangent is a surface direction, so it goes through MVMatrix; the normal goes
 // through NormalMatrix (the Orange Book sends both through gl_NormalMatrix, which
-// agrees for rotations and uniform scale).
+// agrees for rotations and uniform scale). A mirroring model-view matrix flips
+// the orientation of cross(N, B), so the handedness is multiplied by its sign.
 
 layout(location = 0) in vec3 MCVertex;
 layout(location = 1) in vec3 MCNormal;
@@ -17,5 +18,5 @@ void surfaceFrame(out vec3 ecPosition, out vec3 b, out vec3 t, out vec3 n)
     ecPosition = vec3(MVMatrix * vec4(MCVertex, 1.0));
     n = normalize(mat3(NormalMatrix) * MCNormal);
     b = normalize(mat3(MVMatrix) * MCTangent.xyz);
-    t = cross(n, b) * MCTangent.w;
+    t = cross(n, b) * (MCTangent.w * ModelViewHandedness);
 }

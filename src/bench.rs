@@ -27,6 +27,8 @@ pub struct BenchReport {
     pub width: u32,
     pub height: u32,
     pub device: String,
+    /// Whether the validation layer was loaded while timing.
+    pub validation: bool,
     pub rows: Vec<BenchRow>,
 }
 
@@ -63,7 +65,13 @@ pub fn run(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Benc
             BenchRow { shader, frames: s.len(), median_ms, mean_ms }
         })
         .collect();
-    Ok(BenchReport { width: scene.width, height: scene.height, device: renderer.device_info().name.clone(), rows })
+    Ok(BenchReport {
+        width: scene.width,
+        height: scene.height,
+        device: renderer.device_info().name.clone(),
+        validation: renderer.validation_active(),
+        rows,
+    })
 }
 
 impl BenchReport {
@@ -74,7 +82,8 @@ impl BenchReport {
 
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "bench: {}x{} on \"{}\", validation off", self.width, self.height, self.device)?;
+        let validation = if self.validation { "on (timings include its overhead)" } else { "off" };
+        writeln!(f, "bench: {}x{} on \"{}\", validation {validation}", self.width, self.height, self.device)?;
         writeln!(f, "{:<14} {:>7} {:>11} {:>9} {:>10}", "shader", "frames", "median ms", "mean ms", "vs floor")?;
         let floor = self.floor_ms();
         for r in &self.rows {

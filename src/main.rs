@@ -50,7 +50,7 @@ enum Command {
         /// Override a scene key by its dotted path, e.g. --set bump.amplitude=0.03 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
-        /// Render an animation of N frames, time = frame / fps, into the -o folder.
+        /// Render an animation of N frames into the -o folder; frame n is at the scene's time (or --time) + n / fps.
         #[arg(long, value_name = "N")]
         frames: Option<u32>,
         /// Frames per second of the animation.
@@ -84,7 +84,7 @@ fn run(cli: Cli) -> Result<()> {
     let validation = if cli.validate { gpu::Validation::Required } else { gpu::Validation::IfAvailable };
     let device = cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default();
     match cli.command {
-        Command::Info => info(),
+        Command::Info => info(&device, cli.device.as_deref()),
         Command::Render { scene, output, convention, time, overrides, frames, fps } => {
             let mut overrides = overrides;
             if let Some(t) = time {
@@ -164,12 +164,14 @@ fn render(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
             .expect("valid progress template"),
     );
-    if scene.bump.at_time(1.0) == scene.bump.at_time(0.0) {
+    // Frame n is at the scene's time (or --time) plus n / fps.
+    let start = scene.bump.time().unwrap_or_else(|| {
         log::warn!("bump.pattern = \"{}\" does not move with time: every frame is the same", scene.bump.name());
-    }
+        0.0
+    });
     let mut frame_scene = scene.clone();
     for n in 0..frames {
-        frame_scene.bump = scene.bump.at_time(n as f64 / fps);
+        frame_scene.bump = scene.bump.at_time(start + n as f64 / fps);
         for &c in conventions {
             let image = renderer.render_with(&frame_scene, Shader::Convention(c))?;
             let path = output::output_path(out, stem, c, Some(n));
@@ -182,26 +184,24 @@ fn render(
     Ok(())
 }
 
-fn info() -> Result<()> {
-    let (devices, layer) = gpu::Context::list_devices()?;
-    let chosen = Renderer::new(&RendererOptions { device: DeviceChoice::PreferCpu, validation: gpu::Validation::Off })
-        .map(|r| r.device_info().index)
-        .ok();
+fn info(choice: &DeviceChoice, asked: Option<&str>) -> Result<()> {
+    let listing = gpu::Context::list_devices(choice)?;
     println!(
         "validation layer VK_LAYER_KHRONOS_validation: {}",
-        if layer { "installed" } else { "not installed (apt-get install vulkan-validationlayers)" }
+        if listing.validation_layer { "installed" } else { "not installed (apt-get install vulkan-validationlayers)" }
     );
-    if devices.is_empty() {
+    if listing.devices.is_empty() {
         println!("no Vulkan devices; install the CPU driver: apt-get install {}", gpu::DRIVER_PACKAGES);
     }
-    for d in &devices {
-        let mark = if Some(d.index) == chosen { " (default)" } else { "" };
+    for d in &listing.devices {
+        let mark = if Some(d.index) == listing.chosen { " (chosen)" } else { "" };
         println!("device {}{mark}: {}", d.index, d.name);
-        println!(
-            "  type: {}, Vulkan {}, max image {}x{}",
-            d.device_type, d.api_version, d.max_image_dimension_2d, d.max_image_dimension_2d
-        );
+        let max = d.max_image_dimension_2d;
+        println!("  type: {}, Vulkan {}, max image {max}x{max}", d.device_type, d.api_version);
         println!("  driver: {} {}", d.driver_name, d.driver_info);
+    }
+    if listing.chosen.is_none() && !listing.devices.is_empty() {
+        bail!("no device matches --device {}; use an index or part of a name listed above", asked.unwrap_or(""));
     }
     Ok(())
 }

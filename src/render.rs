@@ -5,7 +5,7 @@
 //! what changed (mesh, image size) and records one command buffer (draw + copy to a
 //! readback buffer), submitted with one fence.
 
-use crate::gpu::conv::{PipelineKey, Program};
+use crate::gpu::conv::PipelineKey;
 use crate::gpu::pipeline::Pipelines;
 use crate::gpu::target::Target;
 use crate::gpu::uniforms::Uniforms;
@@ -20,20 +20,20 @@ pub use crate::gpu::DeviceChoice;
 /// How to create a [`Renderer`].
 pub type RendererOptions = ContextOptions;
 
-/// What the fragment shader computes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Shader {
-    /// The scene's convention, or another one for comparison.
-    Convention(crate::scene::Convention),
-    /// Constant colour, same mesh and transform: the floor `bench` measures against.
-    FlatFloor,
-}
+pub use crate::gpu::Shader;
 
 struct GpuMesh {
     spec: MeshSpec,
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
+}
+
+impl GpuMesh {
+    fn destroy(self, ctx: &mut Context) {
+        self.vertices.destroy(ctx);
+        self.indices.destroy(ctx);
+    }
 }
 
 pub struct Renderer {
@@ -69,8 +69,10 @@ impl Renderer {
             uniforms: None,
             ctx,
         };
-        renderer.pipelines = Some(Pipelines::new(&renderer.ctx, uniforms.handle, uniforms.size)?);
+        let (handle, size) = (uniforms.handle, uniforms.size);
+        // Owned by the renderer before anything else can fail, so Drop frees it.
         renderer.uniforms = Some(uniforms);
+        renderer.pipelines = Some(Pipelines::new(&renderer.ctx, handle, size)?);
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(renderer.ctx.command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
@@ -95,6 +97,11 @@ impl Renderer {
         self.ctx.validation_active()
     }
 
+    /// Counts validation failures, also those reported after this renderer is dropped.
+    pub fn validation_monitor(&self) -> crate::gpu::ValidationMonitor {
+        self.ctx.validation_monitor()
+    }
+
     /// Renders `scene` in its own convention.
     pub fn render(&mut self, scene: &Scene) -> Result<image::RgbaImage, GpuError> {
         self.render_with(scene, Shader::Convention(scene.convention))
@@ -102,14 +109,10 @@ impl Renderer {
 
     /// Renders `scene` with the given shader (another convention, or the flat floor).
     pub fn render_with(&mut self, scene: &Scene, shader: Shader) -> Result<image::RgbaImage, GpuError> {
-        let program = match shader {
-            Shader::Convention(c) => Program::from(c),
-            Shader::FlatFloor => Program::Flat,
-        };
         self.check_size(scene)?;
         self.prepare_target(scene.width, scene.height)?;
         self.prepare_mesh(&scene.mesh)?;
-        let key = PipelineKey::for_scene(scene, program);
+        let key = PipelineKey::for_scene(scene, shader);
         let pipeline = self.pipelines.as_mut().expect("live").get(&self.ctx, key)?;
         self.uniforms.as_mut().expect("live").write(&self.ctx, Uniforms::from_scene(scene).as_bytes())?;
         self.record_and_submit(pipeline, scene)?;
@@ -151,8 +154,7 @@ impl Renderer {
             return Ok(());
         }
         if let Some(old) = self.mesh.take() {
-            old.vertices.destroy(&mut self.ctx);
-            old.indices.destroy(&mut self.ctx);
+            old.destroy(&mut self.ctx);
         }
         let mesh = Mesh::build(spec);
         let vertices = Buffer::with_data(
@@ -236,8 +238,7 @@ impl Drop for Renderer {
             self.ctx.device.destroy_fence(self.fence, None);
         }
         if let Some(mesh) = self.mesh.take() {
-            mesh.vertices.destroy(&mut self.ctx);
-            mesh.indices.destroy(&mut self.ctx);
+            mesh.destroy(&mut self.ctx);
         }
         if let Some(target) = self.target.take() {
             target.destroy(&mut self.ctx);

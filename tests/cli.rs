@@ -130,7 +130,7 @@ fn info_names_the_cpu_device_and_the_validation_layer() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("validation layer VK_LAYER_KHRONOS_validation: installed"), "{text}");
-    assert!(text.contains("(default)") && text.contains("type: cpu"), "{text}");
+    assert!(text.contains("device 0 (chosen): llvmpipe") && text.contains("type: cpu"), "{text}");
 }
 
 #[test]

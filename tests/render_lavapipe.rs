@@ -312,3 +312,165 @@ fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alon
     let (before, after) = (mean_diff(&local, &eye), mean_diff(&local_renorm, &eye));
     assert!(after < before * 0.97, "mean |surface-local − eye| {before:.3} → {after:.3} levels");
 }
+
+fn mirror_columns(img: &image::RgbaImage) -> image::RgbaImage {
+    image::imageops::flip_horizontal(img)
+}
+
+#[test]
+fn a_mirroring_model_transform_renders_the_mirror_image() {
+    // scale x by −1 and look at x ∈ [−1, 0]: the same surface, mirrored. The light
+    // (0, 0.6, 0.8) and the viewer are symmetric about x = 0, so every pixel must
+    // equal its mirror. A frame built as cross(N, B) without the transform's
+    // handedness flips T here, and so every slope's tilt along t.
+    let original = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=30".into(), "shading.ks=0.5".into()]).unwrap();
+    let mirrored = Scene::parse(
+        RIPPLE,
+        "test scene",
+        &[
+            "bump.angle_deg=30".into(),
+            "shading.ks=0.5".into(),
+            "model.scale=[-1.0,1.0,1.0]".into(),
+            "camera.left=-1.0".into(),
+            "camera.right=0.0".into(),
+        ],
+    )
+    .unwrap();
+    let mut r = renderer();
+    for convention in Convention::ALL {
+        let a = r.render_with(&original, Shader::Convention(convention)).unwrap();
+        let b = r.render_with(&mirrored, Shader::Convention(convention)).unwrap();
+        let diff = max_channel_diff(&mirror_columns(&a), &b);
+        assert!(diff <= 1, "{convention}: mirrored render differs from the mirror image by {diff} levels");
+    }
+}
+
+#[test]
+fn tearing_the_renderer_down_reports_no_validation_failures() {
+    // Leaked objects are reported by the layer at vkDestroyDevice, after the last
+    // frame's check; the monitor outlives the renderer to see them.
+    let mut r = renderer();
+    r.render(&scene(RIPPLE)).unwrap();
+    r.render(&load("scenes/torus.toml")).unwrap();
+    r.render_with(&load("scenes/sphere.toml"), Shader::FlatFloor).unwrap();
+    let monitor = r.validation_monitor();
+    drop(r);
+    assert_eq!(monitor.failures(), 0);
+}
+
+/// The exact colour, in levels, of pixel (col, row) of the 100×100 orthographic
+/// view of the unit plane at eye z = −0.5 used by `RIPPLE`: there (s, t) = (x, y),
+/// the frame is the eye axes, and the f64 formulas of `bumpmap::bump` and
+/// `bumpmap::shading` give the answer directly.
+fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
+    use bumpmap::{bump, shading};
+    let x = (col as f64 + 0.5) / s.width as f64;
+    let y = 1.0 - (row as f64 + 0.5) / s.height as f64;
+    let p = glam::DVec3::new(x, y, -0.5);
+    let n = bump::normal(&s.bump, x, y);
+    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p), shading::view_vector(p));
+    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
+}
+
+#[test]
+fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
+    // Eye is per fragment, so it must match the exact value to within UNORM
+    // rounding (0.5 level) plus f32 arithmetic: 0.6 level at every pixel (measured
+    // worst: 0.500). Surface-local interpolates L and E from the vertices, one quad
+    // per pixel here, which adds a little: 1 level (measured worst: 0.677). Pixels whose f64 (s,t) lies within 1e-4 of an Orange
+    // Book cell edge or rim are skipped (f32 may classify them differently).
+    let patterns: [&[&str]; 6] = [
+        &["bump.pattern=none"],
+        &["bump.pattern=ripple-planar", "bump.period=0.2", "bump.amplitude=0.01", "bump.angle_deg=0", "bump.time=0.1"],
+        &["bump.pattern=ripple-planar", "bump.period=0.15", "bump.amplitude=0.008", "bump.angle_deg=30"],
+        &[
+            "bump.pattern=ripple-planar",
+            "bump.period=0.25",
+            "bump.amplitude=0.02",
+            "bump.angle_deg=90",
+            "bump.time=0.3",
+        ],
+        &[
+            "bump.pattern=ripple-radial",
+            "bump.period=0.2",
+            "bump.amplitude=0.01",
+            "bump.center=[0.3,0.6]",
+            "bump.time=0.2",
+        ],
+        &["bump.pattern=orange-book", "bump.density=4", "bump.size=0.15"],
+    ];
+    let models: [&[&str]; 2] = [
+        &["shading.model=ads", "shading.ka=0.1", "shading.kd=0.6", "shading.ks=0.5", "shading.shininess=16"],
+        &["shading.model=orange-book", "shading.specular_factor=0.5", "shading.specular_exponent=6"],
+    ];
+    let lights: [&[&str]; 2] = [
+        &["light.kind=point", "light.position=[0.2,0.9,0.3]"],
+        &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
+    ];
+    let base = r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = 0.0
+right = 1.0
+bottom = 0.0
+top = 1.0
+[model]
+translate = [0.0, 0.0, -0.5]
+[mesh]
+shape = "plane"
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+subdivisions = 100
+"#;
+    let near_orange_book_edge = |s: &Scene, col: u32, row: u32| {
+        let bumpmap::scene::BumpPattern::OrangeBook { density, size } = s.bump else { return false };
+        let x = (col as f64 + 0.5) / 100.0;
+        let y = 1.0 - (row as f64 + 0.5) / 100.0;
+        let p = [bumpmap::bump::fract(density * x) - 0.5, bumpmap::bump::fract(density * y) - 0.5];
+        let d = p[0] * p[0] + p[1] * p[1];
+        (d - size).abs() < 1e-4 || p.iter().any(|c| c.abs() > 0.5 - 1e-4)
+    };
+    let mut r = renderer();
+    let mut checked = 0;
+    for pattern in patterns {
+        for model in models {
+            for light in lights {
+                let overrides: Vec<String> = pattern.iter().chain(model).chain(light).map(|s| s.to_string()).collect();
+                let mut text = base.to_string();
+                // Each variant's keys come from the overrides; start their tables empty.
+                text.push_str("[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
+                let s = Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"));
+                for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
+                    let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+                    let mut worst = (0.0f64, 0, 0);
+                    for row in 0..100 {
+                        for col in 0..100 {
+                            if near_orange_book_edge(&s, col, row) {
+                                continue;
+                            }
+                            let exact = exact_unit_plane_pixel(&s, col, row);
+                            let got = img.get_pixel(col, row).0;
+                            for c in 0..3 {
+                                let d = (got[c] as f64 - exact[c]).abs();
+                                if d > worst.0 {
+                                    worst = (d, col, row);
+                                }
+                            }
+                            checked += 1;
+                        }
+                    }
+                    assert!(
+                        worst.0 <= tol,
+                        "{convention} with {overrides:?}: pixel ({}, {}) is {:.3} levels from the exact value (allowed {tol})",
+                        worst.1,
+                        worst.2,
+                        worst.0
+                    );
+                }
+            }
+        }
+    }
+    assert!(checked > 450_000, "checked {checked} pixels");
+}

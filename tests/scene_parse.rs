@@ -321,7 +321,7 @@ fn wrong_type_names_the_key_line_and_expected_type() {
 
 #[test]
 fn float_is_rejected_for_an_integer_key() {
-    assert_eq!(error(&with_required("width = 512.0")), "x.toml:1: width = 512: expected an integer in 1..=16384");
+    assert_eq!(error(&with_required("width = 512.0")), "x.toml:1: width = 512.0: expected an integer in 1..=16384");
     let e = error(
         "[mesh]\nshape = \"plane\"\nsubdivisions = 8.5\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
     );
@@ -329,13 +329,13 @@ fn float_is_rejected_for_an_integer_key() {
     let e = error(
         "[mesh]\nshape = \"sphere\"\nsegments = [64.0, 32]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
     );
-    assert_has(&e, &["x.toml:3: mesh.segments = [64, 32]: expected an array of 2 integers [around in 3..=4096, pole_to_pole in 2..=4096]"]);
+    assert_has(&e, &["x.toml:3: mesh.segments = [64.0, 32]: expected an array of 2 integers [around in 3..=4096, pole_to_pole in 2..=4096]"]);
 }
 
 #[test]
 fn wrong_array_length_is_an_error_naming_the_length() {
     let e = error(&with_required("background = [1.0, 0.0]"));
-    assert_eq!(e, "x.toml:1: background = [1, 0]: expected an array of 3 numbers, each in [0, 1]; it has 2");
+    assert_eq!(e, "x.toml:1: background = [1.0, 0.0]: expected an array of 3 numbers, each in [0, 1]; it has 2");
     let e = error(&with_required("[model]\ntranslate = [0, 0, 0, 1]"));
     assert_has(&e, &["x.toml:2: model.translate", "expected an array of 3 numbers", "it has 4"]);
     let e =
@@ -482,13 +482,13 @@ fn mesh_sizes_and_counts_must_be_in_range() {
 #[test]
 fn model_scale_components_must_be_non_zero() {
     let e = error(&with_required("[model]\nscale = [1.0, 0.0, 1.0]"));
-    assert_eq!(e, "x.toml:2: model.scale = [1, 0, 1] is out of range: each component must be non-zero");
+    assert_eq!(e, "x.toml:2: model.scale = [1.0, 0.0, 1.0] is out of range: each component must be non-zero");
 }
 
 #[test]
 fn colours_must_be_in_0_to_1() {
     let e = error(&with_required("background = [0.0, 1.5, 0.0]"));
-    assert_eq!(e, "x.toml:1: background = [0, 1.5, 0] is out of range: each component must be in [0, 1]");
+    assert_eq!(e, "x.toml:1: background = [0.0, 1.5, 0.0] is out of range: each component must be in [0, 1]");
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\nks = 2\n");
     assert_eq!(e, "x.toml:7: shading.ks = 2 is out of range: must be in [0, 1]");
 }

@@ -131,7 +131,7 @@ fn both_models_reflect_the_same_way() {
 }
 
 #[test]
-fn results_are_clamped_to_one() {
+fn shaded_colours_are_clamped_to_one() {
     let (n, l) = setup();
     let c = shade(&ads(1.0, 1.0, 1.0, 1.0), n, l, DVec3::new(1.0, 1.0, 2.0).normalize());
     assert_eq!(c, DVec3::ONE);

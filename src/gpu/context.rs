@@ -12,10 +12,11 @@
 //! device is destroyed by the renderer before this drops.
 
 use super::error::{GpuError, VkResultExt};
-use super::validation::{debug_callback, Validation, ValidationLog, LAYER_NAME};
+use super::validation::{debug_callback, Validation, ValidationLog, ValidationMonitor, LAYER_NAME};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::ffi::CStr;
+use std::sync::Arc;
 
 /// Which physical device to use.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
@@ -58,13 +59,24 @@ pub struct DeviceInfo {
     pub max_image_dimension_2d: u32,
 }
 
+/// What `bumpmap info` shows.
+#[derive(Clone, Debug)]
+pub struct DeviceListing {
+    pub devices: Vec<DeviceInfo>,
+    /// The index of the device a [`DeviceChoice`] picks, if it picks one.
+    pub chosen: Option<usize>,
+    /// Whether `VK_LAYER_KHRONOS_validation` is installed.
+    pub validation_layer: bool,
+}
+
 /// The instance and its debug messenger; dropped after everything on the device.
 struct InstanceOwner {
     _entry: ash::Entry,
     instance: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    /// Boxed so the messenger's user-data pointer stays valid; dropped after it.
-    validation_log: Box<ValidationLog>,
+    /// Shared so the messenger's user-data pointer stays valid until after the
+    /// instance is destroyed, and so a [`ValidationMonitor`] can outlive the device.
+    validation_log: Arc<ValidationLog>,
 }
 
 impl Drop for InstanceOwner {
@@ -176,15 +188,22 @@ impl Context {
         self.base.validation_log.take_errors()
     }
 
-    /// Every physical device, for `bumpmap info`, and whether the validation layer
-    /// is installed.
-    pub fn list_devices() -> Result<(Vec<DeviceInfo>, bool), GpuError> {
+    /// A handle that counts this context's validation failures, including those
+    /// reported while the device and instance are destroyed.
+    pub fn validation_monitor(&self) -> ValidationMonitor {
+        ValidationMonitor(Arc::clone(&self.base.validation_log))
+    }
+
+    /// For `bumpmap info`: every physical device, the index of the one `choice`
+    /// picks (if any), and whether the validation layer is installed.
+    pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
         // SAFETY: as in `headless`.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
-        let layer = validation_layer_present(&entry)?;
+        let validation_layer = validation_layer_present(&entry)?;
         let base = create_instance(entry, false, false)?;
-        let devices = enumerate(&base.instance)?.into_iter().map(|d| d.info).collect();
-        Ok((devices, layer))
+        let candidates = enumerate(&base.instance)?;
+        let chosen = choose_device(&candidates, choice).ok().map(|c| c.info.index);
+        Ok(DeviceListing { devices: candidates.into_iter().map(|c| c.info).collect(), chosen, validation_layer })
     }
 }
 
@@ -207,30 +226,22 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
         .application_name(c"bumpmap")
         .engine_name(c"bumpmap")
         .api_version(vk::API_VERSION_1_3);
+    let validation_log = Arc::new(ValidationLog::default());
     let layers = if use_layer { vec![LAYER_NAME.as_ptr()] } else { vec![] };
-    let extensions = if use_layer { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
-    // Synchronization validation is opt-in (VK_EXT_validation_features, provided
-    // by the layer itself).
+    let mut extensions = if use_layer { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+    // Synchronization validation is opt-in, through VK_EXT_validation_features,
+    // which the layer itself provides.
+    let sync_validation = use_layer && sync_validation && layer_has_validation_features(&entry)?;
+    if sync_validation {
+        extensions.push(ash::ext::validation_features::NAME.as_ptr());
+    }
     let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
     let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
-    let mut instance_info = vk::InstanceCreateInfo::default()
-        .application_info(&app_info)
-        .enabled_layer_names(&layers)
-        .enabled_extension_names(&extensions);
-    if use_layer && sync_validation {
-        instance_info = instance_info.push_next(&mut features);
-    }
-    // SAFETY: the create info and everything it points to live across the call.
-    let instance = unsafe { entry.create_instance(&instance_info, None) }.map_err(|result| match result {
-        vk::Result::ERROR_INCOMPATIBLE_DRIVER => {
-            GpuError::NoDevice { detail: ": the Vulkan loader found no driver".into() }
-        }
-        result => GpuError::Vulkan { call: "vkCreateInstance", result },
-    })?;
-    let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log: Box::default() };
-    if use_layer {
-        let loader = ash::ext::debug_utils::Instance::new(&base._entry, &base.instance);
-        let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+    // The same messenger settings serve vkCreateInstance/vkDestroyInstance (chained
+    // here) and everything in between (the messenger created below).
+    let log_ptr = Arc::as_ptr(&validation_log) as *mut std::ffi::c_void;
+    let messenger_info = || {
+        vk::DebugUtilsMessengerCreateInfoEXT::default()
             .message_severity(
                 vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
                     | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
@@ -242,13 +253,43 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
                     | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
             )
             .pfn_user_callback(Some(debug_callback))
-            .user_data(&*base.validation_log as *const ValidationLog as *mut std::ffi::c_void);
-        // SAFETY: the boxed log outlives the messenger (InstanceOwner's Drop order).
-        let messenger =
-            unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
+            .user_data(log_ptr)
+    };
+    let mut chained_messenger = messenger_info();
+    let mut instance_info = vk::InstanceCreateInfo::default()
+        .application_info(&app_info)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&extensions);
+    if use_layer {
+        instance_info = instance_info.push_next(&mut chained_messenger);
+    }
+    if sync_validation {
+        instance_info = instance_info.push_next(&mut features);
+    }
+    // SAFETY: the create info and everything it points to live across the call; the
+    // log the callback writes to is kept alive by the InstanceOwner below.
+    let instance = unsafe { entry.create_instance(&instance_info, None) }.map_err(|result| match result {
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER => {
+            GpuError::NoDevice { detail: ": the Vulkan loader found no driver".into() }
+        }
+        result => GpuError::Vulkan { call: "vkCreateInstance", result },
+    })?;
+    let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log };
+    if use_layer {
+        let loader = ash::ext::debug_utils::Instance::new(&base._entry, &base.instance);
+        // SAFETY: the log outlives the messenger (InstanceOwner's Drop order).
+        let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info(), None) }
+            .vk("vkCreateDebugUtilsMessengerEXT")?;
         base.debug = Some((loader, messenger));
     }
     Ok(base)
+}
+
+fn layer_has_validation_features(entry: &ash::Entry) -> Result<bool, GpuError> {
+    // SAFETY: plain enumeration through the loaded entry.
+    let extensions = unsafe { entry.enumerate_instance_extension_properties(Some(LAYER_NAME)) }
+        .vk("vkEnumerateInstanceExtensionProperties")?;
+    Ok(extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == ash::ext::validation_features::NAME)))
 }
 
 /// A physical device with what we need to know to choose it.

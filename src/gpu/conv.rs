@@ -11,27 +11,19 @@ pub(crate) const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// Which shader pair a pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub(crate) enum Program {
-    SurfaceLocal,
-    Eye,
-    /// Constant colour, no bump, no lighting: the benchmark floor.
-    Flat,
-}
-
-impl From<Convention> for Program {
-    fn from(c: Convention) -> Self {
-        match c {
-            Convention::SurfaceLocal => Program::SurfaceLocal,
-            Convention::Eye => Program::Eye,
-        }
-    }
+pub enum Shader {
+    /// The scene's convention, or another one for comparison.
+    Convention(Convention),
+    /// Constant colour, same mesh and transform, no frame, bump or lighting: the
+    /// floor `bench` measures against.
+    FlatFloor,
 }
 
 /// Everything that selects a pipeline: the program and its specialization constants
 /// (see `glsl/uniforms.glsl`, constant_id 0..=3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(crate) struct PipelineKey {
-    pub program: Program,
+    pub shader: Shader,
     pub bump_pattern: i32,
     pub shading_model: i32,
     pub directional_light: bool,
@@ -39,9 +31,11 @@ pub(crate) struct PipelineKey {
 }
 
 impl PipelineKey {
-    pub(crate) fn for_scene(scene: &Scene, program: Program) -> PipelineKey {
-        PipelineKey {
-            program,
+    /// The key for `scene` drawn with `shader`. Constants a shader does not read
+    /// are zeroed, so it never compiles the same pipeline twice.
+    pub(crate) fn for_scene(scene: &Scene, shader: Shader) -> PipelineKey {
+        let key = PipelineKey {
+            shader,
             bump_pattern: match scene.bump {
                 BumpPattern::None => 0,
                 BumpPattern::RipplePlanar { .. } => 1,
@@ -54,6 +48,13 @@ impl PipelineKey {
             },
             directional_light: matches!(scene.light, Light::Directional { .. }),
             renormalize: scene.shading.renormalize,
+        };
+        match shader {
+            Shader::Convention(Convention::SurfaceLocal) => key,
+            Shader::Convention(Convention::Eye) => PipelineKey { renormalize: false, ..key },
+            Shader::FlatFloor => {
+                PipelineKey { shader, bump_pattern: 0, shading_model: 0, directional_light: false, renormalize: false }
+            }
         }
     }
 

@@ -17,7 +17,8 @@ pub mod uniforms;
 mod validation;
 
 pub(crate) use buffer::Buffer;
-pub use context::{Context, ContextOptions, DeviceChoice, DeviceInfo};
+pub use context::{Context, ContextOptions, DeviceChoice, DeviceInfo, DeviceListing};
+pub use conv::Shader;
 pub(crate) use error::VkResultExt;
 pub use error::{GpuError, DRIVER_PACKAGES};
-pub use validation::Validation;
+pub use validation::{Validation, ValidationMonitor};

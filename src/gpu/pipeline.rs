@@ -4,9 +4,9 @@
 //! Variants are specialization constants on shared SPIR-V, so a batch that
 //! switches pattern or model pays for each pipeline once.
 
-use super::conv::{PipelineKey, Program, COLOR_FORMAT, DEPTH_FORMAT, SPEC_ENTRIES};
+use super::conv::{PipelineKey, Shader, COLOR_FORMAT, DEPTH_FORMAT, SPEC_ENTRIES};
 use super::error::{GpuError, VkResultExt};
-use super::shaders::program_spirv;
+use super::shaders::shader_spirv;
 use super::Context;
 use crate::mesh::Vertex;
 use ash::vk;
@@ -18,7 +18,7 @@ pub(crate) struct Pipelines {
     pool: vk::DescriptorPool,
     /// The descriptor set, bound to the uniform buffer given to `new`.
     pub(crate) set: vk::DescriptorSet,
-    modules: HashMap<Program, (vk::ShaderModule, vk::ShaderModule)>,
+    modules: HashMap<Shader, (vk::ShaderModule, vk::ShaderModule)>,
     pipelines: HashMap<PipelineKey, vk::Pipeline>,
 }
 
@@ -77,18 +77,18 @@ impl Pipelines {
         if let Some(&p) = self.pipelines.get(&key) {
             return Ok(p);
         }
-        let (vert, frag) = self.modules(ctx, key.program)?;
+        let (vert, frag) = self.modules(ctx, key.shader)?;
         let pipeline = create_pipeline(ctx, self.layout, vert, frag, key)?;
         log::debug!("created pipeline {key:?}");
         self.pipelines.insert(key, pipeline);
         Ok(pipeline)
     }
 
-    fn modules(&mut self, ctx: &Context, program: Program) -> Result<(vk::ShaderModule, vk::ShaderModule), GpuError> {
-        if let Some(&m) = self.modules.get(&program) {
+    fn modules(&mut self, ctx: &Context, shader: Shader) -> Result<(vk::ShaderModule, vk::ShaderModule), GpuError> {
+        if let Some(&m) = self.modules.get(&shader) {
             return Ok(m);
         }
-        let (vert, frag) = program_spirv(program);
+        let (vert, frag) = shader_spirv(shader);
         let vert = shader_module(ctx, vert)?;
         let frag = match shader_module(ctx, frag) {
             Ok(m) => m,
@@ -98,7 +98,7 @@ impl Pipelines {
                 return Err(e);
             }
         };
-        self.modules.insert(program, (vert, frag));
+        self.modules.insert(shader, (vert, frag));
         Ok((vert, frag))
     }
 
@@ -164,7 +164,7 @@ fn create_pipeline(
         attribute(3, vk::Format::R32G32_SFLOAT, Vertex::ST_OFFSET),
     ];
     // The flat floor reads positions only.
-    let attributes = if key.program == Program::Flat { &all_attributes[..1] } else { &all_attributes[..] };
+    let attributes = if key.shader == Shader::FlatFloor { &all_attributes[..1] } else { &all_attributes[..] };
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
         .vertex_attribute_descriptions(attributes);

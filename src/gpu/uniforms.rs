@@ -29,7 +29,10 @@ pub struct Uniforms {
     pub angle: f32,
     pub time: f32,
     pub center: [f32; 2],
-    pub _pad: [f32; 2],
+    /// sign(det(mv_matrix)): −1 when the model transform mirrors, which flips the
+    /// orientation of cross(N, B) in the shaders.
+    pub model_view_handedness: f32,
+    pub _pad: f32,
 }
 
 fn mat(m: DMat4) -> [[f32; 4]; 4] {
@@ -62,6 +65,7 @@ impl Uniforms {
             shininess: s.shininess as f32,
             specular_factor: s.specular_factor as f32,
             specular_exponent: s.specular_exponent as f32,
+            model_view_handedness: if mv.determinant() < 0.0 { -1.0 } else { 1.0 },
             ..Default::default()
         };
         match scene.bump {
@@ -91,23 +95,95 @@ impl Uniforms {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gpu::conv::Shader;
+    use crate::gpu::shaders::shader_spirv;
+    use crate::scene::Convention;
     use std::mem::offset_of;
 
+    /// The Rust offsets of the block's members, in GLSL declaration order.
+    fn rust_offsets() -> Vec<u32> {
+        [
+            offset_of!(Uniforms, mv_matrix),
+            offset_of!(Uniforms, mvp_matrix),
+            offset_of!(Uniforms, normal_matrix),
+            offset_of!(Uniforms, light_position),
+            offset_of!(Uniforms, surface_color),
+            offset_of!(Uniforms, specular_color),
+            offset_of!(Uniforms, ka),
+            offset_of!(Uniforms, kd),
+            offset_of!(Uniforms, ks),
+            offset_of!(Uniforms, shininess),
+            offset_of!(Uniforms, specular_factor),
+            offset_of!(Uniforms, specular_exponent),
+            offset_of!(Uniforms, bump_density),
+            offset_of!(Uniforms, bump_size),
+            offset_of!(Uniforms, amplitude),
+            offset_of!(Uniforms, period),
+            offset_of!(Uniforms, angle),
+            offset_of!(Uniforms, time),
+            offset_of!(Uniforms, center),
+            offset_of!(Uniforms, model_view_handedness),
+        ]
+        .map(|o| o as u32)
+        .to_vec()
+    }
+
+    /// `OpMemberDecorate … Offset` of the one `Block`-decorated struct in a module.
+    fn block_member_offsets(spirv: &[u8]) -> Vec<(u32, u32)> {
+        const OP_DECORATE: u32 = 71;
+        const OP_MEMBER_DECORATE: u32 = 72;
+        const DECORATION_BLOCK: u32 = 2;
+        const DECORATION_OFFSET: u32 = 35;
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).unwrap();
+        let mut instructions = Vec::new();
+        let mut i = 5; // after the header
+        while i < words.len() {
+            let (count, opcode) = ((words[i] >> 16) as usize, words[i] & 0xffff);
+            instructions.push((opcode, &words[i + 1..i + count]));
+            i += count;
+        }
+        let blocks: Vec<u32> = instructions
+            .iter()
+            .filter(|(op, args)| *op == OP_DECORATE && args[1] == DECORATION_BLOCK)
+            .map(|(_, args)| args[0])
+            .collect();
+        // gl_PerVertex is a Block too, but its members are BuiltIns, not Offsets.
+        let with_offsets: Vec<Vec<(u32, u32)>> = blocks
+            .iter()
+            .map(|&block| {
+                let mut offsets: Vec<(u32, u32)> = instructions
+                    .iter()
+                    .filter(|(op, args)| *op == OP_MEMBER_DECORATE && args[0] == block && args[2] == DECORATION_OFFSET)
+                    .map(|(_, args)| (args[1], args[3]))
+                    .collect();
+                offsets.sort();
+                offsets
+            })
+            .filter(|offsets| !offsets.is_empty())
+            .collect();
+        assert_eq!(with_offsets.len(), 1, "one uniform block per shader");
+        with_offsets.into_iter().next().unwrap()
+    }
+
     #[test]
-    fn layout_matches_std140_block_in_uniforms_glsl() {
-        // std140 offsets of the GLSL block, member by member.
-        assert_eq!(offset_of!(Uniforms, mv_matrix), 0);
-        assert_eq!(offset_of!(Uniforms, mvp_matrix), 64);
-        assert_eq!(offset_of!(Uniforms, normal_matrix), 128);
-        assert_eq!(offset_of!(Uniforms, light_position), 192);
-        assert_eq!(offset_of!(Uniforms, surface_color), 208);
-        assert_eq!(offset_of!(Uniforms, specular_color), 224);
-        assert_eq!(offset_of!(Uniforms, ka), 240);
-        assert_eq!(offset_of!(Uniforms, specular_factor), 256);
-        assert_eq!(offset_of!(Uniforms, bump_density), 264);
-        assert_eq!(offset_of!(Uniforms, amplitude), 272);
-        assert_eq!(offset_of!(Uniforms, time), 284);
-        assert_eq!(offset_of!(Uniforms, center), 288);
+    fn layout_matches_the_std140_offsets_shaderc_gave_the_uniform_block() {
+        let rust = rust_offsets();
+        let mut seen = std::collections::BTreeSet::new();
+        let shaders =
+            [Shader::Convention(Convention::SurfaceLocal), Shader::Convention(Convention::Eye), Shader::FlatFloor];
+        for shader in shaders {
+            let (vert, frag) = shader_spirv(shader);
+            for (stage, spirv) in [("vertex", vert), ("fragment", frag)] {
+                let offsets = block_member_offsets(spirv);
+                assert!(!offsets.is_empty(), "{shader:?} {stage}: no block members found");
+                for (member, offset) in offsets {
+                    assert_eq!(rust.get(member as usize), Some(&offset), "{shader:?} {stage}: member {member}");
+                    seen.insert(member);
+                }
+            }
+        }
+        assert_eq!(seen.len(), rust.len(), "every member of the GLSL block has a Rust twin and vice versa");
+        // std140 rounds the block to 16 bytes: 300 → 304.
         assert_eq!(std::mem::size_of::<Uniforms>(), 304);
     }
 }

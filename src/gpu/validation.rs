@@ -1,6 +1,6 @@
 //! Validation-layer messages routed into `log`, with errors counted.
 //!
-//! The debug messenger's user data points at a [`ValidationLog`] owned by the
+//! The debug messenger's user data points at a [`ValidationLog`] shared by the
 //! context, so every message reaches the log and every error is counted; the
 //! renderer checks the count after each frame and, when validation is required,
 //! turns any error into a failure (as wgpu's tests do).
@@ -28,8 +28,23 @@ pub(crate) const LAYER_NAME: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// What the layer reported that fails a frame under `Validation::Required`.
 #[derive(Default)]
 pub(crate) struct ValidationLog {
+    /// Since the last `take_errors`.
     errors: AtomicUsize,
+    /// Since the context was created; never reset.
+    total: AtomicUsize,
     first_errors: Mutex<Vec<String>>,
+}
+
+/// Counts the validation failures of one context, and stays valid after it is
+/// dropped, so a test can check that tearing the device down was clean too.
+#[derive(Clone)]
+pub struct ValidationMonitor(pub(crate) std::sync::Arc<ValidationLog>);
+
+impl ValidationMonitor {
+    /// Validation errors (and validation warnings) reported so far.
+    pub fn failures(&self) -> usize {
+        self.0.total.load(Ordering::SeqCst)
+    }
 }
 
 impl ValidationLog {
@@ -42,6 +57,7 @@ impl ValidationLog {
 
     fn record_error(&self, message: String) {
         self.errors.fetch_add(1, Ordering::SeqCst);
+        self.total.fetch_add(1, Ordering::SeqCst);
         let mut first = self.first_errors.lock().unwrap_or_else(|e| e.into_inner());
         if first.len() < 8 {
             first.push(message);
@@ -76,7 +92,7 @@ pub(crate) unsafe extern "system" fn debug_callback(
     if counts {
         log::error!("vulkan {types:?}: {message}");
         if !user_data.is_null() {
-            // SAFETY: user_data is the context's boxed ValidationLog (see above).
+            // SAFETY: user_data is the context's shared ValidationLog (see above).
             unsafe { &*(user_data as *const ValidationLog) }.record_error(message);
         }
     } else if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING) {

@@ -147,6 +147,14 @@ impl BumpPattern {
         }
     }
 
+    /// The animation time of a ripple; `None` for patterns that do not move.
+    pub fn time(&self) -> Option<f64> {
+        match *self {
+            BumpPattern::RipplePlanar { time, .. } | BumpPattern::RippleRadial { time, .. } => Some(time),
+            _ => None,
+        }
+    }
+
     /// The same pattern at another animation time (patterns without time are unchanged).
     pub fn at_time(self, t: f64) -> Self {
         match self {

@@ -563,6 +563,8 @@ fn show_value(v: &Value) -> String {
     match v {
         Value::String(s) => format!("{:?}", s.value()),
         Value::Integer(i) => i.value().to_string(),
+        // As written (`512.0` stays a float in "expected an integer" messages).
+        Value::Float(f) if f.value().is_finite() => format!("{:?}", f.value()),
         Value::Float(f) => fmt_f64(*f.value()),
         Value::Boolean(b) => b.value().to_string(),
         Value::Datetime(d) => d.value().to_string(),
