@@ -66,9 +66,9 @@ fn orange_book_scene_known_answer_pixels_in_both_conventions() {
     }
 }
 
-/// 100×100 orthographic view of the unit plane at z = -0.5, lit by a directional
-/// light from (0, 0.6, 0.8), diffuse only: colour = C·(ka + kd·n·L).
-const RIPPLE: &str = r#"
+/// 100×100 orthographic view of the unit plane (50×50 quads) at eye z = -0.5:
+/// pixel centres sit at (s, t) = ((col + ½)/100, 1 − (row + ½)/100).
+const UNIT_PLANE_VIEW: &str = r#"
 width = 100
 height = 100
 [camera]
@@ -84,7 +84,15 @@ shape = "plane"
 min = [0.0, 0.0]
 max = [1.0, 1.0]
 subdivisions = 50
-[light]
+"#;
+
+/// The unit plane with a planar ripple, lit by a directional light from
+/// (0, 0.6, 0.8), diffuse only: colour = C·(ka + kd·n·L).
+fn ripple() -> String {
+    UNIT_PLANE_VIEW.to_string() + RIPPLE_TAIL
+}
+
+const RIPPLE_TAIL: &str = r#"[light]
 kind = "directional"
 position = [0.0, 0.6, 0.8]
 [bump]
@@ -112,7 +120,7 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
     let f_up = 0.1 + 0.7 * 0.943052;
     let down = [0.8 * f_down * 255.0, 0.5 * f_down * 255.0, 0.2 * f_down * 255.0];
     let up = [0.8 * f_up * 255.0, 0.5 * f_up * 255.0, 0.2 * f_up * 255.0];
-    let s = scene(RIPPLE);
+    let s = scene(&ripple());
     let mut r = renderer();
     for convention in Convention::ALL {
         let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
@@ -128,7 +136,7 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
 #[test]
 fn planar_ripple_at_90_degrees_travels_along_minus_s() {
     // Θ = 90°: w = −s, so the image varies along columns and is constant down each one.
-    let s = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()])
+    let s = Scene::parse(&ripple(), "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()])
         .unwrap();
     let mut r = renderer();
     let img = r.render(&s).unwrap();
@@ -186,10 +194,8 @@ fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
 fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
     // A plane over the top-left quarter of the view (x ∈ [0, ½], y ∈ [½, 1]) on a
     // black background.
-    let s = scene(&RIPPLE.replace("min = [0.0, 0.0]\nmax = [1.0, 1.0]", "min = [0.0, 0.5]\nmax = [0.5, 1.0]").replace(
-        "pattern = \"ripple-planar\"\namplitude = 0.01\nperiod = 0.2\nangle_deg = 0.0\ntime = 0.025",
-        "pattern = \"none\"",
-    ));
+    let text = UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let s = Scene::parse(&text, "test scene", &["mesh.min=[0.0,0.5]".into(), "mesh.max=[0.5,1.0]".into()]).unwrap();
     let mut r = renderer();
     for convention in Convention::ALL {
         let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
@@ -257,7 +263,7 @@ model = "ads"
 
 #[test]
 fn animation_time_moves_the_ripple_and_one_period_brings_it_back() {
-    let s = scene(RIPPLE);
+    let s = scene(&ripple());
     let mut r = renderer();
     let base = r.render(&s).unwrap();
     let mut later = s.clone();
@@ -271,7 +277,7 @@ fn animation_time_moves_the_ripple_and_one_period_brings_it_back() {
 
 #[test]
 fn an_image_beyond_the_device_limit_names_the_key_and_line() {
-    let mut s = scene(RIPPLE);
+    let mut s = scene(&ripple());
     s.width = 20000;
     s.origins.insert("width".into(), "big.toml:2".into());
     let mut r = renderer();
@@ -282,7 +288,7 @@ fn an_image_beyond_the_device_limit_names_the_key_and_line() {
 #[test]
 fn renderer_reuses_its_device_across_sizes_and_meshes() {
     let mut r = renderer();
-    let a = scene(RIPPLE);
+    let a = scene(&ripple());
     let mut b = a.clone();
     b.width = 37;
     b.height = 23;
@@ -323,9 +329,10 @@ fn a_mirroring_model_transform_renders_the_mirror_image() {
     // (0, 0.6, 0.8) and the viewer are symmetric about x = 0, so every pixel must
     // equal its mirror. A frame built as cross(N, B) without the transform's
     // handedness flips T here, and so every slope's tilt along t.
-    let original = Scene::parse(RIPPLE, "test scene", &["bump.angle_deg=30".into(), "shading.ks=0.5".into()]).unwrap();
+    let original =
+        Scene::parse(&ripple(), "test scene", &["bump.angle_deg=30".into(), "shading.ks=0.5".into()]).unwrap();
     let mirrored = Scene::parse(
-        RIPPLE,
+        &ripple(),
         "test scene",
         &[
             "bump.angle_deg=30".into(),
@@ -350,7 +357,7 @@ fn tearing_the_renderer_down_reports_no_validation_failures() {
     // Leaked objects are reported by the layer at vkDestroyDevice, after the last
     // frame's check; the monitor outlives the renderer to see them.
     let mut r = renderer();
-    r.render(&scene(RIPPLE)).unwrap();
+    r.render(&scene(&ripple())).unwrap();
     r.render(&load("scenes/torus.toml")).unwrap();
     r.render_with(&load("scenes/sphere.toml"), Shader::FlatFloor).unwrap();
     let monitor = r.validation_monitor();
@@ -359,7 +366,7 @@ fn tearing_the_renderer_down_reports_no_validation_failures() {
 }
 
 /// The exact colour, in levels, of pixel (col, row) of the 100×100 orthographic
-/// view of the unit plane at eye z = −0.5 used by `RIPPLE`: there (s, t) = (x, y),
+/// view of the unit plane at eye z = −0.5 of `UNIT_PLANE_VIEW`: there (s, t) = (x, y),
 /// the frame is the eye axes, and the f64 formulas of `bumpmap::bump` and
 /// `bumpmap::shading` give the answer directly.
 fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
@@ -407,23 +414,6 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
         &["light.kind=point", "light.position=[0.2,0.9,0.3]"],
         &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
     ];
-    let base = r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = 0.0
-right = 1.0
-bottom = 0.0
-top = 1.0
-[model]
-translate = [0.0, 0.0, -0.5]
-[mesh]
-shape = "plane"
-min = [0.0, 0.0]
-max = [1.0, 1.0]
-subdivisions = 100
-"#;
     let near_orange_book_edge = |s: &Scene, col: u32, row: u32| {
         let bumpmap::scene::BumpPattern::OrangeBook { density, size } = s.bump else { return false };
         let x = (col as f64 + 0.5) / 100.0;
@@ -437,10 +427,16 @@ subdivisions = 100
     for pattern in patterns {
         for model in models {
             for light in lights {
-                let overrides: Vec<String> = pattern.iter().chain(model).chain(light).map(|s| s.to_string()).collect();
-                let mut text = base.to_string();
+                let overrides: Vec<String> = ["mesh.subdivisions=100"]
+                    .iter()
+                    .chain(pattern)
+                    .chain(model)
+                    .chain(light)
+                    .map(|s| s.to_string())
+                    .collect();
                 // Each variant's keys come from the overrides; start their tables empty.
-                text.push_str("[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
+                let text =
+                    UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
                 let s = Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"));
                 for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
                     let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
