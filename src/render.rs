@@ -15,12 +15,10 @@ use crate::scene::{MeshSpec, Scene};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-pub use crate::gpu::DeviceChoice;
+pub use crate::gpu::{DeviceChoice, Shader};
 
 /// How to create a [`Renderer`].
 pub type RendererOptions = ContextOptions;
-
-pub use crate::gpu::Shader;
 
 struct GpuMesh {
     spec: MeshSpec,
@@ -36,6 +34,7 @@ impl GpuMesh {
     }
 }
 
+/// Renders scenes to images on one device; see the module docs.
 pub struct Renderer {
     pipelines: Option<Pipelines>,
     uniforms: Option<Buffer>,
@@ -59,19 +58,18 @@ impl Renderer {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
-        let mut renderer = Renderer {
-            pipelines: None,
-            command_buffer: vk::CommandBuffer::null(),
-            fence: vk::Fence::null(),
-            target: None,
-            mesh: None,
-            validation: options.validation,
-            uniforms: None,
-            ctx,
-        };
         let (handle, size) = (uniforms.handle, uniforms.size);
         // Owned by the renderer before anything else can fail, so Drop frees it.
-        renderer.uniforms = Some(uniforms);
+        let mut renderer = Renderer {
+            pipelines: None,
+            uniforms: Some(uniforms),
+            target: None,
+            mesh: None,
+            command_buffer: vk::CommandBuffer::null(),
+            fence: vk::Fence::null(),
+            validation: options.validation,
+            ctx,
+        };
         renderer.pipelines = Some(Pipelines::new(&renderer.ctx, handle, size)?);
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(renderer.ctx.command_pool)
