@@ -17,7 +17,7 @@
 //! ## Layout
 //! - pure, tested without a GPU: [`scene`] (TOML scenes), [`mesh`] (meshes and their
 //!   exact surfaces), [`frame`], [`bump`], [`shading`] (the formulas in f64),
-//!   [`output`] (atomic PNG writes), [`bench`] (timing report);
+//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report);
 //! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
 //!
 //! ## Example

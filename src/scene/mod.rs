@@ -191,9 +191,9 @@ impl ShadingModel {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shading {
     pub model: ShadingModel,
-    /// Surface colour C, each channel in [0,1].
+    /// Surface colour C, each channel in 0..=1.
     pub color: DVec3,
-    /// Specular colour C_spec (ads), each channel in [0,1].
+    /// Specular colour C_spec (ads), each channel in 0..=1.
     pub specular_color: DVec3,
     pub ka: f64,
     pub kd: f64,
@@ -217,7 +217,7 @@ pub struct Scene {
     /// Image height in pixels (1 ..= device limit).
     pub height: u32,
     pub convention: Convention,
-    /// Clear colour, each channel in [0,1].
+    /// Clear colour, each channel in 0..=1.
     pub background: DVec3,
     pub camera: Camera,
     pub model: ModelTransform,
@@ -261,7 +261,7 @@ impl Scene {
         self.model.matrix()
     }
 
-    /// Eye → Vulkan clip matrix (depth in [0,1]), with y flipped so that eye +y is
+    /// Eye → Vulkan clip matrix (depth in 0..=1), with y flipped so that eye +y is
     /// image row 0 (Vulkan's framebuffer y points down).
     pub fn projection_matrix(&self) -> DMat4 {
         let c = &self.camera;
