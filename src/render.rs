@@ -81,7 +81,7 @@ impl Renderer {
         // SAFETY: valid device.
         renderer.fence =
             unsafe { renderer.ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
-        renderer.check_validation("device setup")?;
+        renderer.check_validation(|| "device setup".to_string())?;
         Ok(renderer)
     }
 
@@ -116,7 +116,7 @@ impl Renderer {
         self.record_and_submit(pipeline, scene)?;
         let target = self.target.as_ref().expect("prepared");
         let pixels = target.pixels(&self.ctx)?.to_vec();
-        self.check_validation(&format!("rendering with {shader:?}"))?;
+        self.check_validation(|| format!("rendering with {shader:?}"))?;
         Ok(image::RgbaImage::from_raw(scene.width, scene.height, pixels).expect("readback is width·height·4 bytes"))
     }
 
@@ -215,12 +215,13 @@ impl Renderer {
     }
 
     /// With validation required, any error the layer reported fails the frame.
-    fn check_validation(&self, during: &str) -> Result<(), GpuError> {
+    /// `during` names the work, and is only formatted when there is an error.
+    fn check_validation(&self, during: impl FnOnce() -> String) -> Result<(), GpuError> {
         let (count, messages) = self.ctx.take_validation_errors();
         if count > 0 && self.validation == Validation::Required {
             return Err(GpuError::Validation {
                 count,
-                during: during.to_string(),
+                during: during(),
                 first: messages.first().cloned().unwrap_or_default(),
             });
         }
