@@ -15,8 +15,8 @@
 //! same vectors t, b, n; glTF/MikkTSpace call them tangent, bitangent, normal.
 //!
 //! ## Layout
-//! - pure, tested without a GPU: [`scene`] (TOML scenes), [`mesh`] (meshes and their
-//!   exact surfaces), [`frame`], [`bump`], [`shading`] (the formulas in f64),
+//! - pure, tested without a GPU: [`scene`] (TOML scenes), [`math`] (bump, frame,
+//!   shading, meshes with their exact surfaces, the camera),
 //!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report);
 //! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
 //!
@@ -45,11 +45,8 @@
 //! ```
 
 pub mod bench;
-pub mod bump;
-pub mod frame;
 pub mod gpu;
-pub mod mesh;
+pub mod math;
 pub mod output;
 pub mod render;
 pub mod scene;
-pub mod shading;

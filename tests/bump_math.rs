@@ -3,7 +3,7 @@
 //! radial cone point, the Orange Book cell corners and rims) are defined.
 
 mod common;
-use bumpmap::bump::{self, RADIAL_CENTER_EPSILON};
+use bumpmap::math::bump::{self, RADIAL_CENTER_EPSILON};
 use bumpmap::scene::BumpPattern;
 use common::Rng;
 use glam::{DVec2, DVec3};

@@ -2,7 +2,7 @@
 //! (surface-local → eye) are transposes; they are inverses only for orthonormal frames.
 
 mod common;
-use bumpmap::frame::Frame;
+use bumpmap::math::frame::Frame;
 use common::Rng;
 use glam::{DMat3, DVec3};
 use std::f64::consts::FRAC_1_SQRT_2;

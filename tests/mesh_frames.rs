@@ -2,8 +2,8 @@
 //! the exact orthonormal right-handed frame of its (s, t), the grid has the counts the
 //! formulas say, and every triangle faces outward.
 
-use bumpmap::frame::Frame;
-use bumpmap::mesh::{Mesh, Surface, Vertex};
+use bumpmap::math::frame::Frame;
+use bumpmap::math::mesh::{Mesh, Surface, Vertex};
 use bumpmap::scene::MeshSpec;
 use glam::{DVec2, DVec3, Vec3};
 

@@ -373,10 +373,10 @@ fn unit_plane_pixel_centre(s: &Scene, col: u32, row: u32) -> (f64, f64) {
 
 /// The exact colour, in levels, of pixel (col, row) of the 100×100 orthographic
 /// view of the unit plane at eye z = −0.5 of `UNIT_PLANE_VIEW`: there (s, t) = (x, y),
-/// the frame is the eye axes, and the f64 formulas of `bumpmap::bump` and
-/// `bumpmap::shading` give the answer directly.
+/// the frame is the eye axes, and the f64 formulas of `bumpmap::math::bump` and
+/// `bumpmap::math::shading` give the answer directly.
 fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
-    use bumpmap::{bump, shading};
+    use bumpmap::math::{bump, shading};
     let (x, y) = unit_plane_pixel_centre(s, col, row);
     let p = glam::DVec3::new(x, y, -0.5);
     let n = bump::normal(&s.bump, x, y);
@@ -422,7 +422,7 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
     let near_orange_book_edge = |s: &Scene, col: u32, row: u32| {
         let bumpmap::scene::BumpPattern::OrangeBook { density, size } = s.bump else { return false };
         let (x, y) = unit_plane_pixel_centre(s, col, row);
-        let p = [bumpmap::bump::fract(density * x) - 0.5, bumpmap::bump::fract(density * y) - 0.5];
+        let p = [bumpmap::math::bump::fract(density * x) - 0.5, bumpmap::math::bump::fract(density * y) - 0.5];
         let d = p[0] * p[0] + p[1] * p[1];
         (d - size).abs() < 1e-4 || p.iter().any(|c| c.abs() > 0.5 - 1e-4)
     };

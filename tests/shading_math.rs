@@ -1,8 +1,8 @@
 //! The two shading models with answers worked out by hand, and the light and view
 //! vectors they are fed.
 
+use bumpmap::math::shading::{light_vector, reflect, shade, view_vector};
 use bumpmap::scene::{Light, Shading, ShadingModel};
-use bumpmap::shading::{light_vector, reflect, shade, view_vector};
 use glam::DVec3;
 
 const C: DVec3 = DVec3::new(0.7, 0.6, 0.18);

@@ -8,7 +8,7 @@ use super::conv::{PipelineKey, Shader, COLOR_FORMAT, DEPTH_FORMAT, SPEC_ENTRIES}
 use super::error::{GpuError, VkResultExt};
 use super::shaders::shader_spirv;
 use super::Context;
-use crate::mesh::Vertex;
+use crate::math::mesh::Vertex;
 use ash::vk;
 use std::collections::HashMap;
 

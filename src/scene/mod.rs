@@ -89,7 +89,7 @@ impl ModelTransform {
 }
 
 /// `[mesh]`: the surface and its tessellation. (s,t) parametrizations are documented
-/// on each analytic surface in `crate::mesh`.
+/// on each analytic surface in `crate::math::mesh`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSpec {
     /// Model x,y in `[min, max]`, z = 0, `subdivisions` quads per side.

@@ -10,7 +10,7 @@ use crate::gpu::pipeline::Pipelines;
 use crate::gpu::target::Target;
 use crate::gpu::uniforms::Uniforms;
 use crate::gpu::{Buffer, Context, ContextOptions, DeviceInfo, GpuError, Validation, VkResultExt};
-use crate::mesh::Mesh;
+use crate::math::mesh::Mesh;
 use crate::scene::{MeshSpec, Scene};
 use ash::vk;
 use gpu_allocator::MemoryLocation;

@@ -12,7 +12,7 @@
 //! (The projection's y flip and a negative model scale change the winding seen on
 //! screen; that is the pipeline's business.)
 
-use crate::frame::Frame;
+use crate::math::frame::Frame;
 use crate::scene::MeshSpec;
 use glam::{DVec2, DVec3};
 use std::f64::consts::{PI, TAU};
