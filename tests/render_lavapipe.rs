@@ -380,7 +380,7 @@ fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
     let (x, y) = unit_plane_pixel_centre(s, col, row);
     let p = glam::DVec3::new(x, y, -0.5);
     let n = bump::normal(&s.bump, x, y);
-    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p), shading::view_vector(p));
+    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, glam::DVec3::Z), shading::view_vector(p));
     [c.x * 255.0, c.y * 255.0, c.z * 255.0]
 }
 

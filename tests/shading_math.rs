@@ -152,14 +152,30 @@ fn shade_uses_its_vectors_as_given() {
 #[test]
 fn light_and_view_vectors() {
     let p = DVec3::new(3.0, 4.0, 0.0);
+    let n = DVec3::new(0.0, 0.6, 0.8);
     let point = Light::Point { position: DVec3::ZERO };
-    assert_near(light_vector(&point, p), DVec3::new(-0.6, -0.8, 0.0), 1e-15);
+    assert_near(light_vector(&point, p, n), DVec3::new(-0.6, -0.8, 0.0), 1e-15);
     let point = Light::Point { position: DVec3::new(3.0, 4.0, 2.0) };
-    assert_near(light_vector(&point, p), DVec3::Z, 1e-15);
+    assert_near(light_vector(&point, p, n), DVec3::Z, 1e-15);
     // A directional light is the same everywhere.
     let sun = Light::Directional { direction: DVec3::new(0.0, 0.0, 5.0) };
-    assert_eq!(light_vector(&sun, p), DVec3::Z);
-    assert_eq!(light_vector(&sun, DVec3::new(-7.0, 1.0, -30.0)), DVec3::Z);
+    assert_eq!(light_vector(&sun, p, n), DVec3::Z);
+    assert_eq!(light_vector(&sun, DVec3::new(-7.0, 1.0, -30.0), n), DVec3::Z);
     // Viewer at the eye-space origin.
     assert_near(view_vector(DVec3::new(3.0, 0.0, -4.0)), DVec3::new(-0.6, 0.0, 0.8), 1e-15);
+}
+
+#[test]
+fn a_point_light_on_the_surface_shines_along_the_normal() {
+    // normalize(0) would be NaN; the limit from above the surface is the normal.
+    let n = DVec3::new(0.0, 0.6, 0.8);
+    let p = DVec3::new(0.25, -1.0, -3.0);
+    let on = Light::Point { position: p };
+    assert_eq!(light_vector(&on, p, n), n);
+    let almost = Light::Point { position: p + DVec3::splat(1e-13) };
+    assert_eq!(light_vector(&almost, p, n), n, "within LIGHT_AT_SURFACE_EPSILON");
+    let above = Light::Point { position: p + 1e-6 * n };
+    assert_near(light_vector(&above, p, n), n, 1e-9);
+    let beside = Light::Point { position: p + DVec3::new(1e-9, 0.0, 0.0) };
+    assert_near(light_vector(&beside, p, n), DVec3::X, 1e-6);
 }

@@ -63,6 +63,13 @@ impl Frame {
         Frame { tangent_s, tangent_t, normal }
     }
 
+    /// The frame of the back side: all three vectors negated. Lighting is two-sided
+    /// (see `crate::math::shading`): a surface seen from behind is shaded with this
+    /// frame, so its bumped normal is the front one negated. Still right-handed.
+    pub fn flipped(&self) -> Frame {
+        Frame { tangent_s: -self.tangent_s, tangent_t: -self.tangent_t, normal: -self.normal }
+    }
+
     /// Eye → surface-local: `[B; T; N]·v = (B·v, T·v, N·v)` (rows matrix).
     #[inline]
     pub fn to_surface_local(&self, v: DVec3) -> DVec3 {

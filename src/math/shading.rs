@@ -9,6 +9,13 @@
 //! `n·L > 0`, `orange-book` does not (3Dlabs' shader has no such test), so with the
 //! light just below the horizon an orange-book highlight can still show. Both reflect
 //! the same way: `Ê·reflect(L, n) = v·reflect(−L, n)` with `Ê = −v`.
+//!
+//! Lighting is two-sided: a surface seen from behind is lit as its back side, with
+//! the frame flipped (`B, T, N → −B, −T, −N`, see [`Frame::flipped`]), which negates
+//! the bumped normal. The shaders decide with `gl_FrontFacing`, the CPU reference with
+//! the sign of `N·V` on the exact surface.
+//!
+//! [`Frame::flipped`]: crate::math::frame::Frame::flipped
 
 use crate::scene::{Light, Shading, ShadingModel};
 use glam::DVec3;
@@ -47,11 +54,29 @@ pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
     color.clamp(DVec3::ZERO, DVec3::ONE)
 }
 
-/// Unit surface → light vector at the eye-space point `p_eye`: `normalize(position −
-/// p_eye)` for a point light, `normalize(direction)` for a directional one.
-pub fn light_vector(light: &Light, p_eye: DVec3) -> DVec3 {
+/// Below this distance (eye units) between a point light and the surface point, the
+/// light vector is taken to be the surface normal.
+pub const LIGHT_AT_SURFACE_EPSILON: f64 = 1e-12;
+
+/// Unit surface → light vector at the eye-space point `p_eye` with unit front normal
+/// `normal`: `normalize(position − p_eye)` for a point light, `normalize(direction)`
+/// for a directional one.
+///
+/// A point light on the surface itself (closer than [`LIGHT_AT_SURFACE_EPSILON`]) has
+/// no direction; it gets the limit from above the surface, the normal. (Without this
+/// rule a light exactly on a vertex gives `normalize(0)` = NaN per vertex in the
+/// surface-local convention, and the triangles around it render as flat ambient.)
+/// The shaders' `lightVector` in `glsl/uniforms.glsl` follows the same rule.
+pub fn light_vector(light: &Light, p_eye: DVec3, normal: DVec3) -> DVec3 {
     match *light {
-        Light::Point { position } => (position - p_eye).normalize(),
+        Light::Point { position } => {
+            let v = position - p_eye;
+            if v.length() < LIGHT_AT_SURFACE_EPSILON {
+                normal
+            } else {
+                v.normalize()
+            }
+        }
         Light::Directional { direction } => direction.normalize(),
     }
 }
