@@ -1,9 +1,9 @@
 //! `cargo bench`: the same measurement as `bumpmap bench` (each convention against
-//! the flat-colour floor, in one run), at 1024×1024 on the default scene.
-//! `BUMPMAP_BENCH_SIZE` and `BUMPMAP_BENCH_FRAMES` change the size and frame count.
+//! the flat-colour floor, then the throughput with 1 and 2 frames in flight, in one
+//! run), at 1024×1024 on the default scene. `BUMPMAP_BENCH_SIZE` and
+//! `BUMPMAP_BENCH_FRAMES` change the per-frame size and frame count.
 
-use bumpmap::gpu::Validation;
-use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::render::RendererOptions;
 use bumpmap::scene::Scene;
 
 fn env_or(name: &str, default: usize) -> usize {
@@ -17,8 +17,6 @@ fn main() {
     let frames = if quick { 1 } else { env_or("BUMPMAP_BENCH_FRAMES", 30) };
     let mut scene = Scene::default_scene();
     (scene.width, scene.height) = (size, size);
-    let mut renderer = Renderer::new(&RendererOptions { validation: Validation::Off, ..Default::default() })
-        .unwrap_or_else(|e| panic!("{e}"));
-    let report = bumpmap::bench::run(&mut renderer, &scene, frames).unwrap_or_else(|e| panic!("{e}"));
+    let report = bumpmap::bench::run(&RendererOptions::default(), &scene, frames).unwrap_or_else(|e| panic!("{e}"));
     print!("{report}");
 }

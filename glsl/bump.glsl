@@ -2,7 +2,6 @@
 // The f64 mirror, with the derivations and tests, is src/bump.rs.
 
 const float PI = 3.14159265358979;
-const float RADIAL_CENTER_EPSILON = 1e-6;
 
 // Planar ripple (mjb's notes): travels along (-sin A, cos A); h = -Amp cos(phi).
 vec3 ripplePlanar(vec2 st)

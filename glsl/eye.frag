@@ -1,6 +1,7 @@
 #version 450
 // Eye convention: the bump normal goes (s,t,h) -> eye through the matrix whose
-// columns are B, T, N, per fragment, and is lit in eye space.
+// columns are B, T, N, per fragment, and is lit in eye space. Lighting is
+// two-sided: seen from behind, the frame is flipped, which negates the normal.
 #extension GL_GOOGLE_include_directive : require
 #include "uniforms.glsl"
 #include "bump.glsl"
@@ -16,9 +17,12 @@ layout(location = 0) out vec4 FragColor;
 
 void main()
 {
-    mat3 surfaceToEye = mat3(normalize(SDirection), normalize(TDirection), normalize(ECNormal));
+    vec3 N = normalize(ECNormal);
+    mat3 surfaceToEye = mat3(normalize(SDirection), normalize(TDirection), N);
     vec3 n = normalize(surfaceToEye * bumpNormal(TexCoord));
-    vec3 L = normalize(lightVector(ECPosition));
+    if (!gl_FrontFacing)
+        n = -n;
+    vec3 L = normalize(lightVector(ECPosition, N));
     vec3 V = normalize(-ECPosition);
-    FragColor = vec4(shade(n, L, V), 1.0);
+    FragColor = vec4(shade(n, L, V), 1.0);   // alpha: covered
 }

@@ -14,7 +14,7 @@ void main()
     vec3 ecPosition, b, t, n;
     surfaceFrame(ecPosition, b, t, n);
 
-    vec3 v = lightVector(ecPosition);
+    vec3 v = lightVector(ecPosition, n);
     LightDir = normalize(vec3(dot(v, b), dot(v, t), dot(v, n)));
 
     v = ecPosition;

@@ -1,5 +1,6 @@
 // Per-frame uniforms and pipeline variants, shared by every shader.
-// The Rust mirror is `Uniforms` in src/gpu/uniforms.rs (std140; keep in step).
+// The Rust mirror is `Uniforms` in src/render/uniforms.rs (std140; a test checks
+// the offsets against the compiled SPIR-V).
 
 layout(std140, set = 0, binding = 0) uniform Uniforms {
     mat4  MVMatrix;          // model -> eye
@@ -16,21 +17,17 @@ layout(std140, set = 0, binding = 0) uniform Uniforms {
     float ModelViewHandedness;              // sign(det(MVMatrix)): -1 for a mirroring transform
 };
 
-// Variants are specialization constants, so each pipeline compiles only its own path.
-const int BUMP_NONE = 0;
-const int BUMP_RIPPLE_PLANAR = 1;
-const int BUMP_RIPPLE_RADIAL = 2;
-const int BUMP_ORANGE_BOOK = 3;
-const int SHADING_ADS = 0;
-const int SHADING_ORANGE_BOOK = 1;
+// The pattern and model codes and the specialization constants (variants, so each
+// pipeline compiles only its own path) come from src/render/interface.rs.
+#include "interface.glsl"
 
-layout(constant_id = 0) const int  BumpPattern = BUMP_NONE;
-layout(constant_id = 1) const int  ShadingModel = SHADING_ADS;
-layout(constant_id = 2) const bool DirectionalLight = false;
-layout(constant_id = 3) const bool Renormalize = false;
-
-// Unnormalized surface -> light vector at an eye-space position.
-vec3 lightVector(vec3 ecPosition)
+// Unnormalized surface -> light vector at an eye-space position with front normal
+// `normal`. A point light on the surface itself has no direction; it gets the
+// limit from above the surface, the normal (src/math/shading.rs has the f64 twin).
+vec3 lightVector(vec3 ecPosition, vec3 normal)
 {
-    return DirectionalLight ? LightPosition.xyz : LightPosition.xyz - ecPosition;
+    if (DirectionalLight)
+        return LightPosition.xyz;
+    vec3 v = LightPosition.xyz - ecPosition;
+    return dot(v, v) < LIGHT_AT_SURFACE_EPSILON * LIGHT_AT_SURFACE_EPSILON ? normal : v;
 }

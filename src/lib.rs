@@ -15,16 +15,20 @@
 //! same vectors t, b, n; glTF/MikkTSpace call them tangent, bitangent, normal.
 //!
 //! ## Layout
-//! - pure, tested without a GPU: [`scene`] (TOML scenes), [`math`] (bump, frame,
-//!   shading, meshes with their exact surfaces, the camera),
-//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report);
-//! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
+//! The data flows scene → mesh → GPU render → image → compare/report:
+//! - pure, tested without a GPU: [`scene`] (plain data, strict TOML parsing,
+//!   overrides), [`math`] (bump, frame, shading, meshes with their exact surfaces,
+//!   the camera's pixel → ray mapping), [`output`] (atomic PNG writes),
+//!   [`bench`](mod@bench) (the timing report);
+//! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
+//! - [`render`]: maps a scene onto the GPU layer, with frames in flight.
 //!
 //! ## Example
-//! One renderer, many frames: the device, pipelines and target are created once.
+//! One renderer, many frames: the device, pipelines and frame slots are created
+//! once. [`render::Renderer::stream`] keeps several frames in flight.
 //! ```
-//! use bumpmap::render::{Renderer, RendererOptions, Shader};
-//! use bumpmap::scene::{Convention, Scene};
+//! use bumpmap::render::{Renderer, RendererOptions, Variant};
+//! use bumpmap::scene::Scene;
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut renderer = Renderer::new(&RendererOptions::default())?;
@@ -34,13 +38,18 @@
 //!     &["width=64".into(), "height=64".into()],
 //! )?;
 //! let base = scene.bump;
-//! for frame in 0..3 {
-//!     scene.bump = base.at_time(frame as f64 / 24.0);
-//!     let local = renderer.render_with(&scene, Shader::Convention(Convention::SurfaceLocal))?;
-//!     let eye = renderer.render_with(&scene, Shader::Convention(Convention::Eye))?;
-//!     assert_eq!(local.dimensions(), (64, 64));
-//!     assert_eq!(eye.dimensions(), (64, 64));
-//! }
+//! let frames: Vec<Scene> = (0..3)
+//!     .map(|n| {
+//!         scene.bump = base.at_time(n as f64 / 24.0);
+//!         scene.clone()
+//!     })
+//!     .collect();
+//! let mut sizes = Vec::new();
+//! renderer.stream(frames.iter().map(|s| (s, Variant::EYE)), |index, pixels| {
+//!     sizes.push((index, pixels.width, pixels.height));
+//!     Ok::<_, bumpmap::render::RenderError>(())
+//! })?;
+//! assert_eq!(sizes, [(0, 64, 64), (1, 64, 64), (2, 64, 64)]);
 //! # Ok(()) }
 //! ```
 

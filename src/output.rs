@@ -2,8 +2,18 @@
 //!
 //! Each PNG is encoded into a temporary file beside its destination and renamed
 //! over it, so a reader (or a crashed job) sees either the old file or the new one.
+//! The temporary files being written are registered, so an interrupt handler can
+//! remove them ([`remove_temporaries`]) before the process exits.
+//!
+//! Durability: the rename is always atomic; `fsync` of the file before the rename
+//! is an option ([`PngOptions::fsync`]), off by default because it costs a disk
+//! round trip per file. Without it a power loss right after a write may lose that
+//! file's new contents (never the old file's, on filesystems that order the rename
+//! after the data, as ext4 does for a rename over an existing file).
 
+use image::ExtendedColorType;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {message}")]
@@ -12,8 +22,50 @@ pub struct OutputError {
     pub message: String,
 }
 
-/// Writes `image` as PNG to `path` atomically, creating missing parent folders.
+/// How PNGs are encoded and written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PngOptions {
+    /// zlib effort: fast by default (renders are large and smooth; see the bench).
+    pub compression: image::codecs::png::CompressionType,
+    /// `fsync` each file before renaming it into place.
+    pub fsync: bool,
+}
+
+impl Default for PngOptions {
+    fn default() -> Self {
+        PngOptions { compression: image::codecs::png::CompressionType::Fast, fsync: false }
+    }
+}
+
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes every temporary file being written right now (for an interrupt handler
+/// that is about to exit).
+pub fn remove_temporaries() {
+    for path in temporaries().drain(..) {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// Writes `image` as an RGBA PNG to `path` atomically, creating missing parent folders.
 pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputError> {
+    let (w, h) = image.dimensions();
+    write_png_bytes(path, w, h, ExtendedColorType::Rgba8, image.as_raw(), &PngOptions::default())
+}
+
+/// Writes packed 8-bit pixels (`Rgb8` or `Rgba8` rows) as a PNG to `path` atomically.
+pub fn write_png_bytes(
+    path: &Path,
+    width: u32,
+    height: u32,
+    color: ExtendedColorType,
+    bytes: &[u8],
+    options: &PngOptions,
+) -> Result<(), OutputError> {
     let fail = |message: String| OutputError { path: path.to_path_buf(), message };
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
@@ -30,14 +82,83 @@ pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputErro
         .suffix(".png.tmp")
         .tempfile_in(parent)
         .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
-    {
-        let mut writer = std::io::BufWriter::new(file.as_file_mut());
-        image.write_to(&mut writer, image::ImageFormat::Png).map_err(|e| fail(format!("PNG encoding: {e}")))?;
-        std::io::Write::flush(&mut writer).map_err(|e| fail(e.to_string()))?;
+    let temp = file.path().to_path_buf();
+    temporaries().push(temp.clone());
+    let result = (|| {
+        {
+            let mut writer = std::io::BufWriter::with_capacity(1 << 16, file.as_file_mut());
+            let encoder = image::codecs::png::PngEncoder::new_with_quality(
+                &mut writer,
+                options.compression,
+                image::codecs::png::FilterType::Adaptive,
+            );
+            image::ImageEncoder::write_image(encoder, bytes, width, height, color)
+                .map_err(|e| fail(format!("PNG encoding: {e}")))?;
+            std::io::Write::flush(&mut writer).map_err(|e| fail(e.to_string()))?;
+        }
+        if options.fsync {
+            file.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
+        }
+        Ok(())
+    })();
+    let persisted = result.and_then(|()| file.persist(path).map(drop).map_err(|e| fail(e.error.to_string())));
+    temporaries().retain(|p| p != &temp);
+    persisted
+}
+
+/// Where `render` writes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum OutputTarget {
+    /// One `.png` file.
+    File(PathBuf),
+    /// A folder that receives `<scene>-<convention>[-<frame>].png`.
+    Folder(PathBuf),
+}
+
+impl OutputTarget {
+    /// `-o`: a name ending in `.png` is a file; an existing folder or a name ending in
+    /// `/` is a folder; anything else (`a.jpg`, `out`) is an error that says so.
+    pub fn parse(out: &Path) -> Result<OutputTarget, String> {
+        let text = out.as_os_str().to_string_lossy();
+        if out.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+            return Ok(OutputTarget::Folder(out.to_path_buf()));
+        }
+        if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+            return Ok(OutputTarget::File(out.to_path_buf()));
+        }
+        Err(format!(
+            "-o {text}: not a .png file name and not a folder; give a file ending in .png, an existing folder, \
+             or a folder name ending in / (e.g. -o {text}/)"
+        ))
     }
-    file.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
-    file.persist(path).map_err(|e| fail(e.error.to_string()))?;
-    Ok(())
+
+    /// The path of one image: the file itself, or `<stem>-<convention>[-<frame>].png`
+    /// in the folder, the frame number padded to `frame_digits`.
+    pub fn image_path(&self, stem: &str, convention: &str, frame: Option<(u64, usize)>) -> PathBuf {
+        match self {
+            OutputTarget::File(path) => path.clone(),
+            OutputTarget::Folder(dir) => match frame {
+                Some((n, digits)) => dir.join(format!("{stem}-{convention}-{n:0digits$}.png")),
+                None => dir.join(format!("{stem}-{convention}.png")),
+            },
+        }
+    }
+}
+
+/// The width frame numbers are padded to: 4 digits, or the width of the last frame
+/// number when that is wider, so that the names of any animation sort in order.
+pub fn frame_digits(frames: u64) -> usize {
+    let last = frames.saturating_sub(1);
+    (last.checked_ilog10().unwrap_or(0) as usize + 1).max(4)
+}
+
+/// The RGB bytes of packed RGBA pixels (the alpha dropped).
+pub fn rgb_from_rgba(rgba: &[u8], rgb: &mut Vec<u8>) {
+    rgb.clear();
+    rgb.reserve(rgba.len() / 4 * 3);
+    for p in rgba.chunks_exact(4) {
+        rgb.extend_from_slice(&p[..3]);
+    }
 }
 
 #[cfg(test)]
@@ -55,6 +176,7 @@ mod tests {
         let names: Vec<_> =
             std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.png")]);
+        assert!(temporaries().is_empty());
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -64,6 +186,21 @@ mod tests {
             let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
             assert_eq!(mode(&path), mode(&plain), "output mode {:o}", mode(&path));
         }
+    }
+
+    #[test]
+    fn rgb_output_drops_alpha_and_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rgb.png");
+        let rgba = [1, 2, 3, 0, 4, 5, 6, 255];
+        let mut rgb = Vec::new();
+        rgb_from_rgba(&rgba, &mut rgb);
+        assert_eq!(rgb, [1, 2, 3, 4, 5, 6]);
+        write_png_bytes(&path, 2, 1, ExtendedColorType::Rgb8, &rgb, &PngOptions { fsync: true, ..Default::default() })
+            .unwrap();
+        let back = image::open(&path).unwrap();
+        assert_eq!(back.color(), image::ColorType::Rgb8);
+        assert_eq!(back.to_rgb8().into_raw(), rgb);
     }
 
     #[test]
@@ -84,42 +221,39 @@ mod tests {
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     }
-}
-
-/// Where `render` writes: `-o` given as a `.png` file is used as is (one frame, one
-/// convention); anything else is a folder that receives
-/// `<scene stem>-<convention>[-<frame:04>].png`.
-pub fn output_path(out: &Path, stem: &str, convention: crate::scene::Convention, frame: Option<u32>) -> PathBuf {
-    if is_png_file(out) {
-        return out.to_path_buf();
-    }
-    let name = match frame {
-        Some(n) => format!("{stem}-{}-{n:04}.png", convention.name()),
-        None => format!("{stem}-{}.png", convention.name()),
-    };
-    out.join(name)
-}
-
-/// Whether `-o` names a single PNG file rather than a folder.
-pub fn is_png_file(out: &Path) -> bool {
-    out.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) && !out.is_dir()
-}
-
-#[cfg(test)]
-mod path_tests {
-    use super::*;
-    use crate::scene::Convention;
 
     #[test]
-    fn png_path_is_used_as_is_and_folders_get_named_files() {
-        assert_eq!(output_path(Path::new("a/b.png"), "s", Convention::Eye, None), PathBuf::from("a/b.png"));
+    fn dash_o_is_a_png_file_or_a_folder_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let existing = dir.path().to_path_buf();
+        assert_eq!(OutputTarget::parse(Path::new("a/b.png")), Ok(OutputTarget::File("a/b.png".into())));
+        assert_eq!(OutputTarget::parse(Path::new("A.PNG")), Ok(OutputTarget::File("A.PNG".into())));
+        assert_eq!(OutputTarget::parse(Path::new("out/")), Ok(OutputTarget::Folder("out/".into())));
+        assert_eq!(OutputTarget::parse(&existing), Ok(OutputTarget::Folder(existing.clone())));
+        for bad in ["a.jpg", "out", "frames.png.bak"] {
+            let e = OutputTarget::parse(Path::new(bad)).unwrap_err();
+            assert!(e.contains(&format!("-o {bad}: not a .png file name and not a folder")), "{e}");
+        }
+    }
+
+    #[test]
+    fn folder_names_carry_stem_convention_and_a_padded_frame() {
+        let out = OutputTarget::Folder("out/".into());
+        assert_eq!(out.image_path("default", "eye", None), PathBuf::from("out/default-eye.png"));
         assert_eq!(
-            output_path(Path::new("out"), "default", Convention::Eye, None),
-            PathBuf::from("out/default-eye.png")
-        );
-        assert_eq!(
-            output_path(Path::new("out/"), "torus", Convention::SurfaceLocal, Some(7)),
+            out.image_path("torus", "surface-local", Some((7, 4))),
             PathBuf::from("out/torus-surface-local-0007.png")
         );
+        assert_eq!(OutputTarget::File("x.png".into()).image_path("s", "eye", Some((0, 4))), PathBuf::from("x.png"));
+    }
+
+    #[test]
+    fn frame_numbers_are_as_wide_as_the_last_one_and_at_least_four_digits() {
+        assert_eq!([frame_digits(1), frame_digits(10), frame_digits(10_000)], [4, 4, 4]);
+        assert_eq!([frame_digits(10_001), frame_digits(100_000), frame_digits(100_001)], [5, 5, 6]);
+        // Names of a 10 001-frame animation sort in frame order.
+        let d = frame_digits(10_001);
+        let (a, b) = (format!("{:0d$}", 9_999), format!("{:0d$}", 10_000));
+        assert!(a < b, "{a} < {b}");
     }
 }

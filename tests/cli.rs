@@ -21,7 +21,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 #[test]
 fn render_both_conventions_of_the_built_in_scene_into_a_folder() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
+    let out = dir.path().join("out/");
     let o = bumpmap(&[
         "render",
         "--convention",
@@ -86,9 +86,9 @@ fn a_scene_error_names_key_and_line_and_exits_nonzero() {
     .unwrap();
     let out = dir.path().join("x.png");
     let o = bumpmap(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(e.contains("bad.toml:5: bump.period = 0 is out of range: must be > 0"), "{e}");
+    assert!(e.contains("bad.toml:5: bump.period = 0 is out of range: must be in [1e-4, 10000]"), "{e}");
     assert!(!out.exists());
 }
 
@@ -99,7 +99,7 @@ fn an_unwritable_output_is_an_error_and_leaves_no_file() {
     std::fs::write(&blocker, b"not a folder").unwrap();
     let out = blocker.join("x.png");
     let o = bumpmap(&["render", "--set", "width=8", "--set", "height=8", "-o", out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("cannot write"), "{}", stderr(&o));
     assert_eq!(files_in(dir.path()), ["file"]);
 }
@@ -107,7 +107,7 @@ fn an_unwritable_output_is_an_error_and_leaves_no_file() {
 #[test]
 fn two_images_into_one_png_path_is_refused() {
     let o = bumpmap(&["render", "--convention", "both", "-o", "x.png"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("give a folder"), "{}", stderr(&o));
 }
 
@@ -119,7 +119,7 @@ fn no_vulkan_driver_names_the_packages_to_install() {
         .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("apt-get install mesa-vulkan-drivers libvulkan1"), "{}", stderr(&o));
     assert!(!Path::new("never.png").exists());
 }
@@ -146,6 +146,10 @@ fn bench_prints_both_conventions_the_floor_and_ratios() {
 #[test]
 fn an_unknown_device_lists_the_available_ones() {
     let o = bumpmap(&["render", "--device", "no-such-gpu", "-o", "never.png"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("\"no-such-gpu\" not found; available: 0: \"llvmpipe"), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no Vulkan device matches --device \"no-such-gpu\"; available: 0: \"llvmpipe"),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -273,9 +273,4 @@ fn vertex_layout_and_byte_views() {
     assert_eq!(at(Vertex::NORMAL_OFFSET, 1), v.normal[1]);
     assert_eq!(at(Vertex::TANGENT_OFFSET, 3), v.tangent[3]);
     assert_eq!([at(Vertex::ST_OFFSET, 0), at(Vertex::ST_OFFSET, 1)], v.st);
-
-    let ib = mesh.index_bytes();
-    assert_eq!(ib.len(), mesh.indices.len() * 4);
-    let k = mesh.indices.len() - 1;
-    assert_eq!(u32::from_ne_bytes(ib[4 * k..4 * k + 4].try_into().unwrap()), mesh.indices[k]);
 }

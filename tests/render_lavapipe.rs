@@ -7,7 +7,7 @@
 //! orthographic unit-square camera used here: row 0 is the top (+y).
 
 use bumpmap::gpu::Validation;
-use bumpmap::render::{Renderer, RendererOptions, Shader};
+use bumpmap::render::{Renderer, RendererOptions, Variant};
 use bumpmap::scene::{Convention, Scene};
 
 fn renderer() -> Renderer {
@@ -56,7 +56,7 @@ fn orange_book_scene_known_answer_pixels_in_both_conventions() {
         ((12, 92), "on a bump at (0.125, 0.075): p = (0, -0.2), red clamps", [255.0, 232.576, 138.253]),
     ];
     for convention in Convention::ALL {
-        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
         assert_eq!(img.dimensions(), (100, 100));
         for ((col, row), what, expected) in cases {
             // 1 level: UNORM rounding of an f32 result, plus the per-vertex
@@ -123,7 +123,7 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
     let s = scene(&ripple());
     let mut r = renderer();
     for convention in Convention::ALL {
-        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
         for col in [3, 50, 96] {
             // 1 level: f32 evaluation of the same formula, then UNORM rounding.
             assert_pixel(&img, col, 89, crest, 1.0, &format!("{convention}: crest"));
@@ -166,8 +166,8 @@ fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light(
     )
     .unwrap();
     let mut r = renderer();
-    let a = r.render_with(&s, Shader::Convention(Convention::SurfaceLocal)).unwrap();
-    let b = r.render_with(&s, Shader::Convention(Convention::Eye)).unwrap();
+    let a = r.render_variant(&s, Variant::Convention(Convention::SurfaceLocal)).unwrap();
+    let b = r.render_variant(&s, Variant::Convention(Convention::Eye)).unwrap();
     let lit = a.pixels().filter(|p| p.0 != a.get_pixel(0, 0).0).count();
     assert!(lit > 256 * 256 / 4, "the plane covers a good part of the image ({lit} pixels)");
     let diff = max_channel_diff(&a, &b);
@@ -184,8 +184,8 @@ fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
     )
     .unwrap();
     let mut r = renderer();
-    let a = r.render_with(&s, Shader::Convention(Convention::SurfaceLocal)).unwrap();
-    let b = r.render_with(&s, Shader::Convention(Convention::Eye)).unwrap();
+    let a = r.render_variant(&s, Variant::Convention(Convention::SurfaceLocal)).unwrap();
+    let b = r.render_variant(&s, Variant::Convention(Convention::Eye)).unwrap();
     let diff = max_channel_diff(&a, &b);
     assert!(diff >= 10, "max difference only {diff} levels");
 }
@@ -198,7 +198,7 @@ fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
     let s = Scene::parse(&text, "test scene", &["mesh.min=[0.0,0.5]".into(), "mesh.max=[0.5,1.0]".into()]).unwrap();
     let mut r = renderer();
     for convention in Convention::ALL {
-        let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+        let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
         let lit = |col: u32, row: u32| img.get_pixel(col, row).0[0] > 0;
         assert!(lit(0, 0) && lit(49, 49), "{convention}: top-left quarter is the plane");
         assert!(!lit(50, 0) && !lit(0, 50) && !lit(99, 99), "{convention}: the rest is background");
@@ -214,7 +214,7 @@ fn every_shipped_scene_renders_cleanly_in_both_conventions() {
     for path in paths {
         let s = Scene::load(&path, &[]).unwrap();
         for convention in Convention::ALL {
-            let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+            let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
             let bg = [s.background.x, s.background.y, s.background.z].map(|c| (c * 255.0).round() as u8);
             let covered = img.pixels().filter(|p| p.0[..3] != bg).count();
             assert!(
@@ -311,10 +311,10 @@ fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alon
     let mut renorm = base.clone();
     renorm.shading.renormalize = true;
     let mut r = renderer();
-    let eye = r.render_with(&base, Shader::Convention(Convention::Eye)).unwrap();
-    let local = r.render_with(&base, Shader::Convention(Convention::SurfaceLocal)).unwrap();
-    let local_renorm = r.render_with(&renorm, Shader::Convention(Convention::SurfaceLocal)).unwrap();
-    assert_eq!(r.render_with(&renorm, Shader::Convention(Convention::Eye)).unwrap(), eye);
+    let eye = r.render_variant(&base, Variant::Convention(Convention::Eye)).unwrap();
+    let local = r.render_variant(&base, Variant::Convention(Convention::SurfaceLocal)).unwrap();
+    let local_renorm = r.render_variant(&renorm, Variant::Convention(Convention::SurfaceLocal)).unwrap();
+    assert_eq!(r.render_variant(&renorm, Variant::Convention(Convention::Eye)).unwrap(), eye);
     let (before, after) = (mean_diff(&local, &eye), mean_diff(&local_renorm, &eye));
     assert!(after < before * 0.97, "mean |surface-local − eye| {before:.3} → {after:.3} levels");
 }
@@ -345,8 +345,8 @@ fn a_mirroring_model_transform_renders_the_mirror_image() {
     .unwrap();
     let mut r = renderer();
     for convention in Convention::ALL {
-        let a = r.render_with(&original, Shader::Convention(convention)).unwrap();
-        let b = r.render_with(&mirrored, Shader::Convention(convention)).unwrap();
+        let a = r.render_variant(&original, Variant::Convention(convention)).unwrap();
+        let b = r.render_variant(&mirrored, Variant::Convention(convention)).unwrap();
         let diff = max_channel_diff(&mirror_columns(&a), &b);
         assert!(diff <= 1, "{convention}: mirrored render differs from the mirror image by {diff} levels");
     }
@@ -359,7 +359,7 @@ fn tearing_the_renderer_down_reports_no_validation_failures() {
     let mut r = renderer();
     r.render(&scene(&ripple())).unwrap();
     r.render(&load("scenes/torus.toml")).unwrap();
-    r.render_with(&load("scenes/sphere.toml"), Shader::FlatFloor).unwrap();
+    r.render_variant(&load("scenes/sphere.toml"), Variant::FlatFloor).unwrap();
     let monitor = r.validation_monitor();
     drop(r);
     assert_eq!(monitor.failures(), 0);
@@ -443,7 +443,7 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
                     UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
                 let s = Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"));
                 for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
-                    let img = r.render_with(&s, Shader::Convention(convention)).unwrap();
+                    let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
                     let mut worst = (0.0f64, 0, 0);
                     for row in 0..100 {
                         for col in 0..100 {

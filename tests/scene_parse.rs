@@ -273,14 +273,14 @@ fn unknown_key_in_a_table_lists_the_keys_of_that_table() {
     let e = error(&with_required("[camera]\nfovy = 40"));
     assert_eq!(
         e,
-        "x.toml:2: unknown key camera.fovy; [camera] takes projection, left, right, bottom, top, fov_y_deg, near, far"
+        "x.toml:2: unknown key camera.fovy (did you mean camera.fov_y_deg?); [camera] takes projection, left, right, bottom, top, fov_y_deg, near, far"
     );
 }
 
 #[test]
 fn unknown_table_is_an_unknown_key() {
     let e = error(&with_required("[lights]\nkind = \"point\""));
-    assert_has(&e, &["x.toml:1: unknown key lights; the top level takes", "[light]"]);
+    assert_has(&e, &["x.toml:1: unknown key lights (did you mean light?); the top level takes", "[light]"]);
     let e = error(&with_required("[camera.lens]\nzoom = 2"));
     assert_has(&e, &["x.toml:1: unknown key camera.lens; [camera] takes projection"]);
 }
@@ -298,7 +298,7 @@ fn wrong_type_names_the_key_line_and_expected_type() {
     assert_eq!(error(&with_required("width = \"big\"")), "x.toml:1: width = \"big\": expected an integer in 1..=16384");
     assert_eq!(
         error(&with_required("[camera]\nnear = \"0.1\"")),
-        "x.toml:2: camera.near = \"0.1\": expected a number > 0"
+        "x.toml:2: camera.near = \"0.1\": expected a number in [1e-6, 1e9]"
     );
     assert_eq!(
         error(&with_required("convention = \"world\"")),
@@ -346,15 +346,15 @@ fn wrong_array_length_is_an_error_naming_the_length() {
 #[test]
 fn non_finite_numbers_are_rejected() {
     let e = error(&with_required("[camera]\nfar = inf"));
-    assert_eq!(e, "x.toml:2: camera.far = inf is not a finite number: expected a finite number");
+    assert_eq!(e, "x.toml:2: camera.far = inf is not a finite number: expected a number in [0, 1e9]");
     let e = error(
         "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\namplitude = nan\n[shading]\nmodel = \"ads\"\n",
     );
-    assert_eq!(e, "x.toml:5: bump.amplitude = nan is not a finite number: expected a finite number");
+    assert_eq!(e, "x.toml:5: bump.amplitude = nan is not a finite number: expected a number in [-100, 100]");
     let e = error(
         "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"ripple-planar\"\nperiod = inf\n[shading]\nmodel = \"ads\"\n",
     );
-    assert_has(&e, &["x.toml:5: bump.period = inf is not a finite number: expected a number > 0"]);
+    assert_has(&e, &["x.toml:5: bump.period = inf is not a finite number: expected a number in [1e-4, 10000]"]);
     let e = error(&with_required("[light]\nposition = [0, -inf, 1]"));
     assert_has(&e, &["x.toml:2: light.position = [0, -inf, 1] has a non-finite component"]);
 }
@@ -380,11 +380,11 @@ fn bump_error(bump: &str) -> String {
 fn ripple_period_must_be_positive() {
     assert_eq!(
         bump_error("pattern = \"ripple-planar\"\nperiod = 0"),
-        "x.toml:5: bump.period = 0 is out of range: must be > 0"
+        "x.toml:5: bump.period = 0 is out of range: must be in [1e-4, 10000]"
     );
     assert_eq!(
         bump_error("pattern = \"ripple-radial\"\nperiod = -0.5"),
-        "x.toml:5: bump.period = -0.5 is out of range: must be > 0"
+        "x.toml:5: bump.period = -0.5 is out of range: must be in [1e-4, 10000]"
     );
 }
 
@@ -400,7 +400,7 @@ fn orange_book_bump_size_must_be_in_0_to_half() {
     );
     assert_has(
         &bump_error("pattern = \"orange-book\"\ndensity = 0"),
-        &["x.toml:5: bump.density = 0 is out of range: must be > 0"],
+        &["x.toml:5: bump.density = 0 is out of range: must be in (0, 10000]"],
     );
 }
 
@@ -415,9 +415,9 @@ fn far_must_be_beyond_near() {
 #[test]
 fn near_must_be_positive_for_perspective_and_non_negative_for_orthographic() {
     let e = error(&with_required("[camera]\nnear = 0"));
-    assert_eq!(e, "x.toml:2: camera.near = 0 is out of range: must be > 0");
+    assert_eq!(e, "x.toml:2: camera.near = 0 is out of range: must be in [1e-6, 1e9]");
     let e = error(&with_required("[camera]\nprojection = \"orthographic\"\nnear = -1"));
-    assert_eq!(e, "x.toml:3: camera.near = -1 is out of range: must be >= 0");
+    assert_eq!(e, "x.toml:3: camera.near = -1 is out of range: must be in [0, 1e9]");
     assert_eq!(ok(&with_required("[camera]\nprojection = \"orthographic\"\nnear = 0")).camera.near, 0.0);
 }
 
@@ -459,7 +459,7 @@ fn torus_minor_radius_must_be_less_than_major() {
 fn mesh_sizes_and_counts_must_be_in_range() {
     assert_has(
         &mesh_error("shape = \"sphere\"\nradius = 0"),
-        &["x.toml:3: mesh.radius = 0 is out of range: must be > 0"],
+        &["x.toml:3: mesh.radius = 0 is out of range: must be in [1e-6, 1e6]"],
     );
     assert_eq!(
         mesh_error("shape = \"sphere\"\nsegments = [2, 32]"),
@@ -482,7 +482,7 @@ fn mesh_sizes_and_counts_must_be_in_range() {
 #[test]
 fn model_scale_components_must_be_non_zero() {
     let e = error(&with_required("[model]\nscale = [1.0, 0.0, 1.0]"));
-    assert_eq!(e, "x.toml:2: model.scale = [1.0, 0.0, 1.0] is out of range: each component must be non-zero");
+    assert_eq!(e, "x.toml:2: model.scale = [1.0, 0.0, 1.0] is out of range: each component must be non-zero, with magnitude in [1e-6, 1e6]");
 }
 
 #[test]
@@ -595,19 +595,22 @@ fn override_can_set_a_key_of_a_table_the_file_lacks() {
 fn override_of_an_unknown_key_is_an_error_naming_the_set_argument() {
     assert_eq!(
         error_with(REQUIRED, &["bump.amplitdue=1"]),
-        "--set bump.amplitdue=1: unknown key bump.amplitdue; [bump] takes pattern, amplitude, period, angle_deg, center, time, density, size"
+        "--set bump.amplitdue=1: unknown key bump.amplitdue (did you mean bump.amplitude?); [bump] takes pattern, amplitude, period, angle_deg, center, time, density, size"
     );
     assert_has(
         &error_with(REQUIRED, &["lens.zoom=2"]),
         &["--set lens.zoom=2: unknown key lens.zoom; the tables are camera, model"],
     );
-    assert_has(&error_with(REQUIRED, &["hieght=2"]), &["--set hieght=2: unknown key hieght; the top level takes"]);
+    assert_has(
+        &error_with(REQUIRED, &["hieght=2"]),
+        &["--set hieght=2: unknown key hieght (did you mean height?); the top level takes"],
+    );
 }
 
 #[test]
 fn override_with_a_bad_value_names_the_set_argument_and_the_range() {
     let e = error_with(DEFAULT_SCENE_TOML, &["bump.amplitude=abc"]);
-    assert_eq!(e, "--set bump.amplitude=abc: bump.amplitude = \"abc\": expected a finite number");
+    assert_eq!(e, "--set bump.amplitude=abc: bump.amplitude = \"abc\": expected a number in [-100, 100]");
     let e = error_with(DEFAULT_SCENE_TOML, &["width=0"]);
     assert_eq!(e, "--set width=0: width = 0 is out of range: must be in 1..=16384");
 }
@@ -621,10 +624,83 @@ fn override_without_equals_sign_or_key_is_an_error() {
 }
 
 #[test]
-fn override_switching_variant_makes_the_files_other_variant_keys_errors() {
-    let e = error_with(DEFAULT_SCENE_TOML, &["mesh.shape=sphere"]);
+fn an_override_that_switches_variant_drops_the_replaced_variants_keys() {
+    // The file is a plane with min, max, subdivisions; a sphere takes none of them.
+    let s = parse_with(DEFAULT_SCENE_TOML, &["mesh.shape=sphere"]);
+    assert_eq!(s.mesh, MeshSpec::Sphere { radius: 1.0, segments: [64, 32] });
+    // camera.projection switches from the file's perspective: fov_y_deg is dropped,
+    // near and far (which both take) are kept.
+    let s = parse_with(DEFAULT_SCENE_TOML, &["camera.projection=orthographic", "camera.left=-3"]);
+    assert_eq!(s.camera.projection, Projection::Orthographic { left: -3.0, right: 1.0, bottom: -1.0, top: 1.0 });
+    assert_eq!((s.camera.near, s.camera.far), (0.1, 20.0));
+    // Switching the bump pattern drops the ripple's keys, but not other overrides'.
+    let e = error_with(DEFAULT_SCENE_TOML, &["bump.amplitude=0.5", "bump.pattern=orange-book"]);
     assert_eq!(
         e,
-        "x.toml:20: mesh.min does not apply when shape = \"sphere\"; [mesh] then takes shape, radius, segments"
+        "--set bump.amplitude=0.5: bump.amplitude does not apply when pattern = \"orange-book\"; [bump] then takes pattern, density, size"
     );
+    let s = parse_with(DEFAULT_SCENE_TOML, &["bump.pattern=orange-book"]);
+    assert_eq!(s.bump, BumpPattern::OrangeBook { density: 4.0, size: 0.15 });
+    let s = parse_with(DEFAULT_SCENE_TOML, &["shading.model=orange-book"]);
+    assert_eq!((s.shading.specular_factor, s.shading.color), (0.5, DVec3::new(0.8, 0.55, 0.2)));
+}
+
+#[test]
+fn an_error_caused_by_an_override_names_the_set_argument() {
+    // minor < major is checked between two keys; the one just typed is blamed.
+    let torus =
+        "[mesh]\nshape = \"torus\"\nmajor_radius = 1.0\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let e = error_with(torus, &["mesh.minor_radius=2"]);
+    assert_eq!(
+        e,
+        "--set mesh.minor_radius=2: mesh.minor_radius = 2 is out of range: must be less than mesh.major_radius = 1"
+    );
+    let e = error_with(DEFAULT_SCENE_TOML, &["camera.near=50"]);
+    assert_has(&e, &["--set camera.near=50: camera.near = 50 is out of range: must be less than camera.far = 20"]);
+}
+
+#[test]
+fn model_scale_takes_one_number_for_all_axes() {
+    assert_eq!(parse_with(DEFAULT_SCENE_TOML, &["model.scale=2"]).model.scale, DVec3::splat(2.0));
+    assert_eq!(ok(&with_required("[model]\nscale = 0.5")).model.scale, DVec3::splat(0.5));
+    assert_eq!(ok(&with_required("[model]\nscale = [1, 2, 3]")).model.scale, DVec3::new(1.0, 2.0, 3.0));
+    let e = error(&with_required("[model]\nscale = 0"));
+    assert_eq!(e, "x.toml:2: model.scale = 0 is out of range: must be non-zero, with magnitude in [1e-6, 1e6]");
+}
+
+#[test]
+fn values_that_overflow_or_lose_precision_in_f32_are_rejected_with_the_range() {
+    for (set, message) in [
+        ("bump.angle_deg=1e300", "bump.angle_deg = 1e300 is out of range: must be in [-1e6, 1e6]"),
+        ("bump.period=1e-300", "bump.period = 1e-300 is out of range: must be in [1e-4, 10000]"),
+        ("bump.amplitude=1e39", "bump.amplitude = 1e39 is out of range: must be in [-100, 100]"),
+        ("bump.time=1e20", "bump.time = 1e20 is out of range: must be in [-1e9, 1e9]"),
+        (
+            "model.translate=[0,0,1e39]",
+            "model.translate = [0, 0, 1e39] is out of range: each component must be in [-1e6, 1e6]",
+        ),
+        (
+            "light.position=[1e300,0,0]",
+            "light.position = [1e300, 0, 0] is out of range: each component must be in [-1e6, 1e6]",
+        ),
+        ("camera.far=1e300", "camera.far = 1e300 is out of range: must be in [0, 1e9]"),
+    ] {
+        let e = error_with(
+            &DEFAULT_SCENE_TOML.replace("ripple-radial", "ripple-planar").replace("center = [0.0, 0.0]\n", ""),
+            &[set],
+        );
+        assert_eq!(e, format!("--set {set}: {message}"));
+    }
+}
+
+#[test]
+fn a_mistyped_key_gets_a_did_you_mean() {
+    let e = error_with(REQUIRED, &["shading.shinyness=3"]);
+    assert_has(&e, &["unknown key shading.shinyness (did you mean shading.shininess?)"]);
+    let e = error(&with_required("[camera]\nfar_plane = 3"));
+    assert_has(&e, &["x.toml:2: unknown key camera.far_plane (did you mean camera.far?)"]);
+    assert_has(&error_with(REQUIRED, &["bmp.amplitude=1"]), &["unknown key bmp.amplitude (did you mean bump?)"]);
+    // Nothing close: no guess.
+    let e = error(&with_required("[camera]\nzzz = 3"));
+    assert!(!e.contains("did you mean"), "{e}");
 }

@@ -3,6 +3,10 @@
 //! Every buffer here is small or read back (uniforms, mesh, readback), so all are
 //! host-visible and dedicated: a dedicated allocation starts at offset 0, which
 //! makes flushing and invalidating non-coherent memory a whole-range call.
+//!
+//! A buffer must be given back with [`Buffer::destroy`], which consumes it; one that
+//! is dropped instead is a leak of device memory, caught by a debug assertion (and
+//! by the allocator's leak report at teardown in release builds).
 
 use super::error::{GpuError, VkResultExt};
 use super::Context;
@@ -10,10 +14,11 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
-pub(crate) struct Buffer {
+pub struct Buffer {
     pub(crate) handle: vk::Buffer,
-    allocation: Allocation,
-    pub(crate) size: u64,
+    /// `None` once destroyed.
+    allocation: Option<Allocation>,
+    name: String,
 }
 
 impl Buffer {
@@ -29,32 +34,30 @@ impl Buffer {
             vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid device and create info.
         let handle = unsafe { ctx.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        ctx.set_name(handle, name);
         // SAFETY: handle was just created on this device.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(handle) };
-        let allocation = ctx
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::DedicatedBuffer(handle),
-            })
-            .map_err(|source| GpuError::Memory { what: name.to_string(), source });
+        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location,
+            linear: true,
+            allocation_scheme: AllocationScheme::DedicatedBuffer(handle),
+        });
         let allocation = match allocation {
             Ok(a) => a,
-            Err(e) => {
+            Err(source) => {
                 // SAFETY: unused, unbound buffer.
                 unsafe { ctx.device.destroy_buffer(handle, None) };
-                return Err(e);
+                return Err(GpuError::allocation(name, source));
             }
         };
         // SAFETY: memory from this device's allocator, sized by the requirements.
         let bound = unsafe { ctx.device.bind_buffer_memory(handle, allocation.memory(), allocation.offset()) };
-        let buffer = Buffer { handle, allocation, size };
+        let buffer = Buffer { handle, allocation: Some(allocation), name: name.to_string() };
         if let Err(result) = bound {
             buffer.destroy(ctx);
-            return Err(GpuError::Vulkan { call: "vkBindBufferMemory", result });
+            return Err(GpuError::from_vk("vkBindBufferMemory", result, || name.to_string()));
         }
         Ok(buffer)
     }
@@ -74,9 +77,14 @@ impl Buffer {
         Ok(buffer)
     }
 
+    fn allocation(&self) -> &Allocation {
+        self.allocation.as_ref().expect("a live buffer has its allocation")
+    }
+
     /// Copies `bytes` to the start of the buffer and makes them visible to the device.
     pub(crate) fn write(&mut self, ctx: &Context, bytes: &[u8]) -> Result<(), GpuError> {
-        let mapped = self.allocation.mapped_slice_mut().expect("host-visible buffers are mapped");
+        let allocation = self.allocation.as_mut().expect("a live buffer has its allocation");
+        let mapped = allocation.mapped_slice_mut().expect("host-visible buffers are mapped");
         mapped[..bytes.len()].copy_from_slice(bytes);
         if !self.coherent() {
             let range = self.whole_range();
@@ -94,24 +102,39 @@ impl Buffer {
             // SAFETY: dedicated allocation at offset 0, mapped.
             unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }.vk("vkInvalidateMappedMemoryRanges")?;
         }
-        Ok(&self.allocation.mapped_slice().expect("host-visible buffers are mapped")[..len])
+        Ok(&self.allocation().mapped_slice().expect("host-visible buffers are mapped")[..len])
     }
 
     fn coherent(&self) -> bool {
-        self.allocation.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)
+        self.allocation().memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)
     }
 
     fn whole_range(&self) -> vk::MappedMemoryRange<'static> {
         // SAFETY: the allocation's memory handle is valid while it lives.
-        vk::MappedMemoryRange::default().memory(unsafe { self.allocation.memory() }).offset(0).size(vk::WHOLE_SIZE)
+        vk::MappedMemoryRange::default().memory(unsafe { self.allocation().memory() }).offset(0).size(vk::WHOLE_SIZE)
     }
 
     /// Destroys the buffer and frees its memory; the device must be done with it.
-    pub(crate) fn destroy(self, ctx: &mut Context) {
+    pub(crate) fn destroy(mut self, ctx: &mut Context) {
         // SAFETY: the caller guarantees no pending GPU use.
         unsafe { ctx.device.destroy_buffer(self.handle, None) };
-        if let Err(e) = ctx.allocator().free(self.allocation) {
-            log::error!("freeing buffer memory: {e}");
+        self.handle = vk::Buffer::null();
+        if let Some(allocation) = self.allocation.take() {
+            if let Err(e) = ctx.allocator().free(allocation) {
+                log::error!("freeing buffer memory: {e}");
+            }
+        }
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if self.handle != vk::Buffer::null() {
+            let name = &self.name;
+            log::error!("GPU buffer \"{name}\" dropped without Buffer::destroy: its memory leaks");
+            if !std::thread::panicking() {
+                debug_assert!(false, "GPU buffer \"{name}\" dropped without Buffer::destroy");
+            }
         }
     }
 }

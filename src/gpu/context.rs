@@ -5,11 +5,14 @@
 //! choice is by policy: prefer a CPU device (lavapipe), since this is a batch tool
 //! whose images must match across machines; `DeviceChoice::Index`/`Name` override
 //! it (`--device`, `BUMPMAP_DEVICE`). Vulkan is loaded at run time, so a missing
-//! loader is an error message, not a link failure.
+//! loader is an error message, not a link failure. The library loads no layer
+//! unless asked ([`Validation::Required`]); the command line decides.
 //!
 //! Drop order follows ash's examples and gpu-allocator's: wait idle, command pool,
-//! allocator, device, messenger, instance. Everything the renderer created on the
-//! device is destroyed by the renderer before this drops.
+//! leak check, allocator, device, messenger, instance. Everything created on the
+//! device is destroyed by its owner before this drops; whatever the allocator still
+//! holds then is reported as a leak through the validation log, so a test that
+//! checks the [`ValidationMonitor`] after teardown catches it.
 
 use super::error::{GpuError, VkResultExt};
 use super::validation::{debug_callback, Validation, ValidationLog, ValidationMonitor, LAYER_NAME};
@@ -17,6 +20,7 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::ffi::CStr;
 use std::sync::Arc;
+use std::time::Duration;
 
 /// Which physical device to use.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
@@ -38,17 +42,55 @@ impl DeviceChoice {
             Err(_) => DeviceChoice::Name(text.trim().to_string()),
         }
     }
+
+    fn wanted(&self) -> String {
+        match self {
+            DeviceChoice::PreferCpu => String::new(),
+            DeviceChoice::Index(i) => i.to_string(),
+            DeviceChoice::Name(n) => n.clone(),
+        }
+    }
 }
 
+/// How rendered pixels reach the host.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ReadbackPath {
+    /// Render straight into a host-visible linear image on a CPU device, whose memory
+    /// is host memory anyway (no copy at all); otherwise [`ReadbackPath::Copy`].
+    #[default]
+    Auto,
+    /// Render into an optimal-tiling image and copy it into a readback buffer: what
+    /// a discrete GPU needs. Forcing it on lavapipe tests that path without one.
+    Copy,
+}
+
+/// The default bound on a fence wait.
+pub const DEFAULT_WAIT_TIMEOUT: Duration = Duration::from_secs(60);
+
 /// How to create a [`Context`].
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct ContextOptions {
     pub device: DeviceChoice,
+    /// Off by default: the library loads no layer unless asked.
     pub validation: Validation,
+    /// How long a fence wait may take before it is an error naming the frame.
+    pub wait_timeout: Duration,
+    pub readback: ReadbackPath,
+}
+
+impl Default for ContextOptions {
+    fn default() -> Self {
+        ContextOptions {
+            device: DeviceChoice::default(),
+            validation: Validation::default(),
+            wait_timeout: DEFAULT_WAIT_TIMEOUT,
+            readback: ReadbackPath::default(),
+        }
+    }
 }
 
 /// What a physical device is, for `bumpmap info` and reports.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DeviceInfo {
     pub index: usize,
     pub name: String,
@@ -59,14 +101,23 @@ pub struct DeviceInfo {
     pub max_image_dimension_2d: u32,
 }
 
+impl DeviceInfo {
+    /// `name (driver driver_info)`, for reports and golden-image metadata.
+    pub fn describe(&self) -> String {
+        format!("{} ({} {})", self.name, self.driver_name, self.driver_info)
+    }
+}
+
 /// What `bumpmap info` shows.
 #[derive(Clone, Debug)]
 pub struct DeviceListing {
     pub devices: Vec<DeviceInfo>,
-    /// The index of the device a [`DeviceChoice`] picks, if it picks one.
-    pub chosen: Option<usize>,
+    /// The device a [`DeviceChoice`] picks, or why it picks none.
+    pub chosen: Result<usize, String>,
     /// Whether `VK_LAYER_KHRONOS_validation` is installed.
     pub validation_layer: bool,
+    /// Whether that layer offers synchronization validation (`VK_EXT_validation_features`).
+    pub sync_validation: bool,
 }
 
 /// The instance and its debug messenger; dropped after everything on the device.
@@ -91,6 +142,11 @@ impl Drop for InstanceOwner {
     }
 }
 
+/// A test hook: `BUMPMAP_INJECT_DEVICE_LOST=N` makes the fence wait of the N-th
+/// submission (0-based) report `VK_ERROR_DEVICE_LOST`, so the device-lost path of
+/// every command can be tested without a device that really dies.
+pub const INJECT_DEVICE_LOST_ENV: &str = "BUMPMAP_INJECT_DEVICE_LOST";
+
 pub struct Context {
     pub(crate) device: ash::Device,
     pub(crate) queue: vk::Queue,
@@ -98,27 +154,49 @@ pub struct Context {
     /// `Option` only so that Drop can drop it before `vkDestroyDevice`.
     allocator: Option<Allocator>,
     info: DeviceInfo,
+    pub(crate) physical: vk::PhysicalDevice,
+    pub(crate) depth_format: vk::Format,
+    /// Whether colour targets can be rendered linear into host memory and read in place.
+    pub(crate) direct_readback: bool,
+    pub(crate) wait_timeout: Duration,
+    pub(crate) inject_device_lost: Option<u64>,
+    debug_names: Option<ash::ext::debug_utils::Device>,
     validation_active: bool,
     /// Declared last: dropped after `Drop for Context` has destroyed the device.
     base: InstanceOwner,
+}
+
+/// What the instance is created with, decided from what is installed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct LayerPlan {
+    pub(crate) layer: bool,
+    pub(crate) sync_validation: bool,
+}
+
+/// `Required` means the layer *and* synchronization validation; anything less is an
+/// error that says what is missing, never a silent downgrade.
+pub(crate) fn layer_plan(
+    validation: Validation,
+    layer_present: bool,
+    has_features: bool,
+) -> Result<LayerPlan, GpuError> {
+    match validation {
+        Validation::Off => Ok(LayerPlan { layer: false, sync_validation: false }),
+        Validation::Required if !layer_present => Err(GpuError::NoValidationLayer),
+        Validation::Required if !has_features => Err(GpuError::NoSyncValidation),
+        Validation::Required => Ok(LayerPlan { layer: true, sync_validation: true }),
+    }
 }
 
 impl Context {
     /// Creates the instance and device for offscreen rendering.
     pub fn headless(options: &ContextOptions) -> Result<Context, GpuError> {
         // SAFETY: loading the system loader library; its symbols are used through ash.
-        let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
+        let entry = unsafe { ash::Entry::load() }.map_err(GpuError::NoLoader)?;
         let layer_present = validation_layer_present(&entry)?;
-        let use_layer = match options.validation {
-            Validation::Off => false,
-            Validation::IfAvailable => layer_present,
-            Validation::Required if layer_present => true,
-            Validation::Required => return Err(GpuError::NoValidationLayer),
-        };
-        if options.validation == Validation::IfAvailable && !layer_present {
-            log::info!("{} not installed; running without validation", LAYER_NAME.to_string_lossy());
-        }
-        let base = create_instance(entry, use_layer, options.validation == Validation::Required)?;
+        let has_features = layer_present && layer_has_validation_features(&entry)?;
+        let plan = layer_plan(options.validation, layer_present, has_features)?;
+        let base = create_instance(entry, plan)?;
 
         let devices = enumerate(&base.instance)?;
         let chosen = choose_device(&devices, &options.device)?;
@@ -128,6 +206,10 @@ impl Context {
                 version: chosen.info.api_version.clone(),
             });
         }
+        let depth_format = choose_depth_format(&base.instance, chosen.handle)?;
+        let direct_readback = options.readback == ReadbackPath::Auto
+            && chosen.device_type == vk::PhysicalDeviceType::CPU
+            && supports_linear_color_attachment(&base.instance, chosen.handle);
         let family = chosen.graphics_family.expect("choose_device keeps devices with a graphics queue");
         let priorities = [1.0];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
@@ -141,6 +223,8 @@ impl Context {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let debug_names = plan.layer.then(|| ash::ext::debug_utils::Device::new(&base.instance, &device));
+        let inject_device_lost = std::env::var(INJECT_DEVICE_LOST_ENV).ok().and_then(|v| v.trim().parse().ok());
         // From here on Context's Drop cleans up whatever a failure leaves behind.
         let mut context = Context {
             device,
@@ -148,7 +232,13 @@ impl Context {
             command_pool: vk::CommandPool::null(),
             allocator: None,
             info: chosen.info.clone(),
-            validation_active: use_layer,
+            physical: chosen.handle,
+            depth_format,
+            direct_readback,
+            wait_timeout: options.wait_timeout,
+            inject_device_lost,
+            debug_names,
+            validation_active: plan.layer,
             base,
         };
         // SAFETY: valid device.
@@ -158,14 +248,28 @@ impl Context {
             instance: context.base.instance.clone(),
             device: context.device.clone(),
             physical_device: chosen.handle,
-            debug_settings: Default::default(),
+            // Leaks are reported by `Drop for Context` into the validation log instead.
+            debug_settings: {
+                let mut settings = gpu_allocator::AllocatorDebugSettings::default();
+                settings.log_leaks_on_shutdown = false;
+                settings
+            },
             buffer_device_address: false,
             allocation_sizes: Default::default(),
         })
-        .map_err(|source| GpuError::Memory { what: "the allocator".into(), source })?;
+        .map_err(|source| GpuError::allocation("the allocator", source))?;
         context.allocator = Some(allocator);
         let i = &context.info;
-        log::info!("using device {} \"{}\" ({}, {} {})", i.index, i.name, i.device_type, i.driver_name, i.driver_info);
+        log::info!(
+            "using device {} \"{}\" ({}, {} {}), depth {:?}, {} readback",
+            i.index,
+            i.name,
+            i.device_type,
+            i.driver_name,
+            i.driver_info,
+            depth_format,
+            if direct_readback { "direct" } else { "copy" }
+        );
         Ok(context)
     }
 
@@ -179,8 +283,41 @@ impl Context {
         self.validation_active
     }
 
+    /// Whether frames are read where they were rendered (no copy; CPU devices).
+    pub fn reads_in_place(&self) -> bool {
+        self.direct_readback
+    }
+
+    /// The depth format chosen for this device.
+    pub fn depth_format(&self) -> vk::Format {
+        self.depth_format
+    }
+
+    pub(crate) fn instance(&self) -> &ash::Instance {
+        &self.base.instance
+    }
+
     pub(crate) fn allocator(&mut self) -> &mut Allocator {
         self.allocator.as_mut().expect("allocator lives until Drop")
+    }
+
+    /// The names of the allocations still live (empty when nothing leaked).
+    pub fn live_allocations(&self) -> Vec<String> {
+        self.allocator.as_ref().map_or_else(Vec::new, |a| {
+            a.generate_report().allocations.into_iter().map(|r| format!("{} ({} bytes)", r.name, r.size)).collect()
+        })
+    }
+
+    /// Gives a Vulkan object a debug name, so validation messages name it. A no-op
+    /// without the layer.
+    pub(crate) fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
+        let Some(names) = &self.debug_names else { return };
+        let Ok(name) = std::ffi::CString::new(name) else { return };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+        // SAFETY: the handle belongs to this device; the name lives across the call.
+        if let Err(e) = unsafe { names.set_debug_utils_object_name(&info) } {
+            log::debug!("vkSetDebugUtilsObjectNameEXT: {e}");
+        }
     }
 
     /// Validation errors since the last call: their count and the first messages.
@@ -189,31 +326,41 @@ impl Context {
     }
 
     /// A handle that counts this context's validation failures, including those
-    /// reported while the device and instance are destroyed.
+    /// reported while the device and instance are destroyed, and memory leaks.
     pub fn validation_monitor(&self) -> ValidationMonitor {
         ValidationMonitor(Arc::clone(&self.base.validation_log))
     }
 
-    /// For `bumpmap info`: every physical device, the index of the one `choice`
-    /// picks (if any), and whether the validation layer is installed.
+    /// For `bumpmap info`: every physical device, the one `choice` picks (or why
+    /// none), and whether the validation layer is installed.
     pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
         // SAFETY: as in `headless`.
-        let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
+        let entry = unsafe { ash::Entry::load() }.map_err(GpuError::NoLoader)?;
         let validation_layer = validation_layer_present(&entry)?;
-        let base = create_instance(entry, false, false)?;
+        let sync_validation = validation_layer && layer_has_validation_features(&entry)?;
+        let base = create_instance(entry, LayerPlan { layer: false, sync_validation: false })?;
         let candidates = enumerate(&base.instance)?;
-        let chosen = choose_device(&candidates, choice).ok().map(|c| c.info.index);
-        Ok(DeviceListing { devices: candidates.into_iter().map(|c| c.info).collect(), chosen, validation_layer })
+        let chosen = choose_device(&candidates, choice).map(|c| c.info.index).map_err(|e| e.to_string());
+        Ok(DeviceListing {
+            devices: candidates.into_iter().map(|c| c.info).collect(),
+            chosen,
+            validation_layer,
+            sync_validation,
+        })
     }
 }
 
 impl Drop for Context {
     fn drop(&mut self) {
-        // SAFETY: the renderer destroyed its objects already; pool, allocator, device.
+        // SAFETY: every owner destroyed its objects already; pool, allocator, device.
+        // After a lost device the wait fails at once; destroying is still allowed.
         unsafe {
             let _ = self.device.device_wait_idle();
             if self.command_pool != vk::CommandPool::null() {
                 self.device.destroy_command_pool(self.command_pool, None);
+            }
+            for leak in self.live_allocations() {
+                self.base.validation_log.record_failure(format!("GPU memory leaked: {leak}"));
             }
             drop(self.allocator.take());
             self.device.destroy_device(None);
@@ -221,7 +368,8 @@ impl Drop for Context {
     }
 }
 
-fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) -> Result<InstanceOwner, GpuError> {
+fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, GpuError> {
+    let (use_layer, sync_validation) = (plan.layer, plan.sync_validation);
     let app_info = vk::ApplicationInfo::default()
         .application_name(c"bumpmap")
         .engine_name(c"bumpmap")
@@ -230,8 +378,7 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
     let layers = if use_layer { vec![LAYER_NAME.as_ptr()] } else { vec![] };
     let mut extensions = if use_layer { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
     // Synchronization validation is opt-in, through VK_EXT_validation_features,
-    // which the layer itself provides.
-    let sync_validation = use_layer && sync_validation && layer_has_validation_features(&entry)?;
+    // which the layer itself provides (`layer_plan` checked that it does).
     if sync_validation {
         extensions.push(ash::ext::validation_features::NAME.as_ptr());
     }
@@ -272,7 +419,7 @@ fn create_instance(entry: ash::Entry, use_layer: bool, sync_validation: bool) ->
         vk::Result::ERROR_INCOMPATIBLE_DRIVER => {
             GpuError::NoDevice { detail: ": the Vulkan loader found no driver".into() }
         }
-        result => GpuError::Vulkan { call: "vkCreateInstance", result },
+        result => GpuError::from_vk("vkCreateInstance", result, || "creating the Vulkan instance".into()),
     })?;
     let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log };
     if use_layer {
@@ -369,15 +516,40 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
         DeviceChoice::Index(i) => usable
             .into_iter()
             .find(|d| d.info.index == *i)
-            .ok_or_else(|| GpuError::DeviceNotFound { wanted: i.to_string(), available: listing() }),
+            .ok_or_else(|| GpuError::DeviceNotFound { wanted: choice.wanted(), available: listing() }),
         DeviceChoice::Name(name) => {
             let wanted = name.to_lowercase();
             usable
                 .into_iter()
                 .find(|d| d.info.name.to_lowercase().contains(&wanted))
-                .ok_or_else(|| GpuError::DeviceNotFound { wanted: name.clone(), available: listing() })
+                .ok_or_else(|| GpuError::DeviceNotFound { wanted: choice.wanted(), available: listing() })
         }
     }
+}
+
+/// The depth formats to try, best first: D32_SFLOAT, then the two the spec
+/// guarantees between them (`VK_FORMAT_D16_UNORM` always, and at least one of
+/// `X8_D24_UNORM_PACK32` or `D32_SFLOAT`).
+pub(crate) const DEPTH_FORMATS: [vk::Format; 3] =
+    [vk::Format::D32_SFLOAT, vk::Format::X8_D24_UNORM_PACK32, vk::Format::D16_UNORM];
+
+fn choose_depth_format(instance: &ash::Instance, physical: vk::PhysicalDevice) -> Result<vk::Format, GpuError> {
+    DEPTH_FORMATS
+        .into_iter()
+        .find(|&format| {
+            // SAFETY: valid physical device of this instance.
+            let props = unsafe { instance.get_physical_device_format_properties(physical, format) };
+            props.optimal_tiling_features.contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
+        })
+        .ok_or_else(|| {
+            GpuError::Unsupported(format!("the device supports none of the depth formats {DEPTH_FORMATS:?}"))
+        })
+}
+
+fn supports_linear_color_attachment(instance: &ash::Instance, physical: vk::PhysicalDevice) -> bool {
+    // SAFETY: valid physical device of this instance.
+    let props = unsafe { instance.get_physical_device_format_properties(physical, super::conv::COLOR_FORMAT) };
+    props.linear_tiling_features.contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT)
 }
 
 fn validation_layer_present(entry: &ash::Entry) -> Result<bool, GpuError> {
@@ -394,6 +566,18 @@ fn c_text(chars: &[std::ffi::c_char]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn required_validation_without_sync_validation_is_an_error_not_a_downgrade() {
+        let plan = |v, present, features| layer_plan(v, present, features).map_err(|e| e.to_string());
+        assert_eq!(plan(Validation::Off, false, false), Ok(LayerPlan { layer: false, sync_validation: false }));
+        assert_eq!(plan(Validation::Off, true, true), Ok(LayerPlan { layer: false, sync_validation: false }));
+        assert_eq!(plan(Validation::Required, true, true), Ok(LayerPlan { layer: true, sync_validation: true }));
+        let no_layer = plan(Validation::Required, false, false).unwrap_err();
+        assert!(no_layer.contains("not installed") && no_layer.contains("vulkan-validationlayers"), "{no_layer}");
+        let no_sync = plan(Validation::Required, true, false).unwrap_err();
+        assert!(no_sync.contains("synchronization validation cannot be enabled"), "{no_sync}");
+    }
 
     #[test]
     fn a_validation_error_is_counted_with_its_message() {

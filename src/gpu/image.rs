@@ -1,4 +1,7 @@
-//! A 2D `VkImage` with its view and gpu-allocator memory (device-local).
+//! A 2D `VkImage` with its view and gpu-allocator memory.
+//!
+//! Like [`Buffer`](super::Buffer), an image is given back with [`Image::destroy`];
+//! dropping one instead trips a debug assertion.
 
 use super::error::{GpuError, VkResultExt};
 use super::Context;
@@ -10,6 +13,16 @@ pub(crate) struct Image {
     pub(crate) handle: vk::Image,
     pub(crate) view: vk::ImageView,
     allocation: Option<Allocation>,
+    name: String,
+}
+
+/// How an image is laid out and where its memory lives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Placement {
+    /// Optimal tiling in device memory.
+    Device,
+    /// Linear tiling in host-visible, mapped memory (read in place after a frame).
+    HostLinear,
 }
 
 impl Image {
@@ -20,7 +33,12 @@ impl Image {
         format: vk::Format,
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
+        placement: Placement,
     ) -> Result<Image, GpuError> {
+        let (tiling, location) = match placement {
+            Placement::Device => (vk::ImageTiling::OPTIMAL, MemoryLocation::GpuOnly),
+            Placement::HostLinear => (vk::ImageTiling::LINEAR, MemoryLocation::GpuToCpu),
+        };
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
@@ -28,34 +46,39 @@ impl Image {
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
-            .tiling(vk::ImageTiling::OPTIMAL)
+            .tiling(tiling)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: valid device and create info.
         let handle = unsafe { ctx.device.create_image(&info, None) }.vk("vkCreateImage")?;
-        let mut image = Image { handle, view: vk::ImageView::null(), allocation: None };
+        ctx.set_name(handle, name);
+        let mut image = Image { handle, view: vk::ImageView::null(), allocation: None, name: name.to_string() };
         // SAFETY: handle was just created on this device.
         let requirements = unsafe { ctx.device.get_image_memory_requirements(handle) };
         let allocated = ctx.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
-            location: MemoryLocation::GpuOnly,
-            linear: false,
-            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            location,
+            linear: placement == Placement::HostLinear,
+            allocation_scheme: match placement {
+                // Dedicated, so the mapped slice starts at the image's first byte.
+                Placement::HostLinear => AllocationScheme::DedicatedImage(handle),
+                Placement::Device => AllocationScheme::GpuAllocatorManaged,
+            },
         });
         match allocated {
             Ok(a) => image.allocation = Some(a),
             Err(source) => {
                 image.destroy(ctx);
-                return Err(GpuError::Memory { what: name.to_string(), source });
+                return Err(GpuError::allocation(name, source));
             }
         }
         let memory = image.allocation.as_ref().expect("just set");
         // SAFETY: memory from this device's allocator, sized by the requirements.
         if let Err(result) = unsafe { ctx.device.bind_image_memory(handle, memory.memory(), memory.offset()) } {
             image.destroy(ctx);
-            return Err(GpuError::Vulkan { call: "vkBindImageMemory", result });
+            return Err(GpuError::from_vk("vkBindImageMemory", result, || name.to_string()));
         }
         let view_info = vk::ImageViewCreateInfo::default()
             .image(handle)
@@ -67,14 +90,26 @@ impl Image {
             Ok(view) => image.view = view,
             Err(result) => {
                 image.destroy(ctx);
-                return Err(GpuError::Vulkan { call: "vkCreateImageView", result });
+                return Err(GpuError::from_vk("vkCreateImageView", result, || name.to_string()));
             }
         }
         Ok(image)
     }
 
+    /// The mapped bytes of a [`Placement::HostLinear`] image, from its first byte.
+    pub(crate) fn mapped(&self) -> Option<&[u8]> {
+        self.allocation.as_ref()?.mapped_slice()
+    }
+
+    /// Whether the mapped memory needs an explicit invalidate before the host reads it.
+    pub(crate) fn mapped_memory(&self) -> Option<(vk::DeviceMemory, bool)> {
+        let a = self.allocation.as_ref()?;
+        // SAFETY: the memory handle is valid while the allocation lives.
+        Some((unsafe { a.memory() }, a.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)))
+    }
+
     /// Destroys view, image and memory; the device must be done with them.
-    pub(crate) fn destroy(self, ctx: &mut Context) {
+    pub(crate) fn destroy(mut self, ctx: &mut Context) {
         // SAFETY: the caller guarantees no pending GPU use; null view is skipped.
         unsafe {
             if self.view != vk::ImageView::null() {
@@ -82,9 +117,21 @@ impl Image {
             }
             ctx.device.destroy_image(self.handle, None);
         }
-        if let Some(allocation) = self.allocation {
+        self.handle = vk::Image::null();
+        if let Some(allocation) = self.allocation.take() {
             if let Err(e) = ctx.allocator().free(allocation) {
                 log::error!("freeing image memory: {e}");
+            }
+        }
+    }
+}
+
+impl Drop for Image {
+    fn drop(&mut self) {
+        if self.handle != vk::Image::null() {
+            log::error!("GPU image \"{}\" dropped without Image::destroy: its memory leaks", self.name);
+            if !std::thread::panicking() {
+                debug_assert!(false, "GPU image \"{}\" dropped without Image::destroy", self.name);
             }
         }
     }

@@ -1,45 +1,91 @@
 //! Graphics pipelines: one layout (a single uniform buffer), one pipeline per
-//! [`PipelineKey`], created on first use and kept for the renderer's life.
+//! [`PipelineKey`], created on first use and kept for the cache's life.
 //!
+//! This layer knows programs only as SPIR-V, a vertex layout and a handful of
+//! specialization constants; what the constants mean is the render layer's business.
 //! Variants are specialization constants on shared SPIR-V, so a batch that
-//! switches pattern or model pays for each pipeline once.
+//! switches variant pays for each pipeline once. Pipelines are never replaced, so
+//! they are destroyed only with the cache, after the device is idle.
 
-use super::conv::{PipelineKey, Shader, COLOR_FORMAT, DEPTH_FORMAT, SPEC_ENTRIES};
+use super::conv::{self, VertexFormat, COLOR_FORMAT};
 use super::error::{GpuError, VkResultExt};
-use super::shaders::shader_spirv;
 use super::Context;
-use crate::math::mesh::Vertex;
 use ash::vk;
 use std::collections::HashMap;
 
-pub(crate) struct Pipelines {
-    set_layout: vk::DescriptorSetLayout,
+/// How many specialization constants a key carries: constant_id `i` is
+/// `specialization[i]`, a 32-bit value (a `bool` is a VkBool32).
+pub const MAX_SPECIALIZATION: usize = 8;
+
+/// A vertex attribute: shader location, format, byte offset in the vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VertexAttribute {
+    pub location: u32,
+    pub format: VertexFormat,
+    pub offset: u32,
+}
+
+/// A vertex + fragment shader pair and the vertex layout it reads.
+#[derive(Debug)]
+pub struct Program {
+    /// Unique; identifies the program in the cache and in debug names.
+    pub name: &'static str,
+    pub vertex_spirv: &'static [u8],
+    pub fragment_spirv: &'static [u8],
+    /// Bytes from one vertex to the next.
+    pub stride: u32,
+    pub attributes: &'static [VertexAttribute],
+}
+
+/// Everything that selects a pipeline.
+#[derive(Clone, Copy, Debug)]
+pub struct PipelineKey {
+    pub program: &'static Program,
+    pub specialization: [u32; MAX_SPECIALIZATION],
+    /// Depth test and write against a depth attachment; without it the pipeline
+    /// has no depth attachment at all.
+    pub depth_test: bool,
+}
+
+impl PartialEq for PipelineKey {
+    fn eq(&self, other: &Self) -> bool {
+        self.program.name == other.program.name
+            && self.specialization == other.specialization
+            && self.depth_test == other.depth_test
+    }
+}
+
+impl Eq for PipelineKey {}
+
+impl std::hash::Hash for PipelineKey {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        (self.program.name, self.specialization, self.depth_test).hash(state);
+    }
+}
+
+pub struct Pipelines {
+    pub(crate) set_layout: vk::DescriptorSetLayout,
     pub(crate) layout: vk::PipelineLayout,
-    pool: vk::DescriptorPool,
-    /// The descriptor set, bound to the uniform buffer given to `new`.
-    pub(crate) set: vk::DescriptorSet,
-    modules: HashMap<Shader, (vk::ShaderModule, vk::ShaderModule)>,
+    modules: HashMap<&'static str, (vk::ShaderModule, vk::ShaderModule)>,
     pipelines: HashMap<PipelineKey, vk::Pipeline>,
 }
 
 impl Pipelines {
-    pub(crate) fn new(ctx: &Context, uniform_buffer: vk::Buffer, uniform_size: u64) -> Result<Pipelines, GpuError> {
+    pub fn new(ctx: &Context) -> Result<Pipelines, GpuError> {
         let mut p = Pipelines {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
-            pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
             modules: HashMap::new(),
             pipelines: HashMap::new(),
         };
-        if let Err(e) = p.create_layout(ctx, uniform_buffer, uniform_size) {
+        if let Err(e) = p.create_layout(ctx) {
             p.destroy(ctx);
             return Err(e);
         }
         Ok(p)
     }
 
-    fn create_layout(&mut self, ctx: &Context, uniform_buffer: vk::Buffer, uniform_size: u64) -> Result<(), GpuError> {
+    fn create_layout(&mut self, ctx: &Context) -> Result<(), GpuError> {
         let d = &ctx.device;
         let bindings = [vk::DescriptorSetLayoutBinding::default()
             .binding(0)
@@ -55,42 +101,29 @@ impl Pipelines {
             self.layout = d
                 .create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts), None)
                 .vk("vkCreatePipelineLayout")?;
-            let sizes = [vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 }];
-            self.pool = d
-                .create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
-                .vk("vkCreateDescriptorPool")?;
-            let alloc = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&set_layouts);
-            self.set = d.allocate_descriptor_sets(&alloc).vk("vkAllocateDescriptorSets")?[0];
-            let buffer_info = [vk::DescriptorBufferInfo { buffer: uniform_buffer, offset: 0, range: uniform_size }];
-            let write = vk::WriteDescriptorSet::default()
-                .dst_set(self.set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                .buffer_info(&buffer_info);
-            d.update_descriptor_sets(&[write], &[]);
         }
         Ok(())
     }
 
     /// The pipeline for `key`, created on first use.
-    pub(crate) fn get(&mut self, ctx: &Context, key: PipelineKey) -> Result<vk::Pipeline, GpuError> {
+    pub fn get(&mut self, ctx: &Context, key: PipelineKey) -> Result<vk::Pipeline, GpuError> {
         if let Some(&p) = self.pipelines.get(&key) {
             return Ok(p);
         }
-        let (vert, frag) = self.modules(ctx, key.shader)?;
-        let pipeline = create_pipeline(ctx, self.layout, vert, frag, key)?;
-        log::debug!("created pipeline {key:?}");
+        let (vert, frag) = self.modules(ctx, key.program)?;
+        let pipeline = create_pipeline(ctx, self.layout, vert, frag, &key)?;
+        ctx.set_name(pipeline, key.program.name);
+        log::debug!("created pipeline {} {:?} depth {}", key.program.name, key.specialization, key.depth_test);
         self.pipelines.insert(key, pipeline);
         Ok(pipeline)
     }
 
-    fn modules(&mut self, ctx: &Context, shader: Shader) -> Result<(vk::ShaderModule, vk::ShaderModule), GpuError> {
-        if let Some(&m) = self.modules.get(&shader) {
+    fn modules(&mut self, ctx: &Context, program: &Program) -> Result<(vk::ShaderModule, vk::ShaderModule), GpuError> {
+        if let Some(&m) = self.modules.get(program.name) {
             return Ok(m);
         }
-        let (vert, frag) = shader_spirv(shader);
-        let vert = shader_module(ctx, vert)?;
-        let frag = match shader_module(ctx, frag) {
+        let vert = shader_module(ctx, program.vertex_spirv)?;
+        let frag = match shader_module(ctx, program.fragment_spirv) {
             Ok(m) => m,
             Err(e) => {
                 // SAFETY: unused module of this device.
@@ -98,12 +131,14 @@ impl Pipelines {
                 return Err(e);
             }
         };
-        self.modules.insert(shader, (vert, frag));
+        ctx.set_name(vert, program.name);
+        ctx.set_name(frag, program.name);
+        self.modules.insert(program.name, (vert, frag));
         Ok((vert, frag))
     }
 
     /// Destroys every pipeline, module and layout; the device must be idle.
-    pub(crate) fn destroy(self, ctx: &Context) {
+    pub fn destroy(self, ctx: &Context) {
         let d = &ctx.device;
         // SAFETY: the caller guarantees no pending GPU use; null handles are ignored
         // by the destroy functions.
@@ -115,7 +150,6 @@ impl Pipelines {
                 d.destroy_shader_module(v, None);
                 d.destroy_shader_module(f, None);
             }
-            d.destroy_descriptor_pool(self.pool, None);
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
         }
@@ -123,23 +157,33 @@ impl Pipelines {
 }
 
 fn shader_module(ctx: &Context, bytes: &[u8]) -> Result<vk::ShaderModule, GpuError> {
-    let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).expect("build.rs wrote whole SPIR-V words");
+    let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes))
+        .map_err(|e| GpuError::Unsupported(format!("malformed SPIR-V: {e}")))?;
     // SAFETY: valid SPIR-V from shaderc.
     unsafe { ctx.device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&code), None) }
         .vk("vkCreateShaderModule")
 }
+
+/// constant_id i at byte offset 4·i.
+const SPEC_ENTRIES: [vk::SpecializationMapEntry; MAX_SPECIALIZATION] = {
+    let mut entries = [vk::SpecializationMapEntry { constant_id: 0, offset: 0, size: 4 }; MAX_SPECIALIZATION];
+    let mut i = 0;
+    while i < MAX_SPECIALIZATION {
+        entries[i] = vk::SpecializationMapEntry { constant_id: i as u32, offset: 4 * i as u32, size: 4 };
+        i += 1;
+    }
+    entries
+};
 
 fn create_pipeline(
     ctx: &Context,
     layout: vk::PipelineLayout,
     vert: vk::ShaderModule,
     frag: vk::ShaderModule,
-    key: PipelineKey,
+    key: &PipelineKey,
 ) -> Result<vk::Pipeline, GpuError> {
-    let spec_data = key.spec_data();
-    // SAFETY: [u32; 4] viewed as its 16 bytes.
-    let spec_bytes = unsafe { std::slice::from_raw_parts(spec_data.as_ptr() as *const u8, 16) };
-    let spec = vk::SpecializationInfo::default().map_entries(&SPEC_ENTRIES).data(spec_bytes);
+    let spec =
+        vk::SpecializationInfo::default().map_entries(&SPEC_ENTRIES).data(bytemuck::cast_slice(&key.specialization));
     let stages = [
         vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::VERTEX)
@@ -152,46 +196,50 @@ fn create_pipeline(
             .name(c"main")
             .specialization_info(&spec),
     ];
+    let program = key.program;
     let bindings = [vk::VertexInputBindingDescription {
         binding: 0,
-        stride: Vertex::STRIDE,
+        stride: program.stride,
         input_rate: vk::VertexInputRate::VERTEX,
     }];
-    let all_attributes = [
-        attribute(0, vk::Format::R32G32B32_SFLOAT, Vertex::POSITION_OFFSET),
-        attribute(1, vk::Format::R32G32B32_SFLOAT, Vertex::NORMAL_OFFSET),
-        attribute(2, vk::Format::R32G32B32A32_SFLOAT, Vertex::TANGENT_OFFSET),
-        attribute(3, vk::Format::R32G32_SFLOAT, Vertex::ST_OFFSET),
-    ];
-    // The flat floor reads positions only.
-    let attributes = if key.shader == Shader::FlatFloor { &all_attributes[..1] } else { &all_attributes[..] };
+    let attributes: Vec<vk::VertexInputAttributeDescription> = program
+        .attributes
+        .iter()
+        .map(|a| vk::VertexInputAttributeDescription {
+            location: a.location,
+            binding: 0,
+            format: conv::vertex_format(a.format),
+            offset: a.offset,
+        })
+        .collect();
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
-        .vertex_attribute_descriptions(attributes);
+        .vertex_attribute_descriptions(&attributes);
     let input_assembly =
         vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
     let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
-    // No culling: a plane seen from behind is still drawn, and closed meshes rely on depth.
+    // No culling: both sides of a surface are drawn (two-sided lighting), and closed
+    // meshes rely on depth. The front face is dynamic: a mirroring transform flips it.
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(vk::CullModeFlags::NONE)
-        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(1.0);
     let multisample =
         vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-        .depth_test_enable(true)
-        .depth_write_enable(true)
+        .depth_test_enable(key.depth_test)
+        .depth_write_enable(key.depth_test)
         .depth_compare_op(vk::CompareOp::LESS);
     let blend_attachments =
         [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR, vk::DynamicState::FRONT_FACE];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let color_formats = [COLOR_FORMAT];
+    let depth_format = if key.depth_test { ctx.depth_format } else { vk::Format::UNDEFINED };
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
         .color_attachment_formats(&color_formats)
-        .depth_attachment_format(DEPTH_FORMAT);
+        .depth_attachment_format(depth_format);
     let info = vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
         .vertex_input_state(&vertex_input)
@@ -206,10 +254,6 @@ fn create_pipeline(
         .push_next(&mut rendering);
     // SAFETY: every referenced state struct lives across the call.
     let pipelines = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
-        .map_err(|(_, result)| GpuError::Vulkan { call: "vkCreateGraphicsPipelines", result })?;
+        .map_err(|(_, result)| GpuError::from_vk("vkCreateGraphicsPipelines", result, || program.name.to_string()))?;
     Ok(pipelines[0])
-}
-
-fn attribute(location: u32, format: vk::Format, offset: u32) -> vk::VertexInputAttributeDescription {
-    vk::VertexInputAttributeDescription { location, binding: 0, format, offset }
 }

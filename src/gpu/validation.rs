@@ -13,13 +13,11 @@ use std::sync::Mutex;
 /// Whether the Khronos validation layer is used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Validation {
-    /// Never load the layer (benchmarks).
-    Off,
-    /// Load the layer when it is installed; its messages go to the log.
+    /// Load no layer (the library's default; fastest).
     #[default]
-    IfAvailable,
-    /// Require the layer, with synchronization validation; any validation error
-    /// fails the frame that produced it (`--validate`, tests).
+    Off,
+    /// Require the layer with synchronization validation, or fail to start; any
+    /// validation error fails the frame that produced it (`--validate`, tests).
     Required,
 }
 
@@ -33,6 +31,8 @@ pub(crate) struct ValidationLog {
     /// Since the context was created; never reset.
     total: AtomicUsize,
     first_errors: Mutex<Vec<String>>,
+    /// The first few since the context was created; never reset.
+    all_errors: Mutex<Vec<String>>,
 }
 
 /// Counts the validation failures of one context, and stays valid after it is
@@ -41,9 +41,15 @@ pub(crate) struct ValidationLog {
 pub struct ValidationMonitor(pub(crate) std::sync::Arc<ValidationLog>);
 
 impl ValidationMonitor {
-    /// Validation errors (and validation warnings) reported so far.
+    /// Validation errors (and validation warnings) reported so far, and memory
+    /// the allocator still held when the device was destroyed.
     pub fn failures(&self) -> usize {
         self.0.total.load(Ordering::SeqCst)
+    }
+
+    /// The first few failure messages.
+    pub fn messages(&self) -> Vec<String> {
+        self.0.all_errors.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 }
 
@@ -55,12 +61,20 @@ impl ValidationLog {
         (count, messages)
     }
 
+    /// Counts a failure found outside the layer (a memory leak at teardown).
+    pub(crate) fn record_failure(&self, message: String) {
+        log::error!("{message}");
+        self.record_error(message);
+    }
+
     fn record_error(&self, message: String) {
         self.errors.fetch_add(1, Ordering::SeqCst);
         self.total.fetch_add(1, Ordering::SeqCst);
-        let mut first = self.first_errors.lock().unwrap_or_else(|e| e.into_inner());
-        if first.len() < 8 {
-            first.push(message);
+        for list in [&self.first_errors, &self.all_errors] {
+            let mut list = list.lock().unwrap_or_else(|e| e.into_inner());
+            if list.len() < 8 {
+                list.push(message.clone());
+            }
         }
     }
 }

@@ -20,7 +20,7 @@ use std::mem::{offset_of, size_of};
 
 /// One vertex as the vertex shaders read it: four f32 attributes, tightly packed.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Vertex {
     /// Model-space position.
     pub position: [f32; 3],
@@ -46,9 +46,8 @@ impl Vertex {
     pub const ST_OFFSET: u32 = offset_of!(Vertex, st) as u32;
 }
 
-// `vertex_bytes` relies on there being no padding: 12 f32, 4-byte aligned.
+// Tightly packed: 12 f32 (bytemuck's `Pod` derive also rejects padding).
 const _: () = assert!(size_of::<Vertex>() == 12 * size_of::<f32>());
-const _: () = assert!(std::mem::align_of::<Vertex>() == std::mem::align_of::<f32>());
 
 /// A triangle list: counter-clockwise seen from the normal side.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,28 +116,7 @@ impl Mesh {
 
     /// The vertices as bytes, for a vertex buffer (`Vertex::STRIDE` bytes each).
     pub fn vertex_bytes(&self) -> &[u8] {
-        // SAFETY: `Vertex` is `repr(C)` of f32 arrays only, with no padding (checked by
-        // the const asserts above), so every byte is initialized; u8 has alignment 1,
-        // and the length covers exactly the vertices' memory, borrowed from `self`.
-        unsafe {
-            std::slice::from_raw_parts(
-                self.vertices.as_ptr().cast::<u8>(),
-                std::mem::size_of_val(self.vertices.as_slice()),
-            )
-        }
-    }
-
-    /// The indices as bytes (little-endian u32 on every target we run on), for an
-    /// index buffer of type `UINT32`.
-    pub fn index_bytes(&self) -> &[u8] {
-        // SAFETY: u32 has no padding and no invalid bit patterns as bytes; u8 has
-        // alignment 1, and the length covers exactly the indices' memory.
-        unsafe {
-            std::slice::from_raw_parts(
-                self.indices.as_ptr().cast::<u8>(),
-                std::mem::size_of_val(self.indices.as_slice()),
-            )
-        }
+        bytemuck::cast_slice(&self.vertices)
     }
 }
 

@@ -1,86 +1,133 @@
-//! The renderer: a scene in, an RGBA image out, on one long-lived device.
+//! The renderer: scenes in, pixels out, on one long-lived device with several
+//! frames in flight.
 //!
-//! This is a batch renderer: the device, pipelines, target, uniform buffer and mesh
-//! buffers are created once and reused; a frame only rewrites the uniforms, rebuilds
-//! what changed (mesh, image size) and records one command buffer (draw + copy to a
-//! readback buffer), submitted with one fence.
+//! This layer maps a [`Scene`] onto the GPU layer's plain values: the uniform
+//! block ([`uniforms`]), a pipeline key from the [`Variant`] and the scene's
+//! pattern, model and light ([`programs`]), the mesh's vertex and index bytes, and
+//! the Vulkan clip-space conventions (y flip, depth range) around the camera's
+//! pixel → ray mapping (`crate::math::camera`).
+//!
+//! Three ways to drive it, from most to least control:
+//! - [`Renderer::submit`] returns a [`Ticket`] at once; [`Renderer::wait`] redeems it
+//!   for the frame's [`Pixels`], read where the GPU wrote them. Up to
+//!   [`Renderer::frames_in_flight`] tickets may be outstanding, so the host can read
+//!   one frame while the device draws the next.
+//! - [`Renderer::stream`] keeps the ring full over a sequence of frames and hands
+//!   each one to a closure in submission order.
+//! - [`Renderer::render`] / [`Renderer::render_variant`]: one frame, as an owned image.
+//!
+//! ```
+//! use bumpmap::render::{Renderer, RendererOptions, Variant};
+//! use bumpmap::scene::Scene;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let mut renderer = Renderer::new(&RendererOptions::default())?;
+//! let scene = Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "default", &["width=32".into(), "height=32".into()])?;
+//! let first = renderer.submit(&scene, Variant::SURFACE_LOCAL)?;
+//! let second = renderer.submit(&scene, Variant::EYE)?; // drawn while we read the first
+//! let local = renderer.wait(first)?.to_image();
+//! let eye = renderer.wait(second)?.to_image();
+//! assert_eq!((local.dimensions(), eye.dimensions()), ((32, 32), (32, 32)));
+//! # Ok(()) }
+//! ```
 
-use crate::gpu::conv::PipelineKey;
-use crate::gpu::pipeline::Pipelines;
-use crate::gpu::target::Target;
-use crate::gpu::uniforms::Uniforms;
-use crate::gpu::{Buffer, Context, ContextOptions, DeviceInfo, GpuError, Validation, VkResultExt};
+pub mod interface;
+pub(crate) mod programs;
+pub mod uniforms;
+mod variant;
+
+pub use crate::gpu::{DeviceChoice, Pixels, ReadbackPath, Ticket, Validation, DEFAULT_FRAMES_IN_FLIGHT};
+pub use variant::Variant;
+
+use crate::gpu::{
+    Context, ContextOptions, DeviceInfo, Draw, FrameRing, Geometry, GpuError, Pipelines, ValidationMonitor, Winding,
+};
 use crate::math::mesh::Mesh;
-use crate::scene::{MeshSpec, Scene};
-use ash::vk;
-use gpu_allocator::MemoryLocation;
+use crate::scene::{MeshSpec, Scene, SceneError};
+use std::borrow::Borrow;
+use std::collections::VecDeque;
+use std::time::Duration;
+use uniforms::Uniforms;
 
-pub use crate::gpu::{DeviceChoice, Shader};
-
-/// How to create a [`Renderer`].
-pub type RendererOptions = ContextOptions;
-
-struct GpuMesh {
-    spec: MeshSpec,
-    vertices: Buffer,
-    indices: Buffer,
-    index_count: u32,
+/// Why a frame could not be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The scene asks for something this device cannot do (e.g. an image larger
+    /// than its limit); the message names the key and where it was set.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
 }
 
-impl GpuMesh {
-    fn destroy(self, ctx: &mut Context) {
-        self.vertices.destroy(ctx);
-        self.indices.destroy(ctx);
+impl RenderError {
+    /// Whether the device is gone.
+    pub fn is_device_lost(&self) -> bool {
+        matches!(self, RenderError::Gpu(e) if e.is_device_lost())
     }
 }
 
-/// Renders scenes to images on one device; see the module docs.
+/// How to create a [`Renderer`].
+#[derive(Clone, Debug)]
+pub struct RendererOptions {
+    pub device: DeviceChoice,
+    /// Off by default: the library loads no layer unless asked.
+    pub validation: Validation,
+    /// The bound on waiting for one frame (default 60 s).
+    pub wait_timeout: Duration,
+    /// Frames in flight, `1..=MAX_FRAMES_IN_FLIGHT` (default 2).
+    pub frames_in_flight: usize,
+    pub readback: ReadbackPath,
+}
+
+impl Default for RendererOptions {
+    fn default() -> Self {
+        let gpu = ContextOptions::default();
+        RendererOptions {
+            device: gpu.device,
+            validation: gpu.validation,
+            wait_timeout: gpu.wait_timeout,
+            frames_in_flight: DEFAULT_FRAMES_IN_FLIGHT,
+            readback: gpu.readback,
+        }
+    }
+}
+
+/// The mesh on the device and the spec it was built from.
+struct CurrentMesh {
+    spec: MeshSpec,
+    geometry: Geometry,
+}
+
+/// Renders scenes on one device; see the module docs.
 pub struct Renderer {
     pipelines: Option<Pipelines>,
-    uniforms: Option<Buffer>,
-    target: Option<Target>,
-    mesh: Option<GpuMesh>,
-    command_buffer: vk::CommandBuffer,
-    fence: vk::Fence,
+    ring: Option<FrameRing>,
+    mesh: Option<CurrentMesh>,
     validation: Validation,
     /// Declared last: dropped after `Drop for Renderer` destroyed the objects above.
     ctx: Context,
 }
 
 impl Renderer {
-    /// Opens the device (see [`ContextOptions`]) and creates the per-renderer objects.
-    pub fn new(options: &RendererOptions) -> Result<Renderer, GpuError> {
-        let mut ctx = Context::headless(options)?;
-        let uniforms = Buffer::new(
-            &mut ctx,
-            "uniforms",
-            std::mem::size_of::<Uniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let (handle, size) = (uniforms.handle, uniforms.size);
-        // Owned by the renderer before anything else can fail, so Drop frees it.
-        let mut renderer = Renderer {
-            pipelines: None,
-            uniforms: Some(uniforms),
-            target: None,
-            mesh: None,
-            command_buffer: vk::CommandBuffer::null(),
-            fence: vk::Fence::null(),
+    /// Opens the device (see [`RendererOptions`]) and creates the frame ring.
+    pub fn new(options: &RendererOptions) -> Result<Renderer, RenderError> {
+        let ctx = Context::headless(&ContextOptions {
+            device: options.device.clone(),
             validation: options.validation,
-            ctx,
-        };
-        renderer.pipelines = Some(Pipelines::new(&renderer.ctx, handle, size)?);
-        let alloc = vk::CommandBufferAllocateInfo::default()
-            .command_pool(renderer.ctx.command_pool)
-            .level(vk::CommandBufferLevel::PRIMARY)
-            .command_buffer_count(1);
-        // SAFETY: valid device and pool; freed with the pool.
-        renderer.command_buffer =
-            unsafe { renderer.ctx.device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
-        // SAFETY: valid device.
-        renderer.fence =
-            unsafe { renderer.ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
+            wait_timeout: options.wait_timeout,
+            readback: options.readback,
+        })?;
+        // Owned by the renderer before anything else can fail, so Drop frees it.
+        let mut renderer = Renderer { pipelines: None, ring: None, mesh: None, validation: options.validation, ctx };
+        let pipelines = Pipelines::new(&renderer.ctx)?;
+        let set_layout = pipelines.set_layout;
+        renderer.pipelines = Some(pipelines);
+        renderer.ring = Some(FrameRing::new(
+            &mut renderer.ctx,
+            set_layout,
+            options.frames_in_flight,
+            std::mem::size_of::<Uniforms>() as u64,
+        )?);
         renderer.check_validation(|| "device setup".to_string())?;
         Ok(renderer)
     }
@@ -95,121 +142,154 @@ impl Renderer {
         self.ctx.validation_active()
     }
 
-    /// Counts validation failures, also those reported after this renderer is dropped.
-    pub fn validation_monitor(&self) -> crate::gpu::ValidationMonitor {
+    /// Whether frames are read where they were rendered (no copy; CPU devices).
+    pub fn reads_in_place(&self) -> bool {
+        self.ctx.reads_in_place()
+    }
+
+    /// How many frames may be in flight at once.
+    pub fn frames_in_flight(&self) -> usize {
+        self.ring().capacity()
+    }
+
+    /// Counts validation failures and leaks, also those reported after this
+    /// renderer is dropped.
+    pub fn validation_monitor(&self) -> ValidationMonitor {
         self.ctx.validation_monitor()
     }
 
-    /// Renders `scene` in its own convention.
-    pub fn render(&mut self, scene: &Scene) -> Result<image::RgbaImage, GpuError> {
-        self.render_with(scene, Shader::Convention(scene.convention))
+    /// Names of GPU allocations still live (the ring's, the mesh's and any retired
+    /// geometry waiting for its frames).
+    pub fn live_allocations(&self) -> Vec<String> {
+        self.ctx.live_allocations()
     }
 
-    /// Renders `scene` with the given shader (another convention, or the flat floor).
-    pub fn render_with(&mut self, scene: &Scene, shader: Shader) -> Result<image::RgbaImage, GpuError> {
+    /// How many replaced meshes still wait for frames in flight.
+    pub fn retired_pending(&self) -> usize {
+        self.ring().retired_pending()
+    }
+
+    fn ring(&self) -> &FrameRing {
+        self.ring.as_ref().expect("the ring lives until Drop")
+    }
+
+    /// Records and submits one frame of `scene` drawn as `variant`, and returns at
+    /// once. Fails with a usage error if all [`frames_in_flight`](Self::frames_in_flight)
+    /// slots hold frames that were not waited for yet.
+    pub fn submit(&mut self, scene: &Scene, variant: Variant) -> Result<Ticket, RenderError> {
         self.check_size(scene)?;
-        self.prepare_target(scene.width, scene.height)?;
         self.prepare_mesh(&scene.mesh)?;
-        let key = PipelineKey::for_scene(scene, shader);
-        let pipeline = self.pipelines.as_mut().expect("live").get(&self.ctx, key)?;
-        self.uniforms.as_mut().expect("live").write(&self.ctx, Uniforms::from_scene(scene).as_bytes())?;
-        self.record_and_submit(pipeline, scene)?;
-        let target = self.target.as_ref().expect("prepared");
-        let pixels = target.pixels(&self.ctx)?.to_vec();
-        self.check_validation(|| format!("rendering with {shader:?}"))?;
-        Ok(image::RgbaImage::from_raw(scene.width, scene.height, pixels).expect("readback is width·height·4 bytes"))
+        let key = programs::pipeline_key(scene, variant);
+        let pipelines = self.pipelines.as_mut().expect("live");
+        let pipeline = pipelines.get(&self.ctx, key)?;
+        let layout = pipelines.layout;
+        let uniforms = Uniforms::from_scene(scene);
+        let bg = scene.background;
+        let mirrored = scene.model.matrix().determinant() < 0.0;
+        let ring = self.ring.as_mut().expect("live");
+        let draw = Draw {
+            pipeline,
+            layout,
+            depth_test: key.depth_test,
+            geometry: &self.mesh.as_ref().expect("prepared").geometry,
+            uniforms: bytemuck::bytes_of(&uniforms),
+            width: scene.width,
+            height: scene.height,
+            // Alpha 0: pixels the surface does not cover (the shaders write alpha 1).
+            clear: [bg.x as f32, bg.y as f32, bg.z as f32, 0.0],
+            // Triangles are counter-clockwise seen from the normal side, and the
+            // image is upright, so front faces are counter-clockwise on screen
+            // unless the model transform mirrors.
+            front_face: if mirrored { Winding::Clockwise } else { Winding::CounterClockwise },
+            label: format!("frame {} ({variant})", ring.submitted()),
+        };
+        let ticket = ring.submit(&mut self.ctx, &draw)?;
+        self.check_validation(|| format!("submitting frame {} ({variant})", ticket.index()))?;
+        Ok(ticket)
     }
 
-    fn check_size(&self, scene: &Scene) -> Result<(), GpuError> {
-        let max = self.ctx.device_info().max_image_dimension_2d;
+    /// Waits for a submitted frame (bounded by the wait timeout) and returns its
+    /// pixels, valid until the renderer is used again.
+    pub fn wait(&mut self, ticket: Ticket) -> Result<Pixels<'_>, RenderError> {
+        let index = ticket.index();
+        let slot = self.ring.as_mut().expect("live").finish(&self.ctx, ticket)?;
+        self.check_validation(|| format!("frame {index}"))?;
+        Ok(self.ring().pixels(&self.ctx, slot)?)
+    }
+
+    /// Renders a sequence of frames with the ring kept full, and hands each finished
+    /// frame to `each` with its index, in submission order. On an error the frames
+    /// still in flight are waited for and dropped, so the renderer stays usable.
+    pub fn stream<S, E, F>(&mut self, frames: impl IntoIterator<Item = (S, Variant)>, mut each: F) -> Result<(), E>
+    where
+        S: Borrow<Scene>,
+        E: From<RenderError>,
+        F: FnMut(u64, Pixels<'_>) -> Result<(), E>,
+    {
+        let mut queue: VecDeque<Ticket> = VecDeque::new();
+        let result = (|| {
+            for (scene, variant) in frames {
+                if queue.len() == self.frames_in_flight() {
+                    let ticket = queue.pop_front().expect("full");
+                    let index = ticket.index();
+                    each(index, self.wait(ticket)?)?;
+                }
+                queue.push_back(self.submit(scene.borrow(), variant)?);
+            }
+            while let Some(ticket) = queue.pop_front() {
+                let index = ticket.index();
+                each(index, self.wait(ticket)?)?;
+            }
+            Ok(())
+        })();
+        if result.is_err() {
+            for ticket in queue {
+                let _ = self.ring.as_mut().expect("live").finish(&self.ctx, ticket);
+            }
+        }
+        result
+    }
+
+    /// Renders `scene` in its own convention, as an owned image whose alpha is the
+    /// coverage (255 where the surface covers the pixel centre, 0 elsewhere).
+    pub fn render(&mut self, scene: &Scene) -> Result<image::RgbaImage, RenderError> {
+        self.render_variant(scene, Variant::Convention(scene.convention))
+    }
+
+    /// Renders `scene` drawn as `variant` (another convention, or the flat floor).
+    pub fn render_variant(&mut self, scene: &Scene, variant: Variant) -> Result<image::RgbaImage, RenderError> {
+        let ticket = self.submit(scene, variant)?;
+        Ok(self.wait(ticket)?.to_image())
+    }
+
+    fn check_size(&self, scene: &Scene) -> Result<(), SceneError> {
+        let info = self.ctx.device_info();
+        let max = info.max_image_dimension_2d;
         for (key, value) in [("width", scene.width), ("height", scene.height)] {
             if value == 0 || value > max {
-                let origin = scene.origin_of(key).map(|o| format!("{o}: ")).unwrap_or_default();
-                return Err(GpuError::Limit(format!(
-                    "{origin}{key} = {value} is beyond the limit of device \"{}\": must be in 1..={max}",
-                    self.ctx.device_info().name
-                )));
+                return Err(SceneError::Key {
+                    at: scene.origin_of(key).unwrap_or("the scene").to_string(),
+                    key: key.to_string(),
+                    message: format!(
+                        "{key} = {value} is beyond the limit of device \"{}\": must be in 1..={max}",
+                        info.name
+                    ),
+                });
             }
         }
         Ok(())
     }
 
-    fn prepare_target(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
-        if let Some(t) = &self.target {
-            if t.extent.width == width && t.extent.height == height {
-                return Ok(());
-            }
-        }
-        if let Some(old) = self.target.take() {
-            old.destroy(&mut self.ctx);
-        }
-        self.target = Some(Target::new(&mut self.ctx, width, height)?);
-        Ok(())
-    }
-
+    /// Builds the mesh if it changed; the old one is retired, destroyed once the
+    /// frames in flight that draw it are finished.
     fn prepare_mesh(&mut self, spec: &MeshSpec) -> Result<(), GpuError> {
         if self.mesh.as_ref().is_some_and(|m| &m.spec == spec) {
             return Ok(());
         }
-        if let Some(old) = self.mesh.take() {
-            old.destroy(&mut self.ctx);
-        }
         let mesh = Mesh::build(spec);
-        let vertices = Buffer::with_data(
-            &mut self.ctx,
-            "mesh vertices",
-            mesh.vertex_bytes(),
-            vk::BufferUsageFlags::VERTEX_BUFFER,
-        )?;
-        let indices = match Buffer::with_data(
-            &mut self.ctx,
-            "mesh indices",
-            mesh.index_bytes(),
-            vk::BufferUsageFlags::INDEX_BUFFER,
-        ) {
-            Ok(b) => b,
-            Err(e) => {
-                vertices.destroy(&mut self.ctx);
-                return Err(e);
-            }
-        };
-        self.mesh = Some(GpuMesh { spec: spec.clone(), vertices, indices, index_count: mesh.indices.len() as u32 });
-        Ok(())
-    }
-
-    fn record_and_submit(&mut self, pipeline: vk::Pipeline, scene: &Scene) -> Result<(), GpuError> {
-        let d = &self.ctx.device;
-        let cmd = self.command_buffer;
-        let target = self.target.as_ref().expect("prepared");
-        let mesh = self.mesh.as_ref().expect("prepared");
-        let pipelines = self.pipelines.as_ref().expect("live");
-        let bg = scene.background;
-        // SAFETY: the previous frame's fence was waited on, so the command buffer and
-        // every resource it references are idle; all handles belong to this device.
-        unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
-            let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-            d.begin_command_buffer(cmd, &begin).vk("vkBeginCommandBuffer")?;
-            target.begin(&self.ctx, cmd, [bg.x as f32, bg.y as f32, bg.z as f32, 1.0]);
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                pipelines.layout,
-                0,
-                &[pipelines.set],
-                &[],
-            );
-            d.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.handle], &[0]);
-            d.cmd_bind_index_buffer(cmd, mesh.indices.handle, 0, vk::IndexType::UINT32);
-            d.cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
-            target.end_and_copy(&self.ctx, cmd);
-            d.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
-            let buffers = [cmd];
-            let submit = vk::SubmitInfo::default().command_buffers(&buffers);
-            d.queue_submit(self.ctx.queue, &[submit], self.fence).vk("vkQueueSubmit")?;
-            d.wait_for_fences(&[self.fence], true, u64::MAX).vk("vkWaitForFences")?;
-            d.reset_fences(&[self.fence]).vk("vkResetFences")?;
+        let geometry = Geometry::new(&mut self.ctx, "mesh", mesh.vertex_bytes(), &mesh.indices)?;
+        if let Some(old) = self.mesh.replace(CurrentMesh { spec: spec.clone(), geometry }) {
+            self.ring.as_mut().expect("live").retire(&mut self.ctx, old.geometry)?;
         }
         Ok(())
     }
@@ -232,21 +312,23 @@ impl Renderer {
 impl Drop for Renderer {
     fn drop(&mut self) {
         // SAFETY: wait for the device before destroying anything it may still use.
+        // After a lost device this fails at once; destroying is still allowed.
         unsafe {
             let _ = self.ctx.device.device_wait_idle();
-            self.ctx.device.destroy_fence(self.fence, None);
         }
         if let Some(mesh) = self.mesh.take() {
-            mesh.destroy(&mut self.ctx);
+            mesh.geometry.destroy(&mut self.ctx);
         }
-        if let Some(target) = self.target.take() {
-            target.destroy(&mut self.ctx);
+        if let Some(ring) = self.ring.take() {
+            ring.destroy(&mut self.ctx);
         }
         if let Some(pipelines) = self.pipelines.take() {
             pipelines.destroy(&self.ctx);
         }
-        if let Some(uniforms) = self.uniforms.take() {
-            uniforms.destroy(&mut self.ctx);
-        }
     }
+}
+
+/// How many pixels a frame covers (alpha ≠ 0).
+pub fn covered_pixels(pixels: &Pixels) -> usize {
+    (0..pixels.height).map(|y| pixels.row(y).chunks_exact(4).filter(|p| p[3] != 0).count()).sum()
 }

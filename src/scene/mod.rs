@@ -10,8 +10,40 @@
 //! translate).
 
 mod parse;
+mod seams;
+mod write;
 
+pub use limits::MAX_TIME;
 pub use parse::{SceneError, DEFAULT_SCENE_TOML};
+
+/// The allowed ranges of scene values beyond their meaning (`period > 0`, …): every
+/// number is bounded so that it, and what the shaders compute from it in f32,
+/// keeps its precision. The README's key table quotes them.
+pub mod limits {
+    /// Positions, translations, extents, centres: `|v| ≤ 1e6`.
+    pub const MAX_COORD: f64 = 1e6;
+    /// Radii and `|scale|`: at least 1e-6 (and at most `MAX_COORD`).
+    pub const MIN_SIZE: f64 = 1e-6;
+    /// Angles in degrees: `|v| ≤ 1e6`; the ripple angle is reduced modulo 360° in f64
+    /// before it reaches the GPU.
+    pub const MAX_ANGLE_DEG: f64 = 1e6;
+    /// Animation time: `|t| ≤ 1e9`; reduced modulo 1 (one period of `2π·Time`) in f64.
+    pub const MAX_TIME: f64 = 1e9;
+    /// Ripple amplitude: `|A| ≤ 100`.
+    pub const MAX_AMPLITUDE: f64 = 100.0;
+    /// Ripple period: in `[1e-4, 1e4]`.
+    pub const MIN_PERIOD: f64 = 1e-4;
+    pub const MAX_PERIOD: f64 = 1e4;
+    /// Orange Book bump density: in `(0, 1e4]`.
+    pub const MAX_DENSITY: f64 = 1e4;
+    /// Perspective near plane: at least 1e-6; near and far at most 1e9.
+    pub const MIN_NEAR: f64 = 1e-6;
+    pub const MAX_DEPTH: f64 = 1e9;
+    /// Specular exponents: in `(0, 1e4]`.
+    pub const MAX_EXPONENT: f64 = 1e4;
+    /// Orange Book specular factor: in `[0, 100]`.
+    pub const MAX_SPECULAR_FACTOR: f64 = 100.0;
+}
 
 use glam::{DMat4, DVec3};
 
@@ -254,25 +286,5 @@ impl Scene {
     /// Where `key` (dotted path) was set, if known.
     pub fn origin_of(&self, key: &str) -> Option<&str> {
         self.origins.get(key).map(String::as_str)
-    }
-
-    /// Model → eye matrix.
-    pub fn model_matrix(&self) -> DMat4 {
-        self.model.matrix()
-    }
-
-    /// Eye → Vulkan clip matrix (depth in 0..=1), with y flipped so that eye +y is
-    /// image row 0 (Vulkan's framebuffer y points down).
-    pub fn projection_matrix(&self) -> DMat4 {
-        let c = &self.camera;
-        let proj = match c.projection {
-            Projection::Orthographic { left, right, bottom, top } => {
-                DMat4::orthographic_rh(left, right, bottom, top, c.near, c.far)
-            }
-            Projection::Perspective { fov_y_deg } => {
-                DMat4::perspective_rh(fov_y_deg.to_radians(), self.width as f64 / self.height as f64, c.near, c.far)
-            }
-        };
-        DMat4::from_scale(DVec3::new(1.0, -1.0, 1.0)) * proj
     }
 }

@@ -19,6 +19,7 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 use toml_edit::{ImDocument, Item, Key, Table, Value};
 
+use super::limits::*;
 use super::{
     BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading, ShadingModel,
 };
@@ -50,6 +51,10 @@ pub enum SceneError {
 }
 
 type Result<T> = std::result::Result<T, SceneError>;
+
+const COORD: Num = Num::Magnitude(MAX_COORD);
+const SIZE: Num = Num::Between(MIN_SIZE, MAX_COORD);
+const PERIOD: Num = Num::Between(MIN_PERIOD, MAX_PERIOD);
 
 /// The tables of a scene and the keys each takes (all variants), "" = top level.
 #[rustfmt::skip]
@@ -108,7 +113,7 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
         "eye" => Convention::Eye,
         _ => Convention::SurfaceLocal,
     };
-    let background = DVec3::from(top.nums("background", [0.0; 3], Num::Unit)?);
+    let background = DVec3::from(top.nums("background", [0.0; 3], Num::UNIT)?);
     top.finish()?;
 
     Ok(Scene {
@@ -129,16 +134,17 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
 fn read_camera(mut r: Reader) -> Result<Camera> {
     let ortho = r.choice("projection", Some("perspective"), &["orthographic", "perspective"])? == "orthographic";
     let projection = if ortho {
-        let (left, right) = (r.num("left", -1.0, Num::Finite)?, r.num("right", 1.0, Num::Finite)?);
+        let (left, right) = (r.num("left", -1.0, COORD)?, r.num("right", 1.0, COORD)?);
         r.less("left", &fmt_f64(left), "right", &fmt_f64(right), left < right)?;
-        let (bottom, top) = (r.num("bottom", -1.0, Num::Finite)?, r.num("top", 1.0, Num::Finite)?);
+        let (bottom, top) = (r.num("bottom", -1.0, COORD)?, r.num("top", 1.0, COORD)?);
         r.less("bottom", &fmt_f64(bottom), "top", &fmt_f64(top), bottom < top)?;
         Projection::Orthographic { left, right, bottom, top }
     } else {
         Projection::Perspective { fov_y_deg: r.num("fov_y_deg", 45.0, Num::Fov)? }
     };
-    let near = r.num("near", 0.1, if ortho { Num::NonNegative } else { Num::Positive })?;
-    let far = r.num("far", 100.0, Num::Finite)?;
+    let near =
+        r.num("near", 0.1, if ortho { Num::Between(0.0, MAX_DEPTH) } else { Num::Between(MIN_NEAR, MAX_DEPTH) })?;
+    let far = r.num("far", 100.0, Num::Between(0.0, MAX_DEPTH))?;
     r.less("near", &fmt_f64(near), "far", &fmt_f64(far), near < far)?;
     r.finish()?;
     Ok(Camera { projection, near, far })
@@ -146,9 +152,9 @@ fn read_camera(mut r: Reader) -> Result<Camera> {
 
 fn read_model(mut r: Reader) -> Result<ModelTransform> {
     let model = ModelTransform {
-        translate: DVec3::from(r.nums("translate", [0.0; 3], Num::Finite)?),
-        rotate_deg: DVec3::from(r.nums("rotate_deg", [0.0; 3], Num::Finite)?),
-        scale: DVec3::from(r.nums("scale", [1.0; 3], Num::NonZero)?),
+        translate: DVec3::from(r.nums("translate", [0.0; 3], COORD)?),
+        rotate_deg: DVec3::from(r.nums("rotate_deg", [0.0; 3], Num::Magnitude(MAX_ANGLE_DEG))?),
+        scale: DVec3::from(r.nums_or_one("scale", [1.0; 3], Num::MagnitudeBetween(MIN_SIZE, MAX_COORD))?),
     };
     r.finish()?;
     Ok(model)
@@ -157,17 +163,17 @@ fn read_model(mut r: Reader) -> Result<ModelTransform> {
 fn read_mesh(mut r: Reader) -> Result<MeshSpec> {
     let mesh = match r.choice("shape", None, &["plane", "sphere", "torus"])? {
         "plane" => {
-            let (min, max) = (r.nums("min", [-1.0; 2], Num::Finite)?, r.nums("max", [1.0; 2], Num::Finite)?);
+            let (min, max) = (r.nums("min", [-1.0; 2], COORD)?, r.nums("max", [1.0; 2], COORD)?);
             r.less("min", &fmt_arr(&min), "max", &fmt_arr(&max), min[0] < max[0] && min[1] < max[1])?;
             MeshSpec::Plane { min, max, subdivisions: r.int("subdivisions", 32, 1, 2048)? }
         }
         "sphere" => MeshSpec::Sphere {
-            radius: r.num("radius", 1.0, Num::Positive)?,
+            radius: r.num("radius", 1.0, SIZE)?,
             segments: r.ints("segments", [64, 32], [("around", 3, 4096), ("pole_to_pole", 2, 4096)])?,
         },
         _ => {
-            let major_radius = r.num("major_radius", 1.0, Num::Positive)?;
-            let minor_radius = r.num("minor_radius", 0.25, Num::Positive)?;
+            let major_radius = r.num("major_radius", 1.0, SIZE)?;
+            let minor_radius = r.num("minor_radius", 0.25, SIZE)?;
             let ok = minor_radius < major_radius;
             r.less("minor_radius", &fmt_f64(minor_radius), "major_radius", &fmt_f64(major_radius), ok)?;
             let segments = r.ints("segments", [64, 32], [("around", 3, 4096), ("around_tube", 3, 4096)])?;
@@ -180,7 +186,7 @@ fn read_mesh(mut r: Reader) -> Result<MeshSpec> {
 
 fn read_light(mut r: Reader) -> Result<Light> {
     let directional = r.choice("kind", Some("point"), &["point", "directional"])? == "directional";
-    let position = DVec3::from(r.nums("position", [1.0, 1.0, 2.0], Num::Finite)?);
+    let position = DVec3::from(r.nums("position", [1.0, 1.0, 2.0], COORD)?);
     if directional && position == DVec3::ZERO {
         let why = " is out of range: for a directional light it is the direction toward the light and must be non-zero";
         return Err(r.fail("position", &fmt_arr(&position.to_array()), why));
@@ -193,20 +199,20 @@ fn read_bump(mut r: Reader) -> Result<BumpPattern> {
     let bump = match r.choice("pattern", None, &["none", "ripple-planar", "ripple-radial", "orange-book"])? {
         "none" => BumpPattern::None,
         "ripple-planar" => BumpPattern::RipplePlanar {
-            amplitude: r.num("amplitude", 0.01, Num::Finite)?,
-            period: r.num("period", 0.1, Num::Positive)?,
-            angle_deg: r.num("angle_deg", 0.0, Num::Finite)?,
-            time: r.num("time", 0.0, Num::Finite)?,
+            amplitude: r.num("amplitude", 0.01, Num::Magnitude(MAX_AMPLITUDE))?,
+            period: r.num("period", 0.1, PERIOD)?,
+            angle_deg: r.num("angle_deg", 0.0, Num::Magnitude(MAX_ANGLE_DEG))?,
+            time: r.num("time", 0.0, Num::Magnitude(MAX_TIME))?,
         },
         "ripple-radial" => BumpPattern::RippleRadial {
-            amplitude: r.num("amplitude", 0.01, Num::Finite)?,
-            period: r.num("period", 0.1, Num::Positive)?,
-            center: r.nums("center", [0.0; 2], Num::Finite)?,
-            time: r.num("time", 0.0, Num::Finite)?,
+            amplitude: r.num("amplitude", 0.01, Num::Magnitude(MAX_AMPLITUDE))?,
+            period: r.num("period", 0.1, PERIOD)?,
+            center: r.nums("center", [0.0; 2], COORD)?,
+            time: r.num("time", 0.0, Num::Magnitude(MAX_TIME))?,
         },
         _ => BumpPattern::OrangeBook {
-            density: r.num("density", 4.0, Num::Positive)?,
-            size: r.num("size", 0.15, Num::BumpSize)?,
+            density: r.num("density", 4.0, Num::PositiveUpTo(MAX_DENSITY))?,
+            size: r.num("size", 0.15, Num::PositiveUpTo(0.5))?,
         },
     };
     r.finish()?;
@@ -218,7 +224,7 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
     // Every field starts at its default; the chosen model reads (only) its own keys.
     let mut s = Shading {
         model: if ads { ShadingModel::Ads } else { ShadingModel::OrangeBook },
-        color: DVec3::from(r.nums("color", [0.7, 0.6, 0.18], Num::Unit)?),
+        color: DVec3::from(r.nums("color", [0.7, 0.6, 0.18], Num::UNIT)?),
         renormalize: r.flag("renormalize", false)?,
         specular_color: DVec3::ONE,
         ka: 0.1,
@@ -229,14 +235,14 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
         specular_exponent: 1.0,
     };
     if ads {
-        s.specular_color = DVec3::from(r.nums("specular_color", [1.0; 3], Num::Unit)?);
-        s.ka = r.num("ka", s.ka, Num::Unit)?;
-        s.kd = r.num("kd", s.kd, Num::Unit)?;
-        s.ks = r.num("ks", s.ks, Num::Unit)?;
-        s.shininess = r.num("shininess", s.shininess, Num::Positive)?;
+        s.specular_color = DVec3::from(r.nums("specular_color", [1.0; 3], Num::UNIT)?);
+        s.ka = r.num("ka", s.ka, Num::UNIT)?;
+        s.kd = r.num("kd", s.kd, Num::UNIT)?;
+        s.ks = r.num("ks", s.ks, Num::UNIT)?;
+        s.shininess = r.num("shininess", s.shininess, Num::PositiveUpTo(MAX_EXPONENT))?;
     } else {
-        s.specular_factor = r.num("specular_factor", s.specular_factor, Num::NonNegative)?;
-        s.specular_exponent = r.num("specular_exponent", s.specular_exponent, Num::Positive)?;
+        s.specular_factor = r.num("specular_factor", s.specular_factor, Num::Between(0.0, MAX_SPECULAR_FACTOR))?;
+        s.specular_exponent = r.num("specular_exponent", s.specular_exponent, Num::PositiveUpTo(MAX_EXPONENT))?;
     }
     r.finish()?;
     Ok(s)
@@ -281,7 +287,8 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     let at = format!("--set {arg}");
     let unknown = || {
         let key = parts.join(".");
-        let message = format!("unknown key {key}; the tables are {TABLE_NAMES}");
+        let hint = did_you_mean(parts[0], "", TABLES.iter().skip(1).map(|(t, _)| *t));
+        let message = format!("unknown key {key}{hint}; the tables are {TABLE_NAMES}");
         SceneError::Key { at: at.clone(), key, message }
     };
     let (table, key) = match parts[..] {
@@ -294,56 +301,115 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     };
     let value = value.trim();
     let value = value.parse::<Value>().unwrap_or_else(|_| Value::from(value));
-    let entry = Entry { item: Item::Value(value), at, line: usize::MAX };
-    tables.entry(table).or_default().insert(key.to_owned(), entry);
+    let entries = tables.entry(table).or_default();
+    if let (Some(chosen), Some(variants)) = (value.as_str(), variants_of(table, key)) {
+        drop_other_variant_keys(arg, table, entries, chosen, variants);
+    }
+    entries.insert(key.to_owned(), Entry { item: Item::Value(value), at, line: usize::MAX });
     Ok(())
 }
 
+/// Each table's variant key and, for each of its values, the other keys it takes.
+#[rustfmt::skip]
+const VARIANTS: [(&str, &str, &[(&str, &[&str])]); 4] = [
+    ("camera", "projection", &[("perspective", &["fov_y_deg", "near", "far"]),
+                               ("orthographic", &["left", "right", "bottom", "top", "near", "far"])]),
+    ("mesh", "shape", &[("plane", &["min", "max", "subdivisions"]), ("sphere", &["radius", "segments"]),
+                        ("torus", &["major_radius", "minor_radius", "segments"])]),
+    ("bump", "pattern", &[("none", &[]), ("ripple-planar", &["amplitude", "period", "angle_deg", "time"]),
+                          ("ripple-radial", &["amplitude", "period", "center", "time"]),
+                          ("orange-book", &["density", "size"])]),
+    ("shading", "model", &[("ads", &["color", "renormalize", "specular_color", "ka", "kd", "ks", "shininess"]),
+                           ("orange-book", &["color", "renormalize", "specular_factor", "specular_exponent"])]),
+];
+
+fn variants_of(table: &str, key: &str) -> Option<&'static [(&'static str, &'static [&'static str])]> {
+    VARIANTS.iter().find(|(t, k, _)| *t == table && *k == key).map(|(_, _, v)| *v)
+}
+
+/// An override that switches a variant (`--set camera.projection=orthographic`)
+/// drops the file's keys that belong to the variant it replaces, and says so at
+/// `info` level; keys given by other overrides stay (and are errors if they do not
+/// apply). An unknown variant name is left for the reader to report.
+fn drop_other_variant_keys(
+    arg: &str,
+    table: &str,
+    entries: &mut BTreeMap<String, Entry>,
+    chosen: &str,
+    variants: &[(&str, &[&str])],
+) {
+    let Some((_, takes)) = variants.iter().find(|(name, _)| *name == chosen) else { return };
+    let dropped: Vec<String> = entries
+        .iter()
+        .filter(|(k, e)| e.line != usize::MAX && !takes.contains(&k.as_str()) && !is_variant_key(table, k))
+        .map(|(k, _)| k.clone())
+        .collect();
+    for key in &dropped {
+        let entry = entries.remove(key).expect("listed");
+        log::info!("--set {arg}: dropped {} ({}), which does not apply to {chosen:?}", dotted(table, key), entry.at);
+    }
+}
+
+fn is_variant_key(table: &str, key: &str) -> bool {
+    VARIANTS.iter().any(|(t, k, _)| *t == table && *k == key)
+}
+
+/// " (did you mean <prefix>X?)" for the candidate closest to a mistyped `word`, if one
+/// is close (Jaro-Winkler similarity at least 0.8).
+fn did_you_mean<'a>(word: &str, prefix: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    let best = candidates
+        .into_iter()
+        .map(|c| (strsim::jaro_winkler(word, c), c))
+        .filter(|(score, _)| *score >= 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    best.map_or_else(String::new, |(_, c)| format!(" (did you mean {prefix}{c}?)"))
+}
+
 /// The allowed range of a number, with its wording for messages.
+///
+/// Every range is bounded so that the value, and what the shaders compute from it,
+/// stays representable and precise in f32 (a finite f64 like `1e300` is not).
 #[derive(Clone, Copy)]
 enum Num {
-    Finite,
-    Positive,
-    NonNegative,
-    Unit,
-    NonZero,
+    /// `|v| ≤ max`.
+    Magnitude(f64),
+    /// `0 < v ≤ max`.
+    PositiveUpTo(f64),
+    /// `lo ≤ v ≤ hi`.
+    Between(f64, f64),
+    /// `lo ≤ |v| ≤ hi` (so non-zero).
+    MagnitudeBetween(f64, f64),
+    /// `0 < v < 180`.
     Fov,
-    BumpSize,
 }
 
 impl Num {
+    const UNIT: Num = Num::Between(0.0, 1.0);
+
     fn ok(self, v: f64) -> bool {
         match self {
-            Num::Finite => true,
-            Num::Positive => v > 0.0,
-            Num::NonNegative => v >= 0.0,
-            Num::Unit => (0.0..=1.0).contains(&v),
-            Num::NonZero => v != 0.0,
+            Num::Magnitude(max) => v.abs() <= max,
+            Num::PositiveUpTo(max) => v > 0.0 && v <= max,
+            Num::Between(lo, hi) => (lo..=hi).contains(&v),
+            Num::MagnitudeBetween(lo, hi) => (lo..=hi).contains(&v.abs()),
             Num::Fov => v > 0.0 && v < 180.0,
-            Num::BumpSize => v > 0.0 && v <= 0.5,
         }
     }
 
     /// Completes "must be …".
-    fn rule(self) -> &'static str {
+    fn rule(self) -> String {
         match self {
-            Num::Finite => "finite",
-            Num::Positive => "> 0",
-            Num::NonNegative => ">= 0",
-            Num::Unit => "in [0, 1]",
-            Num::NonZero => "non-zero",
-            Num::Fov => "in (0, 180)",
-            Num::BumpSize => "in (0, 0.5]",
+            Num::Magnitude(max) => format!("in [-{}, {}]", bound(max), bound(max)),
+            Num::PositiveUpTo(max) => format!("in (0, {}]", bound(max)),
+            Num::Between(lo, hi) => format!("in [{}, {}]", bound(lo), bound(hi)),
+            Num::MagnitudeBetween(lo, hi) => format!("non-zero, with magnitude in [{}, {}]", bound(lo), bound(hi)),
+            Num::Fov => "in (0, 180)".into(),
         }
     }
 
     /// Completes "expected …".
     fn noun(self) -> String {
-        match self {
-            Num::Finite => "a finite number".into(),
-            Num::NonZero => "a non-zero number".into(),
-            n => format!("a number {}", n.rule()),
-        }
+        format!("a number {}", self.rule())
     }
 }
 
@@ -421,6 +487,15 @@ impl Reader<'_> {
         Ok(out)
     }
 
+    /// An array of `N` numbers, or one number for all `N` (`scale = 2`).
+    fn nums_or_one<const N: usize>(&mut self, key: &'static str, default: [f64; N], n: Num) -> Result<[f64; N]> {
+        let Some(entry) = self.entries.get(key) else { return self.nums(key, default, n) };
+        if number(&entry.item).is_none() {
+            return self.nums(key, default, n);
+        }
+        Ok([self.num(key, default[0], n)?; N])
+    }
+
     fn int(&mut self, key: &'static str, default: u32, lo: u32, hi: u32) -> Result<u32> {
         let Some(item) = self.get(key) else { return Ok(default) };
         let shown = show(&item);
@@ -492,7 +567,14 @@ impl Reader<'_> {
         }
         let default = |k: &str| if self.seen.contains_key(k) { "" } else { " (the default)" };
         let each = if lo.starts_with('[') { " in each component" } else { "" };
-        Err(if self.seen.contains_key(hi_key) || !self.seen.contains_key(lo_key) {
+        // Blame an override before a line of the file: that is what the user just typed.
+        let overridden = |k: &str| self.seen.get(k).is_some_and(|at| at.starts_with("--set "));
+        let blame_hi = if overridden(hi_key) != overridden(lo_key) {
+            overridden(hi_key)
+        } else {
+            self.seen.contains_key(hi_key) || !self.seen.contains_key(lo_key)
+        };
+        Err(if blame_hi {
             let rest =
                 format!(" is out of range: must be greater than {} = {lo}{}{each}", self.path(lo_key), default(lo_key));
             self.fail(hi_key, hi, &rest)
@@ -515,9 +597,13 @@ impl Reader<'_> {
                 format!("{path} does not apply when {variant}; [{}] then takes {}", self.table, self.asked.join(", "))
             }
             _ if self.table.is_empty() => {
-                format!("unknown key {path}; the top level takes {TOP_TAKES}")
+                let hint = did_you_mean(key, "", all.iter().copied().chain(TABLES.iter().skip(1).map(|(t, _)| *t)));
+                format!("unknown key {path}{hint}; the top level takes {TOP_TAKES}")
             }
-            _ => format!("unknown key {path}; [{}] takes {}", self.table, all.join(", ")),
+            _ => {
+                let hint = did_you_mean(key, &format!("{}.", self.table), all.iter().copied());
+                format!("unknown key {path}{hint}; [{}] takes {}", self.table, all.join(", "))
+            }
         };
         Err(SceneError::Key { at: entry.at.clone(), key: path, message })
     }
@@ -570,6 +656,15 @@ fn show_value(v: &Value) -> String {
         Value::Datetime(d) => d.value().to_string(),
         Value::Array(a) => format!("[{}]", a.iter().map(show_value).collect::<Vec<_>>().join(", ")),
         Value::InlineTable(_) => "an inline table".into(),
+    }
+}
+
+/// A range bound as people write it: `1e6`, `1e-4`, `0.5`, `100`.
+fn bound(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        fmt_f64(v)
     }
 }
 

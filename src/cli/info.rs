@@ -1,0 +1,40 @@
+//! `bumpmap info`: the Vulkan devices, their drivers, and the validation layer. With
+//! `--validate` it fails unless validation can run as `--validate` needs it, so CI
+//! can use it as a pre-check.
+
+use super::Outcome;
+use anyhow::{bail, Result};
+use bumpmap::gpu::{self, Validation};
+use bumpmap::render::RendererOptions;
+
+pub fn run(options: &RendererOptions) -> Result<Outcome> {
+    let listing = gpu::Context::list_devices(&options.device)?;
+    let layer = match (listing.validation_layer, listing.sync_validation) {
+        (false, _) => "not installed (apt-get install vulkan-validationlayers)",
+        (true, false) => "installed, without synchronization validation (VK_EXT_validation_features)",
+        (true, true) => "installed, with synchronization validation",
+    };
+    println!("validation layer VK_LAYER_KHRONOS_validation: {layer}");
+    if listing.devices.is_empty() {
+        println!("no Vulkan devices; install the CPU driver: apt-get install {}", gpu::DRIVER_PACKAGES);
+    }
+    for d in &listing.devices {
+        let mark = if listing.chosen.as_ref().ok() == Some(&d.index) { " (chosen)" } else { "" };
+        println!("device {}{mark}: {}", d.index, d.name);
+        let max = d.max_image_dimension_2d;
+        println!("  type: {}, Vulkan {}, max image {max}x{max}", d.device_type, d.api_version);
+        println!("  driver: {} {}", d.driver_name, d.driver_info);
+    }
+    if let Err(why) = &listing.chosen {
+        bail!("{why}");
+    }
+    if options.validation == Validation::Required {
+        if !listing.validation_layer {
+            bail!(gpu::GpuError::NoValidationLayer);
+        }
+        if !listing.sync_validation {
+            bail!(gpu::GpuError::NoSyncValidation);
+        }
+    }
+    Ok(Outcome::Success)
+}

@@ -1,0 +1,130 @@
+//! The command line: global options, the subcommands (one file each), and the one
+//! exit-code convention all of them follow:
+//!
+//! - `0`: success (for `diff` and `regress`: the same / passed);
+//! - `1`: the images differ / a regression or a missing golden (`diff`, `regress`);
+//! - `2`: an error: bad arguments or input, no driver, a failed render. The message
+//!   says what and where, and nothing half-written is left behind;
+//! - `130` / `143`: interrupted by SIGINT / SIGTERM, after finishing the file being
+//!   written and removing temporary files.
+
+mod bench;
+mod info;
+mod interrupt;
+mod render;
+mod scene;
+
+use anyhow::Result;
+use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
+use bumpmap::render::RendererOptions;
+use bumpmap::scene::Scene;
+use clap::{Parser, Subcommand};
+use std::path::Path;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "bumpmap",
+    version,
+    about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions",
+    after_help = "Exit status: 0 success, 1 images differ / regression (diff, regress), 2 error, \
+                  130/143 interrupted by SIGINT/SIGTERM."
+)]
+struct Cli {
+    /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).
+    #[arg(long, global = true, env = "BUMPMAP_DEVICE", allow_hyphen_values = true)]
+    device: Option<String>,
+    /// Require the validation layer with synchronization validation; any validation error fails the command.
+    #[arg(long, global = true, env = "BUMPMAP_VALIDATE", value_parser = clap::builder::FalseyValueParser::new())]
+    validate: bool,
+    /// Seconds to wait for one frame before giving up with an error naming it.
+    #[arg(long, global = true, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
+          value_parser = positive_seconds)]
+    gpu_timeout: f64,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (default: the built-in default scene) to PNG.
+    Render(render::RenderArgs),
+    /// Print a scene with every key resolved (defaults and --set applied), as TOML.
+    Scene(scene::SceneArgs),
+    /// Show the Vulkan devices, drivers and whether validation is available.
+    Info,
+    /// Time each convention against a flat-colour floor, and the throughput with frames in flight.
+    Bench(bench::BenchArgs),
+}
+
+/// What a successful command found.
+pub enum Outcome {
+    /// Exit 0.
+    Success,
+}
+
+pub fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    interrupt::install();
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(Outcome::Success) => ExitCode::SUCCESS,
+        Err(e) => {
+            if let Some(signal) = interrupt::signal() {
+                eprintln!("bumpmap: {e:#}");
+                return ExitCode::from(128 + signal as u8);
+            }
+            eprintln!("bumpmap: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<Outcome> {
+    let options = RendererOptions {
+        device: cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default(),
+        validation: if cli.validate { Validation::Required } else { Validation::Off },
+        wait_timeout: std::time::Duration::from_secs_f64(cli.gpu_timeout),
+        ..RendererOptions::default()
+    };
+    match cli.command {
+        Command::Render(args) => render::run(args, options),
+        Command::Scene(args) => scene::run(args),
+        Command::Info => info::run(&options),
+        Command::Bench(args) => bench::run(args, options),
+    }
+}
+
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(v),
+        _ => Err(format!("{text}: expected a number of seconds in (0, 1e9]")),
+    }
+}
+
+/// `1..=MAX_FRAMES_IN_FLIGHT`, for `--in-flight`.
+fn frames_in_flight(text: &str) -> Result<usize, String> {
+    let max = bumpmap::gpu::MAX_FRAMES_IN_FLIGHT;
+    match text.parse::<usize>() {
+        Ok(v) if (1..=max).contains(&v) => Ok(v),
+        _ => Err(format!("{text}: expected a whole number in 1..={max}")),
+    }
+}
+
+/// A scene from `path` (or the built-in default) with overrides, and the stem its
+/// output files are named after.
+fn load_scene(path: Option<&Path>, overrides: &[String]) -> Result<(Scene, String)> {
+    let (scene, stem) = match path {
+        Some(p) => {
+            let scene = Scene::load(p, overrides)?;
+            (scene, p.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()))
+        }
+        None => {
+            (Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "built-in default scene", overrides)?, "default".into())
+        }
+    };
+    for warning in scene.warnings() {
+        log::warn!("{warning}");
+    }
+    Ok((scene, stem))
+}

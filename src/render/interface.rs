@@ -1,0 +1,49 @@
+// The constants Rust and GLSL share, in one place. `build.rs` includes this file
+// and writes `interface.glsl` from `GLSL_INTS`, `GLSL_FLOATS` and `SPECIALIZATION`;
+// every shader includes that header, so a code or an id cannot drift between the two.
+// Keep this file to plain `pub const` items: build.rs `include!`s it as is.
+
+/// `BumpPattern` codes.
+pub const BUMP_NONE: u32 = 0;
+pub const BUMP_RIPPLE_PLANAR: u32 = 1;
+pub const BUMP_RIPPLE_RADIAL: u32 = 2;
+pub const BUMP_ORANGE_BOOK: u32 = 3;
+/// `ShadingModel` codes.
+pub const SHADING_ADS: u32 = 0;
+pub const SHADING_ORANGE_BOOK: u32 = 1;
+
+/// Specialization constant ids (`layout(constant_id = …)`).
+pub const SPEC_BUMP_PATTERN: u32 = 0;
+pub const SPEC_SHADING_MODEL: u32 = 1;
+pub const SPEC_DIRECTIONAL_LIGHT: u32 = 2;
+pub const SPEC_RENORMALIZE: u32 = 3;
+
+/// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
+/// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
+pub const RADIAL_CENTER_EPSILON: f64 = 1e-6;
+/// Below this distance between a point light and the surface, L is the normal;
+/// equals `math::shading::LIGHT_AT_SURFACE_EPSILON` (a test checks).
+pub const LIGHT_AT_SURFACE_EPSILON: f64 = 1e-12;
+
+/// Integer constants the shaders see, as `const int NAME = value;`.
+pub const GLSL_INTS: &[(&str, u32)] = &[
+    ("BUMP_NONE", BUMP_NONE),
+    ("BUMP_RIPPLE_PLANAR", BUMP_RIPPLE_PLANAR),
+    ("BUMP_RIPPLE_RADIAL", BUMP_RIPPLE_RADIAL),
+    ("BUMP_ORANGE_BOOK", BUMP_ORANGE_BOOK),
+    ("SHADING_ADS", SHADING_ADS),
+    ("SHADING_ORANGE_BOOK", SHADING_ORANGE_BOOK),
+];
+
+/// Float constants the shaders see, as `const float NAME = value;`.
+pub const GLSL_FLOATS: &[(&str, f64)] =
+    &[("RADIAL_CENTER_EPSILON", RADIAL_CENTER_EPSILON), ("LIGHT_AT_SURFACE_EPSILON", LIGHT_AT_SURFACE_EPSILON)];
+
+/// Specialization constants: (constant_id, GLSL type, name, default), declared as
+/// `layout(constant_id = id) const type name = default;`.
+pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
+    (SPEC_BUMP_PATTERN, "int", "BumpPattern", "BUMP_NONE"),
+    (SPEC_SHADING_MODEL, "int", "ShadingModel", "SHADING_ADS"),
+    (SPEC_DIRECTIONAL_LIGHT, "bool", "DirectionalLight", "false"),
+    (SPEC_RENORMALIZE, "bool", "Renormalize", "false"),
+];

@@ -1,0 +1,155 @@
+//! The shader programs `build.rs` compiled from `glsl/`, and how a scene and a
+//! variant select one with its specialization constants (see `interface.rs`).
+
+use super::interface::*;
+use super::Variant;
+use crate::gpu::{PipelineKey, Program, VertexAttribute, VertexFormat, MAX_SPECIALIZATION};
+use crate::math::mesh::Vertex;
+use crate::scene::{BumpPattern, Convention, Light, MeshSpec, Scene, ShadingModel};
+
+macro_rules! spirv {
+    ($file:literal) => {
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $file, ".spv"))
+    };
+}
+
+/// Where the vertex shaders read each field of [`Vertex`].
+const VERTEX_ATTRIBUTES: [VertexAttribute; 4] = [
+    VertexAttribute { location: 0, format: VertexFormat::Float3, offset: Vertex::POSITION_OFFSET },
+    VertexAttribute { location: 1, format: VertexFormat::Float3, offset: Vertex::NORMAL_OFFSET },
+    VertexAttribute { location: 2, format: VertexFormat::Float4, offset: Vertex::TANGENT_OFFSET },
+    VertexAttribute { location: 3, format: VertexFormat::Float2, offset: Vertex::ST_OFFSET },
+];
+
+pub(crate) static SURFACE_LOCAL: Program = Program {
+    name: "surface-local",
+    vertex_spirv: spirv!("surface_local.vert"),
+    fragment_spirv: spirv!("surface_local.frag"),
+    stride: Vertex::STRIDE,
+    attributes: &VERTEX_ATTRIBUTES,
+};
+
+pub(crate) static EYE: Program = Program {
+    name: "eye",
+    vertex_spirv: spirv!("eye.vert"),
+    fragment_spirv: spirv!("eye.frag"),
+    stride: Vertex::STRIDE,
+    attributes: &VERTEX_ATTRIBUTES,
+};
+
+/// The flat floor reads positions only.
+pub(crate) static FLAT: Program = Program {
+    name: "flat",
+    vertex_spirv: spirv!("flat.vert"),
+    fragment_spirv: spirv!("flat.frag"),
+    stride: Vertex::STRIDE,
+    attributes: &[VERTEX_ATTRIBUTES[0]],
+};
+
+/// Every program, for tests that inspect the SPIR-V.
+#[cfg(test)]
+pub(crate) const PROGRAMS: [&Program; 3] = [&SURFACE_LOCAL, &EYE, &FLAT];
+
+pub(crate) fn program(variant: Variant) -> &'static Program {
+    match variant {
+        Variant::Convention(Convention::SurfaceLocal) => &SURFACE_LOCAL,
+        Variant::Convention(Convention::Eye) => &EYE,
+        Variant::FlatFloor => &FLAT,
+    }
+}
+
+/// A single plane never occludes itself: it is drawn without a depth attachment.
+/// Closed meshes need the depth test.
+pub(crate) fn needs_depth(mesh: &MeshSpec) -> bool {
+    !matches!(mesh, MeshSpec::Plane { .. })
+}
+
+/// The pipeline for `scene` drawn as `variant`. Constants a program does not read
+/// stay zero, so it never compiles the same pipeline twice.
+pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
+    let mut spec = [0u32; MAX_SPECIALIZATION];
+    let mut set = |id: u32, value: u32| spec[id as usize] = value;
+    if variant != Variant::FlatFloor {
+        set(
+            SPEC_BUMP_PATTERN,
+            match scene.bump {
+                BumpPattern::None => BUMP_NONE,
+                BumpPattern::RipplePlanar { .. } => BUMP_RIPPLE_PLANAR,
+                BumpPattern::RippleRadial { .. } => BUMP_RIPPLE_RADIAL,
+                BumpPattern::OrangeBook { .. } => BUMP_ORANGE_BOOK,
+            },
+        );
+        set(
+            SPEC_SHADING_MODEL,
+            match scene.shading.model {
+                ShadingModel::Ads => SHADING_ADS,
+                ShadingModel::OrangeBook => SHADING_ORANGE_BOOK,
+            },
+        );
+        set(SPEC_DIRECTIONAL_LIGHT, matches!(scene.light, Light::Directional { .. }) as u32);
+    }
+    if variant == Variant::SURFACE_LOCAL {
+        set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
+    }
+    PipelineKey { program: program(variant), specialization: spec, depth_test: needs_depth(&scene.mesh) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `SpecId` decorations of a module (shaderc's optimizer strips `OpName`s,
+    /// so the ids are all that is left to compare).
+    fn spec_ids(spirv: &[u8]) -> std::collections::BTreeSet<u32> {
+        const OP_DECORATE: u32 = 71;
+        const DECORATION_SPEC_ID: u32 = 1;
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).unwrap();
+        let mut ids = std::collections::BTreeSet::new();
+        let mut i = 5;
+        while i < words.len() {
+            let (count, opcode) = ((words[i] >> 16) as usize, words[i] & 0xffff);
+            if opcode == OP_DECORATE && words[i + 2] == DECORATION_SPEC_ID {
+                ids.insert(words[i + 3]);
+            }
+            i += count;
+        }
+        ids
+    }
+
+    #[test]
+    fn the_shaders_use_only_the_specialization_ids_of_interface_rs() {
+        // build.rs generates the declarations from interface.rs; a `constant_id`
+        // written by hand in a shader with another id would show here.
+        let declared: std::collections::BTreeSet<u32> = SPECIALIZATION.iter().map(|&(id, ..)| id).collect();
+        for program in PROGRAMS {
+            for spirv in [program.vertex_spirv, program.fragment_spirv] {
+                let used = spec_ids(spirv);
+                assert!(used.is_subset(&declared), "{}: {used:?} vs {declared:?}", program.name);
+            }
+        }
+        let used = spec_ids(SURFACE_LOCAL.fragment_spirv);
+        for id in [SPEC_BUMP_PATTERN, SPEC_SHADING_MODEL, SPEC_RENORMALIZE] {
+            assert!(used.contains(&id), "surface-local fragment shader reads constant {id}: {used:?}");
+        }
+        assert!(!spec_ids(EYE.fragment_spirv).contains(&SPEC_RENORMALIZE), "eye does not renormalize");
+    }
+
+    #[test]
+    fn epsilons_shared_with_glsl_equal_the_f64_formulas_ones() {
+        assert_eq!(RADIAL_CENTER_EPSILON, crate::math::bump::RADIAL_CENTER_EPSILON);
+        assert_eq!(LIGHT_AT_SURFACE_EPSILON, crate::math::shading::LIGHT_AT_SURFACE_EPSILON);
+    }
+
+    #[test]
+    fn keys_zero_what_a_program_does_not_read_and_planes_skip_depth() {
+        let mut scene = Scene::default_scene();
+        scene.shading.renormalize = true;
+        let eye = pipeline_key(&scene, Variant::EYE);
+        assert_eq!(eye.specialization[SPEC_RENORMALIZE as usize], 0);
+        assert_eq!(pipeline_key(&scene, Variant::SURFACE_LOCAL).specialization[SPEC_RENORMALIZE as usize], 1);
+        assert_eq!(pipeline_key(&scene, Variant::FlatFloor).specialization, [0; MAX_SPECIALIZATION]);
+        assert!(!eye.depth_test, "the default scene is a plane");
+        scene.mesh = MeshSpec::Sphere { radius: 1.0, segments: [8, 4] };
+        assert!(pipeline_key(&scene, Variant::EYE).depth_test);
+    }
+}
