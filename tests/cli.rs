@@ -153,3 +153,274 @@ fn an_unknown_device_lists_the_available_ones() {
         stderr(&o)
     );
 }
+
+/// Runs bumpmap in `dir` with validation required.
+fn bumpmap_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(args)
+        .current_dir(dir)
+        .env("BUMPMAP_VALIDATE", "1")
+        .output()
+        .expect("run bumpmap")
+}
+
+fn no_temporaries_in(dir: &Path) {
+    let tmp: Vec<String> = files_in(dir).into_iter().filter(|n| n.ends_with(".tmp")).collect();
+    assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
+}
+
+const SMALL: [&str; 4] = ["--set", "width=16", "--set", "height=16"];
+
+#[test]
+fn dash_o_that_is_neither_a_png_file_nor_a_folder_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    for bad in ["a.jpg", "out", "picture.PNG.old"] {
+        let o = bumpmap_in(dir.path(), &["render", "-o", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(stderr(&o).contains(&format!("-o {bad}: not a .png file name and not a folder")), "{}", stderr(&o));
+    }
+    assert!(files_in(dir.path()).is_empty(), "nothing was created: {:?}", files_in(dir.path()));
+    // An existing folder without a trailing slash is a folder.
+    std::fs::create_dir(dir.path().join("existing")).unwrap();
+    let o = bumpmap_in(dir.path(), &["render", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "existing"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(files_in(&dir.path().join("existing")), ["default-surface-local.png"]);
+}
+
+#[test]
+fn images_are_written_as_rgb_since_alpha_is_only_coverage() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bumpmap_in(dir.path(), &["render", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "x.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(image::open(dir.path().join("x.png")).unwrap().color(), image::ColorType::Rgb8);
+}
+
+#[test]
+fn negative_option_values_are_values_not_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let o =
+        bumpmap_in(dir.path(), &["render", "--time", "-0.25", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "t.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = bumpmap_in(dir.path(), &["render", "--device", "-1", "-o", "d.png"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no Vulkan device matches --device \"-1\""), "{}", stderr(&o));
+    assert_eq!(files_in(dir.path()), ["t.png"]);
+}
+
+#[test]
+fn every_error_exits_2_and_usage_errors_too() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &["render", "--no-such-flag", "-o", "x.png"][..],
+        &["render"][..],
+        &["render", "--frames", "0", "-o", "out/"][..],
+        &["bench", "--frames", "0"][..],
+        &["render", "--in-flight", "9", "-o", "x.png"][..],
+        &["render", "--set", "bump.period=1e-300", "-o", "x.png"][..],
+        &["--gpu-timeout", "0", "info"][..],
+    ] {
+        let o = bumpmap_in(dir.path(), args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+    assert!(files_in(dir.path()).is_empty(), "{:?}", files_in(dir.path()));
+    let o = bumpmap_in(dir.path(), &["render", "--set", "bump.period=1e-300", "-o", "x.png"]);
+    assert!(
+        stderr(&o).contains("--set bump.period=1e-300: bump.period = 1e-300 is out of range: must be in [1e-4, 10000]"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bumpmap_in(dir.path(), &["bench", "--frames", "0"]);
+    assert!(stderr(&o).contains("--frames 0: must be at least 1"), "{}", stderr(&o));
+}
+
+#[test]
+fn one_frame_may_go_to_one_png_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let o =
+        bumpmap_in(dir.path(), &["render", "--frames", "1", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "one.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(files_in(dir.path()), ["one.png"]);
+    let o = bumpmap_in(dir.path(), &["render", "--frames", "2", "-o", "two.png"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("-o two.png: 2 images are written"), "{}", stderr(&o));
+}
+
+#[test]
+fn time_given_twice_is_an_error_and_time_needs_a_moving_pattern() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bumpmap_in(dir.path(), &["render", "--time", "0.5", "--set", "bump.time=0.25", "-o", "x.png"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--time and --set bump.time both set the animation time"), "{}", stderr(&o));
+    let o = bumpmap_in(
+        dir.path(),
+        &["render", concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/sphere.toml"), "--time", "0.5", "-o", "x.png"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--time 0.5: bump.pattern = \"orange-book\" does not move with time"),
+        "{}",
+        stderr(&o)
+    );
+    let help = bumpmap_in(dir.path(), &["render", "--help"]);
+    assert!(String::from_utf8_lossy(&help.stdout).contains("giving both is an error"));
+}
+
+#[test]
+fn an_override_may_switch_the_projection_of_a_perspective_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bumpmap_in(
+        dir.path(),
+        &["render", "--set", "camera.projection=orthographic", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "o.png"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_scene_that_covers_no_pixel_renders_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bumpmap_in(
+        dir.path(),
+        &["render", "--set", "model.translate=[0,0,10]", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "e.png"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("the surface covers no pixel of the image"), "{}", stderr(&o));
+}
+
+#[test]
+fn validate_info_fails_without_the_layer_so_ci_can_pre_check() {
+    let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["--validate", "info"])
+        .env("VK_LAYER_PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("VK_LAYER_KHRONOS_validation is not installed"), "{}", stderr(&o));
+    assert!(bumpmap(&["info"]).status.success());
+}
+
+#[test]
+fn an_unknown_device_has_one_wording_everywhere() {
+    let info = bumpmap(&["--device", "nvidia", "info"]);
+    let render = bumpmap(&["--device", "nvidia", "render", "-o", "never.png"]);
+    let bench = bumpmap(&["--device", "nvidia", "bench", "--size", "8", "--frames", "1"]);
+    let wording = "no Vulkan device matches --device \"nvidia\"; available: 0: \"llvmpipe";
+    for o in [&info, &render, &bench] {
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(o).contains(wording), "{}", stderr(o));
+    }
+}
+
+#[test]
+fn scene_prints_the_resolved_scene_as_toml_that_parses_back() {
+    let o = bumpmap(&["scene", "scenes/torus.toml", "--set", "mesh.shape=sphere", "--set", "model.scale=2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("shape = \"sphere\"\nradius = 1.0\nsegments = [48, 24]"), "{text}");
+    assert!(text.contains("scale = [2.0, 2.0, 2.0]"), "{text}");
+    let back = bumpmap::scene::Scene::parse(&text, "printed", &[]).unwrap();
+    assert_eq!(back.to_toml(), text);
+}
+
+#[test]
+fn bench_takes_overrides_and_prints_json() {
+    let o = bumpmap(&["bench", "--size", "16", "--frames", "1", "--set", "mesh.subdivisions=2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(report["rows"].as_array().unwrap().len(), 3);
+    let throughput = report["throughput"].as_array().unwrap();
+    let in_flight: Vec<u64> = throughput.iter().map(|t| t["frames_in_flight"].as_u64().unwrap()).collect();
+    assert_eq!(in_flight, [1, 2]);
+    assert_eq!(throughput[0]["frames"], 120);
+    assert!(throughput.iter().all(|t| t["frames_per_second"].as_f64().unwrap() > 0.0));
+}
+
+#[test]
+fn a_lost_device_ends_the_command_naming_the_frame_and_leaves_complete_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["render", "--frames", "4", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "out/"])
+        .current_dir(dir.path())
+        .env(bumpmap::gpu::INJECT_DEVICE_LOST_ENV, "2")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("device was lost in vkWaitForFences while frame 2 (surface-local)"), "{}", stderr(&o));
+    let out = dir.path().join("out");
+    assert_eq!(files_in(&out), ["default-surface-local-0000.png", "default-surface-local-0001.png"]);
+    for f in files_in(&out) {
+        image::open(out.join(f)).expect("complete PNG");
+    }
+}
+
+#[test]
+fn a_frame_past_the_gpu_timeout_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bumpmap_in(
+        dir.path(),
+        &[
+            "--gpu-timeout",
+            "1e-9",
+            "render",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/torus.toml"),
+            "--set",
+            "width=4096",
+            "--set",
+            "height=4096",
+            "-o",
+            "t.png",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("frame 0 (surface-local) did not finish within"), "{}", stderr(&o));
+    assert!(files_in(dir.path()).is_empty());
+}
+
+/// Spawns a long animation, waits until `frames` PNGs exist, sends `signals`.
+fn interrupt_an_animation(signals: &[&str]) -> (tempfile::TempDir, std::process::ExitStatus, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["render", "--frames", "100000", "--set", "width=256", "--set", "height=256", "-o", "out/"])
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = dir.path().join("out");
+    let start = std::time::Instant::now();
+    while !(out.exists() && files_in(&out).iter().filter(|n| n.ends_with(".png")).count() >= 3) {
+        assert!(start.elapsed().as_secs() < 60, "no frames written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    for signal in signals {
+        Command::new("kill").args([*signal, &child.id().to_string()]).status().unwrap();
+    }
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(start.elapsed().as_secs() < 30, "bumpmap did not stop after {signals:?}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    (dir, status, err)
+}
+
+#[test]
+fn sigterm_finishes_the_file_being_written_and_leaves_no_temporary_file() {
+    let (dir, status, err) = interrupt_an_animation(&["-TERM"]);
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert!(err.contains("interrupted by SIGTERM") && err.contains("rerun the command"), "{err}");
+    let out = dir.path().join("out");
+    no_temporaries_in(&out);
+    for f in files_in(&out) {
+        image::open(out.join(&f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+#[test]
+fn a_second_signal_stops_at_once_and_still_leaves_no_temporary_file() {
+    let (dir, status, err) = interrupt_an_animation(&["-INT", "-INT"]);
+    assert_eq!(status.code(), Some(130), "{err}");
+    no_temporaries_in(&dir.path().join("out"));
+}

@@ -474,3 +474,61 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
     }
     assert!(checked > 450_000, "checked {checked} pixels");
 }
+
+#[test]
+fn a_plane_seen_from_behind_is_lit_as_its_back_side() {
+    // Two-sided lighting: from behind, the frame is flipped, so the bumped normal is
+    // the front one negated. A planar ripple along t seen from behind (the plane
+    // turned 180° about y, so eye x is −s) is therefore the front view of the ripple
+    // with the amplitude negated, mirrored in x; the ripple does not vary along s, so
+    // the mirror changes nothing. One-sided lighting would leave the back ambient.
+    let front =
+        Scene::parse(&ripple(), "test scene", &["bump.amplitude=-0.01".into(), "shading.ks=0.4".into()]).unwrap();
+    let back = Scene::parse(
+        &ripple(),
+        "test scene",
+        &[
+            "model.rotate_deg=[0.0,180.0,0.0]".into(),
+            "shading.ks=0.4".into(),
+            "camera.left=-1.0".into(),
+            "camera.right=0.0".into(),
+        ],
+    )
+    .unwrap();
+    // The light stays on the viewer's side, where the back side faces.
+    let mut r = renderer();
+    for convention in Convention::ALL {
+        let a = r.render_variant(&front, Variant::Convention(convention)).unwrap();
+        let b = r.render_variant(&back, Variant::Convention(convention)).unwrap();
+        assert_eq!(b.get_pixel(50, 50).0[3], 255, "{convention}: the back side covers the view");
+        let diff = max_channel_diff(&mirror_columns(&a), &b);
+        assert!(diff <= 1, "{convention}: the back side differs from the negated front by {diff} levels");
+    }
+}
+
+#[test]
+fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it() {
+    // The default scene's plane has a vertex at model (0, 0), eye (0, 0, −3.2), which
+    // projects to the image centre. Before the zero-distance rule, normalize(0) at
+    // that vertex made the six triangles around it a flat ambient hexagon in the
+    // surface-local convention. Now L there is the normal: per vertex L = (0, 0, 1).
+    let s = Scene::parse(
+        bumpmap::scene::DEFAULT_SCENE_TOML,
+        "default",
+        &["light.position=[0.0,0.0,-3.2]".into(), "width=128".into(), "height=128".into()],
+    )
+    .unwrap();
+    let ambient = [0.1 * 0.8 * 255.0, 0.1 * 0.55 * 255.0, 0.1 * 0.2 * 255.0];
+    let mut r = renderer();
+    let img = r.render_variant(&s, Variant::SURFACE_LOCAL).unwrap();
+    // Pixels around the centre, inside the hexagon (one quad is 1/8 of the plane).
+    for (col, row) in [(64, 64), (63, 63), (60, 66), (67, 61)] {
+        let p = img.get_pixel(col, row).0;
+        assert!(
+            (p[0] as f64 - ambient[0]).abs() > 40.0,
+            "pixel ({col},{row}) = {p:?} is (close to) ambient {ambient:?}"
+        );
+    }
+    let eye = r.render_variant(&s, Variant::EYE).unwrap();
+    assert!(eye.pixels().all(|p| p.0[3] == 255 || p.0[3] == 0), "no NaN coverage artefacts");
+}

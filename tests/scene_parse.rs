@@ -704,3 +704,20 @@ fn a_mistyped_key_gets_a_did_you_mean() {
     let e = error(&with_required("[camera]\nzzz = 3"));
     assert!(!e.contains("did you mean"), "{e}");
 }
+
+#[test]
+fn shipped_scenes_have_no_seams_and_the_spheres_seam_faces_away() {
+    for entry in std::fs::read_dir("scenes").unwrap() {
+        let path = entry.unwrap().path();
+        let s = Scene::load(&path, &[]).unwrap();
+        assert_eq!(s.warnings(), Vec::<String>::new(), "{}", path.display());
+    }
+    // The seam meridian s = 0 at the equator: its eye-space normal points away from
+    // the viewer at the origin.
+    let s = Scene::load(std::path::Path::new("scenes/sphere.toml"), &[]).unwrap();
+    let m = s.model.matrix();
+    let surface = bumpmap::math::mesh::Surface::from_spec(&s.mesh);
+    let p = m.transform_point3(surface.point(0.0, 0.5));
+    let n = m.transform_vector3(surface.frame(0.0, 0.5).normal);
+    assert!(n.dot(-p.normalize()) < -0.5, "seam normal {n} at {p} faces the camera");
+}

@@ -85,6 +85,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         device: cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default(),
         validation: if cli.validate { Validation::Required } else { Validation::Off },
         wait_timeout: std::time::Duration::from_secs_f64(cli.gpu_timeout),
+        inject_device_lost: std::env::var(bumpmap::gpu::INJECT_DEVICE_LOST_ENV).ok().and_then(|v| v.parse().ok()),
         ..RendererOptions::default()
     };
     match cli.command {

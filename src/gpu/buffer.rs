@@ -138,3 +138,39 @@ impl Drop for Buffer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::ContextOptions;
+
+    fn context() -> Context {
+        Context::headless(&ContextOptions::default()).expect("lavapipe")
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "GPU buffer \"forgotten\" dropped without Buffer::destroy")]
+    fn a_buffer_dropped_without_destroy_is_caught() {
+        let mut ctx = context();
+        let buffer =
+            Buffer::new(&mut ctx, "forgotten", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
+        drop(buffer.unwrap());
+    }
+
+    #[test]
+    fn memory_still_allocated_at_teardown_is_counted_as_a_failure() {
+        let mut ctx = context();
+        let monitor = ctx.validation_monitor();
+        let kept = Buffer::new(&mut ctx, "kept", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
+        kept.unwrap().destroy(&mut ctx);
+        let leaked =
+            Buffer::new(&mut ctx, "leaked", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
+        assert_eq!(ctx.live_allocations(), ["leaked (64 bytes)"]);
+        // Skip both destroy and the drop guard, as a bug elsewhere might.
+        std::mem::forget(leaked.unwrap());
+        drop(ctx);
+        assert_eq!(monitor.failures(), 1);
+        assert_eq!(monitor.messages(), ["GPU memory leaked: leaked (64 bytes)"]);
+    }
+}

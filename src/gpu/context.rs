@@ -76,6 +76,11 @@ pub struct ContextOptions {
     /// How long a fence wait may take before it is an error naming the frame.
     pub wait_timeout: Duration,
     pub readback: ReadbackPath,
+    /// A test hook: the fence wait of this frame (0-based submission index) reports
+    /// `VK_ERROR_DEVICE_LOST`, so the device-lost path can be tested without a
+    /// device that really dies. The command line sets it from [`INJECT_DEVICE_LOST_ENV`].
+    #[doc(hidden)]
+    pub inject_device_lost: Option<u64>,
 }
 
 impl Default for ContextOptions {
@@ -85,6 +90,7 @@ impl Default for ContextOptions {
             validation: Validation::default(),
             wait_timeout: DEFAULT_WAIT_TIMEOUT,
             readback: ReadbackPath::default(),
+            inject_device_lost: None,
         }
     }
 }
@@ -142,9 +148,8 @@ impl Drop for InstanceOwner {
     }
 }
 
-/// A test hook: `BUMPMAP_INJECT_DEVICE_LOST=N` makes the fence wait of the N-th
-/// submission (0-based) report `VK_ERROR_DEVICE_LOST`, so the device-lost path of
-/// every command can be tested without a device that really dies.
+/// The environment variable the command line reads into
+/// [`ContextOptions::inject_device_lost`] (a test hook: `=N` loses the device at frame N).
 pub const INJECT_DEVICE_LOST_ENV: &str = "BUMPMAP_INJECT_DEVICE_LOST";
 
 pub struct Context {
@@ -224,7 +229,6 @@ impl Context {
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         let debug_names = plan.layer.then(|| ash::ext::debug_utils::Device::new(&base.instance, &device));
-        let inject_device_lost = std::env::var(INJECT_DEVICE_LOST_ENV).ok().and_then(|v| v.trim().parse().ok());
         // From here on Context's Drop cleans up whatever a failure leaves behind.
         let mut context = Context {
             device,
@@ -236,7 +240,7 @@ impl Context {
             depth_format,
             direct_readback,
             wait_timeout: options.wait_timeout,
-            inject_device_lost,
+            inject_device_lost: options.inject_device_lost,
             debug_names,
             validation_active: plan.layer,
             base,
@@ -577,6 +581,16 @@ mod tests {
         assert!(no_layer.contains("not installed") && no_layer.contains("vulkan-validationlayers"), "{no_layer}");
         let no_sync = plan(Validation::Required, true, false).unwrap_err();
         assert!(no_sync.contains("synchronization validation cannot be enabled"), "{no_sync}");
+    }
+
+    #[test]
+    fn the_depth_format_is_the_best_the_device_supports() {
+        let ctx = Context::headless(&ContextOptions::default()).expect("lavapipe");
+        assert!(DEPTH_FORMATS.contains(&ctx.depth_format()));
+        // lavapipe supports the preferred one.
+        assert_eq!(ctx.depth_format(), vk::Format::D32_SFLOAT);
+        assert!(!ctx.validation_active(), "the library's default loads no layer");
+        assert!(ctx.reads_in_place(), "a CPU device reads frames in place");
     }
 
     #[test]

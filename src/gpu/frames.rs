@@ -173,14 +173,15 @@ impl FrameRing {
 
     /// Waits (bounded by the context's wait timeout) for the ticket's frame and
     /// returns its pixels, valid until the ring is used again.
-    pub fn wait(&mut self, ctx: &Context, ticket: Ticket) -> Result<Pixels<'_>, GpuError> {
+    pub fn wait(&mut self, ctx: &mut Context, ticket: Ticket) -> Result<Pixels<'_>, GpuError> {
         let slot = self.finish(ctx, ticket)?;
         self.pixels(ctx, slot)
     }
 
     /// Waits for the ticket's frame and frees its slot for the next submit; the
-    /// pixels stay readable with [`FrameRing::pixels`] until then.
-    pub(crate) fn finish(&mut self, ctx: &Context, ticket: Ticket) -> Result<usize, GpuError> {
+    /// pixels stay readable with [`FrameRing::pixels`] until then. Retired geometry
+    /// that only this frame still used is destroyed now.
+    pub(crate) fn finish(&mut self, ctx: &mut Context, ticket: Ticket) -> Result<usize, GpuError> {
         let slot = self
             .slots
             .get_mut(ticket.slot)
@@ -189,6 +190,7 @@ impl FrameRing {
         wait_fence(ctx, slot.fence, &slot.label, Some(ticket.serial))?;
         slot.in_flight = None;
         slot.finished = ticket.serial;
+        self.collect_garbage(ctx)?;
         Ok(ticket.slot)
     }
 

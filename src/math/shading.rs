@@ -12,8 +12,9 @@
 //!
 //! Lighting is two-sided: a surface seen from behind is lit as its back side, with
 //! the frame flipped (`B, T, N → −B, −T, −N`, see [`Frame::flipped`]), which negates
-//! the bumped normal. The shaders decide with `gl_FrontFacing`, the CPU reference with
-//! the sign of `N·V` on the exact surface.
+//! the bumped normal. The shaders decide with `gl_FrontFacing` (the winding on
+//! screen), the CPU reference with the sign of `N·(−ray direction)` on the exact
+//! surface: the same test, which is the sign of `N·V` under a perspective camera.
 //!
 //! [`Frame::flipped`]: crate::math::frame::Frame::flipped
 

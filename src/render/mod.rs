@@ -77,6 +77,9 @@ pub struct RendererOptions {
     /// Frames in flight, `1..=MAX_FRAMES_IN_FLIGHT` (default 2).
     pub frames_in_flight: usize,
     pub readback: ReadbackPath,
+    /// See [`ContextOptions::inject_device_lost`].
+    #[doc(hidden)]
+    pub inject_device_lost: Option<u64>,
 }
 
 impl Default for RendererOptions {
@@ -88,6 +91,7 @@ impl Default for RendererOptions {
             wait_timeout: gpu.wait_timeout,
             frames_in_flight: DEFAULT_FRAMES_IN_FLIGHT,
             readback: gpu.readback,
+            inject_device_lost: None,
         }
     }
 }
@@ -116,6 +120,7 @@ impl Renderer {
             validation: options.validation,
             wait_timeout: options.wait_timeout,
             readback: options.readback,
+            inject_device_lost: options.inject_device_lost,
         })?;
         // Owned by the renderer before anything else can fail, so Drop frees it.
         let mut renderer = Renderer { pipelines: None, ring: None, mesh: None, validation: options.validation, ctx };
@@ -212,7 +217,7 @@ impl Renderer {
     /// pixels, valid until the renderer is used again.
     pub fn wait(&mut self, ticket: Ticket) -> Result<Pixels<'_>, RenderError> {
         let index = ticket.index();
-        let slot = self.ring.as_mut().expect("live").finish(&self.ctx, ticket)?;
+        let slot = self.ring.as_mut().expect("live").finish(&mut self.ctx, ticket)?;
         self.check_validation(|| format!("frame {index}"))?;
         Ok(self.ring().pixels(&self.ctx, slot)?)
     }
@@ -244,7 +249,7 @@ impl Renderer {
         })();
         if result.is_err() {
             for ticket in queue {
-                let _ = self.ring.as_mut().expect("live").finish(&self.ctx, ticket);
+                let _ = self.ring.as_mut().expect("live").finish(&mut self.ctx, ticket);
             }
         }
         result

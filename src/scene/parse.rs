@@ -309,9 +309,12 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     Ok(())
 }
 
+/// For each value of a variant key, the other keys of its table that it takes.
+type VariantKeys = &'static [(&'static str, &'static [&'static str])];
+
 /// Each table's variant key and, for each of its values, the other keys it takes.
 #[rustfmt::skip]
-const VARIANTS: [(&str, &str, &[(&str, &[&str])]); 4] = [
+const VARIANTS: [(&str, &str, VariantKeys); 4] = [
     ("camera", "projection", &[("perspective", &["fov_y_deg", "near", "far"]),
                                ("orthographic", &["left", "right", "bottom", "top", "near", "far"])]),
     ("mesh", "shape", &[("plane", &["min", "max", "subdivisions"]), ("sphere", &["radius", "segments"]),
@@ -323,7 +326,7 @@ const VARIANTS: [(&str, &str, &[(&str, &[&str])]); 4] = [
                            ("orange-book", &["color", "renormalize", "specular_factor", "specular_exponent"])]),
 ];
 
-fn variants_of(table: &str, key: &str) -> Option<&'static [(&'static str, &'static [&'static str])]> {
+fn variants_of(table: &str, key: &str) -> Option<VariantKeys> {
     VARIANTS.iter().find(|(t, k, _)| *t == table && *k == key).map(|(_, _, v)| *v)
 }
 
