@@ -17,7 +17,8 @@
 //! ## Layout
 //! - pure, tested without a GPU: [`scene`] (TOML scenes), [`math`] (bump, frame,
 //!   shading, meshes with their exact surfaces, the camera),
-//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report);
+//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report),
+//!   [`reference`] (the exact CPU rendering on the analytic surfaces);
 //! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
 //!
 //! ## Example
@@ -48,5 +49,6 @@ pub mod bench;
 pub mod gpu;
 pub mod math;
 pub mod output;
+pub mod reference;
 pub mod render;
 pub mod scene;
