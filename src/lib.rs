@@ -18,7 +18,7 @@
 //! - pure, tested without a GPU: [`scene`] (TOML scenes), [`math`] (bump, frame,
 //!   shading, meshes with their exact surfaces, the camera),
 //!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report),
-//!   [`reference`] (the exact CPU rendering on the analytic surfaces);
+//!   [`reference`](mod@reference) (the exact CPU rendering on the analytic surfaces);
 //! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
 //!
 //! ## Example

@@ -129,9 +129,11 @@ pub fn torus(major: f64, minor: f64, ray: &Ray, near: f64, far: f64) -> Option<M
     let g = o.x * o.x + o.y * o.y;
     let four_r2 = 4.0 * major * major;
     let quartic = DepressedQuartic { p: 2.0 * k - four_r2 * e, q: -four_r2 * f, r: k * k - four_r2 * g };
-    // |u| ≤ √((R + r)² − |o'|²), widened a little so that a root on the bound
-    // (a ray grazing the outer equator) is not cut off by rounding.
-    let bound = (outer * outer - miss2).sqrt() * (1.0 + 1e-9) + 1e-12 * outer;
+    // |u| ≤ √((R + r)² − |o'|²). A ray grazing the outer equator has its roots on
+    // that bound, where rounding the bound and the quartic's coefficients can move
+    // them by ~1e-10·(R + r) (near-tangent: the roots are ill-conditioned); widen
+    // the bracket well past that. It only has to contain the roots.
+    let bound = (outer * outer - miss2).sqrt() + 1e-6 * outer;
     let lo = c.u(near).max(-bound);
     let hi = c.u(far).min(bound);
     quartic.first_root_in(lo, hi).map(|u| c.hit(u))
