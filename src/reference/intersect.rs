@@ -21,7 +21,7 @@
 //! `u⁴ + (2c − 4R²e)·u² − 4R²f·u + (c² − 4R²g)`, solved by
 //! [`DepressedQuartic`]. Every point of the torus is within `R + r` of its centre, so
 //! the roots lie in `|u| ≤ √((R + r)² − |o'|²)` (rays farther than `R + r` from the
-//! centre miss at once).
+//! centre miss at once), and within the slab `|z| ≤ r`.
 
 use super::quartic::DepressedQuartic;
 use crate::math::camera::Ray;
@@ -134,8 +134,16 @@ pub fn torus(major: f64, minor: f64, ray: &Ray, near: f64, far: f64) -> Option<M
     // them by ~1e-10·(R + r) (near-tangent: the roots are ill-conditioned); widen
     // the bracket well past that. It only has to contain the roots.
     let bound = (outer * outer - miss2).sqrt() + 1e-6 * outer;
-    let lo = c.u(near).max(-bound);
-    let hi = c.u(far).min(bound);
+    let (mut lo, mut hi) = (c.u(near).max(-bound), c.u(far).min(bound));
+    // And |z| ≤ r: clip to the slab (widened the same way), which rejects rays that
+    // pass above or below the tube inside the bounding sphere and tightens the bracket.
+    let slab = minor * (1.0 + 1e-6);
+    if w.z != 0.0 {
+        let (a, b) = ((-slab - o.z) / w.z, (slab - o.z) / w.z);
+        (lo, hi) = (lo.max(a.min(b)), hi.min(a.max(b)));
+    } else if o.z.abs() > slab {
+        return None;
+    }
     quartic.first_root_in(lo, hi).map(|u| c.hit(u))
 }
 
