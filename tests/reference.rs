@@ -802,6 +802,32 @@ fn perspective_hit_points_project_back_to_their_pixel_centres_and_lie_on_the_sur
     }
 }
 
+#[test]
+fn non_uniformly_scaled_torus_frame_is_the_normal_matrix_normal_and_orthonormal() {
+    // Scale (1.6, 0.7, 1.2) and a rotation: the eye-space normal must be perpendicular
+    // to both eye-space tangents M₃·∂P/∂s and M₃·∂P/∂t (what M₃⁻ᵀ guarantees), B must
+    // point along M₃·∂P/∂s, and the frame is orthonormal and right-handed (B ⊥ N for
+    // any invertible M₃, handedness +1 here).
+    let s = load("scenes/torus.toml", &["width=64", "height=64", "model.scale=[1.6,0.7,1.2]"]);
+    let tracer = Tracer::new(&s).unwrap();
+    let m3 = glam::DMat3::from_mat4(s.model.matrix());
+    let surface = *tracer.surface();
+    let mut hits = 0;
+    for row in 0..64 {
+        for col in 0..64 {
+            let Some(h) = tracer.hit(&tracer.camera().pixel_ray(col, row)) else { continue };
+            hits += 1;
+            let ds = (m3 * surface.dp_ds(h.st.x, h.st.y)).normalize();
+            let dt = (m3 * surface.dp_dt(h.st.x, h.st.y)).normalize();
+            let f = h.frame;
+            assert!(f.normal.dot(ds).abs() < 1e-14 && f.normal.dot(dt).abs() < 1e-14, "({col},{row}): {f:?}");
+            assert!((f.tangent_s - ds).length() < 1e-14, "({col},{row}): {f:?}");
+            assert!(f.is_orthonormal(1e-14) && f.is_right_handed(), "({col},{row}): {f:?}");
+        }
+    }
+    assert!(hits > 500, "{hits} hits");
+}
+
 // ---------------------------------------------------------------------------------
 // Sub-pixel samples.
 
