@@ -19,7 +19,8 @@
 //! - pure, tested without a GPU: [`scene`] (plain data, strict TOML parsing,
 //!   overrides), [`math`] (bump, frame, shading, meshes with their exact surfaces,
 //!   the camera's pixel → ray mapping), [`output`] (atomic PNG writes),
-//!   [`bench`](mod@bench) (the timing report);
+//!   [`bench`](mod@bench) (the timing report), [`reference`](mod@reference) (the
+//!   exact CPU rendering on the analytic surfaces: the ground truth);
 //! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
 //! - [`render`]: maps a scene onto the GPU layer, with frames in flight.
 //!
@@ -57,5 +58,6 @@ pub mod bench;
 pub mod gpu;
 pub mod math;
 pub mod output;
+pub mod reference;
 pub mod render;
 pub mod scene;
