@@ -9,6 +9,7 @@
 //! `translate · Rz · Ry · Rx · scale` (scale first, then rotate about x, y, z, then
 //! translate).
 
+pub mod grid;
 mod parse;
 mod seams;
 mod write;
