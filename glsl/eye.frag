@@ -1,25 +1,30 @@
 #version 450
 // Eye convention: the bump normal goes (s,t,h) -> eye through the matrix whose
-// columns are B, T, N, per fragment, and is lit in eye space. Lighting is
-// two-sided: seen from behind, the frame is flipped, which negates the normal.
+// columns are B, T, N, per fragment, and is lit in eye space. B and N are the
+// interpolated vertex frame, normalized, and T = h·cross(N, B) (as MikkTSpace
+// rebuilds its bitangent per pixel); a mesh whose frame is the same at every vertex
+// (a plane) passes it as a uniform instead (ConstantFrame). Lighting is two-sided:
+// seen from behind, the frame is flipped, which negates the normal.
 #extension GL_GOOGLE_include_directive : require
 #include "uniforms.glsl"
 #include "bump.glsl"
 #include "lighting.glsl"
 
 layout(location = 0) in vec3 ECPosition;
-layout(location = 1) in vec3 SDirection;
-layout(location = 2) in vec3 TDirection;
-layout(location = 3) in vec3 ECNormal;
-layout(location = 4) in vec2 TexCoord;
+layout(location = 1) in vec4 SDirection;
+layout(location = 2) in vec3 ECNormal;
+layout(location = 3) in vec2 TexCoord;
 
 layout(location = 0) out vec4 FragColor;
 
 void main()
 {
-    vec3 N = normalize(ECNormal);
-    mat3 surfaceToEye = mat3(normalize(SDirection), normalize(TDirection), N);
-    vec3 n = normalize(surfaceToEye * bumpNormal(TexCoord));
+    vec3 N = ConstantFrame ? FrameN.xyz : normalize(ECNormal);
+    vec3 B = ConstantFrame ? FrameS.xyz : normalize(SDirection.xyz);
+    float handedness = ConstantFrame ? FrameS.w : SDirection.w;
+    vec3 n = mat3(B, handedness * cross(N, B), N) * bumpNormal(TexCoord);
+    if (!ConstantFrame)      // an exact frame is orthonormal: it keeps n unit length
+        n = normalize(n);
     if (!gl_FrontFacing)
         n = -n;
     vec3 L = normalize(lightVector(ECPosition, N));

@@ -15,6 +15,8 @@ layout(std140, set = 0, binding = 0) uniform Uniforms {
     float Amplitude, Period, Angle, Time;   // ripples (Angle in radians)
     vec2  Center;                           // radial ripple centre in (s,t)
     float ModelViewHandedness;              // sign(det(MVMatrix)): -1 for a mirroring transform
+    vec4  FrameS;                           // ConstantFrame: eye-space B; w = handedness of (B, T, N)
+    vec4  FrameN;                           // ConstantFrame: eye-space N
 };
 
 // The pattern and model codes and the specialization constants (variants, so each

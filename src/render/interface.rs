@@ -17,6 +17,7 @@ pub const SPEC_BUMP_PATTERN: u32 = 0;
 pub const SPEC_SHADING_MODEL: u32 = 1;
 pub const SPEC_DIRECTIONAL_LIGHT: u32 = 2;
 pub const SPEC_RENORMALIZE: u32 = 3;
+pub const SPEC_CONSTANT_FRAME: u32 = 4;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
 /// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
@@ -46,4 +47,5 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_SHADING_MODEL, "int", "ShadingModel", "SHADING_ADS"),
     (SPEC_DIRECTIONAL_LIGHT, "bool", "DirectionalLight", "false"),
     (SPEC_RENORMALIZE, "bool", "Renormalize", "false"),
+    (SPEC_CONSTANT_FRAME, "bool", "ConstantFrame", "false"),
 ];

@@ -91,6 +91,11 @@ pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
     if variant == Variant::SURFACE_LOCAL {
         set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
     }
+    if variant == Variant::EYE {
+        // A frame that is the same at every vertex is a uniform, not three varyings
+        // normalized per fragment (the surface-local convention uses it per vertex only).
+        set(SPEC_CONSTANT_FRAME, super::uniforms::constant_frame(&scene.mesh).is_some() as u32);
+    }
     PipelineKey { program: program(variant), specialization: spec, depth_test: needs_depth(&scene.mesh) }
 }
 
@@ -132,6 +137,7 @@ mod tests {
             assert!(used.contains(&id), "surface-local fragment shader reads constant {id}: {used:?}");
         }
         assert!(!spec_ids(EYE.fragment_spirv).contains(&SPEC_RENORMALIZE), "eye does not renormalize");
+        assert!(spec_ids(EYE.fragment_spirv).contains(&SPEC_CONSTANT_FRAME));
     }
 
     #[test]
@@ -149,7 +155,10 @@ mod tests {
         assert_eq!(pipeline_key(&scene, Variant::SURFACE_LOCAL).specialization[SPEC_RENORMALIZE as usize], 1);
         assert_eq!(pipeline_key(&scene, Variant::FlatFloor).specialization, [0; MAX_SPECIALIZATION]);
         assert!(!eye.depth_test, "the default scene is a plane");
+        assert_eq!(eye.specialization[SPEC_CONSTANT_FRAME as usize], 1, "a plane's frame is constant");
         scene.mesh = MeshSpec::Sphere { radius: 1.0, segments: [8, 4] };
-        assert!(pipeline_key(&scene, Variant::EYE).depth_test);
+        let eye = pipeline_key(&scene, Variant::EYE);
+        assert!(eye.depth_test);
+        assert_eq!(eye.specialization[SPEC_CONSTANT_FRAME as usize], 0);
     }
 }

@@ -9,7 +9,8 @@
 //! is `2π·Time`), so a large time or angle keeps its precision.
 
 use crate::math::camera::{Frustum, PixelCamera};
-use crate::scene::{BumpPattern, Light, Scene};
+use crate::math::frame::Frame;
+use crate::scene::{BumpPattern, Light, MeshSpec, Scene};
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, DVec4};
 
@@ -39,6 +40,10 @@ pub struct Uniforms {
     /// orientation of cross(N, B) in the shaders.
     pub model_view_handedness: f32,
     pub _pad: f32,
+    /// The frame of a mesh whose frame is the same at every vertex (a plane), in eye
+    /// coordinates, for the `ConstantFrame` variant: B with the handedness in w, and N.
+    pub frame_s: [f32; 4],
+    pub frame_n: [f32; 4],
 }
 
 fn mat(m: DMat4) -> [[f32; 4]; 4] {
@@ -101,6 +106,13 @@ impl Uniforms {
             model_view_handedness: if mv.determinant() < 0.0 { -1.0 } else { 1.0 },
             ..Default::default()
         };
+        if let Some(frame) = constant_frame(&scene.mesh) {
+            // As vertex_frame.glsl computes it at each vertex.
+            let b = (DMat3::from_mat4(mv) * frame.tangent_s).normalize();
+            let n = (normal * frame.normal).normalize();
+            u.frame_s = vec4(b, u.model_view_handedness as f64);
+            u.frame_n = vec4(n, 0.0);
+        }
         let time = |t: f64| t.rem_euclid(1.0) as f32;
         match scene.bump {
             BumpPattern::None => {}
@@ -117,6 +129,15 @@ impl Uniforms {
             }
         }
         u
+    }
+}
+
+/// The model-space frame of a mesh whose frame is the same at every vertex: the
+/// plane's (s along x, t along y, normal +z). `None` for curved meshes.
+pub fn constant_frame(mesh: &MeshSpec) -> Option<Frame> {
+    match mesh {
+        MeshSpec::Plane { .. } => Some(Frame::IDENTITY),
+        MeshSpec::Sphere { .. } | MeshSpec::Torus { .. } => None,
     }
 }
 
@@ -198,6 +219,8 @@ mod tests {
             offset_of!(Uniforms, time),
             offset_of!(Uniforms, center),
             offset_of!(Uniforms, model_view_handedness),
+            offset_of!(Uniforms, frame_s),
+            offset_of!(Uniforms, frame_n),
         ]
         .map(|o| o as u32)
         .to_vec()
@@ -261,8 +284,8 @@ mod tests {
             }
         }
         assert_eq!(seen.len(), rust.len(), "every member of the GLSL block has a Rust twin and vice versa");
-        // std140 rounds the block to 16 bytes: 300 → 304.
-        assert_eq!(std::mem::size_of::<Uniforms>(), 304);
+        // std140 rounds the scalars to 16 bytes (300 → 304), then two vec4s.
+        assert_eq!(std::mem::size_of::<Uniforms>(), 336);
         let _ = program(Variant::Convention(Convention::Eye));
     }
 }
