@@ -7,10 +7,10 @@
 mod common;
 use bumpmap::math::camera::Ray;
 use bumpmap::math::mesh::Surface;
-use bumpmap::math::{bump, shading};
+use bumpmap::math::shading;
 use bumpmap::reference::{self, intersect, ReferenceError, ReferenceOptions, Tracer, MAX_SAMPLES};
 use bumpmap::scene::Scene;
-use common::Rng;
+use common::{every_pattern_model_and_light, exact_unit_plane_pixel, Rng, RIPPLE_TAIL, SPHERE_VIEW, UNIT_PLANE_VIEW};
 use glam::{DVec2, DVec3};
 use std::f64::consts::{PI, TAU};
 
@@ -415,51 +415,12 @@ fn orange_book_scene_known_answer_pixels() {
     }
 }
 
-/// 100×100 orthographic view of the unit plane at eye z = −0.5, the same view as
-/// `UNIT_PLANE_VIEW` in tests/render_lavapipe.rs: pixel centres sit at
-/// (s, t) = ((col + ½)/100, 1 − (row + ½)/100).
-const UNIT_PLANE_VIEW: &str = r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = 0.0
-right = 1.0
-bottom = 0.0
-top = 1.0
-[model]
-translate = [0.0, 0.0, -0.5]
-[mesh]
-shape = "plane"
-min = [0.0, 0.0]
-max = [1.0, 1.0]
-"#;
-
-/// The unit plane with a planar ripple under a directional light from (0, 0.6, 0.8),
-/// diffuse only (render_lavapipe.rs's `ripple()`).
 /// The same light and shading without a bump: C·(ka + kd·N·L) = (0.8, 0.5, 0.2)·0.66.
 const FLAT_TAIL: &str = r#"[light]
 kind = "directional"
 position = [0.0, 0.6, 0.8]
 [bump]
 pattern = "none"
-[shading]
-model = "ads"
-color = [0.8, 0.5, 0.2]
-ka = 0.1
-kd = 0.7
-ks = 0.0
-"#;
-
-const RIPPLE_TAIL: &str = r#"[light]
-kind = "directional"
-position = [0.0, 0.6, 0.8]
-[bump]
-pattern = "ripple-planar"
-amplitude = 0.01
-period = 0.2
-angle_deg = 0.0
-time = 0.025
 [shading]
 model = "ads"
 color = [0.8, 0.5, 0.2]
@@ -487,74 +448,28 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
     }
 }
 
-/// The exact colour in levels at pixel (col, row) of `UNIT_PLANE_VIEW`: there
-/// (s, t) = (x, y), the frame is the eye axes, and the f64 formulas give the answer
-/// directly (render_lavapipe.rs's `exact_unit_plane_pixel`).
-fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
-    let (x, y) = ((col as f64 + 0.5) / s.width as f64, 1.0 - (row as f64 + 0.5) / s.height as f64);
-    let p = DVec3::new(x, y, -0.5);
-    let n = bump::normal(&s.bump, x, y);
-    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, DVec3::Z), shading::view_vector(p));
-    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
-}
-
 #[test]
 fn unit_plane_reference_equals_the_f64_formulas_at_every_pixel_for_every_pattern_model_and_light() {
     // The identity frame and exact (s, t): the reference is these formulas, to the
     // rounding of the ray's inverse transform (1e-9 levels, measured 2e-12).
-    let patterns: [&[&str]; 6] = [
-        &["bump.pattern=none"],
-        &["bump.pattern=ripple-planar", "bump.period=0.2", "bump.amplitude=0.01", "bump.angle_deg=0", "bump.time=0.1"],
-        &["bump.pattern=ripple-planar", "bump.period=0.15", "bump.amplitude=0.008", "bump.angle_deg=30"],
-        &[
-            "bump.pattern=ripple-planar",
-            "bump.period=0.25",
-            "bump.amplitude=0.02",
-            "bump.angle_deg=90",
-            "bump.time=0.3",
-        ],
-        &[
-            "bump.pattern=ripple-radial",
-            "bump.period=0.2",
-            "bump.amplitude=0.01",
-            "bump.center=[0.3,0.6]",
-            "bump.time=0.2",
-        ],
-        &["bump.pattern=orange-book", "bump.density=4", "bump.size=0.15"],
-    ];
-    let models: [&[&str]; 2] = [
-        &["shading.model=ads", "shading.ka=0.1", "shading.kd=0.6", "shading.ks=0.5", "shading.shininess=16"],
-        &["shading.model=orange-book", "shading.specular_factor=0.5", "shading.specular_exponent=6"],
-    ];
-    let lights: [&[&str]; 2] = [
-        &["light.kind=point", "light.position=[0.2,0.9,0.3]"],
-        &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
-    ];
-    let text = UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
     let mut checked = 0;
-    for pattern in patterns {
-        for model in models {
-            for light in lights {
-                let overrides: Vec<&str> = pattern.iter().chain(model).chain(light).copied().collect();
-                let s = scene(&text, &overrides);
-                let r = render(&s, 1);
-                assert_eq!(r.covered_count, 10_000, "{overrides:?}");
-                for row in 0..100 {
-                    for col in 0..100 {
-                        let exact = exact_unit_plane_pixel(&s, col, row);
-                        let got = r.level(col, row);
-                        for c in 0..3 {
-                            assert!(
-                                (got[c] - exact[c]).abs() <= 1e-9,
-                                "{overrides:?}: pixel ({col},{row}) channel {c}: {} vs exact {}",
-                                got[c],
-                                exact[c]
-                            );
-                            assert_eq!(r.image.get_pixel(col, row).0[c], reference::quantize_level(exact[c]));
-                        }
-                        checked += 1;
-                    }
+    for (overrides, s) in every_pattern_model_and_light() {
+        let r = render(&s, 1);
+        assert_eq!(r.covered_count, 10_000, "{overrides:?}");
+        for row in 0..100 {
+            for col in 0..100 {
+                let exact = exact_unit_plane_pixel(&s, col, row);
+                let got = r.level(col, row);
+                for c in 0..3 {
+                    assert!(
+                        (got[c] - exact[c]).abs() <= 1e-9,
+                        "{overrides:?}: pixel ({col},{row}) channel {c}: {} vs exact {}",
+                        got[c],
+                        exact[c]
+                    );
+                    assert_eq!(r.image.get_pixel(col, row).0[c], reference::quantize_level(exact[c]));
                 }
+                checked += 1;
             }
         }
     }
@@ -563,30 +478,6 @@ fn unit_plane_reference_equals_the_f64_formulas_at_every_pixel_for_every_pattern
 
 // ---------------------------------------------------------------------------------
 // Coverage and the two-sided rule.
-
-/// Unit sphere at z = −3 seen orthographically over [−2, 2]² on 100×100 pixels:
-/// a disc of radius 25 pixels, centred (render_lavapipe.rs's silhouette scene).
-const SPHERE_VIEW: &str = r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = -2.0
-right = 2.0
-bottom = -2.0
-top = 2.0
-[model]
-translate = [0.0, 0.0, -3.0]
-[mesh]
-shape = "sphere"
-radius = 1.0
-[light]
-position = [1.0, 1.0, 2.0]
-[bump]
-pattern = "none"
-[shading]
-model = "ads"
-"#;
 
 #[test]
 fn sphere_silhouette_covers_exactly_the_pixel_centres_inside_the_disc() {

@@ -6,9 +6,14 @@
 //! Pixel (col, row) has its centre at x = (col + ½)/W, y = 1 − (row + ½)/H for the
 //! orthographic unit-square camera used here: row 0 is the top (+y).
 
+mod common;
 use bumpmap::gpu::Validation;
 use bumpmap::render::{Renderer, RendererOptions, Variant};
 use bumpmap::scene::{Convention, Scene};
+use common::{
+    every_pattern_model_and_light, exact_unit_plane_pixel, near_orange_book_edge, RIPPLE_TAIL, SPHERE_VIEW,
+    UNIT_PLANE_VIEW,
+};
 
 fn renderer() -> Renderer {
     Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
@@ -66,48 +71,11 @@ fn orange_book_scene_known_answer_pixels_in_both_conventions() {
     }
 }
 
-/// 100×100 orthographic view of the unit plane (50×50 quads) at eye z = -0.5:
-/// pixel centres sit at (s, t) = ((col + ½)/100, 1 − (row + ½)/100).
-const UNIT_PLANE_VIEW: &str = r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = 0.0
-right = 1.0
-bottom = 0.0
-top = 1.0
-[model]
-translate = [0.0, 0.0, -0.5]
-[mesh]
-shape = "plane"
-min = [0.0, 0.0]
-max = [1.0, 1.0]
-subdivisions = 50
-"#;
-
 /// The unit plane with a planar ripple, lit by a directional light from
 /// (0, 0.6, 0.8), diffuse only: colour = C·(ka + kd·n·L).
 fn ripple() -> String {
     UNIT_PLANE_VIEW.to_string() + RIPPLE_TAIL
 }
-
-const RIPPLE_TAIL: &str = r#"[light]
-kind = "directional"
-position = [0.0, 0.6, 0.8]
-[bump]
-pattern = "ripple-planar"
-amplitude = 0.01
-period = 0.2
-angle_deg = 0.0
-time = 0.025
-[shading]
-model = "ads"
-color = [0.8, 0.5, 0.2]
-ka = 0.1
-kd = 0.7
-ks = 0.0
-"#;
 
 #[test]
 fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
@@ -230,30 +198,7 @@ fn every_shipped_scene_renders_cleanly_in_both_conventions() {
 fn sphere_silhouette_is_where_the_geometry_says() {
     // Unit sphere at z = -3, orthographic view of [-2, 2]²: a disc of radius 1
     // = 25 pixels on a 100-pixel image, centred.
-    let s = scene(
-        r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = -2.0
-right = 2.0
-bottom = -2.0
-top = 2.0
-[model]
-translate = [0.0, 0.0, -3.0]
-[mesh]
-shape = "sphere"
-radius = 1.0
-segments = [96, 48]
-[light]
-position = [1.0, 1.0, 2.0]
-[bump]
-pattern = "none"
-[shading]
-model = "ads"
-"#,
-    );
+    let s = Scene::parse(SPHERE_VIEW, "test scene", &["mesh.segments=[96, 48]".into()]).unwrap();
     let mut r = renderer();
     let img = r.render(&s).unwrap();
     let lit = |col: u32, row: u32| img.get_pixel(col, row).0[..3] != [0, 0, 0];
@@ -365,25 +310,6 @@ fn tearing_the_renderer_down_reports_no_validation_failures() {
     assert_eq!(monitor.failures(), 0);
 }
 
-/// The eye-space (x, y) of pixel (col, row)'s centre in `UNIT_PLANE_VIEW`, which is
-/// also its (s, t) on the plane.
-fn unit_plane_pixel_centre(s: &Scene, col: u32, row: u32) -> (f64, f64) {
-    ((col as f64 + 0.5) / s.width as f64, 1.0 - (row as f64 + 0.5) / s.height as f64)
-}
-
-/// The exact colour, in levels, of pixel (col, row) of the 100×100 orthographic
-/// view of the unit plane at eye z = −0.5 of `UNIT_PLANE_VIEW`: there (s, t) = (x, y),
-/// the frame is the eye axes, and the f64 formulas of `bumpmap::math::bump` and
-/// `bumpmap::math::shading` give the answer directly.
-fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
-    use bumpmap::math::{bump, shading};
-    let (x, y) = unit_plane_pixel_centre(s, col, row);
-    let p = glam::DVec3::new(x, y, -0.5);
-    let n = bump::normal(&s.bump, x, y);
-    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, glam::DVec3::Z), shading::view_vector(p));
-    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
-}
-
 #[test]
 fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
     // Eye is per fragment, so it must match the exact value to within UNORM
@@ -391,85 +317,35 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
     // worst: 0.500). Surface-local interpolates L and E from the vertices, one quad
     // per pixel here, which adds a little: 1 level (measured worst: 0.677). Pixels whose f64 (s,t) lies within 1e-4 of an Orange
     // Book cell edge or rim are skipped (f32 may classify them differently).
-    let patterns: [&[&str]; 6] = [
-        &["bump.pattern=none"],
-        &["bump.pattern=ripple-planar", "bump.period=0.2", "bump.amplitude=0.01", "bump.angle_deg=0", "bump.time=0.1"],
-        &["bump.pattern=ripple-planar", "bump.period=0.15", "bump.amplitude=0.008", "bump.angle_deg=30"],
-        &[
-            "bump.pattern=ripple-planar",
-            "bump.period=0.25",
-            "bump.amplitude=0.02",
-            "bump.angle_deg=90",
-            "bump.time=0.3",
-        ],
-        &[
-            "bump.pattern=ripple-radial",
-            "bump.period=0.2",
-            "bump.amplitude=0.01",
-            "bump.center=[0.3,0.6]",
-            "bump.time=0.2",
-        ],
-        &["bump.pattern=orange-book", "bump.density=4", "bump.size=0.15"],
-    ];
-    let models: [&[&str]; 2] = [
-        &["shading.model=ads", "shading.ka=0.1", "shading.kd=0.6", "shading.ks=0.5", "shading.shininess=16"],
-        &["shading.model=orange-book", "shading.specular_factor=0.5", "shading.specular_exponent=6"],
-    ];
-    let lights: [&[&str]; 2] = [
-        &["light.kind=point", "light.position=[0.2,0.9,0.3]"],
-        &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
-    ];
-    let near_orange_book_edge = |s: &Scene, col: u32, row: u32| {
-        let bumpmap::scene::BumpPattern::OrangeBook { density, size } = s.bump else { return false };
-        let (x, y) = unit_plane_pixel_centre(s, col, row);
-        let p = [bumpmap::math::bump::fract(density * x) - 0.5, bumpmap::math::bump::fract(density * y) - 0.5];
-        let d = p[0] * p[0] + p[1] * p[1];
-        (d - size).abs() < 1e-4 || p.iter().any(|c| c.abs() > 0.5 - 1e-4)
-    };
     let mut r = renderer();
     let mut checked = 0;
-    for pattern in patterns {
-        for model in models {
-            for light in lights {
-                let overrides: Vec<String> = ["mesh.subdivisions=100"]
-                    .iter()
-                    .chain(pattern)
-                    .chain(model)
-                    .chain(light)
-                    .map(|s| s.to_string())
-                    .collect();
-                // Each variant's keys come from the overrides; start their tables empty.
-                let text =
-                    UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
-                let s = Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"));
-                for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
-                    let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
-                    let mut worst = (0.0f64, 0, 0);
-                    for row in 0..100 {
-                        for col in 0..100 {
-                            if near_orange_book_edge(&s, col, row) {
-                                continue;
-                            }
-                            let exact = exact_unit_plane_pixel(&s, col, row);
-                            let got = img.get_pixel(col, row).0;
-                            for c in 0..3 {
-                                let d = (got[c] as f64 - exact[c]).abs();
-                                if d > worst.0 {
-                                    worst = (d, col, row);
-                                }
-                            }
-                            checked += 1;
+    for (overrides, s) in every_pattern_model_and_light() {
+        for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
+            let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
+            let mut worst = (0.0f64, 0, 0);
+            for row in 0..100 {
+                for col in 0..100 {
+                    if near_orange_book_edge(&s, col, row) {
+                        continue;
+                    }
+                    let exact = exact_unit_plane_pixel(&s, col, row);
+                    let got = img.get_pixel(col, row).0;
+                    for c in 0..3 {
+                        let d = (got[c] as f64 - exact[c]).abs();
+                        if d > worst.0 {
+                            worst = (d, col, row);
                         }
                     }
-                    assert!(
-                        worst.0 <= tol,
-                        "{convention} with {overrides:?}: pixel ({}, {}) is {:.3} levels from the exact value (allowed {tol})",
-                        worst.1,
-                        worst.2,
-                        worst.0
-                    );
+                    checked += 1;
                 }
             }
+            assert!(
+                worst.0 <= tol,
+                "{convention} with {overrides:?}: pixel ({}, {}) is {:.3} levels from the exact value (allowed {tol})",
+                worst.1,
+                worst.2,
+                worst.0
+            );
         }
     }
     assert!(checked > 450_000, "checked {checked} pixels");

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)] // each test crate uses its own subset
 
+use bumpmap::scene::Scene;
 use glam::{DQuat, DVec3};
 
 /// Seeded random numbers, so every run checks the same points.
@@ -32,3 +33,148 @@ impl Rng {
         DQuat::from_axis_angle(axis, self.range(-std::f64::consts::PI, std::f64::consts::PI))
     }
 }
+
+/// 100×100 orthographic view of the unit plane (50×50 quads) at eye z = −0.5:
+/// pixel centres sit at (s, t) = ((col + ½)/100, 1 − (row + ½)/100). Shared by the
+/// GPU tests and the reference's, so both check the very same view.
+pub const UNIT_PLANE_VIEW: &str = r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = 0.0
+right = 1.0
+bottom = 0.0
+top = 1.0
+[model]
+translate = [0.0, 0.0, -0.5]
+[mesh]
+shape = "plane"
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+subdivisions = 50
+"#;
+
+/// A planar ripple under a directional light from (0, 0.6, 0.8), diffuse only:
+/// colour = C·(ka + kd·n·L).
+pub const RIPPLE_TAIL: &str = r#"[light]
+kind = "directional"
+position = [0.0, 0.6, 0.8]
+[bump]
+pattern = "ripple-planar"
+amplitude = 0.01
+period = 0.2
+angle_deg = 0.0
+time = 0.025
+[shading]
+model = "ads"
+color = [0.8, 0.5, 0.2]
+ka = 0.1
+kd = 0.7
+ks = 0.0
+"#;
+
+/// The eye-space (x, y) of pixel (col, row)'s centre in `UNIT_PLANE_VIEW`, which is
+/// also its (s, t) on the plane.
+pub fn unit_plane_pixel_centre(s: &Scene, col: u32, row: u32) -> (f64, f64) {
+    ((col as f64 + 0.5) / s.width as f64, 1.0 - (row as f64 + 0.5) / s.height as f64)
+}
+
+/// The exact colour, in levels, of pixel (col, row) of `UNIT_PLANE_VIEW`: there
+/// (s, t) = (x, y), the frame is the eye axes, and the f64 formulas of
+/// `bumpmap::math::bump` and `bumpmap::math::shading` give the answer directly.
+pub fn exact_unit_plane_pixel(s: &Scene, col: u32, row: u32) -> [f64; 3] {
+    use bumpmap::math::{bump, shading};
+    let (x, y) = unit_plane_pixel_centre(s, col, row);
+    let p = DVec3::new(x, y, -0.5);
+    let n = bump::normal(&s.bump, x, y);
+    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, DVec3::Z), shading::view_vector(p));
+    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
+}
+
+/// Every pattern (planar at 0°, 30° and 90°, radial off-centre, Orange Book, none)
+/// × both shading models × both light kinds, on `UNIT_PLANE_VIEW` (100 quads a side):
+/// the overrides of each and its scene.
+pub fn every_pattern_model_and_light() -> Vec<(Vec<String>, Scene)> {
+    let patterns: [&[&str]; 6] = [
+        &["bump.pattern=none"],
+        &["bump.pattern=ripple-planar", "bump.period=0.2", "bump.amplitude=0.01", "bump.angle_deg=0", "bump.time=0.1"],
+        &["bump.pattern=ripple-planar", "bump.period=0.15", "bump.amplitude=0.008", "bump.angle_deg=30"],
+        &[
+            "bump.pattern=ripple-planar",
+            "bump.period=0.25",
+            "bump.amplitude=0.02",
+            "bump.angle_deg=90",
+            "bump.time=0.3",
+        ],
+        &[
+            "bump.pattern=ripple-radial",
+            "bump.period=0.2",
+            "bump.amplitude=0.01",
+            "bump.center=[0.3,0.6]",
+            "bump.time=0.2",
+        ],
+        &["bump.pattern=orange-book", "bump.density=4", "bump.size=0.15"],
+    ];
+    let models: [&[&str]; 2] = [
+        &["shading.model=ads", "shading.ka=0.1", "shading.kd=0.6", "shading.ks=0.5", "shading.shininess=16"],
+        &["shading.model=orange-book", "shading.specular_factor=0.5", "shading.specular_exponent=6"],
+    ];
+    let lights: [&[&str]; 2] = [
+        &["light.kind=point", "light.position=[0.2,0.9,0.3]"],
+        &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
+    ];
+    // Each variant's keys come from the overrides; start their tables empty.
+    let text = UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let mut out = Vec::new();
+    for pattern in patterns {
+        for model in models {
+            for light in lights {
+                let overrides: Vec<String> = ["mesh.subdivisions=100"]
+                    .iter()
+                    .chain(pattern)
+                    .chain(model)
+                    .chain(light)
+                    .map(|s| s.to_string())
+                    .collect();
+                let scene = Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"));
+                out.push((overrides, scene));
+            }
+        }
+    }
+    out
+}
+
+/// Whether pixel (col, row)'s f64 (s, t) lies within 1e-4 of an Orange Book cell edge
+/// or bump rim, where f32 may classify it differently.
+pub fn near_orange_book_edge(s: &Scene, col: u32, row: u32) -> bool {
+    let bumpmap::scene::BumpPattern::OrangeBook { density, size } = s.bump else { return false };
+    let (x, y) = unit_plane_pixel_centre(s, col, row);
+    let p = [bumpmap::math::bump::fract(density * x) - 0.5, bumpmap::math::bump::fract(density * y) - 0.5];
+    let d = p[0] * p[0] + p[1] * p[1];
+    (d - size).abs() < 1e-4 || p.iter().any(|c| c.abs() > 0.5 - 1e-4)
+}
+
+/// Unit sphere at z = −3 seen orthographically over [−2, 2]² on 100×100 pixels:
+/// a disc of radius 25 pixels, centred (the GPU's and the reference's silhouette tests).
+pub const SPHERE_VIEW: &str = r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = -2.0
+right = 2.0
+bottom = -2.0
+top = 2.0
+[model]
+translate = [0.0, 0.0, -3.0]
+[mesh]
+shape = "sphere"
+radius = 1.0
+[light]
+position = [1.0, 1.0, 2.0]
+[bump]
+pattern = "none"
+[shading]
+model = "ads"
+"#;
