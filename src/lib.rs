@@ -17,7 +17,8 @@
 //! ## Layout
 //! - pure, tested without a GPU: [`scene`] (TOML scenes), [`math`] (bump, frame,
 //!   shading, meshes with their exact surfaces, the camera),
-//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report);
+//!   [`output`] (atomic PNG writes), [`bench`](mod@bench) (timing report),
+//!   [`diff`](mod@diff) (pixelmatch-exact image comparison);
 //! - the thin Vulkan layer: [`gpu`]; the batch renderer on top: [`render`].
 //!
 //! ## Example
@@ -45,6 +46,7 @@
 //! ```
 
 pub mod bench;
+pub mod diff;
 pub mod gpu;
 pub mod math;
 pub mod output;

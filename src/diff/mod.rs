@@ -1,0 +1,382 @@
+//! Image diff with the semantics of pixelmatch 8.0.0, so that a count (and a diff
+//! image) from here equals what that tool gives for the same two images and options.
+//!
+//! CI jobs compare renders against golden images, and a golden workflow that started
+//! with pixelmatch keeps its thresholds and expectations only if the count is the same
+//! to the pixel. So this is not "a perceptual diff like pixelmatch's" but its exact
+//! arithmetic, in Rust and faster:
+//!
+//! - colour distance: OKLab with the HyAB metric |ΔLr| + √(Δa² + Δb²), Lr being
+//!   Ottosson's toe-corrected lightness; black vs white is 1 ([`color`]);
+//! - semi-transparent pixels are composited before the distance, over a per-pixel
+//!   pseudo-random "checkerboard" of 8 dark/light colours or over plain white;
+//! - pixels beyond the threshold that look like anti-aliasing are detected
+//!   ([`antialias`]) and, unless [`DiffOptions::include_aa`], not counted;
+//! - optionally the maximum count over N×N windows instead of the total.
+//!
+//! Pixels that are bit-for-bit equal skip the colour maths, and rows are compared in
+//! parallel; the result does not depend on either.
+//!
+//! ```
+//! use bumpmap::diff::{diff, DiffOptions};
+//! use image::{Rgba, RgbaImage};
+//!
+//! let a = RgbaImage::from_pixel(4, 4, Rgba([255, 255, 255, 255]));
+//! let mut b = a.clone();
+//! b.put_pixel(1, 2, Rgba([0, 0, 0, 255]));
+//! let result = diff(&a, &b, &DiffOptions::default(), None).unwrap();
+//! assert_eq!((result.mismatched, result.total, result.max_abs), (1, 16, 255));
+//! ```
+
+mod antialias;
+mod color;
+mod png;
+mod window;
+
+pub use png::{read_png, ReadError};
+
+use antialias::View;
+use color::{Change, Tables, TABLES};
+use image::RgbaImage;
+use rayon::prelude::*;
+
+/// The options of pixelmatch 8.0.0, with its defaults ([`Default`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiffOptions {
+    /// The largest OKLab HyAB distance at which two pixels still match, in [0, 1]
+    /// (1 is black vs white). Default 0.1.
+    pub threshold: f64,
+    /// Count anti-aliased pixels as mismatches instead of detecting and excusing them.
+    /// Default false.
+    pub include_aa: bool,
+    /// Composite semi-transparent pixels over pixelmatch's pseudo-random checkerboard
+    /// (true) or over plain white (false) before comparing. Default true.
+    pub checkerboard: bool,
+    /// Also report the largest count of mismatched pixels in any N×N window
+    /// ([`DiffResult::window_max`]); N ≥ 1, clamped to the smaller image side.
+    /// Default none.
+    pub window: Option<u32>,
+    /// Make [`DiffResult::diff_image`]. Default false.
+    pub diff_image: bool,
+    /// Opacity of the first image in the diff image's grey background, in [0, 1].
+    /// Default 0.1.
+    pub alpha: f64,
+    /// Colour of excused anti-aliased pixels in the diff image. Default yellow.
+    pub aa_color: [u8; 3],
+    /// Colour of mismatched pixels in the diff image. Default red.
+    pub diff_color: [u8; 3],
+    /// Colour of mismatched pixels that are darker in the second image, to tell
+    /// "added" from "removed"; `None` uses [`Self::diff_color`]. Default none.
+    pub diff_color_alt: Option<[u8; 3]>,
+    /// Draw only the mismatched pixels, over a transparent background (no grey image,
+    /// no anti-aliased pixels). Default false.
+    pub diff_mask: bool,
+}
+
+impl Default for DiffOptions {
+    fn default() -> Self {
+        // pixelmatch 8.0.0, index.js: the defaults of its options object.
+        Self {
+            threshold: 0.1,
+            include_aa: false,
+            checkerboard: true,
+            window: None,
+            diff_image: false,
+            alpha: 0.1,
+            aa_color: [255, 255, 0],
+            diff_color: [255, 0, 0],
+            diff_color_alt: None,
+            diff_mask: false,
+        }
+    }
+}
+
+impl DiffOptions {
+    /// Checks the ranges pixelmatch assumes but does not check: `threshold` and
+    /// `alpha` in [0, 1], `window` at least 1.
+    pub fn validate(&self) -> Result<(), DiffError> {
+        let unit = |option: &'static str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(DiffError::InvalidOption { option, value: v.to_string(), rule: "must be in [0, 1]" })
+            }
+        };
+        unit("threshold", self.threshold)?;
+        unit("alpha", self.alpha)?;
+        if self.window == Some(0) {
+            return Err(DiffError::InvalidOption { option: "window", value: "0".into(), rule: "must be at least 1" });
+        }
+        Ok(())
+    }
+}
+
+/// Pixels left out of the comparison: they count neither as mismatched nor in
+/// [`DiffResult::max_abs`] and [`DiffResult::mean_abs`], and are drawn as matching.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IgnoreMask {
+    width: u32,
+    height: u32,
+    ignored: Vec<bool>,
+}
+
+impl IgnoreMask {
+    /// From a mask image: a pixel is ignored where the mask pixel is visible and not
+    /// black, i.e. its alpha is non-zero and any of R, G, B is non-zero. So an opaque
+    /// black-and-white mask ignores its white (or grey) parts, and a transparent mask
+    /// ignores what is painted on it in any colour but black.
+    pub fn from_image(mask: &RgbaImage) -> Self {
+        let ignored = mask.pixels().map(|p| p[3] != 0 && (p[0] | p[1] | p[2]) != 0).collect();
+        Self { width: mask.width(), height: mask.height(), ignored }
+    }
+
+    /// From a rule, `ignore(x, y)`. pixelmatch's own `ignoreMask` (one byte per pixel,
+    /// non-zero ignored) is `from_fn(w, h, |x, y| bytes[(y * w + x) as usize] != 0)`.
+    pub fn from_fn(width: u32, height: u32, mut ignore: impl FnMut(u32, u32) -> bool) -> Self {
+        let ignored = (0..height).flat_map(|y| (0..width).map(move |x| (x, y))).map(|(x, y)| ignore(x, y)).collect();
+        Self { width, height, ignored }
+    }
+
+    /// Width and height in pixels.
+    pub fn dimensions(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Whether pixel (x, y) is ignored; false outside the mask.
+    pub fn is_ignored(&self, x: u32, y: u32) -> bool {
+        x < self.width && y < self.height && self.ignored[(y as usize) * self.width as usize + x as usize]
+    }
+}
+
+/// What [`diff`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiffResult {
+    /// Pixels whose colours differ by more than the threshold, anti-aliasing excused
+    /// unless [`DiffOptions::include_aa`]: pixelmatch's return value (without a window).
+    pub mismatched: u64,
+    /// All pixels, width × height.
+    pub total: u64,
+    /// Pixels skipped by the ignore mask.
+    pub ignored: u64,
+    /// Pixels beyond the threshold that were excused as anti-aliasing (0 with
+    /// [`DiffOptions::include_aa`]).
+    pub anti_aliased: u64,
+    /// Largest absolute difference of any channel (R, G, B or A, as stored, in 8-bit
+    /// levels) over the compared pixels.
+    pub max_abs: u8,
+    /// Mean absolute difference per channel over all four channels (R, G, B, A) of the
+    /// compared pixels, in 8-bit levels; 0 when every pixel is ignored.
+    pub mean_abs: f64,
+    /// With [`DiffOptions::window`]: the largest number of mismatched pixels in any
+    /// N×N window lying inside the image (pixelmatch's return value with `windowSize`).
+    pub window_max: Option<u64>,
+    /// With [`DiffOptions::diff_image`]: pixelmatch's diff image. Matching pixels are
+    /// the first image in grey, faded towards white by `alpha`; mismatched ones are
+    /// `diff_color` (or `diff_color_alt` where the second image is darker); excused
+    /// anti-aliased ones `aa_color`. With `diff_mask`, only the mismatched pixels,
+    /// over transparent black.
+    pub diff_image: Option<RgbaImage>,
+}
+
+impl DiffResult {
+    /// Pixels that were compared: `total − ignored`.
+    pub fn compared(&self) -> u64 {
+        self.total - self.ignored
+    }
+}
+
+/// Why two images could not be compared.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DiffError {
+    #[error("the images differ in size: {}x{} and {}x{}", .a.0, .a.1, .b.0, .b.1)]
+    SizeMismatch { a: (u32, u32), b: (u32, u32) },
+    #[error("the ignore mask is {}x{} but the images are {}x{}", .mask.0, .mask.1, .image.0, .image.1)]
+    MaskSizeMismatch { mask: (u32, u32), image: (u32, u32) },
+    /// `option` is the [`DiffOptions`] field.
+    #[error("{option} {value}: {rule}")]
+    InvalidOption { option: &'static str, value: String, rule: &'static str },
+}
+
+/// Compares `a` (the expected image) with `b` (the actual one) as pixelmatch 8.0.0
+/// does, skipping the pixels of `mask`.
+pub fn diff(
+    a: &RgbaImage,
+    b: &RgbaImage,
+    opts: &DiffOptions,
+    mask: Option<&IgnoreMask>,
+) -> Result<DiffResult, DiffError> {
+    opts.validate()?;
+    if a.dimensions() != b.dimensions() {
+        return Err(DiffError::SizeMismatch { a: a.dimensions(), b: b.dimensions() });
+    }
+    if let Some(m) = mask {
+        if m.dimensions() != a.dimensions() {
+            return Err(DiffError::MaskSizeMismatch { mask: m.dimensions(), image: a.dimensions() });
+        }
+    }
+    let (width, height) = (a.width() as usize, a.height() as usize);
+    let scan = Scan {
+        a: View { px: a.as_raw(), width, height },
+        b: View { px: b.as_raw(), width, height },
+        tables: &TABLES,
+        opts,
+        mask: mask.map(|m| m.ignored.as_slice()),
+    };
+
+    let mut image = opts.diff_image.then(|| vec![0u8; width * height * 4]);
+    let mut hits = opts.window.map(|_| vec![0u8; width * height]);
+    // Bands of rows, several per thread so that an uneven image still balances.
+    let rows_per_band = height.div_ceil(rayon::current_num_threads() * 4).max(1);
+    let bands = split(image.as_deref_mut(), rows_per_band * width * 4)
+        .zip(split(hits.as_deref_mut(), rows_per_band * width))
+        .enumerate()
+        .take(height.div_ceil(rows_per_band))
+        .collect::<Vec<_>>();
+    let totals = bands
+        .into_par_iter()
+        .map(|(band, (image, hits))| {
+            let rows = band * rows_per_band..((band + 1) * rows_per_band).min(height);
+            scan.rows(rows, image, hits)
+        })
+        .reduce(Tally::default, Tally::add);
+
+    let compared = (width * height) as u64 - totals.ignored;
+    let window_max = opts.window.map(|n| match (&hits, totals.mismatched) {
+        (_, 0) => 0,
+        (Some(hits), _) => window::max_count(hits, width, height, n as usize),
+        (None, _) => unreachable!("hits are kept when a window is asked for"),
+    });
+    Ok(DiffResult {
+        mismatched: totals.mismatched,
+        total: (width * height) as u64,
+        ignored: totals.ignored,
+        anti_aliased: totals.anti_aliased,
+        max_abs: totals.max_abs,
+        mean_abs: if compared == 0 { 0.0 } else { totals.sum_abs as f64 / (4 * compared) as f64 },
+        window_max,
+        diff_image: image.map(|px| RgbaImage::from_raw(a.width(), a.height(), px).expect("buffer sized to the image")),
+    })
+}
+
+/// `buf` cut into pieces of `len` (the last one shorter), or an endless run of `None`
+/// when there is no buffer.
+fn split(buf: Option<&mut [u8]>, len: usize) -> Box<dyn Iterator<Item = Option<&mut [u8]>> + '_> {
+    match buf {
+        Some(buf) => Box::new(buf.chunks_mut(len.max(1)).map(Some)),
+        None => Box::new(std::iter::repeat_with(|| None)),
+    }
+}
+
+/// Counts from a band of rows; added up over the bands.
+#[derive(Clone, Copy, Default)]
+struct Tally {
+    mismatched: u64,
+    anti_aliased: u64,
+    ignored: u64,
+    max_abs: u8,
+    sum_abs: u64,
+}
+
+impl Tally {
+    fn add(self, o: Tally) -> Tally {
+        Tally {
+            mismatched: self.mismatched + o.mismatched,
+            anti_aliased: self.anti_aliased + o.anti_aliased,
+            ignored: self.ignored + o.ignored,
+            max_abs: self.max_abs.max(o.max_abs),
+            sum_abs: self.sum_abs + o.sum_abs,
+        }
+    }
+}
+
+/// Everything a band needs, shared read-only between threads.
+struct Scan<'a> {
+    a: View<'a>,
+    b: View<'a>,
+    tables: &'a Tables,
+    opts: &'a DiffOptions,
+    mask: Option<&'a [bool]>,
+}
+
+impl Scan<'_> {
+    /// Compares the pixels of `rows` (pixelmatch 8.0.0, index.js, the main loop of
+    /// `pixelmatch`), drawing into `image` (those rows of the diff image) and marking
+    /// counted mismatches in `hits` (those rows of the window bitmap).
+    fn rows(&self, rows: std::ops::Range<usize>, mut image: Option<&mut [u8]>, mut hits: Option<&mut [u8]>) -> Tally {
+        let opts = self.opts;
+        let width = self.a.width;
+        let first = rows.start * width;
+        let draw_grey = image.is_some() && !opts.diff_mask;
+        let mut t = Tally::default();
+        for y in rows {
+            for x in 0..width {
+                let i = y * width + x;
+                let local = i - first;
+                if self.mask.is_some_and(|m| m[i]) {
+                    t.ignored += 1;
+                    if draw_grey {
+                        draw_grey_pixel(image.as_deref_mut(), local, self.a.rgba(i), opts.alpha);
+                    }
+                    continue;
+                }
+                let (p, q) = (self.a.rgba(i), self.b.rgba(i));
+                if p == q {
+                    if draw_grey {
+                        draw_grey_pixel(image.as_deref_mut(), local, p, opts.alpha);
+                    }
+                    continue;
+                }
+                for c in 0..4 {
+                    let d = p[c].abs_diff(q[c]);
+                    t.max_abs = t.max_abs.max(d);
+                    t.sum_abs += d as u64;
+                }
+                let Some(change) = self.tables.delta(p, q, i, opts.checkerboard, opts.threshold) else {
+                    if draw_grey {
+                        draw_grey_pixel(image.as_deref_mut(), local, p, opts.alpha);
+                    }
+                    continue;
+                };
+                let excused = !opts.include_aa
+                    && (antialias::antialiased(&self.a, x, y, &self.a, &self.b)
+                        || antialias::antialiased(&self.b, x, y, &self.a, &self.b));
+                if excused {
+                    t.anti_aliased += 1;
+                    if draw_grey {
+                        draw_pixel(image.as_deref_mut(), local, opts.aa_color);
+                    }
+                } else {
+                    t.mismatched += 1;
+                    if let Some(h) = hits.as_deref_mut() {
+                        h[local] = 1;
+                    }
+                    let colour = match change {
+                        Change::Lighter => opts.diff_color,
+                        Change::Darker => opts.diff_color_alt.unwrap_or(opts.diff_color),
+                    };
+                    draw_pixel(image.as_deref_mut(), local, colour);
+                }
+            }
+        }
+        t
+    }
+}
+
+/// An opaque pixel of the diff image (pixelmatch 8.0.0, index.js, `drawPixel`).
+#[inline]
+fn draw_pixel(image: Option<&mut [u8]>, i: usize, [r, g, b]: [u8; 3]) {
+    if let Some(image) = image {
+        image[4 * i..4 * i + 4].copy_from_slice(&[r, g, b, 255]);
+    }
+}
+
+/// A matching pixel: its Rec.601 luma, blended with white by `alpha` × its own alpha
+/// (pixelmatch 8.0.0, index.js, `drawGrayPixel`). The value is stored into a byte
+/// array as JavaScript does it for a `Uint8Array` (pngjs' buffer): truncated.
+#[inline]
+fn draw_grey_pixel(image: Option<&mut [u8]>, i: usize, [r, g, b, a]: [u8; 4], alpha: f64) {
+    let luma = r as f64 * 0.29889531 + g as f64 * 0.58662247 + b as f64 * 0.11448223;
+    // In [0, 255.0000026] for alpha in [0, 1]; `as` truncates like ToUint8 there.
+    let v = (255.0 + (luma - 255.0) * alpha * a as f64 / 255.0) as u8;
+    draw_pixel(image, i, [v, v, v]);
+}
