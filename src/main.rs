@@ -7,6 +7,10 @@ use bumpmap::{bench, gpu, output};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 
+mod cli {
+    pub mod diff;
+}
+
 #[derive(Parser)]
 #[command(
     name = "bumpmap",
@@ -70,11 +74,24 @@ enum Command {
         /// Scene to time instead of the built-in default.
         scene: Option<PathBuf>,
     },
+    Diff(cli::diff::DiffArgs),
 }
 
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    if let Err(e) = run(Cli::parse()) {
+    let cli = Cli::parse();
+    // `diff` has three outcomes: 0 same, 1 different, 2 error.
+    if let Command::Diff(args) = &cli.command {
+        std::process::exit(match cli::diff::run(args) {
+            Ok(false) => 0,
+            Ok(true) => 1,
+            Err(e) => {
+                eprintln!("bumpmap: error: {e:#}");
+                2
+            }
+        });
+    }
+    if let Err(e) = run(cli) {
         eprintln!("bumpmap: error: {e:#}");
         std::process::exit(1);
     }
@@ -84,6 +101,7 @@ fn run(cli: Cli) -> Result<()> {
     let validation = if cli.validate { gpu::Validation::Required } else { gpu::Validation::IfAvailable };
     let device = cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default();
     match cli.command {
+        Command::Diff(_) => unreachable!("handled in main"),
         Command::Info => info(&device, cli.device.as_deref()),
         Command::Render { scene, output, convention, time, overrides, frames, fps } => {
             let mut overrides = overrides;
