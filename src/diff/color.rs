@@ -98,6 +98,39 @@ pub(crate) static TABLES: LazyLock<Tables> = LazyLock::new(|| {
     Tables { lin, cbrt }
 });
 
+/// log2 of the number of remembered colours and of remembered pixel pairs.
+const COLOUR_BITS: u32 = 12;
+const PAIR_BITS: u32 = 14;
+/// The low 56 bits of a pair key: all but the first pixel's alpha, which is always
+/// 255 in a remembered pair and so holds the answer instead.
+const PAIR_KEY: u64 = (1 << 56) - 1;
+
+/// Answers already computed, in direct-mapped tables (pixelmatch 8.0.0 keeps one of
+/// 4096 colours, `OKLAB_CACHE_*`). Two renders of one scene have few distinct colours
+/// and fewer distinct pairs among the pixels that differ: 4027 colours and 11387
+/// pairs over 449143 differing pixels in a 1024×1024 pair of the default scene. So
+/// almost every opaque pixel becomes one lookup of its pair, and most of the rest a
+/// lookup of its two colours. Memoizing changes no result: the same inputs give the
+/// same f64s. Each thread has its own.
+pub(crate) struct Memo {
+    /// The threshold the remembered answers are for.
+    threshold: f64,
+    /// (RGB as 0x00RRGGBB + 1, so that 0 means empty; the colour).
+    colours: Vec<(u32, Lms)>,
+    /// Opaque pairs: the two pixels as little-endian u32s, first << 32 | second, with
+    /// the first's alpha byte (bits 56..64) replaced by the answer: 0 within the
+    /// threshold, 1 lighter, 2 darker. Empty is 0, which no key's low 56 bits are (the
+    /// second pixel's alpha, bits 24..32, is 255).
+    pairs: Vec<u64>,
+}
+
+impl Memo {
+    /// An empty memo for comparisons at `threshold`.
+    pub(crate) fn new(threshold: f64) -> Self {
+        Self { threshold, colours: vec![(0, Lms::default()); 1 << COLOUR_BITS], pairs: vec![0; 1 << PAIR_BITS] }
+    }
+}
+
 /// Whether a pixel that differs is lighter or darker in the second image; pixelmatch
 /// draws the two with `diffColor` and `diffColorAlt`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,7 +143,7 @@ pub(crate) enum Change {
 
 /// A colour in the form the distance needs: the cube-rooted LMS values and the
 /// toe-corrected lightness Lr.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Lms {
     l: f64,
     m: f64,
@@ -152,32 +185,57 @@ impl Tables {
         Lms { l, m, s, lr: lightness(l, m, s) }
     }
 
-    /// An opaque sRGB colour (alpha 255).
+    /// An opaque sRGB colour (alpha 255), through the memo.
     #[inline]
-    fn lms_opaque(&self, [r, g, b]: [u8; 3]) -> Lms {
-        self.lms(self.lin[r as usize], self.lin[g as usize], self.lin[b as usize])
+    fn lms_opaque(&self, memo: &mut Memo, [r, g, b]: [u8; 3]) -> Lms {
+        let rgb = u32::from_be_bytes([0, r, g, b]);
+        let slot = &mut memo.colours[(rgb.wrapping_mul(0x9e37_79b1) >> (32 - COLOUR_BITS)) as usize];
+        if slot.0 != rgb + 1 {
+            *slot = (rgb + 1, self.lms(self.lin[r as usize], self.lin[g as usize], self.lin[b as usize]));
+        }
+        slot.1
     }
 
-    /// Whether two different pixels are further apart than `threshold` (pixelmatch
-    /// 8.0.0, index.js, `colorDelta`), and if so which way the lightness went.
+    /// Whether two different pixels are further apart than the memo's threshold
+    /// (pixelmatch 8.0.0, index.js, `colorDelta`), and if so which way the lightness
+    /// went.
     /// `index` is the pixel's index in the image (y × width + x), which picks its
     /// checkerboard colour.
     #[inline]
     pub(crate) fn delta(
         &self,
+        memo: &mut Memo,
         p: [u8; 4],
         q: [u8; 4],
         index: usize,
         checkerboard: bool,
-        threshold: f64,
     ) -> Option<Change> {
-        let (c1, c2) = if p[3] == 255 && q[3] == 255 {
-            (self.lms_opaque([p[0], p[1], p[2]]), self.lms_opaque([q[0], q[1], q[2]]))
-        } else {
+        let threshold = memo.threshold;
+        if p[3] != 255 || q[3] != 255 {
             let bg = background(index, checkerboard);
-            (self.lms_blended(p, bg), self.lms_blended(q, bg))
+            let (c1, c2) = (self.lms_blended(p, bg), self.lms_blended(q, bg));
+            return hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold);
+        }
+        let key = (u64::from(u32::from_le_bytes(p)) << 32 | u64::from(u32::from_le_bytes(q))) & PAIR_KEY;
+        let slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - PAIR_BITS)) as usize;
+        let stored = memo.pairs[slot];
+        if stored & PAIR_KEY == key {
+            return match stored >> 56 {
+                0 => None,
+                1 => Some(Change::Lighter),
+                _ => Some(Change::Darker),
+            };
+        }
+        let c1 = self.lms_opaque(memo, [p[0], p[1], p[2]]);
+        let c2 = self.lms_opaque(memo, [q[0], q[1], q[2]]);
+        let answer = hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold);
+        let code = match answer {
+            None => 0,
+            Some(Change::Lighter) => 1,
+            Some(Change::Darker) => 2,
         };
-        hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold)
+        memo.pairs[slot] = key | code << 56;
+        answer
     }
 
     /// A semi-transparent pixel composited over `bg`; the blended channels are
@@ -329,16 +387,40 @@ mod tests {
         // 3.7e-8, so the distance is 1.00000003: beyond even threshold 1, as in
         // pixelmatch (which counts 1 mismatch there too).
         let t = &*TABLES;
+        let delta = |p, q, threshold| t.delta(&mut Memo::new(threshold), p, q, 0, true);
         let black = [0, 0, 0, 255];
         let white = [255, 255, 255, 255];
-        assert_eq!(t.delta(black, white, 0, true, 0.99), Some(Change::Lighter));
-        assert_eq!(t.delta(white, black, 0, true, 0.99), Some(Change::Darker));
-        assert_eq!(t.delta(black, white, 0, true, 1.0), Some(Change::Lighter));
+        assert_eq!(delta(black, white, 0.99), Some(Change::Lighter));
+        assert_eq!(delta(white, black, 0.99), Some(Change::Darker));
+        assert_eq!(delta(black, white, 1.0), Some(Change::Lighter));
         // Mid grey (Lr ≈ 0.54) is within 0.6 of both.
         let grey = [119, 119, 119, 255];
-        assert_eq!(t.delta(black, grey, 0, true, 0.6), None);
-        assert_eq!(t.delta(white, grey, 0, true, 0.6), None);
-        assert_eq!(t.delta(black, grey, 0, true, 0.4), Some(Change::Lighter));
+        assert_eq!(delta(black, grey, 0.6), None);
+        assert_eq!(delta(white, grey, 0.6), None);
+        assert_eq!(delta(black, grey, 0.4), Some(Change::Lighter));
+    }
+
+    #[test]
+    fn remembered_answers_are_the_computed_ones() {
+        // The same pairs twice through one memo (the second time from it), then
+        // each through a fresh one.
+        let t = &*TABLES;
+        let mut rng = fastrand::Rng::with_seed(3);
+        let pairs: Vec<([u8; 4], [u8; 4])> = (0..2000)
+            .map(|_| {
+                let p = [rng.u8(..), rng.u8(..), rng.u8(..), 255];
+                let q = p.map(|c| c.saturating_add(rng.u8(..40)).saturating_sub(rng.u8(..40)));
+                (p, [q[0], q[1], q[2], 255])
+            })
+            .collect();
+        let mut memo = Memo::new(0.03);
+        let first: Vec<_> = pairs.iter().map(|&(p, q)| t.delta(&mut memo, p, q, 0, true)).collect();
+        let again: Vec<_> = pairs.iter().map(|&(p, q)| t.delta(&mut memo, p, q, 0, true)).collect();
+        let fresh: Vec<_> = pairs.iter().map(|&(p, q)| t.delta(&mut Memo::new(0.03), p, q, 0, true)).collect();
+        assert_eq!(first, fresh);
+        assert_eq!(again, fresh);
+        let mismatched = fresh.iter().filter(|d| d.is_some()).count();
+        assert!(mismatched > 100 && mismatched < 1900, "{mismatched}: the pairs straddle the threshold");
     }
 
     #[test]

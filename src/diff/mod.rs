@@ -35,8 +35,8 @@ mod window;
 
 pub use png::{read_png, ReadError};
 
-use antialias::View;
-use color::{Change, Tables, TABLES};
+use antialias::{FlatMap, View};
+use color::{Change, Memo, Tables, TABLES};
 use image::RgbaImage;
 use rayon::prelude::*;
 
@@ -234,13 +234,17 @@ pub fn diff(
         .collect::<Vec<_>>();
     let totals = bands
         .into_par_iter()
-        .map(|(band, (image, hits))| {
-            let rows = band * rows_per_band..((band + 1) * rows_per_band).min(height);
-            scan.rows(rows, image, hits)
-        })
+        .map_init(
+            || Memo::new(opts.threshold),
+            |memo, (band, (image, hits))| {
+                let rows = band * rows_per_band..((band + 1) * rows_per_band).min(height);
+                scan.rows(memo, rows, image, hits)
+            },
+        )
         .reduce(Tally::default, Tally::add);
 
-    let compared = (width * height) as u64 - totals.ignored;
+    let ignored = mask.map_or(0, |m| m.ignored.iter().filter(|&&i| i).count() as u64);
+    let compared = (width * height) as u64 - ignored;
     let window_max = opts.window.map(|n| match (&hits, totals.mismatched) {
         (_, 0) => 0,
         (Some(hits), _) => window::max_count(hits, width, height, n as usize),
@@ -249,7 +253,7 @@ pub fn diff(
     Ok(DiffResult {
         mismatched: totals.mismatched,
         total: (width * height) as u64,
-        ignored: totals.ignored,
+        ignored,
         anti_aliased: totals.anti_aliased,
         max_abs: totals.max_abs,
         mean_abs: if compared == 0 { 0.0 } else { totals.sum_abs as f64 / (4 * compared) as f64 },
@@ -272,7 +276,6 @@ fn split(buf: Option<&mut [u8]>, len: usize) -> Box<dyn Iterator<Item = Option<&
 struct Tally {
     mismatched: u64,
     anti_aliased: u64,
-    ignored: u64,
     max_abs: u8,
     sum_abs: u64,
 }
@@ -282,7 +285,6 @@ impl Tally {
         Tally {
             mismatched: self.mismatched + o.mismatched,
             anti_aliased: self.anti_aliased + o.anti_aliased,
-            ignored: self.ignored + o.ignored,
             max_abs: self.max_abs.max(o.max_abs),
             sum_abs: self.sum_abs + o.sum_abs,
         }
@@ -302,64 +304,155 @@ impl Scan<'_> {
     /// Compares the pixels of `rows` (pixelmatch 8.0.0, index.js, the main loop of
     /// `pixelmatch`), drawing into `image` (those rows of the diff image) and marking
     /// counted mismatches in `hits` (those rows of the window bitmap).
-    fn rows(&self, rows: std::ops::Range<usize>, mut image: Option<&mut [u8]>, mut hits: Option<&mut [u8]>) -> Tally {
+    fn rows(
+        &self,
+        memo: &mut Memo,
+        rows: std::ops::Range<usize>,
+        mut image: Option<&mut [u8]>,
+        mut hits: Option<&mut [u8]>,
+    ) -> Tally {
         let opts = self.opts;
         let width = self.a.width;
         let first = rows.start * width;
         let draw_grey = image.is_some() && !opts.diff_mask;
         let mut t = Tally::default();
+        let mut aa = AaGate { tests: 0, flat: None, rows: rows.clone() };
         for y in rows {
-            for x in 0..width {
-                let i = y * width + x;
-                let local = i - first;
-                if self.mask.is_some_and(|m| m[i]) {
-                    t.ignored += 1;
-                    if draw_grey {
-                        draw_grey_pixel(image.as_deref_mut(), local, self.a.rgba(i), opts.alpha);
-                    }
-                    continue;
+            let row = y * width * 4..(y + 1) * width * 4;
+            let (row_a, row_b) = (&self.a.px[row.clone()], &self.b.px[row]);
+            let (pixels_a, pixels_b) = (row_a.as_chunks::<4>().0, row_b.as_chunks::<4>().0);
+            // Equal and ignored pixels are drawn as matching: draw every pixel so, and
+            // the ones that differ over it below.
+            if draw_grey {
+                for (x, &p) in pixels_a.iter().enumerate() {
+                    draw_grey_pixel(image.as_deref_mut(), y * width + x - first, p, opts.alpha);
                 }
-                let (p, q) = (self.a.rgba(i), self.b.rgba(i));
-                if p == q {
-                    if draw_grey {
-                        draw_grey_pixel(image.as_deref_mut(), local, p, opts.alpha);
-                    }
-                    continue;
+            }
+            // Most rows of two renders of one scene are equal: nothing to count.
+            if row_a == row_b {
+                continue;
+            }
+            let ignored_row = self.mask.map(|m| &m[y * width..(y + 1) * width]);
+            match ignored_row {
+                None => {
+                    let (max, sum) = abs_diff_stats(row_a, row_b);
+                    t.max_abs = t.max_abs.max(max);
+                    t.sum_abs += sum;
                 }
-                for c in 0..4 {
-                    let d = p[c].abs_diff(q[c]);
-                    t.max_abs = t.max_abs.max(d);
-                    t.sum_abs += d as u64;
+                Some(ignored) => {
+                    for ((p, q), _) in pixels_a.iter().zip(pixels_b).zip(ignored).filter(|(_, &i)| !i) {
+                        let (max, sum) = abs_diff_stats(p, q);
+                        t.max_abs = t.max_abs.max(max);
+                        t.sum_abs += sum;
+                    }
                 }
-                let Some(change) = self.tables.delta(p, q, i, opts.checkerboard, opts.threshold) else {
-                    if draw_grey {
-                        draw_grey_pixel(image.as_deref_mut(), local, p, opts.alpha);
-                    }
-                    continue;
-                };
-                let excused = !opts.include_aa
-                    && (antialias::antialiased(&self.a, x, y, &self.a, &self.b)
-                        || antialias::antialiased(&self.b, x, y, &self.a, &self.b));
-                if excused {
-                    t.anti_aliased += 1;
-                    if draw_grey {
-                        draw_pixel(image.as_deref_mut(), local, opts.aa_color);
-                    }
-                } else {
-                    t.mismatched += 1;
-                    if let Some(h) = hits.as_deref_mut() {
-                        h[local] = 1;
-                    }
-                    let colour = match change {
-                        Change::Lighter => opts.diff_color,
-                        Change::Darker => opts.diff_color_alt.unwrap_or(opts.diff_color),
-                    };
-                    draw_pixel(image.as_deref_mut(), local, colour);
+            }
+            // 64 pixels at a time: a bit for each that differs and is not ignored,
+            // then a visit of the set bits. Which pixels differ is as good as random,
+            // so a branch per pixel would mostly be mispredicted.
+            for (start, (chunk_a, chunk_b)) in (0..).step_by(64).zip(pixels_a.chunks(64).zip(pixels_b.chunks(64))) {
+                let mut bits = chunk_a
+                    .iter()
+                    .zip(chunk_b)
+                    .enumerate()
+                    .fold(0u64, |bits, (k, (p, q))| bits | (u64::from(p != q) << k));
+                if let Some(ignored) = ignored_row {
+                    let chunk = &ignored[start..start + chunk_a.len()];
+                    bits &= !chunk.iter().enumerate().fold(0u64, |bits, (k, &i)| bits | (u64::from(i) << k));
+                }
+                while bits != 0 {
+                    let x = start + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    self.pixel(memo, &mut aa, &mut t, x, y, first, image.as_deref_mut(), hits.as_deref_mut());
                 }
             }
         }
         t
     }
+
+    /// One pixel that differs and is not ignored: counted, excused or within the
+    /// threshold.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn pixel(
+        &self,
+        memo: &mut Memo,
+        aa: &mut AaGate,
+        t: &mut Tally,
+        x: usize,
+        y: usize,
+        first: usize,
+        image: Option<&mut [u8]>,
+        hits: Option<&mut [u8]>,
+    ) {
+        let opts = self.opts;
+        let i = y * self.a.width + x;
+        let (p, q) = (self.a.rgba(i), self.b.rgba(i));
+        let Some(change) = self.tables.delta(memo, p, q, i, opts.checkerboard) else {
+            return;
+        };
+        let excused = !opts.include_aa && self.antialiased(aa, x, y);
+        if excused {
+            t.anti_aliased += 1;
+            if !opts.diff_mask {
+                draw_pixel(image, i - first, opts.aa_color);
+            }
+        } else {
+            t.mismatched += 1;
+            if let Some(h) = hits {
+                h[i - first] = 1;
+            }
+            let colour = match change {
+                Change::Lighter => opts.diff_color,
+                Change::Darker => opts.diff_color_alt.unwrap_or(opts.diff_color),
+            };
+            draw_pixel(image, i - first, colour);
+        }
+    }
+}
+
+/// The anti-aliasing test of a band: after enough tests, a map of the pixels that
+/// can make a neighbour anti-aliased lets most of the others skip it.
+struct AaGate {
+    tests: usize,
+    flat: Option<FlatMap>,
+    /// The band's rows.
+    rows: std::ops::Range<usize>,
+}
+
+impl Scan<'_> {
+    /// Whether (x, y) is anti-aliasing in either image (pixelmatch 8.0.0, index.js:
+    /// `antialiased(img1, …) || antialiased(img2, …)`).
+    fn antialiased(&self, aa: &mut AaGate, x: usize, y: usize) -> bool {
+        aa.tests += 1;
+        // Building the map costs about as much as 1 test in 16 pixels of the band.
+        if aa.flat.is_none() && aa.tests > aa.rows.len() * self.a.width / 16 {
+            let rows = aa.rows.start.saturating_sub(1)..(aa.rows.end + 1).min(self.a.height);
+            aa.flat = Some(FlatMap::new(&self.a, &self.b, rows));
+        }
+        if aa.flat.as_ref().is_some_and(|f| !f.any_around(x, y)) {
+            return false;
+        }
+        antialias::antialiased(&self.a, x, y, &self.a, &self.b)
+            || antialias::antialiased(&self.b, x, y, &self.a, &self.b)
+    }
+}
+
+/// The largest and the sum of the absolute differences of `a` and `b`, byte by byte
+/// (a loop the compiler vectorizes).
+fn abs_diff_stats(a: &[u8], b: &[u8]) -> (u8, u64) {
+    let (mut max, mut sum) = (0u8, 0u64);
+    // u32 sums of at most 2^16 bytes cannot overflow.
+    for (a, b) in a.chunks(1 << 16).zip(b.chunks(1 << 16)) {
+        let mut part = 0u32;
+        for (&x, &y) in a.iter().zip(b) {
+            let d = x.abs_diff(y);
+            max = max.max(d);
+            part += d as u32;
+        }
+        sum += part as u64;
+    }
+    (max, sum)
 }
 
 /// An opaque pixel of the diff image (pixelmatch 8.0.0, index.js, `drawPixel`).
