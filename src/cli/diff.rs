@@ -20,7 +20,7 @@ pub struct DiffArgs {
     #[arg(short, long, value_name = "DIFF.png")]
     pub output: Option<PathBuf>,
     /// Largest OKLab HyAB distance at which pixels still match, in [0, 1] (black vs white is 1).
-    #[arg(long, value_name = "T", default_value_t = 0.1)]
+    #[arg(long, value_name = "T", default_value_t = 0.1, allow_negative_numbers = true)]
     pub threshold: f64,
     /// Count anti-aliased pixels as mismatches instead of detecting and excusing them.
     #[arg(long)]
@@ -32,10 +32,10 @@ pub struct DiffArgs {
     #[arg(long, value_name = "MASK.png")]
     pub ignore_mask: Option<PathBuf>,
     /// Also report the largest mismatched count in any N×N window (N clamped to the image).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub window: Option<u32>,
     /// Diff image: opacity of A in the grey background, in [0, 1].
-    #[arg(long, value_name = "A", default_value_t = 0.1)]
+    #[arg(long, value_name = "A", default_value_t = 0.1, allow_negative_numbers = true)]
     pub alpha: f64,
     /// Diff image: colour of excused anti-aliased pixels.
     #[arg(long, value_name = "R,G,B", default_value = "255,255,0", value_parser = parse_rgb)]
