@@ -115,6 +115,11 @@ const PAIR_KEY: u64 = (1 << 56) - 1;
 pub(crate) struct Memo {
     /// The threshold the remembered answers are for.
     threshold: f64,
+    /// Whether to use the tables: where pairs rarely repeat (noise), looking them up
+    /// costs more than it saves, and the caller switches them off for a while.
+    pub(crate) enabled: bool,
+    /// Opaque pairs not found, for the caller to count hits by.
+    pub(crate) misses: u32,
     /// (RGB as 0x00RRGGBB + 1, so that 0 means empty; the colour).
     colours: Vec<(u32, Lms)>,
     /// Opaque pairs: the two pixels as little-endian u32s, first << 32 | second, with
@@ -127,7 +132,13 @@ pub(crate) struct Memo {
 impl Memo {
     /// An empty memo for comparisons at `threshold`.
     pub(crate) fn new(threshold: f64) -> Self {
-        Self { threshold, colours: vec![(0, Lms::default()); 1 << COLOUR_BITS], pairs: vec![0; 1 << PAIR_BITS] }
+        Self {
+            threshold,
+            enabled: true,
+            misses: 0,
+            colours: vec![(0, Lms::default()); 1 << COLOUR_BITS],
+            pairs: vec![0; 1 << PAIR_BITS],
+        }
     }
 }
 
@@ -216,6 +227,11 @@ impl Tables {
             let (c1, c2) = (self.lms_blended(p, bg), self.lms_blended(q, bg));
             return hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold);
         }
+        if !memo.enabled {
+            let c1 = self.lms(self.lin[p[0] as usize], self.lin[p[1] as usize], self.lin[p[2] as usize]);
+            let c2 = self.lms(self.lin[q[0] as usize], self.lin[q[1] as usize], self.lin[q[2] as usize]);
+            return hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold);
+        }
         let key = (u64::from(u32::from_le_bytes(p)) << 32 | u64::from(u32::from_le_bytes(q))) & PAIR_KEY;
         let slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - PAIR_BITS)) as usize;
         let stored = memo.pairs[slot];
@@ -226,6 +242,7 @@ impl Tables {
                 _ => Some(Change::Darker),
             };
         }
+        memo.misses += 1;
         let c1 = self.lms_opaque(memo, [p[0], p[1], p[2]]);
         let c2 = self.lms_opaque(memo, [q[0], q[1], q[2]]);
         let answer = hyab_exceeds(c1.lr - c2.lr, c1.l - c2.l, c1.m - c2.m, c1.s - c2.s, threshold);

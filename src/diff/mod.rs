@@ -317,15 +317,24 @@ impl Scan<'_> {
         let draw_grey = image.is_some() && !opts.diff_mask;
         let mut t = Tally::default();
         let mut aa = AaGate { tests: 0, flat: None, rows: rows.clone() };
+        // Rows left before the memo is tried again, after one where it rarely helped.
+        let mut memo_rest = 0;
+        memo.enabled = true;
         for y in rows {
             let row = y * width * 4..(y + 1) * width * 4;
             let (row_a, row_b) = (&self.a.px[row.clone()], &self.b.px[row]);
             let (pixels_a, pixels_b) = (row_a.as_chunks::<4>().0, row_b.as_chunks::<4>().0);
             // Equal and ignored pixels are drawn as matching: draw every pixel so, and
             // the ones that differ over it below.
-            if draw_grey {
-                for (x, &p) in pixels_a.iter().enumerate() {
-                    draw_grey_pixel(image.as_deref_mut(), y * width + x - first, p, opts.alpha);
+            if let Some(image) = image.as_deref_mut().filter(|_| draw_grey) {
+                let out = &mut image[4 * (y * width - first)..4 * ((y + 1) * width - first)];
+                // Runs of one colour are common: compute each grey once per run.
+                let mut last = ([0, 0, 0, 0], grey(opts.alpha, [0, 0, 0, 0]));
+                for (o, &p) in out.as_chunks_mut::<4>().0.iter_mut().zip(pixels_a) {
+                    if p != last.0 {
+                        last = (p, grey(opts.alpha, p));
+                    }
+                    *o = [last.1, last.1, last.1, 255];
                 }
             }
             // Most rows of two renders of one scene are equal: nothing to count.
@@ -347,6 +356,8 @@ impl Scan<'_> {
                     }
                 }
             }
+            memo.misses = 0;
+            let mut visited = 0;
             // 64 pixels at a time: a bit for each that differs and is not ignored,
             // then a visit of the set bits. Which pixels differ is as good as random,
             // so a branch per pixel would mostly be mispredicted.
@@ -360,11 +371,20 @@ impl Scan<'_> {
                     let chunk = &ignored[start..start + chunk_a.len()];
                     bits &= !chunk.iter().enumerate().fold(0u64, |bits, (k, &i)| bits | (u64::from(i) << k));
                 }
+                visited += bits.count_ones();
                 while bits != 0 {
                     let x = start + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
                     self.pixel(memo, &mut aa, &mut t, x, y, first, image.as_deref_mut(), hits.as_deref_mut());
                 }
+            }
+            // Fewer than 1 in 8 found in the memo: rest it for 16 rows (a hit saves
+            // ~5× its cost, a miss adds ~30%).
+            if memo.enabled && visited >= 64 && memo.misses * 8 > visited * 7 {
+                (memo.enabled, memo_rest) = (false, 16);
+            } else if !memo.enabled {
+                memo_rest -= 1;
+                memo.enabled = memo_rest == 0;
             }
         }
         t
@@ -463,13 +483,50 @@ fn draw_pixel(image: Option<&mut [u8]>, i: usize, [r, g, b]: [u8; 3]) {
     }
 }
 
-/// A matching pixel: its Rec.601 luma, blended with white by `alpha` × its own alpha
-/// (pixelmatch 8.0.0, index.js, `drawGrayPixel`). The value is stored into a byte
-/// array as JavaScript does it for a `Uint8Array` (pngjs' buffer): truncated.
+/// The grey of a matching pixel: its Rec.601 luma, blended with white by `alpha` ×
+/// its own alpha (pixelmatch 8.0.0, index.js, `drawGrayPixel`). The value is stored
+/// into a byte array as JavaScript does it for a `Uint8Array` (pngjs' buffer):
+/// truncated.
 #[inline]
-fn draw_grey_pixel(image: Option<&mut [u8]>, i: usize, [r, g, b, a]: [u8; 4], alpha: f64) {
+fn grey(alpha: f64, [r, g, b, a]: [u8; 4]) -> u8 {
     let luma = r as f64 * 0.29889531 + g as f64 * 0.58662247 + b as f64 * 0.11448223;
     // In [0, 255.0000026] for alpha in [0, 1]; `as` truncates like ToUint8 there.
-    let v = (255.0 + (luma - 255.0) * alpha * a as f64 / 255.0) as u8;
-    draw_pixel(image, i, [v, v, v]);
+    (255.0 + (luma - 255.0) * alpha * a as f64 / 255.0) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The count by the plain definition: every pixel through the colour distance
+    /// with no memo, and no anti-aliasing test.
+    fn plain_count(a: &RgbaImage, b: &RgbaImage, threshold: f64) -> u64 {
+        let mut memo = Memo::new(threshold);
+        memo.enabled = false;
+        let pixels = a.pixels().zip(b.pixels()).enumerate();
+        pixels.filter(|(i, (p, q))| p != q && TABLES.delta(&mut memo, p.0, q.0, *i, true).is_some()).count() as u64
+    }
+
+    #[test]
+    fn memo_on_or_resting_the_count_is_the_same() {
+        // Noise rows of 512: the memo finds almost nothing and rests; a copy of a few
+        // colours: it finds almost everything. Both against the plain count, with some
+        // semi-transparent pixels, which never go through the memo.
+        let mut rng = fastrand::Rng::with_seed(5);
+        let mut noise = |levels: u8| {
+            RgbaImage::from_fn(512, 48, |_, _| {
+                let alpha = if rng.u8(..) < 20 { rng.u8(..) } else { 255 };
+                image::Rgba([rng.u8(..levels), rng.u8(..levels), rng.u8(..levels), alpha])
+            })
+        };
+        for levels in [255, 4] {
+            let (a, b) = (noise(levels), noise(levels));
+            for threshold in [0.05, 0.3] {
+                let opts = DiffOptions { threshold, include_aa: true, ..DiffOptions::default() };
+                let r = diff(&a, &b, &opts, None).unwrap();
+                assert_eq!(r.mismatched, plain_count(&a, &b, threshold), "levels {levels}, threshold {threshold}");
+                assert!(r.mismatched > 1000 && r.mismatched < 512 * 48, "{}", r.mismatched);
+            }
+        }
+    }
 }
