@@ -1,15 +1,17 @@
 //! `cargo bench --bench diff`: the time of [`bumpmap::diff::diff`] alone (no PNG
 //! decoding) on 1024×1024 pairs:
 //! - `render`: the default scene rendered twice on lavapipe, bump amplitude 0.012 vs
-//!   0.013 (43% of the pixels differ, by at most 19 levels; none beyond 0.1);
+//!   0.013 (43% of the pixels differ, by at most 19 levels; none beyond 0.1), and
+//!   `render-image`, the same making the diff image;
 //! - `noise`: two independent opaque noise images (every pixel mismatched, so the
-//!   anti-aliasing test runs everywhere);
-//! - with `BUMPMAP_DIFF_BENCH_A` and `BUMPMAP_DIFF_BENCH_B` set: those two PNGs too,
-//!   e.g. to time pixelmatch on the very same files.
+//!   anti-aliasing test runs everywhere); `identical`: one of them twice;
+//! - `files`, with `BUMPMAP_DIFF_BENCH_A` and `BUMPMAP_DIFF_BENCH_B` set: those two
+//!   PNGs, e.g. to time pixelmatch on the very same files.
 //!
-//! `cargo bench --bench diff -- noise render` times only the pairs of those labels. `BUMPMAP_BENCH_SIZE` changes the size and `BUMPMAP_BENCH_FRAMES` the number of
-//! timed runs. Without `--bench` (as `cargo test --benches` runs it) it is a quick
-//! 64×64 smoke run.
+//! `cargo bench --bench diff -- noise files` times only the pairs of those labels.
+//! `BUMPMAP_BENCH_SIZE` changes the size and `BUMPMAP_BENCH_FRAMES` the number of
+//! timed runs; `RAYON_NUM_THREADS=1` times one thread. Without `--bench` (as
+//! `cargo test --benches` runs it) it is a quick 64×64 smoke run.
 
 use bumpmap::diff::{diff, DiffOptions};
 use bumpmap::gpu::Validation;

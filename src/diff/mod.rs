@@ -7,15 +7,24 @@
 //! arithmetic, in Rust and faster:
 //!
 //! - colour distance: OKLab with the HyAB metric |ΔLr| + √(Δa² + Δb²), Lr being
-//!   Ottosson's toe-corrected lightness; black vs white is 1 ([`color`]);
+//!   Ottosson's toe-corrected lightness; black vs white is 1 (`color.rs`);
 //! - semi-transparent pixels are composited before the distance, over a per-pixel
 //!   pseudo-random "checkerboard" of 8 dark/light colours or over plain white;
 //! - pixels beyond the threshold that look like anti-aliasing are detected
-//!   ([`antialias`]) and, unless [`DiffOptions::include_aa`], not counted;
+//!   (`antialias.rs`) and, unless [`DiffOptions::include_aa`], not counted;
 //! - optionally the maximum count over N×N windows instead of the total.
 //!
-//! Pixels that are bit-for-bit equal skip the colour maths, and rows are compared in
-//! parallel; the result does not depend on either.
+//! Beyond pixelmatch, [`DiffResult`] also has the largest and mean absolute channel
+//! difference, and [`IgnoreMask::from_image`] turns a mask PNG into pixelmatch's
+//! one-flag-per-pixel `ignoreMask`. [`read_png`] decodes a file to the very pixels
+//! pixelmatch's command line (pngjs) compares, for every PNG colour type.
+//!
+//! Speed, without changing a result: pixels that are bit-for-bit equal skip the colour
+//! maths, answers are remembered per colour and per pixel pair (renders repeat them),
+//! a map of flat pixels spares most pixels the anti-aliasing test, and bands of rows
+//! are compared in parallel. On 1024×1024 pairs (two renders, or noise) that is about
+//! 8× faster than pixelmatch's own loop on two cores, 4–5× on one
+//! (`cargo bench --bench diff`).
 //!
 //! ```
 //! use bumpmap::diff::{diff, DiffOptions};
