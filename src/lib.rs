@@ -20,7 +20,8 @@
 //!   overrides), [`math`] (bump, frame, shading, meshes with their exact surfaces,
 //!   the camera's pixel → ray mapping), [`output`] (atomic PNG writes),
 //!   [`bench`](mod@bench) (the timing report), [`reference`](mod@reference) (the
-//!   exact CPU rendering on the analytic surfaces: the ground truth);
+//!   exact CPU rendering on the analytic surfaces: the ground truth),
+//!   [`diff`](mod@diff) (pixelmatch-exact image comparison);
 //! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
 //! - [`render`]: maps a scene onto the GPU layer, with frames in flight.
 //!
@@ -55,6 +56,7 @@
 //! ```
 
 pub mod bench;
+pub mod diff;
 pub mod gpu;
 pub mod math;
 pub mod output;

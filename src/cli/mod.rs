@@ -9,6 +9,7 @@
 //!   written and removing temporary files.
 
 mod bench;
+mod diff;
 mod info;
 mod interrupt;
 mod render;
@@ -55,12 +56,16 @@ enum Command {
     Info,
     /// Time each convention against a flat-colour floor, and the throughput with frames in flight.
     Bench(bench::BenchArgs),
+    /// Compare two PNGs pixel by pixel with pixelmatch 8.0.0's semantics (exit 0 same, 1 different).
+    Diff(diff::DiffArgs),
 }
 
 /// What a successful command found.
 pub enum Outcome {
     /// Exit 0.
     Success,
+    /// Exit 1: the images differ, or a regression was found.
+    Differs,
 }
 
 pub fn main() -> ExitCode {
@@ -69,6 +74,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
+        Ok(Outcome::Differs) => ExitCode::from(1),
         Err(e) => {
             if let Some(signal) = interrupt::signal() {
                 eprintln!("bumpmap: {e:#}");
@@ -93,6 +99,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Scene(args) => scene::run(args),
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
+        Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
     }
 }
 
