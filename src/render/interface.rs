@@ -11,6 +11,11 @@ pub const BUMP_ORANGE_BOOK: u32 = 3;
 /// `ShadingModel` codes.
 pub const SHADING_ADS: u32 = 0;
 pub const SHADING_ORANGE_BOOK: u32 = 1;
+/// `SurfaceKind` codes: the analytic surface whose exact frame the `ExactFrame`
+/// variant evaluates per fragment (`glsl/surface_frame.glsl`).
+pub const SURFACE_PLANE: u32 = 0;
+pub const SURFACE_SPHERE: u32 = 1;
+pub const SURFACE_TORUS: u32 = 2;
 
 /// Specialization constant ids (`layout(constant_id = …)`).
 pub const SPEC_BUMP_PATTERN: u32 = 0;
@@ -18,6 +23,11 @@ pub const SPEC_SHADING_MODEL: u32 = 1;
 pub const SPEC_DIRECTIONAL_LIGHT: u32 = 2;
 pub const SPEC_RENORMALIZE: u32 = 3;
 pub const SPEC_CONSTANT_FRAME: u32 = 4;
+/// Error attribution (`compare --ablate`): the per-fragment surface-local program
+/// uses the surface's exact frame at the fragment's (s, t), not the interpolated one.
+pub const SPEC_EXACT_FRAME: u32 = 5;
+/// Which analytic surface that exact frame is evaluated on (`SURFACE_*`).
+pub const SPEC_SURFACE_KIND: u32 = 6;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
 /// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
@@ -34,6 +44,9 @@ pub const GLSL_INTS: &[(&str, u32)] = &[
     ("BUMP_ORANGE_BOOK", BUMP_ORANGE_BOOK),
     ("SHADING_ADS", SHADING_ADS),
     ("SHADING_ORANGE_BOOK", SHADING_ORANGE_BOOK),
+    ("SURFACE_PLANE", SURFACE_PLANE),
+    ("SURFACE_SPHERE", SURFACE_SPHERE),
+    ("SURFACE_TORUS", SURFACE_TORUS),
 ];
 
 /// Float constants the shaders see, as `const float NAME = value;`.
@@ -48,4 +61,6 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_DIRECTIONAL_LIGHT, "bool", "DirectionalLight", "false"),
     (SPEC_RENORMALIZE, "bool", "Renormalize", "false"),
     (SPEC_CONSTANT_FRAME, "bool", "ConstantFrame", "false"),
+    (SPEC_EXACT_FRAME, "bool", "ExactFrame", "false"),
+    (SPEC_SURFACE_KIND, "int", "SurfaceKind", "SURFACE_PLANE"),
 ];

@@ -36,7 +36,7 @@ pub mod uniforms;
 mod variant;
 
 pub use crate::gpu::{DeviceChoice, Pixels, ReadbackPath, Ticket, Validation, DEFAULT_FRAMES_IN_FLIGHT};
-pub use variant::Variant;
+pub use variant::{AblationStep, Variant};
 
 use crate::gpu::{
     Context, ContextOptions, DeviceInfo, Draw, FrameRing, Geometry, GpuError, Pipelines, ValidationMonitor, Winding,

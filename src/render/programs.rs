@@ -2,7 +2,7 @@
 //! variant select one with its specialization constants (see `interface.rs`).
 
 use super::interface::*;
-use super::Variant;
+use super::{AblationStep, Variant};
 use crate::gpu::{PipelineKey, Program, VertexAttribute, VertexFormat, MAX_SPECIALIZATION};
 use crate::math::mesh::Vertex;
 use crate::scene::{BumpPattern, Convention, Light, MeshSpec, Scene, ShadingModel};
@@ -37,6 +37,16 @@ pub(crate) static EYE: Program = Program {
     attributes: &VERTEX_ATTRIBUTES,
 };
 
+/// The error attribution's steps 2 and 3: surface-local lighting with L and E
+/// built per fragment (`glsl/surface_local_fragment.*`).
+pub(crate) static SURFACE_LOCAL_PER_FRAGMENT: Program = Program {
+    name: "surface-local per fragment",
+    vertex_spirv: spirv!("surface_local_fragment.vert"),
+    fragment_spirv: spirv!("surface_local_fragment.frag"),
+    stride: Vertex::STRIDE,
+    attributes: &VERTEX_ATTRIBUTES,
+};
+
 /// The flat floor reads positions only.
 pub(crate) static FLAT: Program = Program {
     name: "flat",
@@ -48,13 +58,24 @@ pub(crate) static FLAT: Program = Program {
 
 /// Every program, for tests that inspect the SPIR-V.
 #[cfg(test)]
-pub(crate) const PROGRAMS: [&Program; 3] = [&SURFACE_LOCAL, &EYE, &FLAT];
+pub(crate) const PROGRAMS: [&Program; 4] = [&SURFACE_LOCAL, &EYE, &FLAT, &SURFACE_LOCAL_PER_FRAGMENT];
 
 pub(crate) fn program(variant: Variant) -> &'static Program {
     match variant {
         Variant::Convention(Convention::SurfaceLocal) => &SURFACE_LOCAL,
         Variant::Convention(Convention::Eye) => &EYE,
         Variant::FlatFloor => &FLAT,
+        Variant::Ablation(AblationStep::Renormalized) => &SURFACE_LOCAL,
+        Variant::Ablation(AblationStep::PerFragmentVectors | AblationStep::ExactFrame) => &SURFACE_LOCAL_PER_FRAGMENT,
+    }
+}
+
+/// The `SurfaceKind` code of a mesh's analytic surface.
+pub(crate) fn surface_kind(mesh: &MeshSpec) -> u32 {
+    match mesh {
+        MeshSpec::Plane { .. } => SURFACE_PLANE,
+        MeshSpec::Sphere { .. } => SURFACE_SPHERE,
+        MeshSpec::Torus { .. } => SURFACE_TORUS,
     }
 }
 
@@ -90,6 +111,13 @@ pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
     }
     if variant == Variant::SURFACE_LOCAL {
         set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
+    }
+    if variant == Variant::Ablation(AblationStep::Renormalized) {
+        set(SPEC_RENORMALIZE, 1);
+    }
+    if variant == Variant::Ablation(AblationStep::ExactFrame) {
+        set(SPEC_EXACT_FRAME, 1);
+        set(SPEC_SURFACE_KIND, surface_kind(&scene.mesh));
     }
     if variant == Variant::EYE {
         // A frame that is the same at every vertex is a uniform, not three varyings
@@ -138,6 +166,33 @@ mod tests {
         }
         assert!(!spec_ids(EYE.fragment_spirv).contains(&SPEC_RENORMALIZE), "eye does not renormalize");
         assert!(spec_ids(EYE.fragment_spirv).contains(&SPEC_CONSTANT_FRAME));
+        let used = spec_ids(SURFACE_LOCAL_PER_FRAGMENT.fragment_spirv);
+        for id in [SPEC_BUMP_PATTERN, SPEC_SHADING_MODEL, SPEC_DIRECTIONAL_LIGHT, SPEC_EXACT_FRAME, SPEC_SURFACE_KIND] {
+            assert!(used.contains(&id), "the per-fragment surface-local shader reads constant {id}: {used:?}");
+        }
+        assert!(!used.contains(&SPEC_RENORMALIZE), "it always normalizes L and E");
+    }
+
+    #[test]
+    fn ablation_steps_switch_one_constant_each_on_top_of_surface_local() {
+        let mut scene = Scene::default_scene();
+        scene.mesh = MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.3, segments: [8, 4] };
+        let base = pipeline_key(&scene, Variant::SURFACE_LOCAL);
+        let key = |step| pipeline_key(&scene, Variant::Ablation(step));
+        let renorm = key(AblationStep::Renormalized);
+        assert!(std::ptr::eq(renorm.program, &SURFACE_LOCAL));
+        let mut expected = base.specialization;
+        expected[SPEC_RENORMALIZE as usize] = 1;
+        assert_eq!(renorm.specialization, expected);
+        let per_fragment = key(AblationStep::PerFragmentVectors);
+        assert!(std::ptr::eq(per_fragment.program, &SURFACE_LOCAL_PER_FRAGMENT));
+        assert_eq!(per_fragment.specialization, base.specialization);
+        let exact = key(AblationStep::ExactFrame);
+        let mut expected = base.specialization;
+        expected[SPEC_EXACT_FRAME as usize] = 1;
+        expected[SPEC_SURFACE_KIND as usize] = SURFACE_TORUS;
+        assert_eq!(exact.specialization, expected);
+        assert!(exact.depth_test, "a torus needs the depth test in every step");
     }
 
     #[test]

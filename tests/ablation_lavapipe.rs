@@ -1,0 +1,133 @@
+//! The error attribution's variants (`compare --ablate`) on lavapipe with the
+//! validation layer required, against the f64 formulas.
+//!
+//! On a flat plane the frame is the same everywhere and the flat triangles are the
+//! surface, so the only things that can separate a variant from the exact answer
+//! are the per-vertex light and eye vectors: steps 2 and 3 build them per fragment
+//! and must be exact (up to f32 and UNORM rounding) on any plane, however coarse.
+
+use bumpmap::gpu::Validation;
+use bumpmap::math::{bump, shading};
+use bumpmap::render::{AblationStep, Renderer, RendererOptions, Variant};
+use bumpmap::scene::Scene;
+
+fn renderer() -> Renderer {
+    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
+        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
+    )
+}
+
+/// 100×100 orthographic view of the unit plane at eye z = −0.5: pixel centres sit
+/// at (s, t) = ((col + ½)/100, 1 − (row + ½)/100) (as in render_lavapipe.rs).
+const UNIT_PLANE_VIEW: &str = r#"
+width = 100
+height = 100
+[camera]
+projection = "orthographic"
+left = 0.0
+right = 1.0
+bottom = 0.0
+top = 1.0
+[model]
+translate = [0.0, 0.0, -0.5]
+[mesh]
+shape = "plane"
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+[light]
+[bump]
+pattern = "none"
+[shading]
+model = "ads"
+"#;
+
+/// The exact colour of pixel (col, row) of `UNIT_PLANE_VIEW`, in levels.
+fn exact(s: &Scene, col: u32, row: u32) -> [f64; 3] {
+    let (x, y) = ((col as f64 + 0.5) / 100.0, 1.0 - (row as f64 + 0.5) / 100.0);
+    let p = glam::DVec3::new(x, y, -0.5);
+    let n = bump::normal(&s.bump, x, y);
+    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, glam::DVec3::Z), shading::view_vector(p));
+    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
+}
+
+/// The largest |pixel − exact| over the image and every channel, in levels.
+fn worst(img: &image::RgbaImage, s: &Scene) -> f64 {
+    let mut worst = 0.0f64;
+    for row in 0..100 {
+        for col in 0..100 {
+            let e = exact(s, col, row);
+            let p = img.get_pixel(col, row).0;
+            for c in 0..3 {
+                worst = worst.max((p[c] as f64 - e[c]).abs());
+            }
+        }
+    }
+    worst
+}
+
+fn plane(overrides: &[&str]) -> Scene {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Scene::parse(UNIT_PLANE_VIEW, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"))
+}
+
+const PATTERNS: [&[&str]; 3] = [
+    &["bump.pattern=ripple-planar", "bump.period=0.15", "bump.amplitude=0.008", "bump.angle_deg=30"],
+    &["bump.pattern=ripple-radial", "bump.period=0.2", "bump.amplitude=0.01", "bump.center=[0.3,0.6]", "bump.time=0.2"],
+    &["bump.pattern=none"],
+];
+const MODELS: [&[&str]; 2] = [
+    &["shading.model=ads", "shading.ka=0.1", "shading.kd=0.6", "shading.ks=0.5", "shading.shininess=16"],
+    &["shading.model=orange-book", "shading.specular_factor=0.5", "shading.specular_exponent=6"],
+];
+/// A point light close above the plane (0.3 above its centre) and a directional one.
+const LIGHTS: [&[&str]; 2] = [
+    &["light.kind=point", "light.position=[0.45,0.55,-0.2]"],
+    &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
+];
+
+#[test]
+fn every_ablation_step_matches_the_f64_formulas_on_a_fine_plane() {
+    // 100 quads per side, one per pixel: even the per-vertex steps interpolate over
+    // a pixel only. Tolerance 1 level, as for the surface-local convention in
+    // render_lavapipe.rs (UNORM rounding 0.5 + f32 + interpolation over one pixel).
+    let mut r = renderer();
+    for pattern in PATTERNS {
+        for model in MODELS {
+            for light in LIGHTS {
+                let overrides: Vec<&str> =
+                    ["mesh.subdivisions=100"].iter().chain(pattern).chain(model).chain(light).copied().collect();
+                let s = plane(&overrides);
+                for step in AblationStep::ALL {
+                    let img = r.render_variant(&s, Variant::Ablation(step)).unwrap();
+                    let w = worst(&img, &s);
+                    assert!(w <= 1.0, "{step:?} with {overrides:?}: {w:.3} levels from the exact value");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn per_fragment_light_and_eye_vectors_are_exact_on_a_coarse_plane() {
+    // One quad (two triangles) for the whole plane and the point light 0.3 above it:
+    // per-vertex L is far from the per-fragment one. Steps 2 and 3 build L and E per
+    // fragment from the interpolated position, which on a flat triangle is the exact
+    // point, so they must be within 0.6 level (UNORM rounding + f32, as the eye
+    // convention in render_lavapipe.rs; measured: 0.500 for both models); the
+    // per-vertex steps 0 and 1 are not (measured worst: step 0 166 (ads) and 188
+    // (orange-book) levels, step 1 96 and 67: renormalizing fixes the length of
+    // the interpolated L, not its direction).
+    let mut r = renderer();
+    for model in MODELS {
+        let overrides: Vec<&str> =
+            ["mesh.subdivisions=1"].iter().chain(PATTERNS[0]).chain(model).chain(LIGHTS[0]).copied().collect();
+        let s = plane(&overrides);
+        let base = worst(&r.render_variant(&s, Variant::SURFACE_LOCAL).unwrap(), &s);
+        let renorm = worst(&r.render_variant(&s, Variant::Ablation(AblationStep::Renormalized)).unwrap(), &s);
+        let per_fragment =
+            worst(&r.render_variant(&s, Variant::Ablation(AblationStep::PerFragmentVectors)).unwrap(), &s);
+        let exact_frame = worst(&r.render_variant(&s, Variant::Ablation(AblationStep::ExactFrame)).unwrap(), &s);
+        assert!(per_fragment <= 0.6 && exact_frame <= 0.6, "{model:?}: {per_fragment:.3}, {exact_frame:.3}");
+        assert!(base > 120.0 && renorm > 50.0 && renorm < base, "{model:?}: {base:.3}, {renorm:.3}");
+    }
+}
