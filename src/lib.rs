@@ -57,6 +57,7 @@
 pub mod bench;
 pub mod gpu;
 pub mod math;
+pub mod metrics;
 pub mod output;
 pub mod reference;
 pub mod render;
