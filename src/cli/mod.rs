@@ -11,6 +11,7 @@
 mod bench;
 mod info;
 mod interrupt;
+mod reference;
 mod render;
 mod scene;
 
@@ -49,6 +50,8 @@ struct Cli {
 enum Command {
     /// Render a scene (default: the built-in default scene) to PNG.
     Render(render::RenderArgs),
+    /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
+    Reference(reference::ReferenceArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
     Scene(scene::SceneArgs),
     /// Show the Vulkan devices, drivers and whether validation is available.
@@ -90,6 +93,7 @@ fn run(cli: Cli) -> Result<Outcome> {
     };
     match cli.command {
         Command::Render(args) => render::run(args, options),
+        Command::Reference(args) => reference::run(args),
         Command::Scene(args) => scene::run(args),
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
