@@ -5,6 +5,10 @@
 //! The temporary files being written are registered, so an interrupt handler can
 //! remove them ([`remove_temporaries`]) before the process exits.
 //!
+//! A command that writes a whole folder (`compare`, `sweep`) writes it into a
+//! [`StagedDir`] beside the destination and moves it into place when every file is
+//! complete, so an error or an interrupt leaves the destination as it was.
+//!
 //! Durability: the rename is always atomic; `fsync` of the file before the rename
 //! is an option ([`PngOptions::fsync`]), off by default because it costs a disk
 //! round trip per file. Without it a power loss right after a write may lose that
@@ -38,16 +42,140 @@ impl Default for PngOptions {
 }
 
 static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+static TEMPORARY_DIRS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Removes every temporary file being written right now (for an interrupt handler
-/// that is about to exit).
+fn temporary_dirs() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARY_DIRS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes every temporary file being written and every staging folder right now
+/// (for an interrupt handler that is about to exit).
 pub fn remove_temporaries() {
     for path in temporaries().drain(..) {
         let _ = std::fs::remove_file(path);
+    }
+    for path in temporary_dirs().drain(..) {
+        let _ = std::fs::remove_dir_all(path);
+    }
+}
+
+/// Writes `bytes` to `path` atomically (a temporary file beside it, renamed over it).
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let fail = |message: String| OutputError { path: path.to_path_buf(), message };
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(parent).map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
+    let mut builder = tempfile::Builder::new();
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut file = builder
+        .prefix(".bumpmap-")
+        .suffix(".tmp")
+        .tempfile_in(parent)
+        .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
+    let temp = file.path().to_path_buf();
+    temporaries().push(temp.clone());
+    let result = std::io::Write::write_all(file.as_file_mut(), bytes)
+        .map_err(|e| fail(e.to_string()))
+        .and_then(|()| file.persist(path).map(drop).map_err(|e| fail(e.error.to_string())));
+    temporaries().retain(|p| p != &temp);
+    result
+}
+
+/// A folder written whole or not at all.
+///
+/// Files go into a hidden staging folder beside the destination
+/// (`.bumpmap-<name>-XXXX.tmp`); [`commit`](Self::commit) moves them into place: a
+/// destination that does not exist yet is the staging folder renamed, one that
+/// exists gets each file renamed into it (replacing a file of the same name, leaving
+/// other files alone). Dropped without a commit (an error, an interrupt), the
+/// staging folder is removed and the destination is as it was.
+pub struct StagedDir {
+    target: PathBuf,
+    staging: Option<tempfile::TempDir>,
+    staging_path: PathBuf,
+}
+
+impl StagedDir {
+    /// Stages a folder for `target`, which must be a folder or not exist.
+    pub fn new(target: &Path) -> Result<StagedDir, OutputError> {
+        let fail = |message: String| OutputError { path: target.to_path_buf(), message };
+        if target.exists() && !target.is_dir() {
+            return Err(fail("it exists and is not a folder".into()));
+        }
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| fail("the output folder needs a name (not `..` or `/`)".into()))?;
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
+        let staging = tempfile::Builder::new()
+            .prefix(&format!(".bumpmap-{name}-"))
+            .suffix(".tmp")
+            .tempdir_in(&parent)
+            .map_err(|e| fail(format!("cannot create a staging folder in {}: {e}", parent.display())))?;
+        let staging_path = staging.path().to_path_buf();
+        temporary_dirs().push(staging_path.clone());
+        Ok(StagedDir { target: target.to_path_buf(), staging: Some(staging), staging_path })
+    }
+
+    /// Where to write the files.
+    pub fn path(&self) -> &Path {
+        self.staging.as_ref().expect("live until commit").path()
+    }
+
+    /// The destination.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Moves the staged files into the destination; returns their final paths, sorted.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, OutputError> {
+        let staging = self.staging.take().expect("committed once");
+        let fail = |path: &Path, message: String| OutputError { path: path.to_path_buf(), message };
+        let mut names: Vec<std::ffi::OsString> = std::fs::read_dir(staging.path())
+            .and_then(|entries| entries.map(|e| e.map(|e| e.file_name())).collect())
+            .map_err(|e| fail(staging.path(), e.to_string()))?;
+        names.sort();
+        let moved = if self.target.is_dir() {
+            for name in &names {
+                let to = self.target.join(name);
+                std::fs::rename(staging.path().join(name), &to).map_err(|e| fail(&to, e.to_string()))?;
+            }
+            Ok(())
+        } else {
+            let path = staging.keep();
+            std::fs::rename(&path, &self.target).map_err(|e| {
+                let _ = std::fs::remove_dir_all(&path);
+                fail(&self.target, e.to_string())
+            })
+        };
+        self.unregister();
+        moved?;
+        Ok(names.iter().map(|n| self.target.join(n)).collect())
+    }
+
+    fn unregister(&self) {
+        temporary_dirs().retain(|p| p != &self.staging_path);
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        if let Some(staging) = self.staging.take() {
+            drop(staging); // removes the folder
+            self.unregister();
+        }
     }
 }
 
@@ -220,6 +348,45 @@ mod tests {
             .filter(|n| n.ends_with(".tmp"))
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut n: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        n.sort();
+        n
+    }
+
+    #[test]
+    fn a_staged_folder_appears_whole_on_commit_and_not_at_all_without() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        // Dropped without a commit: nothing is left, not even the staging folder.
+        let staged = StagedDir::new(&target).unwrap();
+        write_file(&staged.path().join("a.txt"), b"half").unwrap();
+        assert_eq!(names(dir.path()).len(), 1, "only the staging folder: {:?}", names(dir.path()));
+        drop(staged);
+        assert!(names(dir.path()).is_empty(), "{:?}", names(dir.path()));
+        assert!(temporary_dirs().is_empty());
+        // Committed to a new folder: the staging folder becomes it.
+        let staged = StagedDir::new(&target).unwrap();
+        write_file(&staged.path().join("a.txt"), b"one").unwrap();
+        write_png(&staged.path().join("b.png"), &image::RgbaImage::new(1, 1)).unwrap();
+        assert_eq!(staged.commit().unwrap(), [target.join("a.txt"), target.join("b.png")]);
+        assert_eq!(names(dir.path()), ["out"]);
+        assert_eq!(names(&target), ["a.txt", "b.png"]);
+        // Committed into an existing folder: its files are replaced, others kept.
+        std::fs::write(target.join("keep.txt"), b"mine").unwrap();
+        let staged = StagedDir::new(&target).unwrap();
+        write_file(&staged.path().join("a.txt"), b"two").unwrap();
+        staged.commit().unwrap();
+        assert_eq!(names(&target), ["a.txt", "b.png", "keep.txt"]);
+        assert_eq!(std::fs::read(target.join("a.txt")).unwrap(), b"two");
+        assert_eq!(names(dir.path()), ["out"]);
+        assert!(temporary_dirs().is_empty());
+        // A file in the way is an error naming it.
+        let e = StagedDir::new(&target.join("a.txt")).err().unwrap().to_string();
+        assert!(e.contains("a.txt") && e.contains("not a folder"), "{e}");
     }
 
     #[test]
