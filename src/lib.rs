@@ -55,10 +55,12 @@
 //! ```
 
 pub mod bench;
+pub mod compare;
 pub mod gpu;
 pub mod math;
 pub mod metrics;
 pub mod output;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod scene;

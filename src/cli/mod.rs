@@ -9,6 +9,7 @@
 //!   written and removing temporary files.
 
 mod bench;
+mod compare;
 mod info;
 mod interrupt;
 mod reference;
@@ -50,6 +51,8 @@ struct Cli {
 enum Command {
     /// Render a scene (default: the built-in default scene) to PNG.
     Render(render::RenderArgs),
+    /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
+    Compare(compare::CompareArgs),
     /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
     Reference(reference::ReferenceArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
@@ -93,6 +96,7 @@ fn run(cli: Cli) -> Result<Outcome> {
     };
     match cli.command {
         Command::Render(args) => render::run(args, options),
+        Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
         Command::Scene(args) => scene::run(args),
         Command::Info => info::run(&options),

@@ -1,0 +1,40 @@
+//! What `compare` and `sweep` write: heatmaps, the labelled sheet, `metrics.json`,
+//! the HTML pages, the sweep's CSV and plots, and the terminal tables.
+//!
+//! Text is drawn with `plotters` in DejaVu Sans, embedded in the binary
+//! (`assets/fonts/`, Bitstream Vera licence), so nothing depends on the fonts of
+//! the machine and nothing is downloaded.
+
+pub mod canvas;
+pub mod compare;
+pub mod heatmap;
+
+/// DejaVu Sans 2.37, unmodified (`assets/fonts/LICENSE-DejaVu.txt`).
+pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Why a report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+    #[error("drawing: {0}")]
+    Draw(String),
+    #[error("encoding {what}: {message}")]
+    Encode { what: String, message: String },
+}
+
+impl ReportError {
+    fn draw(e: impl std::fmt::Display) -> ReportError {
+        ReportError::Draw(e.to_string())
+    }
+}
+
+/// Registers the embedded font as plotters' `sans-serif`, once.
+pub fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, FONT).is_err() {
+            log::warn!("the embedded font does not parse; labels will be missing");
+        }
+    });
+}
