@@ -15,6 +15,7 @@ mod interrupt;
 mod reference;
 mod render;
 mod scene;
+mod sweep;
 
 use anyhow::Result;
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
@@ -57,6 +58,8 @@ enum Command {
     Reference(reference::ReferenceArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
     Scene(scene::SceneArgs),
+    /// Run compare over a grid of --vary overrides: sweep.csv, plots of each metric, index.html.
+    Sweep(sweep::SweepArgs),
     /// Show the Vulkan devices, drivers and whether validation is available.
     Info,
     /// Time each convention against a flat-colour floor, and the throughput with frames in flight.
@@ -99,6 +102,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
         Command::Scene(args) => scene::run(args),
+        Command::Sweep(args) => sweep::run(args, options),
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
     }

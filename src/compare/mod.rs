@@ -39,6 +39,8 @@
 //! changes sum to at least `e_0`; how much more tells how much the steps' effects
 //! cancel pixel by pixel.
 
+pub mod sweep;
+
 use crate::gpu::DeviceInfo;
 use crate::metrics::{self, LevelImage, Pair, PairMetrics};
 use crate::reference::{self, Reference, ReferenceError, ReferenceOptions};

@@ -297,7 +297,7 @@ fn draw_ablation(canvas: &mut Canvas, a: &Ablation, x: u32, y: u32, width: u32) 
     Ok(())
 }
 
-fn escape(text: &str) -> String {
+pub(crate) fn escape(text: &str) -> String {
     text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
@@ -315,8 +315,8 @@ window.addEventListener('load', function () {
 /// The pages' style sheet.
 pub const STYLE: &str = "body{background:#18181c;color:#e6e6e6;font-family:sans-serif;margin:24px}\
 h1{font-size:24px;margin:0 0 4px}h2{font-size:18px;margin:28px 0 8px}.dim{color:#aaa}\
-.grid{display:grid;grid-template-columns:repeat(3,max-content);gap:16px}\
-figure{margin:0}figcaption{font-size:14px;margin:4px 0}img{display:block;max-width:512px;image-rendering:pixelated}\
+.grid{display:grid;grid-template-columns:repeat(3,minmax(0,1fr));gap:16px;max-width:1800px}\
+figure{margin:0}figcaption{font-size:14px;margin:4px 0}.grid img{display:block;width:100%;height:auto}\
 table{border-collapse:collapse;font-size:14px}td,th{border:1px solid #444;padding:4px 8px;text-align:right}\
 th:first-child,td:first-child{text-align:left}.bar{display:inline-block;height:14px;background:#f1605d}\
 .bar.neg{background:#5a8ce6}pre{background:#222;padding:8px;font-size:12px;overflow:auto}";
@@ -371,7 +371,7 @@ pub fn ablation_html(a: &Ablation) -> String {
             format!("<span class=\"{class}\" style=\"width:{:.0}px\"></span>", (s.abs().min(1.0) * 300.0).max(1.0))
         });
         html += &format!(
-            "<tr data-step=\"{}\"><td>{} {}</td><td>{}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{bar}</td></tr>\n",
+            "<tr data-step=\"{}\"><td>{} {}</td><td style=\"text-align:left\">{}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{bar}</td></tr>\n",
             e.step,
             e.step,
             escape(e.name),

@@ -8,6 +8,7 @@
 pub mod canvas;
 pub mod compare;
 pub mod heatmap;
+pub mod sweep;
 
 /// DejaVu Sans 2.37, unmodified (`assets/fonts/LICENSE-DejaVu.txt`).
 pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

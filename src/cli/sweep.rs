@@ -1,0 +1,89 @@
+//! `bumpmap sweep`: `compare` over a grid of overrides with one renderer; the CSV,
+//! plots and page written into a folder at once (a staging folder moved into place).
+
+use super::{interrupt, Outcome};
+use anyhow::{Context as _, Result};
+use bumpmap::compare::sweep::{self, SweepError};
+use bumpmap::compare::CompareOptions;
+use bumpmap::output::StagedDir;
+use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::scene::grid::{Axis, Grid};
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    scene: Option<PathBuf>,
+    /// A key and its values, e.g. --vary mesh.subdivisions=2,4,8 (repeatable: the grid is the product, at most
+    /// 10000 points).
+    #[arg(long = "vary", value_name = "KEY=V1,V2,…", required = true, allow_hyphen_values = true)]
+    vary: Vec<String>,
+    /// The folder to write (created, or its files of the same names replaced).
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+    /// Also run the error attribution at every point (its errors and shares go into the CSV).
+    #[arg(long)]
+    ablate: bool,
+    /// Override a scene key for every point, e.g. --set width=256 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    overrides: Vec<String>,
+}
+
+pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
+    let (text, origin, name) = match &args.scene {
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?,
+            p.display().to_string(),
+            p.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()),
+        ),
+        None => (bumpmap::scene::DEFAULT_SCENE_TOML.to_string(), "built-in default scene".into(), "default".into()),
+    };
+    let base = bumpmap::scene::Scene::parse(&text, &origin, &args.overrides)?;
+    let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
+    let grid = Grid::new(axes).context("--vary")?;
+    grid.validate(&text, &origin, &args.overrides)?;
+    let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
+    let mut renderer = Renderer::new(&options)?;
+
+    let terminal = std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::new(grid.len() as u64);
+    if terminal {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {per_sec}, eta {eta} {msg}")
+                .expect("valid progress template"),
+        );
+    } else {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let nothing = || format!("nothing was written to {}", args.output.display());
+    let result = sweep::sweep(
+        &mut renderer,
+        &text,
+        &origin,
+        &args.overrides,
+        &grid,
+        &CompareOptions { ablate: args.ablate },
+        |point, len| -> Result<()> {
+            let line = bumpmap::report::sweep::point_line(len, &grid.axes, point);
+            if terminal {
+                bar.inc(1);
+                bar.set_message(grid.overrides(point.index).join(" "));
+            } else {
+                eprintln!("{line}");
+            }
+            interrupt::check(|| format!("after {} of {len} points; {}", point.index + 1, nothing()))
+        },
+    );
+    bar.finish_and_clear();
+    let sweep = result.map_err(|e| match e.downcast::<SweepError>() {
+        Ok(e) => anyhow::Error::new(e).context(nothing()),
+        Err(e) => e,
+    })?;
+    let summary = bumpmap::report::compare::scene_summary(&base);
+    bumpmap::report::sweep::write(&sweep, &name, &summary, staged.path()).with_context(nothing)?;
+    interrupt::check(nothing)?;
+    staged.commit()?;
+    println!("{} points; wrote {}", sweep.points.len(), args.output.display());
+    Ok(Outcome::Success)
+}

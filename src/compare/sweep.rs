@@ -1,0 +1,112 @@
+//! `sweep`: [`compare`](super::compare) over a [`Grid`] of `--set`-style overrides
+//! with one renderer, keeping each point's metrics (not its images).
+
+use super::{Ablation, CompareError, CompareOptions, DeviceSummary, PairKind};
+use crate::metrics::PairMetrics;
+use crate::render::Renderer;
+use crate::scene::grid::Grid;
+use crate::scene::SceneError;
+use std::time::Instant;
+
+/// Why a sweep stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("grid point {point} ({overrides}): {source}")]
+    Scene {
+        point: usize,
+        overrides: String,
+        #[source]
+        source: SceneError,
+    },
+    #[error("grid point {point} ({overrides}): {source}")]
+    Compare {
+        point: usize,
+        overrides: String,
+        #[source]
+        source: CompareError,
+    },
+}
+
+/// One grid point compared.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepPoint {
+    /// Its index in the grid (row-major).
+    pub index: usize,
+    /// Its value on each axis, as given.
+    pub values: Vec<String>,
+    /// The three pairs' metrics, in [`PairKind::ALL`] order.
+    pub metrics: Vec<PairMetrics>,
+    /// The attribution (without its images), with `ablate`.
+    pub ablation: Option<Ablation>,
+    /// Milliseconds this point took.
+    pub ms: f64,
+}
+
+impl SweepPoint {
+    /// The metrics of `kind`.
+    pub fn pair(&self, kind: PairKind) -> &PairMetrics {
+        &self.metrics[PairKind::ALL.iter().position(|&k| k == kind).expect("every kind")]
+    }
+}
+
+/// A finished sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    pub grid: Grid,
+    pub points: Vec<SweepPoint>,
+    pub device: DeviceSummary,
+    /// The base scene's size (the first point's, unless the grid varies it).
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Compares every point of `grid` (the scene `text` from `origin` with
+/// `base_overrides`, then the point's), in order, handing each to `each` as it
+/// finishes (for progress; an error from it stops the sweep).
+pub fn sweep<E, F>(
+    renderer: &mut Renderer,
+    text: &str,
+    origin: &str,
+    base_overrides: &[String],
+    grid: &Grid,
+    options: &CompareOptions,
+    mut each: F,
+) -> Result<Sweep, E>
+where
+    E: From<SweepError>,
+    F: FnMut(&SweepPoint, usize) -> Result<(), E>,
+{
+    let mut points = Vec::with_capacity(grid.len());
+    let (mut width, mut height) = (0, 0);
+    for n in 0..grid.len() {
+        let start = Instant::now();
+        let overrides = || grid.overrides(n).join(" ");
+        let scene = grid.scene(text, origin, base_overrides, n).map_err(|source| SweepError::Scene {
+            point: n,
+            overrides: overrides(),
+            source,
+        })?;
+        if n == 0 {
+            (width, height) = (scene.width, scene.height);
+        }
+        let mut c = super::compare(renderer, &scene, options).map_err(|source| SweepError::Compare {
+            point: n,
+            overrides: overrides(),
+            source,
+        })?;
+        let ablation = c.ablation.take().map(|mut a| {
+            a.images.clear();
+            a
+        });
+        let point = SweepPoint {
+            index: n,
+            values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
+            metrics: PairKind::ALL.iter().map(|&k| c.pairs.metrics(k).clone()).collect(),
+            ablation,
+            ms: start.elapsed().as_secs_f64() * 1e3,
+        };
+        each(&point, grid.len())?;
+        points.push(point);
+    }
+    Ok(Sweep { grid: grid.clone(), points, device: DeviceSummary::from_info(renderer.device_info()), width, height })
+}
