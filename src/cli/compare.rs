@@ -34,7 +34,6 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
         .with_context(|| format!("nothing was written to {}", args.output.display()))?;
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
     staged.commit()?;
-    print!("{}", bumpmap::report::compare::table(&comparison));
-    println!("wrote {}", args.output.display());
+    super::print(&format!("{}wrote {}\n", bumpmap::report::compare::table(&comparison), args.output.display()));
     Ok(Outcome::Success)
 }

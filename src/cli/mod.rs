@@ -108,6 +108,18 @@ fn run(cli: Cli) -> Result<Outcome> {
     }
 }
 
+/// Prints `text` on stdout. A reader that closed the pipe early (`bumpmap compare …
+/// | head`) is not an error: the files are written either way.
+fn print(text: &str) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            log::warn!("cannot print to stdout: {e}");
+        }
+    }
+}
+
 fn positive_seconds(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(v),

@@ -41,6 +41,6 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
         );
     }
     bumpmap::output::write_png(&args.output, &reference.image)?;
-    println!("{}", args.output.display());
+    super::print(&format!("{}\n", args.output.display()));
     Ok(Outcome::Success)
 }

@@ -84,6 +84,6 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::report::sweep::write(&sweep, &name, &summary, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
-    println!("{} points; wrote {}", sweep.points.len(), args.output.display());
+    super::print(&format!("{} points; wrote {}\n", sweep.points.len(), args.output.display()));
     Ok(Outcome::Success)
 }

@@ -116,33 +116,6 @@ fn rgb(img: &image::RgbaImage) -> image::RgbImage {
     image::DynamicImage::ImageRgba8(img.clone()).to_rgb8()
 }
 
-/// The size images are shown at on the sheet: as they are up to 512 pixels, larger
-/// ones shrunk to 512, smaller than 256 enlarged by a whole factor.
-fn tile_size(width: u32, height: u32) -> (u32, u32) {
-    let longest = width.max(height).max(1);
-    if longest > 512 {
-        let f = 512.0 / longest as f64;
-        (((width as f64 * f).round() as u32).max(1), ((height as f64 * f).round() as u32).max(1))
-    } else if longest < 256 {
-        let k = 256u32.div_ceil(longest);
-        (width * k, height * k)
-    } else {
-        (width, height)
-    }
-}
-
-fn fit(img: &image::RgbImage, (w, h): (u32, u32), smooth: bool) -> image::RgbImage {
-    if img.dimensions() == (w, h) {
-        return img.clone();
-    }
-    let filter = if smooth && w < img.width() {
-        image::imageops::FilterType::Triangle
-    } else {
-        image::imageops::FilterType::Nearest
-    };
-    image::imageops::resize(img, w, h, filter)
-}
-
 fn fmt_psnr(m: &PairMetrics) -> String {
     m.psnr.map_or("∞".to_string(), |p| format!("{p:.1} dB"))
 }
@@ -165,7 +138,7 @@ fn stat_lines(m: &PairMetrics) -> [String; 4] {
 /// `compare.png`: the three images, the three heatmaps with their numbers and the
 /// shared scale, the scene and the device; with an attribution, its bar chart.
 pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError> {
-    let (tw, th) = tile_size(c.scene.width, c.scene.height);
+    let (tw, th) = heatmap::display_size(c.scene.width, c.scene.height);
     let (margin, gap, header) = (24u32, 20u32, 104u32);
     let title_h = 28u32;
     let stats_h = 4 * 18 + 8;
@@ -204,7 +177,7 @@ pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError>
     for (i, (title, img, cov)) in images.iter().enumerate() {
         let x = column(i as u32);
         canvas.text(title, x as i32, row1_y as i32, 18.0, INK, Align::Left)?;
-        canvas.blit(&fit(img, (tw, th), true), x, row1_y + title_h);
+        canvas.blit(&heatmap::fit(img, (tw, th), true), x, row1_y + title_h);
         canvas.text(
             &format!("covers {cov} px"),
             x as i32,
@@ -224,7 +197,7 @@ pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError>
             PairKind::SurfaceLocalVsEye => "|surface-local − eye|",
         };
         canvas.text(title, x as i32, row2_y as i32, 18.0, INK, Align::Left)?;
-        canvas.blit(&fit(&heatmap::map_image(&pair.map), (tw, th), false), x, row2_y + title_h);
+        canvas.blit(&heatmap::fit(&heatmap::map_image(&pair.map), (tw, th), false), x, row2_y + title_h);
         for (j, line) in stat_lines(&pair.metrics).iter().enumerate() {
             let y = row2_y + title_h + th + 6 + 18 * j as u32;
             canvas.text(line, x as i32, y as i32, 14.0, INK, Align::Left)?;
@@ -316,7 +289,7 @@ window.addEventListener('load', function () {
 pub const STYLE: &str = "body{background:#18181c;color:#e6e6e6;font-family:sans-serif;margin:24px}\
 h1{font-size:24px;margin:0 0 4px}h2{font-size:18px;margin:28px 0 8px}.dim{color:#aaa}\
 .grid{display:grid;grid-template-columns:repeat(3,minmax(0,1fr));gap:16px;max-width:1800px}\
-figure{margin:0}figcaption{font-size:14px;margin:4px 0}.grid img{display:block;width:100%;height:auto}\
+figure{margin:0}figcaption{font-size:14px;margin:4px 0}.grid img{display:block;width:100%;height:auto;image-rendering:pixelated}\
 table{border-collapse:collapse;font-size:14px}td,th{border:1px solid #444;padding:4px 8px;text-align:right}\
 th:first-child,td:first-child{text-align:left}.bar{display:inline-block;height:14px;background:#f1605d}\
 .bar.neg{background:#5a8ce6}pre{background:#222;padding:8px;font-size:12px;overflow:auto}";
@@ -543,15 +516,6 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn tiles_keep_mid_sizes_shrink_large_and_grow_small_by_whole_factors() {
-        assert_eq!(tile_size(512, 512), (512, 512));
-        assert_eq!(tile_size(300, 260), (300, 260));
-        assert_eq!(tile_size(1024, 512), (512, 256));
-        assert_eq!(tile_size(64, 64), (256, 256));
-        assert_eq!(tile_size(100, 50), (300, 150));
-    }
 
     #[test]
     fn the_scene_hash_is_the_sha256_of_its_resolved_toml() {

@@ -85,12 +85,44 @@ pub fn draw_scale(canvas: &mut Canvas, x: u32, y: u32, height: u32) -> Result<()
     Ok(())
 }
 
-/// A heatmap file's image: the map, with the scale bar and legend to its right.
+/// The size images are shown at on sheets and heatmap files: as they are up to
+/// 512 pixels, larger ones shrunk to 512, smaller than 256 enlarged by a whole
+/// factor (each pixel a square block, so single pixels stay visible).
+pub fn display_size(width: u32, height: u32) -> (u32, u32) {
+    let longest = width.max(height).max(1);
+    if longest > 512 {
+        let f = 512.0 / longest as f64;
+        (((width as f64 * f).round() as u32).max(1), ((height as f64 * f).round() as u32).max(1))
+    } else if longest < 256 {
+        let k = 256u32.div_ceil(longest);
+        (width * k, height * k)
+    } else {
+        (width, height)
+    }
+}
+
+/// `img` at `size`: unchanged, enlarged by repeating pixels, or shrunk (smoothly
+/// if `smooth`, else by picking pixels).
+pub fn fit(img: &image::RgbImage, size: (u32, u32), smooth: bool) -> image::RgbImage {
+    if img.dimensions() == size {
+        return img.clone();
+    }
+    let filter = if smooth && size.0 < img.width() {
+        image::imageops::FilterType::Triangle
+    } else {
+        image::imageops::FilterType::Nearest
+    };
+    image::imageops::resize(img, size.0, size.1, filter)
+}
+
+/// A heatmap file's image: the map at [`display_size`], with the scale bar and
+/// legend to its right.
 pub fn heatmap(map: &DifferenceMap) -> Result<image::RgbImage, ReportError> {
-    let height = map.height.max(SCALE_MIN_HEIGHT);
-    let mut canvas = Canvas::new(map.width + SCALE_WIDTH + 8, height, PAPER);
-    canvas.blit(&map_image(map), 0, 0);
-    draw_scale(&mut canvas, map.width + 8, 4, height - 4)?;
+    let (w, h) = display_size(map.width, map.height);
+    let height = h.max(SCALE_MIN_HEIGHT);
+    let mut canvas = Canvas::new(w + SCALE_WIDTH + 8, height, PAPER);
+    canvas.blit(&fit(&map_image(map), (w, h), false), 0, 0);
+    draw_scale(&mut canvas, w + 8, 4, height - 4)?;
     Ok(canvas.into_image())
 }
 
@@ -117,17 +149,28 @@ mod tests {
     }
 
     #[test]
+    fn images_keep_mid_sizes_shrink_large_and_grow_small_by_whole_factors() {
+        assert_eq!(display_size(512, 512), (512, 512));
+        assert_eq!(display_size(300, 260), (300, 260));
+        assert_eq!(display_size(1024, 512), (512, 256));
+        assert_eq!(display_size(64, 64), (256, 256));
+        assert_eq!(display_size(100, 50), (300, 150));
+    }
+
+    #[test]
     fn a_heatmap_has_the_map_left_and_the_scale_right() {
         let map = DifferenceMap {
             width: 3,
             height: 1,
             pixels: vec![PixelDifference::Outside, PixelDifference::Mismatch, PixelDifference::Value(5.0)],
         };
+        // 3×1 is enlarged 86 times to 258×86, each pixel a block.
         let img = heatmap(&map).unwrap();
-        assert_eq!(img.dimensions(), (3 + SCALE_WIDTH + 8, SCALE_MIN_HEIGHT));
+        assert_eq!(img.dimensions(), (258 + SCALE_WIDTH + 8, SCALE_MIN_HEIGHT));
         assert_eq!(img.get_pixel(0, 0).0, OUTSIDE);
-        assert_eq!(img.get_pixel(1, 0).0, MISMATCH);
-        assert_eq!(img.get_pixel(2, 0).0, color(5.0));
+        assert_eq!(img.get_pixel(85, 85).0, OUTSIDE);
+        assert_eq!(img.get_pixel(86, 0).0, MISMATCH);
+        assert_eq!(img.get_pixel(200, 40).0, color(5.0));
         // The labels drew something light on the panel.
         let ink = img.pixels().filter(|p| p.0.iter().all(|&c| c > 200)).count();
         assert!(ink > 100, "{ink} light pixels");

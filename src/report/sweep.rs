@@ -246,7 +246,9 @@ where
 {
     let err = ReportError::draw;
     root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(root)
+    // The legend has its own column on the right, so it never hides a line.
+    let (plot_area, legend_area) = root.split_horizontally(root.dim_in_pixel().0.saturating_sub(LEGEND_WIDTH));
+    let mut chart = ChartBuilder::on(&plot_area)
         .caption(&data.title, ("sans-serif", 20))
         .margin(16)
         .x_label_area_size(48)
@@ -278,29 +280,28 @@ where
         mesh.x_labels(labels.len());
     }
     mesh.draw().map_err(err)?;
+    let mut legend_y = 60;
     for line in &data.lines {
         if line.points.is_empty() {
             continue;
         }
         let color = lighter(pair_color(line.pair), line.group, data.groups);
         let style = ShapeStyle::from(&color).stroke_width(2);
-        let series = chart.draw_series(LineSeries::new(line.points.clone(), style)).map_err(err)?;
+        chart.draw_series(LineSeries::new(line.points.clone(), style)).map_err(err)?;
         let pair = line.pair;
-        series.label(&line.label).legend(move |(x, y)| {
-            EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (20, 0)], style) + marker(pair, (10, 0), color)
-        });
         chart
             .draw_series(line.points.iter().map(|&p| EmptyElement::at(p) + marker(pair, (0, 0), color)))
             .map_err(err)?;
+        legend_area
+            .draw(
+                &(EmptyElement::at((8, legend_y))
+                    + PathElement::new(vec![(0, 0), (26, 0)], style)
+                    + marker(pair, (13, 0), color)
+                    + Text::new(line.label.clone(), (34, -8), ("sans-serif", 14))),
+            )
+            .map_err(err)?;
+        legend_y += 24;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(err)?;
     root.present().map_err(err)
 }
 
@@ -350,7 +351,9 @@ fn draw_plot<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &PlotData)
 }
 
 /// The plot size, in pixels.
-pub const PLOT_SIZE: (u32, u32) = (900, 560);
+pub const PLOT_SIZE: (u32, u32) = (1100, 560);
+/// The legend's column, at the right of the plot.
+const LEGEND_WIDTH: u32 = 330;
 
 /// One metric's plot as a PNG image and an SVG document.
 pub fn plot(sweep: &Sweep, name: &str, scene: &str) -> Result<(image::RgbImage, String), ReportError> {
@@ -400,7 +403,7 @@ pub fn html(sweep: &Sweep, scene: &str, summary: &str) -> String {
     );
     for name in PLOT_METRICS {
         body += &format!(
-            "<figure><img src=\"plot-{name}.png\" alt=\"{name}\" style=\"width:100%;max-width:900px\"><figcaption>\
+            "<figure><img src=\"plot-{name}.png\" alt=\"{name}\" style=\"width:100%;max-width:1100px\"><figcaption>\
              <a href=\"plot-{name}.svg\">plot-{name}.svg</a></figcaption></figure>\n"
         );
     }

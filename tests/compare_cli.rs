@@ -1,0 +1,376 @@
+//! `reference`, `compare` and `sweep` as a user meets them: files written, exit
+//! codes, messages naming the argument, nothing half-written, and the HTML pages
+//! opened in a real browser (headless Chromium, Debian's `chromium`, which
+//! `scripts/dev` installs): every image loaded with a non-zero size, the tables
+//! present with their rows, a screenshot taken (kept in CARGO_TARGET_TMPDIR).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bumpmap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bumpmap")).args(args).env("BUMPMAP_VALIDATE", "1").output().expect("run bumpmap")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    names
+}
+
+fn scene(name: &str) -> String {
+    format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// What the browser made of a page: its DOM after the scripts ran, and a screenshot.
+struct Browsed {
+    dom: String,
+    screenshot: image::RgbaImage,
+}
+
+/// Opens `page` from disk in headless Chromium (no server), takes a 1400×1000
+/// screenshot into CARGO_TARGET_TMPDIR/`shot` and dumps the DOM.
+fn browse(page: &Path, shot: &str) -> Browsed {
+    let url = format!("file://{}", page.canonicalize().unwrap().display());
+    let run = |extra: &[&str]| -> Output {
+        let profile = tempfile::tempdir().unwrap();
+        Command::new("chromium")
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--virtual-time-budget=5000",
+            ])
+            .arg(format!("--user-data-dir={}", profile.path().display()))
+            .args(extra)
+            .arg(&url)
+            .output()
+            .expect("headless Chromium (apt-get install chromium; scripts/dev installs it)")
+    };
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(shot);
+    let o = run(&[&format!("--screenshot={}", path.display()), "--window-size=1400,1000"]);
+    assert!(o.status.success(), "chromium --screenshot: {}", stderr(&o));
+    let screenshot = image::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgba8();
+    let o = run(&["--dump-dom"]);
+    assert!(o.status.success(), "chromium --dump-dom: {}", stderr(&o));
+    Browsed { dom: stdout(&o), screenshot }
+}
+
+/// The page's own check (its inline script): every image complete with a
+/// non-zero natural width.
+fn assert_images_loaded(b: &Browsed, count: usize) {
+    assert!(b.dom.contains("data-images-ok=\"true\""), "an image did not load:\n{}", &b.dom[..b.dom.len().min(2000)]);
+    assert!(b.dom.contains(&format!("data-images-count=\"{count}\"")), "expected {count} images");
+    let (w, h) = b.screenshot.dimensions();
+    assert_eq!((w, h), (1400, 1000));
+    // Something was drawn: many colours, not a blank page.
+    let colours: std::collections::HashSet<[u8; 4]> = b.screenshot.pixels().map(|p| p.0).collect();
+    assert!(colours.len() > 500, "{} colours in the screenshot", colours.len());
+}
+
+fn count(dom: &str, needle: &str) -> usize {
+    dom.matches(needle).count()
+}
+
+#[test]
+fn reference_writes_an_rgba_png_whose_alpha_is_the_coverage() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ref.png");
+    let o = bumpmap(&[
+        "reference",
+        &scene("sphere.toml"),
+        "--set",
+        "width=48",
+        "--set",
+        "height=48",
+        "--samples",
+        "3",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap();
+    assert_eq!(img.color(), image::ColorType::Rgba8, "RGBA: alpha carries the coverage");
+    let img = img.to_rgba8();
+    assert_eq!(img.get_pixel(24, 24).0[3], 255, "the sphere covers the centre");
+    assert_eq!(img.get_pixel(0, 0).0[3], 0, "and not the corner");
+    // 3×3 samples: pixels on the silhouette are partly covered (k/9).
+    let partial = img.pixels().filter(|p| p[3] > 0 && p[3] < 255).count();
+    assert!(partial > 20, "{partial} partly covered pixels");
+    assert_eq!(files_in(dir.path()), ["ref.png"], "no temporary file left");
+}
+
+#[test]
+fn reference_samples_out_of_range_name_the_argument_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ref.png");
+    for bad in ["0", "17", "two"] {
+        let o = bumpmap(&["reference", "--samples", bad, "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "--samples {bad}");
+        let e = stderr(&o);
+        assert!(e.contains("--samples") && e.contains("1..=16"), "--samples {bad}: {e}");
+    }
+    let o = bumpmap(&["reference", "-o", dir.path().join("ref.jpg").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("ending in .png"), "{}", stderr(&o));
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn compare_writes_every_file_and_its_page_opens_in_a_browser() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let o = bumpmap(&[
+        "compare",
+        "--ablate",
+        "--set",
+        "width=96",
+        "--set",
+        "height=96",
+        "--set",
+        "mesh.subdivisions=2",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        files_in(&out),
+        [
+            "ablation-1-renormalize.png",
+            "ablation-2-per-fragment-vectors.png",
+            "ablation-3-exact-frame.png",
+            "compare.png",
+            "eye.png",
+            "heatmap-eye-vs-reference.png",
+            "heatmap-surface-local-vs-eye.png",
+            "heatmap-surface-local-vs-reference.png",
+            "index.html",
+            "metrics.json",
+            "reference.png",
+            "surface-local.png",
+        ]
+    );
+    assert_eq!(files_in(dir.path()), ["cmp"], "no staging folder left beside it");
+    // The terminal table: a row per pair and the attribution.
+    let table = stdout(&o);
+    for row in ["surface_local_vs_reference", "eye_vs_reference", "surface_local_vs_eye", "per-fragment-vectors"] {
+        assert!(table.contains(row), "{row} missing from:\n{table}");
+    }
+    // metrics.json: each pair with every metric, the scene, its hash, the device.
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    for pair in ["surface_local_vs_reference", "eye_vs_reference", "surface_local_vs_eye"] {
+        let m = &json[pair];
+        for key in ["max_abs", "mean_abs", "rmse", "compared", "over_1_fraction", "over_8_count"] {
+            assert!(m[key].is_number(), "{pair}.{key}: {}", m[key]);
+        }
+        assert!(m["psnr"].is_number() || m["psnr"].is_null());
+        assert_eq!(m["over"].as_array().unwrap().len(), 4, "over 1, 2, 4 and 8 levels");
+        assert!(m["coverage_mismatch"]["total"].is_number());
+    }
+    // A coarse plane under a near light: surface-local is far off, eye exact.
+    assert!(json["surface_local_vs_reference"]["mean_abs"].as_f64().unwrap() > 3.0);
+    assert!(json["eye_vs_reference"]["max_abs"].as_f64().unwrap() <= 0.501);
+    let toml = json["scene"]["toml"].as_str().unwrap();
+    assert!(toml.contains("subdivisions = 2") && toml.contains("width = 96"), "{toml}");
+    assert_eq!(json["scene"]["sha256"].as_str().unwrap().len(), 64);
+    assert_eq!(json["scene"]["name"], "default");
+    assert!(json["device"]["name"].as_str().unwrap().contains("llvmpipe"), "{}", json["device"]);
+    assert!(json["device"]["driver"].is_string());
+    let steps = json["ablation"]["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 6);
+    let shares: f64 = steps.iter().filter_map(|s| s["share"].as_f64()).sum();
+    assert!((shares - 1.0).abs() < 1e-9, "shares sum to {shares}");
+    assert!(steps.iter().all(|s| s["name"].is_string() && s["error"].is_number()));
+    // The images: RGBA with coverage, the heatmaps and the sheet RGB.
+    let eye = image::open(out.join("eye.png")).unwrap();
+    assert_eq!((eye.width(), eye.height(), eye.color()), (96, 96, image::ColorType::Rgba8));
+    let sheet = image::open(out.join("compare.png")).unwrap();
+    assert!(sheet.width() > 3 * 256 && sheet.height() > 2 * 256, "{}×{}", sheet.width(), sheet.height());
+    // The page, in a browser: the 3 images, the 3 heatmaps and the sheet (the
+    // attribution's step images are files only).
+    let page = browse(&out.join("index.html"), "compare-index.png");
+    assert_images_loaded(&page, 7);
+    assert!(page.dom.contains("id=\"metrics\""));
+    for pair in ["surface_local_vs_reference", "eye_vs_reference", "surface_local_vs_eye"] {
+        assert_eq!(count(&page.dom, &format!("data-pair=\"{pair}\"")), 1, "{pair} row");
+    }
+    assert!(page.dom.contains("id=\"ablation\""));
+    assert_eq!(count(&page.dom, "data-step=\""), 6, "one attribution row per step");
+}
+
+#[test]
+fn compare_measures_against_the_hand_computed_answer_on_the_orange_book_plane() {
+    // reference.png is the exact answer rounded: the known pixels of
+    // tests/render_lavapipe.rs (hand-computed from the Orange Book formulas) within
+    // 0.5 level.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ob");
+    let o = bumpmap(&["compare", &scene("orange-book-bumps.toml"), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let reference = image::open(out.join("reference.png")).unwrap().to_rgba8();
+    for ((col, row), expected) in [
+        ((0, 99), [248.797, 227.976, 140.529]),
+        ((12, 87), [219.357, 198.536, 111.089]),
+        ((17, 87), [158.232, 139.858, 62.684]),
+        ((12, 92), [255.0, 232.576, 138.253]),
+    ] {
+        let p = reference.get_pixel(col, row).0;
+        for ch in 0..3 {
+            assert!(
+                (p[ch] as f64 - expected[ch]).abs() <= 0.5,
+                "({col},{row}) channel {ch}: {} vs {}",
+                p[ch],
+                expected[ch]
+            );
+        }
+    }
+}
+
+#[test]
+fn compare_into_an_existing_folder_replaces_its_files_and_keeps_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    std::fs::write(out.join("metrics.json"), b"old").unwrap();
+    let o = bumpmap(&["compare", "--set", "width=24", "--set", "height=24", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
+    assert_ne!(std::fs::read(out.join("metrics.json")).unwrap(), b"old");
+    assert_eq!(files_in(dir.path()), ["cmp"]);
+    // A file where the folder should be is an error naming it.
+    let file = dir.path().join("file");
+    std::fs::write(&file, b"x").unwrap();
+    let o = bumpmap(&["compare", "-o", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a folder"), "{}", stderr(&o));
+}
+
+#[test]
+fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sw");
+    let o = bumpmap(&[
+        "sweep",
+        "--vary",
+        "mesh.subdivisions=2,4,8",
+        "--vary",
+        "bump.period=0.1,0.2",
+        "--set",
+        "width=64",
+        "--set",
+        "height=64",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Not a terminal: one plain line per point on stderr.
+    assert_eq!(stderr(&o).lines().filter(|l| l.starts_with("point ")).count(), 6, "{}", stderr(&o));
+    let mut expected = vec!["index.html".to_string(), "sweep.csv".to_string()];
+    for m in ["coverage_mismatch", "max_abs", "mean_abs", "over_1_fraction", "over_8_fraction", "psnr", "rmse"] {
+        expected.push(format!("plot-{m}.png"));
+        expected.push(format!("plot-{m}.svg"));
+    }
+    expected.sort();
+    assert_eq!(files_in(&out), expected);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut rows = csv.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    assert_eq!(header[..2], ["mesh.subdivisions", "bump.period"]);
+    assert_eq!(header.len(), 2 + 3 * 14);
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let (local, eye) = (column("surface_local_vs_reference.mean_abs"), column("eye_vs_reference.mean_abs"));
+    column("surface_local_vs_eye.over_8_fraction");
+    let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
+    assert_eq!(rows.len(), 6);
+    assert_eq!((rows[0][0], rows[0][1], rows[5][0], rows[5][1]), ("2", "0.1", "8", "0.2"), "row-major order");
+    // Finer meshes bring surface-local toward the exact answer; eye is exact on a
+    // plane at every subdivision (the rounding floor, ~0.25).
+    for period in 0..2 {
+        let means: Vec<f64> = (0..3).map(|i| rows[2 * i + period][local].parse().unwrap()).collect();
+        assert!(means[0] > means[1] && means[1] > means[2], "surface-local mean_abs {means:?}");
+        for i in 0..3 {
+            let e: f64 = rows[2 * i + period][eye].parse().unwrap();
+            assert!(e < 0.3, "eye mean_abs {e}");
+        }
+    }
+    let svg = std::fs::read_to_string(out.join("plot-mean_abs.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("mesh.subdivisions"), "the SVG is labelled");
+    let page = browse(&out.join("index.html"), "sweep-index.png");
+    assert_images_loaded(&page, 7);
+    assert!(page.dom.contains("id=\"sweep\""));
+    assert_eq!(count(&page.dom, "data-point=\""), 6, "one row per point");
+}
+
+#[test]
+fn bad_vary_arguments_name_the_argument_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sw");
+    let cases: [(&[&str], &str); 6] = [
+        (&["--vary", "mesh.subdivisons=2,4"], "--vary mesh.subdivisons=2,4: --set mesh.subdivisons=2: unknown key mesh.subdivisons (did you mean mesh.subdivisions?)"),
+        (&["--vary", "mesh.subdivisions=2,0"], "--vary mesh.subdivisions=2,0: --set mesh.subdivisions=0: mesh.subdivisions = 0 is out of range"),
+        (&["--vary", "mesh.subdivisions="], "--vary mesh.subdivisions=: no values for mesh.subdivisions"),
+        (&["--vary", "mesh.subdivisions=2,,4"], "--vary mesh.subdivisions=2,,4: value 2 of mesh.subdivisions is empty"),
+        (&["--vary", "width=1,2", "--vary", "width=3"], "--vary width=3: width is varied twice"),
+        (&["--vary", "bump.period"], "--vary bump.period: expected KEY=V1,V2,…"),
+    ];
+    for (args, message) in cases {
+        let mut all = vec!["sweep"];
+        all.extend_from_slice(args);
+        all.extend(["-o", out.to_str().unwrap()]);
+        let o = bumpmap(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains(message), "{args:?}:\n{}\nshould contain\n{message}", stderr(&o));
+        assert!(files_in(dir.path()).is_empty(), "{args:?} left {:?}", files_in(dir.path()));
+    }
+    // 101 × 100 points: above the 10 000 allowed.
+    let many = |key: &str, n: usize| format!("{key}={}", (1..=n).map(|i| i.to_string()).collect::<Vec<_>>().join(","));
+    let o =
+        bumpmap(&["sweep", "--vary", &many("width", 101), "--vary", &many("height", 100), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--vary: the grid has 10100 points, more than the 10000 allowed"), "{}", stderr(&o));
+    let o = bumpmap(&["sweep", "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "--vary is required");
+    assert!(stderr(&o).contains("--vary"), "{}", stderr(&o));
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn an_interrupted_sweep_leaves_no_folder_and_no_staging_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let values: Vec<String> = (1..=400).map(|i| i.to_string()).collect();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["sweep", "--vary", &format!("mesh.subdivisions={}", values.join(",")), "--set", "width=64"])
+        .args(["--set", "height=64", "-o", "sw"])
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for three points to finish (one plain line each on stderr), then SIGTERM.
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut lines = Vec::new();
+    while lines.iter().filter(|l: &&String| l.starts_with("point ")).count() < 3 {
+        let mut line = String::new();
+        assert!(std::io::BufRead::read_line(&mut err, &mut line).unwrap() > 0, "sweep ended early: {lines:?}");
+        lines.push(line);
+    }
+    Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143), "{rest}");
+    assert!(rest.contains("interrupted by SIGTERM") && rest.contains("nothing was written to sw"), "{rest}");
+    assert!(files_in(dir.path()).is_empty(), "left {:?}", files_in(dir.path()));
+}
