@@ -486,7 +486,9 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
             png(&ablation_file(*step), img)?;
         }
     }
-    let rgb_png = |file: &str, img: &image::RgbImage| -> Result<PathBuf, ReportError> {
+    // The sheet is the file people keep (docs/): zlib's default level makes it
+    // about half the size of the fast setting the other images use.
+    let rgb_png = |file: &str, img: &image::RgbImage, compression| -> Result<PathBuf, ReportError> {
         let path = dir.join(file);
         crate::output::write_png_bytes(
             &path,
@@ -494,14 +496,15 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
             img.height(),
             image::ExtendedColorType::Rgb8,
             img.as_raw(),
-            &crate::output::PngOptions::default(),
+            &crate::output::PngOptions { compression, ..Default::default() },
         )?;
         Ok(path)
     };
     for kind in PairKind::ALL {
-        written.push(rgb_png(kind.heatmap_file(), &heatmap::heatmap(&c.pairs.get(kind).map)?)?);
+        let fast = image::codecs::png::CompressionType::Fast;
+        written.push(rgb_png(kind.heatmap_file(), &heatmap::heatmap(&c.pairs.get(kind).map)?, fast)?);
     }
-    written.push(rgb_png("compare.png", &sheet(c, name)?)?);
+    written.push(rgb_png("compare.png", &sheet(c, name)?, image::codecs::png::CompressionType::Default)?);
     let json = serde_json::to_string_pretty(&metrics_json(c, name))
         .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
     let path = dir.join("metrics.json");
