@@ -120,8 +120,10 @@ fn fmt_psnr(m: &PairMetrics) -> String {
     m.psnr.map_or("∞".to_string(), |p| format!("{p:.1} dB"))
 }
 
+/// A fraction as a percentage with one decimal (never "-0.0%").
 fn pct(f: f64) -> String {
-    format!("{:.1}%", 100.0 * f)
+    let p = 100.0 * f;
+    format!("{:.1}%", if p.abs() < 0.05 { 0.0 } else { p })
 }
 
 /// The lines under a heatmap on the sheet.
@@ -241,22 +243,25 @@ fn draw_ablation(canvas: &mut Canvas, a: &Ablation, x: u32, y: u32, width: u32) 
         [170, 170, 180],
         Align::Left,
     )?;
-    let label_w = 560u32;
+    // Each step: its name, the bar and the numbers on one line, what it switches
+    // on in small print below.
+    let label_w = 240u32;
     let bar_x = x + label_w;
-    let bar_w = width.saturating_sub(label_w + 330);
+    let bar_w = width.saturating_sub(label_w + 310);
     let zero = bar_x + bar_w / 5; // room for negative shares on the left
     let scale = (bar_w - bar_w / 5) as f64;
     for (i, e) in a.steps.iter().enumerate() {
         let row_y = y + 52 + ABLATION_ROW * i as u32;
         canvas.text(&format!("{} {}", e.step, e.name), x as i32, row_y as i32, 15.0, INK, Align::Left)?;
         canvas.text(e.description, x as i32 + 16, row_y as i32 + 19, 12.0, [170, 170, 180], Align::Left)?;
+        canvas.fill(zero, row_y, 1, 20, INK); // the zero line, beside the bar
         if let Some(share) = e.share {
             let len = (share.abs().min(1.0) * scale).round() as u32;
             let color = if share >= 0.0 { [241, 96, 93] } else { [90, 140, 230] };
             if share >= 0.0 {
-                canvas.fill(zero, row_y + 2, len.max(1), 20, color);
+                canvas.fill(zero, row_y + 2, len.max(1), 16, color);
             } else {
-                canvas.fill(zero.saturating_sub(len), row_y + 2, len.max(1), 20, color);
+                canvas.fill(zero.saturating_sub(len), row_y + 2, len.max(1), 16, color);
             }
         }
         let text = match (e.share, e.change) {
@@ -265,8 +270,6 @@ fn draw_ablation(canvas: &mut Canvas, a: &Ablation, x: u32, y: u32, width: u32) 
         };
         canvas.text(&text, (bar_x + bar_w + 12) as i32, row_y as i32 + 2, 15.0, INK, Align::Left)?;
     }
-    let last = y + 52 + ABLATION_ROW * a.steps.len() as u32;
-    canvas.fill(zero, y + 50, 1, last - (y + 50), INK);
     Ok(())
 }
 
