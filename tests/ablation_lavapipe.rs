@@ -128,6 +128,14 @@ fn per_fragment_light_and_eye_vectors_are_exact_on_a_coarse_plane() {
             worst(&r.render_variant(&s, Variant::Ablation(AblationStep::PerFragmentVectors)).unwrap(), &s);
         let exact_frame = worst(&r.render_variant(&s, Variant::Ablation(AblationStep::ExactFrame)).unwrap(), &s);
         assert!(per_fragment <= 0.6 && exact_frame <= 0.6, "{model:?}: {per_fragment:.3}, {exact_frame:.3}");
+        // And so they agree with the eye convention, pixel by pixel, within a level
+        // (measured: identical but for a few f32 rounding ties).
+        let eye = r.render_variant(&s, Variant::EYE).unwrap();
+        for step in [AblationStep::PerFragmentVectors, AblationStep::ExactFrame] {
+            let img = r.render_variant(&s, Variant::Ablation(step)).unwrap();
+            let diff = img.as_raw().iter().zip(eye.as_raw()).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+            assert!(diff <= 1, "{model:?} {step:?}: {diff} levels from eye");
+        }
         assert!(base > 120.0 && renorm > 50.0 && renorm < base, "{model:?}: {base:.3}, {renorm:.3}");
     }
 }
