@@ -2,8 +2,8 @@
 //!
 //! Renders procedurally bump-mapped surfaces offscreen with Vulkan (raw `ash`, GLSL
 //! compiled to SPIR-V by `build.rs`) in the two coordinate conventions of the
-//! classic bump-mapping problem, so they can be compared with each other and, later,
-//! with an exact CPU answer.
+//! classic bump-mapping problem, so they can be compared with each other and with
+//! an exact CPU answer ([`reference`](mod@reference), [`compare`](mod@compare)).
 //!
 //! | | [`Convention::SurfaceLocal`](scene::Convention) (Orange Book) | [`Convention::Eye`](scene::Convention) (mjb's notes) |
 //! |---|---|---|
@@ -20,9 +20,13 @@
 //!   overrides), [`math`] (bump, frame, shading, meshes with their exact surfaces,
 //!   the camera's pixel → ray mapping), [`output`] (atomic PNG writes),
 //!   [`bench`](mod@bench) (the timing report), [`reference`](mod@reference) (the
-//!   exact CPU rendering on the analytic surfaces: the ground truth);
+//!   exact CPU rendering on the analytic surfaces: the ground truth), [`metrics`]
+//!   (pairwise errors over the pixels both images cover, coverage mismatch),
+//!   [`report`] (heatmaps, sheets, JSON, HTML, CSV, plots);
 //! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
-//! - [`render`]: maps a scene onto the GPU layer, with frames in flight.
+//! - [`render`]: maps a scene onto the GPU layer, with frames in flight;
+//! - [`compare`](mod@compare): renderer + reference + metrics + error attribution,
+//!   for one scene and over a grid (`compare::sweep`).
 //!
 //! ## Example
 //! One renderer, many frames: the device, pipelines and frame slots are created

@@ -1,7 +1,8 @@
 //! The command line: global options, the subcommands (one file each), and the one
 //! exit-code convention all of them follow:
 //!
-//! - `0`: success (for `diff` and `regress`: the same / passed);
+//! - `0`: success (for `diff` and `regress`: the same / passed; `compare` and
+//!   `sweep` measure, so they succeed whatever the differences);
 //! - `1`: the images differ / a regression or a missing golden (`diff`, `regress`);
 //! - `2`: an error: bad arguments or input, no driver, a failed render. The message
 //!   says what and where, and nothing half-written is left behind;
