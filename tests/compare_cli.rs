@@ -268,6 +268,7 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
         "mesh.subdivisions=2,4,8",
         "--vary",
         "bump.period=0.1,0.2",
+        "--ablate",
         "--set",
         "width=64",
         "--set",
@@ -289,12 +290,24 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
     let mut rows = csv.lines();
     let header: Vec<&str> = rows.next().unwrap().split(',').collect();
     assert_eq!(header[..2], ["mesh.subdivisions", "bump.period"]);
-    assert_eq!(header.len(), 2 + 3 * 14);
+    // 3 pairs × 14 metrics, then the attribution's 6 steps × error and share.
+    assert_eq!(header.len(), 2 + 3 * 14 + 6 * 2);
+    assert_eq!(header[header.len() - 2..], ["ablation.no-rounding.error", "ablation.no-rounding.share"]);
     let column = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
     let (local, eye) = (column("surface_local_vs_reference.mean_abs"), column("eye_vs_reference.mean_abs"));
     column("surface_local_vs_eye.over_8_fraction");
     let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
     assert_eq!(rows.len(), 6);
+    for row in &rows {
+        assert_eq!(row.len(), header.len());
+        let shares: f64 = header
+            .iter()
+            .zip(row)
+            .filter(|(h, v)| h.ends_with(".share") && !v.is_empty())
+            .map(|(_, v)| v.parse::<f64>().unwrap())
+            .sum();
+        assert!((shares - 1.0).abs() < 1e-9, "the shares of a point sum to {shares}");
+    }
     assert_eq!((rows[0][0], rows[0][1], rows[5][0], rows[5][1]), ("2", "0.1", "8", "0.2"), "row-major order");
     // Finer meshes bring surface-local toward the exact answer; eye is exact on a
     // plane at every subdivision (the rounding floor, ~0.25).

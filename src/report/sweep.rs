@@ -461,3 +461,48 @@ pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Ve
     written.push(path);
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{compare, LevelImage};
+
+    fn metrics(a: f64, b: f64) -> PairMetrics {
+        let image = |v: f64| LevelImage { width: 2, height: 1, levels: vec![[v; 3], [0.0; 3]], covered: vec![true; 2] };
+        compare(&image(a), &image(b)).unwrap().metrics
+    }
+
+    #[test]
+    fn every_csv_metric_has_a_value_and_a_psnr_of_identical_images_is_empty() {
+        let m = metrics(12.0, 2.0);
+        for name in CSV_METRICS {
+            assert!(metric(&m, name).is_some(), "{name}");
+        }
+        // One of two pixels is 10 levels off in every channel.
+        assert_eq!(metric(&m, "max_abs"), Some(10.0));
+        assert_eq!(metric(&m, "mean_abs"), Some(5.0));
+        assert_eq!(metric(&m, "over_8_count"), Some(1.0));
+        assert_eq!(metric(&m, "over_8_fraction"), Some(0.5));
+        assert_eq!(metric(&m, "compared"), Some(2.0));
+        assert_eq!(metric(&m, "coverage_mismatch"), Some(0.0));
+        assert_eq!(metric(&m, "nonsense"), None);
+        assert_eq!(metric(&metrics(3.0, 3.0), "psnr"), None);
+        assert_eq!(csv_number(None), "");
+        assert_eq!(csv_number(Some(0.25)), "0.25");
+    }
+
+    #[test]
+    fn an_axis_is_logarithmic_when_its_positive_values_span_a_decade() {
+        assert!(wants_log(&[2.0, 4.0, 8.0, 16.0, 32.0]));
+        assert!(!wants_log(&[2.0, 4.0, 8.0]), "a factor of 4");
+        assert!(!wants_log(&[0.0, 1.0, 100.0]), "zero has no logarithm");
+        assert!(!wants_log(&[]));
+        assert!(wants_log(&[0.25, 8.3]));
+    }
+
+    #[test]
+    fn ticks_are_short() {
+        assert_eq!([tick(0.0), tick(2.0), tick(0.25), tick(12.5), tick(1500.0)], ["0", "2", "0.25", "12.5", "1500"]);
+        assert_eq!([tick(0.0125), tick(0.00002)], ["0.0125", "2.0e-5"]);
+    }
+}
