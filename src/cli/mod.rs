@@ -1,7 +1,8 @@
 //! The command line: global options, the subcommands (one file each), and the one
 //! exit-code convention all of them follow:
 //!
-//! - `0`: success (for `diff` and `regress`: the same / passed);
+//! - `0`: success (for `diff` and `regress`: the same / passed; `compare` and
+//!   `sweep` measure, so they succeed whatever the differences);
 //! - `1`: the images differ / a regression or a missing golden (`diff`, `regress`);
 //! - `2`: an error: bad arguments or input, no driver, a failed render. The message
 //!   says what and where, and nothing half-written is left behind;
@@ -9,11 +10,14 @@
 //!   written and removing temporary files.
 
 mod bench;
+mod compare;
 mod diff;
 mod info;
 mod interrupt;
+mod reference;
 mod render;
 mod scene;
+mod sweep;
 
 use anyhow::Result;
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
@@ -50,8 +54,14 @@ struct Cli {
 enum Command {
     /// Render a scene (default: the built-in default scene) to PNG.
     Render(render::RenderArgs),
+    /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
+    Compare(compare::CompareArgs),
+    /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
+    Reference(reference::ReferenceArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
     Scene(scene::SceneArgs),
+    /// Run compare over a grid of --vary overrides: sweep.csv, plots of each metric, index.html.
+    Sweep(sweep::SweepArgs),
     /// Show the Vulkan devices, drivers and whether validation is available.
     Info,
     /// Time each convention against a flat-colour floor, and the throughput with frames in flight.
@@ -96,10 +106,25 @@ fn run(cli: Cli) -> Result<Outcome> {
     };
     match cli.command {
         Command::Render(args) => render::run(args, options),
+        Command::Compare(args) => compare::run(args, options),
+        Command::Reference(args) => reference::run(args),
         Command::Scene(args) => scene::run(args),
+        Command::Sweep(args) => sweep::run(args, options),
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
+    }
+}
+
+/// Prints `text` on stdout. A reader that closed the pipe early (`bumpmap compare …
+/// | head`) is not an error: the files are written either way.
+fn print(text: &str) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            log::warn!("cannot print to stdout: {e}");
+        }
     }
 }
 
