@@ -12,6 +12,7 @@
 //! after the data, as ext4 does for a rename over an existing file).
 
 use image::ExtendedColorType;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -66,12 +67,40 @@ pub fn write_png_bytes(
     bytes: &[u8],
     options: &PngOptions,
 ) -> Result<(), OutputError> {
+    write_atomically(path, options.fsync, |writer| {
+        let encoder = image::codecs::png::PngEncoder::new_with_quality(
+            writer,
+            options.compression,
+            image::codecs::png::FilterType::Adaptive,
+        );
+        image::ImageEncoder::write_image(encoder, bytes, width, height, color).map_err(|e| format!("PNG encoding: {e}"))
+    })
+}
+
+/// Writes `bytes` to `path` atomically (a temporary file beside it, renamed over it).
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomically(path, false, |writer| writer.write_all(bytes).map_err(|e| e.to_string()))
+}
+
+/// Writes `path` atomically: `write` fills a temporary file beside it (registered
+/// for [`remove_temporaries`]), which is flushed, optionally `fsync`ed, and renamed
+/// over `path`. Missing parent folders are created. On any error (from `write` too)
+/// the temporary file is removed and `path` is untouched.
+pub fn write_atomically(
+    path: &Path,
+    fsync: bool,
+    write: impl FnOnce(&mut dyn Write) -> Result<(), String>,
+) -> Result<(), OutputError> {
     let fail = |message: String| OutputError { path: path.to_path_buf(), message };
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     std::fs::create_dir_all(parent).map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
+    let suffix = match path.extension() {
+        Some(e) => format!(".{}.tmp", e.to_string_lossy()),
+        None => ".tmp".to_owned(),
+    };
     let mut builder = tempfile::Builder::new();
     // A temporary file is private (0600) by default; the result is an ordinary
     // output file, so ask for 0666 and let the umask decide, as for any new file.
@@ -79,7 +108,7 @@ pub fn write_png_bytes(
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
     let mut file = builder
         .prefix(".bumpmap-")
-        .suffix(".png.tmp")
+        .suffix(&suffix)
         .tempfile_in(parent)
         .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
     let temp = file.path().to_path_buf();
@@ -87,16 +116,10 @@ pub fn write_png_bytes(
     let result = (|| {
         {
             let mut writer = std::io::BufWriter::with_capacity(1 << 16, file.as_file_mut());
-            let encoder = image::codecs::png::PngEncoder::new_with_quality(
-                &mut writer,
-                options.compression,
-                image::codecs::png::FilterType::Adaptive,
-            );
-            image::ImageEncoder::write_image(encoder, bytes, width, height, color)
-                .map_err(|e| fail(format!("PNG encoding: {e}")))?;
-            std::io::Write::flush(&mut writer).map_err(|e| fail(e.to_string()))?;
+            write(&mut writer).map_err(fail)?;
+            writer.flush().map_err(|e| fail(e.to_string()))?;
         }
-        if options.fsync {
+        if fsync {
             file.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
         }
         Ok(())
@@ -220,6 +243,27 @@ mod tests {
             .filter(|n| n.ends_with(".tmp"))
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    }
+
+    #[test]
+    fn a_writer_that_fails_halfway_leaves_the_old_file_byte_identical() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("golden.png");
+        let old = b"the old golden, complete".to_vec();
+        write_file(&path, &old).unwrap();
+        // The new contents are half written when the writer fails, as a full disk
+        // or an encoder error would.
+        let err = write_atomically(&path, false, |w| {
+            w.write_all(b"the new gol").map_err(|e| e.to_string())?;
+            w.flush().map_err(|e| e.to_string())?;
+            Err("simulated failure after 11 bytes".into())
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("golden.png: simulated failure after 11 bytes"), "{err}");
+        assert_eq!(std::fs::read(&path).unwrap(), old);
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("golden.png")], "no temporary file is left");
+        assert!(temporaries().is_empty());
     }
 
     #[test]

@@ -721,3 +721,23 @@ fn shipped_scenes_have_no_seams_and_the_spheres_seam_faces_away() {
     let n = m.transform_vector3(surface.frame(0.0, 0.5).normal);
     assert!(n.dot(-p.normalize()) < -0.5, "seam normal {n} at {p} faces the camera");
 }
+
+#[test]
+fn a_table_named_as_extra_is_handed_over_whole_and_everything_else_stays_strict() {
+    let text = with_required("width = 64\n\n[regress]\nmax_abs = 3\nanything = \"the caller checks\"");
+    let (scene, extra) = Scene::parse_with_extra(&text, "x.toml", &[], &["regress"]).unwrap();
+    assert_eq!(scene.to_toml(), ok(&with_required("width = 64")).to_toml());
+    let table = extra["regress"].as_table().expect("a table");
+    assert_eq!(table.get("max_abs").and_then(|v| v.as_integer()), Some(3));
+    assert_eq!(extra.len(), 1);
+    // Its lines are those of the text, for the caller's messages.
+    let span = table.get_key_value("anything").and_then(|(k, _)| k.span()).expect("spans are kept");
+    assert_eq!(text[..span.start].lines().count() + 1, 5);
+    // Absent: nothing handed over. Not asked for: an unknown key, as ever.
+    assert!(Scene::parse_with_extra(&with_required(""), "x.toml", &[], &["regress"]).unwrap().1.is_empty());
+    assert_has(&error(&text), &["x.toml:3: unknown key regress"]);
+    // Still strict about the scene's own keys next to it.
+    let bad = with_required("widht = 64\n[regress]\nmax_abs = 3");
+    let e = Scene::parse_with_extra(&bad, "x.toml", &[], &["regress"]).unwrap_err().to_string();
+    assert_has(&e, &["x.toml:1: unknown key widht (did you mean width?)"]);
+}

@@ -15,7 +15,8 @@ mod seams;
 mod write;
 
 pub use limits::MAX_TIME;
-pub use parse::{SceneError, DEFAULT_SCENE_TOML};
+pub(crate) use parse::{did_you_mean, line_col, show};
+pub use parse::{ExtraTables, SceneError, DEFAULT_SCENE_TOML};
 
 /// The allowed ranges of scene values beyond their meaning (`period > 0`, …): every
 /// number is bounded so that it, and what the shaders compute from it in f32,
@@ -282,6 +283,19 @@ impl Scene {
     /// Parses scene text; `origin` names the source in error messages.
     pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Scene, SceneError> {
         parse::parse_scene(text, origin, overrides)
+    }
+
+    /// Parses scene text whose top level may also hold the tables named in `extra`
+    /// (e.g. `&["regress"]`), which are returned whole for their own reader: their
+    /// spans are those of `text`. Every other key is read as strictly as by
+    /// [`Scene::parse`].
+    pub fn parse_with_extra(
+        text: &str,
+        origin: &str,
+        overrides: &[String],
+        extra: &[&str],
+    ) -> Result<(Scene, ExtraTables), SceneError> {
+        parse::parse_scene_with_extra(text, origin, overrides, extra)
     }
 
     /// Where `key` (dotted path) was set, if known.

@@ -86,13 +86,35 @@ struct Entry {
 /// Entries of each table, keyed by table name ("" = top level), then key.
 type Tables = BTreeMap<&'static str, BTreeMap<String, Entry>>;
 
+/// Extra top-level tables of a scene file that belong to another reader (such as
+/// `[regress]`), taken whole, with the spans of `text` kept for its messages.
+pub type ExtraTables = BTreeMap<String, Item>;
+
 pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
+    parse_scene_with_extra(text, origin, overrides, &[]).map(|(scene, _)| scene)
+}
+
+/// Parses a scene file whose top level may also hold the tables named in `extra`:
+/// those are returned untouched (any value under such a name, for the caller to
+/// check), and every other key is read as strictly as ever.
+pub(crate) fn parse_scene_with_extra(
+    text: &str,
+    origin: &str,
+    overrides: &[String],
+    extra: &[&str],
+) -> Result<(Scene, ExtraTables)> {
     let doc = ImDocument::parse(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
         let message = e.message().trim().replace('\n', "; ");
         SceneError::Syntax { origin: origin.to_owned(), line, column, message }
     })?;
-    let mut tables = collect(doc.as_table(), text, origin)?;
+    let mut extras = ExtraTables::new();
+    for name in extra {
+        if let Some((key, item)) = doc.as_table().get_key_value(name) {
+            extras.insert(key.get().to_owned(), item.clone());
+        }
+    }
+    let mut tables = collect(doc.as_table(), text, origin, extra)?;
     for arg in overrides {
         apply_override(arg, &mut tables)?;
     }
@@ -116,7 +138,7 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
     let background = DVec3::from(top.nums("background", [0.0; 3], Num::UNIT)?);
     top.finish()?;
 
-    Ok(Scene {
+    let scene = Scene {
         width,
         height,
         convention,
@@ -128,7 +150,8 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
         bump: read_bump(reader("bump"))?,
         shading: read_shading(reader("shading"))?,
         origins,
-    })
+    };
+    Ok((scene, extras))
 }
 
 fn read_camera(mut r: Reader) -> Result<Camera> {
@@ -249,14 +272,14 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
 }
 
 /// Flattens the document into one entry map per table, each entry with its `file:line`.
-fn collect(root: &Table, text: &str, origin: &str) -> Result<Tables> {
+fn collect(root: &Table, text: &str, origin: &str, extra: &[&str]) -> Result<Tables> {
     let mut tables: Tables = TABLES.iter().map(|&(t, _)| (t, BTreeMap::new())).collect();
     let entry = |key: Option<&Key>, item: &Item| {
         let line = key.and_then(Key::span).or_else(|| item.span()).map_or(0, |s| line_col(text, s.start).0);
         let at = if line == 0 { origin.to_owned() } else { format!("{origin}:{line}") };
         Entry { item: item.clone(), at, line }
     };
-    for (key, item) in root.iter() {
+    for (key, item) in root.iter().filter(|(key, _)| !extra.contains(key)) {
         let Some(name) = section(key) else {
             tables.entry("").or_default().insert(key.to_owned(), entry(root.key(key), item));
             continue;
@@ -359,7 +382,7 @@ fn is_variant_key(table: &str, key: &str) -> bool {
 
 /// " (did you mean <prefix>X?)" for the candidate closest to a mistyped `word`, if one
 /// is close (Jaro-Winkler similarity at least 0.8).
-fn did_you_mean<'a>(word: &str, prefix: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+pub(crate) fn did_you_mean<'a>(word: &str, prefix: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
     let best = candidates
         .into_iter()
         .map(|c| (strsim::jaro_winkler(word, c), c))
@@ -630,7 +653,7 @@ fn number(item: &Item) -> Option<f64> {
 }
 
 /// 1-based line and column (in characters) of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text.as_bytes()[..offset.min(text.len())];
     let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
@@ -639,7 +662,7 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// A value as TOML would write it (without the source's formatting).
-fn show(item: &Item) -> String {
+pub(crate) fn show(item: &Item) -> String {
     match item {
         Item::Value(v) => show_value(v),
         Item::Table(_) => "a table".into(),
