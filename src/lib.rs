@@ -23,7 +23,9 @@
 //!   exact CPU rendering on the analytic surfaces: the ground truth),
 //!   [`diff`](mod@diff) (pixelmatch-exact image comparison);
 //! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
-//! - [`render`]: maps a scene onto the GPU layer, with frames in flight.
+//! - [`render`]: maps a scene onto the GPU layer, with frames in flight;
+//! - [`regress`](mod@regress): suites of scenes held to their golden images, for CI
+//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report).
 //!
 //! ## Example
 //! One renderer, many frames: the device, pipelines and frame slots are created
@@ -61,5 +63,6 @@ pub mod gpu;
 pub mod math;
 pub mod output;
 pub mod reference;
+pub mod regress;
 pub mod render;
 pub mod scene;

@@ -12,6 +12,7 @@ mod bench;
 mod diff;
 mod info;
 mod interrupt;
+mod regress;
 mod render;
 mod scene;
 
@@ -58,6 +59,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Compare two PNGs pixel by pixel with pixelmatch 8.0.0's semantics (exit 0 same, 1 different).
     Diff(diff::DiffArgs),
+    /// Render a suite of scenes and compare each with its golden PNG (exit 0 all pass, 1 any fails or is missing).
+    Regress(regress::RegressArgs),
 }
 
 /// What a successful command found.
@@ -100,6 +103,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
+        Command::Regress(args) => regress::run(args, options),
     }
 }
 

@@ -1,0 +1,168 @@
+//! `bumpmap regress SUITE`: wires `bumpmap::regress` to the command line: the
+//! options, progress (a bar on a terminal, a line per scene otherwise), the report
+//! and JUnit files, and the hints printed at the end.
+//!
+//! Exit codes: 0 every scene passed (or had its golden written by `--update`), 1 a
+//! scene failed or has no golden, 2 an error (the caller prints it), 130/143 when
+//! interrupted after the scene being written.
+
+use super::{interrupt, Outcome};
+use anyhow::{Context as _, Result};
+use bumpmap::regress::{self, report::HtmlReport, RunOptions, Status, Suite, UpdateMode};
+use bumpmap::render::{Renderer, RendererOptions};
+use clap::ValueEnum;
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum UpdateArg {
+    /// Write goldens that do not exist yet.
+    Missing,
+    /// Also rewrite goldens that fail, or whose scene changed since they were made.
+    Changed,
+    /// Rewrite every golden that would change.
+    All,
+}
+
+#[derive(clap::Args)]
+pub struct RegressArgs {
+    /// The suite: a folder of scene files NAME.toml, each with its golden NAME.png beside it, and an optional
+    /// regress.toml of tolerances.
+    suite: PathBuf,
+    /// Write goldens into the suite (atomically); without it nothing is written there, in CI or not.
+    #[arg(long, value_enum, value_name = "MODE")]
+    update: Option<UpdateArg>,
+    /// Folder for the failures' artifacts (NAME-actual.png, NAME-expected.png, NAME-diff.png) and summary.txt.
+    #[arg(long, value_name = "DIR", default_value = "regress-out")]
+    out: PathBuf,
+    /// Write a self-contained HTML report of every scene to DIR/index.html.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
+    /// Write JUnit XML (one testcase per scene) to FILE.
+    #[arg(long, value_name = "FILE")]
+    junit: Option<PathBuf>,
+}
+
+pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
+    let update = args.update.map(|u| match u {
+        UpdateArg::Missing => UpdateMode::Missing,
+        UpdateArg::Changed => UpdateMode::Changed,
+        UpdateArg::All => UpdateMode::All,
+    });
+    let suite = Suite::load(&args.suite)?;
+    let report_file = args.report.as_ref().map(|dir| dir.join("index.html"));
+    regress::check_outside_suite(&suite.root, &args.out, "--out")?;
+    if let Some(dir) = &args.report {
+        regress::check_outside_suite(&suite.root, dir, "--report")?;
+    }
+    if let Some(file) = &args.junit {
+        regress::check_outside_suite(&suite.root, file, "--junit")?;
+    }
+    for orphan in &suite.orphans {
+        log::warn!("{}: not the golden of any scene of the suite, nor a mask", orphan.display());
+    }
+    let mut renderer = Renderer::new(&options)?;
+    println!(
+        "bumpmap regress {}: {} scenes on {}",
+        suite.root.display(),
+        suite.cases.len(),
+        renderer.device_info().describe()
+    );
+
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if terminal {
+        let bar = indicatif::ProgressBar::new(suite.cases.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, eta {eta} {wide_msg}")
+                .expect("valid progress template"),
+        );
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut html = args.report.as_ref().map(|_| HtmlReport::new());
+    let mut done = 0;
+    let run_options = RunOptions { update, out_dir: args.out.clone() };
+    let report = regress::run(&suite, &mut renderer, &run_options, |case, images| -> Result<()> {
+        done += 1;
+        if let Some(html) = &mut html {
+            html.add(case, images);
+        }
+        // On a terminal the bar shows progress and only what needs a look is printed.
+        if !terminal || case.status != Status::Passed {
+            let mark = match case.status {
+                Status::Passed => "ok     ",
+                Status::Failed => "FAIL   ",
+                Status::Missing => "MISSING",
+                Status::Written(_) => "wrote  ",
+            };
+            bar.suspend(|| {
+                println!("{mark} {}", case.line());
+                if !case.artifacts.is_empty() {
+                    let names: Vec<String> = case.artifacts.iter().map(|p| p.display().to_string()).collect();
+                    println!("        artifacts: {}", names.join(", "));
+                }
+            });
+        }
+        bar.set_message(case.name.clone());
+        bar.inc(1);
+        interrupt::check(|| {
+            format!(
+                "{done} of {} scenes checked; every golden written so far is complete, the others untouched",
+                suite.cases.len()
+            )
+        })
+    })?;
+    bar.finish_and_clear();
+
+    if let (Some(html), Some(file)) = (&html, &report_file) {
+        bumpmap::output::write_file(file, html.finish(&report).as_bytes())?;
+        println!("report: {}", file.display());
+    }
+    if let Some(file) = &args.junit {
+        let xml = regress::junit::junit_xml(&report).context("writing the JUnit XML")?;
+        bumpmap::output::write_file(file, xml.as_bytes())?;
+        println!("junit: {}", file.display());
+    }
+    println!("{}; artifacts and summary.txt in {}", report.summary(), args.out.display());
+    print_hints(&report, &args);
+    Ok(if report.passed() { Outcome::Success } else { Outcome::Differs })
+}
+
+/// What to do next, when something needs doing.
+fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
+    let suite = args.suite.display();
+    let missing = report.count(Status::Missing);
+    if missing > 0 {
+        if regress::ci_environment() {
+            println!(
+                "hint: {missing} golden(s) missing. CI is set, and goldens are only written with an explicit --update: \
+                 accept a render by committing {}/NAME-actual.png as {suite}/NAME.png (it is the very golden --update \
+                 missing writes), or run `bumpmap regress {suite} --update missing` where you develop",
+                args.out.display()
+            );
+        } else {
+            println!(
+                "hint: {missing} golden(s) missing; nothing is written without --update: review the renders in {} and \
+                 write them with `bumpmap regress {suite} --update missing`",
+                args.out.display()
+            );
+        }
+    }
+    if report.count(Status::Failed) > 0 {
+        println!(
+            "hint: if the changes are intended, `bumpmap regress {suite} --update changed` rewrites the failing goldens"
+        );
+    }
+    let stale = report
+        .cases
+        .iter()
+        .filter(|c| c.status == Status::Passed && c.notes.iter().any(|n| n.starts_with("the scene changed")))
+        .count();
+    if stale > 0 {
+        println!(
+            "hint: {stale} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
+             rewrites them"
+        );
+    }
+}

@@ -1,0 +1,603 @@
+//! `bumpmap regress`: render a suite of scenes and hold each render to its golden
+//! image, for CI jobs that must fail when an image changes beyond a tolerance.
+//!
+//! What it fixes in the golden-image tools people already use:
+//! - a missing golden is a failure, never a silent pass, and nothing is ever written
+//!   without `--update` (so a CI run cannot "pass" by recording what it rendered);
+//! - a failure explains itself: which bound, by how much, whether the scene changed
+//!   since its golden was made (and which keys), whether the golden was made on
+//!   another device or driver ([`golden`] records both in the PNG);
+//! - the comparison is pixelmatch 8.0.0's, to the pixel ([`crate::diff`]), with a
+//!   mismatch budget, a bound on the largest level difference and an ignore mask
+//!   ([`tolerance`]);
+//! - updates are atomic: each golden is written to a temporary file and renamed, so
+//!   an interrupted `--update` leaves every golden old or new, never damaged.
+//!
+//! The flow: [`Suite::load`] reads and checks everything (scenes, tolerances,
+//! masks) before any render; [`run`] reads the goldens (an unreadable one is an
+//! error before any render), renders every scene on one [`Renderer`] with the frame
+//! ring kept full, compares each frame while the next is drawn, writes what
+//! `--update` asks for and the failures' artifacts, and hands each result to the
+//! caller (the HTML [`report`], progress lines); [`junit`] turns the results into
+//! JUnit XML.
+
+pub mod golden;
+pub mod junit;
+pub mod report;
+pub mod suite;
+pub mod tolerance;
+
+pub use golden::{Golden, GoldenMeta};
+pub use suite::{Case, Suite};
+pub use tolerance::{MaxMismatched, Tolerance};
+
+use crate::gpu::DeviceInfo;
+use crate::output::OutputError;
+use crate::render::{RenderError, Renderer, Variant};
+use crate::scene::SceneError;
+use golden::{read_golden, GoldenError};
+use image::RgbaImage;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Why a suite could not be run (exit status 2): each names the file, and where it
+/// applies the key and line.
+#[derive(Debug, thiserror::Error)]
+pub enum RegressError {
+    /// A scene file that does not parse.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A tolerance key that is unknown, of the wrong type or out of range, or a mask
+    /// that cannot be used; `at` is `file:line`.
+    #[error("{at}: {message}")]
+    Key { at: String, key: String, message: String },
+    /// The suite folder, or a path given for the run's output.
+    #[error("{}: {message}", path.display())]
+    Suite { path: PathBuf, message: String },
+    /// A golden that exists but is not a readable PNG.
+    #[error(transparent)]
+    Golden(#[from] GoldenError),
+    #[error("rendering the suite: {0}")]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Diff(#[from] crate::diff::DiffError),
+}
+
+/// What `--update` may write. The modes are cumulative, as Playwright's
+/// `--update-snapshots`: each writes what the one before it does, and more.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum UpdateMode {
+    /// Goldens that do not exist yet.
+    Missing,
+    /// Also goldens that fail their tolerance, and goldens whose recorded scene hash
+    /// is not the scene's now (a golden with no record counts as changed). A
+    /// golden that passes and was made from the same scene is left alone, whatever
+    /// device made it.
+    Changed,
+    /// Every golden whose pixels or record would change. One that would be written
+    /// identical is left alone.
+    All,
+}
+
+impl UpdateMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            UpdateMode::Missing => "missing",
+            UpdateMode::Changed => "changed",
+            UpdateMode::All => "all",
+        }
+    }
+}
+
+/// Whether the `CI` environment variable says this is a CI run: set, non-empty,
+/// and not `false` or `0`.
+pub fn ci_environment() -> bool {
+    is_ci(std::env::var("CI").ok().as_deref())
+}
+
+fn is_ci(value: Option<&str>) -> bool {
+    value.map(str::trim).is_some_and(|v| !v.is_empty() && v != "0" && !v.eq_ignore_ascii_case("false"))
+}
+
+/// How to run a suite.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// What to write into the suite; `None` writes nothing there.
+    pub update: Option<UpdateMode>,
+    /// Where the failures' artifacts and `summary.txt` go; never inside the suite.
+    pub out_dir: PathBuf,
+}
+
+/// What became of one scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// Within its tolerance.
+    Passed,
+    /// Beyond its tolerance, or of another size than its golden.
+    Failed,
+    /// No golden: a failure.
+    Missing,
+    /// `--update` wrote its golden, for this reason.
+    Written(WriteReason),
+}
+
+/// Why `--update` wrote a golden.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WriteReason {
+    Missing,
+    Failed,
+    SceneChanged,
+    NoRecord,
+    Unreadable,
+    All,
+}
+
+impl WriteReason {
+    fn says(self) -> &'static str {
+        match self {
+            WriteReason::Missing => "there was none",
+            WriteReason::Failed => "it failed",
+            WriteReason::SceneChanged => "its scene changed",
+            WriteReason::NoRecord => "it recorded no scene",
+            WriteReason::Unreadable => "it was unreadable",
+            WriteReason::All => "--update all",
+        }
+    }
+}
+
+/// The numbers of one comparison with the golden.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    pub mismatched: u64,
+    /// Pixels compared: all but those the mask ignores.
+    pub compared: u64,
+    pub ignored: u64,
+    pub anti_aliased: u64,
+    /// The largest level difference over all compared pixels.
+    pub max_abs: u8,
+    /// The largest level difference over the pixels counted as matching (what
+    /// [`Tolerance::max_abs`] bounds).
+    pub max_abs_matching: u8,
+    pub mean_abs: f64,
+    /// The mismatch budget as a count of the compared pixels.
+    pub allowed_mismatched: u64,
+}
+
+/// The outcome of one scene.
+#[derive(Clone, Debug)]
+pub struct CaseResult {
+    pub name: String,
+    pub scene_path: PathBuf,
+    pub golden_path: PathBuf,
+    pub status: Status,
+    /// The render's width and height.
+    pub size: (u32, u32),
+    /// The comparison with the golden as it was before this run; `None` when there
+    /// was none, or it could not be compared (another size, unreadable).
+    pub comparison: Option<Comparison>,
+    pub tolerance: Tolerance,
+    /// Each bound the render broke, with the numbers; empty when it passed.
+    pub failures: Vec<String>,
+    /// What may explain a failure, or should be known on a pass: the scene changed
+    /// since its golden was made, another device made it, it records nothing.
+    pub notes: Vec<String>,
+    /// The device and driver the golden records, if any.
+    pub golden_device: Option<String>,
+    /// The artifacts written for a failure: actual, expected, diff.
+    pub artifacts: Vec<PathBuf>,
+    /// Time spent on this scene (its share of the render, the compare, the writes).
+    pub time: Duration,
+}
+
+impl CaseResult {
+    /// Whether it counts against the run (exit status 1): failed, or no golden.
+    pub fn is_failure(&self) -> bool {
+        matches!(self.status, Status::Failed | Status::Missing)
+    }
+
+    /// One line saying what happened, e.g. `torus: 312 pixels mismatched (0.12%),
+    /// allowed 0 (threshold 0.1); max |Δ| 14 levels, allowed 2`.
+    pub fn line(&self) -> String {
+        let mut parts: Vec<String> = match self.status {
+            Status::Passed => vec![match &self.comparison {
+                Some(c) => format!(
+                    "passed: {} pixels mismatched, allowed {}; max |Δ| {} levels within the threshold, allowed {}",
+                    c.mismatched, c.allowed_mismatched, c.max_abs_matching, self.tolerance.max_abs
+                ),
+                None => "passed".into(),
+            }],
+            Status::Failed => self.failures.clone(),
+            Status::Missing => vec![format!("no golden ({} does not exist)", self.golden_path.display())],
+            Status::Written(reason) => {
+                let why = match reason {
+                    WriteReason::Failed => format!("it failed: {}", self.failures.join("; ")),
+                    other => other.says().to_owned(),
+                };
+                vec![format!("wrote {} ({why})", self.golden_path.display())]
+            }
+        };
+        parts.extend(self.notes.iter().cloned());
+        format!("{}: {}", self.name, parts.join("; "))
+    }
+}
+
+/// The images of one scene, for the report: the render, the golden as it was, and
+/// pixelmatch's diff image.
+#[derive(Clone, Debug)]
+pub struct CaseImages {
+    pub actual: RgbaImage,
+    pub expected: Option<RgbaImage>,
+    pub diff: Option<RgbaImage>,
+}
+
+/// A whole run.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    pub suite: PathBuf,
+    pub device: DeviceInfo,
+    pub update: Option<UpdateMode>,
+    pub out_dir: PathBuf,
+    pub cases: Vec<CaseResult>,
+    pub time: Duration,
+}
+
+impl RunReport {
+    /// Whether every scene passed or had its golden written (exit status 0).
+    pub fn passed(&self) -> bool {
+        !self.cases.iter().any(CaseResult::is_failure)
+    }
+
+    /// How many scenes ended with a status like `status` (any reason for `Written`).
+    pub fn count(&self, status: Status) -> usize {
+        let same = |s: Status| match (s, status) {
+            (Status::Written(_), Status::Written(_)) => true,
+            (a, b) => a == b,
+        };
+        self.cases.iter().filter(|c| same(c.status)).count()
+    }
+
+    /// `14 scenes: 12 passed, 1 failed, 1 missing golden, 0 written`.
+    pub fn summary(&self) -> String {
+        let mut s = format!(
+            "{} scenes: {} passed, {} failed, {} missing golden",
+            self.cases.len(),
+            self.count(Status::Passed),
+            self.count(Status::Failed),
+            self.count(Status::Missing)
+        );
+        if self.update.is_some() {
+            s += &format!(", {} written", self.count(Status::Written(WriteReason::All)));
+        }
+        s
+    }
+}
+
+/// Errors if `path` (which may not exist yet) lies inside the suite folder: the
+/// suite holds scenes and goldens only. `what` names the option, e.g. `--out`.
+pub fn check_outside_suite(suite: &Path, path: &Path, what: &str) -> Result<(), RegressError> {
+    let suite_abs = suite.canonicalize().map_err(|e| RegressError::Suite {
+        path: suite.to_path_buf(),
+        message: format!("cannot read the suite folder: {e}"),
+    })?;
+    if resolve(path).starts_with(&suite_abs) {
+        return Err(RegressError::Suite {
+            path: path.to_path_buf(),
+            message: format!(
+                "{what} is inside the suite {}: nothing but scenes and goldens goes there; give a path outside it",
+                suite.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// `path` made absolute, through its longest existing ancestor's canonical path.
+fn resolve(path: &Path) -> PathBuf {
+    let abs = std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf());
+    let mut existing = abs.as_path();
+    let mut rest = Vec::new();
+    while !existing.exists() {
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_owned());
+                existing = parent;
+            }
+            _ => break,
+        }
+    }
+    let mut out = existing.canonicalize().unwrap_or_else(|_| existing.to_path_buf());
+    for name in rest.iter().rev() {
+        if name == ".." {
+            out.pop();
+        } else if name != "." {
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// The artifact paths of a scene: actual, expected, diff.
+pub fn artifact_paths(out_dir: &Path, name: &str) -> [PathBuf; 3] {
+    ["actual", "expected", "diff"].map(|kind| out_dir.join(format!("{name}-{kind}.png")))
+}
+
+/// The golden of a case before the run.
+enum Prior {
+    Missing,
+    Present(Golden),
+    /// Only with `--update all`, which replaces it whatever it holds.
+    Unreadable(String),
+}
+
+/// Stops a stream: an error of the run, or the caller's.
+enum Stop<E> {
+    Regress(RegressError),
+    Caller(E),
+}
+
+impl<E> From<RenderError> for Stop<E> {
+    fn from(e: RenderError) -> Self {
+        Stop::Regress(RegressError::Render(e))
+    }
+}
+
+/// Runs `suite` on `renderer`: see the module notes. `each` receives every scene's
+/// result and images as soon as it is known, in suite order; an error from it
+/// stops the run (what was written stays written, each file whole).
+pub fn run<E: From<RegressError>>(
+    suite: &Suite,
+    renderer: &mut Renderer,
+    options: &RunOptions,
+    mut each: impl FnMut(&CaseResult, &CaseImages) -> Result<(), E>,
+) -> Result<RunReport, E> {
+    let start = Instant::now();
+    check_outside_suite(&suite.root, &options.out_dir, "--out")?;
+    let mut priors = Vec::with_capacity(suite.cases.len());
+    for case in &suite.cases {
+        priors.push(match read_golden(&case.golden_path) {
+            Ok(Some(golden)) => Prior::Present(golden),
+            Ok(None) => Prior::Missing,
+            Err(e) if options.update == Some(UpdateMode::All) => Prior::Unreadable(e.message),
+            Err(e) => return Err(RegressError::Golden(e).into()),
+        });
+    }
+    remove_old_artifacts(suite, &options.out_dir)?;
+    let device = renderer.device_info().clone();
+    let mut priors = priors.into_iter();
+    let mut results = Vec::with_capacity(suite.cases.len());
+    let mut last = Instant::now();
+    let frames = suite.cases.iter().map(|c| (&c.scene, Variant::Convention(c.scene.convention)));
+    let streamed = renderer.stream(frames, |_, pixels| -> Result<(), Stop<E>> {
+        let case = &suite.cases[results.len()];
+        let prior = priors.next().expect("one golden per case");
+        let mut actual = pixels.to_image();
+        // The golden is RGB (the alpha the GPU writes is the coverage): compare opaque.
+        actual.pixels_mut().for_each(|p| p[3] = 255);
+        let (mut result, images) = check(case, prior, actual, &device, options).map_err(Stop::Regress)?;
+        result.time = last.elapsed();
+        last = Instant::now();
+        each(&result, &images).map_err(Stop::Caller)?;
+        results.push(result);
+        Ok(())
+    });
+    match streamed {
+        Ok(()) => {}
+        Err(Stop::Regress(e)) => return Err(e.into()),
+        Err(Stop::Caller(e)) => return Err(e),
+    }
+    let report = RunReport {
+        suite: suite.root.clone(),
+        device,
+        update: options.update,
+        out_dir: options.out_dir.clone(),
+        cases: results,
+        time: start.elapsed(),
+    };
+    write_summary(&report).map_err(RegressError::Output)?;
+    Ok(report)
+}
+
+/// Artifacts of an earlier run would pass for this run's: remove those of this
+/// suite's scenes (and nothing else) before writing any.
+fn remove_old_artifacts(suite: &Suite, out_dir: &Path) -> Result<(), RegressError> {
+    let stale = suite.cases.iter().flat_map(|c| artifact_paths(out_dir, &c.name)).chain([out_dir.join(SUMMARY_FILE)]);
+    for path in stale {
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(RegressError::Output(OutputError {
+                    path,
+                    message: format!("cannot remove the artifact of an earlier run: {e}"),
+                }))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `OUT/summary.txt`: the device, one line per scene, the totals.
+pub const SUMMARY_FILE: &str = "summary.txt";
+
+fn write_summary(report: &RunReport) -> Result<(), OutputError> {
+    let mut text = format!("bumpmap regress {} on {}\n", report.suite.display(), report.device.describe());
+    for case in &report.cases {
+        text += &case.line();
+        text.push('\n');
+    }
+    text += &report.summary();
+    text.push('\n');
+    crate::output::write_file(&report.out_dir.join(SUMMARY_FILE), text.as_bytes())
+}
+
+/// Compares one render with its golden, writes what `--update` asks for and the
+/// artifacts of a failure.
+fn check(
+    case: &Case,
+    prior: Prior,
+    actual: RgbaImage,
+    device: &DeviceInfo,
+    options: &RunOptions,
+) -> Result<(CaseResult, CaseImages), RegressError> {
+    let now = GoldenMeta::new(&case.scene, device);
+    let mut result = CaseResult {
+        name: case.name.clone(),
+        scene_path: case.scene_path.clone(),
+        golden_path: case.golden_path.clone(),
+        status: Status::Passed,
+        size: actual.dimensions(),
+        comparison: None,
+        tolerance: case.tolerance.clone(),
+        failures: Vec::new(),
+        notes: Vec::new(),
+        golden_device: None,
+        artifacts: Vec::new(),
+        time: Duration::ZERO,
+    };
+    let mut images = CaseImages { actual, expected: None, diff: None };
+    // What the golden's record says about it: (scene changed, records nothing).
+    let mut changed = (false, false);
+    let mut identical = false;
+    match &prior {
+        Prior::Missing => result.status = Status::Missing,
+        Prior::Unreadable(message) => {
+            result.status = Status::Failed;
+            result.failures.push(format!("the golden was unreadable: {message}"));
+        }
+        Prior::Present(golden) => {
+            changed = describe_record(&golden.meta, &now, &mut result);
+            if golden.image.dimensions() != images.actual.dimensions() {
+                let ((w, h), (gw, gh)) = (images.actual.dimensions(), golden.image.dimensions());
+                result.status = Status::Failed;
+                result.failures.push(format!("the render is {w}x{h} but the golden is {gw}x{gh}"));
+            } else {
+                let t = &case.tolerance;
+                let measured = t.compare(&golden.image, &images.actual, case.mask.as_ref())?;
+                let verdict = t.check(&measured);
+                result.failures = t.explain(&measured, &verdict);
+                let r = measured.diff;
+                result.comparison = Some(Comparison {
+                    mismatched: r.mismatched,
+                    compared: r.compared(),
+                    ignored: r.ignored,
+                    anti_aliased: r.anti_aliased,
+                    max_abs: r.max_abs,
+                    max_abs_matching: measured.max_abs_matching,
+                    mean_abs: r.mean_abs,
+                    allowed_mismatched: verdict.allowed_mismatched,
+                });
+                if !verdict.passed() {
+                    result.status = Status::Failed;
+                }
+                identical = golden.image == images.actual;
+                images.diff = r.diff_image;
+            }
+            images.expected = Some(golden.image.clone());
+        }
+    }
+    let (scene_changed, no_record) = changed;
+    let reason = match (options.update, result.status, &prior) {
+        (None, _, _) => None,
+        (Some(_), Status::Missing, _) => Some(WriteReason::Missing),
+        (Some(UpdateMode::All), _, Prior::Unreadable(_)) => Some(WriteReason::Unreadable),
+        (Some(UpdateMode::Changed | UpdateMode::All), Status::Failed, _) => Some(WriteReason::Failed),
+        (Some(UpdateMode::Changed | UpdateMode::All), _, _) if scene_changed => Some(WriteReason::SceneChanged),
+        (Some(UpdateMode::Changed | UpdateMode::All), _, _) if no_record => Some(WriteReason::NoRecord),
+        (Some(UpdateMode::All), _, Prior::Present(g)) if !(identical && g.meta == now) => Some(WriteReason::All),
+        _ => None,
+    };
+    if let Some(reason) = reason {
+        golden::write_golden(&case.golden_path, &images.actual, &now)?;
+        result.status = Status::Written(reason);
+    } else if result.is_failure() {
+        let [actual, expected, diff] = artifact_paths(&options.out_dir, &case.name);
+        // Exactly the golden `--update` would write: accepting it is copying it.
+        golden::write_golden(&actual, &images.actual, &now)?;
+        result.artifacts.push(actual);
+        if let Prior::Present(_) = prior {
+            let bytes = std::fs::read(&case.golden_path)
+                .map_err(|e| OutputError { path: case.golden_path.clone(), message: format!("cannot read: {e}") })?;
+            crate::output::write_file(&expected, &bytes)?;
+            result.artifacts.push(expected);
+        }
+        if let Some(image) = &images.diff {
+            crate::output::write_png(&diff, image)?;
+            result.artifacts.push(diff);
+        }
+    }
+    Ok((result, images))
+}
+
+/// Notes what the golden's record says against the scene and device now; returns
+/// (the scene changed, the golden records no scene).
+fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> (bool, bool) {
+    let describe = |m: &GoldenMeta| match (&m.device, &m.driver) {
+        (Some(device), Some(driver)) => Some(format!("\"{device}\" ({driver})")),
+        (Some(device), None) => Some(format!("\"{device}\"")),
+        _ => None,
+    };
+    result.golden_device = describe(then);
+    let Some(hash) = &then.scene_sha256 else {
+        result.notes.push("the golden records no scene (it was not written by bumpmap regress)".into());
+        return (false, true);
+    };
+    let mut scene_changed = false;
+    if Some(hash) != now.scene_sha256.as_ref() {
+        scene_changed = true;
+        let changes = match (&then.scene, &now.scene) {
+            (Some(old), Some(new)) => golden::scene_changes(old, new, 4),
+            _ => Vec::new(),
+        };
+        let what = if changes.is_empty() { String::new() } else { format!(": {}", changes.join(", ")) };
+        result.notes.push(format!("the scene changed since its golden was made{what}"));
+    }
+    if (then.device.as_ref(), then.driver.as_ref()) != (now.device.as_ref(), now.driver.as_ref()) {
+        if let (Some(then), Some(now)) = (describe(then), describe(now)) {
+            result.notes.push(format!("the golden was made on {then}, this render on {now}"));
+        }
+    }
+    (scene_changed, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ci_is_set_unless_empty_false_or_zero() {
+        for (value, ci) in [
+            (None, false),
+            (Some(""), false),
+            (Some("false"), false),
+            (Some("FALSE"), false),
+            (Some("0"), false),
+            (Some("true"), true),
+            (Some("1"), true),
+            (Some("yes"), true),
+        ] {
+            assert_eq!(is_ci(value), ci, "CI={value:?}");
+        }
+    }
+
+    #[test]
+    fn update_modes_are_cumulative() {
+        assert!(UpdateMode::Missing < UpdateMode::Changed && UpdateMode::Changed < UpdateMode::All);
+    }
+
+    #[test]
+    fn a_path_inside_the_suite_is_refused_even_before_it_exists() {
+        let dir = tempfile::tempdir().unwrap();
+        let suite = dir.path().join("suite");
+        std::fs::create_dir(&suite).unwrap();
+        let e = check_outside_suite(&suite, &suite.join("out/deeper"), "--out").unwrap_err().to_string();
+        assert!(e.contains("out/deeper: --out is inside the suite"), "{e}");
+        assert!(check_outside_suite(&suite, &suite.join("../suite/x"), "--out").is_err());
+        assert!(check_outside_suite(&suite, &dir.path().join("regress-out"), "--out").is_ok());
+        assert!(
+            check_outside_suite(&suite, &dir.path().join("suite-out"), "--out").is_ok(),
+            "a sibling with a common prefix"
+        );
+    }
+}

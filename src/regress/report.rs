@@ -1,0 +1,342 @@
+//! The HTML report of a run: one page, every scene (failures first), the golden,
+//! the render and pixelmatch's diff image side by side with the numbers.
+//!
+//! Self-contained: the images are inlined as `data:` URIs, so the page opens from
+//! disk or from a downloaded CI artifact with no server and nothing beside it. Rows
+//! are built as the run goes (each scene's images are encoded and dropped at once),
+//! so a large suite does not hold every image in memory. Small images are shown
+//! enlarged with `image-rendering: pixelated`, so a one-pixel change can be seen.
+//! A small script marks the page `data-images="loaded N"` (or
+//! `"broken K of N"`, with the broken images outlined) once it has loaded, which is
+//! also how the tests check it in a headless browser.
+
+use super::{CaseImages, CaseResult, RunReport, Status};
+use base64::Engine as _;
+use image::RgbaImage;
+use std::fmt::Write as _;
+
+/// Rows of the report so far, by section.
+#[derive(Default)]
+pub struct HtmlReport {
+    failed: Vec<String>,
+    written: Vec<String>,
+    passed: Vec<String>,
+}
+
+impl HtmlReport {
+    pub fn new() -> HtmlReport {
+        HtmlReport::default()
+    }
+
+    /// Adds one scene's row.
+    pub fn add(&mut self, case: &CaseResult, images: &CaseImages) {
+        let row = row(case, images);
+        match case.status {
+            Status::Failed | Status::Missing => self.failed.push(row),
+            Status::Written(_) => self.written.push(row),
+            Status::Passed => self.passed.push(row),
+        }
+    }
+
+    /// The page.
+    pub fn finish(&self, report: &RunReport) -> String {
+        let mut html = String::with_capacity(1 << 16);
+        let title = format!("bumpmap regress {}", report.suite.display());
+        let _ = write!(
+            html,
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+             <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n\
+             <style>{STYLE}</style>\n</head>\n<body data-images=\"pending\">\n<header>\n<h1>{}</h1>\n",
+            esc(&title),
+            esc(&title)
+        );
+        let _ = writeln!(
+            html,
+            "<p class=\"meta\">on {} · {} · {:.1} s</p>",
+            esc(&report.device.describe()),
+            match report.update {
+                Some(mode) => format!("--update {}", mode.name()),
+                None => "no goldens written (no --update)".into(),
+            },
+            report.time.as_secs_f64()
+        );
+        let failed = report.count(Status::Failed);
+        let missing = report.count(Status::Missing);
+        let written = self.written.len();
+        html += "<p class=\"totals\">";
+        let _ = write!(html, "<span class=\"chip\">{} scenes</span>", report.cases.len());
+        let _ = write!(html, "<span class=\"chip passed\">{} passed</span>", self.passed.len());
+        for (n, class, label) in [(failed, "failed", "failed"), (missing, "missing", "missing golden")] {
+            if n > 0 {
+                let _ = write!(html, "<span class=\"chip {class}\">{n} {label}</span>");
+            }
+        }
+        if written > 0 {
+            let _ = write!(html, "<span class=\"chip written\">{written} written</span>");
+        }
+        html += "</p>\n</header>\n<main>\n";
+        for (rows, heading) in
+            [(&self.failed, "Failed"), (&self.written, "Written by --update"), (&self.passed, "Passed")]
+        {
+            if rows.is_empty() {
+                continue;
+            }
+            let _ = writeln!(html, "<h2>{heading} <span class=\"count\">{}</span></h2>", rows.len());
+            for row in rows {
+                html += row;
+            }
+        }
+        html += "</main>\n";
+        html += SCRIPT;
+        html += "</body>\n</html>\n";
+        html
+    }
+}
+
+fn row(case: &CaseResult, images: &CaseImages) -> String {
+    let (class, badge) = match case.status {
+        Status::Passed => ("passed", "passed"),
+        Status::Failed => ("failed", "failed"),
+        Status::Missing => ("missing", "no golden"),
+        Status::Written(_) => ("written", "written"),
+    };
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<article class=\"case {class}\" id=\"scene-{}\" data-status=\"{class}\">\n<h3><span class=\"badge\">{badge}</span>\
+         <span class=\"name\">{}</span><span class=\"size\">{}×{}</span></h3>\n<p class=\"line\">{}</p>\n<div class=\"body\">\n\
+         <div class=\"images\">\n",
+        esc(&case.name),
+        esc(&case.name),
+        case.size.0,
+        case.size.1,
+        esc(case.line().split_once(": ").map_or("", |(_, rest)| rest))
+    );
+    let expected_caption =
+        if matches!(case.status, Status::Written(_)) { "golden before" } else { "expected (golden)" };
+    s += &figure(images.expected.as_ref(), expected_caption, "no golden");
+    s += &figure(Some(&images.actual), "actual (this render)", "");
+    s += &figure(images.diff.as_ref(), "diff (pixelmatch)", "no diff");
+    s += "</div>\n";
+    s += &numbers(case);
+    s += "</div>\n</article>\n";
+    s
+}
+
+fn figure(image: Option<&RgbaImage>, caption: &str, none: &str) -> String {
+    let Some(image) = image else {
+        return format!(
+            "<figure><div class=\"none\" style=\"width:{0}px;height:{0}px\">{1}</div><figcaption>{2}</figcaption></figure>\n",
+            160,
+            esc(none),
+            esc(caption)
+        );
+    };
+    let (w, h) = image.dimensions();
+    // Small images enlarged by a whole factor (crisp pixels), large ones shown at most 360 px wide.
+    let (dw, dh, class) = if w <= 180 {
+        let k = (256 / w.max(1)).clamp(1, 4);
+        (w * k, h * k, " class=\"pixelated\"")
+    } else {
+        let dw = w.min(360);
+        (dw, (h as u64 * dw as u64 / w as u64) as u32, "")
+    };
+    format!(
+        "<figure><img{class} src=\"data:image/png;base64,{}\" width=\"{dw}\" height=\"{dh}\" alt=\"{}\">\
+         <figcaption>{}</figcaption></figure>\n",
+        png_base64(image),
+        esc(caption),
+        esc(caption)
+    )
+}
+
+/// The numbers of a scene, as a small table, then its notes and artifacts.
+fn numbers(case: &CaseResult) -> String {
+    let t = &case.tolerance;
+    let mut rows: Vec<(String, String, String, bool)> = Vec::new();
+    if let Some(c) = &case.comparison {
+        let share = super::tolerance::percent(c.mismatched, c.compared);
+        rows.push((
+            "mismatched".into(),
+            format!("{} of {} ({share})", group(c.mismatched), group(c.compared)),
+            format!("≤ {} at threshold {}", group(c.allowed_mismatched), t.threshold),
+            c.mismatched > c.allowed_mismatched,
+        ));
+        rows.push((
+            "max |Δ| matching".into(),
+            format!("{} levels", c.max_abs_matching),
+            format!("≤ {}", t.max_abs),
+            c.max_abs_matching > t.max_abs,
+        ));
+        rows.push(("max |Δ| all".into(), format!("{} levels", c.max_abs), String::new(), false));
+        rows.push(("mean |Δ|".into(), format!("{:.3} levels", c.mean_abs), String::new(), false));
+        rows.push(("anti-aliased".into(), format!("{} excused", group(c.anti_aliased)), String::new(), false));
+        if c.ignored > 0 || t.ignore_mask.is_some() {
+            rows.push(("ignored".into(), format!("{} by the mask", group(c.ignored)), String::new(), false));
+        }
+    }
+    let mut s = String::from("<div class=\"numbers\">\n<table>\n");
+    for (label, value, allowed, bad) in rows {
+        let class = if bad { " class=\"bad\"" } else { "" };
+        let _ = writeln!(
+            s,
+            "<tr><th>{}</th><td{class}>{}</td><td class=\"allowed\">{}</td></tr>",
+            esc(&label),
+            esc(&value),
+            esc(&allowed)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "<tr><th>scene</th><td colspan=\"2\"><code>{}</code></td></tr>",
+        esc(&case.scene_path.display().to_string())
+    );
+    if let Some(device) = &case.golden_device {
+        let _ = writeln!(s, "<tr><th>golden by</th><td colspan=\"2\">{}</td></tr>", esc(device));
+    }
+    s += "</table>\n";
+    if !case.notes.is_empty() {
+        s += "<ul class=\"notes\">\n";
+        for note in &case.notes {
+            let _ = writeln!(s, "<li>{}</li>", esc(note));
+        }
+        s += "</ul>\n";
+    }
+    if !case.artifacts.is_empty() {
+        s += "<p class=\"artifacts\">artifacts: ";
+        let names: Vec<String> =
+            case.artifacts.iter().map(|p| format!("<code>{}</code>", esc(&p.display().to_string()))).collect();
+        s += &names.join(" ");
+        s += "</p>\n";
+    }
+    s += "</div>\n";
+    s
+}
+
+/// `16384` as `16,384`.
+fn group(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn png_base64(image: &RgbaImage) -> String {
+    let mut bytes = Vec::new();
+    let encoder = image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    );
+    image::ImageEncoder::write_image(
+        encoder,
+        image.as_raw(),
+        image.width(),
+        image.height(),
+        image::ExtendedColorType::Rgba8,
+    )
+    .expect("encoding an RGBA image into memory");
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// Text for HTML content and attribute values.
+fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+const STYLE: &str = r#"
+:root { --pass: #1a7f37; --fail: #cf222e; --missing: #bc4c00; --written: #0969da; --bg: #f6f8fa;
+        --text: #1f2328; --muted: #59636e; --line: #d1d9e0; }
+* { box-sizing: border-box; }
+body { margin: 0; background: var(--bg); color: var(--text);
+       font: 14px/1.45 system-ui, -apple-system, "Segoe UI", Roboto, "Helvetica Neue", Arial, sans-serif; }
+header { background: #fff; border-bottom: 1px solid var(--line); padding: 18px 32px 14px; }
+h1 { font-size: 20px; margin: 0 0 2px; font-weight: 600; }
+.meta { color: var(--muted); margin: 0; }
+.totals { display: flex; gap: 8px; flex-wrap: wrap; margin: 12px 0 0; }
+.chip { border: 1px solid var(--line); border-radius: 999px; padding: 1px 10px; font-weight: 600; font-size: 13px;
+        background: #fff; }
+.chip.passed { color: var(--pass); border-color: var(--pass); }
+.chip.failed { color: #fff; background: var(--fail); border-color: var(--fail); }
+.chip.missing { color: #fff; background: var(--missing); border-color: var(--missing); }
+.chip.written { color: var(--written); border-color: var(--written); }
+main { padding: 8px 32px 32px; max-width: 1500px; }
+h2 { font-size: 15px; margin: 22px 0 10px; font-weight: 600; }
+h2 .count { color: var(--muted); font-weight: normal; }
+.case { background: #fff; border: 1px solid var(--line); border-left: 5px solid var(--pass); border-radius: 8px;
+        padding: 14px 18px 16px; margin-bottom: 14px; }
+.case.failed { border-left-color: var(--fail); }
+.case.missing { border-left-color: var(--missing); }
+.case.written { border-left-color: var(--written); }
+.case h3 { margin: 0; font-size: 15px; display: flex; align-items: center; gap: 10px; }
+.case h3 .size { color: var(--muted); font-weight: normal; font-size: 13px; }
+.badge { text-transform: uppercase; font-size: 10.5px; letter-spacing: .05em; padding: 2px 7px; border-radius: 4px;
+         color: #fff; background: var(--pass); }
+.failed .badge { background: var(--fail); }
+.missing .badge { background: var(--missing); }
+.written .badge { background: var(--written); }
+.line { margin: 6px 0 0; font: 12.5px/1.5 ui-monospace, SFMono-Regular, Menlo, Consolas, monospace; }
+.passed .line { color: var(--muted); }
+.body { display: flex; gap: 28px; margin-top: 12px; flex-wrap: wrap; align-items: flex-start; }
+.images { display: flex; gap: 14px; flex-wrap: wrap; }
+figure { margin: 0; }
+figcaption { color: var(--muted); font-size: 12px; margin-top: 4px; text-align: center; }
+img { display: block; max-width: 100%; height: auto; border: 1px solid var(--line);
+      background: repeating-conic-gradient(#e8e8e8 0 25%, #fff 0 50%) 0 0 / 16px 16px; }
+img.pixelated { image-rendering: pixelated; }
+.broken img { outline: 3px solid var(--fail); }
+.none { display: flex; align-items: center; justify-content: center; border: 1px dashed var(--line);
+        color: var(--muted); font-size: 13px; background: #fafbfc; }
+.numbers { min-width: 300px; flex: 1; }
+table { border-collapse: collapse; font-size: 13px; }
+th, td { padding: 2px 14px 2px 0; text-align: left; vertical-align: top; }
+th { color: var(--muted); font-weight: normal; white-space: nowrap; }
+td.bad { color: var(--fail); font-weight: 600; }
+td.allowed { color: var(--muted); }
+code { font: 12px ui-monospace, SFMono-Regular, Menlo, Consolas, monospace; }
+.notes { margin: 8px 0 0; padding-left: 18px; color: #7d4e00; font-size: 13px; }
+.artifacts { margin: 8px 0 0; color: var(--muted); font-size: 12.5px; }
+body[data-images^="broken"] header::after { content: "Some images did not load."; color: var(--fail);
+        display: block; margin-top: 8px; font-weight: 600; }
+"#;
+
+const SCRIPT: &str = r#"<script>
+window.addEventListener("load", function () {
+  var images = Array.prototype.slice.call(document.images);
+  var broken = images.filter(function (img) { return !(img.complete && img.naturalWidth > 0); });
+  broken.forEach(function (img) { img.parentNode.classList.add("broken"); });
+  document.body.dataset.images = broken.length ? "broken " + broken.length + " of " + images.length
+                                               : "loaded " + images.length;
+});
+</script>
+"#;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_is_escaped_and_counts_are_grouped() {
+        assert_eq!(esc("<a href=\"x\">&'</a>"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;&lt;/a&gt;");
+        assert_eq!(
+            [group(0), group(999), group(1000), group(16384), group(1234567)],
+            ["0", "999", "1,000", "16,384", "1,234,567"]
+        );
+    }
+}

@@ -1,0 +1,194 @@
+//! Suite discovery: a folder of scene files, each with its golden beside it.
+//!
+//! `SUITE/NAME.toml` is a scene (any scene file, with an optional `[regress]`
+//! table), `SUITE/NAME.png` its golden, and `SUITE/regress.toml` (optional) the suite
+//! file with `[defaults]` and `[scenes.NAME]` tolerances. Only the folder itself is
+//! searched (not its subfolders, where masks may live). Everything is read and
+//! checked before anything is rendered, so a bad scene, tolerance or mask is an
+//! error (naming the file, key and line) that costs no render.
+
+use super::golden::scene_hash;
+use super::tolerance::{read_scene_table, Layer, SuiteFile, Tolerance, SUITE_FILE};
+use super::RegressError;
+use crate::diff::IgnoreMask;
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// One scene of a suite, ready to render and compare.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// The file stem: `torus` for `torus.toml`.
+    pub name: String,
+    pub scene_path: PathBuf,
+    /// `NAME.png` beside the scene (it may not exist yet).
+    pub golden_path: PathBuf,
+    pub scene: Scene,
+    /// sha256 (hex) of the resolved scene.
+    pub scene_hash: String,
+    pub tolerance: Tolerance,
+    /// The ignore mask, read and checked against the scene's size.
+    pub mask: Option<IgnoreMask>,
+}
+
+/// A suite: its cases in name order.
+#[derive(Clone, Debug)]
+pub struct Suite {
+    pub root: PathBuf,
+    pub cases: Vec<Case>,
+    /// PNGs in the folder that are no scene's golden and no mask (a scene renamed or
+    /// deleted, its golden left behind).
+    pub orphans: Vec<PathBuf>,
+}
+
+impl Suite {
+    /// Reads the suite in `root`: every scene, its tolerances and its mask.
+    pub fn load(root: &Path) -> Result<Suite, RegressError> {
+        let fail = |message: String| RegressError::Suite { path: root.to_path_buf(), message };
+        let entries = std::fs::read_dir(root).map_err(|e| fail(format!("cannot read the suite folder: {e}")))?;
+        let mut scenes = Vec::new();
+        let mut pngs = Vec::new();
+        for entry in entries {
+            let path = entry.map_err(|e| fail(format!("cannot read the suite folder: {e}")))?.path();
+            let Some(name) = path.file_name().and_then(|n| n.to_str()) else { continue };
+            if name.starts_with('.') || !path.is_file() {
+                continue;
+            }
+            if name == SUITE_FILE {
+                continue;
+            }
+            match path.extension().and_then(|e| e.to_str()) {
+                Some("toml") => scenes.push(path),
+                Some("png") => pngs.push(path),
+                _ => {}
+            }
+        }
+        scenes.sort();
+        if scenes.is_empty() {
+            return Err(fail(format!(
+                "no scene files (NAME.toml) in the suite folder, so nothing would be tested (a suite is a folder of \
+                 scene files, each with its golden NAME.png beside it, and an optional {SUITE_FILE})"
+            )));
+        }
+        let names: Vec<String> =
+            scenes.iter().map(|p| p.file_stem().unwrap_or_default().to_string_lossy().into_owned()).collect();
+        let file = SuiteFile::load(&root.join(SUITE_FILE))?;
+        file.check_names(names.iter().map(String::as_str))?;
+
+        let mut cases = Vec::with_capacity(scenes.len());
+        for (scene_path, name) in scenes.into_iter().zip(names) {
+            let origin = scene_path.display().to_string();
+            let text = std::fs::read_to_string(&scene_path)
+                .map_err(|e| crate::scene::SceneError::Io { path: origin.clone(), message: e.to_string() })?;
+            let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
+            let own = match extra.get("regress") {
+                Some(item) => read_scene_table(item, &text, &origin)?,
+                None => Layer::default(),
+            };
+            let (tolerance, mask_at) = file.tolerance(&name, &own, root)?;
+            let mask = match (&tolerance.ignore_mask, mask_at) {
+                (Some(path), Some(at)) => Some(read_mask(path, &at, &scene)?),
+                _ => None,
+            };
+            for warning in scene.warnings() {
+                log::warn!("{}: {warning}", scene_path.display());
+            }
+            cases.push(Case {
+                golden_path: root.join(format!("{name}.png")),
+                scene_hash: scene_hash(&scene),
+                name,
+                scene_path,
+                scene,
+                tolerance,
+                mask,
+            });
+        }
+        let canonical = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+        let known: Vec<PathBuf> = cases
+            .iter()
+            .flat_map(|c| [Some(&c.golden_path), c.tolerance.ignore_mask.as_ref()])
+            .flatten()
+            .map(|p| canonical(p))
+            .collect();
+        pngs.sort();
+        let orphans = pngs.into_iter().filter(|p| !known.contains(&canonical(p))).collect();
+        Ok(Suite { root: root.to_path_buf(), cases, orphans })
+    }
+}
+
+/// Reads an ignore mask and checks it has the scene's size; errors name where the
+/// mask was set and the file.
+fn read_mask(path: &Path, at: &str, scene: &Scene) -> Result<IgnoreMask, RegressError> {
+    let fail = |message: String| RegressError::Key { at: at.to_owned(), key: "ignore_mask".into(), message };
+    let image = crate::diff::read_png(path).map_err(|e| fail(format!("ignore_mask {e}")))?;
+    if image.dimensions() != (scene.width, scene.height) {
+        return Err(fail(format!(
+            "ignore_mask {}: {}x{} but the scene is {}x{}",
+            path.display(),
+            image.width(),
+            image.height(),
+            scene.width,
+            scene.height
+        )));
+    }
+    Ok(IgnoreMask::from_image(&image))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCENE: &str =
+        "width = 8\nheight = 6\n[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+
+    #[test]
+    fn a_folder_of_scene_files_alone_is_a_suite_with_default_tolerances() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("b.toml"), SCENE).unwrap();
+        std::fs::write(dir.path().join("a.toml"), SCENE).unwrap();
+        std::fs::write(dir.path().join("notes.txt"), "not a scene").unwrap();
+        let suite = Suite::load(dir.path()).unwrap();
+        let names: Vec<&str> = suite.cases.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["a", "b"]);
+        assert_eq!(suite.cases[0].golden_path, dir.path().join("a.png"));
+        assert_eq!(suite.cases[0].tolerance, Tolerance::default());
+        assert!(suite.orphans.is_empty());
+    }
+
+    #[test]
+    fn a_scene_may_carry_its_regress_table_and_a_mask_relative_to_the_suite() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("masks")).unwrap();
+        let mut mask = image::RgbaImage::from_pixel(8, 6, image::Rgba([0, 0, 0, 255]));
+        mask.put_pixel(2, 3, image::Rgba([255, 255, 255, 255]));
+        mask.save(dir.path().join("masks/a.png")).unwrap();
+        let text = format!("{SCENE}\n[regress]\nmax_abs = 4\nignore_mask = \"masks/a.png\"\n");
+        std::fs::write(dir.path().join("a.toml"), text).unwrap();
+        std::fs::write(dir.path().join("old.png"), b"left behind").unwrap();
+        let suite = Suite::load(dir.path()).unwrap();
+        let case = &suite.cases[0];
+        assert_eq!(case.tolerance.max_abs, 4);
+        let mask = case.mask.as_ref().expect("read");
+        assert!(mask.is_ignored(2, 3) && !mask.is_ignored(0, 0));
+        assert_eq!(suite.orphans, [dir.path().join("old.png")]);
+    }
+
+    #[test]
+    fn errors_name_the_file_key_and_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("no scene files (NAME.toml) in the suite folder"), "{e}");
+
+        std::fs::write(dir.path().join("a.toml"), format!("{SCENE}[regres]\nmax_abs = 1\n")).unwrap();
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("a.toml:9: unknown key regres"), "{e}");
+
+        std::fs::write(dir.path().join("a.toml"), format!("{SCENE}[regress]\nmax_abs = 1\nignore_mask = \"m.png\"\n"))
+            .unwrap();
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("a.toml:11: ignore_mask ") && e.contains("m.png: cannot read"), "{e}");
+
+        image::RgbaImage::new(4, 4).save(dir.path().join("m.png")).unwrap();
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        assert!(e.ends_with("m.png: 4x4 but the scene is 8x6"), "{e}");
+    }
+}
