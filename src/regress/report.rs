@@ -76,7 +76,7 @@ impl HtmlReport {
         }
         html += "</p>\n</header>\n<main>\n";
         for (rows, heading) in
-            [(&self.failed, "Failed"), (&self.written, "Written by --update"), (&self.passed, "Passed")]
+            [(&self.failed, "Failed or missing"), (&self.written, "Written by --update"), (&self.passed, "Passed")]
         {
             if rows.is_empty() {
                 continue;
@@ -114,33 +114,41 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
     );
     let expected_caption =
         if matches!(case.status, Status::Written(_)) { "golden before" } else { "expected (golden)" };
-    s += &figure(images.expected.as_ref(), expected_caption, "no golden");
-    s += &figure(Some(&images.actual), "actual (this render)", "");
-    s += &figure(images.diff.as_ref(), "diff (pixelmatch)", "no diff");
+    let no_diff = if images.expected.is_some() { "another size: no diff" } else { "no diff" };
+    s += &figure(images.expected.as_ref(), case.size, expected_caption, "no golden");
+    s += &figure(Some(&images.actual), case.size, "actual (this render)", "");
+    s += &figure(images.diff.as_ref(), case.size, "diff (pixelmatch)", no_diff);
     s += "</div>\n";
     s += &numbers(case);
     s += "</div>\n</article>\n";
     s
 }
 
-fn figure(image: Option<&RgbaImage>, caption: &str, none: &str) -> String {
+/// The size an image of `w`×`h` is shown at, and whether it is enlarged: small
+/// images by a whole factor (crisp pixels), large ones at most 360 px wide.
+fn shown(w: u32, h: u32) -> (u32, u32, bool) {
+    if w <= 180 {
+        let k = (256 / w.max(1)).clamp(1, 4);
+        (w * k, h * k, true)
+    } else {
+        let dw = w.min(360);
+        (dw, (h as u64 * dw as u64 / w as u64) as u32, false)
+    }
+}
+
+/// A figure with `image`, or, without one, a placeholder of the scene's shown size
+/// saying `none`.
+fn figure(image: Option<&RgbaImage>, size: (u32, u32), caption: &str, none: &str) -> String {
     let Some(image) = image else {
+        let (dw, dh, _) = shown(size.0, size.1);
         return format!(
-            "<figure><div class=\"none\" style=\"width:{0}px;height:{0}px\">{1}</div><figcaption>{2}</figcaption></figure>\n",
-            160,
+            "<figure><div class=\"none\" style=\"width:{dw}px;height:{dh}px\">{}</div><figcaption>{}</figcaption></figure>\n",
             esc(none),
             esc(caption)
         );
     };
-    let (w, h) = image.dimensions();
-    // Small images enlarged by a whole factor (crisp pixels), large ones shown at most 360 px wide.
-    let (dw, dh, class) = if w <= 180 {
-        let k = (256 / w.max(1)).clamp(1, 4);
-        (w * k, h * k, " class=\"pixelated\"")
-    } else {
-        let dw = w.min(360);
-        (dw, (h as u64 * dw as u64 / w as u64) as u32, "")
-    };
+    let (dw, dh, enlarged) = shown(image.width(), image.height());
+    let class = if enlarged { " class=\"pixelated\"" } else { "" };
     format!(
         "<figure><img{class} src=\"data:image/png;base64,{}\" width=\"{dw}\" height=\"{dh}\" alt=\"{}\">\
          <figcaption>{}</figcaption></figure>\n",
@@ -307,6 +315,8 @@ img.pixelated { image-rendering: pixelated; }
 table { border-collapse: collapse; font-size: 13px; }
 th, td { padding: 2px 14px 2px 0; text-align: left; vertical-align: top; }
 th { color: var(--muted); font-weight: normal; white-space: nowrap; }
+td { white-space: nowrap; }
+td[colspan] { white-space: normal; }
 td.bad { color: var(--fail); font-weight: 600; }
 td.allowed { color: var(--muted); }
 code { font: 12px ui-monospace, SFMono-Regular, Menlo, Consolas, monospace; }

@@ -1,0 +1,765 @@
+//! `bumpmap regress` as a CI job meets it: exit codes, what each update mode writes
+//! (and what it leaves byte for byte), the CI variable, interrupted updates, the
+//! messages of failures and errors, the artifacts, JUnit XML parsed back, and the
+//! HTML report opened in headless Chromium. Renders run on lavapipe with the
+//! validation layer required (`BUMPMAP_VALIDATE=1`).
+
+use bumpmap::regress::golden::{read_golden, write_golden, GoldenMeta};
+use image::{Rgba, RgbaImage};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+/// A small scene (48×32): a planar ripple on a plane under a point light.
+/// `amplitude` changes the pixels; `far` changes the scene but not the pixels.
+fn scene(amplitude: f64, far: f64, regress: &str) -> String {
+    sized_scene(48, 32, amplitude, far, regress)
+}
+
+fn sized_scene(width: u32, height: u32, amplitude: f64, far: f64, regress: &str) -> String {
+    format!(
+        "width = {width}\nheight = {height}\nbackground = [0.05, 0.05, 0.07]\n\n[camera]\nfov_y_deg = 45.0\nfar = {far:?}\n\n\
+         [model]\ntranslate = [0.0, -0.1, -2.6]\nrotate_deg = [-60.0, 0.0, 15.0]\n\n[mesh]\nshape = \"plane\"\n\
+         subdivisions = 6\n\n[light]\nposition = [0.3, 0.3, -2.2]\n\n[bump]\npattern = \"ripple-planar\"\n\
+         amplitude = {amplitude:?}\nperiod = 0.15\n\n[shading]\nmodel = \"ads\"\ncolor = [0.35, 0.55, 0.8]\n{regress}"
+    )
+}
+
+fn plain_scene() -> String {
+    scene(0.01, 20.0, "")
+}
+
+/// `bumpmap ARGS` with validation required and without CI (unless `env` sets it).
+fn bumpmap(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_bumpmap"));
+    command.args(args).env("BUMPMAP_VALIDATE", "1").env_remove("CI");
+    for (k, v) in env {
+        command.env(k, v);
+    }
+    command.output().expect("run bumpmap")
+}
+
+fn text(o: &Output) -> String {
+    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A suite folder `suite/` and an output folder `out/` in one temporary folder.
+struct Fixture {
+    dir: tempfile::TempDir,
+}
+
+impl Fixture {
+    fn new(scenes: &[(&str, String)]) -> Fixture {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("suite")).unwrap();
+        let f = Fixture { dir };
+        for (name, text) in scenes {
+            f.write_scene(name, text);
+        }
+        f
+    }
+
+    fn suite(&self) -> PathBuf {
+        self.dir.path().join("suite")
+    }
+
+    fn out(&self) -> PathBuf {
+        self.dir.path().join("out")
+    }
+
+    fn s(&self) -> String {
+        self.suite().display().to_string()
+    }
+
+    fn o(&self) -> String {
+        self.out().display().to_string()
+    }
+
+    fn write_scene(&self, name: &str, text: &str) {
+        std::fs::write(self.suite().join(format!("{name}.toml")), text).unwrap();
+    }
+
+    fn golden(&self, name: &str) -> PathBuf {
+        self.suite().join(format!("{name}.png"))
+    }
+
+    /// `regress SUITE --out OUT` and more.
+    fn regress(&self, more: &[&str], env: &[(&str, &str)]) -> Output {
+        let (s, o) = (self.s(), self.o());
+        let mut args = vec!["regress", s.as_str(), "--out", o.as_str()];
+        args.extend_from_slice(more);
+        bumpmap(&args, env)
+    }
+
+    /// Every file in the suite with its bytes.
+    fn snapshot(&self) -> BTreeMap<String, Vec<u8>> {
+        files(&self.suite())
+    }
+}
+
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_file() {
+            out.insert(path.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&path).unwrap());
+        }
+    }
+    out
+}
+
+fn names(map: &BTreeMap<String, Vec<u8>>) -> Vec<&str> {
+    map.keys().map(String::as_str).collect()
+}
+
+/// Rewrites a golden with `change` applied to its pixels, keeping its record: a
+/// regression as a changed renderer would make it.
+fn tamper(path: &Path, change: impl Fn(u32, u32, &mut Rgba<u8>)) {
+    let golden = read_golden(path).unwrap().expect("a golden to tamper with");
+    let mut image = golden.image;
+    for (x, y, p) in image.enumerate_pixels_mut() {
+        change(x, y, p);
+    }
+    write_golden(path, &image, &golden.meta).unwrap();
+}
+
+/// A 4×4 block at (10, 10) painted white.
+fn paint_block(x: u32, y: u32, p: &mut Rgba<u8>) {
+    if (10..14).contains(&x) && (10..14).contains(&y) {
+        *p = Rgba([255, 255, 255, 255]);
+    }
+}
+
+/// Writes every missing golden of `f` with `--update missing`.
+fn make_goldens(f: &Fixture) {
+    let o = f.regress(&["--update", "missing"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+}
+
+#[test]
+fn the_project_suite_passes_through_regress_with_a_junit_testcase_and_a_report_row_per_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, junit, report) = (dir.path().join("out"), dir.path().join("junit.xml"), dir.path().join("report"));
+    let start = std::time::Instant::now();
+    let o = bumpmap(
+        &[
+            "regress",
+            "tests/golden",
+            "--out",
+            out.to_str().unwrap(),
+            "--junit",
+            junit.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let took = start.elapsed();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let scenes: Vec<String> = std::fs::read_dir("tests/golden")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml") && !p.ends_with("regress.toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert!(scenes.len() >= 12, "{} scenes", scenes.len());
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("well-formed JUnit XML");
+    let cases: Vec<&str> =
+        doc.descendants().filter(|n| n.has_tag_name("testcase")).map(|n| n.attribute("name").unwrap()).collect();
+    assert_eq!(cases.len(), scenes.len());
+    for name in &scenes {
+        assert!(cases.contains(&name.as_str()), "no testcase for {name}");
+    }
+    assert_eq!(doc.descendants().filter(|n| n.has_tag_name("failure")).count(), 0);
+    let html = std::fs::read_to_string(report.join("index.html")).unwrap();
+    assert_eq!(html.matches("<article class=\"case passed\"").count(), scenes.len());
+    // Only the summary: no artifact for a suite that passes.
+    assert_eq!(names(&files(&out)), ["summary.txt"]);
+    eprintln!("tests/golden: {} scenes through regress in {:.2} s", scenes.len(), took.as_secs_f64());
+}
+
+#[test]
+fn the_project_suite_covers_every_pattern_mesh_model_light_and_convention_and_an_animation_frame() {
+    let suite = bumpmap::regress::Suite::load(Path::new("tests/golden")).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    for case in &suite.cases {
+        let s = &case.scene;
+        let mesh = match s.mesh {
+            bumpmap::scene::MeshSpec::Plane { .. } => "plane",
+            bumpmap::scene::MeshSpec::Sphere { .. } => "sphere",
+            bumpmap::scene::MeshSpec::Torus { .. } => "torus",
+        };
+        let light = match s.light {
+            bumpmap::scene::Light::Point { .. } => "point",
+            bumpmap::scene::Light::Directional { .. } => "directional",
+        };
+        seen.extend([
+            format!("convention {}", s.convention.name()),
+            format!("pattern {}", s.bump.name()),
+            format!("mesh {mesh}"),
+            format!("model {}", s.shading.model.name()),
+            format!("light {light}"),
+        ]);
+        if s.bump.time().is_some_and(|t| t != 0.0) {
+            seen.insert("a ripple at a nonzero time".into());
+        }
+        let (w, h) = (s.width, s.height);
+        assert!((64..=160).contains(&w) && (64..=160).contains(&h), "{}: {w}x{h} is not small", case.name);
+    }
+    let want = [
+        "convention surface-local",
+        "convention eye",
+        "pattern none",
+        "pattern ripple-planar",
+        "pattern ripple-radial",
+        "pattern orange-book",
+        "mesh plane",
+        "mesh sphere",
+        "mesh torus",
+        "model ads",
+        "model orange-book",
+        "light point",
+        "light directional",
+        "a ripple at a nonzero time",
+    ];
+    for w in want {
+        assert!(seen.contains(w), "the suite lacks {w}; it has {seen:?}");
+    }
+    assert!(suite.cases.len() >= 12);
+    assert!(suite.orphans.is_empty(), "{:?}", suite.orphans);
+}
+
+#[test]
+fn a_missing_golden_fails_with_exit_1_and_nothing_is_written_whether_ci_is_set_or_not() {
+    for ci in [None, Some("true"), Some("false"), Some("0")] {
+        let f = Fixture::new(&[("a", plain_scene()), ("b", plain_scene())]);
+        let env: Vec<(&str, &str)> = ci.map(|v| ("CI", v)).into_iter().collect();
+        let o = f.regress(&[], &env);
+        assert_eq!(o.status.code(), Some(1), "CI={ci:?}\n{}", text(&o));
+        assert_eq!(names(&f.snapshot()), ["a.toml", "b.toml"], "CI={ci:?}: nothing written into the suite");
+        let out = stdout(&o);
+        assert!(out.contains(&format!("MISSING a: no golden ({} does not exist)", f.golden("a").display())), "{out}");
+        assert!(out.contains("2 scenes: 0 passed, 0 failed, 2 missing golden"), "{out}");
+        // The render is kept, encoded as the golden would be.
+        assert_eq!(names(&files(&f.out())), ["a-actual.png", "b-actual.png", "summary.txt"]);
+        let ci_hint = "CI is set, and goldens are only written with an explicit --update";
+        let local_hint = "nothing is written without --update";
+        let is_ci = ci == Some("true");
+        assert_eq!((out.contains(ci_hint), out.contains(local_hint)), (is_ci, !is_ci), "CI={ci:?}: {out}");
+    }
+}
+
+#[test]
+fn under_ci_an_explicit_update_still_writes_the_goldens() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    let o = f.regress(&["--update", "missing"], &[("CI", "true")]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(stdout(&o).contains(&format!("wrote {} (there was none)", f.golden("a").display())), "{}", text(&o));
+    assert!(f.golden("a").exists());
+    let again = f.regress(&[], &[("CI", "true")]);
+    assert_eq!(again.status.code(), Some(0), "{}", text(&again));
+}
+
+/// A suite of five scenes in five states: `pass` (golden up to date), `fail` (golden
+/// with a painted block), `missing` (none), `moved` (scene changed, same pixels),
+/// `foreign` (a golden made by `bumpmap render`, with no record).
+fn five_states() -> Fixture {
+    let f = Fixture::new(&[("pass", plain_scene()), ("fail", plain_scene()), ("moved", plain_scene())]);
+    make_goldens(&f);
+    tamper(&f.golden("fail"), paint_block);
+    f.write_scene("moved", &scene(0.01, 30.0, ""));
+    f.write_scene("foreign", &plain_scene());
+    let scene = f.suite().join("foreign.toml");
+    let o = bumpmap(&["render", scene.to_str().unwrap(), "-o", f.golden("foreign").to_str().unwrap()], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    f.write_scene("missing", &plain_scene());
+    f
+}
+
+#[test]
+fn update_missing_writes_only_the_missing_golden() {
+    let f = five_states();
+    let before = f.snapshot();
+    let o = f.regress(&["--update", "missing"], &[]);
+    assert_eq!(o.status.code(), Some(1), "the failing golden still fails\n{}", text(&o));
+    let after = f.snapshot();
+    for (name, bytes) in &before {
+        assert_eq!(&after[name], bytes, "{name} was not to be written");
+    }
+    assert_eq!(after.len(), before.len() + 1);
+    let written = read_golden(&f.golden("missing")).unwrap().expect("written");
+    assert!(written.meta.scene_sha256.is_some() && written.meta.device.is_some(), "{:?}", written.meta);
+    let out = stdout(&o);
+    assert!(out.contains("FAIL    fail: 16 pixels mismatched"), "{out}");
+    assert!(out.contains("5 scenes: 3 passed, 1 failed, 0 missing golden, 1 written"), "{out}");
+}
+
+#[test]
+fn update_changed_rewrites_the_failing_changed_and_unrecorded_goldens_and_leaves_the_passing_one() {
+    let f = five_states();
+    let before = f.snapshot();
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let after = f.snapshot();
+    assert_eq!(after["pass.png"], before["pass.png"], "a passing golden of an unchanged scene is left alone");
+    for name in ["fail.png", "moved.png", "foreign.png"] {
+        assert_ne!(after[name], before[name], "{name} is rewritten");
+    }
+    assert!(after.contains_key("missing.png"));
+    let out = stdout(&o);
+    for line in [
+        "wrote   fail: wrote",
+        "(it failed: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1))",
+        "(its scene changed); the scene changed since its golden was made: camera.far 20.0 → 30.0",
+        "(it recorded no scene); the golden records no scene",
+        "(there was none)",
+        "5 scenes: 1 passed, 0 failed, 0 missing golden, 4 written",
+    ] {
+        assert!(out.contains(line), "missing {line:?} in\n{out}");
+    }
+    // Now every golden is up to date: a second run writes nothing.
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), after);
+    assert!(stdout(&o).contains("5 scenes: 5 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
+}
+
+#[test]
+fn update_all_rewrites_every_golden_that_would_change_even_an_unreadable_one() {
+    let f = five_states();
+    // Made on another device: it passes, and `changed` leaves it, but its record would change.
+    let golden = read_golden(&f.golden("pass")).unwrap().unwrap();
+    let meta = GoldenMeta { device: Some("Imaginary GPU".into()), ..golden.meta.clone() };
+    write_golden(&f.golden("pass"), &golden.image, &meta).unwrap();
+    std::fs::write(f.golden("missing"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
+
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(2), "an unreadable golden is an error without --update all\n{}", text(&o));
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(2), "and with --update changed\n{}", text(&o));
+
+    let o = f.regress(&["--update", "all"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = stdout(&o);
+    assert!(out.contains("5 scenes: 0 passed, 0 failed, 0 missing golden, 5 written"), "{out}");
+    assert!(out.contains("wrote   pass: wrote") && out.contains("(--update all)"), "{out}");
+    assert!(out.contains("(it was unreadable)"), "{out}");
+    let pass = read_golden(&f.golden("pass")).unwrap().unwrap();
+    assert_eq!(pass.image, golden.image, "same pixels, new record");
+    assert_eq!(pass.meta, golden.meta);
+
+    // Everything is now as --update all would write it: nothing changes.
+    let before = f.snapshot();
+    let o = f.regress(&["--update", "all"], &[]);
+    assert!(stdout(&o).contains("5 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
+    assert_eq!(f.snapshot(), before);
+}
+
+#[test]
+fn a_regression_exits_1_saying_which_bound_failed_by_how_much_with_the_three_artifacts() {
+    let f = Fixture::new(&[("ok", plain_scene()), ("bad", plain_scene())]);
+    make_goldens(&f);
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(0), "all pass: exit 0\n{}", text(&o));
+    assert_eq!(names(&files(&f.out())), ["summary.txt"]);
+
+    tamper(&f.golden("bad"), paint_block);
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = stdout(&o);
+    // A 4x4 block of the 48x32 = 1536 pixels.
+    assert!(out.contains("FAIL    bad: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1)\n"), "{out}");
+    assert!(out.contains("ok      ok: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels"), "{out}");
+    let [actual, expected, diff] = bumpmap::regress::artifact_paths(&f.out(), "bad");
+    assert!(
+        out.contains(&format!("artifacts: {}, {}, {}", actual.display(), expected.display(), diff.display())),
+        "{out}"
+    );
+    assert_eq!(names(&files(&f.out())), ["bad-actual.png", "bad-diff.png", "bad-expected.png", "summary.txt"]);
+    assert_eq!(std::fs::read(&expected).unwrap(), std::fs::read(f.golden("bad")).unwrap(), "the golden as it is");
+    let diff_image = image::open(&diff).unwrap().to_rgba8();
+    let red = diff_image.pixels().filter(|p| p.0 == [255, 0, 0, 255]).count();
+    assert_eq!((diff_image.dimensions(), red), ((48, 32), 16));
+    let summary = std::fs::read_to_string(f.out().join("summary.txt")).unwrap();
+    assert!(summary.contains("bad: 16 pixels mismatched (1.04%)") && summary.contains("2 scenes: 1 passed, 1 failed"));
+
+    // Accepting the change is copying the actual artifact: it is the golden --update writes.
+    std::fs::copy(&actual, f.golden("bad")).unwrap();
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    // Artifacts of the earlier failure do not linger.
+    assert_eq!(names(&files(&f.out())), ["summary.txt"]);
+}
+
+#[test]
+fn max_abs_catches_a_change_below_the_threshold_and_the_budgets_loosen_each_bound() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    make_goldens(&f);
+    // Every pixel 3 levels darker in red: far below pixelmatch's threshold.
+    tamper(&f.golden("a"), |_, _, p| p[0] = if p[0] >= 3 { p[0] - 3 } else { p[0] + 3 });
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(stdout(&o).contains("FAIL    a: max |Δ| 3 levels within the threshold, allowed 2\n"), "{}", text(&o));
+    f.write_scene("a", &scene(0.01, 20.0, "\n[regress]\nmax_abs = 3\n"));
+    assert_eq!(f.regress(&[], &[]).status.code(), Some(0));
+
+    // 16 mismatched pixels: a count or a share of the 1536 pixels allows them.
+    make_goldens_again(&f);
+    tamper(&f.golden("a"), paint_block);
+    for (budget, code) in [("15", 1), ("16", 0), ("\"1%\"", 1), ("\"1.05%\"", 0)] {
+        f.write_scene("a", &scene(0.01, 20.0, &format!("\n[regress]\nmax_mismatched = {budget}\n")));
+        let o = f.regress(&[], &[]);
+        assert_eq!(o.status.code(), Some(code), "max_mismatched = {budget}\n{}", text(&o));
+    }
+    // ... and so does a mask over the block, given in the suite file.
+    f.write_scene("a", &plain_scene());
+    let mask = RgbaImage::from_fn(48, 32, |x, y| {
+        let inside = (9..15).contains(&x) && (9..15).contains(&y);
+        if inside {
+            Rgba([255, 255, 255, 255])
+        } else {
+            Rgba([0, 0, 0, 255])
+        }
+    });
+    std::fs::create_dir(f.suite().join("masks")).unwrap();
+    mask.save(f.suite().join("masks/a.png")).unwrap();
+    std::fs::write(f.suite().join("regress.toml"), "[scenes.a]\nignore_mask = \"masks/a.png\"\n").unwrap();
+    let junit = f.dir.path().join("j.xml");
+    let o = f.regress(&["--junit", junit.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains("compared: 0 mismatched of 1500 (allowed 0), 0 anti-aliased excused, 36 ignored"), "{xml}");
+}
+
+/// Rewrites every golden of `f` from the renders, whatever they hold.
+fn make_goldens_again(f: &Fixture) {
+    let o = f.regress(&["--update", "all"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+}
+
+#[test]
+fn a_failure_says_when_the_golden_was_made_on_another_device_or_from_another_scene() {
+    let f = Fixture::new(&[("a", plain_scene()), ("b", plain_scene())]);
+    make_goldens(&f);
+    let golden = read_golden(&f.golden("a")).unwrap().unwrap();
+    let meta = GoldenMeta {
+        device: Some("Imaginary GPU 9000".into()),
+        driver: Some("imaginary 1.2.3".into()),
+        ..golden.meta.clone()
+    };
+    let mut image = golden.image.clone();
+    image.enumerate_pixels_mut().for_each(|(x, y, p)| paint_block(x, y, p));
+    write_golden(&f.golden("a"), &image, &meta).unwrap();
+    f.write_scene("b", &scene(0.03, 20.0, ""));
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = stdout(&o);
+    let now = golden.meta.device.as_deref().unwrap();
+    let a = format!(
+        "FAIL    a: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1); the golden was made on \"Imaginary GPU \
+         9000\" (imaginary 1.2.3), this render on \"{now}\" ({})",
+        golden.meta.driver.as_deref().unwrap()
+    );
+    assert!(out.contains(&a), "want {a}\nin {out}");
+    assert!(out.contains("; the scene changed since its golden was made: bump.amplitude 0.01 → 0.03\n"), "{out}");
+    assert!(!out.lines().find(|l| l.contains(" b: ")).unwrap().contains("another"), "{out}");
+
+    // On a pass the device is noted too, and the pass stands.
+    write_golden(&f.golden("a"), &golden.image, &meta).unwrap();
+    f.write_scene("b", &plain_scene());
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(stdout(&o).contains("ok      a: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels within the threshold, allowed 2; the golden was made on \"Imaginary GPU 9000\""), "{}", text(&o));
+}
+
+#[test]
+fn a_corrupt_golden_a_bad_scene_or_a_bad_tolerance_is_an_error_naming_the_file_and_nothing_is_rendered() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    std::fs::write(f.golden("a"), b"\x89PNG\r\n\x1a\nnot much more").unwrap();
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let want = format!("bumpmap: error: {}: not a readable golden image: invalid PNG", f.golden("a").display());
+    assert!(stderr(&o).contains(&want), "{}", text(&o));
+    assert!(!f.out().join("summary.txt").exists(), "an error stops before the run");
+
+    std::fs::write(f.golden("a"), "version https://git-lfs.github.com/spec/v1\noid sha256:0\nsize 1\n").unwrap();
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("a.png: a Git LFS pointer, not a PNG: fetch the goldens with `git lfs pull`"),
+        "{}",
+        text(&o)
+    );
+    std::fs::remove_file(f.golden("a")).unwrap();
+
+    let cases = [
+        (plain_scene().replace("period = 0.15", "period = 0"), None, "a.toml:23: bump.period = 0 is out of range"),
+        (
+            scene(0.01, 20.0, "\n[regress]\nthreshhold = 0.2\n"),
+            None,
+            "a.toml:30: unknown key regress.threshhold (did you mean regress.threshold?)",
+        ),
+        (
+            plain_scene(),
+            Some("[defaults]\nmax_abs = 300\n"),
+            "regress.toml:2: defaults.max_abs = 300 is out of range: must be in 0..=255",
+        ),
+        (
+            plain_scene(),
+            Some("[scenes.b]\nmax_abs = 3\n"),
+            "regress.toml:1: [scenes.b] names no scene of the suite (no b.toml)",
+        ),
+    ];
+    for (scene_text, suite_file, want) in cases {
+        f.write_scene("a", &scene_text);
+        match suite_file {
+            Some(t) => std::fs::write(f.suite().join("regress.toml"), t).unwrap(),
+            None => drop(std::fs::remove_file(f.suite().join("regress.toml"))),
+        }
+        let o = f.regress(&[], &[]);
+        assert_eq!(o.status.code(), Some(2), "{want}\n{}", text(&o));
+        assert!(stderr(&o).contains(want), "want {want}\n{}", text(&o));
+    }
+    std::fs::remove_file(f.suite().join("a.toml")).unwrap();
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(2), "an empty suite is not a pass");
+    assert!(stderr(&o).contains("no scene files (NAME.toml) in the suite folder"), "{}", text(&o));
+}
+
+#[test]
+fn artifacts_never_go_into_the_suite_and_no_driver_is_an_error() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    for (option, path) in [("--out", "out"), ("--report", "report"), ("--junit", "j.xml")] {
+        let inside = f.suite().join(path);
+        let (s, i) = (f.s(), inside.display().to_string());
+        let o = bumpmap(&["regress", s.as_str(), option, i.as_str()], &[]);
+        assert_eq!(o.status.code(), Some(2), "{option}\n{}", text(&o));
+        assert!(stderr(&o).contains(&format!("{i}: {option} is inside the suite")), "{}", text(&o));
+    }
+    assert_eq!(names(&f.snapshot()), ["a.toml"]);
+    let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["regress", f.s().as_str(), "--out", f.o().as_str()])
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", text(&o));
+}
+
+#[test]
+fn a_golden_is_what_render_writes_with_its_record_and_diff_agrees_with_regress() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    make_goldens(&f);
+    let rendered = f.dir.path().join("render.png");
+    let scene_path = f.suite().join("a.toml");
+    assert!(bumpmap(&["render", scene_path.to_str().unwrap(), "-o", rendered.to_str().unwrap()], &[]).status.success());
+    let golden = read_golden(&f.golden("a")).unwrap().unwrap();
+    assert_eq!(golden.image, bumpmap::diff::read_png(&rendered).unwrap(), "the same pixels");
+    let scene = bumpmap::scene::Scene::load(&scene_path, &[]).unwrap();
+    assert_eq!(golden.meta.scene_sha256, Some(bumpmap::regress::golden::scene_hash(&scene)));
+    assert_eq!(golden.meta.scene, Some(scene.to_toml()));
+    assert!(golden.meta.device.as_deref().is_some_and(|d| d.starts_with("llvmpipe")), "{:?}", golden.meta);
+    assert!(golden.meta.driver.as_deref().is_some_and(|d| d.contains("Mesa")), "{:?}", golden.meta);
+    let o = bumpmap(&["diff", f.golden("a").to_str().unwrap(), rendered.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+}
+
+#[test]
+fn junit_parses_back_with_one_testcase_per_scene_and_a_failure_for_each_failed_or_missing_one() {
+    let f = Fixture::new(&[("pass", plain_scene()), ("fail", plain_scene())]);
+    make_goldens(&f);
+    tamper(&f.golden("fail"), paint_block);
+    f.write_scene("missing", &plain_scene());
+    let junit = f.dir.path().join("ci/junit.xml");
+    let o = f.regress(&["--junit", junit.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
+    let root = doc.root_element();
+    assert_eq!(root.tag_name().name(), "testsuites");
+    assert_eq!(
+        (root.attribute("tests"), root.attribute("failures"), root.attribute("errors")),
+        (Some("3"), Some("2"), Some("0"))
+    );
+    let suite = root.children().find(|n| n.has_tag_name("testsuite")).unwrap();
+    let props: BTreeMap<&str, &str> = suite
+        .descendants()
+        .filter(|n| n.has_tag_name("property"))
+        .map(|n| (n.attribute("name").unwrap(), n.attribute("value").unwrap()))
+        .collect();
+    assert!(props["device"].starts_with("llvmpipe") && props["driver"].contains("Mesa"), "{props:?}");
+    let system_out = suite.children().find(|n| n.has_tag_name("system-out")).and_then(|n| n.text()).unwrap();
+    assert!(system_out.starts_with("device: llvmpipe"), "{system_out}");
+    let cases: Vec<_> = suite.children().filter(|n| n.has_tag_name("testcase")).collect();
+    let names: Vec<&str> = cases.iter().map(|c| c.attribute("name").unwrap()).collect();
+    assert_eq!(names, ["fail", "missing", "pass"]);
+    let failure = |i: usize| cases[i].children().find(|n| n.has_tag_name("failure"));
+    let fail = failure(0).expect("fail has a failure");
+    assert_eq!(fail.attribute("type"), Some("regression"));
+    assert_eq!(fail.attribute("message"), Some("fail: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1)"));
+    assert!(fail.text().unwrap().contains("artifact: ") && fail.text().unwrap().contains("fail-diff.png"));
+    let missing = failure(1).expect("missing has a failure");
+    assert_eq!(missing.attribute("type"), Some("missing golden"));
+    assert!(missing.attribute("message").unwrap().starts_with("missing: no golden ("));
+    assert!(failure(2).is_none());
+    for case in &cases {
+        assert_eq!(case.attribute("classname"), Some("regress.suite"));
+        assert!(case.attribute("time").unwrap().parse::<f64>().unwrap() >= 0.0);
+        let out = case.children().find(|n| n.has_tag_name("system-out")).and_then(|n| n.text()).unwrap();
+        assert!(out.contains("device: llvmpipe"), "{out}");
+    }
+    // Without a terminal: one plain line per scene.
+    let lines = stdout(&o)
+        .lines()
+        .filter(|l| l.starts_with("ok ") || l.starts_with("FAIL ") || l.starts_with("MISSING "))
+        .count();
+    assert_eq!(lines, 3, "{}", text(&o));
+}
+
+/// The DOM of `page` after its scripts ran, from headless Chromium.
+fn chromium_dom(page: &Path) -> String {
+    let profile = tempfile::tempdir().unwrap();
+    let o = Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=10000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", page.canonicalize().unwrap().display()))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("cannot run chromium ({e}): `scripts/dev test` installs it (apt-get install chromium)")
+        });
+    assert!(o.status.success(), "chromium: {}", text(&o));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn the_report_opens_in_headless_chromium_with_every_image_loaded_and_a_row_per_scene() {
+    let f = Fixture::new(&[("pass", plain_scene()), ("fail", plain_scene())]);
+    make_goldens(&f);
+    tamper(&f.golden("fail"), paint_block);
+    f.write_scene("missing", &plain_scene());
+    let report = f.dir.path().join("report");
+    let o = f.regress(&["--report", report.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let page = report.join("index.html");
+    assert_eq!(names(&files(&report)), ["index.html"], "self-contained: nothing beside the page");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(!html.contains("src=\"http") && !html.contains("src=\"file"), "no image outside the page");
+    let dom = chromium_dom(&page);
+    // pass and fail: expected, actual, diff; missing: actual only.
+    assert!(dom.contains("<body data-images=\"loaded 7\">"), "{}", &dom[..dom.len().min(2000)]);
+    let rows: Vec<&str> = ["failed", "missing", "passed"]
+        .into_iter()
+        .filter(|status| dom.contains(&format!("data-status=\"{status}\"")))
+        .collect();
+    assert_eq!(rows, ["failed", "missing", "passed"]);
+    assert_eq!(dom.matches("<article class=\"case ").count(), 3);
+    for id in ["scene-pass", "scene-fail", "scene-missing"] {
+        assert!(dom.contains(&format!("id=\"{id}\"")), "no row {id}");
+    }
+    // Failures come first.
+    assert!(dom.find("id=\"scene-fail\"").unwrap() < dom.find("id=\"scene-pass\"").unwrap());
+}
+
+#[test]
+fn an_interrupted_update_leaves_every_golden_old_or_new_and_never_damaged() {
+    use std::os::unix::process::ExitStatusExt as _;
+    // Big enough that the update is still going when the first golden is replaced.
+    let scenes: Vec<(String, String)> =
+        (0..16).map(|i| (format!("s{i:02}"), sized_scene(320, 240, 0.01 + 0.001 * i as f64, 20.0, ""))).collect();
+    let scenes: Vec<(&str, String)> = scenes.iter().map(|(n, t)| (n.as_str(), t.clone())).collect();
+    let f = Fixture::new(&scenes);
+    make_goldens(&f);
+    for (name, _) in &scenes {
+        tamper(&f.golden(name), paint_block);
+    }
+    let old = f.snapshot();
+    // What a complete `--update changed` makes of them (goldens are deterministic).
+    let whole = Fixture::new(&[]);
+    for (name, bytes) in &old {
+        std::fs::write(whole.suite().join(name), bytes).unwrap();
+    }
+    let o = whole.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let new = whole.snapshot();
+    let goldens: Vec<&String> = old.keys().filter(|n| n.ends_with(".png")).collect();
+    assert!(goldens.iter().all(|n| old[*n] != new[*n]), "every golden is to be rewritten");
+
+    for signal in ["KILL", "TERM"] {
+        for (name, bytes) in &old {
+            std::fs::write(f.suite().join(name), bytes).unwrap();
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+            .args(["regress", f.s().as_str(), "--out", f.o().as_str(), "--update", "changed"])
+            .env("BUMPMAP_VALIDATE", "1")
+            .env_remove("CI")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Interrupt as soon as the first golden has been replaced.
+        loop {
+            if goldens.iter().any(|n| std::fs::read(f.suite().join(n.as_str())).ok().as_ref() != Some(&old[*n])) {
+                break;
+            }
+            assert!(child.try_wait().unwrap().is_none(), "SIG{signal}: the update ended before any golden changed");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let kill = Command::new("kill").args([format!("-{signal}"), child.id().to_string()]).status().unwrap();
+        assert!(kill.success());
+        let output = child.wait_with_output().unwrap();
+        match signal {
+            "KILL" => assert_eq!(output.status.signal(), Some(9)),
+            _ => {
+                assert_eq!(output.status.code(), Some(143), "{}", text(&output));
+                assert!(stderr(&output).contains("interrupted by SIGTERM"), "{}", text(&output));
+            }
+        }
+        let now = f.snapshot();
+        let (mut olds, mut news) = (0, 0);
+        for name in &goldens {
+            let bytes = now.get(name.as_str()).unwrap_or_else(|| panic!("SIG{signal}: {name} is gone"));
+            if *bytes == old[*name] {
+                olds += 1;
+            } else if *bytes == new[*name] {
+                news += 1;
+            } else {
+                panic!("SIG{signal}: {name} is neither the old golden nor the new one");
+            }
+        }
+        assert!(news >= 1 && olds >= 1, "SIG{signal}: interrupted mid-update: {news} new, {olds} old");
+        // SIGKILL cannot clean up: at most a temporary file beside the goldens,
+        // never a damaged golden. SIGTERM leaves nothing.
+        let extra: Vec<&String> = now.keys().filter(|n| !old.contains_key(*n)).collect();
+        for name in &extra {
+            assert!(
+                signal == "KILL" && name.starts_with(".bumpmap-") && name.ends_with(".png.tmp"),
+                "SIG{signal}: {name}"
+            );
+        }
+        eprintln!("SIG{signal}: {news} goldens new, {olds} old, {} temporary files", extra.len());
+        for name in extra {
+            std::fs::remove_file(f.suite().join(name)).unwrap();
+        }
+    }
+}
