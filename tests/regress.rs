@@ -763,3 +763,35 @@ fn an_interrupted_update_leaves_every_golden_old_or_new_and_never_damaged() {
         }
     }
 }
+
+#[test]
+fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads() {
+    let workflow = std::fs::read_to_string("docs/ci/github-actions.yml").unwrap();
+    let line = workflow.lines().map(str::trim).find_map(|l| l.strip_prefix("run: bumpmap ")).expect("a bumpmap step");
+    let args: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(args[..2], ["regress", "goldens"], "{line}");
+    // A user's project: the suite in goldens/, the command run at the top.
+    let project = tempfile::tempdir().unwrap();
+    std::fs::create_dir(project.path().join("goldens")).unwrap();
+    for (name, bytes) in files(Path::new("tests/golden")) {
+        std::fs::write(project.path().join("goldens").join(name), bytes).unwrap();
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(&args)
+        .current_dir(project.path())
+        .env("BUMPMAP_VALIDATE", "1")
+        .env("CI", "true")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    for uploaded in ["regress-out/junit.xml", "regress-out/report/index.html", "regress-out/summary.txt"] {
+        assert!(project.path().join(uploaded).is_file(), "{uploaded} is not written");
+        let step = if uploaded.ends_with(".xml") { "report_paths: project/" } else { "path: project/regress-out/" };
+        assert!(workflow.contains(step), "the workflow does not upload {uploaded}");
+    }
+    assert_eq!(
+        names(&files(&project.path().join("goldens"))).len(),
+        files(Path::new("tests/golden")).len(),
+        "nothing written into the suite"
+    );
+}
