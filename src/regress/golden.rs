@@ -24,10 +24,15 @@ use image::RgbaImage;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
+/// The text-chunk keywords of a golden's record (see the module notes).
 pub const KEY_SCENE_HASH: &str = "bumpmap:scene-sha256";
+/// The Vulkan device's name.
 pub const KEY_DEVICE: &str = "bumpmap:device";
+/// The driver's name and version.
 pub const KEY_DRIVER: &str = "bumpmap:driver";
+/// The resolved scene (zTXt).
 pub const KEY_SCENE: &str = "bumpmap:scene";
+/// PNG's registered keyword for the program that wrote the file.
 pub const KEY_SOFTWARE: &str = "Software";
 
 /// What a golden records about how it was made; `None` for what it does not say (a
@@ -36,10 +41,13 @@ pub const KEY_SOFTWARE: &str = "Software";
 pub struct GoldenMeta {
     /// sha256 (hex) of the resolved scene's TOML.
     pub scene_sha256: Option<String>,
+    /// The Vulkan device's name.
     pub device: Option<String>,
+    /// The driver's name and version ([`driver_of`]).
     pub driver: Option<String>,
     /// The resolved scene's TOML.
     pub scene: Option<String>,
+    /// `bumpmap <version>`.
     pub software: Option<String>,
 }
 

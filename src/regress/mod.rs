@@ -82,6 +82,7 @@ pub enum UpdateMode {
 }
 
 impl UpdateMode {
+    /// The command-line spelling: `missing`, `changed`, `all`.
     pub fn name(self) -> &'static str {
         match self {
             UpdateMode::Missing => "missing",
@@ -150,16 +151,20 @@ impl WriteReason {
 /// The numbers of one comparison with the golden.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Comparison {
+    /// Pixels beyond the threshold, anti-aliasing excused (pixelmatch's count).
     pub mismatched: u64,
     /// Pixels compared: all but those the mask ignores.
     pub compared: u64,
+    /// Pixels the ignore mask left out.
     pub ignored: u64,
+    /// Pixels beyond the threshold excused as anti-aliasing.
     pub anti_aliased: u64,
     /// The largest level difference over all compared pixels.
     pub max_abs: u8,
     /// The largest level difference over the pixels counted as matching (what
     /// [`Tolerance::max_abs`] bounds).
     pub max_abs_matching: u8,
+    /// The mean level difference per channel over the compared pixels.
     pub mean_abs: f64,
     /// The mismatch budget as a count of the compared pixels.
     pub allowed_mismatched: u64,
@@ -227,8 +232,11 @@ impl CaseResult {
 /// pixelmatch's diff image.
 #[derive(Clone, Debug)]
 pub struct CaseImages {
+    /// The render, opaque (as its golden stores it).
     pub actual: RgbaImage,
+    /// The golden before this run, if there was a readable one.
     pub expected: Option<RgbaImage>,
+    /// pixelmatch's diff image, when the two could be compared.
     pub diff: Option<RgbaImage>,
 }
 

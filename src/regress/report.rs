@@ -24,6 +24,7 @@ pub struct HtmlReport {
 }
 
 impl HtmlReport {
+    /// A report with no rows yet.
     pub fn new() -> HtmlReport {
         HtmlReport::default()
     }

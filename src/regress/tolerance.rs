@@ -104,6 +104,7 @@ pub struct Verdict {
 }
 
 impl Verdict {
+    /// Whether both bounds held.
     pub fn passed(&self) -> bool {
         self.mismatched_ok && self.abs_ok
     }
