@@ -27,7 +27,9 @@
 //! - [`gpu`]: the thin Vulkan layer, which knows nothing of scenes;
 //! - [`render`]: maps a scene onto the GPU layer, with frames in flight;
 //! - [`compare`](mod@compare): renderer + reference + metrics + error attribution,
-//!   for one scene and over a grid (`compare::sweep`).
+//!   for one scene and over a grid (`compare::sweep`);
+//! - [`regress`](mod@regress): suites of scenes held to their golden images, for CI
+//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report).
 //!
 //! ## Example
 //! One renderer, many frames: the device, pipelines and frame slots are created
@@ -67,6 +69,7 @@ pub mod math;
 pub mod metrics;
 pub mod output;
 pub mod reference;
+pub mod regress;
 pub mod render;
 pub mod report;
 pub mod scene;
