@@ -101,17 +101,23 @@ fn three_in_flight_changing_mesh_and_size_mid_stream_is_validation_clean() {
 #[test]
 fn a_replaced_mesh_is_destroyed_only_after_the_frames_that_draw_it() {
     let mut r = Renderer::new(&options(2)).unwrap();
-    let plane = scene(&["width=32", "height=32"]);
+    // Frame a is large, so it is almost always still drawing when b replaces its mesh.
+    let plane = scene(&["width=2048", "height=2048", "mesh.subdivisions=512"]);
     let torus = scene(&["width=32", "height=32", "mesh.shape=torus"]);
     let a = r.submit(&plane, Variant::EYE).unwrap();
     let b = r.submit(&torus, Variant::EYE).unwrap();
-    // Frame a still draws the plane's buffers: they wait, with a name in the allocator.
-    assert_eq!(r.retired_pending(), 1);
-    assert_eq!(r.live_allocations().iter().filter(|n| n.starts_with("mesh vertices")).count(), 2);
+    let meshes = |r: &Renderer| r.live_allocations().iter().filter(|n| n.starts_with("mesh vertices")).count();
+    // While frame a is not finished, the plane's buffers wait, with a name in the
+    // allocator; once it is, the next ring operation may destroy them.
+    let (pending, live) = (r.retired_pending(), meshes(&r));
+    if !r.is_done(&a).unwrap() {
+        assert_eq!((pending, live), (1, 2), "destroyed while frame a still draws");
+    } else {
+        assert!(pending <= 1 && live == pending + 1, "pending {pending}, live meshes {live}");
+    }
     r.wait(a).unwrap();
     // Waiting for the last frame that drew it destroyed it.
-    assert_eq!(r.retired_pending(), 0);
-    assert_eq!(r.live_allocations().iter().filter(|n| n.starts_with("mesh vertices")).count(), 1);
+    assert_eq!((r.retired_pending(), meshes(&r)), (0, 1));
     r.wait(b).unwrap();
 }
 

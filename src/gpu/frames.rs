@@ -204,6 +204,19 @@ impl FrameRing {
         self.submitted
     }
 
+    /// Whether the ticket's frame has finished, without waiting. The ticket stays
+    /// valid: [`FrameRing::wait`] still redeems it (at once, when this says so).
+    pub fn is_done(&self, ctx: &Context, ticket: &Ticket) -> Result<bool, GpuError> {
+        let slot = self
+            .slots
+            .get(ticket.slot)
+            .filter(|s| s.in_flight == Some(ticket.serial))
+            .ok_or_else(|| GpuError::Usage(format!("ticket for frame {} is not in flight", ticket.index())))?;
+        // SAFETY: a fence of this device.
+        unsafe { ctx.device.get_fence_status(slot.fence) }
+            .map_err(|r| GpuError::from_vk("vkGetFenceStatus", r, || slot.label.clone()))
+    }
+
     /// Destroys `geometry` once the frames now in flight are finished.
     pub fn retire(&mut self, ctx: &mut Context, geometry: Geometry) -> Result<(), GpuError> {
         let waits_for: Vec<(usize, u64)> =

@@ -222,6 +222,11 @@ impl Renderer {
         Ok(self.ring().pixels(&self.ctx, slot)?)
     }
 
+    /// Whether a submitted frame has finished, without waiting for it.
+    pub fn is_done(&self, ticket: &Ticket) -> Result<bool, RenderError> {
+        Ok(self.ring().is_done(&self.ctx, ticket)?)
+    }
+
     /// Renders a sequence of frames with the ring kept full, and hands each finished
     /// frame to `each` with its index, in submission order. On an error the frames
     /// still in flight are waited for and dropped, so the renderer stays usable.
