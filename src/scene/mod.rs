@@ -11,6 +11,7 @@
 
 pub mod grid;
 mod parse;
+pub(crate) mod reader;
 mod seams;
 mod write;
 

@@ -12,14 +12,16 @@
 //! what the table, or the chosen variant, takes.
 //!
 //! The origins of all keys present end up in [`Scene::origins`], so a check made
-//! later (an image size beyond a device's limit) can still name the line.
+//! later (an image size beyond a device's limit) can still name the line. The reader
+//! itself (`super::reader`) is shared with render-job files.
 
 use std::collections::BTreeMap;
 
 use glam::DVec3;
-use toml_edit::{ImDocument, Item, Key, Table, Value};
+use toml_edit::{Item, TableLike, Value};
 
 use super::limits::*;
+use super::reader::{self, dotted, fmt_arr, fmt_f64, show, Entry, Num, Reader, Takes};
 use super::{
     BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading, ShadingModel,
 };
@@ -71,39 +73,34 @@ const TABLES: [(&str, &[&str]); 7] = [
 ];
 
 const TABLE_NAMES: &str = "camera, model, mesh, light, bump, shading";
+const TABLE_LIST: [&str; 6] = ["camera", "model", "mesh", "light", "bump", "shading"];
 const TOP_TAKES: &str =
     "width, height, convention, background and the tables [camera], [model], [mesh], [light], [bump], [shading]";
-
-/// One key's value and where it came from.
-struct Entry {
-    item: Item,
-    /// `file:line` or `--set key=value`.
-    at: String,
-    /// For ordering leftover-key errors: file entries by line, overrides last.
-    line: usize,
-}
 
 /// Entries of each table, keyed by table name ("" = top level), then key.
 type Tables = BTreeMap<&'static str, BTreeMap<String, Entry>>;
 
 pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
-    let doc = ImDocument::parse(text).map_err(|e| {
-        let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        let message = e.message().trim().replace('\n', "; ");
-        SceneError::Syntax { origin: origin.to_owned(), line, column, message }
-    })?;
-    let mut tables = collect(doc.as_table(), text, origin)?;
+    let doc = reader::document(text, origin)?;
+    parse_scene_table(doc.as_table(), text, origin, overrides)
+}
+
+/// Parses a scene held in `root`, a table of a larger document (`text`), such as the
+/// `[scene]` table of a job file: lines are those of `text`.
+pub(crate) fn parse_scene_table(root: &dyn TableLike, text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
+    let mut tables = collect(root, text, origin)?;
     for arg in overrides {
         apply_override(arg, &mut tables)?;
     }
     let origins = tables.iter().flat_map(|(t, es)| es.iter().map(move |(k, e)| (dotted(t, k), e.at.clone()))).collect();
-    let mut reader = |table: &'static str| Reader {
-        table,
-        entries: tables.remove(table).unwrap_or_default(),
-        origin,
-        asked: Vec::new(),
-        variant: None,
-        seen: BTreeMap::new(),
+    let mut reader = |table: &'static str| {
+        let (_, keys) = TABLES.iter().find(|(t, _)| *t == table).expect("a scene table");
+        let takes = if table.is_empty() {
+            Takes { keys, also: &TABLE_LIST, says: format!("the top level takes {TOP_TAKES}") }
+        } else {
+            Takes { keys, also: &[], says: format!("[{table}] takes {}", keys.join(", ")) }
+        };
+        Reader::new(table, tables.remove(table).unwrap_or_default(), origin, takes)
     };
 
     let mut top = reader("");
@@ -249,27 +246,19 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
 }
 
 /// Flattens the document into one entry map per table, each entry with its `file:line`.
-fn collect(root: &Table, text: &str, origin: &str) -> Result<Tables> {
+fn collect(root: &dyn TableLike, text: &str, origin: &str) -> Result<Tables> {
     let mut tables: Tables = TABLES.iter().map(|&(t, _)| (t, BTreeMap::new())).collect();
-    let entry = |key: Option<&Key>, item: &Item| {
-        let line = key.and_then(Key::span).or_else(|| item.span()).map_or(0, |s| line_col(text, s.start).0);
-        let at = if line == 0 { origin.to_owned() } else { format!("{origin}:{line}") };
-        Entry { item: item.clone(), at, line }
-    };
     for (key, item) in root.iter() {
+        let entry = || Entry::new(root.get_key_value(key).map(|(k, _)| k), item, text, origin);
         let Some(name) = section(key) else {
-            tables.entry("").or_default().insert(key.to_owned(), entry(root.key(key), item));
+            tables.entry("").or_default().insert(key.to_owned(), entry());
             continue;
         };
         let Some(table) = item.as_table_like() else {
-            let e = entry(root.key(key), item);
             let message = format!("{key} = {}: expected a table [{key}]", show(item));
-            return Err(SceneError::Key { at: e.at, key: key.to_owned(), message });
+            return Err(SceneError::Key { at: entry().at, key: key.to_owned(), message });
         };
-        let dest = tables.entry(name).or_default();
-        for (k, it) in table.iter() {
-            dest.insert(k.to_owned(), entry(table.get_key_value(k).map(|(k, _)| k), it));
-        }
+        tables.entry(name).or_default().extend(reader::entries(table, text, origin));
     }
     Ok(tables)
 }
@@ -287,7 +276,7 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     let at = format!("--set {arg}");
     let unknown = || {
         let key = parts.join(".");
-        let hint = did_you_mean(parts[0], "", TABLES.iter().skip(1).map(|(t, _)| *t));
+        let hint = reader::did_you_mean(parts[0], "", TABLE_LIST);
         let message = format!("unknown key {key}{hint}; the tables are {TABLE_NAMES}");
         SceneError::Key { at: at.clone(), key, message }
     };
@@ -357,328 +346,7 @@ fn is_variant_key(table: &str, key: &str) -> bool {
     VARIANTS.iter().any(|(t, k, _)| *t == table && *k == key)
 }
 
-/// " (did you mean <prefix>X?)" for the candidate closest to a mistyped `word`, if one
-/// is close (Jaro-Winkler similarity at least 0.8).
-fn did_you_mean<'a>(word: &str, prefix: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
-    let best = candidates
-        .into_iter()
-        .map(|c| (strsim::jaro_winkler(word, c), c))
-        .filter(|(score, _)| *score >= 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    best.map_or_else(String::new, |(_, c)| format!(" (did you mean {prefix}{c}?)"))
-}
-
-/// The allowed range of a number, with its wording for messages.
-///
-/// Every range is bounded so that the value, and what the shaders compute from it,
-/// stays representable and precise in f32 (a finite f64 like `1e300` is not).
-#[derive(Clone, Copy)]
-enum Num {
-    /// `|v| ≤ max`.
-    Magnitude(f64),
-    /// `0 < v ≤ max`.
-    PositiveUpTo(f64),
-    /// `lo ≤ v ≤ hi`.
-    Between(f64, f64),
-    /// `lo ≤ |v| ≤ hi` (so non-zero).
-    MagnitudeBetween(f64, f64),
-    /// `0 < v < 180`.
-    Fov,
-}
-
-impl Num {
-    const UNIT: Num = Num::Between(0.0, 1.0);
-
-    fn ok(self, v: f64) -> bool {
-        match self {
-            Num::Magnitude(max) => v.abs() <= max,
-            Num::PositiveUpTo(max) => v > 0.0 && v <= max,
-            Num::Between(lo, hi) => (lo..=hi).contains(&v),
-            Num::MagnitudeBetween(lo, hi) => (lo..=hi).contains(&v.abs()),
-            Num::Fov => v > 0.0 && v < 180.0,
-        }
-    }
-
-    /// Completes "must be …".
-    fn rule(self) -> String {
-        match self {
-            Num::Magnitude(max) => format!("in [-{}, {}]", bound(max), bound(max)),
-            Num::PositiveUpTo(max) => format!("in (0, {}]", bound(max)),
-            Num::Between(lo, hi) => format!("in [{}, {}]", bound(lo), bound(hi)),
-            Num::MagnitudeBetween(lo, hi) => format!("non-zero, with magnitude in [{}, {}]", bound(lo), bound(hi)),
-            Num::Fov => "in (0, 180)".into(),
-        }
-    }
-
-    /// Completes "expected …".
-    fn noun(self) -> String {
-        format!("a number {}", self.rule())
-    }
-}
-
-/// Takes typed keys out of one table's entries, then rejects whatever is left.
-struct Reader<'o> {
-    /// Table name, "" for the top level.
-    table: &'static str,
-    entries: BTreeMap<String, Entry>,
-    /// The file name, for keys that were not given.
-    origin: &'o str,
-    /// Keys asked for so far: what this table, in its chosen variant, takes.
-    asked: Vec<&'static str>,
-    /// The variant chosen, e.g. `shape = "plane"`, for misplaced-key messages.
-    variant: Option<String>,
-    /// Where each key taken so far was set.
-    seen: BTreeMap<&'static str, String>,
-}
-
-impl Reader<'_> {
-    fn path(&self, key: &str) -> String {
-        dotted(self.table, key)
-    }
-
-    /// `<at>: <table.key> = <shown>[ (the default)]<rest>`.
-    fn fail(&self, key: &str, shown: &str, rest: &str) -> SceneError {
-        let (at, default) = match self.seen.get(key) {
-            Some(at) => (at.clone(), ""),
-            None => (self.origin.to_owned(), " (the default)"),
-        };
-        SceneError::Key { at, key: self.path(key), message: format!("{} = {shown}{default}{rest}", self.path(key)) }
-    }
-
-    /// Removes `key` from the entries, recording that the table takes it.
-    fn get(&mut self, key: &'static str) -> Option<Item> {
-        self.asked.push(key);
-        let entry = self.entries.remove(key)?;
-        self.seen.insert(key, entry.at);
-        Some(entry.item)
-    }
-
-    fn num(&mut self, key: &'static str, default: f64, n: Num) -> Result<f64> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        match number(&item) {
-            None => Err(self.fail(key, &shown, &format!(": expected {}", n.noun()))),
-            Some(v) if !v.is_finite() => {
-                Err(self.fail(key, &shown, &format!(" is not a finite number: expected {}", n.noun())))
-            }
-            Some(v) if !n.ok(v) => Err(self.fail(key, &shown, &format!(" is out of range: must be {}", n.rule()))),
-            Some(v) => Ok(v),
-        }
-    }
-
-    fn nums<const N: usize>(&mut self, key: &'static str, default: [f64; N], n: Num) -> Result<[f64; N]> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        let expected = format!(": expected an array of {N} numbers, each {}", n.rule());
-        let array = item.as_array().ok_or_else(|| self.fail(key, &shown, &expected))?;
-        if array.len() != N {
-            return Err(self.fail(key, &shown, &format!("{expected}; it has {}", array.len())));
-        }
-        let mut out = [0.0; N];
-        for (o, v) in out.iter_mut().zip(array.iter()) {
-            *o = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .ok_or_else(|| self.fail(key, &shown, &expected))?;
-        }
-        if out.iter().any(|v| !v.is_finite()) {
-            return Err(self.fail(key, &shown, &format!(" has a non-finite component{expected}")));
-        }
-        if !out.iter().all(|&v| n.ok(v)) {
-            return Err(self.fail(key, &shown, &format!(" is out of range: each component must be {}", n.rule())));
-        }
-        Ok(out)
-    }
-
-    /// An array of `N` numbers, or one number for all `N` (`scale = 2`).
-    fn nums_or_one<const N: usize>(&mut self, key: &'static str, default: [f64; N], n: Num) -> Result<[f64; N]> {
-        let Some(entry) = self.entries.get(key) else { return self.nums(key, default, n) };
-        if number(&entry.item).is_none() {
-            return self.nums(key, default, n);
-        }
-        Ok([self.num(key, default[0], n)?; N])
-    }
-
-    fn int(&mut self, key: &'static str, default: u32, lo: u32, hi: u32) -> Result<u32> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        let v = item
-            .as_integer()
-            .ok_or_else(|| self.fail(key, &shown, &format!(": expected an integer in {lo}..={hi}")))?;
-        match u32::try_from(v) {
-            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
-            _ => Err(self.fail(key, &shown, &format!(" is out of range: must be in {lo}..={hi}"))),
-        }
-    }
-
-    /// An array of integers, each element with its name and range.
-    fn ints<const N: usize>(
-        &mut self,
-        key: &'static str,
-        default: [u32; N],
-        ranges: [(&str, u32, u32); N],
-    ) -> Result<[u32; N]> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        let parts: Vec<String> = ranges.iter().map(|(name, lo, hi)| format!("{name} in {lo}..={hi}")).collect();
-        let expected = format!(": expected an array of {N} integers [{}]", parts.join(", "));
-        let array = item.as_array().filter(|a| a.len() == N).ok_or_else(|| self.fail(key, &shown, &expected))?;
-        let mut out = default;
-        for ((o, v), (name, lo, hi)) in out.iter_mut().zip(array.iter()).zip(ranges) {
-            let v = v.as_integer().ok_or_else(|| self.fail(key, &shown, &expected))?;
-            *o = u32::try_from(v)
-                .ok()
-                .filter(|v| (lo..=hi).contains(v))
-                .ok_or_else(|| self.fail(key, &shown, &format!(" is out of range: {name} must be in {lo}..={hi}")))?;
-        }
-        Ok(out)
-    }
-
-    /// One of `names`; `default: None` makes the key required. Also records the
-    /// variant chosen, for messages about keys of another variant.
-    fn choice(
-        &mut self,
-        key: &'static str,
-        default: Option<&'static str>,
-        names: &[&'static str],
-    ) -> Result<&'static str> {
-        let list = names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
-        let Some(item) = self.get(key) else {
-            let name = default.ok_or_else(|| SceneError::Missing {
-                origin: self.origin.to_owned(),
-                key: self.path(key),
-                message: format!("one of {list}"),
-            })?;
-            self.variant = Some(format!("{key} = {name:?} (the default)"));
-            return Ok(name);
-        };
-        let name = item.as_str().and_then(|s| names.iter().copied().find(|n| *n == s));
-        let name = name.ok_or_else(|| self.fail(key, &show(&item), &format!(": expected one of {list}")))?;
-        self.variant = Some(format!("{key} = {name:?}"));
-        Ok(name)
-    }
-
-    fn flag(&mut self, key: &'static str, default: bool) -> Result<bool> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        item.as_bool().ok_or_else(|| self.fail(key, &show(&item), ": expected true or false"))
-    }
-
-    /// Requires `lo < hi` (shown as given); blames `hi` unless only `lo` was set.
-    fn less(&self, lo_key: &str, lo: &str, hi_key: &str, hi: &str, ok: bool) -> Result<()> {
-        if ok {
-            return Ok(());
-        }
-        let default = |k: &str| if self.seen.contains_key(k) { "" } else { " (the default)" };
-        let each = if lo.starts_with('[') { " in each component" } else { "" };
-        // Blame an override before a line of the file: that is what the user just typed.
-        let overridden = |k: &str| self.seen.get(k).is_some_and(|at| at.starts_with("--set "));
-        let blame_hi = if overridden(hi_key) != overridden(lo_key) {
-            overridden(hi_key)
-        } else {
-            self.seen.contains_key(hi_key) || !self.seen.contains_key(lo_key)
-        };
-        Err(if blame_hi {
-            let rest =
-                format!(" is out of range: must be greater than {} = {lo}{}{each}", self.path(lo_key), default(lo_key));
-            self.fail(hi_key, hi, &rest)
-        } else {
-            let rest =
-                format!(" is out of range: must be less than {} = {hi}{}{each}", self.path(hi_key), default(hi_key));
-            self.fail(lo_key, lo, &rest)
-        })
-    }
-
-    /// Errors on the first key (in file order, then overrides) that was not taken.
-    fn finish(self) -> Result<()> {
-        let Some((key, entry)) = self.entries.iter().min_by_key(|(_, e)| e.line) else {
-            return Ok(());
-        };
-        let all = TABLES.iter().find(|(t, _)| *t == self.table).map_or(&[][..], |(_, keys)| keys);
-        let path = self.path(key);
-        let message = match &self.variant {
-            Some(variant) if all.contains(&key.as_str()) => {
-                format!("{path} does not apply when {variant}; [{}] then takes {}", self.table, self.asked.join(", "))
-            }
-            _ if self.table.is_empty() => {
-                let hint = did_you_mean(key, "", all.iter().copied().chain(TABLES.iter().skip(1).map(|(t, _)| *t)));
-                format!("unknown key {path}{hint}; the top level takes {TOP_TAKES}")
-            }
-            _ => {
-                let hint = did_you_mean(key, &format!("{}.", self.table), all.iter().copied());
-                format!("unknown key {path}{hint}; [{}] takes {}", self.table, all.join(", "))
-            }
-        };
-        Err(SceneError::Key { at: entry.at.clone(), key: path, message })
-    }
-}
-
 /// The sub-table called `name`, if there is one.
 fn section(name: &str) -> Option<&'static str> {
-    TABLES.iter().skip(1).map(|&(t, _)| t).find(|&t| t == name)
-}
-
-fn dotted(table: &str, key: &str) -> String {
-    if table.is_empty() {
-        key.to_owned()
-    } else {
-        format!("{table}.{key}")
-    }
-}
-
-fn number(item: &Item) -> Option<f64> {
-    item.as_float().or_else(|| item.as_integer().map(|i| i as f64))
-}
-
-/// 1-based line and column (in characters) of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text.as_bytes()[..offset.min(text.len())];
-    let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let column = before[line_start..].iter().filter(|&&b| b & 0xC0 != 0x80).count() + 1;
-    (line, column)
-}
-
-/// A value as TOML would write it (without the source's formatting).
-fn show(item: &Item) -> String {
-    match item {
-        Item::Value(v) => show_value(v),
-        Item::Table(_) => "a table".into(),
-        Item::ArrayOfTables(_) => "an array of tables".into(),
-        Item::None => "nothing".into(),
-    }
-}
-
-fn show_value(v: &Value) -> String {
-    match v {
-        Value::String(s) => format!("{:?}", s.value()),
-        Value::Integer(i) => i.value().to_string(),
-        // As written (`512.0` stays a float in "expected an integer" messages).
-        Value::Float(f) if f.value().is_finite() => format!("{:?}", f.value()),
-        Value::Float(f) => fmt_f64(*f.value()),
-        Value::Boolean(b) => b.value().to_string(),
-        Value::Datetime(d) => d.value().to_string(),
-        Value::Array(a) => format!("[{}]", a.iter().map(show_value).collect::<Vec<_>>().join(", ")),
-        Value::InlineTable(_) => "an inline table".into(),
-    }
-}
-
-/// A range bound as people write it: `1e6`, `1e-4`, `0.5`, `100`.
-fn bound(v: f64) -> String {
-    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        fmt_f64(v)
-    }
-}
-
-fn fmt_f64(v: f64) -> String {
-    match v {
-        v if v.is_nan() => "nan".into(),
-        v if v.is_infinite() => if v > 0.0 { "inf" } else { "-inf" }.into(),
-        v => v.to_string(),
-    }
-}
-
-fn fmt_arr(v: &[f64]) -> String {
-    format!("[{}]", v.iter().map(|&x| fmt_f64(x)).collect::<Vec<_>>().join(", "))
+    TABLE_LIST.into_iter().find(|&t| t == name)
 }
