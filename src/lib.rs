@@ -56,6 +56,7 @@
 
 pub mod bench;
 pub mod gpu;
+pub mod jobs;
 pub mod math;
 pub mod output;
 pub mod reference;

@@ -11,9 +11,11 @@
 //! file's new contents (never the old file's, on filesystems that order the rename
 //! after the data, as ext4 does for a rename over an existing file).
 
-use image::ExtendedColorType;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+
+pub use png::ColorType;
 
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {message}")]
@@ -22,49 +24,74 @@ pub struct OutputError {
     pub message: String,
 }
 
+/// The highest `--png-level`.
+pub const MAX_PNG_LEVEL: u8 = 9;
+
 /// How PNGs are encoded and written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PngOptions {
-    /// zlib effort: fast by default (renders are large and smooth; see the bench).
-    pub compression: image::codecs::png::CompressionType,
+    /// Compression effort, `0..=MAX_PNG_LEVEL`: 0 stores the pixels; 1, the default,
+    /// is fdeflate's ultra-fast mode with the Up filter (renders are smooth, so Up
+    /// predicts them well and costs one subtraction a byte); 2 to 9 are zlib levels
+    /// with adaptive filtering, 9 the smallest and slowest.
+    pub level: u8,
     /// `fsync` each file before renaming it into place.
     pub fsync: bool,
 }
 
 impl Default for PngOptions {
     fn default() -> Self {
-        PngOptions { compression: image::codecs::png::CompressionType::Fast, fsync: false }
+        PngOptions { level: 1, fsync: false }
     }
 }
 
-static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// The temporary files being written, and whether new ones are refused (the
+/// process is about to exit).
+struct Temporaries {
+    paths: Vec<PathBuf>,
+    closed: bool,
+}
 
-fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+static TEMPORARIES: Mutex<Temporaries> = Mutex::new(Temporaries { paths: Vec::new(), closed: false });
+
+fn temporaries() -> std::sync::MutexGuard<'static, Temporaries> {
     TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Removes every temporary file being written right now (for an interrupt handler
-/// that is about to exit).
+/// Removes every temporary file being written right now, and makes any later
+/// attempt to create one fail (for an interrupt handler that is about to exit).
+/// Files are created and registered under one lock, so none escapes.
 pub fn remove_temporaries() {
-    for path in temporaries().drain(..) {
+    let mut t = temporaries();
+    t.closed = true;
+    for path in t.paths.drain(..) {
         let _ = std::fs::remove_file(path);
     }
 }
 
-/// Writes `image` as an RGBA PNG to `path` atomically, creating missing parent folders.
-pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputError> {
-    let (w, h) = image.dimensions();
-    write_png_bytes(path, w, h, ExtendedColorType::Rgba8, image.as_raw(), &PngOptions::default())
+/// The prefix of every temporary file: `.bumpmap-<stem>.<random>.<extension>.tmp`
+/// beside `<stem>.<extension>`.
+pub const TEMPORARY_PREFIX: &str = ".bumpmap-";
+
+/// The file name that a temporary file (as [`write_atomically`] names them) was
+/// being written for, e.g. `a-0001.png` for `.bumpmap-a-0001.x7Gk2q.png.tmp`.
+pub fn temporary_destination(name: &str) -> Option<String> {
+    let middle = name.strip_prefix(TEMPORARY_PREFIX)?.strip_suffix(".tmp")?;
+    let (rest, extension) = middle.rsplit_once('.')?;
+    let (stem, random) = rest.rsplit_once('.')?;
+    (random.len() == RANDOM_CHARS && !stem.is_empty()).then(|| format!("{stem}.{extension}"))
 }
 
-/// Writes packed 8-bit pixels (`Rgb8` or `Rgba8` rows) as a PNG to `path` atomically.
-pub fn write_png_bytes(
+const RANDOM_CHARS: usize = 6;
+
+/// Writes `path` atomically: `write` fills a temporary file beside it (registered
+/// for [`remove_temporaries`]), which is flushed, optionally `fsync`ed, and renamed
+/// over `path`. Missing parent folders are created. On any error the temporary
+/// file is removed and `path` is untouched.
+pub fn write_atomically(
     path: &Path,
-    width: u32,
-    height: u32,
-    color: ExtendedColorType,
-    bytes: &[u8],
-    options: &PngOptions,
+    fsync: bool,
+    write: impl FnOnce(&mut dyn Write) -> Result<(), String>,
 ) -> Result<(), OutputError> {
     let fail = |message: String| OutputError { path: path.to_path_buf(), message };
     let parent = match path.parent() {
@@ -72,93 +99,128 @@ pub fn write_png_bytes(
         _ => Path::new("."),
     };
     std::fs::create_dir_all(parent).map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
+    let name = Path::new(path.file_name().ok_or_else(|| fail("not a file name".into()))?);
+    let stem = name.file_stem().unwrap_or_default().to_string_lossy();
+    let extension = name.extension().map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+    let prefix = format!("{TEMPORARY_PREFIX}{stem}.");
+    let suffix = format!("{extension}.tmp");
     let mut builder = tempfile::Builder::new();
     // A temporary file is private (0600) by default; the result is an ordinary
     // output file, so ask for 0666 and let the umask decide, as for any new file.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-    let mut file = builder
-        .prefix(".bumpmap-")
-        .suffix(".png.tmp")
-        .tempfile_in(parent)
-        .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
+    let mut file = {
+        let mut registry = temporaries();
+        if registry.closed {
+            return Err(fail("the process is exiting".into()));
+        }
+        let file = builder
+            .prefix(&prefix)
+            .suffix(&suffix)
+            .rand_bytes(RANDOM_CHARS)
+            .tempfile_in(parent)
+            .map_err(|e| fail(format!("cannot create a temporary file in {}: {e}", parent.display())))?;
+        registry.paths.push(file.path().to_path_buf());
+        file
+    };
     let temp = file.path().to_path_buf();
-    temporaries().push(temp.clone());
     let result = (|| {
         {
             let mut writer = std::io::BufWriter::with_capacity(1 << 16, file.as_file_mut());
-            let encoder = image::codecs::png::PngEncoder::new_with_quality(
-                &mut writer,
-                options.compression,
-                image::codecs::png::FilterType::Adaptive,
-            );
-            image::ImageEncoder::write_image(encoder, bytes, width, height, color)
-                .map_err(|e| fail(format!("PNG encoding: {e}")))?;
-            std::io::Write::flush(&mut writer).map_err(|e| fail(e.to_string()))?;
+            write(&mut writer).map_err(fail)?;
+            writer.flush().map_err(|e| fail(e.to_string()))?;
         }
-        if options.fsync {
+        if fsync {
             file.as_file().sync_all().map_err(|e| fail(e.to_string()))?;
         }
         Ok(())
     })();
     let persisted = result.and_then(|()| file.persist(path).map(drop).map_err(|e| fail(e.error.to_string())));
-    temporaries().retain(|p| p != &temp);
+    temporaries().paths.retain(|p| p != &temp);
     persisted
 }
 
-/// Where `render` writes.
+/// Writes `image` as an RGBA PNG to `path` atomically, creating missing parent folders.
+pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputError> {
+    let (w, h) = image.dimensions();
+    write_png_bytes(path, w, h, ColorType::Rgba, image.as_raw(), &PngOptions::default(), &[])
+}
+
+/// Writes packed 8-bit pixels (`Rgb` or `Rgba` rows) as a PNG to `path` atomically,
+/// with `text` as tEXt chunks (keyword, Latin-1 text) before the pixels.
+pub fn write_png_bytes(
+    path: &Path,
+    width: u32,
+    height: u32,
+    color: ColorType,
+    bytes: &[u8],
+    options: &PngOptions,
+    text: &[(&str, &str)],
+) -> Result<(), OutputError> {
+    write_atomically(path, options.fsync, |out| {
+        let mut encoder = png_encoder(out, width, height, color, options.level);
+        for (keyword, value) in text {
+            encoder.add_text_chunk(keyword.to_string(), value.to_string()).map_err(|e| e.to_string())?;
+        }
+        let mut writer = encoder.write_header().map_err(|e| format!("PNG encoding: {e}"))?;
+        writer.write_image_data(bytes).map_err(|e| format!("PNG encoding: {e}"))?;
+        writer.finish().map_err(|e| format!("PNG encoding: {e}"))
+    })
+}
+
+/// An 8-bit PNG encoder with the compression of `level` (see [`PngOptions::level`]).
+pub fn png_encoder<W: Write>(out: W, width: u32, height: u32, color: ColorType, level: u8) -> png::Encoder<'static, W> {
+    let mut encoder = png::Encoder::new(out, width, height);
+    encoder.set_color(color);
+    encoder.set_depth(png::BitDepth::Eight);
+    match level {
+        0 => encoder.set_compression(png::Compression::NoCompression),
+        1 => encoder.set_compression(png::Compression::Fastest),
+        n => {
+            encoder.set_deflate_compression(png::DeflateCompression::Level(n.min(MAX_PNG_LEVEL)));
+            encoder.set_filter(png::Filter::Adaptive);
+        }
+    }
+    encoder
+}
+
+/// What a PNG file holds, read in full: every chunk's CRC and the pixel data's
+/// Adler-32 are checked, and the file must run to its end chunk.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum OutputTarget {
-    /// One `.png` file.
-    File(PathBuf),
-    /// A folder that receives `<scene>-<convention>[-<frame>].png`.
-    Folder(PathBuf),
+pub struct PngFacts {
+    pub width: u32,
+    pub height: u32,
+    pub color: ColorType,
+    pub bit_depth: u8,
+    /// The tEXt chunks before the pixels, (keyword, text).
+    pub text: Vec<(String, String)>,
 }
 
-impl OutputTarget {
-    /// `-o`: a name ending in `.png` is a file; an existing folder or a name ending in
-    /// `/` is a folder; anything else (`a.jpg`, `out`) is an error that says so.
-    pub fn parse(out: &Path) -> Result<OutputTarget, String> {
-        let text = out.as_os_str().to_string_lossy();
-        if out.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
-            return Ok(OutputTarget::Folder(out.to_path_buf()));
-        }
-        if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-            return Ok(OutputTarget::File(out.to_path_buf()));
-        }
-        Err(format!(
-            "-o {text}: not a .png file name and not a folder; give a file ending in .png, an existing folder, \
-             or a folder name ending in / (e.g. -o {text}/)"
-        ))
-    }
-
-    /// The path of one image: the file itself, or `<stem>-<convention>[-<frame>].png`
-    /// in the folder, the frame number padded to `frame_digits`.
-    pub fn image_path(&self, stem: &str, convention: &str, frame: Option<(u64, usize)>) -> PathBuf {
-        match self {
-            OutputTarget::File(path) => path.clone(),
-            OutputTarget::Folder(dir) => match frame {
-                Some((n, digits)) => dir.join(format!("{stem}-{convention}-{n:0digits$}.png")),
-                None => dir.join(format!("{stem}-{convention}.png")),
-            },
-        }
-    }
+/// Reads and decodes the PNG at `path`, reusing `pixels` for the decoded image;
+/// an error says why it is not a complete PNG (truncated, corrupt, not a PNG).
+pub fn read_png(path: &Path, pixels: &mut Vec<u8>) -> Result<PngFacts, String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.ignore_checksums(false);
+    let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
+    let info = reader.info();
+    let (width, height, color, bit_depth) = (info.width, info.height, info.color_type, info.bit_depth as u8);
+    let text = info.uncompressed_latin1_text.iter().map(|t| (t.keyword.clone(), t.text.clone())).collect();
+    pixels.resize(reader.output_buffer_size().ok_or("image too large")?, 0);
+    reader.next_frame(pixels).map_err(|e| e.to_string())?;
+    reader.finish().map_err(|e| e.to_string())?;
+    Ok(PngFacts { width, height, color, bit_depth, text })
 }
 
-/// The width frame numbers are padded to: 4 digits, or the width of the last frame
-/// number when that is wider, so that the names of any animation sort in order.
-pub fn frame_digits(frames: u64) -> usize {
-    let last = frames.saturating_sub(1);
-    (last.checked_ilog10().unwrap_or(0) as usize + 1).max(4)
-}
-
-/// The RGB bytes of packed RGBA pixels (the alpha dropped).
-pub fn rgb_from_rgba(rgba: &[u8], rgb: &mut Vec<u8>) {
-    rgb.clear();
-    rgb.reserve(rgba.len() / 4 * 3);
-    for p in rgba.chunks_exact(4) {
-        rgb.extend_from_slice(&p[..3]);
+/// Drops the alpha of packed RGBA pixels in place, leaving packed RGB.
+pub fn rgba_to_rgb_in_place(pixels: &mut Vec<u8>) {
+    let n = pixels.len() / 4;
+    for i in 0..n {
+        let (src, dst) = (4 * i, 3 * i);
+        let rgb = [pixels[src], pixels[src + 1], pixels[src + 2]];
+        pixels[dst..dst + 3].copy_from_slice(&rgb);
     }
+    pixels.truncate(3 * n);
 }
 
 #[cfg(test)]
@@ -176,7 +238,7 @@ mod tests {
         let names: Vec<_> =
             std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.png")]);
-        assert!(temporaries().is_empty());
+        assert!(!temporaries().paths.iter().any(|p| p.starts_with(dir.path())), "still registered");
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -189,18 +251,66 @@ mod tests {
     }
 
     #[test]
-    fn rgb_output_drops_alpha_and_round_trips() {
+    fn rgb_output_drops_alpha_and_round_trips_with_its_text() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("rgb.png");
-        let rgba = [1, 2, 3, 0, 4, 5, 6, 255];
-        let mut rgb = Vec::new();
-        rgb_from_rgba(&rgba, &mut rgb);
-        assert_eq!(rgb, [1, 2, 3, 4, 5, 6]);
-        write_png_bytes(&path, 2, 1, ExtendedColorType::Rgb8, &rgb, &PngOptions { fsync: true, ..Default::default() })
-            .unwrap();
-        let back = image::open(&path).unwrap();
-        assert_eq!(back.color(), image::ColorType::Rgb8);
-        assert_eq!(back.to_rgb8().into_raw(), rgb);
+        let mut pixels = vec![1, 2, 3, 0, 4, 5, 6, 255];
+        rgba_to_rgb_in_place(&mut pixels);
+        assert_eq!(pixels, [1, 2, 3, 4, 5, 6]);
+        for level in 0..=MAX_PNG_LEVEL {
+            let options = PngOptions { level, fsync: level == 9 };
+            write_png_bytes(&path, 2, 1, ColorType::Rgb, &pixels, &options, &[("bumpmap-scene", "abc")]).unwrap();
+            let back = image::open(&path).unwrap();
+            assert_eq!(back.color(), image::ColorType::Rgb8);
+            assert_eq!(back.to_rgb8().into_raw(), pixels, "level {level}");
+            let mut decoded = Vec::new();
+            let facts = read_png(&path, &mut decoded).unwrap();
+            assert_eq!((facts.width, facts.height, facts.color, facts.bit_depth), (2, 1, ColorType::Rgb, 8));
+            assert_eq!(facts.text, [("bumpmap-scene".to_string(), "abc".to_string())]);
+            assert_eq!(decoded, pixels);
+        }
+    }
+
+    #[test]
+    fn a_truncated_or_corrupt_png_is_not_read_as_complete() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.png");
+        let img = image::RgbaImage::from_fn(64, 64, |x, y| image::Rgba([(x * 3) as u8, (y * 5) as u8, 7, 255]));
+        write_png(&path, &img).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut pixels = Vec::new();
+        assert!(read_png(&path, &mut pixels).is_ok());
+        for cut in [bytes.len() - 1, bytes.len() - 12, bytes.len() / 2, 40, 8, 0] {
+            std::fs::write(&path, &bytes[..cut]).unwrap();
+            assert!(read_png(&path, &mut pixels).is_err(), "cut at {cut} of {}", bytes.len());
+        }
+        let mut flipped = bytes.clone();
+        flipped[bytes.len() / 2] ^= 0x40;
+        std::fs::write(&path, &flipped).unwrap();
+        assert!(read_png(&path, &mut pixels).is_err(), "a flipped bit in the pixel data");
+    }
+
+    #[test]
+    fn temporary_names_say_which_file_they_were_for() {
+        assert_eq!(temporary_destination(".bumpmap-a-0001.x7Gk2q.png.tmp").as_deref(), Some("a-0001.png"));
+        assert_eq!(temporary_destination(".bumpmap-m.v.x7Gk2q.json.tmp").as_deref(), Some("m.v.json"));
+        for not in [".bumpmap-.x7Gk2q.png.tmp", ".bumpmap-a.x7G.png.tmp", "a.png.tmp", ".bumpmap-a.png"] {
+            assert_eq!(temporary_destination(not), None, "{not}");
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frame-0007.png");
+        let seen = std::cell::RefCell::new(Vec::new());
+        write_atomically(&path, false, |w| {
+            for e in std::fs::read_dir(dir.path()).unwrap() {
+                seen.borrow_mut().push(e.unwrap().file_name().to_string_lossy().into_owned());
+            }
+            w.write_all(b"x").map_err(|e| e.to_string())
+        })
+        .unwrap();
+        let seen = seen.into_inner();
+        assert_eq!(seen.len(), 1);
+        assert!(seen[0].starts_with(".bumpmap-frame-0007.") && seen[0].ends_with(".png.tmp"), "{seen:?}");
+        assert_eq!(temporary_destination(&seen[0]).as_deref(), Some("frame-0007.png"));
     }
 
     #[test]
@@ -220,40 +330,5 @@ mod tests {
             .filter(|n| n.ends_with(".tmp"))
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
-    }
-
-    #[test]
-    fn dash_o_is_a_png_file_or_a_folder_and_nothing_else() {
-        let dir = tempfile::tempdir().unwrap();
-        let existing = dir.path().to_path_buf();
-        assert_eq!(OutputTarget::parse(Path::new("a/b.png")), Ok(OutputTarget::File("a/b.png".into())));
-        assert_eq!(OutputTarget::parse(Path::new("A.PNG")), Ok(OutputTarget::File("A.PNG".into())));
-        assert_eq!(OutputTarget::parse(Path::new("out/")), Ok(OutputTarget::Folder("out/".into())));
-        assert_eq!(OutputTarget::parse(&existing), Ok(OutputTarget::Folder(existing.clone())));
-        for bad in ["a.jpg", "out", "frames.png.bak"] {
-            let e = OutputTarget::parse(Path::new(bad)).unwrap_err();
-            assert!(e.contains(&format!("-o {bad}: not a .png file name and not a folder")), "{e}");
-        }
-    }
-
-    #[test]
-    fn folder_names_carry_stem_convention_and_a_padded_frame() {
-        let out = OutputTarget::Folder("out/".into());
-        assert_eq!(out.image_path("default", "eye", None), PathBuf::from("out/default-eye.png"));
-        assert_eq!(
-            out.image_path("torus", "surface-local", Some((7, 4))),
-            PathBuf::from("out/torus-surface-local-0007.png")
-        );
-        assert_eq!(OutputTarget::File("x.png".into()).image_path("s", "eye", Some((0, 4))), PathBuf::from("x.png"));
-    }
-
-    #[test]
-    fn frame_numbers_are_as_wide_as_the_last_one_and_at_least_four_digits() {
-        assert_eq!([frame_digits(1), frame_digits(10), frame_digits(10_000)], [4, 4, 4]);
-        assert_eq!([frame_digits(10_001), frame_digits(100_000), frame_digits(100_001)], [5, 5, 6]);
-        // Names of a 10 001-frame animation sort in frame order.
-        let d = frame_digits(10_001);
-        let (a, b) = (format!("{:0d$}", 9_999), format!("{:0d$}", 10_000));
-        assert!(a < b, "{a} < {b}");
     }
 }

@@ -68,7 +68,12 @@ fn animation_writes_numbered_frames() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         files_in(dir.path()),
-        ["default-surface-local-0000.png", "default-surface-local-0001.png", "default-surface-local-0002.png"]
+        [
+            "bumpmap-manifest.json",
+            "default-surface-local-0000.png",
+            "default-surface-local-0001.png",
+            "default-surface-local-0002.png"
+        ]
     );
     let a = image::open(dir.path().join("default-surface-local-0000.png")).unwrap();
     let b = image::open(dir.path().join("default-surface-local-0001.png")).unwrap();
@@ -177,7 +182,11 @@ fn dash_o_that_is_neither_a_png_file_nor_a_folder_is_an_error() {
     for bad in ["a.jpg", "out", "picture.PNG.old"] {
         let o = bumpmap_in(dir.path(), &["render", "-o", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
-        assert!(stderr(&o).contains(&format!("-o {bad}: not a .png file name and not a folder")), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("-o {bad}: not a .png file name, a folder or a pattern")),
+            "{}",
+            stderr(&o)
+        );
     }
     assert!(files_in(dir.path()).is_empty(), "nothing was created: {:?}", files_in(dir.path()));
     // An existing folder without a trailing slash is a folder.
@@ -242,7 +251,11 @@ fn one_frame_may_go_to_one_png_file() {
     assert_eq!(files_in(dir.path()), ["one.png"]);
     let o = bumpmap_in(dir.path(), &["render", "--frames", "2", "-o", "two.png"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("-o two.png: 2 images are written"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("two.png: 2 images are written") && stderr(&o).contains("give a folder"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -346,8 +359,11 @@ fn a_lost_device_ends_the_command_naming_the_frame_and_leaves_complete_files() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("device was lost in vkWaitForFences while frame 2 (surface-local)"), "{}", stderr(&o));
     let out = dir.path().join("out");
-    assert_eq!(files_in(&out), ["default-surface-local-0000.png", "default-surface-local-0001.png"]);
-    for f in files_in(&out) {
+    assert_eq!(
+        files_in(&out),
+        ["bumpmap-manifest.json", "default-surface-local-0000.png", "default-surface-local-0001.png"]
+    );
+    for f in files_in(&out).iter().filter(|f| f.ends_with(".png")) {
         image::open(out.join(f)).expect("complete PNG");
     }
 }
@@ -379,7 +395,7 @@ fn a_frame_past_the_gpu_timeout_is_an_error_naming_it() {
 fn interrupt_an_animation(signals: &[&str]) -> (tempfile::TempDir, std::process::ExitStatus, String) {
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
-        .args(["render", "--frames", "100000", "--set", "width=256", "--set", "height=256", "-o", "out/"])
+        .args(["render", "--frames", "10000", "--set", "width=256", "--set", "height=256", "-o", "out/"])
         .current_dir(dir.path())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -413,8 +429,8 @@ fn sigterm_finishes_the_file_being_written_and_leaves_no_temporary_file() {
     assert!(err.contains("interrupted by SIGTERM") && err.contains("rerun the command"), "{err}");
     let out = dir.path().join("out");
     no_temporaries_in(&out);
-    for f in files_in(&out) {
-        image::open(out.join(&f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    for f in files_in(&out).iter().filter(|f| f.ends_with(".png")) {
+        image::open(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
 }
 

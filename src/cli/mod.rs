@@ -11,6 +11,7 @@
 mod bench;
 mod info;
 mod interrupt;
+mod job;
 mod render;
 mod scene;
 
@@ -47,8 +48,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (default: the built-in default scene) to PNG.
+    /// Render a scene (default: the built-in default scene) to PNG; with --frames or --vary, a render job.
     Render(render::RenderArgs),
+    /// Run a render job file: an animation and/or a grid, pipelined, resumable, shardable.
+    Job(job::JobArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
     Scene(scene::SceneArgs),
     /// Show the Vulkan devices, drivers and whether validation is available.
@@ -90,6 +93,7 @@ fn run(cli: Cli) -> Result<Outcome> {
     };
     match cli.command {
         Command::Render(args) => render::run(args, options),
+        Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Info => info::run(&options),
         Command::Bench(args) => bench::run(args, options),

@@ -16,6 +16,7 @@ mod seams;
 mod write;
 
 pub use limits::MAX_TIME;
+pub(crate) use parse::parse_scene_table;
 pub use parse::{SceneError, DEFAULT_SCENE_TOML};
 
 /// The allowed ranges of scene values beyond their meaning (`period > 0`, …): every

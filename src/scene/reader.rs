@@ -271,6 +271,30 @@ impl<'o> Reader<'o> {
         Ok(name)
     }
 
+    /// An array of strings, each with its own `file:line` in `text`; empty when absent.
+    pub(crate) fn strings(&mut self, key: &'static str, text: &str, example: &str) -> Result<Vec<(String, String)>> {
+        let Some(item) = self.get(key) else { return Ok(Vec::new()) };
+        let shown = show(&item);
+        let expected = format!(": expected an array of strings, e.g. {key} = [{example}]");
+        let array = item.as_array().ok_or_else(|| self.fail(key, &shown, &expected))?;
+        let at = self.seen.get(key).cloned().unwrap_or_else(|| self.origin.to_owned());
+        array
+            .iter()
+            .map(|v| {
+                let s = v.as_str().ok_or_else(|| self.fail(key, &shown, &expected))?;
+                let at = v
+                    .span()
+                    .map_or_else(|| at.clone(), |span| format!("{}:{}", self.origin, line_col(text, span.start).0));
+                Ok((s.to_owned(), at))
+            })
+            .collect()
+    }
+
+    /// Where `key` was set, once it was taken.
+    pub(crate) fn at(&self, key: &str) -> Option<&str> {
+        self.seen.get(key).map(String::as_str)
+    }
+
     pub(crate) fn flag(&mut self, key: &'static str, default: bool) -> Result<bool> {
         let Some(item) = self.get(key) else { return Ok(default) };
         item.as_bool().ok_or_else(|| self.fail(key, &show(&item), ": expected true or false"))

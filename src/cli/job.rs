@@ -1,0 +1,132 @@
+//! `bumpmap job JOB.toml`, and the run options that `render` shares with it: wires
+//! a job spec to `bumpmap::jobs` (plan, shard, pipeline, progress, animated PNG).
+
+use super::{interrupt, Outcome};
+use anyhow::{bail, Result};
+use bumpmap::jobs::{self, apng, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
+use bumpmap::output::{PngOptions, MAX_PNG_LEVEL};
+use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct JobArgs {
+    /// The job file (TOML; see the README's "Render jobs").
+    job: PathBuf,
+    /// Where the images go, replacing the job file's output: a folder, a pattern
+    /// (e.g. 'out/{convention}-{frame:04}.png') or one .png file.
+    #[arg(short, long)]
+    output: Option<String>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// How a job runs; `job` and `render` take the same.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Frames in flight on the device (1 to 8).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES_IN_FLIGHT, value_parser = super::frames_in_flight)]
+    in_flight: usize,
+    /// PNG encoding threads (default: one per core).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
+    encode_threads: Option<u16>,
+    /// PNG compression: 0 none, 1 fastest (default), 2-9 zlib levels, 9 smallest.
+    #[arg(long, value_name = "0-9", default_value_t = 1,
+          value_parser = clap::value_parser!(u8).range(0..=MAX_PNG_LEVEL as i64))]
+    png_level: u8,
+    /// fsync each frame before renaming it into place (durable across a power loss; slower).
+    #[arg(long)]
+    fsync: bool,
+    /// Also write the sequence as one animated PNG, once every frame is done.
+    #[arg(long, value_name = "OUT.png")]
+    apng: Option<PathBuf>,
+    /// No progress and no final line.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Render only shard I of N (0 <= I < N): the frames whose index is I modulo N.
+    /// Default: from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX, else the whole job.
+    #[arg(long, value_name = "I/N", value_parser = Shard::parse)]
+    shard: Option<Shard>,
+    /// When the output folder holds another job's frames, re-render what changed
+    /// (and remove that job's files this one does not have) instead of refusing.
+    #[arg(long)]
+    force: bool,
+}
+
+pub fn run(args: JobArgs, options: RendererOptions) -> Result<Outcome> {
+    let output = args.output.as_deref().map(|o| Destination::parse(o, "".as_ref(), "-o")).transpose();
+    let spec = JobSpec::load(&args.job, output.map_err(anyhow::Error::msg)?)?;
+    for warning in spec.scene.warnings() {
+        log::warn!("{warning}");
+    }
+    execute(&spec, &args.run, true, options)
+}
+
+/// Runs `spec`: resumable (a job) or a one-off render that writes over what is
+/// there and prints each path.
+pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: RendererOptions) -> Result<Outcome> {
+    let plan = Plan::new(spec)?;
+    for warning in &plan.warnings {
+        log::warn!("{warning}");
+    }
+    let resume = resumable && !plan.is_single_file();
+    if !resume {
+        let job_only = [("--shard", args.shard.is_some()), ("--force", args.force), ("--apng", args.apng.is_some())];
+        if let Some((flag, _)) = job_only.iter().find(|(_, given)| *given) {
+            bail!("{flag} applies to a render job: --frames or --vary into a folder or a pattern");
+        }
+    }
+    let shard = match args.shard {
+        Some(shard) => shard,
+        None if resume => {
+            match Shard::from_env(&|name| std::env::var(name).ok(), plan.shards).map_err(anyhow::Error::msg)? {
+                Some((shard, source)) => {
+                    log::info!("shard {shard} from {source}");
+                    shard
+                }
+                None => Shard::WHOLE,
+            }
+        }
+        None => Shard::WHOLE,
+    };
+    if let Some(out) = &args.apng {
+        apng::check(&plan, shard, out)?;
+    }
+    let threads =
+        args.encode_threads.map_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()), usize::from);
+    let run = RunOptions {
+        renderer: RendererOptions { frames_in_flight: args.in_flight, ..options },
+        encode_threads: threads,
+        png: PngOptions { level: args.png_level, fsync: args.fsync },
+        shard,
+        resume,
+        force: args.force,
+    };
+    let mut progress = if resume { Progress::to_stderr(args.quiet) } else { Progress::quiet() };
+    let report = jobs::run(&plan, &run, &mut progress, &|| interrupt::signal().is_some())?;
+    if report.stopped {
+        interrupt::check(|| {
+            format!(
+                "{} of the {} frames of this run are done, each complete; rerun the command to resume: the frames \
+                 done are skipped",
+                report.present + report.written,
+                report.shard_images
+            )
+        })?;
+    }
+    if !resume {
+        for i in 0..plan.len() {
+            println!("{}", plan.path(&plan.image(i)).display());
+        }
+        return Ok(Outcome::Success);
+    }
+    if let Some(out) = &args.apng {
+        apng::write(&plan, out, &run.png)?;
+    }
+    if !args.quiet {
+        println!("{}", report.summary());
+        if report.shard_images == 0 {
+            println!("shard {shard} has no frames: the job has {} images", report.images);
+        }
+    }
+    Ok(Outcome::Success)
+}

@@ -1,0 +1,242 @@
+//! How a rerun knows which frames are done, and that they belong to this job.
+//!
+//! Two records, each written atomically (temporary file + rename):
+//! - **Each frame carries its own scene hash**: the PNG has a tEXt chunk
+//!   `bumpmap-scene-sha256`, the SHA-256 of the scene it shows (its resolved scene as
+//!   TOML, [`Scene::to_toml`], the convention included). Since a frame only ever
+//!   appears under its name complete, a frame on disk says exactly what it is, and
+//!   no later step can lose that record or make it disagree with the file, whatever
+//!   kills the process when.
+//! - **The manifest**, `bumpmap-manifest.json` in the output folder, is the job's
+//!   index: its content hash and every image's file name and scene hash. It is a
+//!   function of the job alone, written before any frame (unless the folder holds it
+//!   already), so every shard of a job writes the same bytes and shards sharing a
+//!   folder cannot corrupt it; nothing updates it while frames land.
+//!
+//! A frame is done when its file decodes completely (every CRC and the Adler-32
+//! checked), has the scene's size, is 8-bit RGB, and records the scene hash the
+//! manifest expects. Anything else (missing, truncated, corrupt, another scene) is
+//! rendered again. A manifest of another job (another content hash) stops the run
+//! unless `--force` says to re-render what changed; then the old job's files that
+//! the new job does not have are removed first, so the folder never mixes jobs.
+
+use super::plan::Plan;
+use super::JobError;
+use crate::output::{self, ColorType};
+use crate::scene::Scene;
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+use std::collections::{HashMap, HashSet};
+use std::path::{Component, Path};
+
+/// The manifest's file name, in the output folder.
+pub const MANIFEST_FILE: &str = "bumpmap-manifest.json";
+/// The PNG tEXt keyword of a frame's scene hash.
+pub const SCENE_HASH_KEY: &str = "bumpmap-scene-sha256";
+/// The manifest's `format`, which is part of the job hash.
+pub const FORMAT: &str = "bumpmap render-job manifest, version 1";
+
+/// The hex SHA-256 of a scene's resolved TOML (which includes its convention).
+pub fn scene_hash(scene: &Scene) -> String {
+    hex(&Sha256::digest(scene.to_toml().as_bytes()))
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The job's content hash: over the format and every image's file name and scene
+/// hash, in order. Two jobs that render the same images into the same names have
+/// the same hash, however they were written.
+pub fn job_hash(plan: &Plan) -> String {
+    let mut hasher = Sha256::new();
+    hasher.update(FORMAT.as_bytes());
+    hasher.update(b"\n");
+    for i in 0..plan.len() {
+        let image = plan.image(i);
+        hasher.update(plan.file_name(&image).as_bytes());
+        hasher.update(b"\t");
+        hasher.update(scene_hash(&plan.scene(&image)).as_bytes());
+        hasher.update(b"\n");
+    }
+    hex(&hasher.finalize())
+}
+
+/// What a frame's file on disk is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FrameState {
+    Missing,
+    /// Complete, the right size and format, and of the expected scene.
+    Done,
+    /// Not a complete PNG (truncated, corrupt); why, for the log.
+    Corrupt(String),
+    /// A complete PNG, but not this job's frame (another scene, size or format);
+    /// why, for the log.
+    Stale(String),
+}
+
+/// Reads the frame at `path` in full (into `pixels`, reused) and says whether it is
+/// the done frame of `scene`, whose hash is `hash`.
+pub fn frame_state(path: &Path, scene: &Scene, hash: &str, pixels: &mut Vec<u8>) -> FrameState {
+    if std::fs::symlink_metadata(path).is_err() {
+        return FrameState::Missing;
+    }
+    match output::read_png(path, pixels) {
+        Err(e) => FrameState::Corrupt(format!("not a complete PNG ({e})")),
+        Ok(f) if (f.width, f.height) != (scene.width, scene.height) => {
+            FrameState::Stale(format!("{}x{}, not {}x{}", f.width, f.height, scene.width, scene.height))
+        }
+        Ok(f) if f.color != ColorType::Rgb || f.bit_depth != 8 => FrameState::Stale("not 8-bit RGB".into()),
+        Ok(f) => match f.text.iter().find(|(k, _)| k == SCENE_HASH_KEY) {
+            Some((_, h)) if h == hash => FrameState::Done,
+            Some(_) => FrameState::Stale("it shows another scene (its scene hash differs)".into()),
+            None => FrameState::Stale(format!("it has no {SCENE_HASH_KEY} record")),
+        },
+    }
+}
+
+#[derive(Deserialize)]
+struct Header {
+    format: String,
+    job: String,
+}
+
+#[derive(Deserialize)]
+struct Full {
+    frames: Vec<Record>,
+}
+
+#[derive(Deserialize)]
+struct Record {
+    file: String,
+    scene: String,
+}
+
+/// What [`prepare`] did.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Prepared {
+    /// The job's content hash.
+    pub job: String,
+    /// Whether the manifest was written now (absent, or replaced with `--force`).
+    pub written: bool,
+    /// Files of the folder's previous job that this job does not have, removed
+    /// (`--force` only).
+    pub removed: u64,
+}
+
+/// Makes the output folder's manifest this job's: checks that no two images share
+/// a name, then writes the manifest if the folder has none, leaves it if it is this
+/// job's, and otherwise refuses, or with `force` removes the previous job's files
+/// that this job does not have and replaces it.
+pub fn prepare(plan: &Plan, force: bool) -> Result<Prepared, JobError> {
+    plan.check_names()?;
+    let job = job_hash(plan);
+    let path = plan.folder().join(MANIFEST_FILE);
+    let mut removed = 0;
+    match read_header(&path) {
+        Ok(None) => {}
+        Ok(Some(h)) if h.format == FORMAT && h.job == job => return Ok(Prepared { job, written: false, removed: 0 }),
+        other if !force => return Err(refusal(plan, &path, &job, other)),
+        Ok(Some(_)) => removed = remove_previous_files(plan, &path)?,
+        Err(e) => log::warn!("{}: {e}; replacing it (--force)", path.display()),
+    }
+    write(plan, &path, &job)?;
+    Ok(Prepared { job, written: true, removed })
+}
+
+fn read_header(path: &Path) -> Result<Option<Header>, String> {
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("cannot read it: {e}")),
+    };
+    serde_json::from_reader(std::io::BufReader::new(file)).map(Some).map_err(|e| format!("not a bumpmap manifest: {e}"))
+}
+
+fn read_records(path: &Path) -> Result<Vec<Record>, String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let full: Full = serde_json::from_reader(std::io::BufReader::new(file)).map_err(|e| e.to_string())?;
+    Ok(full.frames)
+}
+
+/// The message that refuses a changed job: how many frames would change.
+fn refusal(plan: &Plan, path: &Path, job: &str, found: Result<Option<Header>, String>) -> JobError {
+    let folder = plan.folder().display().to_string();
+    let fix = "render into another folder, or rerun with --force to re-render what changed (the previous job's \
+               files that this job does not have are removed)";
+    let old = match found {
+        Ok(Some(h)) if h.format == FORMAT => h,
+        Ok(Some(h)) => {
+            return JobError::Manifest(format!(
+                "{}: written by another version of bumpmap ({:?}); {fix}",
+                path.display(),
+                h.format
+            ));
+        }
+        Err(e) => return JobError::Manifest(format!("{}: {e}; {fix}", path.display())),
+        Ok(None) => unreachable!("an absent manifest is never refused"),
+    };
+    let records = read_records(path).unwrap_or_default();
+    let mut previous: HashMap<String, String> = records.into_iter().map(|r| (r.file, r.scene)).collect();
+    let (mut changed, mut added) = (0u64, 0u64);
+    for i in 0..plan.len() {
+        let image = plan.image(i);
+        match previous.remove(&plan.file_name(&image)) {
+            Some(h) if h == scene_hash(&plan.scene(&image)) => {}
+            Some(_) => changed += 1,
+            None => added += 1,
+        }
+    }
+    JobError::Manifest(format!(
+        "{folder} holds the frames of another job (its {MANIFEST_FILE} has job {}, this job is {}): {changed} \
+         frames would change, {added} are new and {} would be removed; {fix}",
+        &old.job.get(..12).unwrap_or(&old.job),
+        &job[..12],
+        previous.len()
+    ))
+}
+
+/// Removes the files the manifest at `path` lists that `plan` does not have.
+fn remove_previous_files(plan: &Plan, path: &Path) -> Result<u64, JobError> {
+    let records = read_records(path).map_err(|e| JobError::Manifest(format!("{}: {e}", path.display())))?;
+    let current: HashSet<String> = (0..plan.len()).map(|i| plan.file_name(&plan.image(i))).collect();
+    let mut removed = 0;
+    for record in records {
+        let safe = Path::new(&record.file).components().all(|c| matches!(c, Component::Normal(_)));
+        if !safe || current.contains(&record.file) {
+            continue;
+        }
+        match std::fs::remove_file(plan.folder().join(&record.file)) {
+            Ok(()) => removed += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(JobError::Manifest(format!("cannot remove {}: {e}", record.file))),
+        }
+    }
+    Ok(removed)
+}
+
+/// Writes the manifest (atomically), streaming the image list.
+fn write(plan: &Plan, path: &Path, job: &str) -> Result<(), JobError> {
+    let quoted = |s: &str| serde_json::to_string(s).expect("a string serializes");
+    output::write_atomically(path, false, |out| {
+        let io = |e: std::io::Error| e.to_string();
+        writeln!(
+            out,
+            "{{\n  \"format\": {},\n  \"job\": {},\n  \"images\": {},",
+            quoted(FORMAT),
+            quoted(job),
+            plan.len()
+        )
+        .map_err(io)?;
+        let description = serde_json::to_string(&plan.description).map_err(|e| e.to_string())?;
+        writeln!(out, "  \"description\": {description},\n  \"frames\": [").map_err(io)?;
+        for i in 0..plan.len() {
+            let image = plan.image(i);
+            let comma = if i + 1 < plan.len() { "," } else { "" };
+            let (file, hash) = (plan.file_name(&image), scene_hash(&plan.scene(&image)));
+            writeln!(out, "    {{\"file\": {}, \"scene\": \"{hash}\"}}{comma}", quoted(&file)).map_err(io)?;
+        }
+        writeln!(out, "  ]\n}}").map_err(io)
+    })?;
+    Ok(())
+}

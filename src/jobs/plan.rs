@@ -1,0 +1,439 @@
+//! A job as a list of images: each index names one grid point, one convention and
+//! one frame, in that order (the frames of one sequence are consecutive), and the
+//! shards partition the indices.
+//!
+//! Nothing here holds pixels or a list of the images: an image's scene and file name
+//! are computed from its index when needed, so a plan of a million frames costs the
+//! grid points' scenes and nothing per frame.
+
+use super::pattern::{file_safe, Destination, NameParts, Pattern};
+use super::spec::{Animation, JobSpec, MAX_JOB_IMAGES};
+use super::JobError;
+use crate::scene::{Convention, Scene, MAX_TIME};
+use std::path::{Path, PathBuf};
+
+/// One grid point: its scene and, for each varied key, its value in file names.
+#[derive(Clone, Debug)]
+struct Point {
+    scene: Scene,
+    /// `key=value` of each varied key, for messages.
+    overrides: Vec<String>,
+    /// File-safe values, in axis order.
+    values: Vec<String>,
+}
+
+/// One image of a job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Image {
+    pub index: u64,
+    pub point: usize,
+    pub convention: Convention,
+    /// The frame number (from `start`; 0 without an animation).
+    pub frame: u64,
+}
+
+/// The images of a job and where each one goes.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    stem: String,
+    points: Vec<Point>,
+    keys: Vec<String>,
+    conventions: Option<Vec<Convention>>,
+    animation: Option<Animation>,
+    folder: PathBuf,
+    pattern: Pattern,
+    /// The destination is one `.png` file.
+    single_file: bool,
+    images: u64,
+    /// Things worth a warning (every frame the same, …).
+    pub warnings: Vec<String>,
+    /// The job as given, for the manifest.
+    pub description: serde_json::Value,
+    /// The shard count of the job file, for a scheduler's array index.
+    pub shards: Option<u32>,
+}
+
+impl Plan {
+    /// Resolves every grid point's scene (each checked: an impossible combination is
+    /// reported before anything renders) and checks the sizes, times and pattern.
+    pub fn new(spec: &JobSpec) -> Result<Plan, JobError> {
+        let keys: Vec<String> = spec.grid.axes.iter().map(|a| a.key.clone()).collect();
+        let points = if spec.grid.is_empty() {
+            vec![Point { scene: spec.scene.clone(), overrides: Vec::new(), values: Vec::new() }]
+        } else {
+            let base = spec.scene.to_toml();
+            let origin = format!("{} (the resolved scene)", spec.origin);
+            spec.grid.validate(&base, &origin, &[])?;
+            (0..spec.grid.len())
+                .map(|n| {
+                    let overrides = spec.grid.overrides(n);
+                    let mut scene = spec
+                        .grid
+                        .scene(&base, &origin, &[], n)
+                        .map_err(|e| JobError::Invalid(format!("grid point {} ({}): {e}", n, overrides.join(", "))))?;
+                    // Only the image size is checked against a device later.
+                    scene.origins.retain(|k, _| k == "width" || k == "height");
+                    let coords = spec.grid.coordinates(n);
+                    let values = coords.iter().zip(&spec.grid.axes).map(|(&i, a)| file_safe(&a.values[i])).collect();
+                    Ok(Point { scene, overrides, values })
+                })
+                .collect::<Result<Vec<_>, JobError>>()?
+        };
+        let conventions_per_point = spec.conventions.as_ref().map_or(1, Vec::len) as u64;
+        let frames = spec.animation.map_or(1, |a| a.frames as u64);
+        let images = points.len() as u64 * conventions_per_point * frames;
+        if images > MAX_JOB_IMAGES {
+            return Err(JobError::Invalid(format!(
+                "the job has {images} images ({} grid points x {conventions_per_point} conventions x {frames} frames), \
+                 more than the {MAX_JOB_IMAGES} allowed; split it into several jobs",
+                points.len()
+            )));
+        }
+        let (folder, pattern, single_file) = match &spec.destination {
+            Destination::Folder { folder, pattern } => {
+                let last = spec.animation.map(|a| a.start as u64 + a.frames as u64 - 1);
+                let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+                let pattern = pattern.clone().unwrap_or_else(|| Pattern::default_for(&keys, last));
+                (folder.clone(), pattern, false)
+            }
+            Destination::File(path) => {
+                if images > 1 {
+                    return Err(JobError::Invalid(format!(
+                        "{}: {images} images are written (both conventions, frames or a grid); give a folder, e.g. \
+                         out/, or a pattern, e.g. 'out/{{frame:04}}.png'",
+                        path.display()
+                    )));
+                }
+                let name = path.file_name().map_or("image.png".into(), |n| n.to_string_lossy().into_owned());
+                let folder = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
+                (folder, Pattern::literal(&name), true)
+            }
+        };
+        for key in pattern.keys() {
+            if !keys.iter().any(|k| k == key) {
+                let hint = crate::scene::reader::did_you_mean(key, "", keys.iter().map(String::as_str));
+                let varied = if keys.is_empty() {
+                    "this job varies no key".to_string()
+                } else {
+                    format!("the varied keys are {}", keys.join(", "))
+                };
+                return Err(JobError::Invalid(format!(
+                    "output pattern {}: {{{key}}} is not a varied key{hint}; {varied}",
+                    pattern.as_str()
+                )));
+            }
+        }
+        let mut warnings = Vec::new();
+        if let Some(a) = spec.animation {
+            for p in &points {
+                let Some(t0) = p.scene.bump.time() else {
+                    let name = p.scene.bump.name();
+                    let w = format!("bump.pattern = \"{name}\" does not move with time: every frame is the same");
+                    if !warnings.contains(&w) {
+                        warnings.push(w);
+                    }
+                    continue;
+                };
+                for n in [a.start as u64, a.start as u64 + a.frames as u64 - 1] {
+                    let t = t0 + n as f64 / a.fps;
+                    if !t.is_finite() || t.abs() > MAX_TIME {
+                        return Err(JobError::Invalid(format!(
+                            "frame {n} is at animation time {t}, beyond [-{MAX_TIME}, {MAX_TIME}]: \
+                             use fewer frames, a lower start or a higher fps"
+                        )));
+                    }
+                }
+            }
+        }
+        let description = serde_json::json!({
+            "scene": spec.stem,
+            "set": spec.set,
+            "vary": spec.grid.axes.iter().map(|a| format!("{}={}", a.key, a.values.join(","))).collect::<Vec<_>>(),
+            "conventions": spec.conventions.as_ref().map(|cs| cs.iter().map(|c| c.name()).collect::<Vec<_>>()),
+            "frames": spec.animation.map(|a| a.frames),
+            "fps": spec.animation.map(|a| a.fps),
+            "start": spec.animation.map(|a| a.start),
+            "output": pattern.as_str(),
+        });
+        Ok(Plan {
+            stem: spec.stem.clone(),
+            points,
+            keys,
+            conventions: spec.conventions.clone(),
+            animation: spec.animation,
+            folder,
+            pattern,
+            single_file,
+            images,
+            warnings,
+            description,
+            shards: spec.shards,
+        })
+    }
+
+    /// How many images.
+    pub fn len(&self) -> u64 {
+        self.images
+    }
+
+    /// Whether it has no image (never: a job has at least one).
+    pub fn is_empty(&self) -> bool {
+        self.images == 0
+    }
+
+    /// The folder the images (and a resumable job's manifest) go into.
+    pub fn folder(&self) -> &Path {
+        &self.folder
+    }
+
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// Whether the destination is one `.png` file (no manifest, written over).
+    pub fn is_single_file(&self) -> bool {
+        self.single_file
+    }
+
+    pub fn animation(&self) -> Option<Animation> {
+        self.animation
+    }
+
+    /// How many grid points (1 without a grid).
+    pub fn points(&self) -> usize {
+        self.points.len()
+    }
+
+    /// How many conventions each point is rendered in.
+    pub fn conventions_per_point(&self) -> usize {
+        self.conventions.as_ref().map_or(1, Vec::len)
+    }
+
+    fn frames(&self) -> u64 {
+        self.animation.map_or(1, |a| a.frames as u64)
+    }
+
+    /// Image `index` (`< len()`): point-major, then convention, then frame.
+    pub fn image(&self, index: u64) -> Image {
+        let frames = self.frames();
+        let per_point = self.conventions_per_point() as u64;
+        let (sequence, f) = (index / frames, index % frames);
+        let (point, c) = ((sequence / per_point) as usize, (sequence % per_point) as usize);
+        let convention = match &self.conventions {
+            Some(list) => list[c],
+            None => self.points[point].scene.convention,
+        };
+        Image { index, point, convention, frame: self.animation.map_or(0, |a| a.start as u64) + f }
+    }
+
+    /// The scene of an image: its point's, in its convention, at its frame's time.
+    pub fn scene(&self, image: &Image) -> Scene {
+        let mut scene = self.points[image.point].scene.clone();
+        scene.convention = image.convention;
+        if let (Some(a), Some(t0)) = (self.animation, scene.bump.time()) {
+            scene.bump = scene.bump.at_time(t0 + image.frame as f64 / a.fps);
+        }
+        scene
+    }
+
+    /// The image's name, relative to the folder.
+    pub fn file_name(&self, image: &Image) -> String {
+        let point = &self.points[image.point];
+        let values: Vec<(&str, &str)> =
+            self.keys.iter().map(String::as_str).zip(point.values.iter().map(String::as_str)).collect();
+        self.pattern.render(&NameParts {
+            scene: &self.stem,
+            convention: image.convention.name(),
+            frame: image.frame,
+            values: &values,
+        })
+    }
+
+    /// Where the image is written.
+    pub fn path(&self, image: &Image) -> PathBuf {
+        self.folder.join(self.file_name(image))
+    }
+
+    /// The image in words, for messages: `frame 12 (eye, mesh.subdivisions=8)`.
+    pub fn describe(&self, image: &Image) -> String {
+        let mut what = vec![image.convention.name().to_string()];
+        what.extend(self.points[image.point].overrides.iter().cloned());
+        match self.animation {
+            Some(_) => format!("frame {} ({})", image.frame, what.join(", ")),
+            None => format!("the image ({})", what.join(", ")),
+        }
+    }
+
+    /// Checks that no two images share a file name, over the whole job (a hash of
+    /// each name, sorted: 16 bytes an image while it runs).
+    pub fn check_names(&self) -> Result<(), JobError> {
+        use std::hash::{Hash, Hasher};
+        let mut hashes: Vec<(u64, u64)> = (0..self.images)
+            .map(|i| {
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                self.file_name(&self.image(i)).hash(&mut h);
+                (h.finish(), i)
+            })
+            .collect();
+        hashes.sort_unstable();
+        for pair in hashes.windows(2) {
+            let (a, b) = (self.image(pair[0].1), self.image(pair[1].1));
+            if pair[0].0 != pair[1].0 || self.file_name(&a) != self.file_name(&b) {
+                continue;
+            }
+            let mut missing = Vec::new();
+            if a.frame != b.frame && !self.pattern.has_frame() {
+                missing.push("{frame:04}".to_string());
+            }
+            if a.convention != b.convention && !self.pattern.has_convention() {
+                missing.push("{convention}".to_string());
+            }
+            let (pa, pb) = (&self.points[a.point], &self.points[b.point]);
+            for (k, key) in self.keys.iter().enumerate() {
+                if pa.overrides[k] != pb.overrides[k] && !self.pattern.keys().any(|p| p == key) {
+                    missing.push(format!("{{{key}}}"));
+                }
+            }
+            let fix = if missing.is_empty() {
+                "their values look alike in a file name; put something between the placeholders".to_string()
+            } else {
+                format!("add {} to it", missing.join(" and "))
+            };
+            return Err(JobError::Invalid(format!(
+                "output pattern {} gives two images one file name, {}: {} and {}; {fix}",
+                self.pattern.as_str(),
+                self.file_name(&a),
+                self.describe(&a),
+                self.describe(&b)
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Which part of a job one process renders: the images whose index is `index`
+/// modulo `count` (a partition: every image is in exactly one shard, and the shards'
+/// sizes differ by at most one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+/// The environment variables a scheduler's array task is told its index by.
+pub const SLURM_TASK_ID: &str = "SLURM_ARRAY_TASK_ID";
+pub const SLURM_TASK_COUNT: &str = "SLURM_ARRAY_TASK_COUNT";
+pub const SLURM_TASK_MIN: &str = "SLURM_ARRAY_TASK_MIN";
+pub const SLURM_TASK_STEP: &str = "SLURM_ARRAY_TASK_STEP";
+pub const K8S_COMPLETION_INDEX: &str = "JOB_COMPLETION_INDEX";
+/// The shard count, where the scheduler does not say it (Kubernetes).
+pub const SHARDS_ENV: &str = "BUMPMAP_SHARDS";
+
+impl Shard {
+    /// The whole job.
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// `I/N`, with `0 <= I < N`.
+    pub fn parse(text: &str) -> Result<Shard, String> {
+        let bad = || format!("--shard {text}: expected I/N with 0 <= I < N, e.g. --shard 0/4 (the first of 4)");
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (i.trim().parse::<u64>().map_err(|_| bad())?, n.trim().parse::<u64>().map_err(|_| bad())?);
+        if count == 0 || index >= count || count > super::spec::MAX_SHARDS as u64 {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The shard a scheduler's array task is: Slurm's `SLURM_ARRAY_TASK_ID`
+    /// (minus `SLURM_ARRAY_TASK_MIN`, over `SLURM_ARRAY_TASK_STEP`) of
+    /// `SLURM_ARRAY_TASK_COUNT`, or Kubernetes' `JOB_COMPLETION_INDEX` of the job
+    /// file's `shards` or `BUMPMAP_SHARDS`. `None` when no index is set. An index
+    /// without a count, or counts that disagree, is an error, never a guess.
+    pub fn from_env(
+        var: &dyn Fn(&str) -> Option<String>,
+        job_shards: Option<u32>,
+    ) -> Result<Option<(Shard, String)>, String> {
+        let number = |name: &str| -> Result<Option<u64>, String> {
+            match var(name) {
+                None => Ok(None),
+                Some(v) => v.trim().parse::<u64>().map(Some).map_err(|_| format!("{name}={v}: not a whole number")),
+            }
+        };
+        let env_count = number(SHARDS_ENV)?;
+        if let (Some(a), Some(b)) = (env_count, job_shards) {
+            if a != b as u64 {
+                return Err(format!("{SHARDS_ENV}={a} but the job file says shards = {b}"));
+            }
+        }
+        let configured = env_count.or(job_shards.map(u64::from));
+        let (index, count, source) = if let Some(id) = number(SLURM_TASK_ID)? {
+            let min = number(SLURM_TASK_MIN)?
+                .ok_or_else(|| format!("{SLURM_TASK_ID}={id} is set but {SLURM_TASK_MIN} is not"))?;
+            let step = number(SLURM_TASK_STEP)?.unwrap_or(1).max(1);
+            let count = match (number(SLURM_TASK_COUNT)?, configured) {
+                (Some(a), Some(b)) if a != b => {
+                    return Err(format!(
+                        "the Slurm array has {SLURM_TASK_COUNT}={a} tasks but the job asks for {b} shards"
+                    ));
+                }
+                (Some(a), _) | (None, Some(a)) => a,
+                (None, None) => {
+                    return Err(format!(
+                        "{SLURM_TASK_ID}={id} is set but the shard count is not: Slurm sets {SLURM_TASK_COUNT}; \
+                         or set shards in the job file, or {SHARDS_ENV}"
+                    ));
+                }
+            };
+            if id < min || (id - min) % step != 0 {
+                return Err(format!(
+                    "{SLURM_TASK_ID}={id} is not in the array starting at {SLURM_TASK_MIN}={min} by {step}"
+                ));
+            }
+            ((id - min) / step, count, format!("{SLURM_TASK_ID}={id}"))
+        } else if let Some(index) = number(K8S_COMPLETION_INDEX)? {
+            let count = configured.ok_or_else(|| {
+                format!(
+                    "{K8S_COMPLETION_INDEX}={index} is set but the shard count is not: set shards in the job file, \
+                     or {SHARDS_ENV} (the Job's completions)"
+                )
+            })?;
+            (index, count, format!("{K8S_COMPLETION_INDEX}={index}"))
+        } else {
+            return Ok(None);
+        };
+        if count == 0 || index >= count {
+            return Err(format!("{source}: shard {index} of {count} does not exist (an array's indices must be a range 0..N-1 or a:b with step 1)"));
+        }
+        Ok(Some((Shard { index, count }, source)))
+    }
+
+    /// Whether image `index` is in this shard.
+    pub fn contains(&self, index: u64) -> bool {
+        index % self.count == self.index
+    }
+
+    /// The indices of this shard's images among `total`, in order.
+    pub fn indices(&self, total: u64) -> impl Iterator<Item = u64> + Clone {
+        (self.index..total).step_by(self.count as usize)
+    }
+
+    /// How many of `total` images are in this shard.
+    pub fn len(&self, total: u64) -> u64 {
+        if self.index >= total {
+            0
+        } else {
+            (total - self.index).div_ceil(self.count)
+        }
+    }
+
+    /// Whether this shard has no image of `total`.
+    pub fn is_empty(&self, total: u64) -> bool {
+        self.len(total) == 0
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}

@@ -1,0 +1,199 @@
+//! Progress of a job: a bar with count, rate and ETA on a terminal; plain lines
+//! (`frame 120/900, 410 frames/s, eta 1.9 s`) where the output is a log, such as a
+//! Slurm job's; or nothing.
+//!
+//! Lines come every tenth of the shard's frames and at least every
+//! [`LINE_INTERVAL`], so a log gets about ten lines a job however long it is, and a
+//! sign of life at least that often. The rate counts the frames rendered by this
+//! run, not those found done.
+
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+/// The longest gap between two progress lines.
+pub const LINE_INTERVAL: Duration = Duration::from_secs(10);
+
+enum Kind {
+    Quiet,
+    Bar(indicatif::ProgressBar),
+    Lines(Box<dyn Write + Send>),
+}
+
+/// Where progress goes; see the module docs.
+pub struct Progress {
+    kind: Kind,
+    total: u64,
+    done: u64,
+    present: u64,
+    started: Instant,
+    last_line: Instant,
+    next_line_at: u64,
+}
+
+impl Progress {
+    fn new(kind: Kind) -> Progress {
+        let now = Instant::now();
+        Progress { kind, total: 0, done: 0, present: 0, started: now, last_line: now, next_line_at: 0 }
+    }
+
+    /// No progress output.
+    pub fn quiet() -> Progress {
+        Progress::new(Kind::Quiet)
+    }
+
+    /// Plain lines written to `out`.
+    pub fn lines(out: Box<dyn Write + Send>) -> Progress {
+        Progress::new(Kind::Lines(out))
+    }
+
+    /// A bar on stderr if it is a terminal, plain lines on stderr otherwise, or
+    /// nothing when `quiet`.
+    pub fn to_stderr(quiet: bool) -> Progress {
+        if quiet {
+            Progress::quiet()
+        } else if std::io::stderr().is_terminal() {
+            let bar = indicatif::ProgressBar::new(0);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
+                    .expect("valid progress template"),
+            );
+            Progress::new(Kind::Bar(bar))
+        } else {
+            Progress::lines(Box::new(std::io::stderr()))
+        }
+    }
+
+    /// The shard has `total` frames, of which `present` are done already.
+    pub(crate) fn start(&mut self, total: u64, present: u64) {
+        (self.total, self.done, self.present) = (total, present, present);
+        self.started = Instant::now();
+        self.last_line = self.started;
+        self.next_line_at = present + self.step();
+        if let Kind::Bar(bar) = &self.kind {
+            bar.set_length(total);
+            bar.set_position(present);
+            bar.reset_eta();
+        }
+    }
+
+    fn step(&self) -> u64 {
+        (self.total / 10).max(1)
+    }
+
+    /// One more frame written.
+    pub(crate) fn advance(&mut self) {
+        self.done += 1;
+        match &mut self.kind {
+            Kind::Quiet => {}
+            Kind::Bar(bar) => bar.set_position(self.done),
+            Kind::Lines(out) => {
+                let now = Instant::now();
+                if self.done < self.total && (self.done >= self.next_line_at || now - self.last_line >= LINE_INTERVAL) {
+                    let written = self.done - self.present;
+                    let line = line(self.done, self.total, written, now - self.started);
+                    let _ = writeln!(out, "{line}");
+                    self.last_line = now;
+                    self.next_line_at = self.done + self.step();
+                }
+            }
+        }
+    }
+
+    /// Clears the bar.
+    pub(crate) fn finish(&mut self) {
+        if let Kind::Bar(bar) = &self.kind {
+            bar.finish_and_clear();
+        }
+    }
+
+    /// Runs `f` with the bar out of the way (for a message).
+    pub fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
+        match &self.kind {
+            Kind::Bar(bar) => bar.suspend(f),
+            _ => f(),
+        }
+    }
+}
+
+/// `frame 120/900, 410 frames/s, eta 1.9 s`: `done` of `total`, `written` of them in
+/// `elapsed`.
+pub fn line(done: u64, total: u64, written: u64, elapsed: Duration) -> String {
+    let rate = rate(written, elapsed);
+    let eta = if rate > 0.0 { duration((total - done) as f64 / rate) } else { "unknown".into() };
+    format!("frame {done}/{total}, {rate:.0} frames/s, eta {eta}")
+}
+
+/// Frames per second (0 before any time has passed).
+pub fn rate(frames: u64, elapsed: Duration) -> f64 {
+    let s = elapsed.as_secs_f64();
+    if s > 0.0 {
+        frames as f64 / s
+    } else {
+        0.0
+    }
+}
+
+/// `1.9 s`, `4 min 05 s`, `2 h 10 min`.
+pub fn duration(seconds: f64) -> String {
+    let s = seconds.max(0.0);
+    if s < 60.0 {
+        format!("{s:.1} s")
+    } else if s < 3600.0 {
+        format!("{} min {:02} s", (s / 60.0) as u64, s as u64 % 60)
+    } else {
+        format!("{} h {:02} min", (s / 3600.0) as u64, (s as u64 % 3600) / 60)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    /// A writer the test can read back.
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().write(b)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_line_gives_count_rate_and_eta() {
+        assert_eq!(line(120, 900, 120, Duration::from_millis(250)), "frame 120/900, 480 frames/s, eta 1.6 s");
+        assert_eq!(line(0, 10, 0, Duration::ZERO), "frame 0/10, 0 frames/s, eta unknown");
+        assert_eq!([duration(1.94), duration(245.0), duration(7800.0)], ["1.9 s", "4 min 05 s", "2 h 10 min"]);
+    }
+
+    #[test]
+    fn plain_lines_come_every_tenth_of_the_frames_and_not_at_the_end() {
+        let out = Shared::default();
+        let mut p = Progress::lines(Box::new(out.clone()));
+        p.start(50, 5);
+        for _ in 5..50 {
+            p.advance();
+        }
+        p.finish();
+        let text = String::from_utf8(out.0.lock().unwrap().clone()).unwrap();
+        let counts: Vec<&str> = text.lines().map(|l| l.split(',').next().unwrap()).collect();
+        assert_eq!(
+            counts,
+            [
+                "frame 10/50",
+                "frame 15/50",
+                "frame 20/50",
+                "frame 25/50",
+                "frame 30/50",
+                "frame 35/50",
+                "frame 40/50",
+                "frame 45/50"
+            ]
+        );
+        assert!(text.lines().all(|l| l.contains(" frames/s, eta ")), "{text}");
+    }
+}
