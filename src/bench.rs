@@ -194,3 +194,193 @@ impl std::fmt::Display for BenchReport {
         Ok(())
     }
 }
+
+/// The job benchmark (`bumpmap bench --job`): an animation job's frame rate next
+/// to the CPU-bound limit of this machine, measured in one run.
+///
+/// The limit: each frame costs the CPU time of rendering and reading it back
+/// (measured one frame at a time, lavapipe's threads included) plus the time of
+/// encoding and writing its PNG on one thread; with every core busy, frames cannot
+/// come faster than `cores / (render + encode)`. The job's rate is taken from the
+/// device being ready to the last frame written, as a long job's rate tends to; its
+/// whole wall time (manifest, device setup) is reported too.
+#[derive(Clone, Debug, Serialize)]
+pub struct JobBench {
+    pub frames: u64,
+    pub width: u32,
+    pub height: u32,
+    pub device: String,
+    pub cores: usize,
+    pub encode_threads: usize,
+    pub frames_in_flight: usize,
+    pub png_level: u8,
+    /// Render + readback, one frame at a time: wall and process CPU ms per frame.
+    pub render_wall_ms: f64,
+    pub render_cpu_ms: f64,
+    /// RGBA → RGB, PNG encode and atomic write, one thread: wall and CPU ms per frame.
+    pub encode_wall_ms: f64,
+    pub encode_cpu_ms: f64,
+    /// Bytes per PNG.
+    pub png_bytes: u64,
+    /// `cores / (render_cpu + encode_cpu)`.
+    pub limit_fps: f64,
+    pub job_fps: f64,
+    /// The job's whole run, setup included.
+    pub job_seconds: f64,
+    /// `job_fps / limit_fps`.
+    pub of_limit: f64,
+}
+
+/// Process (`all_threads`) or this thread's CPU time.
+fn cpu_time(all_threads: bool) -> Duration {
+    // SAFETY: getrusage only writes the struct it is given.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(if all_threads { libc::RUSAGE_SELF } else { libc::RUSAGE_THREAD }, &mut usage);
+        usage
+    };
+    let tv = |t: libc::timeval| Duration::new(t.tv_sec as u64, t.tv_usec as u32 * 1000);
+    tv(usage.ru_utime) + tv(usage.ru_stime)
+}
+
+/// Runs the job benchmark on `frames` frames of `scene`'s animation, writing into
+/// a temporary folder.
+pub fn job(
+    options: &RendererOptions,
+    scene: &Scene,
+    frames: u32,
+    encode_threads: usize,
+    png: crate::output::PngOptions,
+) -> Result<JobBench, crate::jobs::JobError> {
+    use crate::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
+    let dir = tempfile::Builder::new()
+        .prefix("bumpmap-bench-")
+        .tempdir()
+        .map_err(|e| crate::output::OutputError { path: std::env::temp_dir(), message: e.to_string() })?;
+    let spec = JobSpec {
+        scene: scene.clone(),
+        stem: "bench".into(),
+        set: Vec::new(),
+        grid: crate::scene::grid::Grid::default(),
+        conventions: None,
+        animation: Some(Animation { frames, fps: 24.0, start: 0 }),
+        destination: Destination::Folder { folder: dir.path().join("job"), pattern: None },
+        shards: None,
+        origin: "bench".into(),
+    };
+    let plan = Plan::new(&spec)?;
+    let scenes = |n: u64| (0..n).map(|i| plan.scene(&plan.image(i % plan.len())));
+
+    // Render + readback, one frame at a time; a few frames kept for the encoder.
+    let mut renderer = Renderer::new(&RendererOptions { frames_in_flight: 1, ..options.clone() })?;
+    let device = renderer.device_info().name.clone();
+    let variant = Variant::Convention(scene.convention);
+    let mut pixels = Vec::new();
+    renderer.stream(scenes(WARM_UP as u64).map(|s| (s, variant)), |_, p| {
+        p.copy_into(&mut pixels);
+        Ok::<(), RenderError>(())
+    })?;
+    const KEPT: usize = 8;
+    let mut kept: Vec<Vec<u8>> = Vec::new();
+    let (wall, cpu) = (Instant::now(), cpu_time(true));
+    renderer.stream(scenes(frames as u64).map(|s| (s, variant)), |_, p| {
+        p.copy_into(&mut pixels);
+        if kept.len() < KEPT {
+            kept.push(pixels.clone());
+        }
+        Ok::<(), RenderError>(())
+    })?;
+    let (render_wall, render_cpu) = (wall.elapsed(), cpu_time(true) - cpu);
+    drop(renderer);
+
+    // RGBA → RGB, encode and write, on this thread.
+    let (mut encode_wall, mut encode_cpu, mut png_bytes) = (Duration::ZERO, Duration::ZERO, 0);
+    let path = dir.path().join("encode.png");
+    let mut buffer = Vec::new();
+    for i in 0..frames as usize {
+        let (wall, cpu) = (Instant::now(), cpu_time(false));
+        buffer.clear();
+        crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
+        let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
+        let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        crate::output::write_png_bytes(
+            &path,
+            scene.width,
+            scene.height,
+            crate::output::ColorType::Rgb,
+            &buffer,
+            &png,
+            &text,
+        )?;
+        (encode_wall, encode_cpu) = (encode_wall + wall.elapsed(), encode_cpu + (cpu_time(false) - cpu));
+        png_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+    }
+
+    // The job.
+    let run =
+        RunOptions { renderer: options.clone(), encode_threads, png, shard: Shard::WHOLE, resume: true, force: false };
+    let report = jobs::run(&plan, &run, &mut Progress::quiet(), &|| false)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let per_frame = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
+    let (render_cpu_ms, encode_cpu_ms) = (per_frame(render_cpu), per_frame(encode_cpu));
+    let limit_fps = cores as f64 * 1e3 / (render_cpu_ms + encode_cpu_ms);
+    let job_fps = report.written as f64 / report.render_seconds;
+    Ok(JobBench {
+        frames: frames as u64,
+        width: scene.width,
+        height: scene.height,
+        device,
+        cores,
+        encode_threads,
+        frames_in_flight: options.frames_in_flight,
+        png_level: png.level,
+        render_wall_ms: per_frame(render_wall),
+        render_cpu_ms,
+        encode_wall_ms: per_frame(encode_wall),
+        encode_cpu_ms,
+        png_bytes,
+        limit_fps,
+        job_fps,
+        job_seconds: report.seconds,
+        of_limit: job_fps / limit_fps,
+    })
+}
+
+impl std::fmt::Display for JobBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "job bench: {} frames of {}x{} on \"{}\", {} cores, {} encode threads, {} in flight, PNG level {}",
+            self.frames,
+            self.width,
+            self.height,
+            self.device,
+            self.cores,
+            self.encode_threads,
+            self.frames_in_flight,
+            self.png_level
+        )?;
+        writeln!(
+            f,
+            "render + readback, one frame at a time: {:.3} ms/frame wall, {:.3} ms CPU/frame (lavapipe's threads included)",
+            self.render_wall_ms, self.render_cpu_ms
+        )?;
+        writeln!(
+            f,
+            "PNG encode + write, one thread:         {:.3} ms/frame wall, {:.3} ms CPU/frame, {} bytes/frame",
+            self.encode_wall_ms, self.encode_cpu_ms, self.png_bytes
+        )?;
+        writeln!(
+            f,
+            "CPU-bound limit: {} cores / ({:.3} + {:.3}) ms = {:.1} frames/s",
+            self.cores, self.render_cpu_ms, self.encode_cpu_ms, self.limit_fps
+        )?;
+        writeln!(
+            f,
+            "job: {:.1} frames/s = {:.0}% of the limit ({:.2} s for the whole run, setup included)",
+            self.job_fps,
+            100.0 * self.of_limit,
+            self.job_seconds
+        )
+    }
+}

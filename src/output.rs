@@ -212,15 +212,13 @@ pub fn read_png(path: &Path, pixels: &mut Vec<u8>) -> Result<PngFacts, String> {
     Ok(PngFacts { width, height, color, bit_depth, text })
 }
 
-/// Drops the alpha of packed RGBA pixels in place, leaving packed RGB.
-pub fn rgba_to_rgb_in_place(pixels: &mut Vec<u8>) {
-    let n = pixels.len() / 4;
-    for i in 0..n {
-        let (src, dst) = (4 * i, 3 * i);
-        let rgb = [pixels[src], pixels[src + 1], pixels[src + 2]];
-        pixels[dst..dst + 3].copy_from_slice(&rgb);
+/// Appends the RGB bytes of packed RGBA pixels (the alpha dropped) to `rgb`.
+pub fn push_rgb(rgba: &[u8], rgb: &mut Vec<u8>) {
+    let start = rgb.len();
+    rgb.resize(start + rgba.len() / 4 * 3, 0);
+    for (d, s) in rgb[start..].chunks_exact_mut(3).zip(rgba.chunks_exact(4)) {
+        d.copy_from_slice(&s[..3]);
     }
-    pixels.truncate(3 * n);
 }
 
 #[cfg(test)]
@@ -254,9 +252,10 @@ mod tests {
     fn rgb_output_drops_alpha_and_round_trips_with_its_text() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("rgb.png");
-        let mut pixels = vec![1, 2, 3, 0, 4, 5, 6, 255];
-        rgba_to_rgb_in_place(&mut pixels);
-        assert_eq!(pixels, [1, 2, 3, 4, 5, 6]);
+        let mut pixels = vec![9];
+        push_rgb(&[1, 2, 3, 0, 4, 5, 6, 255], &mut pixels);
+        assert_eq!(pixels, [9, 1, 2, 3, 4, 5, 6]);
+        pixels.remove(0);
         for level in 0..=MAX_PNG_LEVEL {
             let options = PngOptions { level, fsync: level == 9 };
             write_png_bytes(&path, 2, 1, ColorType::Rgb, &pixels, &options, &[("bumpmap-scene", "abc")]).unwrap();

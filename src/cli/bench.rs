@@ -3,6 +3,7 @@
 
 use super::{load_scene, Outcome};
 use anyhow::{bail, Result};
+use bumpmap::output::PngOptions;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 use std::path::PathBuf;
 
@@ -25,6 +26,17 @@ pub struct BenchArgs {
     /// Print the report as one JSON object.
     #[arg(long)]
     json: bool,
+    /// Instead, time an animation job of --frames frames of --size (render, PNG encode, write) against the
+    /// CPU-bound limit of this machine.
+    #[arg(long)]
+    job: bool,
+    /// PNG encoding threads for --job (default: one per core).
+    #[arg(long, value_name = "N", requires = "job")]
+    encode_threads: Option<usize>,
+    /// PNG compression for --job.
+    #[arg(long, value_name = "0-9", default_value_t = 1, requires = "job",
+          value_parser = clap::value_parser!(u8).range(0..=bumpmap::output::MAX_PNG_LEVEL as i64))]
+    png_level: u8,
 }
 
 pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
@@ -38,8 +50,21 @@ pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
     (scene.width, scene.height) = (args.size, args.size);
     scene.origins.insert("width".into(), "--size".into());
     scene.origins.insert("height".into(), "--size".into());
-    let report =
-        bumpmap::bench::run(&RendererOptions { frames_in_flight: args.in_flight, ..options }, &scene, args.frames)?;
+    let options = RendererOptions { frames_in_flight: args.in_flight, ..options };
+    if args.job {
+        let threads =
+            args.encode_threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+        let png = PngOptions { level: args.png_level, fsync: false };
+        let frames = u32::try_from(args.frames).unwrap_or(u32::MAX);
+        let report = bumpmap::bench::job(&options, &scene, frames, threads.max(1), png)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        } else {
+            print!("{report}");
+        }
+        return Ok(Outcome::Success);
+    }
+    let report = bumpmap::bench::run(&options, &scene, args.frames)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

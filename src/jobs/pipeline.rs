@@ -2,14 +2,15 @@
 //! PNG-encoded and written on worker threads while the next ones render.
 //!
 //! ```text
-//!  render thread                         encode threads (N)
-//!  ring of frames in flight ──pixels──▶  bounded queue ──▶ RGBA→RGB, PNG, temp + rename
+//!  render thread                             encode threads (N)
+//!  ring of frames in flight ──RGB pixels──▶  bounded queue ──▶ PNG, temp + rename
 //!        ▲                                                     │
 //!        └──────────── buffer pool (2·N buffers) ◀─────────────┘
 //! ```
 //!
 //! Memory is bounded by the ring (frames in flight, on the device) and the pool:
-//! the render thread copies each finished frame into a pool buffer and blocks while
+//! the render thread copies each finished frame, as RGB (its alpha is only
+//! coverage), into a pool buffer, and blocks while
 //! all of them are queued or being encoded, however many frames the job has. Frames
 //! land in any order; their names come from the plan, so they are the same whoever
 //! renders them. A stop request (a signal) ends the rendering after the frame at
@@ -78,7 +79,11 @@ pub struct JobReport {
     pub removed_temporaries: u64,
     /// The previous job's files removed (`--force`).
     pub removed_previous: u64,
+    /// The whole run: manifest, checks, device setup, rendering.
     pub seconds: f64,
+    /// From the device being ready to the last frame written: what the frame rate
+    /// of a long job tends to.
+    pub render_seconds: f64,
     /// Stopped early (a signal): only `present + written` frames are done.
     pub stopped: bool,
     pub buffers: BufferStats,
@@ -181,7 +186,7 @@ impl From<RenderError> for Halt {
     }
 }
 
-/// A finished frame on its way to an encoder.
+/// A finished frame on its way to an encoder, as packed RGB.
 struct Task {
     index: u64,
     hash: String,
@@ -201,6 +206,7 @@ fn render(
     let mut renderer = Renderer::new(&options.renderer)?;
     // The rate counts from here: the device is set up.
     progress.start(report.shard_images, report.present);
+    let ready = Instant::now();
     let threads = options.encode_threads.max(1);
     let pool = Pool::new(2 * threads);
     let abort = AtomicBool::new(false);
@@ -233,7 +239,10 @@ fn render(
                 );
             }
             let mut buffer = pool.take();
-            pixels.copy_into(&mut buffer);
+            buffer.clear();
+            for y in 0..pixels.height {
+                output::push_rgb(pixels.row(y), &mut buffer);
+            }
             let task = Task { index, hash, width: pixels.width, height: pixels.height, pixels: buffer };
             work_tx.send(task).expect("the encoders outlive the stream");
             while let Ok(result) = done_rx.try_recv() {
@@ -261,6 +270,7 @@ fn render(
         }
     });
     report.buffers = pool.stats();
+    report.render_seconds = ready.elapsed().as_secs_f64();
     match halt {
         None => Ok(()),
         Some(Halt::Stopped) => {
@@ -301,12 +311,11 @@ fn encode(
 ) {
     loop {
         let task = work.lock().unwrap_or_else(|e| e.into_inner()).recv();
-        let Ok(mut task) = task else { return };
+        let Ok(task) = task else { return };
         if abort.load(Ordering::SeqCst) {
             pool.give(task.pixels);
             continue;
         }
-        output::rgba_to_rgb_in_place(&mut task.pixels);
         let path = plan.path(&plan.image(task.index));
         let text = [(SCENE_HASH_KEY, task.hash.as_str())];
         let result = output::write_png_bytes(&path, task.width, task.height, ColorType::Rgb, &task.pixels, png, &text);
