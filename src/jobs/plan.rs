@@ -58,8 +58,14 @@ impl Plan {
     /// reported before anything renders) and checks the sizes, times and pattern.
     pub fn new(spec: &JobSpec) -> Result<Plan, JobError> {
         let keys: Vec<String> = spec.grid.axes.iter().map(|a| a.key.clone()).collect();
+        // Each image's scene is a clone of its point's: keep only the origins that a
+        // later check (the image size against a device's limit) needs.
+        let lean = |mut scene: Scene| {
+            scene.origins.retain(|k, _| k == "width" || k == "height");
+            scene
+        };
         let points = if spec.grid.is_empty() {
-            vec![Point { scene: spec.scene.clone(), overrides: Vec::new(), values: Vec::new() }]
+            vec![Point { scene: lean(spec.scene.clone()), overrides: Vec::new(), values: Vec::new() }]
         } else {
             let base = spec.scene.to_toml();
             let origin = format!("{} (the resolved scene)", spec.origin);
@@ -67,12 +73,11 @@ impl Plan {
             (0..spec.grid.len())
                 .map(|n| {
                     let overrides = spec.grid.overrides(n);
-                    let mut scene = spec
+                    let scene = spec
                         .grid
                         .scene(&base, &origin, &[], n)
                         .map_err(|e| JobError::Invalid(format!("grid point {} ({}): {e}", n, overrides.join(", "))))?;
-                    // Only the image size is checked against a device later.
-                    scene.origins.retain(|k, _| k == "width" || k == "height");
+                    let scene = lean(scene);
                     let coords = spec.grid.coordinates(n);
                     let values = coords.iter().zip(&spec.grid.axes).map(|(&i, a)| file_safe(&a.values[i])).collect();
                     Ok(Point { scene, overrides, values })
