@@ -178,6 +178,13 @@ fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_
     std::fs::write(out.join(frame(6)), flipped).unwrap();
     std::fs::write(out.join(".bumpmap-s-surface-local-0008.Ab12Cd.png.tmp"), b"half a frame").unwrap();
     std::fs::write(out.join(".bumpmap-s-surface-local-0009.Xy34Zw.png.tmp"), b"another shard's").unwrap();
+    // A manifest's temporary file: an hour old is stale; a fresh one may be a shard's
+    // being written right now.
+    let old = out.join(".bumpmap-bumpmap-manifest.Qw12Er.json.tmp");
+    std::fs::write(&old, b"{").unwrap();
+    let hour_ago = std::time::SystemTime::now() - Duration::from_secs(3600);
+    std::fs::File::options().write(true).open(&old).unwrap().set_modified(hour_ago).unwrap();
+    std::fs::write(out.join(".bumpmap-bumpmap-manifest.Ty56Ui.json.tmp"), b"{").unwrap();
 
     let o = bumpmap(dir.path(), &["job", "job.toml", "--shard", "0/2"]);
     ok(&o);
@@ -188,8 +195,13 @@ fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_
         text(&o.stdout)
     );
     assert!(text(&o.stderr).contains("s-surface-local-0002.png: not a complete PNG"), "{}", text(&o.stderr));
-    assert_eq!(temporaries(&out), [".bumpmap-s-surface-local-0009.Xy34Zw.png.tmp"]);
-    std::fs::remove_file(out.join(".bumpmap-s-surface-local-0009.Xy34Zw.png.tmp")).unwrap();
+    assert_eq!(
+        temporaries(&out),
+        [".bumpmap-bumpmap-manifest.Ty56Ui.json.tmp", ".bumpmap-s-surface-local-0009.Xy34Zw.png.tmp"]
+    );
+    for t in temporaries(&out) {
+        std::fs::remove_file(out.join(t)).unwrap();
+    }
     assert_eq!(tree(&out), clean);
     // Done is done: a third run renders nothing.
     let o = bumpmap(dir.path(), &["job", "job.toml"]);
