@@ -203,7 +203,9 @@ impl std::fmt::Display for BenchReport {
 /// encoding and writing its PNG on one thread; with every core busy, frames cannot
 /// come faster than `cores / (render + encode)`. The job's rate is taken from the
 /// device being ready to the last frame written, as a long job's rate tends to; its
-/// whole wall time (manifest, device setup) is reported too.
+/// whole wall time (manifest, device setup) is reported too. Each of the three is
+/// measured in [`JOB_ROUNDS`] interleaved rounds and the quietest round counts, since
+/// the machine may be shared.
 #[derive(Clone, Debug, Serialize)]
 pub struct JobBench {
     pub frames: u64,
@@ -230,6 +232,9 @@ pub struct JobBench {
     /// `job_fps / limit_fps`.
     pub of_limit: f64,
 }
+
+/// Rounds of the job benchmark.
+pub const JOB_ROUNDS: usize = 3;
 
 /// Process (`all_threads`) or this thread's CPU time.
 fn cpu_time(all_threads: bool) -> Duration {
@@ -276,55 +281,56 @@ pub fn job(
     let device = renderer.device_info().name.clone();
     let variant = Variant::Convention(scene.convention);
     let mut pixels = Vec::new();
-    renderer.stream(scenes(WARM_UP as u64).map(|s| (s, variant)), |_, p| {
-        p.copy_into(&mut pixels);
-        Ok::<(), RenderError>(())
-    })?;
     const KEPT: usize = 8;
     let mut kept: Vec<Vec<u8>> = Vec::new();
-    let (wall, cpu) = (Instant::now(), cpu_time(true));
-    renderer.stream(scenes(frames as u64).map(|s| (s, variant)), |_, p| {
+    renderer.stream(scenes(KEPT as u64).map(|s| (s, variant)), |_, p| {
         p.copy_into(&mut pixels);
-        if kept.len() < KEPT {
-            kept.push(pixels.clone());
-        }
+        kept.push(pixels.clone());
         Ok::<(), RenderError>(())
     })?;
-    let (render_wall, render_cpu) = (wall.elapsed(), cpu_time(true) - cpu);
-    drop(renderer);
-
-    // RGBA → RGB, encode and write, on this thread.
-    let (mut encode_wall, mut encode_cpu, mut png_bytes) = (Duration::ZERO, Duration::ZERO, 0);
-    let path = dir.path().join("encode.png");
-    let mut buffer = Vec::new();
-    for i in 0..frames as usize {
-        let (wall, cpu) = (Instant::now(), cpu_time(false));
-        buffer.clear();
-        crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
-        let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
-        let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
-        crate::output::write_png_bytes(
-            &path,
-            scene.width,
-            scene.height,
-            crate::output::ColorType::Rgb,
-            &buffer,
-            &png,
-            &text,
-        )?;
-        (encode_wall, encode_cpu) = (encode_wall + wall.elapsed(), encode_cpu + (cpu_time(false) - cpu));
-        png_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
-    }
-
-    // The job.
     let run =
         RunOptions { renderer: options.clone(), encode_threads, png, shard: Shard::WHOLE, resume: true, force: false };
-    let report = jobs::run(&plan, &run, &mut Progress::quiet(), &|| false)?;
+    let path = dir.path().join("encode.png");
+    let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
+    let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let mut buffer = Vec::new();
+    // The quietest of each: the machine may be shared.
+    let (mut render, mut encode) = ([Duration::MAX; 2], [Duration::MAX; 2]);
+    let (mut job_fps, mut job_seconds, mut png_bytes) = (0f64, 0f64, 0);
+    for round in 0..JOB_ROUNDS {
+        let (wall, cpu) = (Instant::now(), cpu_time(true));
+        renderer.stream(scenes(frames as u64).map(|s| (s, variant)), |_, p| {
+            p.copy_into(&mut pixels);
+            Ok::<(), RenderError>(())
+        })?;
+        render = [render[0].min(wall.elapsed()), render[1].min(cpu_time(true) - cpu)];
+
+        // RGBA → RGB, encode and write, on this thread.
+        let (mut wall, mut cpu) = (Duration::ZERO, Duration::ZERO);
+        for i in 0..frames as usize {
+            let (w, c) = (Instant::now(), cpu_time(false));
+            buffer.clear();
+            crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
+            let (width, height, rgb) = (scene.width, scene.height, crate::output::ColorType::Rgb);
+            crate::output::write_png_bytes(&path, width, height, rgb, &buffer, &png, &text)?;
+            (wall, cpu) = (wall + w.elapsed(), cpu + (cpu_time(false) - c));
+        }
+        encode = [encode[0].min(wall), encode[1].min(cpu)];
+        png_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+
+        // The job, into a fresh folder.
+        let mut round_spec = spec.clone();
+        round_spec.destination = Destination::Folder { folder: dir.path().join(format!("job-{round}")), pattern: None };
+        let report = jobs::run(&Plan::new(&round_spec)?, &run, &mut Progress::quiet(), &|| false)?;
+        let fps = report.written as f64 / report.render_seconds;
+        if fps > job_fps {
+            (job_fps, job_seconds) = (fps, report.seconds);
+        }
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let per_frame = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
-    let (render_cpu_ms, encode_cpu_ms) = (per_frame(render_cpu), per_frame(encode_cpu));
+    let (render_cpu_ms, encode_cpu_ms) = (per_frame(render[1]), per_frame(encode[1]));
     let limit_fps = cores as f64 * 1e3 / (render_cpu_ms + encode_cpu_ms);
-    let job_fps = report.written as f64 / report.render_seconds;
     Ok(JobBench {
         frames: frames as u64,
         width: scene.width,
@@ -334,14 +340,14 @@ pub fn job(
         encode_threads,
         frames_in_flight: options.frames_in_flight,
         png_level: png.level,
-        render_wall_ms: per_frame(render_wall),
+        render_wall_ms: per_frame(render[0]),
         render_cpu_ms,
-        encode_wall_ms: per_frame(encode_wall),
+        encode_wall_ms: per_frame(encode[0]),
         encode_cpu_ms,
         png_bytes,
         limit_fps,
         job_fps,
-        job_seconds: report.seconds,
+        job_seconds,
         of_limit: job_fps / limit_fps,
     })
 }
@@ -350,7 +356,8 @@ impl std::fmt::Display for JobBench {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "job bench: {} frames of {}x{} on \"{}\", {} cores, {} encode threads, {} in flight, PNG level {}",
+            "job bench: {} frames of {}x{} on \"{}\", {} cores, {} encode threads, {} in flight, PNG level {} \
+             (each figure the quietest of {JOB_ROUNDS} rounds)",
             self.frames,
             self.width,
             self.height,

@@ -13,8 +13,10 @@
 //! coverage), into a pool buffer, and blocks while
 //! all of them are queued or being encoded, however many frames the job has. Frames
 //! land in any order; their names come from the plan, so they are the same whoever
-//! renders them. A stop request (a signal) ends the rendering after the frame at
-//! hand; the frames already queued are still encoded and written.
+//! renders them. The encode threads run at a lower priority than rendering, which is
+//! the critical path (see `yield_to_rendering`). A stop request (a signal) ends the
+//! rendering after the frame at hand; the frames already queued are still encoded
+//! and written.
 
 use super::manifest::{self, FrameState, SCENE_HASH_KEY};
 use super::plan::{Plan, Shard};
@@ -309,6 +311,7 @@ fn encode(
     abort: &AtomicBool,
     done: &mpsc::Sender<Result<(), OutputError>>,
 ) {
+    yield_to_rendering();
     loop {
         let task = work.lock().unwrap_or_else(|e| e.into_inner()).recv();
         let Ok(task) = task else { return };
@@ -323,6 +326,29 @@ fn encode(
         if done.send(result).is_err() {
             return;
         }
+    }
+}
+
+/// How much lower the encode threads' priority is than the rest of the process's.
+pub const ENCODER_NICENESS: i32 = 10;
+
+/// Lowers the calling thread's priority by [`ENCODER_NICENESS`] (Linux gives each
+/// thread its own nice value).
+///
+/// Why: rendering is the job's critical path, most of its CPU time, and lavapipe
+/// splits each frame over its rasterizer threads, which all wait for the last one.
+/// An encoder preempting a rasterizer thread stalls the frame while the queue of
+/// frames to encode runs dry, and then a core idles. The encoders have slack (their
+/// queue), so they take the cycles rendering leaves. Measured on 2 cores, this takes
+/// a 512x512 job from about 75% to about 90% of the CPU-bound limit.
+fn yield_to_rendering() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: getpriority and setpriority take and return plain integers; on Linux,
+    // `who = 0` with PRIO_PROCESS is the calling thread. Raising one's own nice
+    // value is always allowed; a failure leaves the priority as it was.
+    unsafe {
+        let nice = libc::getpriority(libc::PRIO_PROCESS, 0);
+        libc::setpriority(libc::PRIO_PROCESS, 0, (nice + ENCODER_NICENESS).min(19));
     }
 }
 
