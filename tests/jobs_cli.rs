@@ -69,6 +69,16 @@ fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     names(dir).into_iter().map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap())).collect()
 }
 
+/// The two folders hold the same files with the same bytes (naming the first that
+/// differs rather than printing the bytes).
+fn assert_same_files(a: &Path, b: &Path) {
+    let (ta, tb) = (tree(a), tree(b));
+    assert_eq!(ta.keys().collect::<Vec<_>>(), tb.keys().collect::<Vec<_>>(), "{} vs {}", a.display(), b.display());
+    if let Some(name) = ta.keys().find(|k| ta[*k] != tb[*k]) {
+        panic!("{name} differs between {} and {}", a.display(), b.display());
+    }
+}
+
 fn pngs(dir: &Path) -> Vec<String> {
     names(dir).into_iter().filter(|n| n.ends_with(".png")).collect()
 }
@@ -101,7 +111,7 @@ fn shards_in_any_order_with_any_frames_in_flight_and_encoders_write_the_bytes_of
             assert!(text(&o.stdout).starts_with(&format!("{n} frames in ")), "{shard}: {}", text(&o.stdout));
             assert!(text(&o.stdout).contains(&format!("shard {shard}: {n} of 20 images")), "{}", text(&o.stdout));
         }
-        assert_eq!(tree(&dir.path().join(format!("sharded-{count}"))), whole, "{count} shards");
+        assert_same_files(&dir.path().join(format!("sharded-{count}")), &dir.path().join("out"));
     }
     // More shards than images: the extra shards have nothing to do, and say so.
     let small = job_folder("scene = \"s.toml\"\nset = [\"width=16\", \"height=16\"]\nframes = 3\noutput = \"out/\"\n");
@@ -117,9 +127,27 @@ fn shards_in_any_order_with_any_frames_in_flight_and_encoders_write_the_bytes_of
             );
         }
     }
-    let (a, b) = (tree(&small.path().join("out")), tree(&small.path().join("whole")));
-    assert_eq!(a.len(), 4, "3 frames and the manifest: {:?}", a.keys());
-    assert_eq!(a, b);
+    assert_eq!(names(&small.path().join("out")).len(), 4, "3 frames and the manifest");
+    assert_same_files(&small.path().join("out"), &small.path().join("whole"));
+}
+
+#[test]
+fn shards_running_at_once_into_one_folder_write_one_manifest_and_every_frame() {
+    let dir = job_folder(GRID_JOB);
+    ok(&bumpmap(dir.path(), &["job", "job.toml", "-o", "whole/{mesh.subdivisions}/{convention}-{frame:03}.png", "-q"]));
+    let children: Vec<Child> = (0..4)
+        .map(|i| {
+            command(dir.path(), &["job", "job.toml", "--shard", &format!("{i}/4"), "-q"])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for child in children {
+        ok(&child.wait_with_output().unwrap());
+    }
+    assert_same_files(&dir.path().join("out"), &dir.path().join("whole"));
 }
 
 #[test]
@@ -269,7 +297,7 @@ fn sigkill_at_any_moment_leaves_only_complete_frames_and_a_rerun_completes_the_j
     assert_eq!(pngs(&out).len(), 400);
     // The same bytes as an uninterrupted run.
     ok(&bumpmap(dir.path(), &["job", "job.toml", "-o", "clean/", "-q"]));
-    assert_eq!(tree(&out), tree(&dir.path().join("clean")));
+    assert_same_files(&out, &dir.path().join("clean"));
 }
 
 #[test]
