@@ -215,11 +215,19 @@ fn render(
     let (work_tx, work_rx) = mpsc::sync_channel::<Task>(pool.capacity);
     let work_rx = Mutex::new(work_rx);
     let (done_tx, done_rx) = mpsc::channel::<Result<(), OutputError>>();
+    // Only when rendering goes on while frames are encoded does it need the priority;
+    // a frame or two (a one-off render) is encoded with nothing left to render.
+    let yield_cpu = todo.len() > pool.capacity;
     let halt = std::thread::scope(|s| {
         for _ in 0..threads {
             let done_tx = done_tx.clone();
             let (pool, abort, work_rx) = (&pool, &abort, &work_rx);
-            s.spawn(move || encode(plan, &options.png, work_rx, pool, abort, &done_tx));
+            s.spawn(move || {
+                if yield_cpu {
+                    yield_to_rendering();
+                }
+                encode(plan, &options.png, work_rx, pool, abort, &done_tx)
+            });
         }
         drop(done_tx);
         let mut first_error = None;
@@ -311,7 +319,6 @@ fn encode(
     abort: &AtomicBool,
     done: &mpsc::Sender<Result<(), OutputError>>,
 ) {
-    yield_to_rendering();
     loop {
         let task = work.lock().unwrap_or_else(|e| e.into_inner()).recv();
         let Ok(task) = task else { return };
