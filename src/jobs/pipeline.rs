@@ -266,7 +266,10 @@ fn render(
             }
             Ok(())
         });
-        if matches!(streamed, Err(Halt::Render(_) | Halt::Output(_))) {
+        // Frames already rendered are good, also when a later one failed on the
+        // device or a signal stopped the run: the encoders finish them. A failed
+        // write stops the rest, which would most likely fail the same way.
+        if matches!(streamed, Err(Halt::Output(_))) {
             abort.store(true, Ordering::SeqCst);
         }
         drop(work_tx);
