@@ -2,7 +2,7 @@
 //! PNG-encoded and written on worker threads while the next ones render.
 //!
 //! ```text
-//!  render thread                             encode threads (N)
+//!  render thread                             encode threads (N, lower priority)
 //!  ring of frames in flight ──RGB pixels──▶  bounded queue ──▶ PNG, temp + rename
 //!        ▲                                                     │
 //!        └──────────── buffer pool (2·N buffers) ◀─────────────┘
@@ -10,13 +10,12 @@
 //!
 //! Memory is bounded by the ring (frames in flight, on the device) and the pool:
 //! the render thread copies each finished frame, as RGB (its alpha is only
-//! coverage), into a pool buffer, and blocks while
-//! all of them are queued or being encoded, however many frames the job has. Frames
-//! land in any order; their names come from the plan, so they are the same whoever
-//! renders them. The encode threads run at a lower priority than rendering, which is
-//! the critical path (see `yield_to_rendering`). A stop request (a signal) ends the
-//! rendering after the frame at hand; the frames already queued are still encoded
-//! and written.
+//! coverage), into a pool buffer, and blocks while all of them are queued or being
+//! encoded, however many frames the job has. Frames land in any order; their names
+//! come from the plan, so they are the same whoever renders them. The encode threads
+//! run at a lower priority than rendering, which is the critical path (see
+//! `yield_to_rendering`). A stop request (a signal) ends the rendering after the
+//! frame at hand; the frames already rendered are still encoded and written.
 
 use super::manifest::{self, FrameState, SCENE_HASH_KEY};
 use super::plan::{Plan, Shard};
@@ -276,9 +275,11 @@ fn render(
         for result in done_rx {
             land(result, report, progress, &mut first_error);
         }
+        // A failed frame outranks a stop request: the error is what the user must see.
         match (streamed, first_error) {
-            (Err(halt), _) => Some(halt),
-            (Ok(()), Some(e)) => Some(Halt::Output(e)),
+            (Err(Halt::Render(e)), _) => Some(Halt::Render(e)),
+            (_, Some(e)) => Some(Halt::Output(e)),
+            (Err(halt), None) => Some(halt),
             (Ok(()), None) => None,
         }
     });
