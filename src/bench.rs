@@ -194,3 +194,200 @@ impl std::fmt::Display for BenchReport {
         Ok(())
     }
 }
+
+/// The job benchmark (`bumpmap bench --job`): an animation job's frame rate next
+/// to the CPU-bound limit of this machine, measured in one run.
+///
+/// The limit: each frame costs the CPU time of rendering and reading it back
+/// (measured one frame at a time, lavapipe's threads included) plus the time of
+/// encoding and writing its PNG on one thread; with every core busy, frames cannot
+/// come faster than `cores / (render + encode)`. The job's rate is taken from the
+/// device being ready to the last frame written, as a long job's rate tends to; its
+/// whole wall time (manifest, device setup) is reported too. Each of the three is
+/// measured in [`JOB_ROUNDS`] interleaved rounds and the quietest round counts, since
+/// the machine may be shared.
+#[derive(Clone, Debug, Serialize)]
+pub struct JobBench {
+    pub frames: u64,
+    pub width: u32,
+    pub height: u32,
+    pub device: String,
+    pub cores: usize,
+    pub encode_threads: usize,
+    pub frames_in_flight: usize,
+    pub png_level: u8,
+    /// Render + readback, one frame at a time: wall and process CPU ms per frame.
+    pub render_wall_ms: f64,
+    pub render_cpu_ms: f64,
+    /// RGBA → RGB, PNG encode and atomic write, one thread: wall and CPU ms per frame.
+    pub encode_wall_ms: f64,
+    pub encode_cpu_ms: f64,
+    /// Bytes per PNG.
+    pub png_bytes: u64,
+    /// `cores / (render_cpu + encode_cpu)`.
+    pub limit_fps: f64,
+    pub job_fps: f64,
+    /// The job's whole run, setup included.
+    pub job_seconds: f64,
+    /// `job_fps / limit_fps`.
+    pub of_limit: f64,
+}
+
+/// Rounds of the job benchmark.
+pub const JOB_ROUNDS: usize = 3;
+
+/// Process (`all_threads`) or this thread's CPU time.
+fn cpu_time(all_threads: bool) -> Duration {
+    // SAFETY: getrusage only writes the struct it is given.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(if all_threads { libc::RUSAGE_SELF } else { libc::RUSAGE_THREAD }, &mut usage);
+        usage
+    };
+    let tv = |t: libc::timeval| Duration::new(t.tv_sec as u64, t.tv_usec as u32 * 1000);
+    tv(usage.ru_utime) + tv(usage.ru_stime)
+}
+
+/// Runs the job benchmark on `frames` frames of `scene`'s animation, writing into
+/// a temporary folder.
+pub fn job(
+    options: &RendererOptions,
+    scene: &Scene,
+    frames: u32,
+    encode_threads: usize,
+    png: crate::output::PngOptions,
+) -> Result<JobBench, crate::jobs::JobError> {
+    use crate::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
+    let dir = tempfile::Builder::new()
+        .prefix("bumpmap-bench-")
+        .tempdir()
+        .map_err(|e| crate::output::OutputError { path: std::env::temp_dir(), message: e.to_string() })?;
+    let spec = JobSpec {
+        scene: scene.clone(),
+        stem: "bench".into(),
+        set: Vec::new(),
+        grid: crate::scene::grid::Grid::default(),
+        conventions: None,
+        animation: Some(Animation { frames, fps: 24.0, start: 0 }),
+        destination: Destination::Folder { folder: dir.path().join("job"), pattern: None },
+        shards: None,
+        origin: "bench".into(),
+    };
+    let plan = Plan::new(&spec)?;
+    let scenes = |n: u64| (0..n).map(|i| plan.scene(&plan.image(i % plan.len())));
+
+    // Render + readback, one frame at a time; a few frames kept for the encoder.
+    let mut renderer = Renderer::new(&RendererOptions { frames_in_flight: 1, ..options.clone() })?;
+    let device = renderer.device_info().name.clone();
+    let variant = Variant::Convention(scene.convention);
+    let mut pixels = Vec::new();
+    const KEPT: usize = 8;
+    let mut kept: Vec<Vec<u8>> = Vec::new();
+    renderer.stream(scenes(KEPT as u64).map(|s| (s, variant)), |_, p| {
+        p.copy_into(&mut pixels);
+        kept.push(pixels.clone());
+        Ok::<(), RenderError>(())
+    })?;
+    let run =
+        RunOptions { renderer: options.clone(), encode_threads, png, shard: Shard::WHOLE, resume: true, force: false };
+    let path = dir.path().join("encode.png");
+    let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
+    let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let mut buffer = Vec::new();
+    // The quietest of each: the machine may be shared.
+    let (mut render, mut encode) = ([Duration::MAX; 2], [Duration::MAX; 2]);
+    let (mut job_fps, mut job_seconds, mut png_bytes) = (0f64, 0f64, 0);
+    for round in 0..JOB_ROUNDS {
+        let (wall, cpu) = (Instant::now(), cpu_time(true));
+        renderer.stream(scenes(frames as u64).map(|s| (s, variant)), |_, p| {
+            p.copy_into(&mut pixels);
+            Ok::<(), RenderError>(())
+        })?;
+        render = [render[0].min(wall.elapsed()), render[1].min(cpu_time(true) - cpu)];
+
+        // RGBA → RGB, encode and write, on this thread.
+        let (mut wall, mut cpu) = (Duration::ZERO, Duration::ZERO);
+        for i in 0..frames as usize {
+            let (w, c) = (Instant::now(), cpu_time(false));
+            buffer.clear();
+            crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
+            let (width, height, rgb) = (scene.width, scene.height, crate::output::ColorType::Rgb);
+            crate::output::write_png_bytes(&path, width, height, rgb, &buffer, &png, &text)?;
+            (wall, cpu) = (wall + w.elapsed(), cpu + (cpu_time(false) - c));
+        }
+        encode = [encode[0].min(wall), encode[1].min(cpu)];
+        png_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+
+        // The job, into a fresh folder.
+        let mut round_spec = spec.clone();
+        round_spec.destination = Destination::Folder { folder: dir.path().join(format!("job-{round}")), pattern: None };
+        let report = jobs::run(&Plan::new(&round_spec)?, &run, &mut Progress::quiet(), &|| false)?;
+        let fps = report.written as f64 / report.render_seconds;
+        if fps > job_fps {
+            (job_fps, job_seconds) = (fps, report.seconds);
+        }
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let per_frame = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
+    let (render_cpu_ms, encode_cpu_ms) = (per_frame(render[1]), per_frame(encode[1]));
+    let limit_fps = cores as f64 * 1e3 / (render_cpu_ms + encode_cpu_ms);
+    Ok(JobBench {
+        frames: frames as u64,
+        width: scene.width,
+        height: scene.height,
+        device,
+        cores,
+        encode_threads,
+        frames_in_flight: options.frames_in_flight,
+        png_level: png.level,
+        render_wall_ms: per_frame(render[0]),
+        render_cpu_ms,
+        encode_wall_ms: per_frame(encode[0]),
+        encode_cpu_ms,
+        png_bytes,
+        limit_fps,
+        job_fps,
+        job_seconds,
+        of_limit: job_fps / limit_fps,
+    })
+}
+
+impl std::fmt::Display for JobBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "job bench: {} frames of {}x{} on \"{}\", {} cores, {} encode threads, {} in flight, PNG level {} \
+             (each figure the quietest of {JOB_ROUNDS} rounds)",
+            self.frames,
+            self.width,
+            self.height,
+            self.device,
+            self.cores,
+            self.encode_threads,
+            self.frames_in_flight,
+            self.png_level
+        )?;
+        writeln!(
+            f,
+            "render + readback, one frame at a time: {:.3} ms/frame wall, {:.3} ms CPU/frame (lavapipe's threads included)",
+            self.render_wall_ms, self.render_cpu_ms
+        )?;
+        writeln!(
+            f,
+            "PNG encode + write, one thread:         {:.3} ms/frame wall, {:.3} ms CPU/frame, {} bytes/frame",
+            self.encode_wall_ms, self.encode_cpu_ms, self.png_bytes
+        )?;
+        writeln!(
+            f,
+            "CPU-bound limit: {} cores / ({:.3} + {:.3}) ms = {:.1} frames/s",
+            self.cores, self.render_cpu_ms, self.encode_cpu_ms, self.limit_fps
+        )?;
+        writeln!(
+            f,
+            "job: {:.1} frames/s = {:.0}% of the limit ({:.2} s for the whole run, setup included)",
+            self.job_fps,
+            100.0 * self.of_limit,
+            self.job_seconds
+        )
+    }
+}

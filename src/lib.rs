@@ -65,6 +65,7 @@ pub mod bench;
 pub mod compare;
 pub mod diff;
 pub mod gpu;
+pub mod jobs;
 pub mod math;
 pub mod metrics;
 pub mod output;

@@ -14,6 +14,7 @@ mod compare;
 mod diff;
 mod info;
 mod interrupt;
+mod job;
 mod reference;
 mod regress;
 mod render;
@@ -53,12 +54,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (default: the built-in default scene) to PNG.
+    /// Render a scene (default: the built-in default scene) to PNG; with --frames or --vary, a render job.
     Render(render::RenderArgs),
     /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
     Compare(compare::CompareArgs),
     /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
     Reference(reference::ReferenceArgs),
+    /// Run a render job file: an animation and/or a grid, pipelined, resumable, shardable.
+    Job(job::JobArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
     Scene(scene::SceneArgs),
     /// Run compare over a grid of --vary overrides: sweep.csv, plots of each metric, index.html.
@@ -111,6 +114,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Render(args) => render::run(args, options),
         Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
+        Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Sweep(args) => sweep::run(args, options),
         Command::Info => info::run(&options),

@@ -143,7 +143,7 @@ fn read_meta(bytes: &[u8]) -> Result<GoldenMeta, png::DecodingError> {
 /// `meta` in text chunks before the image data.
 pub fn encode_golden(image: &RgbaImage, meta: &GoldenMeta) -> Result<Vec<u8>, String> {
     let mut rgb = Vec::new();
-    crate::output::rgb_from_rgba(image.as_raw(), &mut rgb);
+    crate::output::push_rgb(image.as_raw(), &mut rgb);
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, image.width(), image.height());
     encoder.set_color(png::ColorType::Rgb);

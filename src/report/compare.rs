@@ -489,25 +489,25 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
             png(&ablation_file(*step), img)?;
         }
     }
-    // The sheet is the file people keep (docs/): zlib's default level makes it
-    // about half the size of the fast setting the other images use.
-    let rgb_png = |file: &str, img: &image::RgbImage, compression| -> Result<PathBuf, ReportError> {
+    // The sheet is the file people keep (docs/): zlib's default level (6) makes it
+    // about half the size of the fast setting (1) the other images use.
+    let rgb_png = |file: &str, img: &image::RgbImage, level: u8| -> Result<PathBuf, ReportError> {
         let path = dir.join(file);
         crate::output::write_png_bytes(
             &path,
             img.width(),
             img.height(),
-            image::ExtendedColorType::Rgb8,
+            crate::output::ColorType::Rgb,
             img.as_raw(),
-            &crate::output::PngOptions { compression, ..Default::default() },
+            &crate::output::PngOptions { level, ..Default::default() },
+            &[],
         )?;
         Ok(path)
     };
     for kind in PairKind::ALL {
-        let fast = image::codecs::png::CompressionType::Fast;
-        written.push(rgb_png(kind.heatmap_file(), &heatmap::heatmap(&c.pairs.get(kind).map)?, fast)?);
+        written.push(rgb_png(kind.heatmap_file(), &heatmap::heatmap(&c.pairs.get(kind).map)?, 1)?);
     }
-    written.push(rgb_png("compare.png", &sheet(c, name)?, image::codecs::png::CompressionType::Default)?);
+    written.push(rgb_png("compare.png", &sheet(c, name)?, 6)?);
     let json = serde_json::to_string_pretty(&metrics_json(c, name))
         .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
     let path = dir.join("metrics.json");

@@ -447,9 +447,10 @@ pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Ve
             &path,
             png.width(),
             png.height(),
-            image::ExtendedColorType::Rgb8,
+            crate::output::ColorType::Rgb,
             png.as_raw(),
             &crate::output::PngOptions::default(),
+            &[],
         )?;
         written.push(path);
         let path = dir.join(format!("plot-{name}.svg"));
