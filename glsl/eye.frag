@@ -22,13 +22,12 @@ void main()
     vec3 N = ConstantFrame ? FrameN.xyz : normalize(ECNormal);
     vec3 B = ConstantFrame ? FrameS.xyz : normalize(SDirection.xyz);
     float handedness = ConstantFrame ? FrameS.w : SDirection.w;
-    // Normalized also for a constant (orthonormal) frame: skipping it there made
-    // Mesa 22.3's llvmpipe compiler corrupt its heap at 128-bit vector width
-    // (LP_NATIVE_VECTOR_WIDTH=128, the native width on CPUs without AVX).
-    vec3 n = normalize(mat3(B, handedness * cross(N, B), N) * bumpNormal(TexCoord));
+    vec3 n = mat3(B, handedness * cross(N, B), N) * bumpNormal(TexCoord);
+    if (!ConstantFrame)      // an exact frame is orthonormal: it keeps n unit length
+        n = normalize(n);
     if (!gl_FrontFacing)
         n = -n;
-    vec3 L = normalize(lightVector(ECPosition, N));
+    vec3 L = unitLightVector(ECPosition, N);
     vec3 V = normalize(-ECPosition);
     FragColor = vec4(shade(n, L, V), 1.0);   // alpha: covered
 }

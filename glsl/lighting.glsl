@@ -15,8 +15,10 @@ vec3 shade(vec3 n, vec3 L, vec3 V)
     {
         float nDotL = dot(n, L);
         litColor = Ka * SurfaceColor.rgb + Kd * max(nDotL, 0.0) * SurfaceColor.rgb;
+        // V·reflect(−L, n) = 2(n·L)(n·V) − L·V, without building the reflected vector.
+        float vDotR = 2.0 * nDotL * dot(n, V) - dot(L, V);
         if (nDotL > 0.0)
-            litColor += Ks * pow(max(dot(V, reflect(-L, n)), 0.0), Shininess) * SpecularColor.rgb;
+            litColor += Ks * pow(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
     }
     return clamp(litColor, 0.0, 1.0);
 }

@@ -33,3 +33,14 @@ vec3 lightVector(vec3 ecPosition, vec3 normal)
     vec3 v = LightPosition.xyz - ecPosition;
     return dot(v, v) < LIGHT_AT_SURFACE_EPSILON * LIGHT_AT_SURFACE_EPSILON ? normal : v;
 }
+
+// The same, normalized; `normal` must be unit length. One dot product serves the
+// zero-distance test and the normalization.
+vec3 unitLightVector(vec3 ecPosition, vec3 normal)
+{
+    if (DirectionalLight)
+        return normalize(LightPosition.xyz);
+    vec3 v = LightPosition.xyz - ecPosition;
+    float d2 = dot(v, v);
+    return d2 < LIGHT_AT_SURFACE_EPSILON * LIGHT_AT_SURFACE_EPSILON ? normal : v * inversesqrt(d2);
+}

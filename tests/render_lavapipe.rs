@@ -408,3 +408,27 @@ fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it() {
     let eye = r.render_variant(&s, Variant::EYE).unwrap();
     assert!(eye.pixels().all(|p| p.0[3] == 255 || p.0[3] == 0), "no NaN coverage artefacts");
 }
+
+#[test]
+fn a_plane_that_fills_the_view_writes_every_pixel_without_a_clear() {
+    // UNIT_PLANE_VIEW's plane fills its view, so the frame is drawn without the colour
+    // clear. Drawn into a slot that just held a sphere on a coloured background, and
+    // into a fresh one, it must be the same image, covered everywhere.
+    let plane = scene(&ripple());
+    let sphere = Scene::parse(SPHERE_VIEW, "test scene", &["background=[1.0, 0.0, 1.0]".into()]).unwrap();
+    let mut stale =
+        Renderer::new(&RendererOptions { validation: Validation::Required, frames_in_flight: 1, ..Default::default() })
+            .unwrap();
+    stale.render(&sphere).unwrap();
+    let over_stale = stale.render(&plane).unwrap();
+    let fresh = renderer().render(&plane).unwrap();
+    assert!(over_stale == fresh, "stale pixels show through: max diff {}", max_channel_diff(&over_stale, &fresh));
+    assert!(fresh.pixels().all(|p| p.0[3] == 255), "every pixel covered");
+    // A plane that leaves background around it is cleared: the same check.
+    let tilted = Scene::parse(&ripple(), "test scene", &["model.rotate_deg=[0.0, 0.0, 20.0]".into()]).unwrap();
+    stale.render(&sphere).unwrap();
+    let over_stale = stale.render(&tilted).unwrap();
+    let fresh = renderer().render(&tilted).unwrap();
+    assert!(over_stale == fresh, "stale pixels show through: max diff {}", max_channel_diff(&over_stale, &fresh));
+    assert!(fresh.pixels().any(|p| p.0[3] == 0), "the corners are background");
+}

@@ -55,7 +55,9 @@ pub struct Draw<'a> {
     pub uniforms: &'a [u8],
     pub width: u32,
     pub height: u32,
-    pub clear: [f32; 4],
+    /// The colour to clear to, or `None` when the draw writes every pixel (the old
+    /// contents are then don't-care, and the clear's cost is saved).
+    pub clear: Option<[f32; 4]>,
     pub front_face: Winding,
     /// Names the frame in errors ("frame 12 (eye)").
     pub label: String,

@@ -132,9 +132,10 @@ impl Target {
         Ok(())
     }
 
-    /// Transitions the attachments and begins rendering, cleared to `clear`, with the
-    /// depth attachment when `depth` (see [`Target::ensure_depth`]).
-    pub(crate) fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, clear: [f32; 4], depth: bool) {
+    /// Transitions the attachments and begins rendering, cleared to `clear` (or not
+    /// cleared, when the draw writes every pixel), with the depth attachment when
+    /// `depth` (see [`Target::ensure_depth`]).
+    pub(crate) fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, clear: Option<[f32; 4]>, depth: bool) {
         let mut barriers = vec![
             // Colour, WAR and WAW against this slot's previous frame: its copy out of
             // this image (COPY, copy path) and its attachment writes must be done
@@ -173,9 +174,9 @@ impl Target {
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(self.color.view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .load_op(if clear.is_some() { vk::AttachmentLoadOp::CLEAR } else { vk::AttachmentLoadOp::DONT_CARE })
             .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: clear } })];
+            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: clear.unwrap_or_default() } })];
         let depth_attachment = depth_image.map(|d| {
             vk::RenderingAttachmentInfo::default()
                 .image_view(d.view)

@@ -30,6 +30,7 @@
 //! # Ok(()) }
 //! ```
 
+mod coverage;
 pub mod interface;
 pub(crate) mod programs;
 pub mod uniforms;
@@ -201,7 +202,8 @@ impl Renderer {
             width: scene.width,
             height: scene.height,
             // Alpha 0: pixels the surface does not cover (the shaders write alpha 1).
-            clear: [bg.x as f32, bg.y as f32, bg.z as f32, 0.0],
+            // No clear at all when the plane provably writes every pixel.
+            clear: (!coverage::covers_every_pixel(scene)).then_some([bg.x as f32, bg.y as f32, bg.z as f32, 0.0]),
             // Triangles are counter-clockwise seen from the normal side, and the
             // image is upright, so front faces are counter-clockwise on screen
             // unless the model transform mirrors.
