@@ -4,6 +4,7 @@
 //! `scripts/dev` installs): every image loaded with a non-zero size, the tables
 //! present with their rows, a screenshot taken (kept in CARGO_TARGET_TMPDIR).
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -39,32 +40,10 @@ struct Browsed {
 /// Opens `page` from disk in headless Chromium (no server), takes a 1400×1000
 /// screenshot into CARGO_TARGET_TMPDIR/`shot` and dumps the DOM.
 fn browse(page: &Path, shot: &str) -> Browsed {
-    let url = format!("file://{}", page.canonicalize().unwrap().display());
-    let run = |extra: &[&str]| -> Output {
-        let profile = tempfile::tempdir().unwrap();
-        Command::new("chromium")
-            .args([
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--virtual-time-budget=5000",
-            ])
-            .arg(format!("--user-data-dir={}", profile.path().display()))
-            .args(extra)
-            .arg(&url)
-            .output()
-            .expect("headless Chromium (apt-get install chromium; scripts/dev installs it)")
-    };
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(shot);
-    let o = run(&[&format!("--screenshot={}", path.display()), "--window-size=1400,1000"]);
-    assert!(o.status.success(), "chromium --screenshot: {}", stderr(&o));
+    common::chromium(page, &[&format!("--screenshot={}", path.display()), "--window-size=1400,1000"], 5000);
     let screenshot = image::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgba8();
-    let o = run(&["--dump-dom"]);
-    assert!(o.status.success(), "chromium --dump-dom: {}", stderr(&o));
+    let o = common::chromium(page, &["--dump-dom"], 5000);
     Browsed { dom: stdout(&o), screenshot }
 }
 

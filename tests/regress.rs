@@ -4,6 +4,7 @@
 //! HTML report opened in headless Chromium. Renders run on lavapipe with the
 //! validation layer required (`BUMPMAP_VALIDATE=1`).
 
+mod common;
 use bumpmap::regress::golden::{read_golden, write_golden, GoldenMeta};
 use image::{Rgba, RgbaImage};
 use std::collections::BTreeMap;
@@ -628,28 +629,7 @@ fn junit_parses_back_with_one_testcase_per_scene_and_a_failure_for_each_failed_o
 
 /// The DOM of `page` after its scripts ran, from headless Chromium.
 fn chromium_dom(page: &Path) -> String {
-    let profile = tempfile::tempdir().unwrap();
-    let o = Command::new("chromium")
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--virtual-time-budget=10000",
-        ])
-        .arg(format!("--user-data-dir={}", profile.path().display()))
-        .arg("--dump-dom")
-        .arg(format!("file://{}", page.canonicalize().unwrap().display()))
-        .stdin(Stdio::null())
-        .output()
-        .unwrap_or_else(|e| {
-            panic!("cannot run chromium ({e}): `scripts/dev test` installs it (apt-get install chromium)")
-        });
-    assert!(o.status.success(), "chromium: {}", text(&o));
-    String::from_utf8_lossy(&o.stdout).into_owned()
+    String::from_utf8_lossy(&common::chromium(page, &["--dump-dom"], 10_000).stdout).into_owned()
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! differences as heatmaps, a sheet, `metrics.json` and a page, all written into a
 //! folder at once (a staging folder renamed into place), and the table printed.
 
-use super::{interrupt, load_scene, Outcome};
+use super::{interrupt, Outcome, SceneInput};
 use anyhow::{Context as _, Result};
 use bumpmap::compare::{self, CompareOptions};
 use bumpmap::output::StagedDir;
@@ -11,21 +11,18 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct CompareArgs {
-    /// Scene file (TOML); the built-in default scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    input: SceneInput,
     /// The folder to write (created, or its files of the same names replaced).
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Also render the error attribution's steps and say how much of the surface-local error each accounts for.
     #[arg(long)]
     ablate: bool,
-    /// Override a scene key by its dotted path, e.g. --set mesh.subdivisions=4 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
-    overrides: Vec<String>,
 }
 
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
-    let (scene, name) = load_scene(args.scene.as_deref(), &args.overrides)?;
+    let (scene, name) = args.input.load()?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
     let comparison = compare::compare(&mut renderer, &scene, &CompareOptions { ablate: args.ablate })?;

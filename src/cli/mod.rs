@@ -152,6 +152,24 @@ fn frames_in_flight(text: &str) -> Result<usize, String> {
     }
 }
 
+/// The scene a subcommand works on: a scene file (or the built-in default) and the
+/// `--set` overrides applied to it.
+#[derive(clap::Args)]
+pub struct SceneInput {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    pub scene: Option<std::path::PathBuf>,
+    /// Override a scene key by its dotted path, e.g. --set bump.amplitude=0.03 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub overrides: Vec<String>,
+}
+
+impl SceneInput {
+    /// The scene, and the stem its output files are named after.
+    pub fn load(&self) -> Result<(Scene, String)> {
+        load_scene(self.scene.as_deref(), &self.overrides)
+    }
+}
+
 /// A scene from `path` (or the built-in default) with overrides, and the stem its
 /// output files are named after.
 fn load_scene(path: Option<&Path>, overrides: &[String]) -> Result<(Scene, String)> {

@@ -1,24 +1,21 @@
 //! `bumpmap reference`: the exact CPU rendering of a scene, as an RGBA PNG whose
 //! alpha is the coverage. No Vulkan device is opened.
 
-use super::{load_scene, Outcome};
+use super::{Outcome, SceneInput};
 use anyhow::{bail, Result};
 use bumpmap::reference::{self, ReferenceOptions, MAX_SAMPLES};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct ReferenceArgs {
-    /// Scene file (TOML); the built-in default scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    input: SceneInput,
     /// The PNG to write (RGBA: RGB the exact colour, 8-bit; alpha the coverage).
     #[arg(short, long)]
     output: PathBuf,
     /// N×N stratified sub-pixel positions per pixel, box-filtered (1 = the pixel centre, as the rasterizer samples).
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = samples)]
     samples: u32,
-    /// Override a scene key by its dotted path, e.g. --set mesh.shape=torus (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
-    overrides: Vec<String>,
 }
 
 /// `--samples`: `1..=MAX_SAMPLES`.
@@ -33,7 +30,7 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
     if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
         bail!("-o {}: the reference is one PNG; give a file name ending in .png", args.output.display());
     }
-    let (scene, _) = load_scene(args.scene.as_deref(), &args.overrides)?;
+    let (scene, _) = args.input.load()?;
     let reference = reference::render(&scene, &ReferenceOptions { samples: args.samples })?;
     if reference.covered_count == 0 {
         log::warn!(

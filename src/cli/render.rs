@@ -2,14 +2,13 @@
 //! a render job, all through the job pipeline (`bumpmap::jobs`).
 
 use super::job::{self, RunArgs};
-use super::{load_scene, Outcome};
+use super::{Outcome, SceneInput};
 use anyhow::{bail, Result};
 use bumpmap::jobs::{Animation, Destination, JobSpec};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::grid::{Axis, Grid};
 use bumpmap::scene::{Convention, Scene};
 use clap::ValueEnum;
-use std::path::PathBuf;
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum ConventionArg {
@@ -21,8 +20,8 @@ enum ConventionArg {
 
 #[derive(clap::Args)]
 pub struct RenderArgs {
-    /// Scene file (TOML); the built-in default scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    input: SceneInput,
     /// A file ending in .png (one image), a folder (existing, or a name ending in /) that receives
     /// <scene>-<convention>[-<frame>].png, or an output pattern such as 'out/{convention}/{frame:04}.png'.
     #[arg(short, long)]
@@ -33,9 +32,6 @@ pub struct RenderArgs {
     /// Animation time of the ripple patterns, like --set bump.time=T (giving both is an error).
     #[arg(long, allow_negative_numbers = true)]
     time: Option<f64>,
-    /// Override a scene key by its dotted path, e.g. --set bump.amplitude=0.03 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
-    overrides: Vec<String>,
     /// Render a grid: every combination of the values of each varied key, e.g.
     /// --vary mesh.subdivisions=2,8,32 (repeatable).
     #[arg(long = "vary", value_name = "KEY=V1,V2,...", allow_hyphen_values = true)]
@@ -56,14 +52,16 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
-    if args.time.is_some() && args.overrides.iter().any(|o| o.split('=').next().map(str::trim) == Some("bump.time")) {
+    if args.time.is_some()
+        && args.input.overrides.iter().any(|o| o.split('=').next().map(str::trim) == Some("bump.time"))
+    {
         bail!("--time and --set bump.time both set the animation time; give one of them");
     }
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= bumpmap::jobs::spec::MAX_FPS) {
         bail!("--fps {}: must be a number in (0, {}]", args.fps, bumpmap::jobs::spec::MAX_FPS);
     }
     let destination = Destination::parse(&args.output, "".as_ref(), "-o").map_err(anyhow::Error::msg)?;
-    let (mut scene, stem) = load_scene(args.scene.as_deref(), &args.overrides)?;
+    let (mut scene, stem) = args.input.load()?;
     if let Some(t) = args.time {
         set_time(&mut scene, t)?;
     }
@@ -77,7 +75,7 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
     let spec = JobSpec {
         scene,
         stem,
-        set: args.overrides.clone(),
+        set: args.input.overrides.clone(),
         grid: Grid::new(axes)?,
         conventions,
         animation: args.frames.map(|frames| Animation { frames, fps: args.fps, start: args.start.unwrap_or(0) }),

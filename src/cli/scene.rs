@@ -1,21 +1,17 @@
 //! `bumpmap scene`: the scene as it will be rendered, every key resolved (defaults,
 //! `--set` overrides, variant switches), printed as a scene file.
 
-use super::{load_scene, Outcome};
+use super::{Outcome, SceneInput};
 use anyhow::Result;
-use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct SceneArgs {
-    /// Scene file (TOML); the built-in default scene when omitted.
-    scene: Option<PathBuf>,
-    /// Override a scene key by its dotted path (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
-    overrides: Vec<String>,
+    #[command(flatten)]
+    input: SceneInput,
 }
 
 pub fn run(args: SceneArgs) -> Result<Outcome> {
-    let (scene, _) = load_scene(args.scene.as_deref(), &args.overrides)?;
+    let (scene, _) = args.input.load()?;
     print!("{}", scene.to_toml());
     Ok(Outcome::Success)
 }

@@ -1,7 +1,7 @@
 //! `bumpmap sweep`: `compare` over a grid of overrides with one renderer; the CSV,
 //! plots and page written into a folder at once (a staging folder moved into place).
 
-use super::{interrupt, Outcome};
+use super::{interrupt, Outcome, SceneInput};
 use anyhow::{Context as _, Result};
 use bumpmap::compare::sweep::{self, SweepError};
 use bumpmap::compare::CompareOptions;
@@ -13,8 +13,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
-    /// Scene file (TOML); the built-in default scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    input: SceneInput,
     /// A key and its values, e.g. --vary mesh.subdivisions=2,4,8 (repeatable: the grid is the product, at most
     /// 10000 points).
     #[arg(long = "vary", value_name = "KEY=V1,V2,…", required = true, allow_hyphen_values = true)]
@@ -25,13 +25,10 @@ pub struct SweepArgs {
     /// Also run the error attribution at every point (its errors and shares go into the CSV).
     #[arg(long)]
     ablate: bool,
-    /// Override a scene key for every point, e.g. --set width=256 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
-    overrides: Vec<String>,
 }
 
 pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
-    let (text, origin, name) = match &args.scene {
+    let (text, origin, name) = match &args.input.scene {
         Some(p) => (
             std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?,
             p.display().to_string(),
@@ -39,10 +36,10 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         ),
         None => (bumpmap::scene::DEFAULT_SCENE_TOML.to_string(), "built-in default scene".into(), "default".into()),
     };
-    let base = bumpmap::scene::Scene::parse(&text, &origin, &args.overrides)?;
+    let base = bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes).context("--vary")?;
-    grid.validate(&text, &origin, &args.overrides)?;
+    grid.validate(&text, &origin, &args.input.overrides)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
 
@@ -61,7 +58,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         &mut renderer,
         &text,
         &origin,
-        &args.overrides,
+        &args.input.overrides,
         &grid,
         &CompareOptions { ablate: args.ablate },
         |point, len| -> Result<()> {

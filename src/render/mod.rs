@@ -3,7 +3,7 @@
 //!
 //! This layer maps a [`Scene`] onto the GPU layer's plain values: the uniform
 //! block ([`uniforms`]), a pipeline key from the [`Variant`] and the scene's
-//! pattern, model and light ([`programs`]), the mesh's vertex and index bytes, and
+//! pattern, model and light (`programs`), the mesh's vertex and index bytes, and
 //! the Vulkan clip-space conventions (y flip, depth range) around the camera's
 //! pixel → ray mapping (`crate::math::camera`).
 //!

@@ -178,3 +178,32 @@ pattern = "none"
 [shading]
 model = "ads"
 "#;
+
+/// Runs headless Chromium on the page at `page` with `extra` options (e.g.
+/// `--dump-dom`, `--screenshot=…`), in a fresh profile, with the options this
+/// machine's closed network needs, and gives it `budget_ms` of virtual time for
+/// the page's scripts. Debian's `chromium`; `scripts/dev` installs it.
+pub fn chromium(page: &std::path::Path, extra: &[&str], budget_ms: u32) -> std::process::Output {
+    let profile = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ])
+        .arg(format!("--virtual-time-budget={budget_ms}"))
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .args(extra)
+        .arg(format!("file://{}", page.canonicalize().unwrap().display()))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("cannot run chromium ({e}): `scripts/dev test` installs it (apt-get install chromium)")
+        });
+    assert!(o.status.success(), "chromium {extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+    o
+}
