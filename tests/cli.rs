@@ -440,3 +440,15 @@ fn a_second_signal_stops_at_once_and_still_leaves_no_temporary_file() {
     assert_eq!(status.code(), Some(130), "{err}");
     no_temporaries_in(&dir.path().join("out"));
 }
+
+#[test]
+fn a_suite_scene_with_its_regress_table_renders_like_any_scene() {
+    // The [regress] table holds `bumpmap regress` tolerances; render leaves it alone.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/sphere-ripple-planar-directional.toml");
+    assert!(std::fs::read_to_string(scene).unwrap().contains("[regress]"));
+    let o = bumpmap_in(dir.path(), &["render", scene, "-o", "s.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/sphere-ripple-planar-directional.png");
+    assert_eq!(image::open(dir.path().join("s.png")).unwrap().to_rgb8(), image::open(golden).unwrap().to_rgb8());
+}

@@ -735,7 +735,11 @@ fn a_table_named_as_extra_is_handed_over_whole_and_everything_else_stays_strict(
     assert_eq!(text[..span.start].lines().count() + 1, 5);
     // Absent: nothing handed over. Not asked for: an unknown key, as ever.
     assert!(Scene::parse_with_extra(&with_required(""), "x.toml", &[], &["regress"]).unwrap().1.is_empty());
-    assert_has(&error(&text), &["x.toml:3: unknown key regress"]);
+    // Every scene reader accepts a suite scene's [regress] table (render, compare, …
+    // leave it to `bumpmap regress`); another unknown table is an error, as ever.
+    assert_eq!(ok(&text).to_toml(), ok(&with_required("width = 64")).to_toml());
+    let typo = with_required("[regres]\nmax_abs = 3");
+    assert_has(&error(&typo), &["x.toml:1: unknown key regres (did you mean regress?)"]);
     // Still strict about the scene's own keys next to it.
     let bad = with_required("widht = 64\n[regress]\nmax_abs = 3");
     let e = Scene::parse_with_extra(&bad, "x.toml", &[], &["regress"]).unwrap_err().to_string();

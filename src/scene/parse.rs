@@ -74,8 +74,10 @@ const TABLES: [(&str, &[&str]); 7] = [
 
 const TABLE_NAMES: &str = "camera, model, mesh, light, bump, shading";
 const TABLE_LIST: [&str; 6] = ["camera", "model", "mesh", "light", "bump", "shading"];
-const TOP_TAKES: &str =
-    "width, height, convention, background and the tables [camera], [model], [mesh], [light], [bump], [shading]";
+/// What else the top level takes, for "did you mean": the tables, and the foreign one.
+const TOP_ALSO: [&str; 7] = ["camera", "model", "mesh", "light", "bump", "shading", "regress"];
+const TOP_TAKES: &str = "width, height, convention, background and the tables [camera], [model], [mesh], [light], \
+                         [bump], [shading] (and [regress], read by bumpmap regress)";
 
 /// Entries of each table, keyed by table name ("" = top level), then key.
 type Tables = BTreeMap<&'static str, BTreeMap<String, Entry>>;
@@ -84,9 +86,13 @@ type Tables = BTreeMap<&'static str, BTreeMap<String, Entry>>;
 /// `[regress]`), taken whole, with the spans of `text` kept for its messages.
 pub type ExtraTables = BTreeMap<String, Item>;
 
+/// Top-level tables that belong to other readers: a scene file of a regression suite
+/// may carry its `[regress]` tolerances, which every command that renders the scene
+/// accepts and `bumpmap regress` reads.
+const FOREIGN_TABLES: [&str; 1] = ["regress"];
+
 pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
-    let doc = reader::document(text, origin)?;
-    parse_scene_table(doc.as_table(), text, origin, overrides)
+    parse_scene_with_extra(text, origin, overrides, &FOREIGN_TABLES).map(|(scene, _)| scene)
 }
 
 /// Parses a scene file whose top level may also hold the tables named in `extra`:
@@ -124,7 +130,7 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
     let mut reader = |table: &'static str| {
         let (_, keys) = TABLES.iter().find(|(t, _)| *t == table).expect("a scene table");
         let takes = if table.is_empty() {
-            Takes { keys, also: &TABLE_LIST, says: format!("the top level takes {TOP_TAKES}") }
+            Takes { keys, also: &TOP_ALSO, says: format!("the top level takes {TOP_TAKES}") }
         } else {
             Takes { keys, also: &[], says: format!("[{table}] takes {}", keys.join(", ")) }
         };
