@@ -6,10 +6,11 @@
 //! are the per-vertex light and eye vectors: steps 2 and 3 build them per fragment
 //! and must be exact (up to f32 and UNORM rounding) on any plane, however coarse.
 
+mod common;
 use bumpmap::gpu::Validation;
-use bumpmap::math::{bump, shading};
 use bumpmap::render::{AblationStep, Renderer, RendererOptions, Variant};
 use bumpmap::scene::Scene;
+use common::{exact_unit_plane_pixel, UNIT_PLANE_VIEW};
 
 fn renderer() -> Renderer {
     Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
@@ -17,45 +18,12 @@ fn renderer() -> Renderer {
     )
 }
 
-/// 100×100 orthographic view of the unit plane at eye z = −0.5: pixel centres sit
-/// at (s, t) = ((col + ½)/100, 1 − (row + ½)/100) (as in render_lavapipe.rs).
-const UNIT_PLANE_VIEW: &str = r#"
-width = 100
-height = 100
-[camera]
-projection = "orthographic"
-left = 0.0
-right = 1.0
-bottom = 0.0
-top = 1.0
-[model]
-translate = [0.0, 0.0, -0.5]
-[mesh]
-shape = "plane"
-min = [0.0, 0.0]
-max = [1.0, 1.0]
-[light]
-[bump]
-pattern = "none"
-[shading]
-model = "ads"
-"#;
-
-/// The exact colour of pixel (col, row) of `UNIT_PLANE_VIEW`, in levels.
-fn exact(s: &Scene, col: u32, row: u32) -> [f64; 3] {
-    let (x, y) = ((col as f64 + 0.5) / 100.0, 1.0 - (row as f64 + 0.5) / 100.0);
-    let p = glam::DVec3::new(x, y, -0.5);
-    let n = bump::normal(&s.bump, x, y);
-    let c = shading::shade(&s.shading, n, shading::light_vector(&s.light, p, glam::DVec3::Z), shading::view_vector(p));
-    [c.x * 255.0, c.y * 255.0, c.z * 255.0]
-}
-
 /// The largest |pixel − exact| over the image and every channel, in levels.
 fn worst(img: &image::RgbaImage, s: &Scene) -> f64 {
     let mut worst = 0.0f64;
     for row in 0..100 {
         for col in 0..100 {
-            let e = exact(s, col, row);
+            let e = exact_unit_plane_pixel(s, col, row);
             let p = img.get_pixel(col, row).0;
             for c in 0..3 {
                 worst = worst.max((p[c] as f64 - e[c]).abs());
@@ -67,7 +35,9 @@ fn worst(img: &image::RgbaImage, s: &Scene) -> f64 {
 
 fn plane(overrides: &[&str]) -> Scene {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Scene::parse(UNIT_PLANE_VIEW, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"))
+    // Each variant's keys come from the overrides; start their tables empty.
+    let text = UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    Scene::parse(&text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"))
 }
 
 const PATTERNS: [&[&str]; 3] = [

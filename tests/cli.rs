@@ -1,22 +1,9 @@
 //! The command line as a user meets it: exit codes, files written, error messages.
 
+mod common;
+use common::{bumpmap, files_in, stderr};
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn bumpmap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bumpmap")).args(args).env("BUMPMAP_VALIDATE", "1").output().expect("run bumpmap")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    names.sort();
-    names
-}
 
 #[test]
 fn render_both_conventions_of_the_built_in_scene_into_a_folder() {

@@ -2,20 +2,10 @@
 //! not, 2 on any error, with a message that names the file or option at fault; the
 //! one-line and JSON reports; the diff image written atomically.
 
+mod common;
+use common::{bumpmap, stderr, stdout};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bumpmap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bumpmap")).args(args).output().expect("run bumpmap")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 fn fixture(pair: &str, file: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/diff").join(pair).join(file).display().to_string()

@@ -5,27 +5,9 @@
 //! present with their rows, a screenshot taken (kept in CARGO_TARGET_TMPDIR).
 
 mod common;
+use common::{bumpmap, files_in, stderr, stdout};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bumpmap(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bumpmap")).args(args).env("BUMPMAP_VALIDATE", "1").output().expect("run bumpmap")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    names.sort();
-    names
-}
+use std::process::Command;
 
 fn scene(name: &str) -> String {
     format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))

@@ -6,6 +6,7 @@
 
 mod common;
 use bumpmap::regress::golden::{read_golden, write_golden, GoldenMeta};
+use common::{stderr, stdout};
 use image::{Rgba, RgbaImage};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -42,14 +43,6 @@ fn bumpmap(args: &[&str], env: &[(&str, &str)]) -> Output {
 
 fn text(o: &Output) -> String {
     format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// A suite folder `suite/` and an output folder `out/` in one temporary folder.

@@ -207,3 +207,29 @@ pub fn chromium(page: &std::path::Path, extra: &[&str], budget_ms: u32) -> std::
     assert!(o.status.success(), "chromium {extra:?}: {}", String::from_utf8_lossy(&o.stderr));
     o
 }
+
+/// Runs the bumpmap binary with validation required (commands without a device
+/// ignore it).
+pub fn bumpmap(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(args)
+        .env("BUMPMAP_VALIDATE", "1")
+        .output()
+        .expect("run bumpmap")
+}
+
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The names in `dir`, sorted.
+pub fn files_in(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    names
+}
