@@ -191,7 +191,8 @@ impl Renderer {
         let layout = pipelines.layout;
         let uniforms = Uniforms::from_scene(scene);
         let bg = scene.background;
-        let mirrored = scene.model.matrix().determinant() < 0.0;
+        // sign(det MV), as the uniforms carry it for the shaders.
+        let mirrored = uniforms.model_view_handedness < 0.0;
         let ring = self.ring.as_mut().expect("live");
         let draw = Draw {
             pipeline,
