@@ -84,7 +84,7 @@ fn main() {
     time("identical", &na, &na.clone(), &opts, runs);
 
     if let (Ok(pa), Ok(pb)) = (std::env::var("BUMPMAP_DIFF_BENCH_A"), std::env::var("BUMPMAP_DIFF_BENCH_B")) {
-        let read = |p: &str| bumpmap::diff::read_png(p.as_ref()).unwrap_or_else(|e| panic!("{e}"));
+        let read = |p: &str| bumpmap::png_io::read_rgba(p.as_ref()).unwrap_or_else(|e| panic!("{e}"));
         let (fa, fb) = (read(&pa), read(&pb));
         time("files", &fa, &fb, &opts, runs);
     }

@@ -31,7 +31,7 @@ fn main() -> Result<()> {
     }
     let reference = result.context("at least one render")?;
     let t = Instant::now();
-    bumpmap::output::write_png(&out, &reference.image)?;
+    bumpmap::png_io::write_rgba(&out, &reference.image)?;
     let png_ms = t.elapsed().as_secs_f64() * 1e3;
 
     times.sort_by(f64::total_cmp);

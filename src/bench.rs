@@ -255,7 +255,7 @@ pub fn job(
     scene: &Scene,
     frames: u32,
     encode_threads: usize,
-    png: crate::output::PngOptions,
+    png: crate::png_io::PngOptions,
 ) -> Result<JobBench, crate::jobs::JobError> {
     use crate::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
     let dir = tempfile::Builder::new()
@@ -291,8 +291,11 @@ pub fn job(
     let run =
         RunOptions { renderer: options.clone(), encode_threads, png, shard: Shard::WHOLE, resume: true, force: false };
     let path = dir.path().join("encode.png");
-    let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
-    let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    // What a job's frame records.
+    let record = crate::png_io::Record {
+        scene_sha256: Some(crate::scene::SceneIdentity::of(scene).hex()),
+        ..crate::png_io::Record::of_device(renderer.device_info())
+    };
     let mut buffer = Vec::new();
     // The quietest of each: the machine may be shared.
     let (mut render, mut encode) = ([Duration::MAX; 2], [Duration::MAX; 2]);
@@ -310,9 +313,10 @@ pub fn job(
         for i in 0..frames as usize {
             let (w, c) = (Instant::now(), cpu_time(false));
             buffer.clear();
-            crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
-            let (width, height, rgb) = (scene.width, scene.height, crate::output::ColorType::Rgb);
-            crate::output::write_png_bytes(&path, width, height, rgb, &buffer, &png, &text)?;
+            crate::png_io::push_rgb(&kept[i % kept.len()], &mut buffer);
+            let (width, height, color) = (scene.width, scene.height, crate::png_io::ColorType::Rgb);
+            let pixels = crate::png_io::Pixels { width, height, color, bytes: &buffer };
+            crate::png_io::write_png(&path, &pixels, &png, &record)?;
             (wall, cpu) = (wall + w.elapsed(), cpu + (cpu_time(false) - c));
         }
         encode = [encode[0].min(wall), encode[1].min(cpu)];

@@ -18,7 +18,8 @@
 //! The data flows scene → mesh → GPU render → image → compare/report:
 //! - pure, tested without a GPU: [`scene`] (plain data, strict TOML parsing,
 //!   overrides), [`math`] (bump, frame, shading, meshes with their exact surfaces,
-//!   the camera's pixel → ray mapping), [`output`] (atomic PNG writes),
+//!   the camera's pixel → ray mapping), [`output`] (atomic file writes), [`png_io`]
+//!   (every PNG read and written, with its record of how it was made),
 //!   [`bench`](mod@bench) (the timing report), [`reference`](mod@reference) (the
 //!   exact CPU rendering on the analytic surfaces: the ground truth), [`metrics`]
 //!   (pairwise errors over the pixels both images cover, coverage mismatch),
@@ -69,6 +70,7 @@ pub mod jobs;
 pub mod math;
 pub mod metrics;
 pub mod output;
+pub mod png_io;
 pub mod reference;
 pub mod regress;
 pub mod render;

@@ -1,6 +1,7 @@
-//! Writing images without ever leaving a half-written file.
+//! Writing files without ever leaving a half-written one.
 //!
-//! Each PNG is encoded into a temporary file beside its destination and renamed
+//! Each file (a PNG, see [`crate::png_io`]; a manifest, a page) is written into a
+//! temporary file beside its destination and renamed
 //! over it, so a reader (or a crashed job) sees either the old file or the new one.
 //! The temporary files being written are registered, so an interrupt handler can
 //! remove them ([`remove_temporaries`]) before the process exits.
@@ -10,7 +11,7 @@
 //! complete, so an error or an interrupt leaves the destination as it was.
 //!
 //! Durability: the rename is always atomic; `fsync` of the file before the rename
-//! is an option ([`PngOptions::fsync`]), off by default because it costs a disk
+//! is an option ([`write_atomically`]'s `fsync`, [`crate::png_io::PngOptions::fsync`]), off by default because it costs a disk
 //! round trip per file. Without it a power loss right after a write may lose that
 //! file's new contents (never the old file's, on filesystems that order the rename
 //! after the data, as ext4 does for a rename over an existing file).
@@ -19,34 +20,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-pub use png::ColorType;
-
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {message}")]
 pub struct OutputError {
     pub path: PathBuf,
     pub message: String,
-}
-
-/// The highest `--png-level`.
-pub const MAX_PNG_LEVEL: u8 = 9;
-
-/// How PNGs are encoded and written.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PngOptions {
-    /// Compression effort, `0..=MAX_PNG_LEVEL`: 0 stores the pixels; 1, the default,
-    /// is fdeflate's ultra-fast mode with the Up filter (renders are smooth, so Up
-    /// predicts them well and costs one subtraction a byte); 2 to 9 are zlib levels
-    /// with adaptive filtering, 9 the smallest and slowest.
-    pub level: u8,
-    /// `fsync` each file before renaming it into place.
-    pub fsync: bool,
-}
-
-impl Default for PngOptions {
-    fn default() -> Self {
-        PngOptions { level: 1, fsync: false }
-    }
 }
 
 /// The temporary files and staging folders being written, and whether new ones are
@@ -244,87 +222,6 @@ impl Drop for StagedDir {
     }
 }
 
-/// Writes `image` as an RGBA PNG to `path` atomically, creating missing parent folders.
-pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), OutputError> {
-    let (w, h) = image.dimensions();
-    write_png_bytes(path, w, h, ColorType::Rgba, image.as_raw(), &PngOptions::default(), &[])
-}
-
-/// Writes packed 8-bit pixels (`Rgb` or `Rgba` rows) as a PNG to `path` atomically,
-/// with `text` as tEXt chunks (keyword, Latin-1 text) before the pixels.
-pub fn write_png_bytes(
-    path: &Path,
-    width: u32,
-    height: u32,
-    color: ColorType,
-    bytes: &[u8],
-    options: &PngOptions,
-    text: &[(&str, &str)],
-) -> Result<(), OutputError> {
-    write_atomically(path, options.fsync, |out| {
-        let mut encoder = png_encoder(out, width, height, color, options.level);
-        for (keyword, value) in text {
-            encoder.add_text_chunk(keyword.to_string(), value.to_string()).map_err(|e| e.to_string())?;
-        }
-        let mut writer = encoder.write_header().map_err(|e| format!("PNG encoding: {e}"))?;
-        writer.write_image_data(bytes).map_err(|e| format!("PNG encoding: {e}"))?;
-        writer.finish().map_err(|e| format!("PNG encoding: {e}"))
-    })
-}
-
-/// An 8-bit PNG encoder with the compression of `level` (see [`PngOptions::level`]).
-pub fn png_encoder<W: Write>(out: W, width: u32, height: u32, color: ColorType, level: u8) -> png::Encoder<'static, W> {
-    let mut encoder = png::Encoder::new(out, width, height);
-    encoder.set_color(color);
-    encoder.set_depth(png::BitDepth::Eight);
-    match level {
-        0 => encoder.set_compression(png::Compression::NoCompression),
-        1 => encoder.set_compression(png::Compression::Fastest),
-        n => {
-            encoder.set_deflate_compression(png::DeflateCompression::Level(n.min(MAX_PNG_LEVEL)));
-            encoder.set_filter(png::Filter::Adaptive);
-        }
-    }
-    encoder
-}
-
-/// What a PNG file holds, read in full: every chunk's CRC and the pixel data's
-/// Adler-32 are checked, and the file must run to its end chunk.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct PngFacts {
-    pub width: u32,
-    pub height: u32,
-    pub color: ColorType,
-    pub bit_depth: u8,
-    /// The tEXt chunks before the pixels, (keyword, text).
-    pub text: Vec<(String, String)>,
-}
-
-/// Reads and decodes the PNG at `path`, reusing `pixels` for the decoded image;
-/// an error says why it is not a complete PNG (truncated, corrupt, not a PNG).
-pub fn read_png(path: &Path, pixels: &mut Vec<u8>) -> Result<PngFacts, String> {
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
-    decoder.ignore_checksums(false);
-    let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
-    let info = reader.info();
-    let (width, height, color, bit_depth) = (info.width, info.height, info.color_type, info.bit_depth as u8);
-    let text = info.uncompressed_latin1_text.iter().map(|t| (t.keyword.clone(), t.text.clone())).collect();
-    pixels.resize(reader.output_buffer_size().ok_or("image too large")?, 0);
-    reader.next_frame(pixels).map_err(|e| e.to_string())?;
-    reader.finish().map_err(|e| e.to_string())?;
-    Ok(PngFacts { width, height, color, bit_depth, text })
-}
-
-/// Appends the RGB bytes of packed RGBA pixels (the alpha dropped) to `rgb`.
-pub fn push_rgb(rgba: &[u8], rgb: &mut Vec<u8>) {
-    let start = rgb.len();
-    rgb.resize(start + rgba.len() / 4 * 3, 0);
-    for (d, s) in rgb[start..].chunks_exact_mut(3).zip(rgba.chunks_exact(4)) {
-        d.copy_from_slice(&s[..3]);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -334,7 +231,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("sub/a.png");
         let img = image::RgbaImage::from_pixel(3, 2, image::Rgba([10, 20, 30, 255]));
-        write_png(&path, &img).unwrap();
+        crate::png_io::write_rgba(&path, &img).unwrap();
         let back = image::open(&path).unwrap().to_rgba8();
         assert_eq!(back, img);
         let names: Vec<_> =
@@ -350,47 +247,6 @@ mod tests {
             let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
             assert_eq!(mode(&path), mode(&plain), "output mode {:o}", mode(&path));
         }
-    }
-
-    #[test]
-    fn rgb_output_drops_alpha_and_round_trips_with_its_text() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("rgb.png");
-        let mut pixels = vec![9];
-        push_rgb(&[1, 2, 3, 0, 4, 5, 6, 255], &mut pixels);
-        assert_eq!(pixels, [9, 1, 2, 3, 4, 5, 6]);
-        pixels.remove(0);
-        for level in 0..=MAX_PNG_LEVEL {
-            let options = PngOptions { level, fsync: level == 9 };
-            write_png_bytes(&path, 2, 1, ColorType::Rgb, &pixels, &options, &[("bumpmap-scene", "abc")]).unwrap();
-            let back = image::open(&path).unwrap();
-            assert_eq!(back.color(), image::ColorType::Rgb8);
-            assert_eq!(back.to_rgb8().into_raw(), pixels, "level {level}");
-            let mut decoded = Vec::new();
-            let facts = read_png(&path, &mut decoded).unwrap();
-            assert_eq!((facts.width, facts.height, facts.color, facts.bit_depth), (2, 1, ColorType::Rgb, 8));
-            assert_eq!(facts.text, [("bumpmap-scene".to_string(), "abc".to_string())]);
-            assert_eq!(decoded, pixels);
-        }
-    }
-
-    #[test]
-    fn a_truncated_or_corrupt_png_is_not_read_as_complete() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("a.png");
-        let img = image::RgbaImage::from_fn(64, 64, |x, y| image::Rgba([(x * 3) as u8, (y * 5) as u8, 7, 255]));
-        write_png(&path, &img).unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        let mut pixels = Vec::new();
-        assert!(read_png(&path, &mut pixels).is_ok());
-        for cut in [bytes.len() - 1, bytes.len() - 12, bytes.len() / 2, 40, 8, 0] {
-            std::fs::write(&path, &bytes[..cut]).unwrap();
-            assert!(read_png(&path, &mut pixels).is_err(), "cut at {cut} of {}", bytes.len());
-        }
-        let mut flipped = bytes.clone();
-        flipped[bytes.len() / 2] ^= 0x40;
-        std::fs::write(&path, &flipped).unwrap();
-        assert!(read_png(&path, &mut pixels).is_err(), "a flipped bit in the pixel data");
     }
 
     #[test]
@@ -424,7 +280,7 @@ mod tests {
         std::fs::create_dir(&path).unwrap();
         std::fs::write(path.join("keep"), b"old").unwrap();
         let img = image::RgbaImage::new(1, 1);
-        let err = write_png(&path, &img).unwrap_err();
+        let err = crate::png_io::write_rgba(&path, &img).unwrap_err();
         assert!(err.to_string().contains("taken.png"), "{err}");
         assert_eq!(std::fs::read(path.join("keep")).unwrap(), b"old");
         let leftovers: Vec<_> = std::fs::read_dir(dir.path())
@@ -433,6 +289,12 @@ mod tests {
             .filter(|n| n.ends_with(".tmp"))
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    }
+
+    /// Whether a staging folder in `dir` is registered (other tests' folders are
+    /// elsewhere and may be registered right now).
+    fn registered_dirs_in(dir: &Path) -> bool {
+        temporaries().dirs.iter().any(|p| p.starts_with(dir))
     }
 
     fn names(dir: &Path) -> Vec<String> {
@@ -452,11 +314,11 @@ mod tests {
         assert_eq!(names(dir.path()).len(), 1, "only the staging folder: {:?}", names(dir.path()));
         drop(staged);
         assert!(names(dir.path()).is_empty(), "{:?}", names(dir.path()));
-        assert!(temporaries().dirs.is_empty());
+        assert!(!registered_dirs_in(dir.path()), "still registered");
         // Committed to a new folder: the staging folder becomes it.
         let staged = StagedDir::new(&target).unwrap();
         write_file(&staged.path().join("a.txt"), b"one").unwrap();
-        write_png(&staged.path().join("b.png"), &image::RgbaImage::new(1, 1)).unwrap();
+        crate::png_io::write_rgba(&staged.path().join("b.png"), &image::RgbaImage::new(1, 1)).unwrap();
         assert_eq!(staged.commit().unwrap(), [target.join("a.txt"), target.join("b.png")]);
         assert_eq!(names(dir.path()), ["out"]);
         assert_eq!(names(&target), ["a.txt", "b.png"]);
@@ -468,7 +330,7 @@ mod tests {
         assert_eq!(names(&target), ["a.txt", "b.png", "keep.txt"]);
         assert_eq!(std::fs::read(target.join("a.txt")).unwrap(), b"two");
         assert_eq!(names(dir.path()), ["out"]);
-        assert!(temporaries().dirs.is_empty());
+        assert!(!registered_dirs_in(dir.path()), "still registered");
         // A file in the way is an error naming it.
         let e = StagedDir::new(&target.join("a.txt")).err().unwrap().to_string();
         assert!(e.contains("a.txt") && e.contains("not a folder"), "{e}");
@@ -492,6 +354,7 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), old);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("golden.png")], "no temporary file is left");
-        assert!(temporaries().paths.is_empty());
+        // Only this test's folder: other tests may be writing elsewhere right now.
+        assert!(!temporaries().paths.iter().any(|p| p.starts_with(dir.path())), "still registered");
     }
 }

@@ -32,8 +32,12 @@ fn browse(page: &Path, shot: &str) -> Browsed {
 /// The page's own check (its inline script): every image complete with a
 /// non-zero natural width.
 fn assert_images_loaded(b: &Browsed, count: usize) {
-    assert!(b.dom.contains("data-images-ok=\"true\""), "an image did not load:\n{}", &b.dom[..b.dom.len().min(2000)]);
-    assert!(b.dom.contains(&format!("data-images-count=\"{count}\"")), "expected {count} images");
+    let want = format!("<body data-images=\"loaded {count}\">");
+    assert!(
+        b.dom.contains(&want),
+        "want {want}: an image did not load, or not {count} of them:\n{}",
+        &b.dom[..b.dom.len().min(2000)]
+    );
     let (w, h) = b.screenshot.dimensions();
     assert_eq!((w, h), (1400, 1000));
     // Something was drawn: many colours, not a blank page.

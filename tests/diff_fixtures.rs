@@ -3,7 +3,8 @@
 //! `tests/fixtures/diff/` (see its README), and the pixels pngjs decodes from PNGs of
 //! every colour type. Every expectation must hold exactly.
 
-use bumpmap::diff::{diff, read_png, DiffOptions, IgnoreMask};
+use bumpmap::diff::{diff, DiffOptions, IgnoreMask};
+use bumpmap::png_io::read_rgba;
 use std::path::{Path, PathBuf};
 
 fn fixtures() -> PathBuf {
@@ -59,10 +60,10 @@ fn counts_windows_and_diff_images_equal_pixelmatch_8() {
     for line in table.lines().filter(|l| !l.starts_with('#') && !l.is_empty()) {
         let cols: Vec<&str> = line.split('\t').collect();
         let [pair, spec, count, window, hash] = cols[..] else { panic!("bad line: {line}") };
-        let a = read_png(&dir.join(pair).join("a.png")).unwrap();
-        let b = read_png(&dir.join(pair).join("b.png")).unwrap();
+        let a = read_rgba(&dir.join(pair).join("a.png")).unwrap();
+        let b = read_rgba(&dir.join(pair).join("b.png")).unwrap();
         let (opts, use_mask) = options(spec);
-        let mask = use_mask.then(|| IgnoreMask::from_image(&read_png(&dir.join(pair).join("mask.png")).unwrap()));
+        let mask = use_mask.then(|| IgnoreMask::from_image(&read_rgba(&dir.join(pair).join("mask.png")).unwrap()));
         let r = diff(&a, &b, &opts, mask.as_ref()).unwrap();
         let got = (
             r.mismatched.to_string(),
@@ -87,10 +88,10 @@ fn diff_images_as_pixelmatch_drew_them() {
         ("render-torus-conventions", "pixelmatch-diff.png", DiffOptions::default()),
         ("alpha-shapes-0-28", "pixelmatch-diff-mask.png", DiffOptions { diff_mask: true, ..DiffOptions::default() }),
     ] {
-        let a = read_png(&dir.join(pair).join("a.png")).unwrap();
-        let b = read_png(&dir.join(pair).join("b.png")).unwrap();
+        let a = read_rgba(&dir.join(pair).join("a.png")).unwrap();
+        let b = read_rgba(&dir.join(pair).join("b.png")).unwrap();
         let r = diff(&a, &b, &DiffOptions { diff_image: true, ..opts }, None).unwrap();
-        let expected = read_png(&dir.join(pair).join(file)).unwrap();
+        let expected = read_rgba(&dir.join(pair).join(file)).unwrap();
         assert!(r.diff_image.as_ref() == Some(&expected), "{pair}/{file}");
     }
 }
@@ -103,7 +104,7 @@ fn every_png_colour_type_decodes_as_pngjs_decodes_it() {
     for line in table.lines().filter(|l| !l.starts_with('#') && !l.is_empty()) {
         let cols: Vec<&str> = line.split('\t').collect();
         let [file, width, height, hash] = cols[..] else { panic!("bad line: {line}") };
-        let img = read_png(&dir.join(file)).unwrap();
+        let img = read_rgba(&dir.join(file)).unwrap();
         assert_eq!(img.dimensions(), (width.parse().unwrap(), height.parse().unwrap()), "{file}");
         assert_eq!(fnv1a64(img.as_raw()), hash, "{file}: pixels differ from pngjs'");
         n += 1;

@@ -189,6 +189,17 @@ fn frame(n: u32) -> String {
     format!("s-surface-local-{n:04}.png")
 }
 
+/// Runs `ANIMATION_JOB` again and checks that it found all 12 frames done.
+fn rerun_renders_nothing(dir: &Path) {
+    let o = bumpmap(dir, &["job", "job.toml"]);
+    ok(&o);
+    assert!(
+        text(&o.stdout).starts_with("0 frames in ") && text(&o.stdout).contains("(12 already done)"),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
 #[test]
 fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_temporaries() {
     let dir = job_folder(ANIMATION_JOB);
@@ -232,13 +243,36 @@ fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_
     }
     assert_eq!(tree(&out), clean);
     // Done is done: a third run renders nothing.
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
-    ok(&o);
-    assert!(
-        text(&o.stdout).starts_with("0 frames in ") && text(&o.stdout).contains("(12 already done)"),
-        "{}",
-        text(&o.stdout)
-    );
+    rerun_renders_nothing(dir.path());
+}
+
+/// `path`'s pixels written again as a frame of the previous version wrote them: an
+/// 8-bit RGB PNG whose only text chunk is tEXt `bumpmap-scene-sha256`.
+fn rewrite_as_previous_version(path: &Path) {
+    let png = bumpmap::png_io::read_png(path).unwrap();
+    let hash = png.record.scene_sha256.expect("a frame records its scene");
+    let rgb = image::DynamicImage::ImageRgba8(png.image).to_rgb8();
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, rgb.width(), rgb.height());
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.add_text_chunk("bumpmap-scene-sha256".into(), hash).unwrap();
+    let mut writer = encoder.write_header().unwrap();
+    writer.write_image_data(rgb.as_raw()).unwrap();
+    writer.finish().unwrap();
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn a_rerun_recognizes_the_frames_the_previous_version_wrote() {
+    let dir = job_folder(ANIMATION_JOB);
+    ok(&bumpmap(dir.path(), &["job", "job.toml", "-q"]));
+    let out = dir.path().join("out");
+    for n in 0..12 {
+        rewrite_as_previous_version(&out.join(frame(n)));
+    }
+    let old = tree(&out);
+    rerun_renders_nothing(dir.path());
+    assert_eq!(tree(&out), old, "nothing rendered again");
 }
 
 /// Spawns a long job with stderr captured, and waits until `frames` PNGs exist.

@@ -2,7 +2,7 @@
 //! bounded by the buffer pool however many frames a job has.
 
 use bumpmap::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
-use bumpmap::output::PngOptions;
+use bumpmap::png_io::PngOptions;
 use bumpmap::render::{RendererOptions, Validation};
 use bumpmap::scene::grid::Grid;
 use bumpmap::scene::Scene;

@@ -5,7 +5,8 @@
 //! validation layer required (`BUMPMAP_VALIDATE=1`).
 
 mod common;
-use bumpmap::regress::golden::{read_golden, write_golden, GoldenMeta};
+use bumpmap::png_io::Record;
+use bumpmap::regress::golden::{read_golden, write_golden};
 use common::{stderr, stdout};
 use image::{Rgba, RgbaImage};
 use std::collections::BTreeMap;
@@ -265,7 +266,8 @@ fn under_ci_an_explicit_update_still_writes_the_goldens() {
 
 /// A suite of five scenes in five states: `pass` (golden up to date), `fail` (golden
 /// with a painted block), `missing` (none), `moved` (scene changed, same pixels),
-/// `foreign` (a golden made by `bumpmap render`, with no record).
+/// `foreign` (a golden made by another tool, with no record: a render saved again
+/// by the `image` crate).
 fn five_states() -> Fixture {
     let f = Fixture::new(&[("pass", plain_scene()), ("fail", plain_scene()), ("moved", plain_scene())]);
     make_goldens(&f);
@@ -275,6 +277,9 @@ fn five_states() -> Fixture {
     let scene = f.suite().join("foreign.toml");
     let o = bumpmap(&["render", scene.to_str().unwrap(), "-o", f.golden("foreign").to_str().unwrap()], &[]);
     assert!(o.status.success(), "{}", text(&o));
+    let pixels = image::open(f.golden("foreign")).unwrap().to_rgb8();
+    pixels.save(f.golden("foreign")).unwrap();
+    assert_eq!(read_golden(&f.golden("foreign")).unwrap().unwrap().meta, Record::default(), "no record");
     f.write_scene("missing", &plain_scene());
     f
 }
@@ -332,7 +337,7 @@ fn update_all_rewrites_every_golden_that_would_change_even_an_unreadable_one() {
     let f = five_states();
     // Made on another device: it passes, and `changed` leaves it, but its record would change.
     let golden = read_golden(&f.golden("pass")).unwrap().unwrap();
-    let meta = GoldenMeta { device: Some("Imaginary GPU".into()), ..golden.meta.clone() };
+    let meta = Record { device: Some("Imaginary GPU".into()), ..golden.meta.clone() };
     write_golden(&f.golden("pass"), &golden.image, &meta).unwrap();
     std::fs::write(f.golden("missing"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
 
@@ -445,7 +450,7 @@ fn a_failure_says_when_the_golden_was_made_on_another_device_or_from_another_sce
     let f = Fixture::new(&[("a", plain_scene()), ("b", plain_scene())]);
     make_goldens(&f);
     let golden = read_golden(&f.golden("a")).unwrap().unwrap();
-    let meta = GoldenMeta {
+    let meta = Record {
         device: Some("Imaginary GPU 9000".into()),
         driver: Some("imaginary 1.2.3".into()),
         ..golden.meta.clone()
@@ -558,14 +563,39 @@ fn a_golden_is_what_render_writes_with_its_record_and_diff_agrees_with_regress()
     let scene_path = f.suite().join("a.toml");
     assert!(bumpmap(&["render", scene_path.to_str().unwrap(), "-o", rendered.to_str().unwrap()], &[]).status.success());
     let golden = read_golden(&f.golden("a")).unwrap().unwrap();
-    assert_eq!(golden.image, bumpmap::diff::read_png(&rendered).unwrap(), "the same pixels");
+    assert_eq!(golden.image, bumpmap::png_io::read_rgba(&rendered).unwrap(), "the same pixels");
     let scene = bumpmap::scene::Scene::load(&scene_path, &[]).unwrap();
-    assert_eq!(golden.meta.scene_sha256, Some(bumpmap::regress::golden::scene_hash(&scene)));
+    assert_eq!(golden.meta.scene_sha256, Some(bumpmap::scene::SceneIdentity::of(&scene).hex()));
     assert_eq!(golden.meta.scene, Some(scene.to_toml()));
     assert!(golden.meta.device.as_deref().is_some_and(|d| d.starts_with("llvmpipe")), "{:?}", golden.meta);
     assert!(golden.meta.driver.as_deref().is_some_and(|d| d.contains("Mesa")), "{:?}", golden.meta);
     let o = bumpmap(&["diff", f.golden("a").to_str().unwrap(), rendered.to_str().unwrap()], &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+}
+
+#[test]
+fn a_frame_of_render_copied_into_a_suite_is_a_golden_that_records_its_scene() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    let scene_path = f.suite().join("a.toml");
+    let frame = f.dir.path().join("frame.png");
+    let o = bumpmap(&["render", scene_path.to_str().unwrap(), "-o", frame.to_str().unwrap()], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::copy(&frame, f.golden("a")).unwrap();
+    let scene = bumpmap::scene::Scene::load(&scene_path, &[]).unwrap();
+    let golden = read_golden(&f.golden("a")).unwrap().unwrap();
+    assert_eq!(golden.meta.scene_sha256, Some(bumpmap::scene::SceneIdentity::of(&scene).hex()));
+    assert!(golden.meta.device.as_deref().is_some_and(|d| d.starts_with("llvmpipe")), "{:?}", golden.meta);
+
+    let o = f.regress(&[], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = stdout(&o);
+    assert!(out.contains("ok      a: "), "{out}");
+    assert!(!out.contains("records no scene") && !out.contains("scene changed"), "{out}");
+    // Recognized: `--update changed` has nothing to rewrite.
+    let before = f.snapshot();
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert!(stdout(&o).contains("1 scenes: 1 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
+    assert_eq!(f.snapshot(), before);
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use super::{Outcome, SceneInput};
 use anyhow::{bail, Result};
-use bumpmap::output::PngOptions;
+use bumpmap::png_io::PngOptions;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 
 #[derive(clap::Args)]
@@ -31,7 +31,7 @@ pub struct BenchArgs {
     encode_threads: Option<usize>,
     /// PNG compression for --job.
     #[arg(long, value_name = "0-9", default_value_t = 1, requires = "job",
-          value_parser = clap::value_parser!(u8).range(0..=bumpmap::output::MAX_PNG_LEVEL as i64))]
+          value_parser = clap::value_parser!(u8).range(0..=bumpmap::png_io::MAX_PNG_LEVEL as i64))]
     png_level: u8,
 }
 

@@ -92,15 +92,15 @@ pub fn run(args: &DiffArgs) -> Result<bool> {
     if let Err(DiffError::InvalidOption { option, value, rule }) = opts.validate() {
         bail!("--{} {value}: {rule}", option.replace('_', "-"));
     }
-    let a = diff::read_png(&args.a)?;
-    let b = diff::read_png(&args.b)?;
+    let a = bumpmap::png_io::read_rgba(&args.a)?;
+    let b = bumpmap::png_io::read_rgba(&args.b)?;
     let size = |img: &image::RgbaImage| format!("{}x{}", img.width(), img.height());
     if b.dimensions() != a.dimensions() {
         bail!("{}: {} but {} is {}", args.b.display(), size(&b), args.a.display(), size(&a));
     }
     let mask = match &args.ignore_mask {
         Some(path) => {
-            let m = diff::read_png(path)?;
+            let m = bumpmap::png_io::read_rgba(path)?;
             if m.dimensions() != a.dimensions() {
                 bail!("{}: {} but {} is {}", path.display(), size(&m), args.a.display(), size(&a));
             }
@@ -110,7 +110,7 @@ pub fn run(args: &DiffArgs) -> Result<bool> {
     };
     let result = diff::diff(&a, &b, &opts, mask.as_ref())?;
     if let (Some(path), Some(image)) = (&args.output, &result.diff_image) {
-        bumpmap::output::write_png(path, image)?;
+        bumpmap::png_io::write_rgba(path, image)?;
     }
     let report = if args.json { json(args, &opts, &result, a.dimensions()) } else { line(args, &result) };
     println!("{report}");
@@ -141,62 +141,70 @@ fn line(args: &DiffArgs, r: &DiffResult) -> String {
 }
 
 /// One JSON object: the counts, the image size, the files and the options used.
-fn json(args: &DiffArgs, opts: &DiffOptions, r: &DiffResult, (width, height): (u32, u32)) -> String {
-    let path = |p: Option<&Path>| p.map_or("null".to_string(), |p| json_string(&p.display().to_string()));
-    let rgb = |c: [u8; 3]| format!("[{},{},{}]", c[0], c[1], c[2]);
-    let opt = |v: Option<String>| v.unwrap_or_else(|| "null".into());
-    format!(
-        concat!(
-            "{{\"a\":{},\"b\":{},\"width\":{},\"height\":{},",
-            "\"mismatched\":{},\"total\":{},\"compared\":{},\"ignored\":{},\"anti_aliased\":{},",
-            "\"max_abs\":{},\"mean_abs\":{},\"window\":{},\"window_max\":{},\"diff_image\":{},",
-            "\"options\":{{\"threshold\":{},\"include_aa\":{},\"checkerboard\":{},\"ignore_mask\":{},",
-            "\"alpha\":{},\"aa_color\":{},\"diff_color\":{},\"diff_color_alt\":{},\"diff_mask\":{}}}}}"
-        ),
-        path(Some(&args.a)),
-        path(Some(&args.b)),
-        width,
-        height,
-        r.mismatched,
-        r.total,
-        r.compared(),
-        r.ignored,
-        r.anti_aliased,
-        r.max_abs,
-        r.mean_abs,
-        opt(opts.window.map(|n| n.to_string())),
-        opt(r.window_max.map(|n| n.to_string())),
-        path(args.output.as_deref()),
-        opts.threshold,
-        opts.include_aa,
-        opts.checkerboard,
-        path(args.ignore_mask.as_deref()),
-        opts.alpha,
-        rgb(opts.aa_color),
-        rgb(opts.diff_color),
-        opt(opts.diff_color_alt.map(rgb)),
-        opts.diff_mask,
-    )
+#[derive(serde::Serialize)]
+struct JsonReport {
+    a: String,
+    b: String,
+    width: u32,
+    height: u32,
+    mismatched: u64,
+    total: u64,
+    compared: u64,
+    ignored: u64,
+    anti_aliased: u64,
+    max_abs: u8,
+    mean_abs: f64,
+    window: Option<u32>,
+    window_max: Option<u64>,
+    diff_image: Option<String>,
+    options: JsonOptions,
 }
 
-/// `s` as a JSON string literal.
-fn json_string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+/// The options of [`JsonReport`].
+#[derive(serde::Serialize)]
+struct JsonOptions {
+    threshold: f64,
+    include_aa: bool,
+    checkerboard: bool,
+    ignore_mask: Option<String>,
+    alpha: f64,
+    aa_color: [u8; 3],
+    diff_color: [u8; 3],
+    diff_color_alt: Option<[u8; 3]>,
+    diff_mask: bool,
+}
+
+/// The `--json` line.
+fn json(args: &DiffArgs, opts: &DiffOptions, r: &DiffResult, (width, height): (u32, u32)) -> String {
+    let path = |p: &Path| p.display().to_string();
+    let report = JsonReport {
+        a: path(&args.a),
+        b: path(&args.b),
+        width,
+        height,
+        mismatched: r.mismatched,
+        total: r.total,
+        compared: r.compared(),
+        ignored: r.ignored,
+        anti_aliased: r.anti_aliased,
+        max_abs: r.max_abs,
+        mean_abs: r.mean_abs,
+        window: opts.window,
+        window_max: r.window_max,
+        diff_image: args.output.as_deref().map(path),
+        options: JsonOptions {
+            threshold: opts.threshold,
+            include_aa: opts.include_aa,
+            checkerboard: opts.checkerboard,
+            ignore_mask: args.ignore_mask.as_deref().map(path),
+            alpha: opts.alpha,
+            aa_color: opts.aa_color,
+            diff_color: opts.diff_color,
+            diff_color_alt: opts.diff_color_alt,
+            diff_mask: opts.diff_mask,
+        },
+    };
+    serde_json::to_string(&report).expect("plain data serializes")
 }
 
 #[cfg(test)]
@@ -213,7 +221,38 @@ mod tests {
     }
 
     #[test]
-    fn json_strings_are_escaped() {
-        assert_eq!(json_string("a\"b\\c\nd\u{1}"), "\"a\\\"b\\\\c\\nd\\u0001\"");
+    fn the_json_line_parses_back_with_every_path_as_written() {
+        #[derive(clap::Parser)]
+        struct Command {
+            #[command(flatten)]
+            diff: DiffArgs,
+        }
+        let argv = ["diff", "a \"quoted\".png", "b\\new\nline.png", "-o", "d.png", "--window", "3"];
+        let args = <Command as clap::Parser>::parse_from(argv).diff;
+        let opts = args.options();
+        let result = DiffResult {
+            mismatched: 2,
+            total: 12,
+            ignored: 1,
+            anti_aliased: 3,
+            max_abs: 200,
+            mean_abs: 1.25,
+            window_max: Some(2),
+            diff_image: None,
+        };
+        let line = json(&args, &opts, &result, (4, 3));
+        assert_eq!(line.lines().count(), 1, "{line}");
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(v["a"], "a \"quoted\".png");
+        assert_eq!(v["b"], "b\\new\nline.png");
+        assert_eq!(v["diff_image"], "d.png");
+        assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(4), Some(3)));
+        assert_eq!(
+            (v["mismatched"].as_u64(), v["compared"].as_u64(), v["window"].as_u64()),
+            (Some(2), Some(11), Some(3))
+        );
+        assert_eq!((v["mean_abs"].as_f64(), v["window_max"].as_u64()), (Some(1.25), Some(2)));
+        assert_eq!(v["options"]["ignore_mask"], serde_json::Value::Null);
+        assert_eq!(v["options"]["aa_color"], serde_json::json!([255, 255, 0]));
     }
 }

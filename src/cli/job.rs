@@ -4,7 +4,7 @@
 use super::{interrupt, Outcome};
 use anyhow::{bail, Result};
 use bumpmap::jobs::{self, apng, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
-use bumpmap::output::{PngOptions, MAX_PNG_LEVEL};
+use bumpmap::png_io::{PngOptions, MAX_PNG_LEVEL};
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 use std::path::PathBuf;
 

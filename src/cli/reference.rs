@@ -37,7 +37,7 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
             "the surface covers no pixel of the image: the reference is background only (check camera and model)"
         );
     }
-    bumpmap::output::write_png(&args.output, &reference.image)?;
+    bumpmap::png_io::write_rgba(&args.output, &reference.image)?;
     super::print(&format!("{}\n", args.output.display()));
     Ok(Outcome::Success)
 }

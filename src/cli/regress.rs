@@ -70,16 +70,7 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     );
 
     let terminal = std::io::stderr().is_terminal();
-    let bar = if terminal {
-        let bar = indicatif::ProgressBar::new(suite.cases.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, eta {eta} {wide_msg}")
-                .expect("valid progress template"),
-        );
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = bumpmap::jobs::progress::bar(suite.cases.len() as u64, "scenes");
     let mut html = args.report.as_ref().map(|_| HtmlReport::new());
     let mut done = 0;
     let run_options = RunOptions { update, out_dir: args.out.clone() };

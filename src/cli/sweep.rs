@@ -44,15 +44,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     let mut renderer = Renderer::new(&options)?;
 
     let terminal = std::io::stderr().is_terminal();
-    let bar = indicatif::ProgressBar::new(grid.len() as u64);
-    if terminal {
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {per_sec}, eta {eta} {msg}")
-                .expect("valid progress template"),
-        );
-    } else {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = bumpmap::jobs::progress::bar(grid.len() as u64, "points");
     let nothing = || format!("nothing was written to {}", args.output.display());
     let result = sweep::sweep(
         &mut renderer,

@@ -16,8 +16,8 @@
 //!
 //! Beyond pixelmatch, [`DiffResult`] also has the largest and mean absolute channel
 //! difference, and [`IgnoreMask::from_image`] turns a mask PNG into pixelmatch's
-//! one-flag-per-pixel `ignoreMask`. [`read_png`] decodes a file to the very pixels
-//! pixelmatch's command line (pngjs) compares, for every PNG colour type.
+//! one-flag-per-pixel `ignoreMask`. [`crate::png_io::read_rgba`] decodes a file to the
+//! very pixels pixelmatch's command line (pngjs) compares, for every PNG colour type.
 //!
 //! Speed, without changing a result: pixels that are bit-for-bit equal skip the colour
 //! maths, answers are remembered per colour and per pixel pair (renders repeat them),
@@ -39,10 +39,7 @@
 
 mod antialias;
 mod color;
-mod png;
 mod window;
-
-pub use png::{read_png, ReadError};
 
 use antialias::{FlatMap, View};
 use color::{Change, Memo, Tables, TABLES};

@@ -4,7 +4,8 @@
 
 use super::plan::{Plan, Shard};
 use super::JobError;
-use crate::output::{self, ColorType, OutputError, PngOptions};
+use crate::output::{self, OutputError};
+use crate::png_io::{self, ColorType, PngOptions};
 use std::path::Path;
 
 /// Whether `plan` can become one animated PNG when run as `shard`.
@@ -40,22 +41,25 @@ pub fn write(plan: &Plan, out: &Path, png: &PngOptions) -> Result<(), JobError> 
     let (num, den) = delay(plan.animation().map_or(1.0, |a| a.fps));
     let mut frame_error = None;
     let written = output::write_atomically(out, png.fsync, |w| {
-        let mut encoder = output::png_encoder(w, width, height, ColorType::Rgb, png.level);
+        let mut encoder = png_io::encoder(w, width, height, ColorType::Rgb, png.level);
         let frames = u32::try_from(plan.len()).map_err(|_| "too many frames".to_string())?;
         encoder.set_animated(frames, 0).map_err(|e| e.to_string())?;
         encoder.set_frame_delay(num, den).map_err(|e| e.to_string())?;
         let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        let mut pixels = Vec::new();
+        let mut rgb = Vec::new();
         for i in 0..plan.len() {
             let path = plan.path(&plan.image(i));
-            let facts = output::read_png(&path, &mut pixels).map_err(|e| {
-                frame_error = Some(OutputError { path: path.clone(), message: format!("cannot read the frame: {e}") });
-                e
+            let frame = png_io::read_png(&path).map_err(|e| {
+                let message = format!("cannot read the frame: {}", e.message);
+                frame_error = Some(OutputError { path: path.clone(), message: message.clone() });
+                message
             })?;
-            if (facts.width, facts.height, facts.color) != (width, height, ColorType::Rgb) {
+            if (frame.image.dimensions(), frame.color, frame.bit_depth) != ((width, height), ColorType::Rgb, 8) {
                 return Err(format!("{}: not an 8-bit RGB {width}x{height} frame", path.display()));
             }
-            writer.write_image_data(&pixels).map_err(|e| e.to_string())?;
+            rgb.clear();
+            png_io::push_rgb(frame.image.as_raw(), &mut rgb);
+            writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
         }
         writer.finish().map_err(|e| e.to_string())
     });

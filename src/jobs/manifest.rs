@@ -1,9 +1,10 @@
 //! How a rerun knows which frames are done, and that they belong to this job.
 //!
 //! Two records, each written atomically (temporary file + rename):
-//! - **Each frame carries its own scene hash**: the PNG has a tEXt chunk
-//!   `bumpmap-scene-sha256`, the SHA-256 of the scene it shows (its resolved scene as
-//!   TOML, [`Scene::to_toml`], the convention included). Since a frame only ever
+//! - **Each frame carries its own scene hash**: the PNG's record
+//!   ([`crate::png_io::record`]) has `bumpmap:scene-sha256`, the identity of the scene
+//!   it shows ([`SceneIdentity`]: the SHA-256 of its resolved scene as TOML, the
+//!   convention included), and the device and driver. Since a frame only ever
 //!   appears under its name complete, a frame on disk says exactly what it is, and
 //!   no later step can lose that record or make it disagree with the file, whatever
 //!   kills the process when.
@@ -16,34 +17,25 @@
 //! A frame is done when its file decodes completely (every CRC and the Adler-32
 //! checked), has the scene's size, is 8-bit RGB, and records the scene hash the
 //! manifest expects. Anything else (missing, truncated, corrupt, another scene) is
-//! rendered again. A manifest of another job (another content hash) stops the run
+//! rendered again. Frames of earlier versions, which wrote the hash as tEXt
+//! `bumpmap-scene-sha256`, are recognized as well. A manifest of another job (another content hash) stops the run
 //! unless `--force` says to re-render what changed; then the old job's files that
 //! the new job does not have are removed first, so the folder never mixes jobs.
 
 use super::plan::Plan;
 use super::JobError;
-use crate::output::{self, ColorType};
-use crate::scene::Scene;
-use serde::Deserialize;
+use crate::output;
+use crate::png_io::{self, ColorType};
+use crate::scene::{Scene, SceneIdentity, Sha256Digest};
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::{HashMap, HashSet};
 use std::path::{Component, Path};
 
 /// The manifest's file name, in the output folder.
 pub const MANIFEST_FILE: &str = "bumpmap-manifest.json";
-/// The PNG tEXt keyword of a frame's scene hash.
-pub const SCENE_HASH_KEY: &str = "bumpmap-scene-sha256";
 /// The manifest's `format`, which is part of the job hash.
 pub const FORMAT: &str = "bumpmap render-job manifest, version 1";
-
-/// The hex SHA-256 of a scene's resolved TOML (which includes its convention).
-pub fn scene_hash(scene: &Scene) -> String {
-    hex(&Sha256::digest(scene.to_toml().as_bytes()))
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
 
 /// The job's content hash: over the format and every image's file name and scene
 /// hash, in order. Two jobs that render the same images into the same names have
@@ -56,10 +48,10 @@ pub fn job_hash(plan: &Plan) -> String {
         let image = plan.image(i);
         hasher.update(plan.file_name(&image).as_bytes());
         hasher.update(b"\t");
-        hasher.update(scene_hash(&plan.scene(&image)).as_bytes());
+        hasher.update(SceneIdentity::of(&plan.scene(&image)).hex().as_bytes());
         hasher.update(b"\n");
     }
-    hex(&hasher.finalize())
+    Sha256Digest::finish(hasher).hex()
 }
 
 /// What a frame's file on disk is.
@@ -75,22 +67,23 @@ pub enum FrameState {
     Stale(String),
 }
 
-/// Reads the frame at `path` in full (into `pixels`, reused) and says whether it is
-/// the done frame of `scene`, whose hash is `hash`.
-pub fn frame_state(path: &Path, scene: &Scene, hash: &str, pixels: &mut Vec<u8>) -> FrameState {
+/// Reads the frame at `path` in full and says whether it is the done frame of
+/// `scene`, whose identity is `hash` ([`SceneIdentity::hex`]).
+pub fn frame_state(path: &Path, scene: &Scene, hash: &str) -> FrameState {
     if std::fs::symlink_metadata(path).is_err() {
         return FrameState::Missing;
     }
-    match output::read_png(path, pixels) {
-        Err(e) => FrameState::Corrupt(format!("not a complete PNG ({e})")),
-        Ok(f) if (f.width, f.height) != (scene.width, scene.height) => {
-            FrameState::Stale(format!("{}x{}, not {}x{}", f.width, f.height, scene.width, scene.height))
+    match png_io::read_png(path) {
+        Err(e) => FrameState::Corrupt(format!("not a complete PNG ({})", e.message)),
+        Ok(f) if f.image.dimensions() != (scene.width, scene.height) => {
+            let (w, h) = f.image.dimensions();
+            FrameState::Stale(format!("{w}x{h}, not {}x{}", scene.width, scene.height))
         }
         Ok(f) if f.color != ColorType::Rgb || f.bit_depth != 8 => FrameState::Stale("not 8-bit RGB".into()),
-        Ok(f) => match f.text.iter().find(|(k, _)| k == SCENE_HASH_KEY) {
-            Some((_, h)) if h == hash => FrameState::Done,
+        Ok(f) => match f.record.scene_sha256 {
+            Some(h) if h == hash => FrameState::Done,
             Some(_) => FrameState::Stale("it shows another scene (its scene hash differs)".into()),
-            None => FrameState::Stale(format!("it has no {SCENE_HASH_KEY} record")),
+            None => FrameState::Stale(format!("it records no scene hash ({})", png_io::record::KEY_SCENE_HASH)),
         },
     }
 }
@@ -182,7 +175,7 @@ fn refusal(plan: &Plan, path: &Path, job: &str, found: Result<Option<Header>, St
     for i in 0..plan.len() {
         let image = plan.image(i);
         match previous.remove(&plan.file_name(&image)) {
-            Some(h) if h == scene_hash(&plan.scene(&image)) => {}
+            Some(h) if h == SceneIdentity::of(&plan.scene(&image)).hex() => {}
             Some(_) => changed += 1,
             None => added += 1,
         }
@@ -215,28 +208,120 @@ fn remove_previous_files(plan: &Plan, path: &Path) -> Result<u64, JobError> {
     Ok(removed)
 }
 
+/// The manifest as written: `format`, `job`, `images`, `description`, and `frames`
+/// (`file` and `scene` hash of each image), streamed from the plan.
+#[derive(Serialize)]
+struct ManifestOut<'a> {
+    format: &'static str,
+    job: &'a str,
+    images: u64,
+    description: &'a serde_json::Value,
+    frames: FramesOut<'a>,
+}
+
+/// The plan's images as the manifest's `frames` array, serialized one at a time.
+struct FramesOut<'a>(&'a Plan);
+
+impl Serialize for FramesOut<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Frame {
+            file: String,
+            scene: String,
+        }
+        let plan = self.0;
+        serializer.collect_seq((0..plan.len()).map(|i| {
+            let image = plan.image(i);
+            Frame { file: plan.file_name(&image), scene: SceneIdentity::of(&plan.scene(&image)).hex() }
+        }))
+    }
+}
+
 /// Writes the manifest (atomically), streaming the image list.
 fn write(plan: &Plan, path: &Path, job: &str) -> Result<(), JobError> {
-    let quoted = |s: &str| serde_json::to_string(s).expect("a string serializes");
+    let manifest = ManifestOut {
+        format: FORMAT,
+        job,
+        images: plan.len(),
+        description: &plan.description,
+        frames: FramesOut(plan),
+    };
     output::write_atomically(path, false, |out| {
-        let io = |e: std::io::Error| e.to_string();
-        writeln!(
-            out,
-            "{{\n  \"format\": {},\n  \"job\": {},\n  \"images\": {},",
-            quoted(FORMAT),
-            quoted(job),
-            plan.len()
-        )
-        .map_err(io)?;
-        let description = serde_json::to_string(&plan.description).map_err(|e| e.to_string())?;
-        writeln!(out, "  \"description\": {description},\n  \"frames\": [").map_err(io)?;
-        for i in 0..plan.len() {
-            let image = plan.image(i);
-            let comma = if i + 1 < plan.len() { "," } else { "" };
-            let (file, hash) = (plan.file_name(&image), scene_hash(&plan.scene(&image)));
-            writeln!(out, "    {{\"file\": {}, \"scene\": \"{hash}\"}}{comma}", quoted(&file)).map_err(io)?;
-        }
-        writeln!(out, "  ]\n}}").map_err(io)
+        serde_json::to_writer_pretty(&mut *out, &manifest).map_err(|e| e.to_string())?;
+        out.write_all(b"\n").map_err(|e| e.to_string())
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 4×2 RGB frame with `text` chunks as another version wrote them.
+    fn frame_with(path: &Path, text: &[(&str, &str, &str)]) {
+        std::fs::write(path, crate::png_io::record::tests::png_with(4, 2, text)).unwrap();
+    }
+
+    #[test]
+    fn the_manifest_lists_every_frame_with_its_scene_identity() {
+        use crate::jobs::{Animation, Destination, JobSpec};
+        let dir = tempfile::tempdir().unwrap();
+        let mut scene = Scene::default_scene();
+        (scene.width, scene.height) = (8, 8);
+        let spec = JobSpec {
+            scene,
+            stem: "m".into(),
+            set: Vec::new(),
+            grid: crate::scene::grid::Grid::default(),
+            conventions: None,
+            animation: Some(Animation { frames: 3, fps: 24.0, start: 0 }),
+            destination: Destination::Folder { folder: dir.path().to_path_buf(), pattern: None },
+            shards: None,
+            origin: "test".into(),
+        };
+        let plan = Plan::new(&spec).unwrap();
+        let prepared = prepare(&plan, false).unwrap();
+        assert!(prepared.written);
+        let text = std::fs::read_to_string(dir.path().join(MANIFEST_FILE)).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(keys, ["description", "format", "frames", "images", "job"]);
+        assert_eq!((v["format"].as_str(), v["job"].as_str()), (Some(FORMAT), Some(prepared.job.as_str())));
+        assert_eq!((v["images"].as_u64(), &v["description"]), (Some(3), &plan.description));
+        let frames = v["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 3);
+        for (i, frame) in frames.iter().enumerate() {
+            let image = plan.image(i as u64);
+            assert_eq!(frame["file"], plan.file_name(&image));
+            assert_eq!(frame["scene"], SceneIdentity::of(&plan.scene(&image)).hex());
+            assert_eq!(frame.as_object().unwrap().len(), 2);
+        }
+        // Read back as a rerun reads it: this job's, so nothing is written again.
+        assert!(!prepare(&plan, false).unwrap().written);
+    }
+
+    #[test]
+    fn a_frame_is_done_under_either_spelling_of_its_scene_hash() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.png");
+        let mut scene = Scene::default_scene();
+        (scene.width, scene.height) = (4, 2);
+        let hash = SceneIdentity::of(&scene).hex();
+        assert_eq!(frame_state(&path, &scene, &hash), FrameState::Missing);
+        for (key, kind) in [("bumpmap-scene-sha256", "tEXt"), ("bumpmap:scene-sha256", "iTXt")] {
+            frame_with(&path, &[(key, &hash, kind)]);
+            assert_eq!(frame_state(&path, &scene, &hash), FrameState::Done, "{key}");
+            frame_with(&path, &[(key, &"0".repeat(64), kind)]);
+            assert_eq!(
+                frame_state(&path, &scene, &hash),
+                FrameState::Stale("it shows another scene (its scene hash differs)".into()),
+                "{key}"
+            );
+        }
+        frame_with(&path, &[("Comment", &hash, "tEXt")]);
+        assert_eq!(
+            frame_state(&path, &scene, &hash),
+            FrameState::Stale("it records no scene hash (bumpmap:scene-sha256)".into())
+        );
+    }
 }

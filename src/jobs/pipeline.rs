@@ -3,7 +3,7 @@
 //!
 //! ```text
 //!  render thread                             encode threads (N, lower priority)
-//!  ring of frames in flight ──RGB pixels──▶  bounded queue ──▶ PNG, temp + rename
+//!  ring of frames in flight ──RGB pixels──▶  bounded queue ──▶ PNG + record, temp + rename
 //!        ▲                                                     │
 //!        └──────────── buffer pool (2·N buffers) ◀─────────────┘
 //! ```
@@ -17,12 +17,14 @@
 //! `yield_to_rendering`). A stop request (a signal) ends the rendering after the
 //! frame at hand; the frames already rendered are still encoded and written.
 
-use super::manifest::{self, FrameState, SCENE_HASH_KEY};
+use super::manifest::{self, FrameState};
 use super::plan::{Plan, Shard};
 use super::progress::Progress;
 use super::JobError;
-use crate::output::{self, ColorType, OutputError, PngOptions};
+use crate::output::{self, OutputError};
+use crate::png_io::{self, ColorType, Pixels, PngOptions, Record};
 use crate::render::{covered_pixels, RenderError, Renderer, RendererOptions, Variant};
+use crate::scene::SceneIdentity;
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::collections::{BTreeSet, HashSet, VecDeque};
@@ -136,10 +138,10 @@ pub fn run(
             .indices(plan.len())
             .collect::<Vec<_>>()
             .into_par_iter()
-            .map_init(Vec::new, |pixels, i| {
+            .map(|i| {
                 let image = plan.image(i);
                 let scene = plan.scene(&image);
-                (i, manifest::frame_state(&plan.path(&image), &scene, &manifest::scene_hash(&scene), pixels))
+                (i, manifest::frame_state(&plan.path(&image), &scene, &SceneIdentity::of(&scene).hex()))
             })
             .collect();
         let mut todo = Vec::new();
@@ -187,10 +189,10 @@ impl From<RenderError> for Halt {
     }
 }
 
-/// A finished frame on its way to an encoder, as packed RGB.
+/// A finished frame on its way to an encoder, as packed RGB with its record.
 struct Task {
     index: u64,
-    hash: String,
+    record: Record,
     width: u32,
     height: u32,
     pixels: Vec<u8>,
@@ -205,6 +207,7 @@ fn render(
     report: &mut JobReport,
 ) -> Result<(), JobError> {
     let mut renderer = Renderer::new(&options.renderer)?;
+    let device_record = Record::of_device(renderer.device_info());
     // The rate counts from here: the device is set up.
     progress.start(report.shard_images, report.present);
     let ready = Instant::now();
@@ -236,7 +239,7 @@ fn render(
         let frames = todo.iter().map(|&i| {
             let image = plan.image(i);
             let scene = plan.scene(&image);
-            submitted.borrow_mut().push_back((i, manifest::scene_hash(&scene)));
+            submitted.borrow_mut().push_back((i, SceneIdentity::of(&scene).hex()));
             (scene, Variant::Convention(image.convention))
         });
         let mut first = true;
@@ -250,9 +253,10 @@ fn render(
             let mut buffer = pool.take();
             buffer.clear();
             for y in 0..pixels.height {
-                output::push_rgb(pixels.row(y), &mut buffer);
+                png_io::push_rgb(pixels.row(y), &mut buffer);
             }
-            let task = Task { index, hash, width: pixels.width, height: pixels.height, pixels: buffer };
+            let record = Record { scene_sha256: Some(hash), ..device_record.clone() };
+            let task = Task { index, record, width: pixels.width, height: pixels.height, pixels: buffer };
             work_tx.send(task).expect("the encoders outlive the stream");
             while let Ok(result) = done_rx.try_recv() {
                 land(result, report, progress, &mut first_error);
@@ -331,8 +335,8 @@ fn encode(
             continue;
         }
         let path = plan.path(&plan.image(task.index));
-        let text = [(SCENE_HASH_KEY, task.hash.as_str())];
-        let result = output::write_png_bytes(&path, task.width, task.height, ColorType::Rgb, &task.pixels, png, &text);
+        let pixels = Pixels { width: task.width, height: task.height, color: ColorType::Rgb, bytes: &task.pixels };
+        let result = png_io::write_png(&path, &pixels, png, &task.record);
         pool.give(task.pixels);
         if done.send(result).is_err() {
             return;

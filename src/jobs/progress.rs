@@ -6,6 +6,8 @@
 //! [`LINE_INTERVAL`], so a log gets about ten lines a job however long it is, and a
 //! sign of life at least that often. The rate counts the frames rendered by this
 //! run, not those found done.
+//!
+//! [`bar`] is the one progress bar of the program: jobs, `sweep` and `regress` show it.
 
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
@@ -52,12 +54,7 @@ impl Progress {
         if quiet {
             Progress::quiet()
         } else if std::io::stderr().is_terminal() {
-            let bar = indicatif::ProgressBar::new(0);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
-                    .expect("valid progress template"),
-            );
-            Progress::new(Kind::Bar(bar))
+            Progress::new(Kind::Bar(bar(0, "frames")))
         } else {
             Progress::lines(Box::new(std::io::stderr()))
         }
@@ -115,6 +112,20 @@ impl Progress {
     }
 }
 
+/// A progress bar of `len` steps on stderr, `{bar} 12/40 UNIT, 3.1/s, eta 9s MESSAGE`,
+/// or a hidden one (it draws nothing) when stderr is not a terminal.
+pub fn bar(len: u64, unit: &str) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    indicatif::ProgressBar::new(len).with_style(bar_style(unit))
+}
+
+fn bar_style(unit: &str) -> indicatif::ProgressStyle {
+    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}} {{wide_msg}}");
+    indicatif::ProgressStyle::with_template(&template).expect("a valid progress template")
+}
+
 /// `frame 120/900, 410 frames/s, eta 1.9 s`: `done` of `total`, `written` of them in
 /// `elapsed`.
 pub fn line(done: u64, total: u64, written: u64, elapsed: Duration) -> String {
@@ -168,6 +179,58 @@ mod tests {
         assert_eq!(line(120, 900, 120, Duration::from_millis(250)), "frame 120/900, 480 frames/s, eta 1.6 s");
         assert_eq!(line(0, 10, 0, Duration::ZERO), "frame 0/10, 0 frames/s, eta unknown");
         assert_eq!([duration(1.94), duration(245.0), duration(7800.0)], ["1.9 s", "4 min 05 s", "2 h 10 min"]);
+    }
+
+    /// A terminal that keeps every line drawn on it.
+    #[derive(Clone, Debug, Default)]
+    struct Screen(Arc<Mutex<Vec<String>>>);
+
+    impl indicatif::TermLike for Screen {
+        fn width(&self) -> u16 {
+            100
+        }
+        fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn write_line(&self, s: &str) -> std::io::Result<()> {
+            self.write_str(s)
+        }
+        fn write_str(&self, s: &str) -> std::io::Result<()> {
+            self.0.lock().unwrap().push(s.to_owned());
+            Ok(())
+        }
+        fn clear_line(&self) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn flush(&self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_bar_counts_in_the_unit_it_is_given_with_rate_eta_and_message() {
+        for unit in ["frames", "points", "scenes"] {
+            let screen = Screen::default();
+            let target = indicatif::ProgressDrawTarget::term_like(Box::new(screen.clone()));
+            let bar = indicatif::ProgressBar::with_draw_target(Some(40), target).with_style(bar_style(unit));
+            bar.set_message("plane-flat");
+            bar.set_position(12);
+            bar.force_draw();
+            let drawn = screen.0.lock().unwrap().clone();
+            let line = drawn.iter().find(|l| l.contains("12/40")).unwrap_or_else(|| panic!("{drawn:?}"));
+            let after_bar = line.trim_start_matches(|c: char| !c.is_ascii_digit());
+            assert!(after_bar.starts_with(&format!("12/40 {unit}, ")), "{line:?}");
+            assert!(line.contains("/s, eta ") && line.trim_end().ends_with("plane-flat"), "{line:?}");
+        }
     }
 
     #[test]

@@ -1,90 +1,32 @@
 //! Golden images and what they remember about how they were made.
 //!
 //! A golden is an 8-bit RGB PNG, the same pixels `bumpmap render` writes for its
-//! scene, with text chunks (before the image data) that record:
-//!
-//! | keyword | value |
-//! |---|---|
-//! | `bumpmap:scene-sha256` | sha256 (hex) of the resolved scene, [`Scene::to_toml`] |
-//! | `bumpmap:device` | the Vulkan device's name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)` |
-//! | `bumpmap:driver` | the driver's name and version, e.g. `llvmpipe Mesa 22.3.6 (LLVM 15.0.6)` |
-//! | `bumpmap:scene` | the resolved scene itself (zTXt, compressed) |
-//! | `Software` | `bumpmap <version>` |
+//! scene, with the record every bumpmap PNG has ([`crate::png_io::record`]: the
+//! scene's identity, the device and driver, `Software`), and, beyond a frame's, the
+//! resolved scene itself. A frame of `bumpmap render` copied into a suite is thus a
+//! golden that recognizes its scene.
 //!
 //! Why: a failure can then say *why* it may have failed: the scene changed since its
 //! golden was made (and which keys), or the golden was made on another device or
-//! driver. The hash is of the resolved scene, not of the file, so comments,
-//! key order and the `[regress]` tolerances do not count as a change, and a default
-//! that changes does. There is no timestamp, so a golden written again from the
-//! same pixels on the same device is the same file.
+//! driver. The identity is of the resolved scene, not of the file
+//! ([`crate::scene::identity`]), so comments, key order and the `[regress]`
+//! tolerances do not count as a change, and a default that changes does. There is no
+//! timestamp, so a golden written again from the same pixels on the same device is
+//! the same file.
 
-use crate::gpu::DeviceInfo;
-use crate::scene::Scene;
+use crate::png_io::{self, Pixels, PngOptions, Record};
 use image::RgbaImage;
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// The text-chunk keywords of a golden's record (see the module notes).
-pub const KEY_SCENE_HASH: &str = "bumpmap:scene-sha256";
-/// The Vulkan device's name.
-pub const KEY_DEVICE: &str = "bumpmap:device";
-/// The driver's name and version.
-pub const KEY_DRIVER: &str = "bumpmap:driver";
-/// The resolved scene (zTXt).
-pub const KEY_SCENE: &str = "bumpmap:scene";
-/// PNG's registered keyword for the program that wrote the file.
-pub const KEY_SOFTWARE: &str = "Software";
-
-/// What a golden records about how it was made; `None` for what it does not say (a
-/// golden made by another tool records nothing).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct GoldenMeta {
-    /// sha256 (hex) of the resolved scene's TOML.
-    pub scene_sha256: Option<String>,
-    /// The Vulkan device's name.
-    pub device: Option<String>,
-    /// The driver's name and version ([`driver_of`]).
-    pub driver: Option<String>,
-    /// The resolved scene's TOML.
-    pub scene: Option<String>,
-    /// `bumpmap <version>`.
-    pub software: Option<String>,
-}
-
-impl GoldenMeta {
-    /// The record of `scene` rendered on `device` by this bumpmap.
-    pub fn new(scene: &Scene, device: &DeviceInfo) -> GoldenMeta {
-        let toml = scene.to_toml();
-        GoldenMeta {
-            scene_sha256: Some(sha256_hex(&toml)),
-            device: Some(device.name.clone()),
-            driver: Some(driver_of(device)),
-            scene: Some(toml),
-            software: Some(format!("bumpmap {}", env!("CARGO_PKG_VERSION"))),
-        }
-    }
-}
-
-/// The driver as goldens record it: name and version string.
-pub fn driver_of(device: &DeviceInfo) -> String {
-    format!("{} {}", device.driver_name, device.driver_info).trim().to_owned()
-}
-
-/// sha256 (hex) of the resolved scene: the scene's content hash.
-pub fn scene_hash(scene: &Scene) -> String {
-    sha256_hex(&scene.to_toml())
-}
-
-fn sha256_hex(text: &str) -> String {
-    Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
-}
+/// The compression of goldens: zlib's best (they live in repositories).
+pub const GOLDEN_PNG_LEVEL: u8 = png_io::MAX_PNG_LEVEL;
 
 /// A golden as read: its pixels (as `bumpmap diff` and pixelmatch see them) and
 /// its record.
 #[derive(Clone, Debug)]
 pub struct Golden {
     pub image: RgbaImage,
-    pub meta: GoldenMeta,
+    pub meta: Record,
 }
 
 /// A golden that exists but cannot be read as a PNG.
@@ -106,76 +48,18 @@ pub fn read_golden(path: &Path) -> Result<Option<Golden>, GoldenError> {
     if bytes.starts_with(b"version https://git-lfs.github.com/spec/") {
         return Err(fail("a Git LFS pointer, not a PNG: fetch the goldens with `git lfs pull`".into()));
     }
-    let image = crate::diff::read_png(path).map_err(|e| fail(format!("not a readable golden image: {}", e.message)))?;
-    let meta = read_meta(&bytes).map_err(|e| fail(format!("not a readable golden image: invalid PNG: {e}")))?;
-    Ok(Some(Golden { image, meta }))
+    let png = png_io::decode_png(&bytes).map_err(|e| fail(format!("not a readable golden image: {e}")))?;
+    Ok(Some(Golden { image: png.image, meta: png.record }))
 }
 
-/// The text chunks of a PNG, anywhere in the file.
-fn read_meta(bytes: &[u8]) -> Result<GoldenMeta, png::DecodingError> {
-    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info()?;
-    reader.finish()?;
-    let info = reader.info();
-    let mut texts: Vec<(String, String)> =
-        info.uncompressed_latin1_text.iter().map(|c| (c.keyword.clone(), c.text.clone())).collect();
-    for chunk in &info.compressed_latin1_text {
-        let mut chunk = chunk.clone();
-        chunk.decompress_text()?;
-        texts.push((chunk.keyword.clone(), chunk.get_text()?));
-    }
-    for chunk in &info.utf8_text {
-        let mut chunk = chunk.clone();
-        chunk.decompress_text()?;
-        texts.push((chunk.keyword.clone(), chunk.get_text()?));
-    }
-    let get = |key: &str| texts.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-    Ok(GoldenMeta {
-        scene_sha256: get(KEY_SCENE_HASH),
-        device: get(KEY_DEVICE),
-        driver: get(KEY_DRIVER),
-        scene: get(KEY_SCENE),
-        software: get(KEY_SOFTWARE),
-    })
-}
-
-/// Encodes a golden: the RGB of `image` (its alpha, the coverage, dropped) as an
-/// 8-bit PNG with the best zlib compression (goldens live in repositories) and
-/// `meta` in text chunks before the image data.
-pub fn encode_golden(image: &RgbaImage, meta: &GoldenMeta) -> Result<Vec<u8>, String> {
+/// Writes a golden atomically: the RGB of `image` (its alpha, the coverage,
+/// dropped) with `meta`, so a reader (or an interrupted run) sees the old file or
+/// the new one, never a mix.
+pub fn write_golden(path: &Path, image: &RgbaImage, meta: &Record) -> Result<(), crate::output::OutputError> {
     let mut rgb = Vec::new();
-    crate::output::push_rgb(image.as_raw(), &mut rgb);
-    let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, image.width(), image.height());
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_compression(png::Compression::High);
-    let text = |e: png::EncodingError| format!("PNG encoding: {e}");
-    let plain = [
-        (KEY_SOFTWARE, &meta.software),
-        (KEY_SCENE_HASH, &meta.scene_sha256),
-        (KEY_DEVICE, &meta.device),
-        (KEY_DRIVER, &meta.driver),
-    ];
-    for (key, value) in plain {
-        if let Some(value) = value {
-            encoder.add_itxt_chunk(key.into(), value.clone()).map_err(text)?;
-        }
-    }
-    if let Some(scene) = &meta.scene {
-        encoder.add_ztxt_chunk(KEY_SCENE.into(), scene.clone()).map_err(text)?;
-    }
-    let mut writer = encoder.write_header().map_err(text)?;
-    writer.write_image_data(&rgb).map_err(text)?;
-    writer.finish().map_err(text)?;
-    Ok(out)
-}
-
-/// Writes a golden atomically: a reader (or an interrupted run) sees the old file
-/// or the new one, never a mix.
-pub fn write_golden(path: &Path, image: &RgbaImage, meta: &GoldenMeta) -> Result<(), crate::output::OutputError> {
-    let bytes = encode_golden(image, meta)
-        .map_err(|message| crate::output::OutputError { path: path.to_path_buf(), message })?;
-    crate::output::write_file(path, &bytes)
+    png_io::push_rgb(image.as_raw(), &mut rgb);
+    let pixels = Pixels { width: image.width(), height: image.height(), color: png_io::ColorType::Rgb, bytes: &rgb };
+    png_io::write_png(path, &pixels, &PngOptions { level: GOLDEN_PNG_LEVEL, fsync: false }, meta)
 }
 
 /// What changed between the scene a golden was made from and the scene now, as
@@ -223,25 +107,14 @@ fn keys_of(toml: &str) -> Vec<(String, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn device() -> DeviceInfo {
-        DeviceInfo {
-            index: 0,
-            name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
-            device_type: "cpu".into(),
-            driver_name: "llvmpipe".into(),
-            driver_info: "Mesa 22.3.6 (LLVM 15.0.6)".into(),
-            api_version: "1.3.230".into(),
-            max_image_dimension_2d: 16384,
-        }
-    }
+    use crate::scene::Scene;
 
     #[test]
     fn a_golden_round_trips_its_pixels_and_its_record() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("g.png");
         let scene = Scene::default_scene();
-        let meta = GoldenMeta::new(&scene, &device());
+        let meta = Record::of_scene(&scene, &crate::png_io::record::tests::device());
         let mut image = RgbaImage::from_pixel(5, 3, image::Rgba([10, 20, 30, 0]));
         image.put_pixel(1, 1, image::Rgba([200, 100, 50, 255]));
         write_golden(&path, &image, &meta).unwrap();
@@ -251,34 +124,11 @@ mod tests {
         assert_eq!(*back.image.get_pixel(0, 0), image::Rgba([10, 20, 30, 255]));
         assert_eq!(*back.image.get_pixel(1, 1), image::Rgba([200, 100, 50, 255]));
         assert_eq!(meta.scene_sha256.as_deref().map(str::len), Some(64));
-        assert_eq!(meta.scene_sha256, Some(scene_hash(&scene)));
         assert_eq!(meta.driver.as_deref(), Some("llvmpipe Mesa 22.3.6 (LLVM 15.0.6)"));
         // The same pixels and record make the same bytes (no timestamp).
-        assert_eq!(encode_golden(&image, &meta).unwrap(), std::fs::read(&path).unwrap());
-    }
-
-    #[test]
-    fn the_hash_is_of_the_resolved_scene_not_of_its_text() {
-        let plain = Scene::parse(
-            "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
-            "a",
-            &[],
-        )
-        .unwrap();
-        let commented = Scene::parse(
-            "# a comment\n[shading]\nmodel = \"ads\"\nka = 0.1\n[bump]\npattern = \"none\"\n[mesh]\nshape = \"plane\"\n",
-            "b",
-            &[],
-        )
-        .unwrap();
-        assert_eq!(scene_hash(&plain), scene_hash(&commented), "comments, order and explicit defaults");
-        let changed = Scene::parse(
-            "[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n",
-            "c",
-            &["shading.ka=0.2".into()],
-        )
-        .unwrap();
-        assert_ne!(scene_hash(&plain), scene_hash(&changed));
+        let again = dir.path().join("again.png");
+        write_golden(&again, &image, &meta).unwrap();
+        assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&path).unwrap());
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
     let mut suite = TestSuite::new(format!("bumpmap regress {}", report.suite.display()));
     suite.set_time(report.time);
     suite.add_property(Property::new("device", report.device.name.clone()));
-    suite.add_property(Property::new("driver", super::golden::driver_of(&report.device)));
+    suite.add_property(Property::new("driver", crate::png_io::record::driver_of(&report.device)));
     suite.add_property(Property::new("api_version", report.device.api_version.clone()));
     if let Some(mode) = report.update {
         suite.add_property(Property::new("update", mode.name()));

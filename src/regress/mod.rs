@@ -27,12 +27,13 @@ pub mod report;
 pub mod suite;
 pub mod tolerance;
 
-pub use golden::{Golden, GoldenMeta};
+pub use golden::Golden;
 pub use suite::{Case, Suite};
 pub use tolerance::{MaxMismatched, Tolerance};
 
 use crate::gpu::DeviceInfo;
 use crate::output::OutputError;
+use crate::png_io::Record;
 use crate::render::{RenderError, Renderer, Variant};
 use crate::scene::SceneError;
 use golden::{read_golden, GoldenError};
@@ -449,7 +450,7 @@ fn check(
     device: &DeviceInfo,
     options: &RunOptions,
 ) -> Result<(CaseResult, CaseImages), RegressError> {
-    let now = GoldenMeta::new(&case.scene, device);
+    let now = Record::of_scene(&case.scene, device);
     let mut result = CaseResult {
         name: case.name.clone(),
         scene_path: case.scene_path.clone(),
@@ -531,7 +532,7 @@ fn check(
             result.artifacts.push(expected);
         }
         if let Some(image) = &images.diff {
-            crate::output::write_png(&diff, image)?;
+            crate::png_io::write_rgba(&diff, image)?;
             result.artifacts.push(diff);
         }
     }
@@ -540,8 +541,8 @@ fn check(
 
 /// Notes what the golden's record says against the scene and device now; returns
 /// (the scene changed, the golden records no scene).
-fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> (bool, bool) {
-    let describe = |m: &GoldenMeta| match (&m.device, &m.driver) {
+fn describe_record(then: &Record, now: &Record, result: &mut CaseResult) -> (bool, bool) {
+    let describe = |m: &Record| match (&m.device, &m.driver) {
         (Some(device), Some(driver)) => Some(format!("\"{device}\" ({driver})")),
         (Some(device), None) => Some(format!("\"{device}\"")),
         _ => None,

@@ -6,11 +6,14 @@
 //! are built as the run goes (each scene's images are encoded and dropped at once),
 //! so a large suite does not hold every image in memory. Small images are shown
 //! enlarged with `image-rendering: pixelated`, so a one-pixel change can be seen.
-//! A small script marks the page `data-images="loaded N"` (or
-//! `"broken K of N"`, with the broken images outlined) once it has loaded, which is
-//! also how the tests check it in a headless browser.
+//! The script every page shares ([`crate::report::html::IMAGE_CHECK_SCRIPT`]) marks
+//! the page `data-images="loaded N"` (or `"broken K of N"`, with the broken images
+//! outlined) once it has loaded, which is also how the tests check it in a headless
+//! browser.
 
 use super::{CaseImages, CaseResult, RunReport, Status};
+use crate::png_io::{Pixels, PngOptions, Record};
+use crate::report::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use base64::Engine as _;
 use image::RgbaImage;
 use std::fmt::Write as _;
@@ -47,14 +50,14 @@ impl HtmlReport {
             html,
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
              <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n\
-             <style>{STYLE}</style>\n</head>\n<body data-images=\"pending\">\n<header>\n<h1>{}</h1>\n",
-            esc(&title),
-            esc(&title)
+             <style>{STYLE}</style>\n</head>\n{BODY}\n<header>\n<h1>{}</h1>\n",
+            escape(&title),
+            escape(&title)
         );
         let _ = writeln!(
             html,
             "<p class=\"meta\">on {} · {} · {:.1} s</p>",
-            esc(&report.device.describe()),
+            escape(&report.device.describe()),
             match report.update {
                 Some(mode) => format!("--update {}", mode.name()),
                 None => "no goldens written (no --update)".into(),
@@ -88,7 +91,7 @@ impl HtmlReport {
             }
         }
         html += "</main>\n";
-        html += SCRIPT;
+        html += IMAGE_CHECK_SCRIPT;
         html += "</body>\n</html>\n";
         html
     }
@@ -107,11 +110,11 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
         "<article class=\"case {class}\" id=\"scene-{}\" data-status=\"{class}\">\n<h3><span class=\"badge\">{badge}</span>\
          <span class=\"name\">{}</span><span class=\"size\">{}×{}</span></h3>\n<p class=\"line\">{}</p>\n<div class=\"body\">\n\
          <div class=\"images\">\n",
-        esc(&case.name),
-        esc(&case.name),
+        escape(&case.name),
+        escape(&case.name),
         case.size.0,
         case.size.1,
-        esc(case.line().split_once(": ").map_or("", |(_, rest)| rest))
+        escape(case.line().split_once(": ").map_or("", |(_, rest)| rest))
     );
     let expected_caption =
         if matches!(case.status, Status::Written(_)) { "golden before" } else { "expected (golden)" };
@@ -144,8 +147,8 @@ fn figure(image: Option<&RgbaImage>, size: (u32, u32), caption: &str, none: &str
         let (dw, dh, _) = shown(size.0, size.1);
         return format!(
             "<figure><div class=\"none\" style=\"width:{dw}px;height:{dh}px\">{}</div><figcaption>{}</figcaption></figure>\n",
-            esc(none),
-            esc(caption)
+            escape(none),
+            escape(caption)
         );
     };
     let (dw, dh, enlarged) = shown(image.width(), image.height());
@@ -154,8 +157,8 @@ fn figure(image: Option<&RgbaImage>, size: (u32, u32), caption: &str, none: &str
         "<figure><img{class} src=\"data:image/png;base64,{}\" width=\"{dw}\" height=\"{dh}\" alt=\"{}\">\
          <figcaption>{}</figcaption></figure>\n",
         png_base64(image),
-        esc(caption),
-        esc(caption)
+        escape(caption),
+        escape(caption)
     )
 }
 
@@ -190,31 +193,31 @@ fn numbers(case: &CaseResult) -> String {
         let _ = writeln!(
             s,
             "<tr><th>{}</th><td{class}>{}</td><td class=\"allowed\">{}</td></tr>",
-            esc(&label),
-            esc(&value),
-            esc(&allowed)
+            escape(&label),
+            escape(&value),
+            escape(&allowed)
         );
     }
     let _ = writeln!(
         s,
         "<tr><th>scene</th><td colspan=\"2\"><code>{}</code></td></tr>",
-        esc(&case.scene_path.display().to_string())
+        escape(&case.scene_path.display().to_string())
     );
     if let Some(device) = &case.golden_device {
-        let _ = writeln!(s, "<tr><th>golden by</th><td colspan=\"2\">{}</td></tr>", esc(device));
+        let _ = writeln!(s, "<tr><th>golden by</th><td colspan=\"2\">{}</td></tr>", escape(device));
     }
     s += "</table>\n";
     if !case.notes.is_empty() {
         s += "<ul class=\"notes\">\n";
         for note in &case.notes {
-            let _ = writeln!(s, "<li>{}</li>", esc(note));
+            let _ = writeln!(s, "<li>{}</li>", escape(note));
         }
         s += "</ul>\n";
     }
     if !case.artifacts.is_empty() {
         s += "<p class=\"artifacts\">artifacts: ";
         let names: Vec<String> =
-            case.artifacts.iter().map(|p| format!("<code>{}</code>", esc(&p.display().to_string()))).collect();
+            case.artifacts.iter().map(|p| format!("<code>{}</code>", escape(&p.display().to_string()))).collect();
         s += &names.join(" ");
         s += "</p>\n";
     }
@@ -235,38 +238,12 @@ fn group(n: u64) -> String {
     out
 }
 
+/// `image` as a PNG (the fast default level, no record) in base64, for a `data:` URI.
 fn png_base64(image: &RgbaImage) -> String {
     let mut bytes = Vec::new();
-    let encoder = image::codecs::png::PngEncoder::new_with_quality(
-        &mut bytes,
-        image::codecs::png::CompressionType::Fast,
-        image::codecs::png::FilterType::Adaptive,
-    );
-    image::ImageEncoder::write_image(
-        encoder,
-        image.as_raw(),
-        image.width(),
-        image.height(),
-        image::ExtendedColorType::Rgba8,
-    )
-    .expect("encoding an RGBA image into memory");
+    crate::png_io::encode_png(&mut bytes, &Pixels::rgba(image), PngOptions::default().level, &Record::default())
+        .expect("encoding an RGBA image into memory");
     base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
-/// Text for HTML content and attribute values.
-fn esc(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            c => out.push(c),
-        }
-    }
-    out
 }
 
 const STYLE: &str = r#"
@@ -327,24 +304,12 @@ body[data-images^="broken"] header::after { content: "Some images did not load."
         display: block; margin-top: 8px; font-weight: 600; }
 "#;
 
-const SCRIPT: &str = r#"<script>
-window.addEventListener("load", function () {
-  var images = Array.prototype.slice.call(document.images);
-  var broken = images.filter(function (img) { return !(img.complete && img.naturalWidth > 0); });
-  broken.forEach(function (img) { img.parentNode.classList.add("broken"); });
-  document.body.dataset.images = broken.length ? "broken " + broken.length + " of " + images.length
-                                               : "loaded " + images.length;
-});
-</script>
-"#;
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn text_is_escaped_and_counts_are_grouped() {
-        assert_eq!(esc("<a href=\"x\">&'</a>"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;&lt;/a&gt;");
+    fn counts_are_grouped() {
         assert_eq!(
             [group(0), group(999), group(1000), group(16384), group(1234567)],
             ["0", "999", "1,000", "16,384", "1,234,567"]

@@ -7,11 +7,10 @@
 //! checked before anything is rendered, so a bad scene, tolerance or mask is an
 //! error (naming the file, key and line) that costs no render.
 
-use super::golden::scene_hash;
 use super::tolerance::{read_scene_table, Layer, SuiteFile, Tolerance, SUITE_FILE};
 use super::RegressError;
 use crate::diff::IgnoreMask;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneIdentity};
 use std::path::{Path, PathBuf};
 
 /// One scene of a suite, ready to render and compare.
@@ -23,7 +22,7 @@ pub struct Case {
     /// `NAME.png` beside the scene (it may not exist yet).
     pub golden_path: PathBuf,
     pub scene: Scene,
-    /// sha256 (hex) of the resolved scene.
+    /// The scene's identity, hex ([`SceneIdentity::hex`]).
     pub scene_hash: String,
     pub tolerance: Tolerance,
     /// The ignore mask, read and checked against the scene's size.
@@ -94,7 +93,7 @@ impl Suite {
             }
             cases.push(Case {
                 golden_path: root.join(format!("{name}.png")),
-                scene_hash: scene_hash(&scene),
+                scene_hash: SceneIdentity::of(&scene).hex(),
                 name,
                 scene_path,
                 scene,
@@ -119,7 +118,7 @@ impl Suite {
 /// mask was set and the file.
 fn read_mask(path: &Path, at: &str, scene: &Scene) -> Result<IgnoreMask, RegressError> {
     let fail = |message: String| RegressError::Key { at: at.to_owned(), key: "ignore_mask".into(), message };
-    let image = crate::diff::read_png(path).map_err(|e| fail(format!("ignore_mask {e}")))?;
+    let image = crate::png_io::read_rgba(path).map_err(|e| fail(format!("ignore_mask {e}")))?;
     if image.dimensions() != (scene.width, scene.height) {
         return Err(fail(format!(
             "ignore_mask {}: {}x{} but the scene is {}x{}",

@@ -14,25 +14,13 @@
 
 use super::canvas::{Align, Canvas};
 use super::heatmap::{self, INK, PAPER};
+use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use super::ReportError;
 use crate::compare::{Ablation, Comparison, PairKind};
 use crate::metrics::PairMetrics;
-use crate::scene::{BumpPattern, Light, MeshSpec, Scene};
+use crate::scene::{BumpPattern, Light, MeshSpec, Scene, SceneIdentity};
 use serde_json::json;
-use sha2::Digest as _;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// The scene as resolved TOML ([`Scene::to_toml`]) and its SHA-256, hex.
-pub fn scene_hash(scene: &Scene) -> (String, String) {
-    let toml = scene.to_toml();
-    let hash = sha2::Sha256::digest(toml.as_bytes());
-    let hex = hash.iter().fold(String::with_capacity(64), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    });
-    (toml, hex)
-}
 
 /// One line on what the scene is: mesh, light, pattern, model.
 pub fn scene_summary(scene: &Scene) -> String {
@@ -71,7 +59,7 @@ fn pair_json(m: &PairMetrics) -> serde_json::Value {
 
 /// `metrics.json`.
 pub fn metrics_json(c: &Comparison, name: &str) -> serde_json::Value {
-    let (toml, hash) = scene_hash(&c.scene);
+    let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
     let covered = |img: &image::RgbaImage| img.pixels().filter(|p| p[3] != 0).count();
     let mut v = json!({
         "bumpmap": env!("CARGO_PKG_VERSION"),
@@ -273,21 +261,6 @@ fn draw_ablation(canvas: &mut Canvas, a: &Ablation, x: u32, y: u32, width: u32) 
     Ok(())
 }
 
-pub(crate) fn escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-/// The script every page ends with: it marks the body with `data-images-ok` once
-/// every image has loaded with a non-zero size (the browser test reads it back).
-pub const IMAGE_CHECK_SCRIPT: &str = r#"<script>
-window.addEventListener('load', function () {
-  var images = Array.prototype.slice.call(document.images);
-  var ok = images.length > 0 && images.every(function (i) { return i.complete && i.naturalWidth > 0; });
-  document.body.dataset.imagesOk = ok ? 'true' : 'false';
-  document.body.dataset.imagesCount = String(images.length);
-});
-</script>"#;
-
 /// The pages' style sheet.
 pub const STYLE: &str = "body{background:#18181c;color:#e6e6e6;font-family:sans-serif;margin:24px}\
 h1{font-size:24px;margin:0 0 4px}h2{font-size:18px;margin:28px 0 8px}.dim{color:#aaa}\
@@ -295,7 +268,7 @@ h1{font-size:24px;margin:0 0 4px}h2{font-size:18px;margin:28px 0 8px}.dim{color:
 figure{margin:0}figcaption{font-size:14px;margin:4px 0}.grid img{display:block;width:100%;height:auto;image-rendering:pixelated}\
 table{border-collapse:collapse;font-size:14px}td,th{border:1px solid #444;padding:4px 8px;text-align:right}\
 th:first-child,td:first-child{text-align:left}.bar{display:inline-block;height:14px;background:#f1605d}\
-.bar.neg{background:#5a8ce6}pre{background:#222;padding:8px;font-size:12px;overflow:auto}";
+.bar.neg{background:#5a8ce6}.broken img{outline:3px solid #f1605d}pre{background:#222;padding:8px;font-size:12px;overflow:auto}";
 
 fn metric_row(kind: PairKind, m: &PairMetrics) -> String {
     let over: String = m.over.iter().map(|o| format!("<td>{} ({})</td>", o.count, pct(o.fraction))).collect();
@@ -363,7 +336,7 @@ pub fn ablation_html(a: &Ablation) -> String {
 
 /// `index.html`.
 pub fn html(c: &Comparison, name: &str) -> String {
-    let (toml, hash) = scene_hash(&c.scene);
+    let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
     let mut body = format!(
         "<h1>bumpmap compare · {}</h1>\n<p>{}×{} · {}</p>\n<p class=\"dim\">GPU: {} · scene sha256 {hash}</p>\n",
         escape(name),
@@ -404,7 +377,7 @@ pub fn html(c: &Comparison, name: &str) -> String {
     body += &format!("<h2>Scene</h2>\n<pre>{}</pre>\n", escape(&toml));
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap compare · {}</title>\
-         <style>{STYLE}</style></head>\n<body>\n{body}{IMAGE_CHECK_SCRIPT}\n</body></html>\n",
+         <style>{STYLE}</style></head>\n{BODY}\n{body}{IMAGE_CHECK_SCRIPT}</body></html>\n",
         escape(name)
     )
 }
@@ -477,7 +450,7 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
     let mut written = Vec::new();
     let mut png = |file: &str, img: &image::RgbaImage| -> Result<(), ReportError> {
         let path = dir.join(file);
-        crate::output::write_png(&path, img)?;
+        crate::png_io::write_rgba(&path, img)?;
         written.push(path);
         Ok(())
     };
@@ -493,15 +466,8 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
     // about half the size of the fast setting (1) the other images use.
     let rgb_png = |file: &str, img: &image::RgbImage, level: u8| -> Result<PathBuf, ReportError> {
         let path = dir.join(file);
-        crate::output::write_png_bytes(
-            &path,
-            img.width(),
-            img.height(),
-            crate::output::ColorType::Rgb,
-            img.as_raw(),
-            &crate::output::PngOptions { level, ..Default::default() },
-            &[],
-        )?;
+        let options = crate::png_io::PngOptions { level, ..Default::default() };
+        crate::png_io::write_png(&path, &crate::png_io::Pixels::rgb(img), &options, &Default::default())?;
         Ok(path)
     };
     for kind in PairKind::ALL {
@@ -517,28 +483,4 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
     crate::output::write_file(&path, html(c, name).as_bytes())?;
     written.push(path);
     Ok(written)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_scene_hash_is_the_sha256_of_its_resolved_toml() {
-        let scene = Scene::default_scene();
-        let (toml, hash) = scene_hash(&scene);
-        assert_eq!(toml, scene.to_toml());
-        assert_eq!(hash.len(), 64);
-        // sha256 of the empty string, to pin the encoding.
-        let empty = sha2::Sha256::digest(b"");
-        assert_eq!(format!("{empty:x}"), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-        let mut other = scene.clone();
-        other.width = 100;
-        assert_ne!(scene_hash(&other).1, hash);
-    }
-
-    #[test]
-    fn html_escapes_what_it_quotes() {
-        assert_eq!(escape("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
-    }
 }

@@ -1,5 +1,6 @@
 //! What `compare` and `sweep` write: heatmaps, the labelled sheet, `metrics.json`,
-//! the HTML pages, the sweep's CSV and plots, and the terminal tables.
+//! the HTML pages (and the pieces every page shares, [`html`]), the sweep's CSV and
+//! plots, and the terminal tables.
 //!
 //! Text is drawn with `plotters` in DejaVu Sans, embedded in the binary
 //! (`assets/fonts/`, Bitstream Vera licence), so nothing depends on the fonts of
@@ -8,6 +9,7 @@
 pub mod canvas;
 pub mod compare;
 pub mod heatmap;
+pub mod html;
 pub mod sweep;
 
 /// DejaVu Sans 2.37, unmodified (`assets/fonts/LICENSE-DejaVu.txt`).

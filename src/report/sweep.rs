@@ -8,7 +8,8 @@
 //! more; keys whose values are not all numbers are placed evenly and labelled
 //! with their text.
 
-use super::compare::{escape, IMAGE_CHECK_SCRIPT, STYLE};
+use super::compare::STYLE;
+use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use super::ReportError;
 use crate::compare::sweep::{Sweep, SweepPoint};
 use crate::compare::PairKind;
@@ -429,7 +430,7 @@ pub fn html(sweep: &Sweep, scene: &str, summary: &str) -> String {
     body += "</table>\n";
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap sweep · {}</title>\
-         <style>{STYLE}</style></head>\n<body>\n{body}{IMAGE_CHECK_SCRIPT}\n</body></html>\n",
+         <style>{STYLE}</style></head>\n{BODY}\n{body}{IMAGE_CHECK_SCRIPT}</body></html>\n",
         escape(scene)
     )
 }
@@ -443,15 +444,7 @@ pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Ve
     for name in PLOT_METRICS {
         let (png, svg) = plot(sweep, name, scene)?;
         let path = dir.join(format!("plot-{name}.png"));
-        crate::output::write_png_bytes(
-            &path,
-            png.width(),
-            png.height(),
-            crate::output::ColorType::Rgb,
-            png.as_raw(),
-            &crate::output::PngOptions::default(),
-            &[],
-        )?;
+        crate::png_io::write_png(&path, &crate::png_io::Pixels::rgb(&png), &Default::default(), &Default::default())?;
         written.push(path);
         let path = dir.join(format!("plot-{name}.svg"));
         crate::output::write_file(&path, svg.as_bytes())?;

@@ -10,11 +10,13 @@
 //! translate).
 
 pub mod grid;
+pub mod identity;
 mod parse;
 pub(crate) mod reader;
 mod seams;
 mod write;
 
+pub use identity::{SceneIdentity, Sha256Digest};
 pub use limits::MAX_TIME;
 pub(crate) use parse::parse_scene_table;
 pub use parse::{ExtraTables, SceneError, DEFAULT_SCENE_TOML};
