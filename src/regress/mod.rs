@@ -549,7 +549,7 @@ fn describe_record(then: &Record, now: &Record, result: &mut CaseResult) -> (boo
     };
     result.golden_device = describe(then);
     let Some(hash) = &then.scene_sha256 else {
-        result.notes.push("the golden records no scene (it was not written by bumpmap regress)".into());
+        result.notes.push("the golden records no scene (it was not written by bumpmap)".into());
         return (false, true);
     };
     let mut scene_changed = false;
