@@ -6,9 +6,10 @@
 
 mod common;
 use bumpmap::math::camera::Ray;
+use bumpmap::math::intersect;
 use bumpmap::math::mesh::Surface;
 use bumpmap::math::shading;
-use bumpmap::reference::{self, intersect, ReferenceError, ReferenceOptions, Tracer, MAX_SAMPLES};
+use bumpmap::reference::{self, ReferenceError, ReferenceOptions, Tracer, MAX_SAMPLES};
 use bumpmap::scene::Scene;
 use common::{every_pattern_model_and_light, exact_unit_plane_pixel, Rng, RIPPLE_TAIL, SPHERE_VIEW, UNIT_PLANE_VIEW};
 use glam::{DVec2, DVec3};

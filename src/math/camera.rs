@@ -16,7 +16,7 @@
 //! view volume is `near ≤ d ≤ far`, the depth range the GPU clips to.
 
 use crate::scene::{Camera, Projection};
-use glam::DVec3;
+use glam::{DMat4, DVec3};
 
 /// A ray in eye space: `P(d) = origin + d·direction`, `d` the eye depth (`direction.z = −1`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,6 +30,13 @@ impl Ray {
     #[inline]
     pub fn at(&self, d: f64) -> DVec3 {
         self.origin + d * self.direction
+    }
+
+    /// The ray carried by the affine map `m` (e.g. eye → model). An affine map keeps
+    /// a line's parameter, so the result is still parametrized by eye depth; its
+    /// direction is no longer unit length.
+    pub fn transformed(&self, m: &DMat4) -> Ray {
+        Ray { origin: m.transform_point3(self.origin), direction: m.transform_vector3(self.direction) }
     }
 }
 
@@ -157,6 +164,22 @@ mod tests {
                 assert!((px - x).abs() < 1e-9 && (py - y).abs() < 1e-9, "({x},{y}) -> ({px},{py})");
             }
         }
+    }
+
+    #[test]
+    fn a_transformed_ray_keeps_its_depth_parameter() {
+        let ray = Ray { origin: DVec3::new(1.0, 2.0, 0.0), direction: DVec3::new(0.5, 0.0, -1.0) };
+        let m = DMat4::from_scale_rotation_translation(
+            DVec3::new(2.0, 3.0, 0.5),
+            glam::DQuat::from_rotation_z(0.3),
+            DVec3::new(-1.0, 4.0, 7.0),
+        );
+        let moved = ray.transformed(&m);
+        for d in [0.0, 0.25, 3.0] {
+            assert!((moved.at(d) - m.transform_point3(ray.at(d))).length() < 1e-12, "d = {d}");
+        }
+        // Scaled by 2, 3 and ½ after the turn: no longer unit speed along z.
+        assert!((moved.direction.z - -0.5).abs() < 1e-15, "{moved:?}");
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //!    parameter stays the eye depth `d` (see [`intersect`]);
 //! 2. the nearest intersection with the exact plane patch, sphere or torus with
 //!    `near ≤ d ≤ far` is found ([`intersect::nearest`]; the torus is a quartic,
-//!    [`quartic`]);
+//!    [`quartic`](crate::math::quartic));
 //! 3. the hit point's exact (s, t) come from inverting the parametrization
 //!    ([`intersect::surface_params`], periodic parameters wrapped to `[0, 1)`), and
 //!    its exact frame from [`Surface::frame`] carried into eye space as the vertex
@@ -47,12 +47,10 @@
 //! `s = 0`, `+x`. On the seams (`s = 0` on the sphere and torus, `t = 0` on the
 //! torus) the wrapped parameter is 0, where the mesh also has vertices at 1.
 
-pub mod intersect;
-pub mod quartic;
-
 use crate::math::bump;
 use crate::math::camera::{PixelCamera, Ray};
 use crate::math::frame::Frame;
+use crate::math::intersect;
 use crate::math::mesh::Surface;
 use crate::math::shading;
 use crate::scene::{Projection, Scene};
@@ -276,10 +274,7 @@ impl<'a> Tracer<'a> {
 
     /// The eye-space `ray` in model coordinates, still parametrized by eye depth.
     pub fn to_model(&self, ray: &Ray) -> Ray {
-        Ray {
-            origin: self.to_model.transform_point3(ray.origin),
-            direction: self.to_model.transform_vector3(ray.direction),
-        }
+        ray.transformed(&self.to_model)
     }
 
     /// The nearest hit of the eye-space `ray` in the camera's depth range.

@@ -13,24 +13,29 @@
 //! corners do; and depth along the plane is monotone between the corners, so every
 //! pixel centre's depth is within range too.
 
-use crate::math::camera::Ray;
-use crate::reference::{intersect, Tracer};
+use crate::math::camera::PixelCamera;
+use crate::math::intersect;
 use crate::scene::{MeshSpec, Scene};
 
 /// How far outside the corner pixel centres the rays are cast, in pixels.
 const MARGIN_PX: f64 = 1.0 / 16.0;
 
-/// Whether drawing the scene's mesh writes every pixel of the image.
+/// Whether drawing the scene's mesh writes every pixel of the image. A scene whose
+/// numbers make no sense (a singular model transform, a degenerate camera: possible
+/// in scenes built in code) gets rays that miss, so it is cleared.
 pub fn covers_every_pixel(scene: &Scene) -> bool {
     let MeshSpec::Plane { min, max, .. } = scene.mesh else { return false };
-    let Ok(tracer) = Tracer::new(scene) else { return false };
-    let camera = tracer.camera();
+    let to_model = scene.model.matrix().inverse();
+    if !to_model.is_finite() {
+        return false;
+    }
+    let camera = PixelCamera::new(&scene.camera, scene.width, scene.height);
     let (w, h) = (scene.width as f64, scene.height as f64);
     let (lo, hi) = (0.5 - MARGIN_PX, MARGIN_PX - 0.5);
     let corners = [(lo, lo), (w + hi, lo), (lo, h + hi), (w + hi, h + hi)];
     let (near, far) = (camera.frustum.near, camera.frustum.far);
     corners.iter().all(|&(x, y)| {
-        let ray: Ray = tracer.to_model(&camera.ray(x, y));
+        let ray = camera.ray(x, y).transformed(&to_model);
         intersect::plane(min.into(), max.into(), &ray, near.max(f64::MIN_POSITIVE), far).is_some()
     })
 }
@@ -82,6 +87,11 @@ mod tests {
         // The default scene's tilted plane shows the background around it; closed meshes never count.
         assert!(!covers_every_pixel(&Scene::default_scene()));
         assert!(!covers_every_pixel(&full_frame(1.0, &["mesh.shape=sphere", "mesh.radius=5"])));
+        // A scene built in code with a singular model transform (the parser refuses
+        // a zero scale): the plane collapses to a line.
+        let mut collapsed = full_frame(1.0, &[]);
+        collapsed.model.scale.x = 0.0;
+        assert!(!covers_every_pixel(&collapsed));
     }
 
     #[test]
