@@ -340,7 +340,7 @@ fn a_lost_device_ends_the_command_naming_the_frame_and_leaves_complete_files() {
     let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
         .args(["render", "--frames", "4", SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "out/"])
         .current_dir(dir.path())
-        .env(bumpmap::gpu::INJECT_DEVICE_LOST_ENV, "2")
+        .env("BUMPMAP_INJECT_DEVICE_LOST", "2")
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
@@ -357,24 +357,22 @@ fn a_lost_device_ends_the_command_naming_the_frame_and_leaves_complete_files() {
 
 #[test]
 fn a_frame_past_the_gpu_timeout_is_an_error_naming_it() {
+    // Frame 0 hangs (an injected fault: its fence is never signalled), so the wait
+    // runs into --gpu-timeout however fast the device is.
     let dir = tempfile::tempdir().unwrap();
-    let o = bumpmap_in(
-        dir.path(),
-        &[
-            "--gpu-timeout",
-            "1e-9",
-            "render",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/torus.toml"),
-            "--set",
-            "width=4096",
-            "--set",
-            "height=4096",
-            "-o",
-            "t.png",
-        ],
-    );
+    let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["--gpu-timeout", "1e-9", "render", concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/torus.toml")])
+        .args([SMALL[0], SMALL[1], SMALL[2], SMALL[3], "-o", "t.png"])
+        .current_dir(dir.path())
+        .env("BUMPMAP_INJECT_HANG", "0")
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("frame 0 (surface-local) did not finish within"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("frame 0 (surface-local) did not finish within 1ns; the device may be hung or overloaded (raise --gpu-timeout)"),
+        "{}",
+        stderr(&o)
+    );
     assert!(files_in(dir.path()).is_empty());
 }
 

@@ -2,6 +2,7 @@
 //! validation required: any message fails the frame, and the monitor, which
 //! outlives the renderer, also sees messages and leaks at teardown.
 
+use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{GpuError, Validation};
 use bumpmap::render::{ReadbackPath, RenderError, Renderer, RendererOptions, Variant};
 use bumpmap::scene::{MeshSpec, Scene};
@@ -159,32 +160,46 @@ struct StreamTestError(String);
 
 #[test]
 fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
-    let mut r = Renderer::new(&RendererOptions { inject_device_lost: Some(2), ..options(2) }).unwrap();
+    fault::inject(Fault::DeviceLost { frame: 2 });
+    let mut r = Renderer::new(&options(2)).unwrap();
     let s = scene(&["width=16", "height=16"]);
     let frames = vec![(&s, Variant::SURFACE_LOCAL); 5];
     let mut seen = Vec::new();
     let e = r
-        .stream(frames, |index, _| {
-            seen.push(index);
+        .stream(frames, |i, _| {
+            seen.push(i);
             Ok::<_, StreamTestError>(())
         })
         .unwrap_err();
     assert_eq!(seen, [0, 1], "frames before the lost one came through");
     assert!(e.0.contains("device was lost in vkWaitForFences while frame 2 (surface-local)"), "{e:?}");
-    let direct = Renderer::new(&RendererOptions { inject_device_lost: Some(0), ..options(1) }).unwrap().render(&s);
+    fault::inject(Fault::DeviceLost { frame: 0 });
+    let direct = Renderer::new(&options(1)).unwrap().render(&s);
     let e = direct.unwrap_err();
     assert!(e.is_device_lost(), "{e:?}");
     assert!(matches!(e, RenderError::Gpu(GpuError::DeviceLost { .. })));
+    // The fault was the next context's only: this one renders.
+    assert_eq!(Renderer::new(&options(1)).unwrap().render(&s).unwrap().dimensions(), (16, 16));
     // Dropping the renderers above waited for the device and destroyed everything.
 }
 
 #[test]
 fn a_wait_past_its_bound_is_an_error_naming_the_frame() {
-    let big = scene(&["width=4096", "height=4096", "mesh.shape=torus", "mesh.segments=[256, 128]"]);
-    let mut r = Renderer::new(&RendererOptions { wait_timeout: Duration::from_nanos(1), ..options(1) }).unwrap();
-    let e = r.render(&big).unwrap_err();
+    // Frame 1 never signals its fence (an injected hang), so the real fence wait
+    // runs into its 20 ms bound, however fast the device is.
+    let bound = Duration::from_millis(20);
+    fault::inject(Fault::Hang { frame: 1 });
+    let mut r = Renderer::new(&RendererOptions { wait_timeout: bound, ..options(2) }).unwrap();
+    let monitor = r.validation_monitor();
+    let s = scene(&["width=16", "height=16", "mesh.shape=torus"]);
+    r.render(&s).unwrap();
+    let start = std::time::Instant::now();
+    let e = r.render(&s).unwrap_err();
+    assert!(start.elapsed() >= bound, "the wait returned after {:?}, before its bound", start.elapsed());
     assert!(matches!(e, RenderError::Gpu(GpuError::Timeout { .. })), "{e:?}");
-    assert!(e.to_string().contains("frame 0 (surface-local) did not finish within 1ns"), "{e}");
+    assert_eq!(e.to_string(), "frame 1 (surface-local) did not finish within 20ms");
+    drop(r);
+    assert_eq!(monitor.failures(), 0, "a timed-out frame is torn down cleanly: {:?}", monitor.messages());
 }
 
 #[test]

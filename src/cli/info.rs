@@ -2,21 +2,22 @@
 //! `--validate` it fails unless validation can run as `--validate` needs it, so CI
 //! can use it as a pre-check.
 
+use super::advice::{DRIVER_PACKAGES, LAYER_PACKAGE};
 use super::Outcome;
 use anyhow::{bail, Result};
 use bumpmap::gpu::{self, Validation};
 use bumpmap::render::RendererOptions;
 
 pub fn run(options: &RendererOptions) -> Result<Outcome> {
-    let listing = gpu::Context::list_devices(&options.device)?;
+    let listing = gpu::list_devices(&options.device)?;
     let layer = match (listing.validation_layer, listing.sync_validation) {
-        (false, _) => "not installed (apt-get install vulkan-validationlayers)",
-        (true, false) => "installed, without synchronization validation (VK_EXT_validation_features)",
-        (true, true) => "installed, with synchronization validation",
+        (false, _) => format!("not installed (apt-get install {LAYER_PACKAGE})"),
+        (true, false) => "installed, without synchronization validation (VK_EXT_validation_features)".to_string(),
+        (true, true) => "installed, with synchronization validation".to_string(),
     };
     println!("validation layer VK_LAYER_KHRONOS_validation: {layer}");
     if listing.devices.is_empty() {
-        println!("no Vulkan devices; install the CPU driver: apt-get install {}", gpu::DRIVER_PACKAGES);
+        println!("no Vulkan devices; install the CPU driver: apt-get install {DRIVER_PACKAGES}");
     }
     for d in &listing.devices {
         let mark = if listing.chosen.as_ref().ok() == Some(&d.index) { " (chosen)" } else { "" };
@@ -25,8 +26,8 @@ pub fn run(options: &RendererOptions) -> Result<Outcome> {
         println!("  type: {}, Vulkan {}, max image {max}x{max}", d.device_type, d.api_version);
         println!("  driver: {} {}", d.driver_name, d.driver_info);
     }
-    if let Err(why) = &listing.chosen {
-        bail!("{why}");
+    if let Err(why) = listing.chosen {
+        return Err(why.into());
     }
     if options.validation == Validation::Required {
         if !listing.validation_layer {

@@ -9,6 +9,7 @@
 //! - `130` / `143`: interrupted by SIGINT / SIGTERM, after finishing the file being
 //!   written and removing temporary files.
 
+mod advice;
 mod bench;
 mod compare;
 mod diff;
@@ -22,6 +23,7 @@ mod scene;
 mod sweep;
 
 use anyhow::Result;
+use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::Scene;
@@ -92,22 +94,23 @@ pub fn main() -> ExitCode {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::Differs) => ExitCode::from(1),
         Err(e) => {
+            let message = advice::describe(&e);
             if let Some(signal) = interrupt::signal() {
-                eprintln!("bumpmap: {e:#}");
+                eprintln!("bumpmap: {message}");
                 return ExitCode::from(128 + signal as u8);
             }
-            eprintln!("bumpmap: error: {e:#}");
+            eprintln!("bumpmap: error: {message}");
             ExitCode::from(2)
         }
     }
 }
 
 fn run(cli: Cli) -> Result<Outcome> {
+    inject_faults()?;
     let options = RendererOptions {
         device: cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default(),
         validation: if cli.validate { Validation::Required } else { Validation::Off },
         wait_timeout: std::time::Duration::from_secs_f64(cli.gpu_timeout),
-        inject_device_lost: std::env::var(bumpmap::gpu::INJECT_DEVICE_LOST_ENV).ok().and_then(|v| v.parse().ok()),
         ..RendererOptions::default()
     };
     match cli.command {
@@ -122,6 +125,26 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
         Command::Regress(args) => regress::run(args, options),
     }
+}
+
+/// Test support: the command's tests drive it into the paths of a failing device.
+/// `BUMPMAP_INJECT_DEVICE_LOST=N` loses the device at frame N, or
+/// `BUMPMAP_INJECT_HANG=N` hangs frame N (see `bumpmap::gpu::fault`), of the first
+/// device the command opens.
+fn inject_faults() -> Result<()> {
+    let frame = |name: &str| match std::env::var(name) {
+        Ok(value) => {
+            value.trim().parse().map(Some).map_err(|_| anyhow::anyhow!("{name}={value}: expected a frame number"))
+        }
+        Err(_) => Ok(None),
+    };
+    if let Some(frame) = frame("BUMPMAP_INJECT_DEVICE_LOST")? {
+        fault::inject(Fault::DeviceLost { frame });
+    }
+    if let Some(frame) = frame("BUMPMAP_INJECT_HANG")? {
+        fault::inject(Fault::Hang { frame });
+    }
+    Ok(())
 }
 
 /// Prints `text` on stdout. A reader that closed the pipe early (`bumpmap compare …

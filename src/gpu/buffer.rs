@@ -4,7 +4,8 @@
 //! host-visible and dedicated: a dedicated allocation starts at offset 0, which
 //! makes flushing and invalidating non-coherent memory a whole-range call.
 //!
-//! A buffer must be given back with [`Buffer::destroy`], which consumes it; one that
+//! A buffer must be given back with [`Buffer::destroy`], which consumes it and is
+//! `unsafe`: only the caller knows that no submitted frame still reads it. One that
 //! is dropped instead is a leak of device memory, caught by a debug assertion (and
 //! by the allocator's leak report at teardown in release builds).
 
@@ -14,7 +15,7 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
-pub struct Buffer {
+pub(crate) struct Buffer {
     pub(crate) handle: vk::Buffer,
     /// `None` once destroyed.
     allocation: Option<Allocation>,
@@ -32,10 +33,11 @@ impl Buffer {
     ) -> Result<Buffer, GpuError> {
         let info =
             vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
-        // SAFETY: valid device and create info.
+        // SAFETY: `ctx.device` is alive; `info` has a non-zero size, a usage and
+        // exclusive sharing, and lives across the call.
         let handle = unsafe { ctx.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
         ctx.set_name(handle, name);
-        // SAFETY: handle was just created on this device.
+        // SAFETY: `handle` was just created on `ctx.device`.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(handle) };
         let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
             name,
@@ -47,16 +49,20 @@ impl Buffer {
         let allocation = match allocation {
             Ok(a) => a,
             Err(source) => {
-                // SAFETY: unused, unbound buffer.
+                // SAFETY: `handle` was just created, has no memory bound and no
+                // command ever referenced it.
                 unsafe { ctx.device.destroy_buffer(handle, None) };
                 return Err(GpuError::allocation(name, source));
             }
         };
-        // SAFETY: memory from this device's allocator, sized by the requirements.
+        // SAFETY: `handle` has no memory bound yet; the allocation is a dedicated one
+        // from this device's allocator, made for `requirements` (size, alignment and
+        // memory type), at its offset.
         let bound = unsafe { ctx.device.bind_buffer_memory(handle, allocation.memory(), allocation.offset()) };
         let buffer = Buffer { handle, allocation: Some(allocation), name: name.to_string() };
         if let Err(result) = bound {
-            buffer.destroy(ctx);
+            // SAFETY: no command has referenced the buffer.
+            unsafe { buffer.destroy(ctx) };
             return Err(GpuError::from_vk("vkBindBufferMemory", result, || name.to_string()));
         }
         Ok(buffer)
@@ -70,8 +76,10 @@ impl Buffer {
         usage: vk::BufferUsageFlags,
     ) -> Result<Buffer, GpuError> {
         let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, usage, MemoryLocation::CpuToGpu)?;
-        if let Err(e) = buffer.write(ctx, bytes) {
-            buffer.destroy(ctx);
+        // SAFETY: the buffer was just made; no command has referenced it.
+        if let Err(e) = unsafe { buffer.write(ctx, bytes) } {
+            // SAFETY: no command has referenced the buffer.
+            unsafe { buffer.destroy(ctx) };
             return Err(e);
         }
         Ok(buffer)
@@ -82,24 +90,32 @@ impl Buffer {
     }
 
     /// Copies `bytes` to the start of the buffer and makes them visible to the device.
-    pub(crate) fn write(&mut self, ctx: &Context, bytes: &[u8]) -> Result<(), GpuError> {
+    ///
+    /// # Safety
+    /// No pending command reads the buffer (its frames' fences were waited for).
+    pub(crate) unsafe fn write(&mut self, ctx: &Context, bytes: &[u8]) -> Result<(), GpuError> {
         let allocation = self.allocation.as_mut().expect("a live buffer has its allocation");
         let mapped = allocation.mapped_slice_mut().expect("host-visible buffers are mapped");
         mapped[..bytes.len()].copy_from_slice(bytes);
         if !self.coherent() {
             let range = self.whole_range();
-            // SAFETY: dedicated allocation at offset 0, mapped.
+            // SAFETY: the range is the whole of a dedicated allocation of this
+            // device, which is mapped (gpu-allocator maps host-visible memory).
             unsafe { ctx.device.flush_mapped_memory_ranges(&[range]) }.vk("vkFlushMappedMemoryRanges")?;
         }
         Ok(())
     }
 
-    /// The first `len` bytes, after the device's writes were made available to the
-    /// host (by a `HOST_READ` barrier and a fence wait).
-    pub(crate) fn read(&self, ctx: &Context, len: usize) -> Result<&[u8], GpuError> {
+    /// The first `len` bytes.
+    ///
+    /// # Safety
+    /// The device's writes to the buffer were made available to the host (by a
+    /// `HOST_READ` barrier) and have finished (the frame's fence was waited for).
+    pub(crate) unsafe fn read(&self, ctx: &Context, len: usize) -> Result<&[u8], GpuError> {
         if !self.coherent() {
             let range = self.whole_range();
-            // SAFETY: dedicated allocation at offset 0, mapped.
+            // SAFETY: as in `write`: the whole of a mapped, dedicated allocation.
+            // The caller waited for the frame's fence, so no device write is pending.
             unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }.vk("vkInvalidateMappedMemoryRanges")?;
         }
         Ok(&self.allocation().mapped_slice().expect("host-visible buffers are mapped")[..len])
@@ -110,13 +126,21 @@ impl Buffer {
     }
 
     fn whole_range(&self) -> vk::MappedMemoryRange<'static> {
-        // SAFETY: the allocation's memory handle is valid while it lives.
+        // SAFETY: the memory handle is only put into a range for a flush or an
+        // invalidate while the allocation (borrowed through `self`) is alive; it is not
+        // freed or bound through it.
         vk::MappedMemoryRange::default().memory(unsafe { self.allocation().memory() }).offset(0).size(vk::WHOLE_SIZE)
     }
 
-    /// Destroys the buffer and frees its memory; the device must be done with it.
-    pub(crate) fn destroy(mut self, ctx: &mut Context) {
-        // SAFETY: the caller guarantees no pending GPU use.
+    /// Destroys the buffer and frees its memory.
+    ///
+    /// # Safety
+    /// `ctx` is the context that created the buffer, and no command buffer that
+    /// references it may be pending: every frame that used it has had its fence
+    /// waited for (or the device is idle).
+    pub(crate) unsafe fn destroy(mut self, ctx: &mut Context) {
+        // SAFETY: the buffer belongs to `ctx.device` and no pending command uses it
+        // (this function's contract).
         unsafe { ctx.device.destroy_buffer(self.handle, None) };
         self.handle = vk::Buffer::null();
         if let Some(allocation) = self.allocation.take() {
@@ -163,7 +187,8 @@ mod tests {
         let mut ctx = context();
         let monitor = ctx.validation_monitor();
         let kept = Buffer::new(&mut ctx, "kept", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
-        kept.unwrap().destroy(&mut ctx);
+        // SAFETY: made on `ctx`, never used by a command.
+        unsafe { kept.unwrap().destroy(&mut ctx) };
         let leaked =
             Buffer::new(&mut ctx, "leaked", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
         assert_eq!(ctx.live_allocations(), ["leaked (64 bytes)"]);

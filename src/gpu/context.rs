@@ -4,9 +4,8 @@
 //! [`Context::headless`] is the single constructor (no surface, no window). Device
 //! choice is by policy: prefer a CPU device (lavapipe), since this is a batch tool
 //! whose images must match across machines; `DeviceChoice::Index`/`Name` override
-//! it (`--device`, `BUMPMAP_DEVICE`). Vulkan is loaded at run time, so a missing
-//! loader is an error message, not a link failure. The library loads no layer
-//! unless asked ([`Validation::Required`]); the command line decides.
+//! it. Vulkan is loaded at run time, so a missing loader is an error, not a link
+//! failure. The library loads no layer unless asked ([`Validation::Required`]).
 //!
 //! Drop order follows ash's examples and gpu-allocator's: wait idle, command pool,
 //! leak check, allocator, device, messenger, instance. Everything created on the
@@ -15,10 +14,10 @@
 //! checks the [`ValidationMonitor`] after teardown catches it.
 
 use super::error::{GpuError, VkResultExt};
+use super::fault::{self, Fault};
 use super::validation::{debug_callback, Validation, ValidationLog, ValidationMonitor, LAYER_NAME};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
-use std::ffi::CStr;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -69,18 +68,13 @@ pub const DEFAULT_WAIT_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// How to create a [`Context`].
 #[derive(Clone, Debug)]
-pub struct ContextOptions {
-    pub device: DeviceChoice,
+pub(crate) struct ContextOptions {
+    pub(crate) device: DeviceChoice,
     /// Off by default: the library loads no layer unless asked.
-    pub validation: Validation,
+    pub(crate) validation: Validation,
     /// How long a fence wait may take before it is an error naming the frame.
-    pub wait_timeout: Duration,
-    pub readback: ReadbackPath,
-    /// A test hook: the fence wait of this frame (0-based submission index) reports
-    /// `VK_ERROR_DEVICE_LOST`, so the device-lost path can be tested without a
-    /// device that really dies. The command line sets it from [`INJECT_DEVICE_LOST_ENV`].
-    #[doc(hidden)]
-    pub inject_device_lost: Option<u64>,
+    pub(crate) wait_timeout: Duration,
+    pub(crate) readback: ReadbackPath,
 }
 
 impl Default for ContextOptions {
@@ -90,7 +84,6 @@ impl Default for ContextOptions {
             validation: Validation::default(),
             wait_timeout: DEFAULT_WAIT_TIMEOUT,
             readback: ReadbackPath::default(),
-            inject_device_lost: None,
         }
     }
 }
@@ -114,12 +107,12 @@ impl DeviceInfo {
     }
 }
 
-/// What `bumpmap info` shows.
-#[derive(Clone, Debug)]
+/// Every device, and what validation can do: what `bumpmap info` shows.
+#[derive(Debug)]
 pub struct DeviceListing {
     pub devices: Vec<DeviceInfo>,
-    /// The device a [`DeviceChoice`] picks, or why it picks none.
-    pub chosen: Result<usize, String>,
+    /// The index of the device a [`DeviceChoice`] picks, or why it picks none.
+    pub chosen: Result<usize, GpuError>,
     /// Whether `VK_LAYER_KHRONOS_validation` is installed.
     pub validation_layer: bool,
     /// Whether that layer offers synchronization validation (`VK_EXT_validation_features`).
@@ -138,7 +131,10 @@ struct InstanceOwner {
 
 impl Drop for InstanceOwner {
     fn drop(&mut self) {
-        // SAFETY: the device (if any) is already destroyed; messenger before instance.
+        // SAFETY: this owner is dropped last (`Context::base` is declared last, and a
+        // listing makes no device), so no device or other child of the instance is
+        // alive; the messenger, a child of the instance, goes first. Nothing else
+        // holds these handles.
         unsafe {
             if let Some((loader, messenger)) = self.debug.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);
@@ -148,11 +144,9 @@ impl Drop for InstanceOwner {
     }
 }
 
-/// The environment variable the command line reads into
-/// [`ContextOptions::inject_device_lost`] (a test hook: `=N` loses the device at frame N).
-pub const INJECT_DEVICE_LOST_ENV: &str = "BUMPMAP_INJECT_DEVICE_LOST";
-
-pub struct Context {
+/// The one owner of the device: everything created on it is destroyed, by its owner,
+/// before this drops.
+pub(crate) struct Context {
     pub(crate) device: ash::Device,
     pub(crate) queue: vk::Queue,
     pub(crate) command_pool: vk::CommandPool,
@@ -164,7 +158,8 @@ pub struct Context {
     /// Whether colour targets can be rendered linear into host memory and read in place.
     pub(crate) direct_readback: bool,
     pub(crate) wait_timeout: Duration,
-    pub(crate) inject_device_lost: Option<u64>,
+    /// A test's injected fault ([`fault`]); `None` in every real run.
+    pub(crate) fault: Option<Fault>,
     debug_names: Option<ash::ext::debug_utils::Device>,
     validation_active: bool,
     /// Declared last: dropped after `Drop for Context` has destroyed the device.
@@ -195,9 +190,9 @@ pub(crate) fn layer_plan(
 
 impl Context {
     /// Creates the instance and device for offscreen rendering.
-    pub fn headless(options: &ContextOptions) -> Result<Context, GpuError> {
-        // SAFETY: loading the system loader library; its symbols are used through ash.
-        let entry = unsafe { ash::Entry::load() }.map_err(GpuError::NoLoader)?;
+    pub(crate) fn headless(options: &ContextOptions) -> Result<Context, GpuError> {
+        let fault = fault::take();
+        let entry = load_entry()?;
         let layer_present = validation_layer_present(&entry)?;
         let has_features = layer_present && layer_has_validation_features(&entry)?;
         let plan = layer_plan(options.validation, layer_present, has_features)?;
@@ -221,9 +216,12 @@ impl Context {
         let mut features13 =
             vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
         let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut features13);
-        // SAFETY: valid physical device from this instance; create info lives across the call.
+        // SAFETY: `chosen.handle` was enumerated from `base.instance`, which is alive;
+        // `device_info` and the queue infos, priorities and feature struct it points to
+        // are locals that live across the call; both features are core in the Vulkan
+        // 1.3 the device was checked to support.
         let device = unsafe { base.instance.create_device(chosen.handle, &device_info, None) }.vk("vkCreateDevice")?;
-        // SAFETY: queue family and index 0 were requested above.
+        // SAFETY: `family` with one queue (index 0) is what `device_info` requested.
         let queue = unsafe { device.get_device_queue(family, 0) };
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
@@ -240,12 +238,13 @@ impl Context {
             depth_format,
             direct_readback,
             wait_timeout: options.wait_timeout,
-            inject_device_lost: options.inject_device_lost,
+            fault,
             debug_names,
             validation_active: plan.layer,
             base,
         };
-        // SAFETY: valid device.
+        // SAFETY: `context.device` was just created and is alive; `pool_info` names the
+        // family its queue was created from, and lives across the call.
         context.command_pool =
             unsafe { context.device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -277,6 +276,16 @@ impl Context {
         Ok(context)
     }
 
+    /// Waits until the device has nothing pending (`vkDeviceWaitIdle`): the point
+    /// after which every `unsafe` `destroy` of this layer may run. Fails with the
+    /// device lost, after which destroying is still allowed and nothing runs any more.
+    pub(crate) fn wait_idle(&self) -> Result<(), GpuError> {
+        // SAFETY: `self.device` is alive. vkDeviceWaitIdle needs its queue to be
+        // externally synchronized: a submit needs `&mut Context`, so none runs while
+        // this shared borrow lives.
+        unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    }
+
     /// The chosen device.
     pub fn device_info(&self) -> &DeviceInfo {
         &self.info
@@ -290,11 +299,6 @@ impl Context {
     /// Whether frames are read where they were rendered (no copy; CPU devices).
     pub fn reads_in_place(&self) -> bool {
         self.direct_readback
-    }
-
-    /// The depth format chosen for this device.
-    pub fn depth_format(&self) -> vk::Format {
-        self.depth_format
     }
 
     pub(crate) fn instance(&self) -> &ash::Instance {
@@ -313,12 +317,14 @@ impl Context {
     }
 
     /// Gives a Vulkan object a debug name, so validation messages name it. A no-op
-    /// without the layer.
+    /// without the layer. `handle` must be an object of this device (every caller
+    /// passes one it has just created).
     pub(crate) fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
         let Some(names) = &self.debug_names else { return };
         let Ok(name) = std::ffi::CString::new(name) else { return };
         let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
-        // SAFETY: the handle belongs to this device; the name lives across the call.
+        // SAFETY: `names` was loaded for this device, `handle` is an object of it (see
+        // above), and `info` and the name it points to live across the call.
         if let Err(e) = unsafe { names.set_debug_utils_object_name(&info) } {
             log::debug!("vkSetDebugUtilsObjectNameEXT: {e}");
         }
@@ -334,30 +340,16 @@ impl Context {
     pub fn validation_monitor(&self) -> ValidationMonitor {
         ValidationMonitor(Arc::clone(&self.base.validation_log))
     }
-
-    /// For `bumpmap info`: every physical device, the one `choice` picks (or why
-    /// none), and whether the validation layer is installed.
-    pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
-        // SAFETY: as in `headless`.
-        let entry = unsafe { ash::Entry::load() }.map_err(GpuError::NoLoader)?;
-        let validation_layer = validation_layer_present(&entry)?;
-        let sync_validation = validation_layer && layer_has_validation_features(&entry)?;
-        let base = create_instance(entry, LayerPlan { layer: false, sync_validation: false })?;
-        let candidates = enumerate(&base.instance)?;
-        let chosen = choose_device(&candidates, choice).map(|c| c.info.index).map_err(|e| e.to_string());
-        Ok(DeviceListing {
-            devices: candidates.into_iter().map(|c| c.info).collect(),
-            chosen,
-            validation_layer,
-            sync_validation,
-        })
-    }
 }
 
 impl Drop for Context {
     fn drop(&mut self) {
-        // SAFETY: every owner destroyed its objects already; pool, allocator, device.
-        // After a lost device the wait fails at once; destroying is still allowed.
+        // SAFETY: the device is alive until the end of this block, and every owner of
+        // an object on it (renderer, ring, pipelines, geometry) destroyed its objects
+        // before this drop (each `destroy` consumes its owner, which borrows this
+        // context). The wait makes the queue idle, so the command pool's buffers are
+        // not pending; after a lost device it fails at once, and destroying is still
+        // allowed then. The allocator frees its memory blocks before the device goes.
         unsafe {
             let _ = self.device.device_wait_idle();
             if self.command_pool != vk::CommandPool::null() {
@@ -370,6 +362,31 @@ impl Drop for Context {
             self.device.destroy_device(None);
         }
     }
+}
+
+/// Every physical device, the one `choice` picks (or why none), and whether the
+/// validation layer is installed, without creating a device.
+pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
+    let entry = load_entry()?;
+    let validation_layer = validation_layer_present(&entry)?;
+    let sync_validation = validation_layer && layer_has_validation_features(&entry)?;
+    let base = create_instance(entry, LayerPlan { layer: false, sync_validation: false })?;
+    let candidates = enumerate(&base.instance)?;
+    let chosen = choose_device(&candidates, choice).map(|c| c.info.index);
+    Ok(DeviceListing {
+        devices: candidates.into_iter().map(|c| c.info).collect(),
+        chosen,
+        validation_layer,
+        sync_validation,
+    })
+}
+
+/// Loads the system's Vulkan loader.
+fn load_entry() -> Result<ash::Entry, GpuError> {
+    // SAFETY: the loader library is the system's libvulkan, whose initialisation has
+    // no preconditions; its symbols are only called through `ash`, which checks that
+    // each was found.
+    unsafe { ash::Entry::load() }.map_err(GpuError::NoLoader)
 }
 
 fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, GpuError> {
@@ -417,8 +434,11 @@ fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, 
     if sync_validation {
         instance_info = instance_info.push_next(&mut features);
     }
-    // SAFETY: the create info and everything it points to live across the call; the
-    // log the callback writes to is kept alive by the InstanceOwner below.
+    // SAFETY: `instance_info` and everything it points to (application info, layer
+    // and extension names, the chained messenger and features) are locals that live
+    // across the call; the layer and extensions were checked to be present. The
+    // callback's user data, `validation_log`, moves into the InstanceOwner below,
+    // which keeps it alive until after vkDestroyInstance.
     let instance = unsafe { entry.create_instance(&instance_info, None) }.map_err(|result| match result {
         vk::Result::ERROR_INCOMPATIBLE_DRIVER => {
             GpuError::NoDevice { detail: ": the Vulkan loader found no driver".into() }
@@ -428,7 +448,9 @@ fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, 
     let mut base = InstanceOwner { _entry: entry, instance, debug: None, validation_log };
     if use_layer {
         let loader = ash::ext::debug_utils::Instance::new(&base._entry, &base.instance);
-        // SAFETY: the log outlives the messenger (InstanceOwner's Drop order).
+        // SAFETY: `base.instance` is alive and was created with VK_EXT_debug_utils;
+        // the callback's user data (the log) outlives the messenger, which
+        // InstanceOwner's Drop destroys first.
         let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info(), None) }
             .vk("vkCreateDebugUtilsMessengerEXT")?;
         base.debug = Some((loader, messenger));
@@ -437,7 +459,8 @@ fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, 
 }
 
 fn layer_has_validation_features(entry: &ash::Entry) -> Result<bool, GpuError> {
-    // SAFETY: plain enumeration through the loaded entry.
+    // SAFETY: `entry` holds the loaded loader; the layer name is a NUL-terminated
+    // constant, and ash sizes the output array itself.
     let extensions = unsafe { entry.enumerate_instance_extension_properties(Some(LAYER_NAME)) }
         .vk("vkEnumerateInstanceExtensionProperties")?;
     Ok(extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == ash::ext::validation_features::NAME)))
@@ -453,15 +476,19 @@ struct Candidate {
 }
 
 fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
-    // SAFETY: valid instance.
+    // SAFETY: `instance` is alive (the caller's InstanceOwner holds it); ash sizes
+    // the output array itself.
     let handles = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
     let mut out = Vec::new();
     for (index, handle) in handles.into_iter().enumerate() {
         let mut driver = vk::PhysicalDeviceDriverProperties::default();
         let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
-        // SAFETY: valid handle; props2 chain lives across the call.
+        // SAFETY: `handle` was enumerated from `instance` just now; `props2` and the
+        // driver-properties struct it chains are locals that live across the call,
+        // and VkPhysicalDeviceDriverProperties is core in Vulkan 1.2.
         unsafe { instance.get_physical_device_properties2(handle, &mut props2) };
         let props = props2.properties;
+        // SAFETY: `handle` was enumerated from `instance`; ash sizes the array itself.
         let families = unsafe { instance.get_physical_device_queue_family_properties(handle) };
         let graphics_family =
             families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS)).map(|i| i as u32);
@@ -470,10 +497,10 @@ fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
             handle,
             info: DeviceInfo {
                 index,
-                name: c_text(&props.device_name),
+                name: c_text(props.device_name_as_c_str()),
                 device_type: format!("{:?}", props.device_type).to_lowercase().replace('_', " "),
-                driver_name: c_text(&driver.driver_name),
-                driver_info: c_text(&driver.driver_info),
+                driver_name: c_text(driver.driver_name_as_c_str()),
+                driver_info: c_text(driver.driver_info_as_c_str()),
                 api_version: format!(
                     "{}.{}.{}",
                     vk::api_version_major(api),
@@ -541,7 +568,8 @@ fn choose_depth_format(instance: &ash::Instance, physical: vk::PhysicalDevice) -
     DEPTH_FORMATS
         .into_iter()
         .find(|&format| {
-            // SAFETY: valid physical device of this instance.
+            // SAFETY: `physical` was enumerated from `instance`, which is alive; the
+            // query only reads.
             let props = unsafe { instance.get_physical_device_format_properties(physical, format) };
             props.optimal_tiling_features.contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
         })
@@ -551,20 +579,22 @@ fn choose_depth_format(instance: &ash::Instance, physical: vk::PhysicalDevice) -
 }
 
 fn supports_linear_color_attachment(instance: &ash::Instance, physical: vk::PhysicalDevice) -> bool {
-    // SAFETY: valid physical device of this instance.
+    // SAFETY: `physical` was enumerated from `instance`, which is alive; the query
+    // only reads.
     let props = unsafe { instance.get_physical_device_format_properties(physical, super::conv::COLOR_FORMAT) };
     props.linear_tiling_features.contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT)
 }
 
 fn validation_layer_present(entry: &ash::Entry) -> Result<bool, GpuError> {
-    // SAFETY: plain enumeration through the loaded entry.
+    // SAFETY: `entry` holds the loaded loader; ash sizes the output array itself.
     let layers = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
     Ok(layers.iter().any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == LAYER_NAME)))
 }
 
-fn c_text(chars: &[std::ffi::c_char]) -> String {
-    // SAFETY: Vulkan's fixed-size name arrays are NUL-terminated.
-    unsafe { CStr::from_ptr(chars.as_ptr()) }.to_string_lossy().into_owned()
+/// A name from one of Vulkan's fixed-size arrays (ash's `*_as_c_str()` checks the
+/// terminator); one without is shown as such rather than read past its end.
+fn c_text(name: Result<&std::ffi::CStr, std::ffi::FromBytesUntilNulError>) -> String {
+    name.map_or_else(|_| "(unterminated name)".to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 #[cfg(test)]
@@ -578,7 +608,7 @@ mod tests {
         assert_eq!(plan(Validation::Off, true, true), Ok(LayerPlan { layer: false, sync_validation: false }));
         assert_eq!(plan(Validation::Required, true, true), Ok(LayerPlan { layer: true, sync_validation: true }));
         let no_layer = plan(Validation::Required, false, false).unwrap_err();
-        assert!(no_layer.contains("not installed") && no_layer.contains("vulkan-validationlayers"), "{no_layer}");
+        assert_eq!(no_layer, "validation was required but VK_LAYER_KHRONOS_validation is not installed");
         let no_sync = plan(Validation::Required, true, false).unwrap_err();
         assert!(no_sync.contains("synchronization validation cannot be enabled"), "{no_sync}");
     }
@@ -586,9 +616,9 @@ mod tests {
     #[test]
     fn the_depth_format_is_the_best_the_device_supports() {
         let ctx = Context::headless(&ContextOptions::default()).expect("lavapipe");
-        assert!(DEPTH_FORMATS.contains(&ctx.depth_format()));
+        assert!(DEPTH_FORMATS.contains(&ctx.depth_format));
         // lavapipe supports the preferred one.
-        assert_eq!(ctx.depth_format(), vk::Format::D32_SFLOAT);
+        assert_eq!(ctx.depth_format, vk::Format::D32_SFLOAT);
         assert!(!ctx.validation_active(), "the library's default loads no layer");
         assert!(ctx.reads_in_place(), "a CPU device reads frames in place");
     }
@@ -601,8 +631,13 @@ mod tests {
         assert_eq!(ctx.take_validation_errors().0, 0, "a clean device setup reports nothing");
         // VUID-VkBufferCreateInfo-size-00912: size must be greater than 0.
         let info = vk::BufferCreateInfo::default().size(0).usage(vk::BufferUsageFlags::UNIFORM_BUFFER);
-        // SAFETY: deliberately invalid create info; a buffer, if made, is destroyed.
+        // SAFETY: a zero size breaks a valid-usage rule, which is the point: the layer
+        // reports it before the call reaches the driver, and lavapipe, like any
+        // driver, only records the size of a buffer without memory. `ctx.device` is
+        // alive and `info` lives across the call.
         if let Ok(buffer) = unsafe { ctx.device.create_buffer(&info, None) } {
+            // SAFETY: the buffer was just created on `ctx.device`, has no memory and
+            // was never used by a command.
             unsafe { ctx.device.destroy_buffer(buffer, None) };
         }
         let (count, messages) = ctx.take_validation_errors();

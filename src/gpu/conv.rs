@@ -10,7 +10,7 @@ pub(crate) const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 
 /// The format of one vertex attribute.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum VertexFormat {
+pub(crate) enum VertexFormat {
     Float2,
     Float3,
     Float4,
@@ -26,7 +26,7 @@ pub(crate) fn vertex_format(format: VertexFormat) -> vk::Format {
 
 /// Which screen-space winding is a front face.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Winding {
+pub(crate) enum Winding {
     /// Counter-clockwise on the upright image.
     CounterClockwise,
     Clockwise,

@@ -1,41 +1,52 @@
-//! The GPU layer's error type: what failed, the Vulkan or allocator error behind it,
-//! and what to do about it.
+//! The GPU layer's error type: what failed, and the Vulkan or allocator error behind
+//! it. What to do about it (a package to install, a flag to change) is the program's
+//! to say, which knows its flags and its distribution: the command line adds it.
 //!
 //! Results are sorted the way a caller needs to react to them (as wgpu-hal's
-//! `DeviceError` does): out of memory (try a smaller image, fewer frames in flight),
-//! device lost (the device is gone: end the command, name the frame), a wait that
-//! ran past its bound, and the rest, each keeping its source error.
+//! `DeviceError` does): out of memory, device lost (the device is gone: end the
+//! command, name the frame), a wait that ran past its bound, and the rest, each
+//! keeping its source error.
 
 use ash::vk;
 use std::time::Duration;
 
-/// Debian packages that provide a CPU Vulkan driver and the loader.
-pub const DRIVER_PACKAGES: &str = "mesa-vulkan-drivers libvulkan1";
-/// The Khronos validation layer and the Debian package that has it.
+/// The Khronos validation layer.
 pub(crate) const LAYER: &str = "VK_LAYER_KHRONOS_validation";
 
+/// Why the GPU layer failed.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
-    #[error("cannot load the Vulkan loader; install it with: apt-get install {DRIVER_PACKAGES}")]
+    /// No Vulkan loader (libvulkan) could be loaded.
+    #[error("cannot load the Vulkan loader (libvulkan)")]
     NoLoader(#[source] ash::LoadingError),
-    #[error("no usable Vulkan device{detail}; for the CPU driver (lavapipe) run: apt-get install {DRIVER_PACKAGES}")]
+    /// The loader found no driver, or no device with a graphics queue.
+    #[error("no usable Vulkan device{detail}")]
     NoDevice { detail: String },
-    /// `--device` matched nothing. The one wording for this everywhere.
-    #[error("no Vulkan device matches --device {wanted:?}; available: {available}; use an index or part of a name (see `bumpmap info`)")]
-    DeviceNotFound { wanted: String, available: String },
+    /// A [`DeviceChoice`](super::DeviceChoice) matched nothing.
+    #[error("no Vulkan device matches {wanted:?}; available: {available}")]
+    DeviceNotFound {
+        /// The index or name fragment asked for.
+        wanted: String,
+        /// Every device, as `index: "name"`, or `none`.
+        available: String,
+    },
+    /// The device lacks Vulkan 1.3.
     #[error(
         "device \"{name}\" supports Vulkan {version}; bumpmap needs Vulkan 1.3 (dynamic rendering, synchronization2)"
     )]
     DeviceTooOld { name: String, version: String },
-    #[error("validation was required but {LAYER} is not installed; install it with: apt-get install vulkan-validationlayers")]
+    /// [`Validation::Required`](super::Validation::Required) without the layer.
+    #[error("validation was required but {LAYER} is not installed")]
     NoValidationLayer,
+    /// [`Validation::Required`](super::Validation::Required) with a layer too old
+    /// for synchronization validation.
     #[error(
         "validation was required but the installed {LAYER} does not offer VK_EXT_validation_features, so \
-         synchronization validation cannot be enabled; install a newer vulkan-validationlayers"
+         synchronization validation cannot be enabled"
     )]
     NoSyncValidation,
     /// Host or device memory ran out in `call`.
-    #[error("out of {kind} memory in {call} ({what}); try a smaller image or fewer frames in flight")]
+    #[error("out of {kind} memory in {call} ({what})")]
     OutOfMemory {
         call: &'static str,
         kind: &'static str,
@@ -44,7 +55,7 @@ pub enum GpuError {
         source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The device is gone; nothing more can be rendered on it.
-    #[error("the Vulkan device was lost in {call} while {during}; the driver reset or crashed: rerun the command")]
+    #[error("the Vulkan device was lost in {call} while {during}")]
     DeviceLost {
         call: &'static str,
         during: String,
@@ -52,20 +63,23 @@ pub enum GpuError {
         source: vk::Result,
     },
     /// A fence wait ran past its bound.
-    #[error("{during} did not finish within {after:?}; the device may be hung or overloaded (raise --gpu-timeout)")]
+    #[error("{during} did not finish within {after:?}")]
     Timeout { during: String, after: Duration },
+    /// Any other failed Vulkan call.
     #[error("{call} failed")]
     Vulkan {
         call: &'static str,
         #[source]
         source: vk::Result,
     },
+    /// The allocator failed for another reason than running out of memory.
     #[error("GPU memory for {what}")]
     Allocation {
         what: String,
         #[source]
         source: gpu_allocator::AllocationError,
     },
+    /// The layer reported errors under [`Validation::Required`](super::Validation::Required).
     #[error("{count} Vulkan validation error(s) in {during}; first: {first}")]
     Validation { count: usize, during: String, first: String },
     /// Something the caller asked for that the device cannot do.
@@ -112,7 +126,7 @@ impl GpuError {
 }
 
 /// `result.vk("vkCreateImage")?` names the failing call in the error.
-pub trait VkResultExt<T> {
+pub(crate) trait VkResultExt<T> {
     fn vk(self, call: &'static str) -> Result<T, GpuError>;
 }
 
@@ -131,10 +145,10 @@ mod tests {
         let during = || "frame 3".to_string();
         let oom = GpuError::from_vk("vkQueueSubmit", vk::Result::ERROR_OUT_OF_DEVICE_MEMORY, during);
         assert!(matches!(oom, GpuError::OutOfMemory { kind: "device", .. }), "{oom:?}");
-        assert!(oom.to_string().contains("smaller image"), "{oom}");
+        assert_eq!(oom.to_string(), "out of device memory in vkQueueSubmit (frame 3)");
         let lost = GpuError::from_vk("vkWaitForFences", vk::Result::ERROR_DEVICE_LOST, during);
         assert!(lost.is_device_lost());
-        assert!(lost.to_string().contains("while frame 3"), "{lost}");
+        assert_eq!(lost.to_string(), "the Vulkan device was lost in vkWaitForFences while frame 3");
         let other = GpuError::from_vk("vkCreateImage", vk::Result::ERROR_FORMAT_NOT_SUPPORTED, during);
         assert!(matches!(other, GpuError::Vulkan { .. }));
         // The source is kept for `{:#}` chains.

@@ -7,18 +7,22 @@
 //! once its ticket was waited for and the pixels were let go (they borrow the ring),
 //! so at most `slots` frames are in flight and the caller decides the order.
 //! This is the pattern of ash's examples (one fence per slot, waited before reuse)
-//! and hypermine's `PIPELINE_DEPTH`.
+//! and hypermine's `PIPELINE_DEPTH`. Pixels come only out of `wait`, so the host
+//! never reads memory a frame in flight still writes.
 //!
 //! Deferred destruction: geometry replaced while frames that use it are in flight
 //! is [retired](FrameRing::retire), remembered with the slots and serials in flight
 //! at that moment, and destroyed only once each of those frames is known to be
 //! finished (kajiya's `defer_release`). Nothing is destroyed early; nothing leaks:
-//! [`FrameRing::destroy`] frees whatever is still waiting.
+//! [`FrameRing::destroy`] frees whatever is still waiting; it is `unsafe`, since
+//! only its caller knows that no frame is pending any more.
 
 use super::buffer::Buffer;
 use super::conv::{self, Winding};
 use super::error::{GpuError, VkResultExt};
+use super::fault::Fault;
 use super::geometry::Geometry;
+use super::pipeline::Pipeline;
 use super::target::{Pixels, Target};
 use super::Context;
 use ash::vk;
@@ -29,7 +33,7 @@ pub const MAX_FRAMES_IN_FLIGHT: usize = 8;
 /// The default: one frame drawing while the host reads the previous one.
 pub const DEFAULT_FRAMES_IN_FLIGHT: usize = 2;
 
-/// A submitted frame; redeem it with [`FrameRing::wait`].
+/// A submitted frame; redeem it with [`Renderer::wait`](crate::render::Renderer::wait).
 #[must_use = "a ticket holds its slot until it is waited for"]
 #[derive(Debug, PartialEq, Eq)]
 pub struct Ticket {
@@ -44,23 +48,25 @@ impl Ticket {
     }
 }
 
-/// One draw into a fresh target: plain values, nothing about scenes.
-pub struct Draw<'a> {
-    pub pipeline: vk::Pipeline,
-    pub layout: vk::PipelineLayout,
-    /// Whether the pipeline tests depth (the target then gets a depth attachment).
-    pub depth_test: bool,
-    pub geometry: &'a Geometry,
+/// One draw into a fresh target: plain values, nothing about scenes. The pipeline
+/// and the geometry are borrowed from their owners, so neither can be destroyed
+/// while the draw is being submitted; after that, their `unsafe` `destroy` says
+/// they must outlive the frame.
+pub(crate) struct Draw<'a> {
+    /// From the ring's [`Pipelines`](super::Pipelines); whether it tests depth
+    /// decides whether the target gets a depth attachment.
+    pub(crate) pipeline: &'a Pipeline,
+    pub(crate) geometry: &'a Geometry,
     /// The uniform block's bytes (std140), at most the ring's uniform size.
-    pub uniforms: &'a [u8],
-    pub width: u32,
-    pub height: u32,
+    pub(crate) uniforms: &'a [u8],
+    pub(crate) width: u32,
+    pub(crate) height: u32,
     /// The colour to clear to, or `None` when the draw writes every pixel (the old
     /// contents are then don't-care, and the clear's cost is saved).
-    pub clear: Option<[f32; 4]>,
-    pub front_face: Winding,
+    pub(crate) clear: Option<[f32; 4]>,
+    pub(crate) front_face: Winding,
     /// Names the frame in errors ("frame 12 (eye)").
-    pub label: String,
+    pub(crate) label: String,
 }
 
 struct Slot {
@@ -83,7 +89,8 @@ struct Retired {
     waits_for: Vec<(usize, u64)>,
 }
 
-pub struct FrameRing {
+/// The frames in flight; see the module notes.
+pub(crate) struct FrameRing {
     slots: Vec<Slot>,
     pool: vk::DescriptorPool,
     next: usize,
@@ -95,7 +102,7 @@ pub struct FrameRing {
 impl FrameRing {
     /// `slots` in `1..=MAX_FRAMES_IN_FLIGHT`, each with a uniform buffer of
     /// `uniform_size` bytes bound at set 0, binding 0 of `set_layout`.
-    pub fn new(
+    pub(crate) fn new(
         ctx: &mut Context,
         set_layout: vk::DescriptorSetLayout,
         slots: usize,
@@ -106,14 +113,16 @@ impl FrameRing {
         }
         let sizes = [vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: slots as u32 }];
         let pool_info = vk::DescriptorPoolCreateInfo::default().max_sets(slots as u32).pool_sizes(&sizes);
-        // SAFETY: valid device; create info lives across the call.
+        // SAFETY: `ctx.device` is alive; `pool_info` and the sizes it points to are
+        // locals that live across the call.
         let pool = unsafe { ctx.device.create_descriptor_pool(&pool_info, None) }.vk("vkCreateDescriptorPool")?;
         let mut ring = FrameRing { slots: Vec::new(), pool, next: 0, submitted: 0, retired: Vec::new(), uniform_size };
         for i in 0..slots {
             match Slot::new(ctx, pool, set_layout, uniform_size, i) {
                 Ok(slot) => ring.slots.push(slot),
                 Err(e) => {
-                    ring.destroy(ctx);
+                    // SAFETY: nothing was submitted on the ring yet.
+                    unsafe { ring.destroy(ctx) };
                     return Err(e);
                 }
             }
@@ -122,17 +131,12 @@ impl FrameRing {
     }
 
     /// How many frames may be in flight.
-    pub fn capacity(&self) -> usize {
+    pub(crate) fn capacity(&self) -> usize {
         self.slots.len()
     }
 
-    /// How many submitted frames have not been waited for.
-    pub fn in_flight(&self) -> usize {
-        self.slots.iter().filter(|s| s.in_flight.is_some()).count()
-    }
-
     /// Records and submits `draw` into a free slot.
-    pub fn submit(&mut self, ctx: &mut Context, draw: &Draw) -> Result<Ticket, GpuError> {
+    pub(crate) fn submit(&mut self, ctx: &mut Context, draw: &Draw) -> Result<Ticket, GpuError> {
         let index = (0..self.slots.len())
             .map(|k| (self.next + k) % self.slots.len())
             .find(|&i| self.slots[i].in_flight.is_none())
@@ -149,6 +153,12 @@ impl FrameRing {
                 self.uniform_size
             )));
         }
+        if !draw.geometry.fits_stride(draw.pipeline.stride) {
+            return Err(GpuError::Usage(format!(
+                "{}: an index is beyond the vertex buffer for {}-byte vertices",
+                draw.label, draw.pipeline.stride
+            )));
+        }
         self.collect_garbage(ctx)?;
         let serial = self.submitted + 1;
         let slot = &mut self.slots[index];
@@ -156,15 +166,25 @@ impl FrameRing {
         // fence is signalled and nothing of the slot is in use; wait anyway, bounded,
         // before touching the slot's memory (ash's examples do the same).
         wait_fence(ctx, slot.fence, &slot.label, None)?;
-        // SAFETY: the fence is signalled and belongs to this device.
+        // SAFETY: the fence is this slot's, on `ctx.device`, and signalled (just
+        // waited for), so no queue operation is pending on it.
         unsafe { ctx.device.reset_fences(&[slot.fence]) }.vk("vkResetFences")?;
-        slot.prepare_target(ctx, draw.width, draw.height, draw.depth_test)?;
-        slot.uniforms.write(ctx, draw.uniforms)?;
-        slot.record(ctx, draw)?;
+        slot.prepare_target(ctx, draw.width, draw.height, draw.pipeline.depth_test)?;
+        // SAFETY: the slot's previous frame finished (its fence was signalled), so
+        // nothing reads its uniform buffer.
+        unsafe { slot.uniforms.write(ctx, draw.uniforms) }?;
+        // SAFETY: as above, the slot's command buffer is not pending.
+        unsafe { slot.record(ctx, draw) }?;
         let buffers = [slot.cmd];
         let submit = vk::SubmitInfo::default().command_buffers(&buffers);
-        // SAFETY: the command buffer is fully recorded; the fence is unsignalled.
-        unsafe { ctx.device.queue_submit(ctx.queue, &[submit], slot.fence) }
+        // A test's injected hang: the frame runs, but nothing ever signals its fence.
+        let hung = ctx.fault == Some(Fault::Hang { frame: serial - 1 });
+        let fence = if hung { vk::Fence::null() } else { slot.fence };
+        // SAFETY: `ctx.queue` is the device's one queue and only this thread submits
+        // (the ring is borrowed mutably); the command buffer was recorded completely
+        // just now and references only live objects of this device (the draw borrows
+        // the pipeline and geometry); the fence was reset above and is unsignalled.
+        unsafe { ctx.device.queue_submit(ctx.queue, &[submit], fence) }
             .map_err(|r| GpuError::from_vk("vkQueueSubmit", r, || draw.label.clone()))?;
         slot.in_flight = Some(serial);
         slot.label.clone_from(&draw.label);
@@ -175,14 +195,18 @@ impl FrameRing {
 
     /// Waits (bounded by the context's wait timeout) for the ticket's frame and
     /// returns its pixels, valid until the ring is used again.
-    pub fn wait(&mut self, ctx: &mut Context, ticket: Ticket) -> Result<Pixels<'_>, GpuError> {
+    pub(crate) fn wait(&mut self, ctx: &mut Context, ticket: Ticket) -> Result<Pixels<'_>, GpuError> {
         let slot = self.finish(ctx, ticket)?;
-        self.pixels(ctx, slot)
+        let target = self.slots[slot].target.as_ref().expect("a submitted slot has a target");
+        // SAFETY: `finish` waited for the fence of the frame last rendered into this
+        // target, and the pixels borrow the ring, so no later frame can reuse it
+        // while they are read.
+        unsafe { target.pixels(ctx) }
     }
 
-    /// Waits for the ticket's frame and frees its slot for the next submit; the
-    /// pixels stay readable with [`FrameRing::pixels`] until then. Retired geometry
-    /// that only this frame still used is destroyed now.
+    /// Waits for the ticket's frame and frees its slot for the next submit, its
+    /// pixels unread: what a caller does with a frame it no longer wants. Retired
+    /// geometry that only this frame still used is destroyed now. Returns the slot.
     pub(crate) fn finish(&mut self, ctx: &mut Context, ticket: Ticket) -> Result<usize, GpuError> {
         let slot = self
             .slots
@@ -196,31 +220,27 @@ impl FrameRing {
         Ok(ticket.slot)
     }
 
-    /// The pixels of the frame last finished in `slot`.
-    pub(crate) fn pixels(&self, ctx: &Context, slot: usize) -> Result<Pixels<'_>, GpuError> {
-        self.slots[slot].target.as_ref().expect("a submitted slot has a target").pixels(ctx)
-    }
-
     /// How many frames were submitted so far (the next frame's index).
-    pub fn submitted(&self) -> u64 {
+    pub(crate) fn submitted(&self) -> u64 {
         self.submitted
     }
 
     /// Whether the ticket's frame has finished, without waiting. The ticket stays
     /// valid: [`FrameRing::wait`] still redeems it (at once, when this says so).
-    pub fn is_done(&self, ctx: &Context, ticket: &Ticket) -> Result<bool, GpuError> {
+    pub(crate) fn is_done(&self, ctx: &Context, ticket: &Ticket) -> Result<bool, GpuError> {
         let slot = self
             .slots
             .get(ticket.slot)
             .filter(|s| s.in_flight == Some(ticket.serial))
             .ok_or_else(|| GpuError::Usage(format!("ticket for frame {} is not in flight", ticket.index())))?;
-        // SAFETY: a fence of this device.
+        // SAFETY: the fence is this slot's, made on `ctx.device` and alive; the
+        // status query only reads it.
         unsafe { ctx.device.get_fence_status(slot.fence) }
             .map_err(|r| GpuError::from_vk("vkGetFenceStatus", r, || slot.label.clone()))
     }
 
     /// Destroys `geometry` once the frames now in flight are finished.
-    pub fn retire(&mut self, ctx: &mut Context, geometry: Geometry) -> Result<(), GpuError> {
+    pub(crate) fn retire(&mut self, ctx: &mut Context, geometry: Geometry) -> Result<(), GpuError> {
         let waits_for: Vec<(usize, u64)> =
             self.slots.iter().enumerate().filter_map(|(i, s)| s.in_flight.map(|serial| (i, serial))).collect();
         self.retired.push(Retired { geometry, waits_for });
@@ -228,7 +248,7 @@ impl FrameRing {
     }
 
     /// How many retired objects still wait for frames in flight.
-    pub fn retired_pending(&self) -> usize {
+    pub(crate) fn retired_pending(&self) -> usize {
         self.retired.len()
     }
 
@@ -240,7 +260,7 @@ impl FrameRing {
         }
         for slot in &mut self.slots {
             if let Some(serial) = slot.in_flight {
-                // SAFETY: a fence of this device.
+                // SAFETY: as in `is_done`: a live fence of this device, only read.
                 if unsafe { ctx.device.get_fence_status(slot.fence) }.vk("vkGetFenceStatus")? {
                     slot.finished = slot.finished.max(serial);
                 }
@@ -252,21 +272,33 @@ impl FrameRing {
             .partition(|r| r.waits_for.iter().all(|&(i, serial)| slots[i].finished >= serial));
         self.retired = pending;
         for r in done {
-            r.geometry.destroy(ctx);
+            // SAFETY: every frame in flight when it was retired has finished (its
+            // fence was waited for or seen signalled), and frames submitted since
+            // draw the geometry that replaced it.
+            unsafe { r.geometry.destroy(ctx) };
         }
         Ok(())
     }
 
-    /// Destroys everything; the device must be idle (`vkDeviceWaitIdle`).
-    pub fn destroy(self, ctx: &mut Context) {
-        for r in self.retired {
-            r.geometry.destroy(ctx);
+    /// Destroys the slots, the descriptor pool and whatever retired geometry still
+    /// waits.
+    ///
+    /// # Safety
+    /// `ctx` made the ring, and no frame submitted on it is pending: every ticket
+    /// was waited for, or the device is idle (`vkDeviceWaitIdle`).
+    pub(crate) unsafe fn destroy(self, ctx: &mut Context) {
+        // SAFETY: no frame of the ring is pending (this function's contract), so
+        // neither the retired geometry nor any slot's objects are in use; the
+        // descriptor sets are freed with their pool, after the slots.
+        unsafe {
+            for r in self.retired {
+                r.geometry.destroy(ctx);
+            }
+            for slot in self.slots {
+                slot.destroy(ctx);
+            }
+            ctx.device.destroy_descriptor_pool(self.pool, None);
         }
-        for slot in self.slots {
-            slot.destroy(ctx);
-        }
-        // SAFETY: idle device; the sets are freed with the pool.
-        unsafe { ctx.device.destroy_descriptor_pool(self.pool, None) };
     }
 }
 
@@ -296,7 +328,8 @@ impl Slot {
             label: format!("slot {index}"),
         };
         if let Err(e) = slot.create_objects(ctx, pool, set_layout, uniform_size) {
-            slot.destroy(ctx);
+            // SAFETY: nothing was submitted with the slot's objects.
+            unsafe { slot.destroy(ctx) };
             return Err(e);
         }
         ctx.set_name(slot.cmd, &format!("frame slot {index}"));
@@ -317,7 +350,11 @@ impl Slot {
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
         let set_layouts = [set_layout];
-        // SAFETY: valid device, pool and layouts; create infos live across the calls.
+        // SAFETY: `ctx.device`, its command pool, `pool` and `set_layout` are alive;
+        // the pool has room for one set per slot (`FrameRing::new`); every create and
+        // allocate info, and the arrays it points to, are locals that live across its
+        // call; the descriptor write names the uniform buffer of this slot, of
+        // `uniform_size` bytes, for the uniform-buffer binding 0 of `set_layout`.
         unsafe {
             self.cmd = d.allocate_command_buffers(&alloc).vk("vkAllocateCommandBuffers")?[0];
             // Created signalled, so the first submit's wait-before-reuse passes at once.
@@ -340,8 +377,9 @@ impl Slot {
     /// A target of this size (and a depth image if needed). The slot's previous
     /// frame is finished, so an old target of another size is destroyed at once.
     fn prepare_target(&mut self, ctx: &mut Context, width: u32, height: u32, depth: bool) -> Result<(), GpuError> {
-        if self.target.as_ref().is_some_and(|t| (t.extent.width, t.extent.height) != (width, height)) {
-            self.target.take().expect("checked").destroy(ctx);
+        if let Some(old) = self.target.take_if(|t| (t.extent.width, t.extent.height) != (width, height)) {
+            // SAFETY: the slot's last frame finished (`submit` waited for its fence).
+            unsafe { old.destroy(ctx) };
         }
         if self.target.is_none() {
             self.target = Some(Target::new(ctx, width, height)?);
@@ -352,21 +390,35 @@ impl Slot {
         Ok(())
     }
 
-    fn record(&self, ctx: &Context, draw: &Draw) -> Result<(), GpuError> {
+    /// Records `draw` into the slot's command buffer.
+    ///
+    /// # Safety
+    /// The slot's command buffer is not pending (its last frame's fence was
+    /// waited for).
+    unsafe fn record(&self, ctx: &Context, draw: &Draw) -> Result<(), GpuError> {
         let d = &ctx.device;
         let cmd = self.cmd;
-        let target = self.target.as_ref().expect("prepared");
+        let target = self.target.as_ref().expect("prepare_target made one");
         let g = draw.geometry;
-        // SAFETY: the slot's fence was waited for, so the command buffer and every
-        // resource it references are idle; all handles belong to this device.
+        let p = draw.pipeline;
+        // SAFETY: the command buffer is not pending (this function's contract) and
+        // its pool allows resetting one buffer; only this thread records into it (the
+        // ring is borrowed mutably). Between begin and end: rendering begins and ends
+        // around the draw (`Target::begin`/`end`); the pipeline, its layout, the
+        // slot's descriptor set and the geometry's buffers are live objects of this
+        // device; the set matches set 0 of the layout every pipeline shares; the
+        // target has a depth attachment exactly when the pipeline tests depth
+        // (`prepare_target`); viewport, scissor and front face, the pipelines'
+        // dynamic state, are set before the draw; every index names a whole vertex
+        // (`submit` checked `fits_stride`).
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             d.begin_command_buffer(cmd, &begin).vk("vkBeginCommandBuffer")?;
-            target.begin(ctx, cmd, draw.clear, draw.depth_test);
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, draw.pipeline);
+            target.begin(ctx, cmd, draw.clear, p.depth_test);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.handle);
             d.cmd_set_front_face(cmd, conv::front_face(draw.front_face));
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, draw.layout, 0, &[self.set], &[]);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, p.layout, 0, &[self.set], &[]);
             d.cmd_bind_vertex_buffers(cmd, 0, &[g.vertices.handle], &[0]);
             d.cmd_bind_index_buffer(cmd, g.indices.handle, 0, vk::IndexType::UINT32);
             d.cmd_draw_indexed(cmd, g.index_count, 1, 0, 0, 0);
@@ -376,21 +428,27 @@ impl Slot {
         Ok(())
     }
 
-    fn destroy(self, ctx: &mut Context) {
-        // SAFETY: idle device; null handles are ignored; the command buffer is freed
-        // with the context's pool.
-        unsafe { ctx.device.destroy_fence(self.fence, None) };
-        if let Some(target) = self.target {
-            target.destroy(ctx);
+    /// # Safety
+    /// No frame submitted in this slot is pending.
+    unsafe fn destroy(self, ctx: &mut Context) {
+        // SAFETY: no frame of the slot is pending (this function's contract), so no
+        // queue operation uses the fence, the target or the uniforms; a fence not yet
+        // made is null, which vkDestroyFence ignores. The command buffer is freed
+        // with the context's pool, the descriptor set with the ring's.
+        unsafe {
+            ctx.device.destroy_fence(self.fence, None);
+            if let Some(target) = self.target {
+                target.destroy(ctx);
+            }
+            self.uniforms.destroy(ctx);
         }
-        self.uniforms.destroy(ctx);
     }
 }
 
 /// Waits for `fence` within the context's bound. `serial`, when given, is the frame
-/// the wait is for (the device-lost test hook counts frames by it).
+/// the wait is for (an injected fault counts frames by it).
 fn wait_fence(ctx: &Context, fence: vk::Fence, label: &str, serial: Option<u64>) -> Result<(), GpuError> {
-    if serial.is_some_and(|s| ctx.inject_device_lost == Some(s - 1)) {
+    if serial.is_some_and(|s| ctx.fault == Some(Fault::DeviceLost { frame: s - 1 })) {
         return Err(GpuError::DeviceLost {
             call: "vkWaitForFences",
             during: label.to_string(),
@@ -399,10 +457,34 @@ fn wait_fence(ctx: &Context, fence: vk::Fence, label: &str, serial: Option<u64>)
     }
     let timeout = ctx.wait_timeout;
     let nanos = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
-    // SAFETY: a fence of this device.
+    // SAFETY: `fence` is a slot's fence, made on `ctx.device` and alive; waiting
+    // does not change it, and the wait is bounded.
     match unsafe { ctx.device.wait_for_fences(&[fence], true, nanos) } {
         Ok(()) => Ok(()),
         Err(vk::Result::TIMEOUT) => Err(GpuError::Timeout { during: label.to_string(), after: timeout }),
         Err(result) => Err(GpuError::from_vk("vkWaitForFences", result, || label.to_string())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::ContextOptions;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn a_wait_for_a_fence_nothing_signals_is_a_timeout_naming_the_frame() {
+        let bound = Duration::from_millis(5);
+        let ctx = Context::headless(&ContextOptions { wait_timeout: bound, ..Default::default() }).expect("lavapipe");
+        // SAFETY: `ctx.device` is alive; the create info (unsignalled, no flags)
+        // lives across the call.
+        let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.unwrap();
+        let start = Instant::now();
+        let e = wait_fence(&ctx, fence, "frame 7 (eye)", Some(8)).unwrap_err();
+        assert!(start.elapsed() >= bound, "returned after {:?}", start.elapsed());
+        assert!(matches!(e, GpuError::Timeout { after, .. } if after == bound), "{e:?}");
+        assert_eq!(e.to_string(), "frame 7 (eye) did not finish within 5ms");
+        // SAFETY: the fence was never submitted, so no queue operation uses it.
+        unsafe { ctx.device.destroy_fence(fence, None) };
     }
 }

@@ -1,7 +1,7 @@
 //! A 2D `VkImage` with its view and gpu-allocator memory.
 //!
-//! Like [`Buffer`](super::Buffer), an image is given back with [`Image::destroy`];
-//! dropping one instead trips a debug assertion.
+//! Like a [`Buffer`](super::buffer::Buffer), an image is given back with the
+//! `unsafe` [`Image::destroy`]; dropping one instead trips a debug assertion.
 
 use super::error::{GpuError, VkResultExt};
 use super::Context;
@@ -50,11 +50,15 @@ impl Image {
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        // SAFETY: valid device and create info.
+        // SAFETY: `ctx.device` is alive; `info` describes a single-level 2D image
+        // with exclusive sharing and an undefined initial layout, and lives across
+        // the call. Its format, tiling and usage are ones the device supports: the
+        // depth format was queried (`choose_depth_format`), and `Target::new` checks
+        // linear colour attachments before asking for one.
         let handle = unsafe { ctx.device.create_image(&info, None) }.vk("vkCreateImage")?;
         ctx.set_name(handle, name);
         let mut image = Image { handle, view: vk::ImageView::null(), allocation: None, name: name.to_string() };
-        // SAFETY: handle was just created on this device.
+        // SAFETY: `handle` was just created on `ctx.device`.
         let requirements = unsafe { ctx.device.get_image_memory_requirements(handle) };
         let allocated = ctx.allocator().allocate(&AllocationCreateDesc {
             name,
@@ -70,14 +74,17 @@ impl Image {
         match allocated {
             Ok(a) => image.allocation = Some(a),
             Err(source) => {
-                image.destroy(ctx);
+                // SAFETY: no command has referenced the image.
+                unsafe { image.destroy(ctx) };
                 return Err(GpuError::allocation(name, source));
             }
         }
         let memory = image.allocation.as_ref().expect("just set");
-        // SAFETY: memory from this device's allocator, sized by the requirements.
+        // SAFETY: `handle` has no memory bound yet; the allocation comes from this
+        // device's allocator, made for `requirements`, at its offset.
         if let Err(result) = unsafe { ctx.device.bind_image_memory(handle, memory.memory(), memory.offset()) } {
-            image.destroy(ctx);
+            // SAFETY: no command has referenced the image.
+            unsafe { image.destroy(ctx) };
             return Err(GpuError::from_vk("vkBindImageMemory", result, || name.to_string()));
         }
         let view_info = vk::ImageViewCreateInfo::default()
@@ -85,11 +92,14 @@ impl Image {
             .view_type(vk::ImageViewType::TYPE_2D)
             .format(format)
             .subresource_range(subresource_range(aspect));
-        // SAFETY: bound image of this device.
+        // SAFETY: `handle` is an image of `ctx.device` with memory bound; the view has
+        // the image's format and covers its one level and layer with the aspect it
+        // was made for; `view_info` lives across the call.
         match unsafe { ctx.device.create_image_view(&view_info, None) } {
             Ok(view) => image.view = view,
             Err(result) => {
-                image.destroy(ctx);
+                // SAFETY: no command has referenced the image.
+                unsafe { image.destroy(ctx) };
                 return Err(GpuError::from_vk("vkCreateImageView", result, || name.to_string()));
             }
         }
@@ -104,13 +114,20 @@ impl Image {
     /// Whether the mapped memory needs an explicit invalidate before the host reads it.
     pub(crate) fn mapped_memory(&self) -> Option<(vk::DeviceMemory, bool)> {
         let a = self.allocation.as_ref()?;
-        // SAFETY: the memory handle is valid while the allocation lives.
+        // SAFETY: the memory handle is only used for an invalidate while the
+        // allocation (borrowed through `self`) is alive; it is not freed through it.
         Some((unsafe { a.memory() }, a.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)))
     }
 
-    /// Destroys view, image and memory; the device must be done with them.
-    pub(crate) fn destroy(mut self, ctx: &mut Context) {
-        // SAFETY: the caller guarantees no pending GPU use; null view is skipped.
+    /// Destroys view, image and memory.
+    ///
+    /// # Safety
+    /// `ctx` is the context that created the image, and no command buffer that
+    /// references it may be pending (its frames' fences were waited for, or the
+    /// device is idle).
+    pub(crate) unsafe fn destroy(mut self, ctx: &mut Context) {
+        // SAFETY: view and image belong to `ctx.device` and no pending command uses
+        // them (this function's contract); a view not yet created is skipped.
         unsafe {
             if self.view != vk::ImageView::null() {
                 ctx.device.destroy_image_view(self.view, None);

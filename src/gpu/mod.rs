@@ -1,24 +1,32 @@
 //! The thin Vulkan layer (raw `ash`). It knows nothing of scenes, bumps or
 //! conventions: it takes plain values — SPIR-V programs with a vertex layout and
-//! specialization constants ([`PipelineKey`]), vertex and index bytes
-//! ([`Geometry`]), uniform bytes and a target size ([`Draw`]) — and gives back
-//! pixels ([`Pixels`]). `crate::render` maps a scene onto these.
+//! specialization constants (a pipeline key), vertex and index bytes (geometry),
+//! uniform bytes and a target size (a draw) — and gives back pixels ([`Pixels`]).
+//! `crate::render` maps a scene onto these, and is the only user of the types that
+//! hold Vulkan objects: they are crate-private.
 //!
-//! - [`Context`]: instance, device choice, device, queue, allocator; the one owner.
-//! - [`FrameRing`]: frames in flight, tickets, deferred destruction.
-//! - [`Pipelines`]: the pipeline cache.
-//! - `buffer`, `image`, `target`: resources; `validation`: the debug messenger;
-//!   `conv`: all enum and format mapping.
+//! - `context`: instance, device choice, device, queue, allocator; the one owner.
+//! - `frames`: the ring of frames in flight, [`Ticket`]s, deferred destruction.
+//! - `pipeline`: the pipeline cache.
+//! - `buffer`, `image`, `target`, `geometry`: resources; `validation`: the debug
+//!   messenger; `conv`: all enum and format mapping; [`fault`]: faults tests inject.
 //!
-//! Lifetimes: every object is created from the [`Context`] and destroyed by a
-//! consuming `destroy(self, ctx)` before the context drops; a buffer or image that
-//! is dropped instead trips a debug assertion, and the allocator's report of what is
-//! still live at teardown is counted as a failure by the [`ValidationMonitor`].
+//! Lifetimes: every object is created from the context and destroyed by a consuming
+//! `destroy(self, ctx)` before the context drops. Destroying is `unsafe`, with a
+//! `# Safety` section, wherever a frame in flight could still use the object (as
+//! wgpu-hal's `destroy_buffer`): the ring knows which frames are done, and its owner
+//! knows when the device is idle. A buffer or image that is dropped instead of
+//! destroyed trips a debug assertion, and the allocator's report of what is still
+//! live at teardown is counted as a failure by the [`ValidationMonitor`].
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 mod buffer;
 mod context;
-pub mod conv;
+pub(crate) mod conv;
 mod error;
+#[doc(hidden)]
+pub mod fault;
 mod frames;
 mod geometry;
 mod image;
@@ -26,14 +34,14 @@ mod pipeline;
 mod target;
 mod validation;
 
-pub use context::{
-    Context, ContextOptions, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT,
-    INJECT_DEVICE_LOST_ENV,
-};
-pub use conv::{VertexFormat, Winding};
-pub use error::{GpuError, DRIVER_PACKAGES};
-pub use frames::{Draw, FrameRing, Ticket, DEFAULT_FRAMES_IN_FLIGHT, MAX_FRAMES_IN_FLIGHT};
-pub use geometry::Geometry;
-pub use pipeline::{PipelineKey, Pipelines, Program, VertexAttribute, MAX_SPECIALIZATION};
+pub use context::{list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT};
+pub use error::GpuError;
+pub use frames::{Ticket, DEFAULT_FRAMES_IN_FLIGHT, MAX_FRAMES_IN_FLIGHT};
 pub use target::Pixels;
 pub use validation::{Validation, ValidationMonitor};
+
+pub(crate) use context::{Context, ContextOptions};
+pub(crate) use conv::{VertexFormat, Winding};
+pub(crate) use frames::{Draw, FrameRing};
+pub(crate) use geometry::Geometry;
+pub(crate) use pipeline::{PipelineKey, Pipelines, Program, VertexAttribute, MAX_SPECIALIZATION};

@@ -5,7 +5,9 @@
 //! specialization constants; what the constants mean is the render layer's business.
 //! Variants are specialization constants on shared SPIR-V, so a batch that
 //! switches variant pays for each pipeline once. Pipelines are never replaced, so
-//! they are destroyed only with the cache, after the device is idle.
+//! they are destroyed only with the cache (`unsafe`: after the device is idle). A
+//! draw names its pipeline by a [`Pipeline`] borrowed from the cache, so the cache
+//! cannot be destroyed while a draw that names one is being built.
 
 use super::conv::{self, VertexFormat, COLOR_FORMAT};
 use super::error::{GpuError, VkResultExt};
@@ -15,36 +17,36 @@ use std::collections::HashMap;
 
 /// How many specialization constants a key carries: constant_id `i` is
 /// `specialization[i]`, a 32-bit value (a `bool` is a VkBool32).
-pub const MAX_SPECIALIZATION: usize = 8;
+pub(crate) const MAX_SPECIALIZATION: usize = 8;
 
 /// A vertex attribute: shader location, format, byte offset in the vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct VertexAttribute {
-    pub location: u32,
-    pub format: VertexFormat,
-    pub offset: u32,
+pub(crate) struct VertexAttribute {
+    pub(crate) location: u32,
+    pub(crate) format: VertexFormat,
+    pub(crate) offset: u32,
 }
 
 /// A vertex + fragment shader pair and the vertex layout it reads.
 #[derive(Debug)]
-pub struct Program {
+pub(crate) struct Program {
     /// Unique; identifies the program in the cache and in debug names.
-    pub name: &'static str,
-    pub vertex_spirv: &'static [u8],
-    pub fragment_spirv: &'static [u8],
+    pub(crate) name: &'static str,
+    pub(crate) vertex_spirv: &'static [u8],
+    pub(crate) fragment_spirv: &'static [u8],
     /// Bytes from one vertex to the next.
-    pub stride: u32,
-    pub attributes: &'static [VertexAttribute],
+    pub(crate) stride: u32,
+    pub(crate) attributes: &'static [VertexAttribute],
 }
 
 /// Everything that selects a pipeline.
 #[derive(Clone, Copy, Debug)]
-pub struct PipelineKey {
-    pub program: &'static Program,
-    pub specialization: [u32; MAX_SPECIALIZATION],
+pub(crate) struct PipelineKey {
+    pub(crate) program: &'static Program,
+    pub(crate) specialization: [u32; MAX_SPECIALIZATION],
     /// Depth test and write against a depth attachment; without it the pipeline
     /// has no depth attachment at all.
-    pub depth_test: bool,
+    pub(crate) depth_test: bool,
 }
 
 impl PartialEq for PipelineKey {
@@ -63,15 +65,27 @@ impl std::hash::Hash for PipelineKey {
     }
 }
 
-pub struct Pipelines {
-    pub(crate) set_layout: vk::DescriptorSetLayout,
+/// One pipeline of the cache, with the layout it was made with.
+#[derive(Debug)]
+pub(crate) struct Pipeline {
+    pub(crate) handle: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
+    /// Whether it tests depth (a draw then needs a depth attachment).
+    pub(crate) depth_test: bool,
+    /// Bytes per vertex its program reads.
+    pub(crate) stride: u32,
+}
+
+/// The pipeline cache: the layout every program shares and one pipeline per key.
+pub(crate) struct Pipelines {
+    pub(crate) set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
     modules: HashMap<&'static str, (vk::ShaderModule, vk::ShaderModule)>,
-    pipelines: HashMap<PipelineKey, vk::Pipeline>,
+    pipelines: HashMap<PipelineKey, Pipeline>,
 }
 
 impl Pipelines {
-    pub fn new(ctx: &Context) -> Result<Pipelines, GpuError> {
+    pub(crate) fn new(ctx: &Context) -> Result<Pipelines, GpuError> {
         let mut p = Pipelines {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
@@ -79,7 +93,8 @@ impl Pipelines {
             pipelines: HashMap::new(),
         };
         if let Err(e) = p.create_layout(ctx) {
-            p.destroy(ctx);
+            // SAFETY: nothing was recorded with the cache's objects yet.
+            unsafe { p.destroy(ctx) };
             return Err(e);
         }
         Ok(p)
@@ -92,7 +107,9 @@ impl Pipelines {
             .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)];
-        // SAFETY: valid device; create infos live across each call.
+        // SAFETY: `ctx.device` is alive; each create info, and the binding and set
+        // layout arrays it points to, are locals that live across its call; the
+        // pipeline layout is made from the set layout created just before it.
         unsafe {
             self.set_layout = d
                 .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
@@ -106,16 +123,18 @@ impl Pipelines {
     }
 
     /// The pipeline for `key`, created on first use.
-    pub fn get(&mut self, ctx: &Context, key: PipelineKey) -> Result<vk::Pipeline, GpuError> {
-        if let Some(&p) = self.pipelines.get(&key) {
-            return Ok(p);
+    pub(crate) fn get(&mut self, ctx: &Context, key: PipelineKey) -> Result<&Pipeline, GpuError> {
+        if !self.pipelines.contains_key(&key) {
+            let (vert, frag) = self.modules(ctx, key.program)?;
+            let handle = create_pipeline(ctx, self.layout, vert, frag, &key)?;
+            ctx.set_name(handle, key.program.name);
+            log::debug!("created pipeline {} {:?} depth {}", key.program.name, key.specialization, key.depth_test);
+            self.pipelines.insert(
+                key,
+                Pipeline { handle, layout: self.layout, depth_test: key.depth_test, stride: key.program.stride },
+            );
         }
-        let (vert, frag) = self.modules(ctx, key.program)?;
-        let pipeline = create_pipeline(ctx, self.layout, vert, frag, &key)?;
-        ctx.set_name(pipeline, key.program.name);
-        log::debug!("created pipeline {} {:?} depth {}", key.program.name, key.specialization, key.depth_test);
-        self.pipelines.insert(key, pipeline);
-        Ok(pipeline)
+        Ok(&self.pipelines[&key])
     }
 
     fn modules(&mut self, ctx: &Context, program: &Program) -> Result<(vk::ShaderModule, vk::ShaderModule), GpuError> {
@@ -126,7 +145,8 @@ impl Pipelines {
         let frag = match shader_module(ctx, program.fragment_spirv) {
             Ok(m) => m,
             Err(e) => {
-                // SAFETY: unused module of this device.
+                // SAFETY: `vert` was just made on `ctx.device` and no pipeline was
+                // created from it.
                 unsafe { ctx.device.destroy_shader_module(vert, None) };
                 return Err(e);
             }
@@ -137,14 +157,21 @@ impl Pipelines {
         Ok((vert, frag))
     }
 
-    /// Destroys every pipeline, module and layout; the device must be idle.
-    pub fn destroy(self, ctx: &Context) {
+    /// Destroys every pipeline, module and layout.
+    ///
+    /// # Safety
+    /// `ctx` made the cache, and no command buffer recorded with one of its
+    /// pipelines or its layout is pending (every frame's fence was waited for, or the
+    /// device is idle).
+    pub(crate) unsafe fn destroy(self, ctx: &Context) {
         let d = &ctx.device;
-        // SAFETY: the caller guarantees no pending GPU use; null handles are ignored
-        // by the destroy functions.
+        // SAFETY: every handle is this cache's, made on `ctx.device`, and no pending
+        // command uses one (this function's contract); the layouts go after the
+        // pipelines made with them, and destroying a null handle (a layout not yet
+        // made) is a no-op.
         unsafe {
             for (_, p) in self.pipelines {
-                d.destroy_pipeline(p, None);
+                d.destroy_pipeline(p.handle, None);
             }
             for (_, (v, f)) in self.modules {
                 d.destroy_shader_module(v, None);
@@ -159,7 +186,9 @@ impl Pipelines {
 fn shader_module(ctx: &Context, bytes: &[u8]) -> Result<vk::ShaderModule, GpuError> {
     let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes))
         .map_err(|e| GpuError::Unsupported(format!("malformed SPIR-V: {e}")))?;
-    // SAFETY: valid SPIR-V from shaderc.
+    // SAFETY: `ctx.device` is alive; `code` is whole, aligned SPIR-V words
+    // (`read_spv` checked the magic number and length) that shaderc compiled and
+    // validated in build.rs; the create info lives across the call.
     unsafe { ctx.device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&code), None) }
         .vk("vkCreateShaderModule")
 }
@@ -252,7 +281,10 @@ fn create_pipeline(
         .dynamic_state(&dynamic)
         .layout(layout)
         .push_next(&mut rendering);
-    // SAFETY: every referenced state struct lives across the call.
+    // SAFETY: `ctx.device` is alive; `layout` and both modules were made on it and
+    // are alive; every state struct `info` points to is a local that lives across
+    // the call; the colour and depth formats given for dynamic rendering are ones the
+    // device renders to (the depth format was queried for it).
     let pipelines = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
         .map_err(|(_, result)| GpuError::from_vk("vkCreateGraphicsPipelines", result, || program.name.to_string()))?;
     Ok(pipelines[0])

@@ -92,7 +92,8 @@ impl Target {
             )?;
             let subresource =
                 vk::ImageSubresource { aspect_mask: vk::ImageAspectFlags::COLOR, mip_level: 0, array_layer: 0 };
-            // SAFETY: a linear image of this device.
+            // SAFETY: `color` is a linear-tiling image of `ctx.device` (the query is
+            // only defined for linear images), asked about its one colour subresource.
             let layout = unsafe { ctx.device.get_image_subresource_layout(color.handle, subresource) };
             let readback = Readback::InPlace { offset: layout.offset as usize, row_pitch: layout.row_pitch as usize };
             return Ok(Target { extent, color, depth: None, readback });
@@ -110,7 +111,8 @@ impl Target {
         match Buffer::new(ctx, "readback buffer", size, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu) {
             Ok(buffer) => Ok(Target { extent, color, depth: None, readback: Readback::Copy(buffer) }),
             Err(e) => {
-                color.destroy(ctx);
+                // SAFETY: no command has referenced the image.
+                unsafe { color.destroy(ctx) };
                 Err(e)
             }
         }
@@ -132,10 +134,14 @@ impl Target {
         Ok(())
     }
 
-    /// Transitions the attachments and begins rendering, cleared to `clear` (or not
-    /// cleared, when the draw writes every pixel), with the depth attachment when
-    /// `depth` (see [`Target::ensure_depth`]).
-    pub(crate) fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, clear: Option<[f32; 4]>, depth: bool) {
+    /// Records the attachments' transitions and the start of rendering, cleared to
+    /// `clear` (or not cleared, when the draw writes every pixel), with the depth
+    /// attachment when `depth` (see [`Target::ensure_depth`]).
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `ctx.device` in the recording state, outside any
+    /// rendering, and not used by another thread meanwhile.
+    pub(crate) unsafe fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, clear: Option<[f32; 4]>, depth: bool) {
         let mut barriers = vec![
             // Colour, WAR and WAW against this slot's previous frame: its copy out of
             // this image (COPY, copy path) and its attachment writes must be done
@@ -198,7 +204,10 @@ impl Target {
             min_depth: 0.0,
             max_depth: 1.0,
         };
-        // SAFETY: cmd is in the recording state; all structs live across the calls.
+        // SAFETY: `cmd` is recording, outside rendering (this function's contract);
+        // the barriers, attachments and rendering info are locals that live across
+        // the calls, and name this target's own images and views. Viewport and
+        // scissor are the pipelines' dynamic state, set inside the rendering.
         unsafe {
             ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&barriers));
             ctx.device.cmd_begin_rendering(cmd, &rendering);
@@ -207,10 +216,15 @@ impl Target {
         }
     }
 
-    /// Ends rendering and makes the pixels readable by the host after the fence.
-    pub(crate) fn end(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+    /// Records the end of rendering and what makes the pixels readable by the host
+    /// after the fence.
+    ///
+    /// # Safety
+    /// `cmd` is recording inside the rendering that [`Target::begin`] began on it.
+    pub(crate) unsafe fn end(&self, ctx: &Context, cmd: vk::CommandBuffer) {
         let color = subresource_range(vk::ImageAspectFlags::COLOR);
-        // SAFETY: cmd is recording inside the rendering begun by `begin`.
+        // SAFETY: `cmd` is recording inside the rendering `begin` began (this
+        // function's contract).
         unsafe { ctx.device.cmd_end_rendering(cmd) };
         match &self.readback {
             Readback::InPlace { .. } => {
@@ -225,7 +239,9 @@ impl Target {
                     .new_layout(vk::ImageLayout::GENERAL)
                     .image(self.color.handle)
                     .subresource_range(color)];
-                // SAFETY: as above.
+                // SAFETY: `cmd` is recording, now outside rendering; the barrier is a
+                // local naming this target's colour image, in the layout rendering
+                // left it in.
                 unsafe {
                     ctx.device
                         .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_host))
@@ -261,7 +277,10 @@ impl Target {
                     .buffer(buffer.handle)
                     .offset(0)
                     .size(vk::WHOLE_SIZE)];
-                // SAFETY: as above.
+                // SAFETY: `cmd` is recording, now outside rendering; the barriers and
+                // region are locals naming this target's colour image (in the layout
+                // each barrier leaves it in) and its readback buffer, which holds
+                // exactly `4·width·height` bytes.
                 unsafe {
                     let d = &ctx.device;
                     d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_transfer));
@@ -278,20 +297,27 @@ impl Target {
         }
     }
 
-    /// The rendered pixels; call after the frame's fence.
-    pub(crate) fn pixels<'a>(&'a self, ctx: &Context) -> Result<Pixels<'a>, GpuError> {
+    /// The rendered pixels.
+    ///
+    /// # Safety
+    /// The last frame rendered into this target has finished: its fence was waited
+    /// for, so no device write to the memory read here is pending.
+    pub(crate) unsafe fn pixels<'a>(&'a self, ctx: &Context) -> Result<Pixels<'a>, GpuError> {
         let (width, height) = (self.extent.width, self.extent.height);
         let packed_row = 4 * width as usize;
         match &self.readback {
             Readback::Copy(buffer) => {
-                let bytes = buffer.read(ctx, packed_row * height as usize)?;
+                // SAFETY: the frame's copy into the buffer, made available to the host
+                // by its HOST_READ barrier, finished (this function's contract).
+                let bytes = unsafe { buffer.read(ctx, packed_row * height as usize) }?;
                 Ok(Pixels { bytes, width, height, row_pitch: packed_row })
             }
             Readback::InPlace { offset, row_pitch } => {
                 let (memory, coherent) = self.color.mapped_memory().expect("a live image has memory");
                 if !coherent {
                     let range = vk::MappedMemoryRange::default().memory(memory).offset(0).size(vk::WHOLE_SIZE);
-                    // SAFETY: dedicated, mapped allocation of this device.
+                    // SAFETY: the whole of a dedicated, mapped allocation of this
+                    // device, whose frame finished (this function's contract).
                     unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }
                         .vk("vkInvalidateMappedMemoryRanges")?;
                 }
@@ -302,20 +328,29 @@ impl Target {
         }
     }
 
-    pub(crate) fn destroy(self, ctx: &mut Context) {
-        self.color.destroy(ctx);
-        if let Some(depth) = self.depth {
-            depth.destroy(ctx);
-        }
-        if let Readback::Copy(buffer) = self.readback {
-            buffer.destroy(ctx);
+    /// Destroys the images and the readback buffer.
+    ///
+    /// # Safety
+    /// `ctx` made this target, and no frame rendered into it is pending.
+    pub(crate) unsafe fn destroy(self, ctx: &mut Context) {
+        // SAFETY: each is this target's, made on `ctx`, and no frame that uses it is
+        // pending (this function's contract).
+        unsafe {
+            self.color.destroy(ctx);
+            if let Some(depth) = self.depth {
+                depth.destroy(ctx);
+            }
+            if let Readback::Copy(buffer) = self.readback {
+                buffer.destroy(ctx);
+            }
         }
     }
 }
 
 /// Whether the device can render into a linear image of this size.
 fn linear_target_supported(ctx: &Context, extent: vk::Extent2D) -> bool {
-    // SAFETY: valid physical device of this context's instance (queried through the device's instance).
+    // SAFETY: `ctx.physical` was enumerated from `ctx.instance()`, which is alive;
+    // the query only reads.
     let props = unsafe {
         ctx.instance().get_physical_device_image_format_properties(
             ctx.physical,

@@ -29,6 +29,9 @@
 //! assert_eq!((local.dimensions(), eye.dimensions()), ((32, 32), (32, 32)));
 //! # Ok(()) }
 //! ```
+//!
+//! Teardown: the renderer owns everything it made on the device; its `Drop` waits
+//! for the device and destroys them before the context goes.
 
 mod coverage;
 pub mod interface;
@@ -46,6 +49,7 @@ use crate::math::mesh::Mesh;
 use crate::scene::{MeshSpec, Scene, SceneError};
 use std::borrow::Borrow;
 use std::collections::VecDeque;
+use std::mem::ManuallyDrop;
 use std::time::Duration;
 use uniforms::Uniforms;
 
@@ -65,6 +69,14 @@ impl RenderError {
     pub fn is_device_lost(&self) -> bool {
         matches!(self, RenderError::Gpu(e) if e.is_device_lost())
     }
+
+    /// The GPU layer's error, when that is what failed.
+    pub fn gpu(&self) -> Option<&GpuError> {
+        match self {
+            RenderError::Gpu(e) => Some(e),
+            RenderError::Scene(_) => None,
+        }
+    }
 }
 
 /// How to create a [`Renderer`].
@@ -78,9 +90,6 @@ pub struct RendererOptions {
     /// Frames in flight, `1..=MAX_FRAMES_IN_FLIGHT` (default 2).
     pub frames_in_flight: usize,
     pub readback: ReadbackPath,
-    /// See [`ContextOptions::inject_device_lost`].
-    #[doc(hidden)]
-    pub inject_device_lost: Option<u64>,
 }
 
 impl Default for RendererOptions {
@@ -92,7 +101,6 @@ impl Default for RendererOptions {
             wait_timeout: gpu.wait_timeout,
             frames_in_flight: DEFAULT_FRAMES_IN_FLIGHT,
             readback: gpu.readback,
-            inject_device_lost: None,
         }
     }
 }
@@ -103,38 +111,62 @@ struct CurrentMesh {
     geometry: Geometry,
 }
 
+/// What the renderer made on the device.
+struct DeviceObjects {
+    pipelines: Pipelines,
+    ring: FrameRing,
+    /// `None` until the first frame.
+    mesh: Option<CurrentMesh>,
+}
+
+impl DeviceObjects {
+    /// # Safety
+    /// `ctx` made them, and no frame submitted on the ring is pending.
+    unsafe fn destroy(self, ctx: &mut Context) {
+        // SAFETY: no frame is pending (this function's contract), and each of these
+        // was made on `ctx`: the current mesh, the ring with whatever it retired, then
+        // the pipelines the ring's frames were recorded with.
+        unsafe {
+            if let Some(mesh) = self.mesh {
+                mesh.geometry.destroy(ctx);
+            }
+            self.ring.destroy(ctx);
+            self.pipelines.destroy(ctx);
+        }
+    }
+}
+
 /// Renders scenes on one device; see the module docs.
 pub struct Renderer {
-    pipelines: Option<Pipelines>,
-    ring: Option<FrameRing>,
-    mesh: Option<CurrentMesh>,
+    /// Taken and destroyed in `Drop`, before the context goes.
+    gpu: ManuallyDrop<DeviceObjects>,
     validation: Validation,
-    /// Declared last: dropped after `Drop for Renderer` destroyed the objects above.
+    /// Declared last: dropped after `Drop for Renderer` destroyed `gpu`.
     ctx: Context,
 }
 
 impl Renderer {
     /// Opens the device (see [`RendererOptions`]) and creates the frame ring.
     pub fn new(options: &RendererOptions) -> Result<Renderer, RenderError> {
-        let ctx = Context::headless(&ContextOptions {
+        let mut ctx = Context::headless(&ContextOptions {
             device: options.device.clone(),
             validation: options.validation,
             wait_timeout: options.wait_timeout,
             readback: options.readback,
-            inject_device_lost: options.inject_device_lost,
         })?;
-        // Owned by the renderer before anything else can fail, so Drop frees it.
-        let mut renderer = Renderer { pipelines: None, ring: None, mesh: None, validation: options.validation, ctx };
-        let pipelines = Pipelines::new(&renderer.ctx)?;
-        let set_layout = pipelines.set_layout;
-        renderer.pipelines = Some(pipelines);
-        renderer.ring = Some(FrameRing::new(
-            &mut renderer.ctx,
-            set_layout,
-            options.frames_in_flight,
-            std::mem::size_of::<Uniforms>() as u64,
-        )?);
-        renderer.check_validation(|| "device setup".to_string())?;
+        let pipelines = Pipelines::new(&ctx)?;
+        let uniform_size = std::mem::size_of::<Uniforms>() as u64;
+        let ring = match FrameRing::new(&mut ctx, pipelines.set_layout, options.frames_in_flight, uniform_size) {
+            Ok(ring) => ring,
+            Err(e) => {
+                // SAFETY: made on `ctx` just now; nothing was recorded with it.
+                unsafe { pipelines.destroy(&ctx) };
+                return Err(e.into());
+            }
+        };
+        let gpu = ManuallyDrop::new(DeviceObjects { pipelines, ring, mesh: None });
+        let renderer = Renderer { gpu, validation: options.validation, ctx };
+        check_validation(&renderer.ctx, renderer.validation, || "device setup".to_string())?;
         Ok(renderer)
     }
 
@@ -155,7 +187,7 @@ impl Renderer {
 
     /// How many frames may be in flight at once.
     pub fn frames_in_flight(&self) -> usize {
-        self.ring().capacity()
+        self.gpu.ring.capacity()
     }
 
     /// Counts validation failures and leaks, also those reported after this
@@ -172,11 +204,7 @@ impl Renderer {
 
     /// How many replaced meshes still wait for frames in flight.
     pub fn retired_pending(&self) -> usize {
-        self.ring().retired_pending()
-    }
-
-    fn ring(&self) -> &FrameRing {
-        self.ring.as_ref().expect("the ring lives until Drop")
+        self.gpu.ring.retired_pending()
     }
 
     /// Records and submits one frame of `scene` drawn as `variant`, and returns at
@@ -184,21 +212,16 @@ impl Renderer {
     /// slots hold frames that were not waited for yet.
     pub fn submit(&mut self, scene: &Scene, variant: Variant) -> Result<Ticket, RenderError> {
         self.check_size(scene)?;
-        self.prepare_mesh(&scene.mesh)?;
-        let key = programs::pipeline_key(scene, variant);
-        let pipelines = self.pipelines.as_mut().expect("live");
-        let pipeline = pipelines.get(&self.ctx, key)?;
-        let layout = pipelines.layout;
+        let DeviceObjects { pipelines, ring, mesh } = &mut *self.gpu;
+        let geometry = prepare_mesh(mesh, ring, &mut self.ctx, &scene.mesh)?;
+        let pipeline = pipelines.get(&self.ctx, programs::pipeline_key(scene, variant))?;
         let uniforms = Uniforms::from_scene(scene);
         let bg = scene.background;
         // sign(det MV), as the uniforms carry it for the shaders.
         let mirrored = uniforms.model_view_handedness < 0.0;
-        let ring = self.ring.as_mut().expect("live");
         let draw = Draw {
             pipeline,
-            layout,
-            depth_test: key.depth_test,
-            geometry: &self.mesh.as_ref().expect("prepared").geometry,
+            geometry,
             uniforms: bytemuck::bytes_of(&uniforms),
             width: scene.width,
             height: scene.height,
@@ -212,7 +235,7 @@ impl Renderer {
             label: format!("frame {} ({variant})", ring.submitted()),
         };
         let ticket = ring.submit(&mut self.ctx, &draw)?;
-        self.check_validation(|| format!("submitting frame {} ({variant})", ticket.index()))?;
+        check_validation(&self.ctx, self.validation, || format!("submitting frame {} ({variant})", ticket.index()))?;
         Ok(ticket)
     }
 
@@ -220,14 +243,14 @@ impl Renderer {
     /// pixels, valid until the renderer is used again.
     pub fn wait(&mut self, ticket: Ticket) -> Result<Pixels<'_>, RenderError> {
         let index = ticket.index();
-        let slot = self.ring.as_mut().expect("live").finish(&mut self.ctx, ticket)?;
-        self.check_validation(|| format!("frame {index}"))?;
-        Ok(self.ring().pixels(&self.ctx, slot)?)
+        let pixels = self.gpu.ring.wait(&mut self.ctx, ticket)?;
+        check_validation(&self.ctx, self.validation, || format!("frame {index}"))?;
+        Ok(pixels)
     }
 
     /// Whether a submitted frame has finished, without waiting for it.
     pub fn is_done(&self, ticket: &Ticket) -> Result<bool, RenderError> {
-        Ok(self.ring().is_done(&self.ctx, ticket)?)
+        Ok(self.gpu.ring.is_done(&self.ctx, ticket)?)
     }
 
     /// Renders a sequence of frames with the ring kept full, and hands each finished
@@ -257,7 +280,7 @@ impl Renderer {
         })();
         if result.is_err() {
             for ticket in queue {
-                let _ = self.ring.as_mut().expect("live").finish(&mut self.ctx, ticket);
+                let _ = self.gpu.ring.finish(&mut self.ctx, ticket);
             }
         }
         result
@@ -292,52 +315,55 @@ impl Renderer {
         }
         Ok(())
     }
+}
 
-    /// Builds the mesh if it changed; the old one is retired, destroyed once the
-    /// frames in flight that draw it are finished.
-    fn prepare_mesh(&mut self, spec: &MeshSpec) -> Result<(), GpuError> {
-        if self.mesh.as_ref().is_some_and(|m| &m.spec == spec) {
-            return Ok(());
-        }
-        let mesh = Mesh::build(spec);
-        let geometry = Geometry::new(&mut self.ctx, "mesh", mesh.vertex_bytes(), &mesh.indices)?;
-        if let Some(old) = self.mesh.replace(CurrentMesh { spec: spec.clone(), geometry }) {
-            self.ring.as_mut().expect("live").retire(&mut self.ctx, old.geometry)?;
-        }
-        Ok(())
+/// The geometry of `spec`, built if the current mesh is another: the old one is
+/// retired, destroyed once the frames in flight that draw it are finished.
+fn prepare_mesh<'a>(
+    current: &'a mut Option<CurrentMesh>,
+    ring: &mut FrameRing,
+    ctx: &mut Context,
+    spec: &MeshSpec,
+) -> Result<&'a Geometry, GpuError> {
+    if let Some(stale) = current.take_if(|m| &m.spec != spec) {
+        ring.retire(ctx, stale.geometry)?;
     }
+    let mesh = match current {
+        Some(mesh) => mesh,
+        None => {
+            let built = Mesh::build(spec);
+            let geometry = Geometry::new(ctx, "mesh", built.vertex_bytes(), &built.indices)?;
+            current.insert(CurrentMesh { spec: spec.clone(), geometry })
+        }
+    };
+    Ok(&mesh.geometry)
+}
 
-    /// With validation required, any error the layer reported fails the frame.
-    /// `during` names the work, and is only formatted when there is an error.
-    fn check_validation(&self, during: impl FnOnce() -> String) -> Result<(), GpuError> {
-        let (count, messages) = self.ctx.take_validation_errors();
-        if count > 0 && self.validation == Validation::Required {
-            return Err(GpuError::Validation {
-                count,
-                during: during(),
-                first: messages.first().cloned().unwrap_or_default(),
-            });
-        }
-        Ok(())
+/// With validation required, any error the layer reported fails the frame.
+/// `during` names the work, and is only formatted when there is an error.
+fn check_validation(ctx: &Context, validation: Validation, during: impl FnOnce() -> String) -> Result<(), GpuError> {
+    let (count, messages) = ctx.take_validation_errors();
+    if count > 0 && validation == Validation::Required {
+        return Err(GpuError::Validation {
+            count,
+            during: during(),
+            first: messages.first().cloned().unwrap_or_default(),
+        });
     }
+    Ok(())
 }
 
 impl Drop for Renderer {
     fn drop(&mut self) {
-        // SAFETY: wait for the device before destroying anything it may still use.
-        // After a lost device this fails at once; destroying is still allowed.
-        unsafe {
-            let _ = self.ctx.device.device_wait_idle();
+        // SAFETY: `gpu` is taken here, in `drop`, and never touched again.
+        let gpu = unsafe { ManuallyDrop::take(&mut self.gpu) };
+        if let Err(e) = self.ctx.wait_idle() {
+            log::debug!("tearing the renderer down: {e}");
         }
-        if let Some(mesh) = self.mesh.take() {
-            mesh.geometry.destroy(&mut self.ctx);
-        }
-        if let Some(ring) = self.ring.take() {
-            ring.destroy(&mut self.ctx);
-        }
-        if let Some(pipelines) = self.pipelines.take() {
-            pipelines.destroy(&self.ctx);
-        }
+        // SAFETY: the device is idle, or lost (when the wait fails at once, no frame
+        // runs any more and destroying is allowed), so no frame is pending; `gpu` was
+        // made on `self.ctx`, which is dropped after this.
+        unsafe { gpu.destroy(&mut self.ctx) };
     }
 }
 

@@ -1,0 +1,122 @@
+//! What the command line adds to an error: the flag or package that fixes it. The
+//! library says what failed (`GpuError`); only the binary knows its flags and the
+//! distribution it is installed on.
+
+use anyhow::Error;
+use bumpmap::compare::CompareError;
+use bumpmap::gpu::GpuError;
+use bumpmap::jobs::JobError;
+use bumpmap::render::RenderError;
+
+/// Debian packages with a CPU Vulkan driver (lavapipe) and the loader.
+pub const DRIVER_PACKAGES: &str = "mesa-vulkan-drivers libvulkan1";
+/// The Debian package with the Khronos validation layer.
+pub const LAYER_PACKAGE: &str = "vulkan-validationlayers";
+
+/// The error and its causes joined by ": ", as `{:#}` prints them, with a GPU
+/// error worded for the command line.
+pub fn describe(error: &Error) -> String {
+    let causes: Vec<String> = error
+        .chain()
+        .map(|cause| match gpu_error(cause) {
+            Some(gpu) => for_gpu(gpu),
+            None => cause.to_string(),
+        })
+        .collect();
+    causes.join(": ")
+}
+
+/// A GPU error's message, with what to do about it.
+pub fn for_gpu(error: &GpuError) -> String {
+    match error {
+        GpuError::NoLoader(_) => format!("{error}; install it with: apt-get install {DRIVER_PACKAGES}"),
+        GpuError::NoDevice { .. } => {
+            format!("{error}; for the CPU driver (lavapipe) run: apt-get install {DRIVER_PACKAGES}")
+        }
+        // The one wording for this everywhere (`info`, and every command that renders).
+        GpuError::DeviceNotFound { wanted, available } => format!(
+            "no Vulkan device matches --device {wanted:?}; available: {available}; use an index or part of a name \
+             (see `bumpmap info`)"
+        ),
+        GpuError::NoValidationLayer => format!("{error}; install it with: apt-get install {LAYER_PACKAGE}"),
+        GpuError::NoSyncValidation => format!("{error}; install a newer {LAYER_PACKAGE}"),
+        GpuError::OutOfMemory { .. } => format!("{error}; try a smaller image or fewer frames in flight (--in-flight)"),
+        GpuError::DeviceLost { .. } => format!("{error}; the driver reset or crashed: rerun the command"),
+        GpuError::Timeout { .. } => format!("{error}; the device may be hung or overloaded (raise --gpu-timeout)"),
+        _ => error.to_string(),
+    }
+}
+
+/// The GPU error a cause is, or shows through a transparent wrapper (whose message
+/// is the GPU error's own).
+fn gpu_error<'a>(cause: &'a (dyn std::error::Error + 'static)) -> Option<&'a GpuError> {
+    if let Some(gpu) = cause.downcast_ref::<GpuError>() {
+        return Some(gpu);
+    }
+    let render = if let Some(render) = cause.downcast_ref::<RenderError>() {
+        render
+    } else if let Some(JobError::Render(render)) = cause.downcast_ref::<JobError>() {
+        render
+    } else if let Some(CompareError::Render(render)) = cause.downcast_ref::<CompareError>() {
+        render
+    } else {
+        return None;
+    };
+    render.gpu()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ash::vk;
+
+    #[test]
+    fn each_gpu_failure_says_what_to_do() {
+        let lost = GpuError::DeviceLost {
+            call: "vkWaitForFences",
+            during: "frame 2".into(),
+            source: vk::Result::ERROR_DEVICE_LOST,
+        };
+        assert_eq!(
+            for_gpu(&lost),
+            "the Vulkan device was lost in vkWaitForFences while frame 2; the driver reset or crashed: rerun the command"
+        );
+        let timeout = GpuError::Timeout { during: "frame 0 (eye)".into(), after: std::time::Duration::from_secs(60) };
+        assert!(for_gpu(&timeout)
+            .ends_with("did not finish within 60s; the device may be hung or overloaded (raise --gpu-timeout)"));
+        let oom = GpuError::OutOfMemory {
+            call: "vkAllocateMemory",
+            kind: "device",
+            what: "colour target".into(),
+            source: Box::new(vk::Result::ERROR_OUT_OF_DEVICE_MEMORY),
+        };
+        assert!(for_gpu(&oom).contains("try a smaller image or fewer frames in flight"), "{}", for_gpu(&oom));
+        let no_layer = for_gpu(&GpuError::NoValidationLayer);
+        assert!(no_layer.contains("not installed") && no_layer.contains("apt-get install vulkan-validationlayers"));
+        let no_sync = for_gpu(&GpuError::NoSyncValidation);
+        assert!(no_sync.ends_with("cannot be enabled; install a newer vulkan-validationlayers"), "{no_sync}");
+        let no_device = for_gpu(&GpuError::NoDevice { detail: String::new() });
+        assert_eq!(no_device, "no usable Vulkan device; for the CPU driver (lavapipe) run: apt-get install mesa-vulkan-drivers libvulkan1");
+    }
+
+    #[test]
+    fn a_gpu_error_is_found_through_the_wrappers_that_show_it() {
+        let lost = || GpuError::DeviceLost {
+            call: "vkWaitForFences",
+            during: "frame 2".into(),
+            source: vk::Result::ERROR_DEVICE_LOST,
+        };
+        let job = Error::from(JobError::Render(RenderError::Gpu(lost()))).context("rendering job.toml");
+        let text = describe(&job);
+        let worded = "rendering job.toml: the Vulkan device was lost in vkWaitForFences while frame 2; the driver \
+                      reset or crashed: rerun the command: ";
+        assert!(text.starts_with(worded), "{text}");
+        // Then the Vulkan result, the GPU error's source, as `{:#}` has it.
+        assert!(text.len() > worded.len() && format!("{job:#}").ends_with(&text[worded.len()..]), "{text}");
+        let compare = Error::from(CompareError::Render(RenderError::Gpu(lost())));
+        assert!(describe(&compare).contains("rerun the command"), "{}", describe(&compare));
+        // Anything else reads as `{:#}` does.
+        let plain = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(describe(&plain), format!("{plain:#}"));
+    }
+}
