@@ -132,7 +132,7 @@ fn time_throughput(
 ) -> Result<ThroughputRow, RenderError> {
     let variant = Variant::Convention(scene.convention);
     let run = |renderer: &mut Renderer, n: usize, pixels: &mut Vec<u8>| {
-        renderer.stream(std::iter::repeat_n((scene, variant), n), |_, p| {
+        renderer.stream(std::iter::repeat_n((scene, variant, ()), n), |(), p| {
             p.copy_into(pixels);
             Ok::<(), RenderError>(())
         })
@@ -283,7 +283,7 @@ pub fn job(
     let mut pixels = Vec::new();
     const KEPT: usize = 8;
     let mut kept: Vec<Vec<u8>> = Vec::new();
-    renderer.stream(scenes(KEPT as u64).map(|s| (s, variant)), |_, p| {
+    renderer.stream(scenes(KEPT as u64).map(|s| (s, variant, ())), |(), p| {
         p.copy_into(&mut pixels);
         kept.push(pixels.clone());
         Ok::<(), RenderError>(())
@@ -299,7 +299,7 @@ pub fn job(
     let (mut job_fps, mut job_seconds, mut png_bytes) = (0f64, 0f64, 0);
     for round in 0..JOB_ROUNDS {
         let (wall, cpu) = (Instant::now(), cpu_time(true));
-        renderer.stream(scenes(frames as u64).map(|s| (s, variant)), |_, p| {
+        renderer.stream(scenes(frames as u64).map(|s| (s, variant, ())), |(), p| {
             p.copy_into(&mut pixels);
             Ok::<(), RenderError>(())
         })?;

@@ -52,9 +52,10 @@
 //!         scene.clone()
 //!     })
 //!     .collect();
+//! // Each frame goes in with a tag (here its number) and comes back with it.
 //! let mut sizes = Vec::new();
-//! renderer.stream(frames.iter().map(|s| (s, Variant::EYE)), |index, pixels| {
-//!     sizes.push((index, pixels.width, pixels.height));
+//! renderer.stream(frames.iter().enumerate().map(|(n, s)| (s, Variant::EYE, n)), |n, pixels| {
+//!     sizes.push((n, pixels.width, pixels.height));
 //!     Ok::<_, bumpmap::render::RenderError>(())
 //! })?;
 //! assert_eq!(sizes, [(0, 64, 64), (1, 64, 64), (2, 64, 64)]);

@@ -42,8 +42,8 @@ fn stream_all(options: &RendererOptions, frames: &[(Scene, Variant)]) -> Vec<ima
     let mut r = Renderer::new(options).unwrap();
     let monitor = r.validation_monitor();
     let mut images = Vec::new();
-    r.stream(frames.iter().map(|(s, v)| (s, *v)), |index, pixels| {
-        assert_eq!(index as usize, images.len(), "frames come back in submission order");
+    r.stream(frames.iter().enumerate().map(|(i, (s, v))| (s, *v, i)), |i, pixels| {
+        assert_eq!(i, images.len(), "frames come back in submission order");
         images.push(pixels.to_image());
         Ok::<_, RenderError>(())
     })
@@ -139,8 +139,8 @@ fn more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable() {
 fn an_error_in_a_stream_leaves_no_frame_in_flight() {
     let mut r = Renderer::new(&options(3)).unwrap();
     let s = scene(&["width=16", "height=16"]);
-    let frames = vec![(&s, Variant::EYE); 6];
-    let result = r.stream(frames, |index, _| if index == 1 { Err(StreamTestError("stop".into())) } else { Ok(()) });
+    let frames = (0..6).map(|i| (&s, Variant::EYE, i));
+    let result = r.stream(frames, |i, _| if i == 1 { Err(StreamTestError("stop".into())) } else { Ok(()) });
     assert_eq!(result, Err(StreamTestError("stop".into())));
     // All three slots are free again.
     let tickets: Vec<_> = (0..3).map(|_| r.submit(&s, Variant::EYE).unwrap()).collect();
@@ -163,7 +163,7 @@ fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
     fault::inject(Fault::DeviceLost { frame: 2 });
     let mut r = Renderer::new(&options(2)).unwrap();
     let s = scene(&["width=16", "height=16"]);
-    let frames = vec![(&s, Variant::SURFACE_LOCAL); 5];
+    let frames = (0..5).map(|i| (&s, Variant::SURFACE_LOCAL, i));
     let mut seen = Vec::new();
     let e = r
         .stream(frames, |i, _| {

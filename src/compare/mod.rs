@@ -239,7 +239,7 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     }
     let start = Instant::now();
     let mut images = Vec::with_capacity(variants.len());
-    renderer.stream(variants.iter().map(|&v| (scene, v)), |_, pixels| {
+    renderer.stream(variants.iter().map(|&v| (scene, v, ())), |(), pixels| {
         images.push(pixels.to_image());
         Ok::<_, RenderError>(())
     })?;

@@ -24,8 +24,7 @@ use super::JobError;
 use crate::output::{self, ColorType, OutputError, PngOptions};
 use crate::render::{covered_pixels, RenderError, Renderer, RendererOptions, Variant};
 use rayon::prelude::*;
-use std::cell::RefCell;
-use std::collections::{BTreeSet, HashSet, VecDeque};
+use std::collections::{BTreeSet, HashSet};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -230,18 +229,15 @@ fn render(
         }
         drop(done_tx);
         let mut first_error = None;
-        // (index, scene hash) of the frames submitted, in order: the stream hands
-        // them back in the same order.
-        let submitted = RefCell::new(VecDeque::new());
+        // Each frame goes in with its index and scene hash, and comes back with them.
         let frames = todo.iter().map(|&i| {
             let image = plan.image(i);
             let scene = plan.scene(&image);
-            submitted.borrow_mut().push_back((i, manifest::scene_hash(&scene)));
-            (scene, Variant::Convention(image.convention))
+            let hash = manifest::scene_hash(&scene);
+            (scene, Variant::Convention(image.convention), (i, hash))
         });
         let mut first = true;
-        let streamed = renderer.stream(frames, |_, pixels| -> Result<(), Halt> {
-            let (index, hash) = submitted.borrow_mut().pop_front().expect("frames come back in order");
+        let streamed = renderer.stream(frames, |(index, hash), pixels| -> Result<(), Halt> {
             if std::mem::take(&mut first) && covered_pixels(&pixels) == 0 {
                 log::warn!(
                     "the surface covers no pixel of the image: it renders as background only (check camera and model)"

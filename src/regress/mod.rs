@@ -373,13 +373,15 @@ pub fn run<E: From<RegressError>>(
     }
     remove_old_artifacts(suite, &options.out_dir)?;
     let device = renderer.device_info().clone();
-    let mut priors = priors.into_iter();
     let mut results = Vec::with_capacity(suite.cases.len());
     let mut last = Instant::now();
-    let frames = suite.cases.iter().map(|c| (&c.scene, Variant::Convention(c.scene.convention)));
-    let streamed = renderer.stream(frames, |_, pixels| -> Result<(), Stop<E>> {
-        let case = &suite.cases[results.len()];
-        let prior = priors.next().expect("one golden per case");
+    // Each frame carries its case and the case's golden, and comes back with them.
+    let frames = suite
+        .cases
+        .iter()
+        .zip(priors)
+        .map(|(c, prior)| (&c.scene, Variant::Convention(c.scene.convention), (c, prior)));
+    let streamed = renderer.stream(frames, |(case, prior), pixels| -> Result<(), Stop<E>> {
         let mut actual = pixels.to_image();
         // The golden is RGB (the alpha the GPU writes is the coverage): compare opaque.
         actual.pixels_mut().for_each(|p| p[3] = 255);

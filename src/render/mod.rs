@@ -13,7 +13,7 @@
 //!   [`Renderer::frames_in_flight`] tickets may be outstanding, so the host can read
 //!   one frame while the device draws the next.
 //! - [`Renderer::stream`] keeps the ring full over a sequence of frames and hands
-//!   each one to a closure in submission order.
+//!   each one to a closure in submission order, with the tag the caller gave it.
 //! - [`Renderer::render`] / [`Renderer::render_variant`]: one frame, as an owned image.
 //!
 //! ```
@@ -27,6 +27,15 @@
 //! let local = renderer.wait(first)?.to_image();
 //! let eye = renderer.wait(second)?.to_image();
 //! assert_eq!((local.dimensions(), eye.dimensions()), ((32, 32), (32, 32)));
+//!
+//! // A stream hands each frame back with its tag: here, its variant's name.
+//! let frames = [Variant::SURFACE_LOCAL, Variant::EYE].map(|v| (&scene, v, v.name()));
+//! let mut seen = Vec::new();
+//! renderer.stream(frames, |name, pixels| {
+//!     seen.push((name, pixels.width));
+//!     Ok::<_, bumpmap::render::RenderError>(())
+//! })?;
+//! assert_eq!(seen, [("surface-local", 32), ("eye", 32)]);
 //! # Ok(()) }
 //! ```
 //!
@@ -254,32 +263,37 @@ impl Renderer {
     }
 
     /// Renders a sequence of frames with the ring kept full, and hands each finished
-    /// frame to `each` with its index, in submission order. On an error the frames
-    /// still in flight are waited for and dropped, so the renderer stays usable.
-    pub fn stream<S, E, F>(&mut self, frames: impl IntoIterator<Item = (S, Variant)>, mut each: F) -> Result<(), E>
+    /// frame to `each` with the tag the caller gave it, in submission order: the tag
+    /// says which frame the pixels are (an index, a file to write, a test case).
+    /// On an error the frames still in flight are waited for and dropped, with
+    /// their tags, so the renderer stays usable.
+    pub fn stream<S, T, E, F>(
+        &mut self,
+        frames: impl IntoIterator<Item = (S, Variant, T)>,
+        mut each: F,
+    ) -> Result<(), E>
     where
         S: Borrow<Scene>,
         E: From<RenderError>,
-        F: FnMut(u64, Pixels<'_>) -> Result<(), E>,
+        F: FnMut(T, Pixels<'_>) -> Result<(), E>,
     {
-        let mut queue: VecDeque<Ticket> = VecDeque::new();
+        let mut queue: VecDeque<(Ticket, T)> = VecDeque::new();
         let result = (|| {
-            for (scene, variant) in frames {
+            for (scene, variant, tag) in frames {
                 if queue.len() == self.frames_in_flight() {
-                    let ticket = queue.pop_front().expect("full");
-                    let index = ticket.index();
-                    each(index, self.wait(ticket)?)?;
+                    if let Some((ticket, tag)) = queue.pop_front() {
+                        each(tag, self.wait(ticket)?)?;
+                    }
                 }
-                queue.push_back(self.submit(scene.borrow(), variant)?);
+                queue.push_back((self.submit(scene.borrow(), variant)?, tag));
             }
-            while let Some(ticket) = queue.pop_front() {
-                let index = ticket.index();
-                each(index, self.wait(ticket)?)?;
+            while let Some((ticket, tag)) = queue.pop_front() {
+                each(tag, self.wait(ticket)?)?;
             }
             Ok(())
         })();
         if result.is_err() {
-            for ticket in queue {
+            for (ticket, _) in queue {
                 let _ = self.gpu.ring.finish(&mut self.ctx, ticket);
             }
         }
