@@ -7,7 +7,7 @@
 //! - [`manifest`]: what a rerun trusts: each frame's own scene hash, and the job's
 //!   manifest.
 //! - [`pipeline`]: frames in flight on the device, PNG encoding on worker threads,
-//!   memory bounded by a buffer pool.
+//!   memory bounded by the buffers the channels between them carry.
 //! - [`progress`]: the bar, the log lines, or nothing.
 //! - [`apng`]: the sequence as one animated PNG.
 //!
@@ -69,4 +69,8 @@ pub enum JobError {
     Render(#[from] RenderError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A PNG encode thread died (a panic) with a frame it was writing: that frame is
+    /// missing; every file written is complete.
+    #[error("a PNG encode thread died: {0}")]
+    Encoder(String),
 }

@@ -5,17 +5,22 @@
 //!  render thread                             encode threads (N, lower priority)
 //!  ring of frames in flight ──RGB pixels──▶  bounded queue ──▶ PNG, temp + rename
 //!        ▲                                                     │
-//!        └──────────── buffer pool (2·N buffers) ◀─────────────┘
+//!        └────────── free buffers (at most 2·N) ◀──────────────┘
 //! ```
 //!
-//! Memory is bounded by the ring (frames in flight, on the device) and the pool:
+//! Memory is bounded by the ring (frames in flight, on the device) and the buffers:
 //! the render thread copies each finished frame, as RGB (its alpha is only
-//! coverage), into a pool buffer, and blocks while all of them are queued or being
-//! encoded, however many frames the job has. Frames land in any order; their names
-//! come from the plan, so they are the same whoever renders them. The encode threads
-//! run at a lower priority than rendering, which is the critical path (see
-//! `yield_to_rendering`). A stop request (a signal) ends the rendering after the
-//! frame at hand; the frames already rendered are still encoded and written.
+//! coverage), into a buffer, making a new one only while fewer than 2·N exist, and
+//! otherwise waits for one to come back, however many frames the job has. The
+//! queues are channels (crossbeam's, bounded and multi-consumer) and neither side
+//! holds the other's ends: if the encoders die, the render thread's next send or
+//! wait for a buffer fails and the job ends with an error saying why, instead of
+//! waiting forever; if the render thread goes, the encoders' queue closes. Frames
+//! land in any order; their names come from the plan, so they are the same whoever
+//! renders them. The encode threads run at a lower priority than rendering, which is
+//! the critical path (see `yield_to_rendering`). A stop request (a signal) ends the
+//! rendering after the frame at hand; the frames already rendered are still
+//! encoded and written.
 
 use super::manifest::{self, FrameState, SCENE_HASH_KEY};
 use super::plan::{Plan, Shard};
@@ -23,12 +28,11 @@ use super::progress::Progress;
 use super::JobError;
 use crate::output::{self, ColorType, OutputError, PngOptions};
 use crate::render::{covered_pixels, RenderError, Renderer, RendererOptions, Variant};
+use crossbeam_channel::{Receiver, Sender, TryRecvError};
 use rayon::prelude::*;
 use std::collections::{BTreeSet, HashSet};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
-use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 /// How to run a job.
@@ -166,7 +170,7 @@ pub fn run(
     if todo.is_empty() {
         progress.start(report.shard_images, report.present);
     } else {
-        render(plan, options, &todo, progress, stop, &mut report)?;
+        render(plan, options, &todo, progress, stop, &mut report, &write_frame)?;
     }
     progress.finish();
     report.seconds = started.elapsed().as_secs_f64();
@@ -177,6 +181,8 @@ pub fn run(
 enum Halt {
     Render(RenderError),
     Output(OutputError),
+    /// Every encode thread is gone: nothing takes frames or gives buffers back.
+    EncodersGone,
     Stopped,
 }
 
@@ -195,6 +201,17 @@ struct Task {
     pixels: Vec<u8>,
 }
 
+/// How an encode thread writes a frame: [`write_frame`] in every run. The tests
+/// pass one that fails or dies, to see the pipeline's error paths.
+type WriteFrame = dyn Fn(&Plan, &PngOptions, &Task) -> Result<(), OutputError> + Sync;
+
+/// A frame's PNG, with its scene hash, written atomically under its plan name.
+fn write_frame(plan: &Plan, png: &PngOptions, task: &Task) -> Result<(), OutputError> {
+    let path = plan.path(&plan.image(task.index));
+    let text = [(SCENE_HASH_KEY, task.hash.as_str())];
+    output::write_png_bytes(&path, task.width, task.height, ColorType::Rgb, &task.pixels, png, &text)
+}
+
 fn render(
     plan: &Plan,
     options: &RunOptions,
@@ -202,93 +219,117 @@ fn render(
     progress: &mut Progress,
     stop: &(dyn Fn() -> bool + Sync),
     report: &mut JobReport,
+    write: &WriteFrame,
 ) -> Result<(), JobError> {
     let mut renderer = Renderer::new(&options.renderer)?;
     // The rate counts from here: the device is set up.
     progress.start(report.shard_images, report.present);
     let ready = Instant::now();
     let threads = options.encode_threads.max(1);
-    let pool = Pool::new(2 * threads);
-    let abort = AtomicBool::new(false);
-    let (work_tx, work_rx) = mpsc::sync_channel::<Task>(pool.capacity);
-    let work_rx = Mutex::new(work_rx);
-    let (done_tx, done_rx) = mpsc::channel::<Result<(), OutputError>>();
+    let (mut frames, encoders) = channels(2 * threads);
     // Only when rendering goes on while frames are encoded does it need the priority;
     // a frame or two (a one-off render) is encoded with nothing left to render.
-    let yield_cpu = todo.len() > pool.capacity;
-    let halt = std::thread::scope(|s| {
-        for _ in 0..threads {
-            let done_tx = done_tx.clone();
-            let (pool, abort, work_rx) = (&pool, &abort, &work_rx);
-            s.spawn(move || {
-                if yield_cpu {
-                    yield_to_rendering();
-                }
-                encode(plan, &options.png, work_rx, pool, abort, &done_tx)
-            });
-        }
-        drop(done_tx);
-        let mut first_error = None;
-        // Each frame goes in with its index and scene hash, and comes back with them.
-        let frames = todo.iter().map(|&i| {
-            let image = plan.image(i);
-            let scene = plan.scene(&image);
-            let hash = manifest::scene_hash(&scene);
-            (scene, Variant::Convention(image.convention), (i, hash))
-        });
-        let mut first = true;
-        let streamed = renderer.stream(frames, |(index, hash), pixels| -> Result<(), Halt> {
-            if std::mem::take(&mut first) && covered_pixels(&pixels) == 0 {
-                log::warn!(
-                    "the surface covers no pixel of the image: it renders as background only (check camera and model)"
-                );
-            }
-            let mut buffer = pool.take();
-            buffer.clear();
-            for y in 0..pixels.height {
-                output::push_rgb(pixels.row(y), &mut buffer);
-            }
-            let task = Task { index, hash, width: pixels.width, height: pixels.height, pixels: buffer };
-            work_tx.send(task).expect("the encoders outlive the stream");
-            while let Ok(result) = done_rx.try_recv() {
-                land(result, report, progress, &mut first_error);
-            }
-            if let Some(e) = first_error.take() {
-                return Err(Halt::Output(e));
-            }
-            if stop() {
-                return Err(Halt::Stopped);
-            }
-            Ok(())
-        });
+    let yield_cpu = todo.len() > frames.stats.capacity;
+    let abort = AtomicBool::new(false);
+    let outcome = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                let (end, abort) = (encoders.clone(), &abort);
+                s.spawn(move || {
+                    if yield_cpu {
+                        yield_to_rendering();
+                    }
+                    encode(plan, &options.png, write, abort, end)
+                })
+            })
+            .collect();
+        drop(encoders);
+        let streamed = stream_frames(&mut renderer, plan, todo, &mut frames, report, progress, stop);
         // Frames already rendered are good, also when a later one failed on the
         // device or a signal stopped the run: the encoders finish them. A failed
         // write stops the rest, which would most likely fail the same way.
         if matches!(streamed, Err(Halt::Output(_))) {
             abort.store(true, Ordering::SeqCst);
         }
-        drop(work_tx);
-        for result in done_rx {
-            land(result, report, progress, &mut first_error);
-        }
-        // A failed frame outranks a stop request: the error is what the user must see.
-        match (streamed, first_error) {
-            (Err(Halt::Render(e)), _) => Some(Halt::Render(e)),
-            (_, Some(e)) => Some(Halt::Output(e)),
-            (Err(halt), None) => Some(halt),
-            (Ok(()), None) => None,
-        }
+        let write_error = frames.finish(report, progress);
+        // Join every one (a panic left unjoined would end the scope in a panic).
+        let panics: Vec<String> = handles.into_iter().filter_map(|h| h.join().err()).map(panic_message).collect();
+        let died = panics.into_iter().next();
+        outcome(streamed, died, write_error)
     });
-    report.buffers = pool.stats();
     report.render_seconds = ready.elapsed().as_secs_f64();
-    match halt {
-        None => Ok(()),
-        Some(Halt::Stopped) => {
-            report.stopped = true;
-            Ok(())
+    report.stopped = outcome?;
+    Ok(())
+}
+
+/// Renders the frames of `todo` and hands each to the encoders, counting the
+/// frames they finish meanwhile. Ends early on the first failed write, when the
+/// encoders are gone, or on a stop request.
+fn stream_frames(
+    renderer: &mut Renderer,
+    plan: &Plan,
+    todo: &[u64],
+    end: &mut RenderEnd,
+    report: &mut JobReport,
+    progress: &mut Progress,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<(), Halt> {
+    // Each frame goes in with its index and scene hash, and comes back with them.
+    let frames = todo.iter().map(|&i| {
+        let image = plan.image(i);
+        let scene = plan.scene(&image);
+        let hash = manifest::scene_hash(&scene);
+        (scene, Variant::Convention(image.convention), (i, hash))
+    });
+    let mut first = true;
+    renderer.stream(frames, |(index, hash), pixels| -> Result<(), Halt> {
+        if std::mem::take(&mut first) && covered_pixels(&pixels) == 0 {
+            log::warn!(
+                "the surface covers no pixel of the image: it renders as background only (check camera and model)"
+            );
         }
-        Some(Halt::Render(e)) => Err(e.into()),
-        Some(Halt::Output(e)) => Err(e.into()),
+        let mut buffer = end.buffer().ok_or(Halt::EncodersGone)?;
+        buffer.clear();
+        for y in 0..pixels.height {
+            output::push_rgb(pixels.row(y), &mut buffer);
+        }
+        let task = Task { index, hash, width: pixels.width, height: pixels.height, pixels: buffer };
+        end.tasks.send(task).map_err(|_| Halt::EncodersGone)?;
+        end.land_finished(report, progress).map_err(Halt::Output)?;
+        if stop() {
+            return Err(Halt::Stopped);
+        }
+        Ok(())
+    })
+}
+
+/// What the run comes to: the error that explains it, or whether a stop request
+/// ended it early (`Ok(true)`).
+fn outcome(
+    streamed: Result<(), Halt>,
+    died: Option<String>,
+    write_error: Option<OutputError>,
+) -> Result<bool, JobError> {
+    match (streamed, died, write_error) {
+        // The device failing explains whatever followed.
+        (Err(Halt::Render(e)), _, _) => Err(e.into()),
+        // A dead encoder lost the frame it held; what ended the stream was that.
+        (_, Some(why), _) => Err(JobError::Encoder(why)),
+        // A failed frame outranks a stop request: the error is what the user must see.
+        (Err(Halt::Output(e)), None, _) | (_, None, Some(e)) => Err(e.into()),
+        (Err(Halt::EncodersGone), None, None) => {
+            Err(JobError::Encoder("every encode thread ended before the frames were written".into()))
+        }
+        (Err(Halt::Stopped), None, None) => Ok(true),
+        (Ok(()), None, None) => Ok(false),
+    }
+}
+
+/// What a thread's panic said.
+fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
+    match payload.downcast::<String>() {
+        Ok(text) => *text,
+        Err(payload) => payload.downcast_ref::<&str>().map_or("(no message)", |text| text).to_string(),
     }
 }
 
@@ -310,27 +351,93 @@ fn land(
     }
 }
 
-/// An encode thread: takes finished frames off the queue until it closes.
-fn encode(
-    plan: &Plan,
-    png: &PngOptions,
-    work: &Mutex<mpsc::Receiver<Task>>,
-    pool: &Pool,
-    abort: &AtomicBool,
-    done: &mpsc::Sender<Result<(), OutputError>>,
-) {
-    loop {
-        let task = work.lock().unwrap_or_else(|e| e.into_inner()).recv();
-        let Ok(task) = task else { return };
-        if abort.load(Ordering::SeqCst) {
-            pool.give(task.pixels);
-            continue;
+/// The render thread's ends of the channels between it and the encoders: the
+/// bounded queue of tasks, the free buffers coming back, and each frame's result.
+/// Neither side holds the other's ends, so when the encoders are gone, sending a
+/// task or waiting for a buffer is an error instead of a wait forever; when this
+/// side is gone, the encoders' queue closes and they stop.
+struct RenderEnd {
+    tasks: Sender<Task>,
+    free: Receiver<Vec<u8>>,
+    done: Receiver<Result<(), OutputError>>,
+    stats: BufferStats,
+}
+
+/// An encode thread's ends of the same channels (each thread has its clone).
+#[derive(Clone)]
+struct EncoderEnd {
+    tasks: Receiver<Task>,
+    free: Sender<Vec<u8>>,
+    done: Sender<Result<(), OutputError>>,
+}
+
+/// The channels for at most `capacity` pixel buffers. No more exist: the render
+/// thread makes a new one only while fewer than `capacity` do, so neither bounded
+/// queue ever holds more than that.
+fn channels(capacity: usize) -> (RenderEnd, EncoderEnd) {
+    let (task_tx, task_rx) = crossbeam_channel::bounded(capacity);
+    let (free_tx, free_rx) = crossbeam_channel::bounded(capacity);
+    let (done_tx, done_rx) = crossbeam_channel::unbounded();
+    let stats = BufferStats { capacity, ..BufferStats::default() };
+    (
+        RenderEnd { tasks: task_tx, free: free_rx, done: done_rx, stats },
+        EncoderEnd { tasks: task_rx, free: free_tx, done: done_tx },
+    )
+}
+
+impl RenderEnd {
+    /// A pixel buffer: one given back, a new one while fewer than `capacity` exist,
+    /// or else the next one an encoder gives back. `None` once the encoders are gone.
+    fn buffer(&mut self) -> Option<Vec<u8>> {
+        let stats = &mut self.stats;
+        let buffer = match self.free.try_recv() {
+            Ok(buffer) => buffer,
+            Err(TryRecvError::Empty) if stats.allocated < stats.capacity => {
+                stats.allocated += 1;
+                Vec::new()
+            }
+            Err(TryRecvError::Empty) => {
+                stats.waits += 1;
+                self.free.recv().ok()?
+            }
+            Err(TryRecvError::Disconnected) => return None,
+        };
+        stats.peak_in_use = stats.peak_in_use.max(stats.allocated - self.free.len());
+        Some(buffer)
+    }
+
+    /// Counts the frames the encoders finished so far; the first failed write among
+    /// them is the error.
+    fn land_finished(&self, report: &mut JobReport, progress: &mut Progress) -> Result<(), OutputError> {
+        let mut error = None;
+        while let Ok(result) = self.done.try_recv() {
+            land(result, report, progress, &mut error);
         }
-        let path = plan.path(&plan.image(task.index));
-        let text = [(SCENE_HASH_KEY, task.hash.as_str())];
-        let result = output::write_png_bytes(&path, task.width, task.height, ColorType::Rgb, &task.pixels, png, &text);
-        pool.give(task.pixels);
-        if done.send(result).is_err() {
+        error.map_or(Ok(()), Err)
+    }
+
+    /// Closes the queue and counts the frames the encoders finish until they have
+    /// all stopped; returns the first failed write among them.
+    fn finish(self, report: &mut JobReport, progress: &mut Progress) -> Option<OutputError> {
+        drop(self.tasks);
+        let mut error = None;
+        for result in self.done {
+            land(result, report, progress, &mut error);
+        }
+        report.buffers = self.stats;
+        error
+    }
+}
+
+/// An encode thread: writes the frames off the queue until it closes, giving each
+/// buffer back. After `abort` (a write failed) it only gives the buffers back.
+fn encode(plan: &Plan, png: &PngOptions, write: &WriteFrame, abort: &AtomicBool, end: EncoderEnd) {
+    for task in end.tasks.iter() {
+        let result = (!abort.load(Ordering::SeqCst)).then(|| write(plan, png, &task));
+        // Back first: the render thread may be waiting for it. Nobody to give it to
+        // means the render thread is gone; the buffer is dropped.
+        let _ = end.free.send(task.pixels);
+        if result.is_some_and(|result| end.done.send(result).is_err()) {
             return;
         }
     }
@@ -417,51 +524,113 @@ fn remove_old_manifest_temporaries(plan: &Plan) -> u64 {
     removed
 }
 
-/// The bounded supply of pixel buffers.
-struct Pool {
-    capacity: usize,
-    state: Mutex<PoolState>,
-    returned: Condvar,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jobs::{Animation, Destination, JobSpec};
+    use crate::scene::Scene;
+    use std::path::Path;
+    use std::time::Duration;
 
-#[derive(Default)]
-struct PoolState {
-    free: Vec<Vec<u8>>,
-    stats: BufferStats,
-    in_use: usize,
-}
+    const FRAMES: u32 = 24;
 
-impl Pool {
-    fn new(capacity: usize) -> Pool {
-        let stats = BufferStats { capacity, ..BufferStats::default() };
-        Pool { capacity, state: Mutex::new(PoolState { stats, ..PoolState::default() }), returned: Condvar::new() }
-    }
-
-    /// A buffer, waiting while all `capacity` of them are in use.
-    fn take(&self) -> Vec<u8> {
-        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if state.in_use == self.capacity {
-            state.stats.waits += 1;
-            while state.in_use == self.capacity {
-                state = self.returned.wait(state).unwrap_or_else(|e| e.into_inner());
-            }
-        }
-        state.in_use += 1;
-        state.stats.peak_in_use = state.stats.peak_in_use.max(state.in_use);
-        state.free.pop().unwrap_or_else(|| {
-            state.stats.allocated += 1;
-            Vec::new()
+    fn plan(folder: &Path) -> Plan {
+        let sixteen = ["width=16".to_string(), "height=16".to_string()];
+        let scene = Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &sixteen).unwrap();
+        Plan::new(&JobSpec {
+            scene,
+            stem: "f".into(),
+            set: Vec::new(),
+            grid: Default::default(),
+            conventions: None,
+            animation: Some(Animation { frames: FRAMES, fps: 24.0, start: 0 }),
+            destination: Destination::Folder { folder: folder.to_path_buf(), pattern: None },
+            shards: None,
+            origin: "test".into(),
         })
+        .unwrap()
     }
 
-    fn give(&self, buffer: Vec<u8>) {
-        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        state.free.push(buffer);
-        state.in_use -= 1;
-        self.returned.notify_one();
+    /// Renders every frame with `threads` encoders writing through `write`, on a
+    /// thread of its own: a run that hangs fails the test after a minute instead of
+    /// hanging it. Returns the result, the report and the PNGs written.
+    fn render_bounded(
+        threads: usize,
+        write: fn(&Plan, &PngOptions, &Task) -> Result<(), OutputError>,
+    ) -> (Result<(), JobError>, JobReport, Vec<String>) {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().to_path_buf();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let plan = plan(&folder);
+            let options = RunOptions {
+                renderer: RendererOptions::default(),
+                encode_threads: threads,
+                png: PngOptions::default(),
+                shard: Shard::WHOLE,
+                resume: false,
+                force: false,
+            };
+            let todo: Vec<u64> = (0..plan.len()).collect();
+            let mut report = JobReport::default();
+            let result = render(&plan, &options, &todo, &mut Progress::quiet(), &|| false, &mut report, &write);
+            let _ = tx.send((result, report));
+        });
+        let (result, report) = rx.recv_timeout(Duration::from_secs(60)).expect("the job hung");
+        let mut files: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        files.sort();
+        for f in &files {
+            assert!(f.ends_with(".png"), "{f}: no temporary file is left");
+            image::open(dir.path().join(f)).unwrap_or_else(|e| panic!("{f} is a complete PNG: {e}"));
+        }
+        (result, report, files)
     }
 
-    fn stats(&self) -> BufferStats {
-        self.state.lock().unwrap_or_else(|e| e.into_inner()).stats
+    /// Writes every frame but the sixth, whose encoder panics.
+    fn dies_at_frame_5(plan: &Plan, png: &PngOptions, task: &Task) -> Result<(), OutputError> {
+        if task.index == 5 {
+            panic!("injected encoder failure at frame 5");
+        }
+        write_frame(plan, png, task)
+    }
+
+    #[test]
+    fn an_encoder_that_dies_ends_the_job_with_an_error_saying_so_not_a_hang() {
+        // One encoder: once it is dead nothing takes frames or gives buffers back,
+        // and the render thread stops with the five frames before it written.
+        let (result, report, files) = render_bounded(1, dies_at_frame_5);
+        let e = result.unwrap_err();
+        assert!(matches!(e, JobError::Encoder(_)), "{e:?}");
+        assert_eq!(e.to_string(), "a PNG encode thread died: injected encoder failure at frame 5");
+        assert_eq!(report.written, 5);
+        assert_eq!(files, (0..5).map(|n| format!("f-surface-local-{n:04}.png")).collect::<Vec<_>>());
+        // Two: the other one writes every other frame, and the job still fails,
+        // since frame 5 is missing.
+        let (result, report, files) = render_bounded(2, dies_at_frame_5);
+        assert_eq!(result.unwrap_err().to_string(), "a PNG encode thread died: injected encoder failure at frame 5");
+        assert_eq!((report.written, files.len()), (u64::from(FRAMES) - 1, FRAMES as usize - 1));
+        assert!(!files.contains(&"f-surface-local-0005.png".to_string()), "{files:?}");
+    }
+
+    #[test]
+    fn a_failed_write_ends_the_job_with_that_error() {
+        fn fails_at_frame_5(plan: &Plan, png: &PngOptions, task: &Task) -> Result<(), OutputError> {
+            if task.index == 5 {
+                return Err(OutputError { path: "f-5.png".into(), message: "injected: no space left".into() });
+            }
+            write_frame(plan, png, task)
+        }
+        let (result, report, files) = render_bounded(1, fails_at_frame_5);
+        assert_eq!(result.unwrap_err().to_string(), "cannot write f-5.png: injected: no space left");
+        // The frames before it are written, and the job stops early: once the render
+        // thread sees the error the encoder drops what is queued, so at most the
+        // frames already queued and the one in hand (two buffers' worth, and one)
+        // are written after it.
+        let written = report.written;
+        assert!((5..=8).contains(&written), "{written} written");
+        let expected: Vec<String> =
+            (0..=written).filter(|&n| n != 5).map(|n| format!("f-surface-local-{n:04}.png")).collect();
+        assert_eq!(files, expected);
     }
 }
