@@ -248,6 +248,30 @@ fn cpu_time(all_threads: bool) -> Duration {
     tv(usage.ru_utime) + tv(usage.ru_stime)
 }
 
+/// Wall and CPU time spent on some work.
+#[derive(Clone, Copy, Debug)]
+struct Spent {
+    wall: Duration,
+    cpu: Duration,
+}
+
+impl Spent {
+    const ZERO: Spent = Spent { wall: Duration::ZERO, cpu: Duration::ZERO };
+    /// What no measurement is quieter than.
+    const UNMEASURED: Spent = Spent { wall: Duration::MAX, cpu: Duration::MAX };
+
+    /// The quieter of two rounds, figure by figure.
+    fn quieter(self, other: Spent) -> Spent {
+        Spent { wall: self.wall.min(other.wall), cpu: self.cpu.min(other.cpu) }
+    }
+
+    /// Milliseconds per frame, wall and CPU.
+    fn per_frame_ms(self, frames: u32) -> (f64, f64) {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
+        (ms(self.wall), ms(self.cpu))
+    }
+}
+
 /// Runs the job benchmark on `frames` frames of `scene`'s animation, writing into
 /// a temporary folder.
 pub fn job(
@@ -257,82 +281,46 @@ pub fn job(
     encode_threads: usize,
     png: crate::output::PngOptions,
 ) -> Result<JobBench, crate::jobs::JobError> {
-    use crate::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
+    use crate::jobs::{Plan, RunOptions, Shard};
     let dir = tempfile::Builder::new()
         .prefix("bumpmap-bench-")
         .tempdir()
         .map_err(|e| crate::output::OutputError { path: std::env::temp_dir(), message: e.to_string() })?;
-    let spec = JobSpec {
-        scene: scene.clone(),
-        stem: "bench".into(),
-        set: Vec::new(),
-        grid: crate::scene::grid::Grid::default(),
-        conventions: None,
-        animation: Some(Animation { frames, fps: 24.0, start: 0 }),
-        destination: Destination::Folder { folder: dir.path().join("job"), pattern: None },
-        shards: None,
-        origin: "bench".into(),
-    };
+    let spec = animation_job(scene, frames, dir.path().join("job"));
     let plan = Plan::new(&spec)?;
     let scenes = |n: u64| (0..n).map(|i| plan.scene(&plan.image(i % plan.len())));
-
-    // Render + readback, one frame at a time; a few frames kept for the encoder.
+    let variant = Variant::Convention(scene.convention);
     let mut renderer = Renderer::new(&RendererOptions { frames_in_flight: 1, ..options.clone() })?;
     let device = renderer.device_info().name.clone();
-    let variant = Variant::Convention(scene.convention);
-    let mut pixels = Vec::new();
-    const KEPT: usize = 8;
+    // A few frames' pixels, for the encoder to encode over and over.
+    const KEPT: u64 = 8;
     let mut kept: Vec<Vec<u8>> = Vec::new();
-    renderer.stream(scenes(KEPT as u64).map(|s| (s, variant, ())), |(), p| {
-        p.copy_into(&mut pixels);
-        kept.push(pixels.clone());
+    renderer.stream(scenes(KEPT).map(|s| (s, variant, ())), |(), p| {
+        kept.push(Vec::new());
+        p.copy_into(kept.last_mut().expect("just pushed"));
         Ok::<(), RenderError>(())
     })?;
     let run =
         RunOptions { renderer: options.clone(), encode_threads, png, shard: Shard::WHOLE, resume: true, force: false };
-    let path = dir.path().join("encode.png");
-    let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
-    let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
-    let mut buffer = Vec::new();
     // The quietest of each: the machine may be shared.
-    let (mut render, mut encode) = ([Duration::MAX; 2], [Duration::MAX; 2]);
+    let (mut render, mut encode) = (Spent::UNMEASURED, Spent::UNMEASURED);
     let (mut job_fps, mut job_seconds, mut png_bytes) = (0f64, 0f64, 0);
+    let mut pixels = Vec::new();
     for round in 0..JOB_ROUNDS {
-        let (wall, cpu) = (Instant::now(), cpu_time(true));
-        renderer.stream(scenes(frames as u64).map(|s| (s, variant, ())), |(), p| {
-            p.copy_into(&mut pixels);
-            Ok::<(), RenderError>(())
-        })?;
-        render = [render[0].min(wall.elapsed()), render[1].min(cpu_time(true) - cpu)];
-
-        // RGBA → RGB, encode and write, on this thread.
-        let (mut wall, mut cpu) = (Duration::ZERO, Duration::ZERO);
-        for i in 0..frames as usize {
-            let (w, c) = (Instant::now(), cpu_time(false));
-            buffer.clear();
-            crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
-            let (width, height, rgb) = (scene.width, scene.height, crate::output::ColorType::Rgb);
-            crate::output::write_png_bytes(&path, width, height, rgb, &buffer, &png, &text)?;
-            (wall, cpu) = (wall + w.elapsed(), cpu + (cpu_time(false) - c));
-        }
-        encode = [encode[0].min(wall), encode[1].min(cpu)];
-        png_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
-
-        // The job, into a fresh folder.
-        let mut round_spec = spec.clone();
-        round_spec.destination = Destination::Folder { folder: dir.path().join(format!("job-{round}")), pattern: None };
-        let report = jobs::run(&Plan::new(&round_spec)?, &run, &mut Progress::quiet(), &|| false)?;
-        let fps = report.written as f64 / report.render_seconds;
+        render = render.quieter(time_rendering(&mut renderer, scenes(u64::from(frames)), variant, &mut pixels)?);
+        let (spent, bytes) = time_encoding(&kept, scene, frames, &png, &dir.path().join("encode.png"))?;
+        (encode, png_bytes) = (encode.quieter(spent), bytes);
+        let (fps, seconds) = time_job(&spec, &run, dir.path().join(format!("job-{round}")))?;
         if fps > job_fps {
-            (job_fps, job_seconds) = (fps, report.seconds);
+            (job_fps, job_seconds) = (fps, seconds);
         }
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let per_frame = |d: Duration| d.as_secs_f64() * 1e3 / frames as f64;
-    let (render_cpu_ms, encode_cpu_ms) = (per_frame(render[1]), per_frame(encode[1]));
+    let ((render_wall_ms, render_cpu_ms), (encode_wall_ms, encode_cpu_ms)) =
+        (render.per_frame_ms(frames), encode.per_frame_ms(frames));
     let limit_fps = cores as f64 * 1e3 / (render_cpu_ms + encode_cpu_ms);
     Ok(JobBench {
-        frames: frames as u64,
+        frames: u64::from(frames),
         width: scene.width,
         height: scene.height,
         device,
@@ -340,9 +328,9 @@ pub fn job(
         encode_threads,
         frames_in_flight: options.frames_in_flight,
         png_level: png.level,
-        render_wall_ms: per_frame(render[0]),
+        render_wall_ms,
         render_cpu_ms,
-        encode_wall_ms: per_frame(encode[0]),
+        encode_wall_ms,
         encode_cpu_ms,
         png_bytes,
         limit_fps,
@@ -350,6 +338,77 @@ pub fn job(
         job_seconds,
         of_limit: job_fps / limit_fps,
     })
+}
+
+/// `frames` frames of `scene`'s animation, into `folder`.
+fn animation_job(scene: &Scene, frames: u32, folder: std::path::PathBuf) -> crate::jobs::JobSpec {
+    use crate::jobs::{Animation, Destination, JobSpec};
+    JobSpec {
+        scene: scene.clone(),
+        stem: "bench".into(),
+        set: Vec::new(),
+        grid: crate::scene::grid::Grid::default(),
+        conventions: None,
+        animation: Some(Animation { frames, fps: 24.0, start: 0 }),
+        destination: Destination::Folder { folder, pattern: None },
+        shards: None,
+        origin: "bench".into(),
+    }
+}
+
+/// Render + readback of `scenes` into `pixels`, one frame at a time (the renderer
+/// has one slot): wall and process CPU time, lavapipe's threads included.
+fn time_rendering(
+    renderer: &mut Renderer,
+    scenes: impl Iterator<Item = Scene>,
+    variant: Variant,
+    pixels: &mut Vec<u8>,
+) -> Result<Spent, RenderError> {
+    let (wall, cpu) = (Instant::now(), cpu_time(true));
+    renderer.stream(scenes.map(|s| (s, variant, ())), |(), p| {
+        p.copy_into(pixels);
+        Ok::<(), RenderError>(())
+    })?;
+    Ok(Spent { wall: wall.elapsed(), cpu: cpu_time(true) - cpu })
+}
+
+/// RGBA → RGB, PNG encode and write to `path` of `frames` frames (the `kept`
+/// pixels in turn), on this thread: wall and this thread's CPU time, and the size
+/// of the PNG.
+fn time_encoding(
+    kept: &[Vec<u8>],
+    scene: &Scene,
+    frames: u32,
+    png: &crate::output::PngOptions,
+    path: &std::path::Path,
+) -> Result<(Spent, u64), crate::output::OutputError> {
+    let text = [(crate::jobs::manifest::SCENE_HASH_KEY, "0".repeat(64))];
+    let text: Vec<(&str, &str)> = text.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let mut buffer = Vec::new();
+    let mut spent = Spent::ZERO;
+    for i in 0..frames as usize {
+        let (w, c) = (Instant::now(), cpu_time(false));
+        buffer.clear();
+        crate::output::push_rgb(&kept[i % kept.len()], &mut buffer);
+        let (width, height, rgb) = (scene.width, scene.height, crate::output::ColorType::Rgb);
+        crate::output::write_png_bytes(path, width, height, rgb, &buffer, png, &text)?;
+        spent = Spent { wall: spent.wall + w.elapsed(), cpu: spent.cpu + (cpu_time(false) - c) };
+    }
+    Ok((spent, std::fs::metadata(path).map_or(0, |m| m.len())))
+}
+
+/// The job into `folder`, fresh: its frame rate from the device being ready to the
+/// last frame written, and its whole run's seconds.
+fn time_job(
+    spec: &crate::jobs::JobSpec,
+    run: &crate::jobs::RunOptions,
+    folder: std::path::PathBuf,
+) -> Result<(f64, f64), crate::jobs::JobError> {
+    use crate::jobs::{Destination, Plan, Progress};
+    let mut spec = spec.clone();
+    spec.destination = Destination::Folder { folder, pattern: None };
+    let report = crate::jobs::run(&Plan::new(&spec)?, run, &mut Progress::quiet(), &|| false)?;
+    Ok((report.written as f64 / report.render_seconds, report.seconds))
 }
 
 impl std::fmt::Display for JobBench {

@@ -335,6 +335,23 @@ fn bench_takes_overrides_and_prints_json() {
 }
 
 #[test]
+fn bench_job_reports_the_job_rate_against_the_cpu_bound_limit_it_measured() {
+    let o = bumpmap(&["bench", "--job", "--size", "16", "--frames", "6", "--encode-threads", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let f = |key: &str| r[key].as_f64().unwrap_or_else(|| panic!("{key} in {r}"));
+    assert_eq!((f("frames"), f("width"), f("height"), f("encode_threads")), (6.0, 16.0, 16.0, 2.0));
+    // More than a PNG's signature, IHDR and IEND alone (8 + 25 + 12 bytes).
+    assert!(f("png_bytes") > 45.0, "{r}");
+    for key in ["render_wall_ms", "render_cpu_ms", "encode_wall_ms", "encode_cpu_ms", "job_fps", "job_seconds"] {
+        assert!(f(key) > 0.0, "{key} in {r}");
+    }
+    let limit = f("cores") * 1e3 / (f("render_cpu_ms") + f("encode_cpu_ms"));
+    assert!((f("limit_fps") - limit).abs() <= 1e-9 * limit, "{r}");
+    assert!((f("of_limit") - f("job_fps") / f("limit_fps")).abs() <= 1e-12, "{r}");
+}
+
+#[test]
 fn a_lost_device_ends_the_command_naming_the_frame_and_leaves_complete_files() {
     let dir = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
