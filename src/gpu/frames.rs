@@ -173,7 +173,7 @@ impl FrameRing {
         // SAFETY: the slot's previous frame finished (its fence was signalled), so
         // nothing reads its uniform buffer.
         unsafe { slot.uniforms.write(ctx, draw.uniforms) }?;
-        // SAFETY: as above, the slot's command buffer is not pending.
+        // SAFETY: the same signalled fence says the slot's command buffer is not pending.
         unsafe { slot.record(ctx, draw) }?;
         let buffers = [slot.cmd];
         let submit = vk::SubmitInfo::default().command_buffers(&buffers);
