@@ -185,19 +185,18 @@ fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
 
 #[test]
 fn a_wait_past_its_bound_is_an_error_naming_the_frame() {
-    // Frame 1 never signals its fence (an injected hang), so the real fence wait
-    // runs into its 20 ms bound, however fast the device is.
+    // Frame 0 never signals its fence (an injected hang), so the real fence wait
+    // runs into its 20 ms bound, however fast or loaded the device is.
     let bound = Duration::from_millis(20);
-    fault::inject(Fault::Hang { frame: 1 });
-    let mut r = Renderer::new(&RendererOptions { wait_timeout: bound, ..options(2) }).unwrap();
+    fault::inject(Fault::Hang { frame: 0 });
+    let mut r = Renderer::new(&RendererOptions { wait_timeout: bound, ..options(1) }).unwrap();
     let monitor = r.validation_monitor();
     let s = scene(&["width=16", "height=16", "mesh.shape=torus"]);
-    r.render(&s).unwrap();
     let start = std::time::Instant::now();
     let e = r.render(&s).unwrap_err();
     assert!(start.elapsed() >= bound, "the wait returned after {:?}, before its bound", start.elapsed());
     assert!(matches!(e, RenderError::Gpu(GpuError::Timeout { .. })), "{e:?}");
-    assert_eq!(e.to_string(), "frame 1 (surface-local) did not finish within 20ms");
+    assert_eq!(e.to_string(), "frame 0 (surface-local) did not finish within 20ms");
     drop(r);
     assert_eq!(monitor.failures(), 0, "a timed-out frame is torn down cleanly: {:?}", monitor.messages());
 }
