@@ -492,6 +492,7 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), old);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("golden.png")], "no temporary file is left");
-        assert!(temporaries().paths.is_empty());
+        // Only this test's folder: other tests may be writing elsewhere right now.
+        assert!(!temporaries().paths.iter().any(|p| p.starts_with(dir.path())), "still registered");
     }
 }
