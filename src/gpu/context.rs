@@ -287,17 +287,17 @@ impl Context {
     }
 
     /// The chosen device.
-    pub fn device_info(&self) -> &DeviceInfo {
+    pub(crate) fn device_info(&self) -> &DeviceInfo {
         &self.info
     }
 
     /// Whether the validation layer is loaded.
-    pub fn validation_active(&self) -> bool {
+    pub(crate) fn validation_active(&self) -> bool {
         self.validation_active
     }
 
     /// Whether frames are read where they were rendered (no copy; CPU devices).
-    pub fn reads_in_place(&self) -> bool {
+    pub(crate) fn reads_in_place(&self) -> bool {
         self.direct_readback
     }
 
@@ -310,7 +310,7 @@ impl Context {
     }
 
     /// The names of the allocations still live (empty when nothing leaked).
-    pub fn live_allocations(&self) -> Vec<String> {
+    pub(crate) fn live_allocations(&self) -> Vec<String> {
         self.allocator.as_ref().map_or_else(Vec::new, |a| {
             a.generate_report().allocations.into_iter().map(|r| format!("{} ({} bytes)", r.name, r.size)).collect()
         })
@@ -337,7 +337,7 @@ impl Context {
 
     /// A handle that counts this context's validation failures, including those
     /// reported while the device and instance are destroyed, and memory leaks.
-    pub fn validation_monitor(&self) -> ValidationMonitor {
+    pub(crate) fn validation_monitor(&self) -> ValidationMonitor {
         ValidationMonitor(Arc::clone(&self.base.validation_log))
     }
 }
