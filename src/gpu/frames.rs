@@ -180,8 +180,8 @@ impl FrameRing {
         // A test's injected hang: the frame runs, but nothing ever signals its fence.
         let hung = ctx.fault == Some(Fault::Hang { frame: serial - 1 });
         let fence = if hung { vk::Fence::null() } else { slot.fence };
-        // SAFETY: `ctx.queue` is the device's one queue and only this thread submits
-        // (the ring is borrowed mutably); the command buffer was recorded completely
+        // SAFETY: `ctx.queue` is the device's one queue, and nothing else uses it
+        // meanwhile (`ctx` is borrowed mutably); the command buffer was recorded completely
         // just now and references only live objects of this device (the draw borrows
         // the pipeline and geometry); the fence was reset above and is unsignalled.
         unsafe { ctx.device.queue_submit(ctx.queue, &[submit], fence) }
