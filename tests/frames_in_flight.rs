@@ -2,6 +2,7 @@
 //! validation required: any message fails the frame, and the monitor, which
 //! outlives the renderer, also sees messages and leaks at teardown.
 
+use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{GpuError, Validation};
 use bumpmap::render::{ReadbackPath, RenderError, Renderer, RendererOptions, Variant};
 use bumpmap::scene::{MeshSpec, Scene};
@@ -41,8 +42,8 @@ fn stream_all(options: &RendererOptions, frames: &[(Scene, Variant)]) -> Vec<ima
     let mut r = Renderer::new(options).unwrap();
     let monitor = r.validation_monitor();
     let mut images = Vec::new();
-    r.stream(frames.iter().map(|(s, v)| (s, *v)), |index, pixels| {
-        assert_eq!(index as usize, images.len(), "frames come back in submission order");
+    r.stream(frames.iter().enumerate().map(|(i, (s, v))| (s, *v, i)), |i, pixels| {
+        assert_eq!(i, images.len(), "frames come back in submission order");
         images.push(pixels.to_image());
         Ok::<_, RenderError>(())
     })
@@ -138,8 +139,8 @@ fn more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable() {
 fn an_error_in_a_stream_leaves_no_frame_in_flight() {
     let mut r = Renderer::new(&options(3)).unwrap();
     let s = scene(&["width=16", "height=16"]);
-    let frames = vec![(&s, Variant::EYE); 6];
-    let result = r.stream(frames, |index, _| if index == 1 { Err(StreamTestError("stop".into())) } else { Ok(()) });
+    let frames = (0..6).map(|i| (&s, Variant::EYE, i));
+    let result = r.stream(frames, |i, _| if i == 1 { Err(StreamTestError("stop".into())) } else { Ok(()) });
     assert_eq!(result, Err(StreamTestError("stop".into())));
     // All three slots are free again.
     let tickets: Vec<_> = (0..3).map(|_| r.submit(&s, Variant::EYE).unwrap()).collect();
@@ -159,32 +160,45 @@ struct StreamTestError(String);
 
 #[test]
 fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
-    let mut r = Renderer::new(&RendererOptions { inject_device_lost: Some(2), ..options(2) }).unwrap();
+    fault::inject(Fault::DeviceLost { frame: 2 });
+    let mut r = Renderer::new(&options(2)).unwrap();
     let s = scene(&["width=16", "height=16"]);
-    let frames = vec![(&s, Variant::SURFACE_LOCAL); 5];
+    let frames = (0..5).map(|i| (&s, Variant::SURFACE_LOCAL, i));
     let mut seen = Vec::new();
     let e = r
-        .stream(frames, |index, _| {
-            seen.push(index);
+        .stream(frames, |i, _| {
+            seen.push(i);
             Ok::<_, StreamTestError>(())
         })
         .unwrap_err();
     assert_eq!(seen, [0, 1], "frames before the lost one came through");
     assert!(e.0.contains("device was lost in vkWaitForFences while frame 2 (surface-local)"), "{e:?}");
-    let direct = Renderer::new(&RendererOptions { inject_device_lost: Some(0), ..options(1) }).unwrap().render(&s);
+    fault::inject(Fault::DeviceLost { frame: 0 });
+    let direct = Renderer::new(&options(1)).unwrap().render(&s);
     let e = direct.unwrap_err();
     assert!(e.is_device_lost(), "{e:?}");
     assert!(matches!(e, RenderError::Gpu(GpuError::DeviceLost { .. })));
+    // The fault was the next context's only: this one renders.
+    assert_eq!(Renderer::new(&options(1)).unwrap().render(&s).unwrap().dimensions(), (16, 16));
     // Dropping the renderers above waited for the device and destroyed everything.
 }
 
 #[test]
 fn a_wait_past_its_bound_is_an_error_naming_the_frame() {
-    let big = scene(&["width=4096", "height=4096", "mesh.shape=torus", "mesh.segments=[256, 128]"]);
-    let mut r = Renderer::new(&RendererOptions { wait_timeout: Duration::from_nanos(1), ..options(1) }).unwrap();
-    let e = r.render(&big).unwrap_err();
+    // Frame 0 never signals its fence (an injected hang), so the real fence wait
+    // runs into its 20 ms bound, however fast or loaded the device is.
+    let bound = Duration::from_millis(20);
+    fault::inject(Fault::Hang { frame: 0 });
+    let mut r = Renderer::new(&RendererOptions { wait_timeout: bound, ..options(1) }).unwrap();
+    let monitor = r.validation_monitor();
+    let s = scene(&["width=16", "height=16", "mesh.shape=torus"]);
+    let start = std::time::Instant::now();
+    let e = r.render(&s).unwrap_err();
+    assert!(start.elapsed() >= bound, "the wait returned after {:?}, before its bound", start.elapsed());
     assert!(matches!(e, RenderError::Gpu(GpuError::Timeout { .. })), "{e:?}");
-    assert!(e.to_string().contains("frame 0 (surface-local) did not finish within 1ns"), "{e}");
+    assert_eq!(e.to_string(), "frame 0 (surface-local) did not finish within 20ms");
+    drop(r);
+    assert_eq!(monitor.failures(), 0, "a timed-out frame is torn down cleanly: {:?}", monitor.messages());
 }
 
 #[test]
