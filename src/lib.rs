@@ -61,6 +61,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod asset;
 pub mod bench;
 pub mod compare;
 pub mod diff;
