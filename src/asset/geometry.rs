@@ -25,6 +25,17 @@ pub struct Corners {
 }
 
 impl Corners {
+    /// The corners of an indexed mesh, every attribute present (unwelding it).
+    pub fn from_mesh(mesh: &Mesh) -> Corners {
+        let corner = |i: &u32| mesh.vertices[*i as usize];
+        Corners {
+            positions: mesh.indices.iter().map(|i| corner(i).position).collect(),
+            normals: Some(mesh.indices.iter().map(|i| corner(i).normal).collect()),
+            st: Some(mesh.indices.iter().map(|i| corner(i).st).collect()),
+            tangents: Some(mesh.indices.iter().map(|i| corner(i).tangent).collect()),
+        }
+    }
+
     /// Number of triangles.
     pub fn triangles(&self) -> usize {
         self.positions.len() / 3

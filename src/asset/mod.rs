@@ -147,6 +147,16 @@ pub fn load_mesh(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, Asset
     }
 }
 
+/// A mesh made from corners given in code (one primitive named `name`, no transform),
+/// exactly as a loader would make it from a file: missing normals and tangents
+/// generated, corners welded. For meshes built by hand (the shipped assets, tests).
+pub fn from_corners(corners: Corners, name: &str, tangents: TangentMode) -> Result<LoadedMesh, AssetError> {
+    let path = Path::new(name);
+    let mut assembly = Assembly::new(path);
+    assembly.add(corners, name.to_string(), tangents, None, DMat4::IDENTITY).map_err(|k| AssetError::new(path, k))?;
+    assembly.finish()
+}
+
 /// Normalized, or zero where `v` is zero.
 pub(crate) fn unit(v: [f32; 3]) -> [f32; 3] {
     DVec3::from_array(v.map(f64::from)).normalize_or_zero().as_vec3().to_array()

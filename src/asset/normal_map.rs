@@ -101,6 +101,40 @@ pub fn quantize(v: f64, bits: u8) -> u16 {
     (v.clamp(0.0, 1.0) * max).round() as u16
 }
 
+/// Bakes a normal map: the texel at column x, row y holds `encoding.encode(normal(st))`
+/// at its centre `st = ((x + ½)/width, (y + ½)/height)` (the project's top-left
+/// `(s, t)`), `normal` giving the unit (s, t, h) normal there; as an RGB PNG of
+/// `bits` (8 or 16) bits per sample, maximally compressed.
+pub fn bake_png(
+    width: u32,
+    height: u32,
+    bits: u8,
+    encoding: &NormalEncoding,
+    normal: impl Fn(glam::DVec2) -> DVec3,
+) -> Result<Vec<u8>, String> {
+    let mut samples: Vec<u8> = Vec::with_capacity((width * height * 3 * bits as u32 / 8) as usize);
+    for y in 0..height {
+        for x in 0..width {
+            let st = glam::DVec2::new((x as f64 + 0.5) / width as f64, (y as f64 + 0.5) / height as f64);
+            for c in encoding.encode(normal(st)).to_array() {
+                let q = quantize(c, bits);
+                if bits == 16 {
+                    samples.extend(q.to_be_bytes());
+                } else {
+                    samples.push(q as u8);
+                }
+            }
+        }
+    }
+    let mut png = Vec::new();
+    let mut encoder = crate::output::png_encoder(&mut png, width, height, png::ColorType::Rgb, crate::output::MAX_PNG_LEVEL);
+    encoder.set_depth(if bits == 16 { png::BitDepth::Sixteen } else { png::BitDepth::Eight });
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&samples).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    Ok(png)
+}
+
 /// The normal map of a height map, per texel, by central differences in texel space:
 /// with `h` the height image's first channel and `A = amplitude` (the height, in
 /// texel widths, of a step from 0 to 1 in the image),
