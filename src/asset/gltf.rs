@@ -81,10 +81,10 @@ pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, Asset
     let (json, bin) = if bytes.starts_with(b"glTF") { split_glb(&bytes).map_err(fail)? } else { (&bytes[..], None) };
     let root: ::gltf::json::Root =
         ::gltf::json::deserialize::from_slice(json).map_err(|e| fail(ErrorKind::Gltf(e.to_string())))?;
-    let document = ::gltf::Document::from_json(root).map_err(|e| fail(ErrorKind::Gltf(validation_message(&e))))?;
-    if let Some(ext) = document.extensions_required().next() {
+    if let Some(ext) = root.extensions_required.first() {
         return Err(fail(ErrorKind::Unsupported(format!("the extension {ext}, which the file requires"))));
     }
+    let document = ::gltf::Document::from_json(root).map_err(|e| fail(ErrorKind::Gltf(validation_message(&e))))?;
     let mut file = File {
         path,
         base: path.parent().unwrap_or(Path::new("")).to_path_buf(),
