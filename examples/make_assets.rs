@@ -41,23 +41,6 @@ fn baked(pattern: BumpPattern) -> impl Fn(DVec2) -> DVec3 {
     }
 }
 
-/// A flat quad grid in z = 0 over `[x0, x0 + 1] × [y0, y0 + 1]`, `n × n` cells, normal
-/// +z, with `uv(x_local, y_local)` giving each corner's glTF UV (`(s, t)`).
-fn tile(corners: &mut Corners, x0: f32, y0: f32, n: u32, uv: impl Fn(f32, f32) -> [f32; 2]) {
-    let p = |i: u32, j: u32| (i as f32 / n as f32, j as f32 / n as f32);
-    for j in 0..n {
-        for i in 0..n {
-            let quad = [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)];
-            for k in [0, 1, 2, 0, 2, 3] {
-                let (x, y) = quad[k];
-                corners.positions.push([x0 + x, y0 + y, 0.0]);
-                corners.normals.get_or_insert_with(Vec::new).push([0.0, 0.0, 1.0]);
-                corners.st.get_or_insert_with(Vec::new).push(uv(x, y));
-            }
-        }
-    }
-}
-
 /// The image upright on a tile: u along +x, v down from the top edge.
 fn upright(x: f32, y: f32) -> [f32; 2] {
     [x, 1.0 - y]
@@ -106,10 +89,7 @@ fn main() -> Result<()> {
     let ripple = BumpPattern::RipplePlanar { amplitude: 0.01, period: 0.25, angle_deg: 30.0, time: 0.0 };
     let png = bake_png(128, 128, 8, &NormalEncoding::default(), baked(ripple))?;
     let mut corners = Corners::default();
-    tile(&mut corners, 0.0, 0.0, 4, upright);
-    for p in &mut corners.positions {
-        *p = [2.0 * p[0] - 1.0, 2.0 * p[1] - 1.0, 0.0];
-    }
+    corners.push_flat_grid([-1.0, -1.0], 2.0, 4, upright);
     let plane = mesh(corners, "plane")?;
     let dir = root.join("plane");
     let normal = Image { file_name: "plane-normal.png", png: &png };
@@ -122,7 +102,7 @@ fn main() -> Result<()> {
     let tiles_png = bake_png(128, 128, 8, &NormalEncoding::default(), baked(radial))?;
     let row = |corners: &mut Corners, y0: f32, mirror: bool| {
         for k in 0..4 {
-            tile(corners, 1.25 * k as f32, y0, 2, |x, y| {
+            corners.push_flat_grid([1.25 * k as f32, y0], 1.0, 2, |x, y| {
                 let [u, v] = turned(upright(x, y), k);
                 if mirror {
                     [1.0 - u, v]

@@ -36,6 +36,25 @@ impl Corners {
         }
     }
 
+    /// Appends a flat grid of `cells × cells` quads over `[x₀, x₀ + size] × [y₀, y₀ + size]`
+    /// in z = 0, normal +z, each quad split along its (0, 0)–(1, 1) diagonal,
+    /// counter-clockwise; `st(x, y)` gives the `(s, t)` of each corner from its place
+    /// `(x, y) ∈ [0, 1]²` in the grid. For meshes built in code (shipped assets, tests).
+    pub fn push_flat_grid(&mut self, [x0, y0]: [f32; 2], size: f32, cells: u32, st: impl Fn(f32, f32) -> [f32; 2]) {
+        let at = |i: u32| i as f32 / cells as f32;
+        for j in 0..cells {
+            for i in 0..cells {
+                let quad = [(at(i), at(j)), (at(i + 1), at(j)), (at(i + 1), at(j + 1)), (at(i), at(j + 1))];
+                for k in [0, 1, 2, 0, 2, 3] {
+                    let (x, y) = quad[k];
+                    self.positions.push([x0 + size * x, y0 + size * y, 0.0]);
+                    self.normals.get_or_insert_with(Vec::new).push([0.0, 0.0, 1.0]);
+                    self.st.get_or_insert_with(Vec::new).push(st(x, y));
+                }
+            }
+        }
+    }
+
     /// Number of triangles.
     pub fn triangles(&self) -> usize {
         self.positions.len() / 3

@@ -5,6 +5,7 @@
 use super::common::Rng;
 use super::support::{load, repo};
 use bumpmap::asset::bvh::Bvh;
+use bumpmap::asset::geometry::Corners;
 use bumpmap::asset::mipmap::MipChain;
 use bumpmap::asset::normal_map::{Green, NormalEncoding};
 use bumpmap::asset::sampler::{Filter, MipmapMode, Sampler, Wrap};
@@ -23,20 +24,9 @@ fn v3(a: [f32; 3]) -> DVec3 {
 
 /// A 3×3 grid of quads over [0, 1]² in z = 0, as corners, with `st(x, y)`.
 fn grid(st: impl Fn(f64, f64) -> DVec2) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 2]>) {
-    let (mut p, mut n, mut uv) = (Vec::new(), Vec::new(), Vec::new());
-    for j in 0..3 {
-        for i in 0..3 {
-            let q = |di: u32, dj: u32| ((i + di) as f64 / 3.0, (j + dj) as f64 / 3.0);
-            let quad = [q(0, 0), q(1, 0), q(1, 1), q(0, 1)];
-            for k in [0, 1, 2, 0, 2, 3] {
-                let (x, y) = quad[k];
-                p.push([x as f32, y as f32, 0.0]);
-                n.push([0.0, 0.0, 1.0]);
-                uv.push(st(x, y).as_vec2().to_array());
-            }
-        }
-    }
-    (p, n, uv)
+    let mut c = Corners::default();
+    c.push_flat_grid([0.0, 0.0], 1.0, 3, |x, y| st(x as f64, y as f64).as_vec2().to_array());
+    (c.positions, c.normals.unwrap(), c.st.unwrap())
 }
 
 #[test]

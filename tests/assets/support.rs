@@ -32,18 +32,7 @@ pub fn load_error(path: &Path, options: &MeshOptions) -> String {
 /// (`(s, t) = (x, 1 − y)`), MikkTSpace tangents.
 pub fn quad() -> Mesh {
     let mut c = Corners::default();
-    for j in 0..2 {
-        for i in 0..2 {
-            let p = |di: u32, dj: u32| ((i + di) as f32 / 2.0, (j + dj) as f32 / 2.0);
-            let quad = [p(0, 0), p(1, 0), p(1, 1), p(0, 1)];
-            for k in [0, 1, 2, 0, 2, 3] {
-                let (x, y) = quad[k];
-                c.positions.push([x, y, 0.0]);
-                c.normals.get_or_insert_with(Vec::new).push([0.0, 0.0, 1.0]);
-                c.st.get_or_insert_with(Vec::new).push([x, 1.0 - y]);
-            }
-        }
-    }
+    c.push_flat_grid([0.0, 0.0], 1.0, 2, |x, y| [x, 1.0 - y]);
     from_corners(c, "quad", TangentMode::Mikktspace).unwrap().mesh
 }
 
