@@ -12,6 +12,10 @@ use crate::math::mesh::{Mesh, Vertex};
 use glam::{DMat3, DMat4, DVec3};
 use std::collections::HashMap;
 
+/// Hash maps keyed by vertex bits: foldhash with a fixed seed (fast, and the same
+/// every run; the weld order does not depend on it either way).
+type Map<K, V> = HashMap<K, V, foldhash::fast::FixedState>;
+
 /// A triangle list as per-corner attributes (corner `3k + i` is corner `i` of
 /// triangle `k`), counter-clockwise seen from the normal side. `st` is in the
 /// project's convention (origin at the image's top-left); `tangents` too
@@ -69,7 +73,7 @@ impl Corners {
 /// triangles touch gets `(0, 0, 1)`.
 pub fn generate_normals(positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
     let key = |p: &[f32; 3]| p.map(f32::to_bits);
-    let mut sums: HashMap<[u32; 3], DVec3> = HashMap::with_capacity(positions.len() / 2);
+    let mut sums: Map<[u32; 3], DVec3> = Map::with_capacity_and_hasher(positions.len() / 2, Default::default());
     for tri in positions.chunks_exact(3) {
         let p: [DVec3; 3] = std::array::from_fn(|i| DVec3::from_array(tri[i].map(f64::from)));
         let face = (p[1] - p[0]).cross(p[2] - p[0]);
@@ -100,6 +104,9 @@ pub fn generate_normals(positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
 /// Returns `false`, changing nothing, if the matrix is singular (a zero scale):
 /// such a node has no surface to show.
 pub fn transform(corners: &mut Corners, m: DMat4) -> bool {
+    if m == DMat4::IDENTITY {
+        return true;
+    }
     let linear = DMat3::from_mat4(m);
     let det = linear.determinant();
     if det == 0.0 || !det.is_finite() {
@@ -140,7 +147,7 @@ pub fn transform(corners: &mut Corners, m: DMat4) -> bool {
 /// the first occurrence of each in order: `mesh.indices[k]` is the vertex of
 /// `corners[k]`, so triangle `k` of the result is triangle `k` of the corners.
 pub fn weld(corners: &[Vertex]) -> Mesh {
-    let mut index_of: HashMap<[u32; 12], u32> = HashMap::with_capacity(corners.len() / 2);
+    let mut index_of: Map<[u32; 12], u32> = Map::with_capacity_and_hasher(corners.len() / 2, Default::default());
     let mut vertices = Vec::with_capacity(corners.len() / 2);
     let indices = corners
         .iter()

@@ -17,7 +17,8 @@
 //! (with its scale) and `baseColorTexture`. Points and lines are left out (logged).
 //! Refused by name: sparse accessors, morph targets, and any extension in
 //! `extensionsRequired` (Draco, meshopt, mesh quantization…). Skins are ignored: the
-//! mesh is drawn in its bind pose under its node's transform.
+//! mesh is drawn in its bind pose under its node's transform. `KHR_texture_transform`
+//! is not applied (logged when a file uses it).
 //!
 //! Conventions (see the tables in [`crate::asset`]): glTF's UVs are already
 //! top-left, so `(s, t) = (u, v)`; a file tangent's `w` is negated on the way in
@@ -83,6 +84,9 @@ pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, Asset
         ::gltf::json::deserialize::from_slice(json).map_err(|e| fail(ErrorKind::Gltf(e.to_string())))?;
     if let Some(ext) = root.extensions_required.first() {
         return Err(fail(ErrorKind::Unsupported(format!("the extension {ext}, which the file requires"))));
+    }
+    for ext in root.extensions_used.iter().filter(|e| e.as_str() == "KHR_texture_transform") {
+        log::warn!("{}: uses {ext}, which is not applied (texture coordinates are read as they are)", path.display());
     }
     let document = ::gltf::Document::from_json(root).map_err(|e| fail(ErrorKind::Gltf(validation_message(&e))))?;
     let mut file = File {
@@ -472,7 +476,10 @@ impl File<'_> {
             Some(a) => {
                 let t: Vec<[f32; 4]> = self.attribute(a, place, "TANGENT", &float, Dimensions::Vec4)?;
                 // glTF's w makes w·cross(n, t) point up the image; the project's, down it.
-                Some(t.into_iter().map(|[x, y, z, w]| [x, y, z, -w]).collect())
+                Some(t.into_iter().map(|[x, y, z, w]| {
+                    let [x, y, z] = super::unit([x, y, z]);
+                    [x, y, z, -w]
+                }).collect())
             }
             None => None,
         };

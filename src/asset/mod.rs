@@ -157,9 +157,15 @@ pub fn from_corners(corners: Corners, name: &str, tangents: TangentMode) -> Resu
     assembly.finish()
 }
 
-/// Normalized, or zero where `v` is zero.
+/// `v` normalized, or zero where `v` is zero; a `v` already of unit length (within
+/// f32 rounding) is kept bit for bit, so that a file's unit vectors are what it says.
 pub(crate) fn unit(v: [f32; 3]) -> [f32; 3] {
-    DVec3::from_array(v.map(f64::from)).normalize_or_zero().as_vec3().to_array()
+    let d = DVec3::from_array(v.map(f64::from));
+    if (d.length() - 1.0).abs() <= 4.0 * f32::EPSILON as f64 {
+        v
+    } else {
+        d.normalize_or_zero().as_vec3().to_array()
+    }
 }
 
 /// The primitives of one file as they are added, and their corners, welded at the end.
