@@ -215,3 +215,20 @@ fn green_down_on_a_green_flipped_map_equals_green_up_on_the_original() {
     // 255 − g and 1 − g/255 round to f32 differently by at most an ulp.
     assert!(worst < 1e-6, "{worst}");
 }
+
+#[test]
+fn a_triangle_degenerate_in_uv_takes_the_tangent_of_its_neighbour_as_mikktspace_documents() {
+    // A: (0,0) (1,0) (0,1) with the image upright; B: (1,0) (1,1) (0,1) whose (s, t)
+    // are collinear, (1,1) (½,½) (0,0): zero area in UV. They share the edge (1,0)–(0,1).
+    let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let st = [[0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [0.0, 0.0]];
+    let n = [[0.0, 0.0, 1.0]; 6];
+    let t = mikktspace_tangents(&p, &n, &st);
+    for corner in 0..3 {
+        assert_eq!(t[corner], [1.0, 0.0, 0.0, -1.0], "A, corner {corner}");
+    }
+    // B's corners on the shared edge inherit A's tangent space.
+    assert_eq!(t[3], t[1]);
+    assert_eq!(t[5], t[2]);
+    assert!(t.iter().all(|t| t.iter().all(|c| c.is_finite())));
+}
