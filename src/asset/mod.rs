@@ -6,7 +6,7 @@
 //! A loader reads every triangle as three full corners ([`geometry::Corners`]),
 //! generates what the file lacks (normals, then tangents) in each primitive's own
 //! space, applies the node's transform, and welds identical corners last into the
-//! project's [`Mesh`](crate::math::mesh::Mesh). Every size is checked against
+//! project's [`Mesh`]. Every size is checked against
 //! [`Limits`] before it is allocated; every problem is an [`AssetError`] naming the
 //! file and what is wrong, never a panic.
 //!
@@ -23,7 +23,7 @@
 //!
 //! ## The frame, in each naming
 //! The project's B, T, N (seed notes: B along increasing s, T along increasing t) are
-//! [`Vertex`](crate::math::mesh::Vertex)'s `tangent.xyz`, `w·cross(normal,
+//! [`Vertex`]'s `tangent.xyz`, `w·cross(normal,
 //! tangent.xyz)` and `normal`. Because t runs down the image while glTF's bitangent
 //! and a green-up map's +y run up it:
 //!
@@ -42,7 +42,7 @@
 //!
 //! Modules: [`error`] (limits and errors), [`files`] (bounded reads, SHA-256),
 //! [`geometry`] (corners, generated normals, transforms, welding), [`tangents`]
-//! (MikkTSpace), [`obj`], [`gltf`](mod@gltf), [`write`] (glTF and OBJ out, for the
+//! (MikkTSpace), [`obj`], [`gltf`](mod@gltf), [`write`](mod@write) (glTF and OBJ out, for the
 //! shipped assets and the tests), [`texture`] (PNG → texels), [`normal_map`]
 //! (texel → (s,t,h) normal, height maps), [`mipmap`], [`sampler`], [`bvh`].
 

@@ -172,9 +172,10 @@ fn mirrored_and_rotated_tiles_light_like_the_unrotated_tile() {
             }
         }
     }
-    // 8-bit quantization is not exactly symmetric (a rounding tie goes up on both
-    // sides): the tiles agree to within a few 1/255 steps.
-    assert!(worst < 0.01, "worst difference from the unrotated tile {worst}");
+    // The baked map is symmetric under these turns and mirrors texel for texel (8-bit
+    // rounding could break a tie differently on the two sides; none does), so the
+    // tiles agree to rounding: measured 8.4e-8.
+    assert!(worst < 1e-6, "worst difference from the unrotated tile {worst}");
     // The check can fail: glTF's w used as the project's, or a frame that does not
     // turn with the UVs, is far off.
     assert!(wrong_w > 0.1, "{wrong_w}");
