@@ -27,6 +27,7 @@
 use super::error::{show, AssetError, ErrorKind, Limits};
 use super::files::read_limited;
 use super::geometry::Corners;
+use super::sampler::{Filter, MipmapMode, Wrap};
 use super::{Assembly, LoadedMesh, MeshOptions, Pick};
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::mesh::{Mode, Semantic};
@@ -59,6 +60,47 @@ pub struct TextureRef {
     pub image: ImageSource,
     /// The `TEXCOORD_n` set it is mapped with (it may differ from the one loaded).
     pub texcoord: u32,
+    pub sampler: TextureSampler,
+}
+
+/// A glTF texture's sampler in the terms of [`super::sampler::Sampler`]; `None` where
+/// the file leaves the choice to the viewer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TextureSampler {
+    pub wrap_s: Wrap,
+    pub wrap_t: Wrap,
+    pub mag_filter: Option<Filter>,
+    /// The filter within a level and how levels are used: `(Linear, None)` is glTF's
+    /// `LINEAR` (no mipmaps), `(Linear, Some(Linear))` its `LINEAR_MIPMAP_LINEAR`.
+    pub min_filter: Option<(Filter, Option<MipmapMode>)>,
+}
+
+impl TextureSampler {
+    fn of(sampler: &::gltf::texture::Sampler) -> TextureSampler {
+        use ::gltf::texture::{MagFilter, MinFilter, WrappingMode};
+        let wrap = |w| match w {
+            WrappingMode::Repeat => Wrap::Repeat,
+            WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+            WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        };
+        let (near, lin) = (Filter::Nearest, Filter::Linear);
+        TextureSampler {
+            wrap_s: wrap(sampler.wrap_s()),
+            wrap_t: wrap(sampler.wrap_t()),
+            mag_filter: sampler.mag_filter().map(|f| match f {
+                MagFilter::Nearest => near,
+                MagFilter::Linear => lin,
+            }),
+            min_filter: sampler.min_filter().map(|f| match f {
+                MinFilter::Nearest => (near, None),
+                MinFilter::Linear => (lin, None),
+                MinFilter::NearestMipmapNearest => (near, Some(MipmapMode::Nearest)),
+                MinFilter::LinearMipmapNearest => (lin, Some(MipmapMode::Nearest)),
+                MinFilter::NearestMipmapLinear => (near, Some(MipmapMode::Linear)),
+                MinFilter::LinearMipmapLinear => (lin, Some(MipmapMode::Linear)),
+            }),
+        }
+    }
 }
 
 /// Where an image's encoded bytes are.
@@ -540,11 +582,11 @@ impl File<'_> {
         let normal = m.normal_texture();
         let pbr = m.pbr_metallic_roughness();
         let normal_texture = match &normal {
-            Some(n) => Some(TextureRef { image: self.image(n.texture().source())?, texcoord: n.tex_coord() }),
+            Some(n) => Some(self.texture(n.texture(), n.tex_coord())?),
             None => None,
         };
         let base_color_texture = match pbr.base_color_texture() {
-            Some(info) => Some(TextureRef { image: self.image(info.texture().source())?, texcoord: info.tex_coord() }),
+            Some(info) => Some(self.texture(info.texture(), info.tex_coord())?),
             None => None,
         };
         Ok(Some(Material {
@@ -556,6 +598,11 @@ impl File<'_> {
             base_color_factor: pbr.base_color_factor().map(f64::from),
             double_sided: m.double_sided(),
         }))
+    }
+
+    fn texture(&mut self, texture: ::gltf::Texture, texcoord: u32) -> Result<TextureRef, AssetError> {
+        let sampler = TextureSampler::of(&texture.sampler());
+        Ok(TextureRef { image: self.image(texture.source())?, texcoord, sampler })
     }
 
     fn image(&mut self, image: ::gltf::Image) -> Result<ImageSource, AssetError> {

@@ -61,7 +61,7 @@ pub mod write;
 
 pub use self::error::{AssetError, ErrorKind, Limits};
 pub use self::files::{file_sha256, read_limited};
-pub use self::gltf::{load_gltf, ImageSource, Material, TextureRef};
+pub use self::gltf::{load_gltf, ImageSource, Material, TextureRef, TextureSampler};
 pub use self::obj::load_obj;
 pub use self::tangents::{Provenance, TangentMode};
 

@@ -6,7 +6,8 @@
 //! - Nearest: texel `(⌊u⌋, ⌊v⌋)`. Linear: `i₀ = ⌊u − ½⌋`, `α = frac(u − ½)`, the four
 //!   texels `i₀, i₀ + 1` × `j₀, j₀ + 1` weighted `(1 − α)`/`α` and `(1 − β)`/`β`.
 //! - Wrapping on the integer texel index: repeat `i mod size`, clamp to edge
-//!   `clamp(i, 0, size − 1)`.
+//!   `clamp(i, 0, size − 1)`, mirrored repeat `(size − 1) − mirror((i mod 2·size) − size)`
+//!   with `mirror(a) = a ≥ 0 ? a : −(1 + a)`.
 //! - LOD from the screen-space derivatives of `(s, t)` (exact ones, where the GPU
 //!   takes differences over a 2×2 quad): `ρ_x = |(∂u/∂x, ∂v/∂x)|`,
 //!   `ρ_y = |(∂u/∂y, ∂v/∂y)|` with u, v at level 0, `λ_base = log₂ max(ρ_x, ρ_y)`
@@ -47,6 +48,7 @@ pub enum Wrap {
     #[default]
     Repeat,
     ClampToEdge,
+    MirroredRepeat,
 }
 
 impl Wrap {
@@ -56,6 +58,10 @@ impl Wrap {
         match self {
             Wrap::Repeat => i.rem_euclid(size),
             Wrap::ClampToEdge => i.clamp(0, size - 1),
+            Wrap::MirroredRepeat => {
+                let a = i.rem_euclid(2 * size) - size;
+                (size - 1) - if a >= 0 { a } else { -(1 + a) }
+            }
         }
     }
 }

@@ -3,7 +3,8 @@
 use super::support::{load, load_error, load_with, repo, Parts};
 use bumpmap::asset::texture::{load_image, Role};
 use bumpmap::asset::write::{gltf_files, write_files, GltfAsset, IndexType, Layout};
-use bumpmap::asset::{from_corners, ImageSource, Limits, MeshOptions, Pick, Provenance, TangentMode};
+use bumpmap::asset::sampler::{Filter, MipmapMode, Wrap};
+use bumpmap::asset::{from_corners, ImageSource, Limits, MeshOptions, Pick, Provenance, TangentMode, TextureSampler};
 use bumpmap::math::mesh::{Mesh, Vertex};
 use glam::DVec3;
 use serde_json::json;
@@ -247,6 +248,22 @@ fn the_material_gives_the_normal_map_with_its_scale_and_the_base_colour() {
     let base = m.base_color_texture.as_ref().unwrap();
     assert_eq!((base.texcoord, &base.image), (1, &ImageSource::Path(dir.path().join("quad.png"))));
     assert_eq!(m.base_color_factor, [0.5, 0.25, 1.0, 1.0]);
+    // The writer's sampler is `{}`: repeat, filters left to the viewer.
+    let unspecified = TextureSampler { wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat, mag_filter: None, min_filter: None };
+    assert_eq!(base.sampler, unspecified);
+    // NEAREST, LINEAR_MIPMAP_LINEAR, MIRRORED_REPEAT, CLAMP_TO_EDGE.
+    parts.json["samplers"] = json!([{ "magFilter": 9728, "minFilter": 9987, "wrapS": 33648, "wrapT": 33071 }]);
+    let loaded = load(&parts.write(dir.path()));
+    let sampler = loaded.shared_material().unwrap().normal_texture.as_ref().unwrap().sampler;
+    assert_eq!(
+        sampler,
+        TextureSampler {
+            wrap_s: Wrap::MirroredRepeat,
+            wrap_t: Wrap::ClampToEdge,
+            mag_filter: Some(Filter::Nearest),
+            min_filter: Some((Filter::Linear, Some(MipmapMode::Linear))),
+        }
+    );
     // A percent-encoded image name is decoded.
     std::fs::write(dir.path().join("a b.png"), &parts.png).unwrap();
     parts.json["images"][0]["uri"] = json!("a%20b.png");

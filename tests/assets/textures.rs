@@ -96,6 +96,18 @@ fn nearest_and_linear_with_repeat_and_clamp_read_the_hand_computed_texels() {
     assert_eq!(at(&linear, 0.0, 0.0), 1.5, "the corner between all four, wrapped");
 }
 
+#[test]
+fn mirrored_repeat_reflects_at_every_edge_as_vulkan_defines() {
+    // Size 3: 0 1 2 | 2 1 0 | 0 1 2 …, and to the left 0 1 2 2 1 0 read backwards.
+    let got: Vec<i64> = (-4..8).map(|i| Wrap::MirroredRepeat.index(i, 3)).collect();
+    assert_eq!(got, [2, 2, 1, 0, 0, 1, 2, 2, 1, 0, 0, 1]);
+    let chain = two_by_two();
+    let mirrored = sampler(Filter::Nearest, Wrap::MirroredRepeat);
+    let at = |x: f64| mirrored.sample_lod(&chain, DVec2::new(x, 0.25), 0.0).x;
+    // s = 1.25 is column 2, mirrored to 1; 1.75 is column 3 → 0; −0.25 is −1 → 0.
+    assert_eq!([at(1.25), at(1.75), at(-0.25), at(-0.75)], [1.0, 0.0, 0.0, 1.0]);
+}
+
 /// Levels of constant value 10, 20, 30 (4×4, 2×2, 1×1).
 fn constant_levels() -> MipChain {
     let level = |n: u32, v: f32| Texture::from_fn(n, n, |_, _| [v, 0.0, 0.0, 1.0]);
