@@ -126,9 +126,13 @@ pub fn bake_png(
             }
         }
     }
+    // The project's PNG writer is 8-bit only; a baked map may be 16-bit.
     let mut png = Vec::new();
-    let mut encoder = crate::output::png_encoder(&mut png, width, height, png::ColorType::Rgb, crate::output::MAX_PNG_LEVEL);
+    let mut encoder = png::Encoder::new(&mut png, width, height);
+    encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(if bits == 16 { png::BitDepth::Sixteen } else { png::BitDepth::Eight });
+    encoder.set_deflate_compression(png::DeflateCompression::Level(9));
+    encoder.set_filter(png::Filter::Adaptive);
     let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
     writer.write_image_data(&samples).map_err(|e| e.to_string())?;
     writer.finish().map_err(|e| e.to_string())?;
