@@ -63,6 +63,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod asset;
 pub mod bench;
 pub mod compare;
 pub mod diff;
