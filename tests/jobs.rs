@@ -1,10 +1,9 @@
 //! Render jobs without a device: job files read strictly (key and line), plans,
-//! names that must not collide, and shards that partition a job.
+//! names that must not collide.
 
 use bumpmap::jobs::pattern::Destination;
-use bumpmap::jobs::plan::{Plan, Shard};
+use bumpmap::jobs::plan::Plan;
 use bumpmap::jobs::spec::{JobSpec, MAX_JOB_IMAGES};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// A job file `job.toml` (and a scene `s.toml` beside it) in a fresh folder.
@@ -154,73 +153,6 @@ fn two_images_with_one_name_are_refused_naming_both_and_the_missing_placeholder(
             .unwrap_err();
     assert_eq!(e, "output pattern {mesh.subdivisons}-{frame}.png: {mesh.subdivisons} is not a varied key (did you mean mesh.subdivisions?); the varied keys are mesh.subdivisions");
     plan(&format!("{base}output = \"o/{{frame}}.png\"\n")).unwrap().check_names().unwrap();
-}
-
-#[test]
-fn shards_partition_every_job_into_near_equal_parts() {
-    for total in [0u64, 1, 2, 7, 24, 101] {
-        for count in [1u64, 2, 3, 4, 5, 7, 24, 25, 100, 150] {
-            let mut owner = vec![None; total as usize];
-            for index in 0..count {
-                let shard = Shard { index, count };
-                let mine: Vec<u64> = shard.indices(total).collect();
-                assert_eq!(mine.len() as u64, shard.len(total), "{index}/{count} of {total}");
-                for &i in &mine {
-                    assert!(shard.contains(i));
-                    assert_eq!(owner[i as usize].replace(index), None, "image {i} of {total} in two shards of {count}");
-                }
-                let (lo, hi) = (total / count, total.div_ceil(count));
-                assert!((lo..=hi).contains(&shard.len(total)), "{index}/{count} of {total}: {}", shard.len(total));
-            }
-            assert!(owner.iter().all(Option::is_some), "every image of {total} has a shard of {count}");
-        }
-    }
-    assert_eq!(Shard::parse("2/4"), Ok(Shard { index: 2, count: 4 }));
-    for bad in ["4/4", "1/0", "-1/3", "a/b", "3"] {
-        assert!(Shard::parse(bad).unwrap_err().contains("expected I/N with 0 <= I < N"), "{bad}");
-    }
-}
-
-fn from_env(vars: &[(&str, &str)], job: Option<u32>) -> Result<Option<(Shard, String)>, String> {
-    let vars: HashMap<String, String> = vars.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    Shard::from_env(&|name| vars.get(name).cloned(), job)
-}
-
-#[test]
-fn the_shard_comes_from_slurm_or_kubernetes_and_a_missing_count_is_an_error() {
-    let slurm = [("SLURM_ARRAY_TASK_ID", "5"), ("SLURM_ARRAY_TASK_MIN", "4"), ("SLURM_ARRAY_TASK_COUNT", "4")];
-    assert_eq!(from_env(&slurm, None).unwrap().unwrap().0, Shard { index: 1, count: 4 });
-    assert_eq!(from_env(&slurm, Some(4)).unwrap().unwrap().0, Shard { index: 1, count: 4 });
-    assert!(from_env(&slurm, Some(3)).unwrap_err().contains("SLURM_ARRAY_TASK_COUNT=4 tasks but the job asks for 3"));
-    let stepped = [
-        ("SLURM_ARRAY_TASK_ID", "6"),
-        ("SLURM_ARRAY_TASK_MIN", "0"),
-        ("SLURM_ARRAY_TASK_STEP", "3"),
-        ("SLURM_ARRAY_TASK_COUNT", "3"),
-    ];
-    assert_eq!(from_env(&stepped, None).unwrap().unwrap().0, Shard { index: 2, count: 3 });
-    let no_count = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_MIN", "0")];
-    assert!(from_env(&no_count, None).unwrap_err().contains("SLURM_ARRAY_TASK_ID=1 is set but the shard count is not"));
-    assert_eq!(from_env(&no_count, Some(2)).unwrap().unwrap().0, Shard { index: 1, count: 2 });
-    let no_min = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "2")];
-    assert!(from_env(&no_min, None).unwrap_err().contains("SLURM_ARRAY_TASK_MIN is not"));
-    let listed = [("SLURM_ARRAY_TASK_ID", "9"), ("SLURM_ARRAY_TASK_MIN", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")];
-    assert!(from_env(&listed, None).unwrap_err().contains("shard 8 of 3 does not exist"));
-
-    let k8s = [("JOB_COMPLETION_INDEX", "3")];
-    assert!(from_env(&k8s, None).unwrap_err().contains("JOB_COMPLETION_INDEX=3 is set but the shard count is not"));
-    assert_eq!(from_env(&k8s, Some(8)).unwrap().unwrap().0, Shard { index: 3, count: 8 });
-    let k8s_env = [("JOB_COMPLETION_INDEX", "3"), ("BUMPMAP_SHARDS", "4")];
-    assert_eq!(
-        from_env(&k8s_env, None).unwrap().unwrap(),
-        (Shard { index: 3, count: 4 }, "JOB_COMPLETION_INDEX=3".to_string())
-    );
-    assert!(from_env(&k8s_env, Some(5)).unwrap_err().contains("BUMPMAP_SHARDS=4 but the job file says shards = 5"));
-    assert!(from_env(&[("JOB_COMPLETION_INDEX", "4"), ("BUMPMAP_SHARDS", "4")], None)
-        .unwrap_err()
-        .contains("does not exist"));
-    assert!(from_env(&[("JOB_COMPLETION_INDEX", "x")], Some(2)).unwrap_err().contains("not a whole number"));
-    assert_eq!(from_env(&[], Some(4)), Ok(None));
 }
 
 #[test]

@@ -2,7 +2,8 @@
 //! on disk once they are all done, so it works the same after a resumed or a sharded
 //! run (rerun the job without a shard: it renders nothing that is done).
 
-use super::plan::{Plan, Shard};
+use super::plan::Plan;
+use super::shard::Shard;
 use super::JobError;
 use crate::output::{self, ColorType, OutputError, PngOptions};
 use std::path::Path;

@@ -2,7 +2,9 @@
 //! rendered, encoded and written as one pipelined, resumable, shardable run.
 //!
 //! - [`spec`]: the job as a file or the command line describes it (strict parsing).
-//! - [`plan`]: the job as a list of images, each named by an index; the shards.
+//! - [`plan`]: the job as a list of images, each named by an index.
+//! - [`shard`]: the part of a job one process renders, from `--shard` or a
+//!   scheduler's array index (Slurm, Kubernetes).
 //! - [`pattern`]: output patterns and destinations.
 //! - [`manifest`]: what a rerun trusts: each frame's own scene hash, and the job's
 //!   manifest.
@@ -35,12 +37,14 @@ pub mod pattern;
 pub mod pipeline;
 pub mod plan;
 pub mod progress;
+pub mod shard;
 pub mod spec;
 
 pub use pattern::{Destination, Pattern};
 pub use pipeline::{run, BufferStats, JobReport, RunOptions};
-pub use plan::{Image, Plan, Shard};
+pub use plan::{Image, Plan};
 pub use progress::Progress;
+pub use shard::Shard;
 pub use spec::{Animation, JobSpec};
 
 use crate::output::OutputError;

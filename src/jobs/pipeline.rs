@@ -18,8 +18,9 @@
 //! frame at hand; the frames already rendered are still encoded and written.
 
 use super::manifest::{self, FrameState, SCENE_HASH_KEY};
-use super::plan::{Plan, Shard};
+use super::plan::Plan;
 use super::progress::Progress;
+use super::shard::Shard;
 use super::JobError;
 use crate::output::{self, ColorType, OutputError, PngOptions};
 use crate::render::{covered_pixels, RenderError, Renderer, RendererOptions, Variant};
