@@ -9,9 +9,11 @@
 use super::pattern::Destination;
 use super::JobError;
 use crate::scene::grid::{Axis, Grid};
-use crate::scene::reader::{self, Num, Reader, Takes};
+use crate::scene::reader::{self, Reader};
+use crate::scene::schema::{always, Integer, Key, NumRange, Number, Other, Table};
 use crate::scene::{Convention, Scene, SceneError};
 use std::path::{Path, PathBuf};
+use toml_edit::{ImDocument, Item};
 
 /// The most images one job may have (frames × grid points × conventions).
 pub const MAX_JOB_IMAGES: u64 = 1_000_000;
@@ -23,7 +25,48 @@ pub const MAX_SHARDS: u32 = 1_000_000;
 pub const MAX_FPS: f64 = 1e4;
 
 /// The keys of a job file.
-pub const JOB_KEYS: [&str; 9] = ["scene", "set", "vary", "conventions", "frames", "fps", "start", "output", "shards"];
+pub mod keys {
+    use super::*;
+    pub const SCENE: Other =
+        Other { name: "scene", expects: "a scene file path (relative to the job file) or a [scene] table" };
+    pub const SET: Other =
+        Other { name: "set", expects: "an array of strings, e.g. set = [\"width=256\", \"bump.amplitude=0.03\"]" };
+    pub const VARY: Other =
+        Other { name: "vary", expects: "an array of strings, e.g. vary = [\"mesh.subdivisions=2,8,32\"]" };
+    pub const CONVENTIONS: Other = Other {
+        name: "conventions",
+        expects: "an array of conventions, each one of [\"surface-local\", \"eye\"], none twice",
+    };
+    /// No default: without it the job is no animation.
+    pub const FRAMES: Integer =
+        Integer { name: "frames", default: None, min: 1, max: MAX_JOB_IMAGES as u32, note: None };
+    pub const FPS: Number = Number::new("fps", 24.0, NumRange::PositiveUpTo(MAX_FPS));
+    pub const START: Integer = Integer::new("start", 0, 0, MAX_START_FRAME);
+    pub const OUTPUT: Other = Other {
+        name: "output",
+        expects: "a folder (ending in /), a .png file or a pattern such as \"out/{frame:04}.png\"",
+    };
+    /// No default: without it the shard count comes from the scheduler.
+    pub const SHARDS: Integer = Integer { name: "shards", default: None, min: 1, max: MAX_SHARDS, note: None };
+}
+
+/// What a job file takes.
+pub const JOB_FILE: Table = Table {
+    name: "",
+    variant: None,
+    keys: &[
+        always(Key::Other(&keys::SCENE)),
+        always(Key::Other(&keys::SET)),
+        always(Key::Other(&keys::VARY)),
+        always(Key::Other(&keys::CONVENTIONS)),
+        always(Key::Integer(&keys::FRAMES)),
+        always(Key::Number(&keys::FPS)),
+        always(Key::Integer(&keys::START)),
+        always(Key::Other(&keys::OUTPUT)),
+        always(Key::Integer(&keys::SHARDS)),
+    ],
+    ordered: &[],
+};
 
 /// An animation: `frames` frames numbered from `start`; frame n is at the scene's
 /// animation time plus n / fps.
@@ -74,113 +117,90 @@ impl JobSpec {
         let origin = path.display().to_string();
         let base = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
         let doc = reader::document(text, &origin)?;
-        let takes = Takes { keys: &JOB_KEYS, also: &[], says: format!("a job file takes {}", JOB_KEYS.join(", ")) };
-        let mut r = Reader::new("", reader::entries(doc.as_table(), text, &origin), &origin, takes);
+        let says = format!("a job file takes {}", JOB_FILE.names().join(", "));
+        let mut r =
+            Reader::new("", &JOB_FILE, reader::entries(doc.as_table(), text, &origin), &origin).says(says, vec![]);
 
-        let set = r.strings("set", text, "\"width=256\", \"bump.amplitude=0.03\"")?;
-        let overrides: Vec<String> = set.iter().map(|(s, _)| s.clone()).collect();
-        let (scene, stem) = match r.get("scene") {
-            None => {
-                return Err(SceneError::Missing {
-                    origin: origin.clone(),
-                    key: "scene".into(),
-                    message: "a scene file path (relative to the job file) or a [scene] table".into(),
-                }
-                .into());
-            }
-            Some(item) if item.is_str() => {
-                let file = base.join(item.as_str().expect("a string"));
-                let scene_text = std::fs::read_to_string(&file).map_err(|e| {
-                    let at = r.at("scene").unwrap_or(&origin).to_string();
-                    let message =
-                        format!("scene = {:?}: cannot read {}: {e}", item.as_str().unwrap_or(""), file.display());
-                    SceneError::Key { at, key: "scene".into(), message }
-                })?;
-                let scene = Scene::parse(&scene_text, &file.display().to_string(), &overrides);
-                (relocate(scene, &set)?, stem_of(&file))
-            }
-            Some(_) => {
-                let table = doc.get("scene").and_then(|i| i.as_table_like());
-                let Some(table) = table else {
-                    let shown = reader::show(doc.get("scene").expect("present"));
-                    let why = ": expected a scene file path (relative to the job file) or a [scene] table";
-                    return Err(r.fail("scene", &shown, why).into());
-                };
-                let scene = crate::scene::parse_scene_table(table, text, &origin, &overrides);
-                (relocate(scene, &set)?, stem_of(path))
-            }
-        };
-        let vary = r.strings("vary", text, "\"mesh.subdivisions=2,8,32\"")?;
-        let axes = vary.iter().map(|(v, at)| Axis::parse(v, at)).collect::<Result<Vec<_>, _>>()?;
-        let grid = Grid::new(axes)?;
-
-        let conventions = match r.get("conventions") {
-            None => None,
-            Some(item) => {
-                let names: Vec<&str> = Convention::ALL.iter().map(|c| c.name()).collect();
-                let expected = format!(": expected an array of conventions, each one of {names:?}, none twice");
-                let shown = reader::show(&item);
-                let list = item
-                    .as_array()
-                    .filter(|a| !a.is_empty())
-                    .ok_or_else(|| r.fail("conventions", &shown, &expected))?;
-                let mut out: Vec<Convention> = Vec::new();
-                for v in list.iter() {
-                    match v.as_str().and_then(Convention::from_name) {
-                        Some(c) if !out.contains(&c) => out.push(c),
-                        _ => return Err(r.fail("conventions", &shown, &expected).into()),
-                    }
-                }
-                Some(out)
-            }
-        };
-        if conventions.is_some() && grid.axes.iter().any(|a| a.key == "convention") {
-            let at = r.at("conventions").unwrap_or(&origin).to_string();
-            let message = "conventions and a varied convention both choose the convention; give one of them".into();
-            return Err(SceneError::Key { at, key: "conventions".into(), message }.into());
-        }
-
-        let frames = r.int("frames", 0, 1, MAX_JOB_IMAGES as u32)?;
-        let fps = r.num("fps", 24.0, Num::PositiveUpTo(MAX_FPS))?;
-        let start = r.int("start", 0, 0, MAX_START_FRAME)?;
-        for key in ["fps", "start"] {
-            if frames == 0 && r.at(key).is_some() {
-                let at = r.at(key).unwrap_or(&origin).to_string();
-                let message = format!("{key} applies to an animation: set frames too");
-                return Err(SceneError::Key { at, key: key.into(), message }.into());
-            }
-        }
-        let animation = (frames > 0).then_some(Animation { frames, fps, start });
-
-        let destination = match r.get("output") {
-            None => None,
-            Some(item) => {
-                let shown = reader::show(&item);
-                let text = item.as_str().ok_or_else(|| {
-                    r.fail(
-                        "output",
-                        &shown,
-                        ": expected a folder (ending in /), a .png file or a pattern such as \"out/{frame:04}.png\"",
-                    )
-                })?;
-                let at = r.at("output").unwrap_or(&origin).to_string();
-                Some(Destination::parse(text, &base, "output =").map_err(|message| SceneError::Key {
-                    at,
-                    key: "output".into(),
-                    message,
-                })?)
-            }
-        };
-        let shards = match r.int("shards", 0, 1, MAX_SHARDS)? {
-            0 => None,
-            n => Some(n),
-        };
+        let set = r.strings(&keys::SET, text)?;
+        let (scene, stem) = read_scene(&mut r, &doc, text, path, &set)?;
+        let vary = r.strings(&keys::VARY, text)?;
+        let grid = Grid::new(vary.iter().map(|(v, at)| Axis::parse(v, at)).collect::<Result<Vec<_>, _>>()?)?;
+        let conventions = read_conventions(&mut r, &grid)?;
+        let animation = read_animation(&mut r)?;
+        let destination = read_output(&mut r, &base)?;
+        let shards = r.optional_integer(&keys::SHARDS)?;
         r.finish()?;
         let destination = output.or(destination).ok_or_else(|| {
             JobError::Invalid(format!("{origin}: no output: set output (e.g. output = \"frames/\") or give -o"))
         })?;
-        Ok(JobSpec { scene, stem, set: overrides, grid, conventions, animation, destination, shards, origin })
+        let set = set.into_iter().map(|(s, _)| s).collect();
+        Ok(JobSpec { scene, stem, set, grid, conventions, animation, destination, shards, origin })
     }
+}
+
+/// The job's scene, from a file (relative to the job file) or its `[scene]` table,
+/// with the `set` overrides applied, and its stem for `{scene}`.
+fn read_scene(
+    r: &mut Reader,
+    doc: &ImDocument<&str>,
+    text: &str,
+    path: &Path,
+    set: &[(String, String)],
+) -> Result<(Scene, String), JobError> {
+    let overrides: Vec<String> = set.iter().map(|(s, _)| s.clone()).collect();
+    let item = r.require(&keys::SCENE)?;
+    if let Some(name) = item.as_str() {
+        let file = path.parent().unwrap_or(Path::new("")).join(name);
+        let scene_text = std::fs::read_to_string(&file)
+            .map_err(|e| r.error(keys::SCENE.name, format!("scene = {name:?}: cannot read {}: {e}", file.display())))?;
+        let scene = Scene::parse(&scene_text, &file.display().to_string(), &overrides);
+        return Ok((relocate(scene, set)?, stem_of(&file)));
+    }
+    // The entry's item lost its spans; the document's table keeps them.
+    let table =
+        doc.get(keys::SCENE.name).and_then(Item::as_table_like).ok_or_else(|| r.expected(&keys::SCENE, &item))?;
+    let scene = crate::scene::parse_scene_table(table, text, &path.display().to_string(), &overrides);
+    Ok((relocate(scene, set)?, stem_of(path)))
+}
+
+/// `conventions`: each of the conventions once, unless the grid varies the convention.
+fn read_conventions(r: &mut Reader, grid: &Grid) -> Result<Option<Vec<Convention>>, JobError> {
+    let Some(item) = r.item(&keys::CONVENTIONS) else { return Ok(None) };
+    let list = item.as_array().filter(|a| !a.is_empty()).ok_or_else(|| r.expected(&keys::CONVENTIONS, &item))?;
+    let mut out: Vec<Convention> = Vec::new();
+    for v in list.iter() {
+        match v.as_str().and_then(Convention::from_name) {
+            Some(c) if !out.contains(&c) => out.push(c),
+            _ => return Err(r.expected(&keys::CONVENTIONS, &item).into()),
+        }
+    }
+    if grid.axes.iter().any(|a| a.key == "convention") {
+        let message = "conventions and a varied convention both choose the convention; give one of them".into();
+        return Err(r.error(keys::CONVENTIONS.name, message).into());
+    }
+    Ok(Some(out))
+}
+
+/// `frames`, `fps` and `start`: an animation, if `frames` is set.
+fn read_animation(r: &mut Reader) -> Result<Option<Animation>, JobError> {
+    let frames = r.optional_integer(&keys::FRAMES)?;
+    let fps = r.number(&keys::FPS)?;
+    let start = r.integer(&keys::START)?;
+    if frames.is_none() {
+        if let Some(key) = [keys::FPS.name, keys::START.name].into_iter().find(|k| r.at(k).is_some()) {
+            return Err(r.error(key, format!("{key} applies to an animation: set frames too")).into());
+        }
+    }
+    Ok(frames.map(|frames| Animation { frames, fps, start }))
+}
+
+/// `output`, relative to the job file.
+fn read_output(r: &mut Reader, base: &Path) -> Result<Option<Destination>, JobError> {
+    let Some(item) = r.item(&keys::OUTPUT) else { return Ok(None) };
+    let text = item.as_str().ok_or_else(|| r.expected(&keys::OUTPUT, &item))?;
+    let destination =
+        Destination::parse(text, base, "output =").map_err(|message| r.error(keys::OUTPUT.name, message))?;
+    Ok(Some(destination))
 }
 
 fn stem_of(path: &Path) -> String {
@@ -206,4 +226,29 @@ fn relocate(result: Result<Scene, SceneError>, set: &[(String, String)]) -> Resu
             None => e,
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_conventions_key_names_every_convention() {
+        let names: Vec<&str> = Convention::ALL.iter().map(|c| c.name()).collect();
+        assert!(keys::CONVENTIONS.expects.contains(&format!("{names:?}")), "{}", keys::CONVENTIONS.expects);
+    }
+
+    #[test]
+    fn a_job_file_error_is_the_scene_readers_key_error_with_its_line() {
+        let scene =
+            "scene = { mesh = { shape = \"plane\" }, bump = { pattern = \"none\" }, shading = { model = \"ads\" } }";
+        let e = JobSpec::parse(&format!("{scene}\noutput = \"o/\"\nshards = 0\n"), Path::new("j/job.toml"), None);
+        match e {
+            Err(JobError::File(SceneError::Key { at, key, message })) => {
+                assert_eq!((at.as_str(), key.as_str()), ("j/job.toml:3", "shards"));
+                assert_eq!(message, "shards = 0 is out of range: must be in 1..=1000000");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 }

@@ -44,13 +44,11 @@ use std::time::{Duration, Instant};
 /// applies the key and line.
 #[derive(Debug, thiserror::Error)]
 pub enum RegressError {
-    /// A scene file that does not parse.
+    /// A scene file, the suite file or a tolerance table that does not parse: bad
+    /// TOML, a key unknown, of the wrong type or out of range, a tolerance set in
+    /// two places, a mask that cannot be used. Each names the file and line.
     #[error(transparent)]
     Scene(#[from] SceneError),
-    /// A tolerance key that is unknown, of the wrong type or out of range, or a mask
-    /// that cannot be used; `at` is `file:line`.
-    #[error("{at}: {message}")]
-    Key { at: String, key: String, message: String },
     /// The suite folder, or a path given for the run's output.
     #[error("{}: {message}", path.display())]
     Suite { path: PathBuf, message: String },

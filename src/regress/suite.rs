@@ -11,7 +11,7 @@ use super::golden::scene_hash;
 use super::tolerance::{read_scene_table, Layer, SuiteFile, Tolerance, SUITE_FILE};
 use super::RegressError;
 use crate::diff::IgnoreMask;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 use std::path::{Path, PathBuf};
 
 /// One scene of a suite, ready to render and compare.
@@ -78,7 +78,7 @@ impl Suite {
         for (scene_path, name) in scenes.into_iter().zip(names) {
             let origin = scene_path.display().to_string();
             let text = std::fs::read_to_string(&scene_path)
-                .map_err(|e| crate::scene::SceneError::Io { path: origin.clone(), message: e.to_string() })?;
+                .map_err(|e| SceneError::Io { path: origin.clone(), message: e.to_string() })?;
             let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
             let own = match extra.get("regress") {
                 Some(item) => read_scene_table(item, &text, &origin)?,
@@ -118,7 +118,7 @@ impl Suite {
 /// Reads an ignore mask and checks it has the scene's size; errors name where the
 /// mask was set and the file.
 fn read_mask(path: &Path, at: &str, scene: &Scene) -> Result<IgnoreMask, RegressError> {
-    let fail = |message: String| RegressError::Key { at: at.to_owned(), key: "ignore_mask".into(), message };
+    let fail = |message: String| SceneError::Key { at: at.to_owned(), key: "ignore_mask".into(), message };
     let image = crate::diff::read_png(path).map_err(|e| fail(format!("ignore_mask {e}")))?;
     if image.dimensions() != (scene.width, scene.height) {
         return Err(fail(format!(
@@ -128,7 +128,8 @@ fn read_mask(path: &Path, at: &str, scene: &Scene) -> Result<IgnoreMask, Regress
             image.height(),
             scene.width,
             scene.height
-        )));
+        ))
+        .into());
     }
     Ok(IgnoreMask::from_image(&image))
 }

@@ -12,20 +12,64 @@
 //! `[regress]` table or the suite file's `[scenes.NAME]` table. A key set in both
 //! per-scene places is an error naming both lines, so that no one has to remember
 //! which one wins.
+//!
+//! Both files are read by the scenes' strict reader (`scene::reader`), so their
+//! errors are the scenes' (a [`SceneError`] naming the file, line and dotted key,
+//! with the same "did you mean").
 
 use super::RegressError;
 use crate::diff::{DiffError, DiffOptions, DiffResult, IgnoreMask};
-use crate::scene::{did_you_mean, line_col, show};
+use crate::scene::reader::{self, did_you_mean, Entry, Reader};
+use crate::scene::schema::{always, Integer, Key, NumRange, Number, Other, Table};
+use crate::scene::SceneError;
 use image::RgbaImage;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use toml_edit::{ImDocument, Item, TableLike};
+use toml_edit::Item;
 
 /// The suite file's name, in the suite folder.
 pub const SUITE_FILE: &str = "regress.toml";
 
-/// The keys a tolerance table takes.
-pub const KEYS: [&str; 4] = ["threshold", "max_mismatched", "max_abs", "ignore_mask"];
+/// The keys of a tolerance table, with the built-in defaults.
+pub mod keys {
+    use super::*;
+    pub const THRESHOLD: Number =
+        Number { name: "threshold", default: Some(0.1), range: NumRange::UNIT, note: Some("black vs white is 1") };
+    pub const MAX_MISMATCHED: Other = Other {
+        name: "max_mismatched",
+        expects:
+            "a count of pixels (an integer, e.g. 12) or a percentage of the compared pixels (a string, e.g. \"0.05%\")",
+    };
+    pub const MAX_ABS: Integer =
+        Integer { name: "max_abs", default: Some(2), min: 0, max: 255, note: Some("8-bit levels") };
+    pub const IGNORE_MASK: Other =
+        Other { name: "ignore_mask", expects: "the path of a PNG, relative to the suite folder" };
+}
+
+/// What a tolerance table takes: `[regress]` in a scene file, `[defaults]` and
+/// `[scenes.NAME]` in the suite file.
+pub const TOLERANCE: Table = Table {
+    name: "regress",
+    variant: None,
+    keys: &[
+        always(Key::Number(&keys::THRESHOLD)),
+        always(Key::Other(&keys::MAX_MISMATCHED)),
+        always(Key::Integer(&keys::MAX_ABS)),
+        always(Key::Other(&keys::IGNORE_MASK)),
+    ],
+    ordered: &[],
+};
+
+const DEFAULTS: Other = Other { name: "defaults", expects: "a table [defaults] of tolerances" };
+const SCENES: Other = Other { name: "scenes", expects: "tables [scenes.NAME], one per scene" };
+
+/// The top level of the suite file.
+const SUITE: Table = Table {
+    name: "",
+    variant: None,
+    keys: &[always(Key::Other(&DEFAULTS)), always(Key::Other(&SCENES))],
+    ordered: &[],
+};
 
 /// The largest number of mismatched pixels a scene may have.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,7 +123,12 @@ pub struct Tolerance {
 
 impl Default for Tolerance {
     fn default() -> Self {
-        Tolerance { threshold: 0.1, max_mismatched: MaxMismatched::Count(0), max_abs: 2, ignore_mask: None }
+        Tolerance {
+            threshold: keys::THRESHOLD.default.expect("a default threshold"),
+            max_mismatched: MaxMismatched::Count(0),
+            max_abs: keys::MAX_ABS.default.expect("a default max_abs") as u8,
+            ignore_mask: None,
+        }
     }
 }
 
@@ -272,37 +321,22 @@ impl SuiteFile {
     }
 
     pub(crate) fn parse(text: &str, origin: &str) -> Result<SuiteFile, RegressError> {
-        let doc = document(text, origin)?;
+        let doc = reader::document(text, origin)?;
+        let says = format!("{SUITE_FILE} takes the tables [defaults] and [scenes.NAME]");
+        let mut r = Reader::new("", &SUITE, reader::entries(doc.as_table(), text, origin), origin).says(says, vec![]);
         let mut file = SuiteFile::default();
-        for (key, item) in doc.as_table().iter() {
-            let at = at(origin, text, doc.as_table().get_key_value(key).and_then(|(k, _)| k.span()), item);
-            match key {
-                "defaults" => file.defaults = read_layer(item, text, origin, "defaults", &at)?,
-                "scenes" => {
-                    let table = item.as_table_like().ok_or_else(|| RegressError::Key {
-                        at: at.clone(),
-                        key: "scenes".into(),
-                        message: format!("scenes = {}: expected tables [scenes.NAME], one per scene", kind(item)),
-                    })?;
-                    for (name, scene) in table.iter() {
-                        let key_span = table.get_key_value(name).and_then(|(k, _)| k.span());
-                        let at = at_span(origin, text, key_span.or_else(|| scene.span()));
-                        let layer = read_layer(scene, text, origin, &format!("scenes.{name}"), &at)?;
-                        file.scenes.insert(name.to_owned(), (layer, at));
-                    }
-                }
-                other => {
-                    let hint = did_you_mean(other, "", ["defaults", "scenes"]);
-                    return Err(RegressError::Key {
-                        at,
-                        key: other.to_owned(),
-                        message: format!(
-                            "unknown key {other}{hint}; {SUITE_FILE} takes the tables [defaults] and [scenes.NAME]"
-                        ),
-                    });
-                }
+        if let Some(item) = r.item(&DEFAULTS) {
+            let at = r.at(DEFAULTS.name).unwrap_or(origin).to_owned();
+            file.defaults = read_layer(Entry { item, at, line: 0 }, text, origin, "defaults")?;
+        }
+        if let Some(item) = r.item(&SCENES) {
+            let table = item.as_table_like().ok_or_else(|| r.expected(&SCENES, &item))?;
+            for (name, entry) in reader::entries(table, text, origin) {
+                let at = entry.at.clone();
+                file.scenes.insert(name.clone(), (read_layer(entry, text, origin, &format!("scenes.{name}"))?, at));
             }
         }
+        r.finish()?;
         Ok(file)
     }
 
@@ -313,14 +347,15 @@ impl SuiteFile {
             if !names.clone().into_iter().any(|n| n == name) {
                 let hint = did_you_mean(name, "scenes.", names.clone());
                 let list: Vec<&str> = names.clone().into_iter().collect();
-                return Err(RegressError::Key {
+                return Err(SceneError::Key {
                     at: at.clone(),
                     key: format!("scenes.{name}"),
                     message: format!(
                         "[scenes.{name}] names no scene of the suite (no {name}.toml){hint}; the scenes are {}",
                         list.join(", ")
                     ),
-                });
+                }
+                .into());
             }
         }
         Ok(())
@@ -337,11 +372,12 @@ impl SuiteFile {
         let listed = self.scenes.get(name).map(|(l, _)| l.clone()).unwrap_or_default();
         for (key, here) in own.places() {
             if let Some((_, there)) = listed.places().into_iter().find(|(k, _)| *k == key) {
-                return Err(RegressError::Key {
+                return Err(SceneError::Key {
                     at: here.to_owned(),
                     key: format!("regress.{key}"),
                     message: format!("regress.{key} is also set at {there} (scenes.{name}.{key}); set it in one place"),
-                });
+                }
+                .into());
             }
         }
         Ok(own.over(&listed).over(&self.defaults).resolve(suite))
@@ -350,107 +386,56 @@ impl SuiteFile {
 
 /// Reads a scene file's `[regress]` item (as the scene parser handed it over).
 pub(crate) fn read_scene_table(item: &Item, text: &str, origin: &str) -> Result<Layer, RegressError> {
-    let at = at_span(origin, text, item.span());
-    read_layer(item, text, origin, "regress", &at)
-}
-
-fn document<'t>(text: &'t str, origin: &str) -> Result<ImDocument<&'t str>, RegressError> {
-    ImDocument::parse(text).map_err(|e| {
-        let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        RegressError::Key {
-            at: format!("{origin}:{line}:{column}"),
-            key: String::new(),
-            message: format!("TOML syntax error: {}", e.message().trim().replace('\n', "; ")),
-        }
-    })
-}
-
-/// `origin:line` of a span, or `origin` without one.
-fn at_span(origin: &str, text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    match span {
-        Some(s) => format!("{origin}:{}", line_col(text, s.start).0),
-        None => origin.to_owned(),
-    }
-}
-
-fn at(origin: &str, text: &str, key_span: Option<std::ops::Range<usize>>, item: &Item) -> String {
-    at_span(origin, text, key_span.or_else(|| item.span()))
-}
-
-/// How a value is described in messages: as TOML would write it.
-fn kind(item: &Item) -> String {
-    show(item)
+    read_layer(Entry::new(None, item, text, origin), text, origin, "regress")
 }
 
 /// Reads one tolerance table, `path` being its dotted name in messages
 /// (`regress`, `defaults`, `scenes.torus`).
-fn read_layer(item: &Item, text: &str, origin: &str, path: &str, table_at: &str) -> Result<Layer, RegressError> {
-    let table: &dyn TableLike = item.as_table_like().ok_or_else(|| RegressError::Key {
-        at: table_at.to_owned(),
+fn read_layer(entry: Entry, text: &str, origin: &str, path: &str) -> Result<Layer, RegressError> {
+    let table = entry.item.as_table_like().ok_or_else(|| SceneError::Key {
+        at: entry.at.clone(),
         key: path.to_owned(),
-        message: format!("{path} = {}: expected a table [{path}] of {}", kind(item), KEYS.join(", ")),
+        message: format!(
+            "{path} = {}: expected a table [{path}] of {}",
+            reader::show(&entry.item),
+            TOLERANCE.names().join(", ")
+        ),
     })?;
-    let mut layer = Layer::default();
-    for (key, value) in table.iter() {
-        let key_span = table.get_key_value(key).and_then(|(k, _)| k.span());
-        let at = at_span(origin, text, key_span.or_else(|| value.span()));
-        let shown = kind(value);
-        let fail = |rest: String| RegressError::Key {
-            at: at.clone(),
-            key: format!("{path}.{key}"),
-            message: format!("{path}.{key} = {shown}{rest}"),
-        };
-        match key {
-            "threshold" => {
-                let v = value.as_float().or_else(|| value.as_integer().map(|i| i as f64));
-                let v = v.ok_or_else(|| fail(": expected a number in [0, 1]".into()))?;
-                if !(0.0..=1.0).contains(&v) {
-                    return Err(fail(" is out of range: must be in [0, 1] (black vs white is 1)".into()));
-                }
-                layer.threshold = Some((v, at.clone()));
-            }
-            "max_mismatched" => {
-                let expected = ": expected a count of pixels (an integer, e.g. 12) or a percentage of the \
-                                compared pixels (a string, e.g. \"0.05%\")";
-                let v = if let Some(n) = value.as_integer() {
-                    let n =
-                        u64::try_from(n).map_err(|_| fail(" is out of range: a count must be at least 0".into()))?;
-                    MaxMismatched::Count(n)
-                } else if let Some(s) = value.as_str() {
-                    let p = s.trim().strip_suffix('%').and_then(|n| n.trim().parse::<f64>().ok());
-                    let p = p.ok_or_else(|| fail(expected.into()))?;
-                    if !(0.0..=100.0).contains(&p) {
-                        return Err(fail(" is out of range: a percentage must be in [0, 100]".into()));
-                    }
-                    MaxMismatched::Percent(p)
-                } else {
-                    return Err(fail(expected.into()));
-                };
-                layer.max_mismatched = Some((v, at.clone()));
-            }
-            "max_abs" => {
-                let n =
-                    value.as_integer().ok_or_else(|| fail(": expected an integer in 0..=255 (8-bit levels)".into()))?;
-                let n =
-                    u8::try_from(n).map_err(|_| fail(" is out of range: must be in 0..=255 (8-bit levels)".into()))?;
-                layer.max_abs = Some((n, at.clone()));
-            }
-            "ignore_mask" => {
-                let s = value.as_str().filter(|s| !s.trim().is_empty());
-                let s = s.ok_or_else(|| fail(": expected the path of a PNG, relative to the suite folder".into()))?;
-                layer.ignore_mask = Some((PathBuf::from(s), at.clone()));
-            }
-            other => {
-                let hint = did_you_mean(other, &format!("{path}."), KEYS);
-                return Err(RegressError::Key {
-                    at: at.clone(),
-                    key: format!("{path}.{other}"),
-                    message: format!("unknown key {path}.{other}{hint}; [{path}] takes {}", KEYS.join(", ")),
-                });
-            }
+    let mut r = Reader::new(path, &TOLERANCE, reader::entries(table, text, origin), origin);
+    let at = |r: &Reader, key: &str| r.at(key).unwrap_or(origin).to_owned();
+    let threshold = r.optional_number(&keys::THRESHOLD)?.map(|v| (v, at(&r, keys::THRESHOLD.name)));
+    let max_mismatched = match r.item(&keys::MAX_MISMATCHED) {
+        None => None,
+        Some(item) => Some((max_mismatched(&r, &item)?, at(&r, keys::MAX_MISMATCHED.name))),
+    };
+    let max_abs = r.optional_integer(&keys::MAX_ABS)?.map(|n| (n as u8, at(&r, keys::MAX_ABS.name)));
+    let ignore_mask = match r.item(&keys::IGNORE_MASK) {
+        None => None,
+        Some(item) => {
+            let s = item.as_str().filter(|s| !s.trim().is_empty());
+            let s = s.ok_or_else(|| r.expected(&keys::IGNORE_MASK, &item))?;
+            Some((PathBuf::from(s), at(&r, keys::IGNORE_MASK.name)))
         }
+    };
+    r.finish()?;
+    Ok(Layer { threshold, max_mismatched, max_abs, ignore_mask })
+}
+
+/// `max_mismatched`: a count (an integer) or a percentage (a string ending in `%`).
+fn max_mismatched(r: &Reader, item: &Item) -> Result<MaxMismatched, SceneError> {
+    let key = keys::MAX_MISMATCHED.name;
+    let fail = |rest: &str| r.fail(key, &reader::show(item), rest);
+    if let Some(n) = item.as_integer() {
+        return u64::try_from(n)
+            .map(MaxMismatched::Count)
+            .map_err(|_| fail(" is out of range: a count must be at least 0"));
     }
-    Ok(layer)
+    let p = item.as_str().and_then(|s| s.trim().strip_suffix('%')).and_then(|n| n.trim().parse::<f64>().ok());
+    let p = p.ok_or_else(|| r.expected(&keys::MAX_MISMATCHED, item))?;
+    if !(0.0..=100.0).contains(&p) {
+        return Err(fail(" is out of range: a percentage must be in [0, 100]"));
+    }
+    Ok(MaxMismatched::Percent(p))
 }
 
 #[cfg(test)]
@@ -462,7 +447,7 @@ mod tests {
     }
 
     fn scene_layer(text: &str) -> Result<Layer, String> {
-        let doc = ImDocument::parse(text).unwrap();
+        let doc = toml_edit::ImDocument::parse(text).unwrap();
         read_scene_table(doc.as_table().get("regress").unwrap(), text, "s/a.toml").map_err(|e| e.to_string())
     }
 
@@ -536,6 +521,24 @@ mod tests {
         assert_eq!(e, "s/a.toml:2: regress.max_abs = \"2\": expected an integer in 0..=255 (8-bit levels)");
         let e = scene_layer("regress = 1\n").unwrap_err();
         assert!(e.starts_with("s/a.toml:1: regress = 1: expected a table [regress]"), "{e}");
+    }
+
+    #[test]
+    fn tolerance_errors_are_the_scene_readers_key_errors_with_the_dotted_key_and_line() {
+        let key_error = |e: RegressError| match e {
+            RegressError::Scene(SceneError::Key { at, key, .. }) => (at, key),
+            other => panic!("{other:?}"),
+        };
+        let e = SuiteFile::parse("[defaults]\n\n[scenes.t]\nmax_abs = 300\n", "s/regress.toml").unwrap_err();
+        assert_eq!(key_error(e), ("s/regress.toml:4".into(), "scenes.t.max_abs".into()));
+        let e = SuiteFile::parse("[defautls]\n", "s/regress.toml").unwrap_err();
+        assert_eq!(key_error(e), ("s/regress.toml:1".into(), "defautls".into()));
+        let doc = toml_edit::ImDocument::parse("[regress]\nthreshold = nan\n").unwrap();
+        let e = read_scene_table(doc.get("regress").unwrap(), "[regress]\nthreshold = nan\n", "a.toml").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a.toml:2: regress.threshold = nan is not a finite number: expected a number in [0, 1] (black vs white is 1)"
+        );
     }
 
     #[test]

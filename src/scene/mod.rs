@@ -12,13 +12,13 @@
 pub mod grid;
 mod parse;
 pub(crate) mod reader;
+pub mod schema;
 mod seams;
 mod write;
 
 pub use limits::MAX_TIME;
 pub(crate) use parse::parse_scene_table;
 pub use parse::{ExtraTables, SceneError, DEFAULT_SCENE_TOML};
-pub(crate) use reader::{did_you_mean, line_col, show};
 
 /// The allowed ranges of scene values beyond their meaning (`period > 0`, …): every
 /// number is bounded so that it, and what the shaders compute from it in f32,

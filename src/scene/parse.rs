@@ -12,16 +12,18 @@
 //! what the table, or the chosen variant, takes.
 //!
 //! The origins of all keys present end up in [`Scene::origins`], so a check made
-//! later (an image size beyond a device's limit) can still name the line. The reader
-//! itself (`super::reader`) is shared with render-job files.
+//! later (an image size beyond a device's limit) can still name the line. Each key
+//! is read through its definition in [`super::schema`] (type, default, range,
+//! variant), the one list of scene keys; the reader itself (`super::reader`) is
+//! shared with job files and `bumpmap regress`'s tolerance tables.
 
 use std::collections::BTreeMap;
 
 use glam::DVec3;
 use toml_edit::{Item, TableLike, Value};
 
-use super::limits::*;
-use super::reader::{self, dotted, fmt_arr, fmt_f64, show, Entry, Num, Reader, Takes};
+use super::reader::{self, dotted, fmt_arr, show, Entry, Reader};
+use super::schema::{bump, camera, light, mesh, model, shading, top, Number, Table, SCENE, TOP};
 use super::{
     BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading, ShadingModel,
 };
@@ -29,8 +31,9 @@ use super::{
 /// The built-in default scene, `scenes/default.toml`.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/default.toml");
 
-/// Why a scene could not be read. Every message names where (`file:line`,
-/// `file` or `--set key=value`), what is wrong and what is allowed.
+/// Why a scene could not be read, or any other file of the strict TOML reader (a
+/// job file, a suite's tolerances). Every message names where (`file:line`, `file`
+/// or `--set key=value`), what is wrong and what is allowed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SceneError {
     /// The scene file could not be read.
@@ -53,31 +56,6 @@ pub enum SceneError {
 }
 
 type Result<T> = std::result::Result<T, SceneError>;
-
-const COORD: Num = Num::Magnitude(MAX_COORD);
-const SIZE: Num = Num::Between(MIN_SIZE, MAX_COORD);
-const PERIOD: Num = Num::Between(MIN_PERIOD, MAX_PERIOD);
-
-/// The tables of a scene and the keys each takes (all variants), "" = top level.
-#[rustfmt::skip]
-const TABLES: [(&str, &[&str]); 7] = [
-    ("", &["width", "height", "convention", "background"]),
-    ("camera", &["projection", "left", "right", "bottom", "top", "fov_y_deg", "near", "far"]),
-    ("model", &["translate", "rotate_deg", "scale"]),
-    ("mesh", &["shape", "min", "max", "subdivisions", "radius", "segments", "major_radius",
-               "minor_radius"]),
-    ("light", &["kind", "position"]),
-    ("bump", &["pattern", "amplitude", "period", "angle_deg", "center", "time", "density", "size"]),
-    ("shading", &["model", "color", "renormalize", "specular_color", "ka", "kd", "ks", "shininess",
-                  "specular_factor", "specular_exponent"]),
-];
-
-const TABLE_NAMES: &str = "camera, model, mesh, light, bump, shading";
-const TABLE_LIST: [&str; 6] = ["camera", "model", "mesh", "light", "bump", "shading"];
-/// What else the top level takes, for "did you mean": the tables, and the foreign one.
-const TOP_ALSO: [&str; 7] = ["camera", "model", "mesh", "light", "bump", "shading", "regress"];
-const TOP_TAKES: &str = "width, height, convention, background and the tables [camera], [model], [mesh], [light], \
-                         [bump], [shading] (and [regress], read by bumpmap regress)";
 
 /// Entries of each table, keyed by table name ("" = top level), then key.
 type Tables = BTreeMap<&'static str, BTreeMap<String, Entry>>;
@@ -120,6 +98,11 @@ pub(crate) fn parse_scene_table(root: &dyn TableLike, text: &str, origin: &str, 
     read_scene(root, text, origin, overrides, &[])
 }
 
+/// The names of the sub-tables, `["camera", "model", …]`.
+fn sub_tables() -> impl Iterator<Item = &'static str> {
+    SCENE.into_iter().map(|t| t.name).filter(|name| !name.is_empty())
+}
+
 /// The scene in `root`, leaving out the top-level keys named in `extra`.
 fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[String], extra: &[&str]) -> Result<Scene> {
     let mut tables = collect(root, text, origin, extra)?;
@@ -127,24 +110,23 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
         apply_override(arg, &mut tables)?;
     }
     let origins = tables.iter().flat_map(|(t, es)| es.iter().map(move |(k, e)| (dotted(t, k), e.at.clone()))).collect();
-    let mut reader = |table: &'static str| {
-        let (_, keys) = TABLES.iter().find(|(t, _)| *t == table).expect("a scene table");
-        let takes = if table.is_empty() {
-            Takes { keys, also: &TOP_ALSO, says: format!("the top level takes {TOP_TAKES}") }
-        } else {
-            Takes { keys, also: &[], says: format!("[{table}] takes {}", keys.join(", ")) }
-        };
-        Reader::new(table, tables.remove(table).unwrap_or_default(), origin, takes)
-    };
+    let mut reader =
+        |table: &'static Table| Reader::new(table.name, table, tables.remove(table.name).unwrap_or_default(), origin);
 
-    let mut top = reader("");
-    let width = top.int("width", 512, 1, 16384)?;
-    let height = top.int("height", 512, 1, 16384)?;
-    let convention = match top.choice("convention", Some("surface-local"), &["surface-local", "eye"])? {
+    let says = format!(
+        "the top level takes {} and the tables {} (and [regress], read by bumpmap regress)",
+        TOP.names().join(", "),
+        sub_tables().map(|t| format!("[{t}]")).collect::<Vec<_>>().join(", ")
+    );
+    let also = sub_tables().chain(FOREIGN_TABLES).collect();
+    let mut top = reader(&TOP).says(says, also);
+    let width = top.integer(&top::WIDTH)?;
+    let height = top.integer(&top::HEIGHT)?;
+    let convention = match top.choice(&top::CONVENTION)? {
         "eye" => Convention::Eye,
         _ => Convention::SurfaceLocal,
     };
-    let background = DVec3::from(top.nums("background", [0.0; 3], Num::UNIT)?);
+    let background = DVec3::from(top.numbers(&top::BACKGROUND)?);
     top.finish()?;
 
     Ok(Scene {
@@ -152,128 +134,120 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
         height,
         convention,
         background,
-        camera: read_camera(reader("camera"))?,
-        model: read_model(reader("model"))?,
-        mesh: read_mesh(reader("mesh"))?,
-        light: read_light(reader("light"))?,
-        bump: read_bump(reader("bump"))?,
-        shading: read_shading(reader("shading"))?,
+        camera: read_camera(reader(&camera::TABLE))?,
+        model: read_model(reader(&model::TABLE))?,
+        mesh: read_mesh(reader(&mesh::TABLE))?,
+        light: read_light(reader(&light::TABLE))?,
+        bump: read_bump(reader(&bump::TABLE))?,
+        shading: read_shading(reader(&shading::TABLE))?,
         origins,
     })
 }
 
 fn read_camera(mut r: Reader) -> Result<Camera> {
-    let ortho = r.choice("projection", Some("perspective"), &["orthographic", "perspective"])? == "orthographic";
+    use camera::*;
+    let ortho = r.choice(&PROJECTION)? == "orthographic";
     let projection = if ortho {
-        let (left, right) = (r.num("left", -1.0, COORD)?, r.num("right", 1.0, COORD)?);
-        r.less("left", &fmt_f64(left), "right", &fmt_f64(right), left < right)?;
-        let (bottom, top) = (r.num("bottom", -1.0, COORD)?, r.num("top", 1.0, COORD)?);
-        r.less("bottom", &fmt_f64(bottom), "top", &fmt_f64(top), bottom < top)?;
+        let (left, right) = (r.number(&LEFT)?, r.number(&RIGHT)?);
+        let (bottom, top) = (r.number(&BOTTOM)?, r.number(&TOP)?);
         Projection::Orthographic { left, right, bottom, top }
     } else {
-        Projection::Perspective { fov_y_deg: r.num("fov_y_deg", 45.0, Num::Fov)? }
+        Projection::Perspective { fov_y_deg: r.number(&FOV_Y_DEG)? }
     };
-    let near =
-        r.num("near", 0.1, if ortho { Num::Between(0.0, MAX_DEPTH) } else { Num::Between(MIN_NEAR, MAX_DEPTH) })?;
-    let far = r.num("far", 100.0, Num::Between(0.0, MAX_DEPTH))?;
-    r.less("near", &fmt_f64(near), "far", &fmt_f64(far), near < far)?;
+    let near = r.number(if ortho { &NEAR_ORTHOGRAPHIC } else { &NEAR_PERSPECTIVE })?;
+    let far = r.number(&FAR)?;
     r.finish()?;
     Ok(Camera { projection, near, far })
 }
 
 fn read_model(mut r: Reader) -> Result<ModelTransform> {
+    use model::*;
     let model = ModelTransform {
-        translate: DVec3::from(r.nums("translate", [0.0; 3], COORD)?),
-        rotate_deg: DVec3::from(r.nums("rotate_deg", [0.0; 3], Num::Magnitude(MAX_ANGLE_DEG))?),
-        scale: DVec3::from(r.nums_or_one("scale", [1.0; 3], Num::MagnitudeBetween(MIN_SIZE, MAX_COORD))?),
+        translate: DVec3::from(r.numbers(&TRANSLATE)?),
+        rotate_deg: DVec3::from(r.numbers(&ROTATE_DEG)?),
+        scale: DVec3::from(r.numbers(&SCALE)?),
     };
     r.finish()?;
     Ok(model)
 }
 
 fn read_mesh(mut r: Reader) -> Result<MeshSpec> {
-    let mesh = match r.choice("shape", None, &["plane", "sphere", "torus"])? {
+    use mesh::*;
+    let mesh = match r.choice(&SHAPE)? {
         "plane" => {
-            let (min, max) = (r.nums("min", [-1.0; 2], COORD)?, r.nums("max", [1.0; 2], COORD)?);
-            r.less("min", &fmt_arr(&min), "max", &fmt_arr(&max), min[0] < max[0] && min[1] < max[1])?;
-            MeshSpec::Plane { min, max, subdivisions: r.int("subdivisions", 32, 1, 2048)? }
+            MeshSpec::Plane { min: r.numbers(&MIN)?, max: r.numbers(&MAX)?, subdivisions: r.integer(&SUBDIVISIONS)? }
         }
-        "sphere" => MeshSpec::Sphere {
-            radius: r.num("radius", 1.0, SIZE)?,
-            segments: r.ints("segments", [64, 32], [("around", 3, 4096), ("pole_to_pole", 2, 4096)])?,
+        "sphere" => MeshSpec::Sphere { radius: r.number(&RADIUS)?, segments: r.integers(&SPHERE_SEGMENTS)? },
+        _ => MeshSpec::Torus {
+            major_radius: r.number(&MAJOR_RADIUS)?,
+            minor_radius: r.number(&MINOR_RADIUS)?,
+            segments: r.integers(&TORUS_SEGMENTS)?,
         },
-        _ => {
-            let major_radius = r.num("major_radius", 1.0, SIZE)?;
-            let minor_radius = r.num("minor_radius", 0.25, SIZE)?;
-            let ok = minor_radius < major_radius;
-            r.less("minor_radius", &fmt_f64(minor_radius), "major_radius", &fmt_f64(major_radius), ok)?;
-            let segments = r.ints("segments", [64, 32], [("around", 3, 4096), ("around_tube", 3, 4096)])?;
-            MeshSpec::Torus { major_radius, minor_radius, segments }
-        }
     };
     r.finish()?;
     Ok(mesh)
 }
 
 fn read_light(mut r: Reader) -> Result<Light> {
-    let directional = r.choice("kind", Some("point"), &["point", "directional"])? == "directional";
-    let position = DVec3::from(r.nums("position", [1.0, 1.0, 2.0], COORD)?);
+    use light::*;
+    let directional = r.choice(&KIND)? == "directional";
+    let position = DVec3::from(r.numbers(&POSITION)?);
     if directional && position == DVec3::ZERO {
         let why = " is out of range: for a directional light it is the direction toward the light and must be non-zero";
-        return Err(r.fail("position", &fmt_arr(&position.to_array()), why));
+        return Err(r.fail(POSITION.name, &fmt_arr(&position.to_array()), why));
     }
     r.finish()?;
     Ok(if directional { Light::Directional { direction: position } } else { Light::Point { position } })
 }
 
 fn read_bump(mut r: Reader) -> Result<BumpPattern> {
-    let bump = match r.choice("pattern", None, &["none", "ripple-planar", "ripple-radial", "orange-book"])? {
+    use bump::*;
+    let bump = match r.choice(&PATTERN)? {
         "none" => BumpPattern::None,
         "ripple-planar" => BumpPattern::RipplePlanar {
-            amplitude: r.num("amplitude", 0.01, Num::Magnitude(MAX_AMPLITUDE))?,
-            period: r.num("period", 0.1, PERIOD)?,
-            angle_deg: r.num("angle_deg", 0.0, Num::Magnitude(MAX_ANGLE_DEG))?,
-            time: r.num("time", 0.0, Num::Magnitude(MAX_TIME))?,
+            amplitude: r.number(&AMPLITUDE)?,
+            period: r.number(&PERIOD)?,
+            angle_deg: r.number(&ANGLE_DEG)?,
+            time: r.number(&TIME)?,
         },
         "ripple-radial" => BumpPattern::RippleRadial {
-            amplitude: r.num("amplitude", 0.01, Num::Magnitude(MAX_AMPLITUDE))?,
-            period: r.num("period", 0.1, PERIOD)?,
-            center: r.nums("center", [0.0; 2], COORD)?,
-            time: r.num("time", 0.0, Num::Magnitude(MAX_TIME))?,
+            amplitude: r.number(&AMPLITUDE)?,
+            period: r.number(&PERIOD)?,
+            center: r.numbers(&CENTER)?,
+            time: r.number(&TIME)?,
         },
-        _ => BumpPattern::OrangeBook {
-            density: r.num("density", 4.0, Num::PositiveUpTo(MAX_DENSITY))?,
-            size: r.num("size", 0.15, Num::PositiveUpTo(0.5))?,
-        },
+        _ => BumpPattern::OrangeBook { density: r.number(&DENSITY)?, size: r.number(&SIZE)? },
     };
     r.finish()?;
     Ok(bump)
 }
 
 fn read_shading(mut r: Reader) -> Result<Shading> {
-    let ads = r.choice("model", None, &["ads", "orange-book"])? == "ads";
+    use shading::*;
+    let ads = r.choice(&MODEL)? == "ads";
+    let default = |key: &Number| key.default.expect("a shading coefficient has a default");
     // Every field starts at its default; the chosen model reads (only) its own keys.
     let mut s = Shading {
         model: if ads { ShadingModel::Ads } else { ShadingModel::OrangeBook },
-        color: DVec3::from(r.nums("color", [0.7, 0.6, 0.18], Num::UNIT)?),
-        renormalize: r.flag("renormalize", false)?,
-        specular_color: DVec3::ONE,
-        ka: 0.1,
-        kd: 0.7,
-        ks: 0.4,
-        shininess: 32.0,
-        specular_factor: 0.5,
-        specular_exponent: 1.0,
+        color: DVec3::from(r.numbers(&COLOR)?),
+        renormalize: r.flag(&RENORMALIZE)?,
+        specular_color: DVec3::from(<[f64; 3]>::try_from(SPECULAR_COLOR.default).expect("three channels")),
+        ka: default(&KA),
+        kd: default(&KD),
+        ks: default(&KS),
+        shininess: default(&SHININESS),
+        specular_factor: default(&SPECULAR_FACTOR),
+        specular_exponent: default(&SPECULAR_EXPONENT),
     };
     if ads {
-        s.specular_color = DVec3::from(r.nums("specular_color", [1.0; 3], Num::UNIT)?);
-        s.ka = r.num("ka", s.ka, Num::UNIT)?;
-        s.kd = r.num("kd", s.kd, Num::UNIT)?;
-        s.ks = r.num("ks", s.ks, Num::UNIT)?;
-        s.shininess = r.num("shininess", s.shininess, Num::PositiveUpTo(MAX_EXPONENT))?;
+        s.specular_color = DVec3::from(r.numbers(&SPECULAR_COLOR)?);
+        s.ka = r.number(&KA)?;
+        s.kd = r.number(&KD)?;
+        s.ks = r.number(&KS)?;
+        s.shininess = r.number(&SHININESS)?;
     } else {
-        s.specular_factor = r.num("specular_factor", s.specular_factor, Num::Between(0.0, MAX_SPECULAR_FACTOR))?;
-        s.specular_exponent = r.num("specular_exponent", s.specular_exponent, Num::PositiveUpTo(MAX_EXPONENT))?;
+        s.specular_factor = r.number(&SPECULAR_FACTOR)?;
+        s.specular_exponent = r.number(&SPECULAR_EXPONENT)?;
     }
     r.finish()?;
     Ok(s)
@@ -281,18 +255,18 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
 
 /// Flattens the document into one entry map per table, each entry with its `file:line`.
 fn collect(root: &dyn TableLike, text: &str, origin: &str, extra: &[&str]) -> Result<Tables> {
-    let mut tables: Tables = TABLES.iter().map(|&(t, _)| (t, BTreeMap::new())).collect();
+    let mut tables: Tables = SCENE.iter().map(|t| (t.name, BTreeMap::new())).collect();
     for (key, item) in root.iter().filter(|(key, _)| !extra.contains(key)) {
         let entry = || Entry::new(root.get_key_value(key).map(|(k, _)| k), item, text, origin);
-        let Some(name) = section(key) else {
-            tables.entry("").or_default().insert(key.to_owned(), entry());
+        let Some(table) = section(key) else {
+            tables.entry(TOP.name).or_default().insert(key.to_owned(), entry());
             continue;
         };
-        let Some(table) = item.as_table_like() else {
+        let Some(entries) = item.as_table_like() else {
             let message = format!("{key} = {}: expected a table [{key}]", show(item));
             return Err(SceneError::Key { at: entry().at, key: key.to_owned(), message });
         };
-        tables.entry(name).or_default().extend(reader::entries(table, text, origin));
+        tables.entry(table.name).or_default().extend(reader::entries(entries, text, origin));
     }
     Ok(tables)
 }
@@ -310,77 +284,77 @@ fn apply_override(arg: &str, tables: &mut Tables) -> Result<()> {
     let at = format!("--set {arg}");
     let unknown = || {
         let key = parts.join(".");
-        let hint = reader::did_you_mean(parts[0], "", TABLE_LIST);
-        let message = format!("unknown key {key}{hint}; the tables are {TABLE_NAMES}");
+        let hint = reader::did_you_mean(parts[0], "", sub_tables());
+        let message =
+            format!("unknown key {key}{hint}; the tables are {}", sub_tables().collect::<Vec<_>>().join(", "));
         SceneError::Key { at: at.clone(), key, message }
     };
     let (table, key) = match parts[..] {
         [t] if section(t).is_some() => {
             return Err(bad(format!("{t} is a table: set its keys one at a time, e.g. --set {t}.<key>=<value>")));
         }
-        [k] => ("", k),
+        [k] => (&TOP, k),
         [t, k] => (section(t).ok_or_else(unknown)?, k),
         _ => return Err(unknown()),
     };
     let value = value.trim();
     let value = value.parse::<Value>().unwrap_or_else(|_| Value::from(value));
-    let entries = tables.entry(table).or_default();
-    if let (Some(chosen), Some(variants)) = (value.as_str(), variants_of(table, key)) {
-        drop_other_variant_keys(arg, table, entries, chosen, variants);
+    let entries = tables.entry(table.name).or_default();
+    if let Some(chosen) = value.as_str().filter(|_| table.is_variant_key(key)) {
+        drop_other_variant_keys(arg, table, entries, chosen);
     }
     entries.insert(key.to_owned(), Entry { item: Item::Value(value), at, line: usize::MAX });
     Ok(())
 }
 
-/// For each value of a variant key, the other keys of its table that it takes.
-type VariantKeys = &'static [(&'static str, &'static [&'static str])];
-
-/// Each table's variant key and, for each of its values, the other keys it takes.
-#[rustfmt::skip]
-const VARIANTS: [(&str, &str, VariantKeys); 4] = [
-    ("camera", "projection", &[("perspective", &["fov_y_deg", "near", "far"]),
-                               ("orthographic", &["left", "right", "bottom", "top", "near", "far"])]),
-    ("mesh", "shape", &[("plane", &["min", "max", "subdivisions"]), ("sphere", &["radius", "segments"]),
-                        ("torus", &["major_radius", "minor_radius", "segments"])]),
-    ("bump", "pattern", &[("none", &[]), ("ripple-planar", &["amplitude", "period", "angle_deg", "time"]),
-                          ("ripple-radial", &["amplitude", "period", "center", "time"]),
-                          ("orange-book", &["density", "size"])]),
-    ("shading", "model", &[("ads", &["color", "renormalize", "specular_color", "ka", "kd", "ks", "shininess"]),
-                           ("orange-book", &["color", "renormalize", "specular_factor", "specular_exponent"])]),
-];
-
-fn variants_of(table: &str, key: &str) -> Option<VariantKeys> {
-    VARIANTS.iter().find(|(t, k, _)| *t == table && *k == key).map(|(_, _, v)| *v)
-}
-
 /// An override that switches a variant (`--set camera.projection=orthographic`)
 /// drops the file's keys that belong to the variant it replaces, and says so at
 /// `info` level; keys given by other overrides stay (and are errors if they do not
-/// apply). An unknown variant name is left for the reader to report.
-fn drop_other_variant_keys(
-    arg: &str,
-    table: &str,
-    entries: &mut BTreeMap<String, Entry>,
-    chosen: &str,
-    variants: &[(&str, &[&str])],
-) {
-    let Some((_, takes)) = variants.iter().find(|(name, _)| *name == chosen) else { return };
+/// apply), and so do keys the table does not take at all (errors too). An unknown
+/// variant name is left for the reader to report.
+fn drop_other_variant_keys(arg: &str, table: &Table, entries: &mut BTreeMap<String, Entry>, chosen: &str) {
+    if !table.variant.is_some_and(|v| v.names.contains(&chosen)) {
+        return;
+    }
+    let (all, takes) = (table.names(), table.names_of(Some(chosen)));
     let dropped: Vec<String> = entries
         .iter()
-        .filter(|(k, e)| e.line != usize::MAX && !takes.contains(&k.as_str()) && !is_variant_key(table, k))
+        .filter(|(k, e)| e.line != usize::MAX && all.contains(&k.as_str()) && !takes.contains(&k.as_str()))
         .map(|(k, _)| k.clone())
         .collect();
     for key in &dropped {
         let entry = entries.remove(key).expect("listed");
-        log::info!("--set {arg}: dropped {} ({}), which does not apply to {chosen:?}", dotted(table, key), entry.at);
+        log::info!(
+            "--set {arg}: dropped {} ({}), which does not apply to {chosen:?}",
+            dotted(table.name, key),
+            entry.at
+        );
     }
 }
 
-fn is_variant_key(table: &str, key: &str) -> bool {
-    VARIANTS.iter().any(|(t, k, _)| *t == table && *k == key)
+/// The sub-table called `name`, if there is one.
+fn section(name: &str) -> Option<&'static Table> {
+    SCENE.into_iter().find(|t| !t.name.is_empty() && t.name == name)
 }
 
-/// The sub-table called `name`, if there is one.
-fn section(name: &str) -> Option<&'static str> {
-    TABLE_LIST.into_iter().find(|&t| t == name)
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_variant_switch_drops_the_other_variants_keys_but_not_a_typo() {
+        let file =
+            "[mesh]\nshape = \"plane\"\nsubdivisions = 4\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+        let set = |s: &str| vec![s.to_owned()];
+        let sphere = parse_scene(file, "x.toml", &set("mesh.shape=sphere")).unwrap();
+        assert_eq!(sphere.mesh, MeshSpec::Sphere { radius: 1.0, segments: [64, 32] });
+        // A key no variant takes is no key of "the other variant": it stays an error.
+        let typo = file.replace("subdivisions", "subdivisons");
+        let e = parse_scene(&typo, "x.toml", &set("mesh.shape=sphere")).unwrap_err().to_string();
+        assert!(e.starts_with("x.toml:3: unknown key mesh.subdivisons (did you mean mesh.subdivisions?)"), "{e}");
+        // The light's two kinds take the same key: switching keeps it.
+        let lit = format!("{file}[light]\nposition = [0.0, 0.0, 3.0]\n");
+        let light = parse_scene(&lit, "x.toml", &set("light.kind=directional")).unwrap().light;
+        assert_eq!(light, Light::Directional { direction: DVec3::new(0.0, 0.0, 3.0) });
+    }
 }

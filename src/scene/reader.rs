@@ -1,16 +1,19 @@
-//! The strict TOML reader that scene files and job files share: each key is taken
-//! with its type, default and allowed range, and whatever is left over is an error
-//! naming the key, its line and what the table takes (with a "did you mean").
+//! The strict TOML reader that scene files, job files and the tolerances of
+//! `bumpmap regress` share: each key is taken with its type, default and allowed
+//! range (from its definition in [`super::schema`]), and whatever is left over is an
+//! error naming the key, its line and what the table takes (with a "did you mean").
 //!
-//! Why shared: a job file is held to the same standard as a scene file (an unknown
-//! key, a wrong type or a value out of range names the key and its line), so both
-//! read their entries through this one [`Reader`]. Entries carry their origin
-//! (`file:line`, or `--set …` for an override) from the moment they are collected.
+//! Why shared: every file a user writes is held to the same standard (an unknown
+//! key, a wrong type or a value out of range names the key and its line, as one
+//! [`SceneError`]), so all of them read their entries through this one [`Reader`].
+//! Entries carry their origin (`file:line`, or `--set …` for an override) from the
+//! moment they are collected.
 
 use std::collections::BTreeMap;
 
 use toml_edit::{ImDocument, Item, Key, TableLike, Value};
 
+use super::schema::{Choice, Flag, Integer, Integers, NumRange, Number, Numbers, Other, Table};
 use super::SceneError;
 
 type Result<T> = std::result::Result<T, SceneError>;
@@ -61,123 +64,158 @@ pub(crate) fn did_you_mean<'a>(word: &str, prefix: &str, candidates: impl IntoIt
     best.map_or_else(String::new, |(_, c)| format!(" (did you mean {prefix}{c}?)"))
 }
 
-/// The allowed range of a number, with its wording for messages.
-///
-/// Every range is bounded so that the value, and what the shaders compute from it,
-/// stays representable and precise in f32 (a finite f64 like `1e300` is not).
-#[derive(Clone, Copy)]
-pub(crate) enum Num {
-    /// `|v| ≤ max`.
-    Magnitude(f64),
-    /// `0 < v ≤ max`.
-    PositiveUpTo(f64),
-    /// `lo ≤ v ≤ hi`.
-    Between(f64, f64),
-    /// `lo ≤ |v| ≤ hi` (so non-zero).
-    MagnitudeBetween(f64, f64),
-    /// `0 < v < 180`.
-    Fov,
-}
-
-impl Num {
-    pub(crate) const UNIT: Num = Num::Between(0.0, 1.0);
-
-    fn ok(self, v: f64) -> bool {
-        match self {
-            Num::Magnitude(max) => v.abs() <= max,
-            Num::PositiveUpTo(max) => v > 0.0 && v <= max,
-            Num::Between(lo, hi) => (lo..=hi).contains(&v),
-            Num::MagnitudeBetween(lo, hi) => (lo..=hi).contains(&v.abs()),
-            Num::Fov => v > 0.0 && v < 180.0,
-        }
-    }
-
-    /// Completes "must be …".
-    fn rule(self) -> String {
-        match self {
-            Num::Magnitude(max) => format!("in [-{}, {}]", bound(max), bound(max)),
-            Num::PositiveUpTo(max) => format!("in (0, {}]", bound(max)),
-            Num::Between(lo, hi) => format!("in [{}, {}]", bound(lo), bound(hi)),
-            Num::MagnitudeBetween(lo, hi) => format!("non-zero, with magnitude in [{}, {}]", bound(lo), bound(hi)),
-            Num::Fov => "in (0, 180)".into(),
-        }
-    }
-
-    /// Completes "expected …".
-    fn noun(self) -> String {
-        format!("a number {}", self.rule())
-    }
-}
-
-/// What a table takes, for the message about a key it does not.
-pub(crate) struct Takes {
-    /// Every key of the table, in all its variants.
-    pub(crate) keys: &'static [&'static str],
-    /// Further names a typo may be close to (the sub-tables of the top level).
-    pub(crate) also: &'static [&'static str],
-    /// Ends "unknown key X; …", e.g. "[mesh] takes shape, min, …".
-    pub(crate) says: String,
-}
-
 /// Takes typed keys out of one table's entries, then rejects whatever is left.
+///
+/// Every key is taken through its definition in the table's [`Table`], and in debug
+/// builds [`Reader::finish`] checks that the keys taken are exactly those the
+/// definition lists for the chosen variant: the definition and the reading code
+/// cannot drift apart unnoticed.
 pub(crate) struct Reader<'o> {
-    /// Table name, "" for the top level.
-    table: &'static str,
+    /// The table's dotted path in messages, "" for the top level.
+    path: String,
+    table: &'static Table,
     entries: BTreeMap<String, Entry>,
     /// The file name, for keys that were not given.
     origin: &'o str,
-    takes: Takes,
-    /// Keys asked for so far: what this table, in its chosen variant, takes.
+    /// Ends "unknown key X; …", e.g. "[mesh] takes shape, min, …".
+    says: String,
+    /// Further names a typo may be close to (the sub-tables of a top level).
+    also: Vec<&'static str>,
+    /// The variant chosen, e.g. `"plane"`, and its wording for misplaced-key
+    /// messages: `shape = "plane"`.
+    variant: Option<(&'static str, String)>,
+    /// Keys asked for so far.
     asked: Vec<&'static str>,
-    /// The variant chosen, e.g. `shape = "plane"`, for misplaced-key messages.
-    variant: Option<String>,
     /// Where each key taken so far was set.
     seen: BTreeMap<&'static str, String>,
+    /// The number keys read so far (given or defaulted), with whether each is an
+    /// array, for the table's ordered pairs.
+    numbers: BTreeMap<&'static str, (Vec<f64>, bool)>,
 }
 
 impl<'o> Reader<'o> {
-    pub(crate) fn new(table: &'static str, entries: BTreeMap<String, Entry>, origin: &'o str, takes: Takes) -> Self {
-        Reader { table, entries, origin, takes, asked: Vec::new(), variant: None, seen: BTreeMap::new() }
+    /// Reads `entries` as `table`, called `path` in messages (a table of tolerances
+    /// is `scenes.torus`); an unknown key is said to be unknown to `[path]`.
+    pub(crate) fn new(
+        path: impl Into<String>,
+        table: &'static Table,
+        entries: BTreeMap<String, Entry>,
+        origin: &'o str,
+    ) -> Self {
+        let path = path.into();
+        let says = format!("[{path}] takes {}", table.names().join(", "));
+        Reader {
+            path,
+            table,
+            entries,
+            origin,
+            says,
+            also: Vec::new(),
+            variant: None,
+            asked: Vec::new(),
+            seen: BTreeMap::new(),
+            numbers: BTreeMap::new(),
+        }
+    }
+
+    /// Replaces what an unknown-key message says the table takes, and adds names a
+    /// typo may be close to.
+    pub(crate) fn says(mut self, says: String, also: Vec<&'static str>) -> Self {
+        self.says = says;
+        self.also = also;
+        self
     }
 
     fn path(&self, key: &str) -> String {
-        dotted(self.table, key)
+        dotted(&self.path, key)
     }
 
     /// `<at>: <table.key> = <shown>[ (the default)]<rest>`.
     pub(crate) fn fail(&self, key: &str, shown: &str, rest: &str) -> SceneError {
-        let (at, default) = match self.seen.get(key) {
-            Some(at) => (at.clone(), ""),
-            None => (self.origin.to_owned(), " (the default)"),
-        };
-        SceneError::Key { at, key: self.path(key), message: format!("{} = {shown}{default}{rest}", self.path(key)) }
+        let default = if self.seen.contains_key(key) { "" } else { " (the default)" };
+        self.error(key, format!("{} = {shown}{default}{rest}", self.path(key)))
+    }
+
+    /// `<at>: <message>`, `at` being where `key` was set (the file, if it was not).
+    pub(crate) fn error(&self, key: &str, message: String) -> SceneError {
+        let at = self.seen.get(key).cloned().unwrap_or_else(|| self.origin.to_owned());
+        SceneError::Key { at, key: self.path(key), message }
     }
 
     /// Removes `key` from the entries, recording that the table takes it.
     pub(crate) fn get(&mut self, key: &'static str) -> Option<Item> {
+        debug_assert!(self.table.names().contains(&key), "[{}] reads {key}, which its definition lacks", self.path);
         self.asked.push(key);
         let entry = self.entries.remove(key)?;
         self.seen.insert(key, entry.at);
         Some(entry.item)
     }
 
-    pub(crate) fn num(&mut self, key: &'static str, default: f64, n: Num) -> Result<f64> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        match number(&item) {
-            None => Err(self.fail(key, &shown, &format!(": expected {}", n.noun()))),
+    /// The value of a key of its own type, if given.
+    pub(crate) fn item(&mut self, key: &'static Other) -> Option<Item> {
+        self.get(key.name)
+    }
+
+    /// The value of a required key of its own type.
+    pub(crate) fn require(&mut self, key: &'static Other) -> Result<Item> {
+        self.item(key).ok_or_else(|| self.missing(key.name, key.expects))
+    }
+
+    /// `<key> = <item>: expected <what the key expects>`.
+    pub(crate) fn expected(&self, key: &'static Other, item: &Item) -> SceneError {
+        self.fail(key.name, &show(item), &format!(": expected {}", key.expects))
+    }
+
+    fn missing(&self, key: &str, what: &str) -> SceneError {
+        SceneError::Missing { origin: self.origin.to_owned(), key: self.path(key), message: what.to_owned() }
+    }
+
+    pub(crate) fn number(&mut self, key: &'static Number) -> Result<f64> {
+        let v = match (self.optional_number(key)?, key.default) {
+            (Some(v), _) | (None, Some(v)) => v,
+            (None, None) => return Err(self.missing(key.name, &number_noun(key))),
+        };
+        self.record(key.name, vec![v], false)?;
+        Ok(v)
+    }
+
+    /// The number, if given; the default is the caller's.
+    pub(crate) fn optional_number(&mut self, key: &'static Number) -> Result<Option<f64>> {
+        let Some(item) = self.get(key.name) else { return Ok(None) };
+        self.check_number(key.name, &item, key.range, key.note).map(Some)
+    }
+
+    fn check_number(&self, key: &str, item: &Item, range: NumRange, note: Option<&str>) -> Result<f64> {
+        let shown = show(item);
+        let rule = with_note(range.rule(), note);
+        match number(item) {
+            None => Err(self.fail(key, &shown, &format!(": expected a number {rule}"))),
             Some(v) if !v.is_finite() => {
-                Err(self.fail(key, &shown, &format!(" is not a finite number: expected {}", n.noun())))
+                Err(self.fail(key, &shown, &format!(" is not a finite number: expected a number {rule}")))
             }
-            Some(v) if !n.ok(v) => Err(self.fail(key, &shown, &format!(" is out of range: must be {}", n.rule()))),
+            Some(v) if !range.contains(v) => Err(self.fail(key, &shown, &format!(" is out of range: must be {rule}"))),
             Some(v) => Ok(v),
         }
     }
 
-    pub(crate) fn nums<const N: usize>(&mut self, key: &'static str, default: [f64; N], n: Num) -> Result<[f64; N]> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        let expected = format!(": expected an array of {N} numbers, each {}", n.rule());
+    /// An array of `N` numbers (`N` being the length of the key's default), or, for
+    /// a key that allows it, one number for all `N` (`scale = 2`).
+    pub(crate) fn numbers<const N: usize>(&mut self, key: &'static Numbers) -> Result<[f64; N]> {
+        let default = <[f64; N]>::try_from(key.default).expect("the default has the key's length");
+        let out = match self.get(key.name) {
+            None => default,
+            Some(item) if key.one_for_all && number(&item).is_some() => {
+                [self.check_number(key.name, &item, key.range, None)?; N]
+            }
+            Some(item) => self.check_numbers(key.name, &item, key.range)?,
+        };
+        self.record(key.name, out.to_vec(), true)?;
+        Ok(out)
+    }
+
+    fn check_numbers<const N: usize>(&self, key: &str, item: &Item, range: NumRange) -> Result<[f64; N]> {
+        let shown = show(item);
+        let expected = format!(": expected an array of {N} numbers, each {}", range.rule());
         let array = item.as_array().ok_or_else(|| self.fail(key, &shown, &expected))?;
         if array.len() != N {
             return Err(self.fail(key, &shown, &format!("{expected}; it has {}", array.len())));
@@ -192,96 +230,86 @@ impl<'o> Reader<'o> {
         if out.iter().any(|v| !v.is_finite()) {
             return Err(self.fail(key, &shown, &format!(" has a non-finite component{expected}")));
         }
-        if !out.iter().all(|&v| n.ok(v)) {
-            return Err(self.fail(key, &shown, &format!(" is out of range: each component must be {}", n.rule())));
+        if !out.iter().all(|&v| range.contains(v)) {
+            return Err(self.fail(key, &shown, &format!(" is out of range: each component must be {}", range.rule())));
         }
         Ok(out)
     }
 
-    /// An array of `N` numbers, or one number for all `N` (`scale = 2`).
-    pub(crate) fn nums_or_one<const N: usize>(
-        &mut self,
-        key: &'static str,
-        default: [f64; N],
-        n: Num,
-    ) -> Result<[f64; N]> {
-        let Some(entry) = self.entries.get(key) else { return self.nums(key, default, n) };
-        if number(&entry.item).is_none() {
-            return self.nums(key, default, n);
+    pub(crate) fn integer(&mut self, key: &'static Integer) -> Result<u32> {
+        match (self.optional_integer(key)?, key.default) {
+            (Some(v), _) | (None, Some(v)) => Ok(v),
+            (None, None) => Err(self.missing(key.name, &format!("an integer {}", integer_rule(key)))),
         }
-        Ok([self.num(key, default[0], n)?; N])
     }
 
-    pub(crate) fn int(&mut self, key: &'static str, default: u32, lo: u32, hi: u32) -> Result<u32> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        let shown = show(&item);
-        let v = item
-            .as_integer()
-            .ok_or_else(|| self.fail(key, &shown, &format!(": expected an integer in {lo}..={hi}")))?;
+    /// The integer, if given; the default is the caller's.
+    pub(crate) fn optional_integer(&mut self, key: &'static Integer) -> Result<Option<u32>> {
+        let Some(item) = self.get(key.name) else { return Ok(None) };
+        let (shown, rule) = (show(&item), integer_rule(key));
+        let v =
+            item.as_integer().ok_or_else(|| self.fail(key.name, &shown, &format!(": expected an integer {rule}")))?;
         match u32::try_from(v) {
-            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
-            _ => Err(self.fail(key, &shown, &format!(" is out of range: must be in {lo}..={hi}"))),
+            Ok(v) if (key.min..=key.max).contains(&v) => Ok(Some(v)),
+            _ => Err(self.fail(key.name, &shown, &format!(" is out of range: must be {rule}"))),
         }
     }
 
-    /// An array of integers, each element with its name and range.
-    pub(crate) fn ints<const N: usize>(
-        &mut self,
-        key: &'static str,
-        default: [u32; N],
-        ranges: [(&str, u32, u32); N],
-    ) -> Result<[u32; N]> {
-        let Some(item) = self.get(key) else { return Ok(default) };
+    /// An array of `N` integers, each element with its name and range.
+    pub(crate) fn integers<const N: usize>(&mut self, key: &'static Integers) -> Result<[u32; N]> {
+        let default = <[u32; N]>::try_from(key.default).expect("the default has the key's length");
+        let Some(item) = self.get(key.name) else { return Ok(default) };
         let shown = show(&item);
-        let parts: Vec<String> = ranges.iter().map(|(name, lo, hi)| format!("{name} in {lo}..={hi}")).collect();
+        let parts: Vec<String> = key.parts.iter().map(|(name, lo, hi)| format!("{name} in {lo}..={hi}")).collect();
         let expected = format!(": expected an array of {N} integers [{}]", parts.join(", "));
-        let array = item.as_array().filter(|a| a.len() == N).ok_or_else(|| self.fail(key, &shown, &expected))?;
+        let array = item.as_array().filter(|a| a.len() == N).ok_or_else(|| self.fail(key.name, &shown, &expected))?;
         let mut out = default;
-        for ((o, v), (name, lo, hi)) in out.iter_mut().zip(array.iter()).zip(ranges) {
-            let v = v.as_integer().ok_or_else(|| self.fail(key, &shown, &expected))?;
-            *o = u32::try_from(v)
-                .ok()
-                .filter(|v| (lo..=hi).contains(v))
-                .ok_or_else(|| self.fail(key, &shown, &format!(" is out of range: {name} must be in {lo}..={hi}")))?;
+        for ((o, v), &(name, lo, hi)) in out.iter_mut().zip(array.iter()).zip(key.parts) {
+            let v = v.as_integer().ok_or_else(|| self.fail(key.name, &shown, &expected))?;
+            *o = u32::try_from(v).ok().filter(|v| (lo..=hi).contains(v)).ok_or_else(|| {
+                self.fail(key.name, &shown, &format!(" is out of range: {name} must be in {lo}..={hi}"))
+            })?;
         }
         Ok(out)
     }
 
-    /// One of `names`; `default: None` makes the key required. Also records the
-    /// variant chosen, for messages about keys of another variant.
-    pub(crate) fn choice(
-        &mut self,
-        key: &'static str,
-        default: Option<&'static str>,
-        names: &[&'static str],
-    ) -> Result<&'static str> {
-        let list = names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
-        let Some(item) = self.get(key) else {
-            let name = default.ok_or_else(|| SceneError::Missing {
-                origin: self.origin.to_owned(),
-                key: self.path(key),
-                message: format!("one of {list}"),
-            })?;
-            self.variant = Some(format!("{key} = {name:?} (the default)"));
-            return Ok(name);
+    /// One of the key's names; without a default the key is required. The table's
+    /// variant key also records the variant chosen, for messages about keys of
+    /// another variant.
+    pub(crate) fn choice(&mut self, key: &'static Choice) -> Result<&'static str> {
+        let list = key.names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
+        let (name, wording) = match self.get(key.name) {
+            None => {
+                let name = key.default.ok_or_else(|| self.missing(key.name, &format!("one of {list}")))?;
+                (name, format!("{} = {name:?} (the default)", key.name))
+            }
+            Some(item) => {
+                let name = item.as_str().and_then(|s| key.names.iter().copied().find(|n| *n == s));
+                let name =
+                    name.ok_or_else(|| self.fail(key.name, &show(&item), &format!(": expected one of {list}")))?;
+                (name, format!("{} = {name:?}", key.name))
+            }
         };
-        let name = item.as_str().and_then(|s| names.iter().copied().find(|n| *n == s));
-        let name = name.ok_or_else(|| self.fail(key, &show(&item), &format!(": expected one of {list}")))?;
-        self.variant = Some(format!("{key} = {name:?}"));
+        if self.table.is_variant_key(key.name) {
+            self.variant = Some((name, wording));
+        }
         Ok(name)
     }
 
+    pub(crate) fn flag(&mut self, key: &'static Flag) -> Result<bool> {
+        let Some(item) = self.get(key.name) else { return Ok(key.default) };
+        item.as_bool().ok_or_else(|| self.fail(key.name, &show(&item), ": expected true or false"))
+    }
+
     /// An array of strings, each with its own `file:line` in `text`; empty when absent.
-    pub(crate) fn strings(&mut self, key: &'static str, text: &str, example: &str) -> Result<Vec<(String, String)>> {
-        let Some(item) = self.get(key) else { return Ok(Vec::new()) };
-        let shown = show(&item);
-        let expected = format!(": expected an array of strings, e.g. {key} = [{example}]");
-        let array = item.as_array().ok_or_else(|| self.fail(key, &shown, &expected))?;
-        let at = self.seen.get(key).cloned().unwrap_or_else(|| self.origin.to_owned());
+    pub(crate) fn strings(&mut self, key: &'static Other, text: &str) -> Result<Vec<(String, String)>> {
+        let Some(item) = self.item(key) else { return Ok(Vec::new()) };
+        let array = item.as_array().ok_or_else(|| self.expected(key, &item))?;
+        let at = self.seen.get(key.name).cloned().unwrap_or_else(|| self.origin.to_owned());
         array
             .iter()
             .map(|v| {
-                let s = v.as_str().ok_or_else(|| self.fail(key, &shown, &expected))?;
+                let s = v.as_str().ok_or_else(|| self.expected(key, &item))?;
                 let at = v
                     .span()
                     .map_or_else(|| at.clone(), |span| format!("{}:{}", self.origin, line_col(text, span.start).0));
@@ -295,13 +323,22 @@ impl<'o> Reader<'o> {
         self.seen.get(key).map(String::as_str)
     }
 
-    pub(crate) fn flag(&mut self, key: &'static str, default: bool) -> Result<bool> {
-        let Some(item) = self.get(key) else { return Ok(default) };
-        item.as_bool().ok_or_else(|| self.fail(key, &show(&item), ": expected true or false"))
+    /// Records a number key's value and checks the table's ordered pairs that it
+    /// completes.
+    fn record(&mut self, key: &'static str, value: Vec<f64>, array: bool) -> Result<()> {
+        self.numbers.insert(key, (value, array));
+        for &(lo, hi) in self.table.ordered.iter().filter(|(lo, hi)| *lo == key || *hi == key) {
+            if let (Some(l), Some(h)) = (self.numbers.get(lo), self.numbers.get(hi)) {
+                let ok = l.0.iter().zip(&h.0).all(|(l, h)| l < h);
+                let shown = |(v, array): &(Vec<f64>, bool)| if *array { fmt_arr(v) } else { fmt_f64(v[0]) };
+                self.less(lo, &shown(l), hi, &shown(h), ok)?;
+            }
+        }
+        Ok(())
     }
 
     /// Requires `lo < hi` (shown as given); blames `hi` unless only `lo` was set.
-    pub(crate) fn less(&self, lo_key: &str, lo: &str, hi_key: &str, hi: &str, ok: bool) -> Result<()> {
+    fn less(&self, lo_key: &str, lo: &str, hi_key: &str, hi: &str, ok: bool) -> Result<()> {
         if ok {
             return Ok(());
         }
@@ -327,22 +364,54 @@ impl<'o> Reader<'o> {
 
     /// Errors on the first key (in file order, then overrides) that was not taken.
     pub(crate) fn finish(self) -> Result<()> {
+        let variant = self.variant.as_ref().map(|(name, _)| *name);
+        debug_assert_eq!(
+            sorted(self.asked.clone()),
+            sorted(self.table.names_of(variant)),
+            "[{}] took other keys than its definition lists for {variant:?}",
+            self.path
+        );
         let Some((key, entry)) = self.entries.iter().min_by_key(|(_, e)| e.line) else {
             return Ok(());
         };
         let path = self.path(key);
+        let names = self.table.names();
         let message = match &self.variant {
-            Some(variant) if self.takes.keys.contains(&key.as_str()) => {
-                format!("{path} does not apply when {variant}; [{}] then takes {}", self.table, self.asked.join(", "))
-            }
+            Some((name, wording)) if names.contains(&key.as_str()) => format!(
+                "{path} does not apply when {wording}; [{}] then takes {}",
+                self.path,
+                self.table.names_of(Some(name)).join(", ")
+            ),
             _ => {
-                let prefix = if self.table.is_empty() { String::new() } else { format!("{}.", self.table) };
-                let hint = did_you_mean(key, &prefix, self.takes.keys.iter().chain(self.takes.also).copied());
-                format!("unknown key {path}{hint}; {}", self.takes.says)
+                let prefix = if self.path.is_empty() { String::new() } else { format!("{}.", self.path) };
+                let hint = did_you_mean(key, &prefix, names.iter().chain(&self.also).copied());
+                format!("unknown key {path}{hint}; {}", self.says)
             }
         };
         Err(SceneError::Key { at: entry.at.clone(), key: path, message })
     }
+}
+
+fn sorted(mut names: Vec<&'static str>) -> Vec<&'static str> {
+    names.sort_unstable();
+    names.dedup();
+    names
+}
+
+/// `rule (note)`, or `rule` without a note.
+fn with_note(rule: String, note: Option<&str>) -> String {
+    match note {
+        Some(note) => format!("{rule} ({note})"),
+        None => rule,
+    }
+}
+
+fn number_noun(key: &Number) -> String {
+    format!("a number {}", with_note(key.range.rule(), key.note))
+}
+
+fn integer_rule(key: &Integer) -> String {
+    with_note(format!("in {}..={}", key.min, key.max), key.note)
 }
 
 pub(crate) fn dotted(table: &str, key: &str) -> String {
@@ -387,15 +456,6 @@ fn show_value(v: &Value) -> String {
         Value::Datetime(d) => d.value().to_string(),
         Value::Array(a) => format!("[{}]", a.iter().map(show_value).collect::<Vec<_>>().join(", ")),
         Value::InlineTable(_) => "an inline table".into(),
-    }
-}
-
-/// A range bound as people write it: `1e6`, `1e-4`, `0.5`, `100`.
-fn bound(v: f64) -> String {
-    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        fmt_f64(v)
     }
 }
 

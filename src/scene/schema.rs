@@ -1,0 +1,548 @@
+//! What a strict TOML table takes, as data: each key with its type, default and
+//! allowed range, the variants that choose among keys (`mesh.shape`), and the pairs
+//! of keys that must be in order (`camera.near < camera.far`).
+//!
+//! Why data: the strict reader (`super::reader`) takes every key through these
+//! definitions and checks, in debug builds, that a table read no key outside them
+//! and every key of its variant; the lists in its messages ("[mesh] then takes
+//! shape, min, max, subdivisions") and the `--set` variant switch come from them too.
+//! So [`SCENE`] is the one list of scene keys, and anything that needs them (a page
+//! with a control per key, its ranges and variants) reads it instead of a second,
+//! hand-written list. Job files (`jobs::spec`) and tolerance tables
+//! (`regress::tolerance`) are described the same way.
+
+use super::limits::*;
+
+/// The allowed range of a number, with its wording for messages.
+///
+/// Every scene range is bounded so that the value, and what the shaders compute
+/// from it, stays representable and precise in f32 (a finite f64 like `1e300` is not).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NumRange {
+    /// `|v| ≤ max`.
+    Magnitude(f64),
+    /// `0 < v ≤ max`.
+    PositiveUpTo(f64),
+    /// `lo ≤ v ≤ hi`.
+    Between(f64, f64),
+    /// `lo ≤ |v| ≤ hi` (so non-zero).
+    MagnitudeBetween(f64, f64),
+    /// `0 < v < 180`.
+    Fov,
+}
+
+impl NumRange {
+    /// `[0, 1]`.
+    pub const UNIT: NumRange = NumRange::Between(0.0, 1.0);
+
+    /// Whether `v` is in the range.
+    pub fn contains(self, v: f64) -> bool {
+        match self {
+            NumRange::Magnitude(max) => v.abs() <= max,
+            NumRange::PositiveUpTo(max) => v > 0.0 && v <= max,
+            NumRange::Between(lo, hi) => (lo..=hi).contains(&v),
+            NumRange::MagnitudeBetween(lo, hi) => (lo..=hi).contains(&v.abs()),
+            NumRange::Fov => v > 0.0 && v < 180.0,
+        }
+    }
+
+    /// The range in words, completing "must be …": `in [1e-4, 10000]`.
+    pub fn rule(self) -> String {
+        match self {
+            NumRange::Magnitude(max) => format!("in [-{}, {}]", bound(max), bound(max)),
+            NumRange::PositiveUpTo(max) => format!("in (0, {}]", bound(max)),
+            NumRange::Between(lo, hi) => format!("in [{}, {}]", bound(lo), bound(hi)),
+            NumRange::MagnitudeBetween(lo, hi) => {
+                format!("non-zero, with magnitude in [{}, {}]", bound(lo), bound(hi))
+            }
+            NumRange::Fov => "in (0, 180)".into(),
+        }
+    }
+}
+
+/// A range bound as people write it: `1e6`, `1e-4`, `0.5`, `100`.
+fn bound(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        super::reader::fmt_f64(v)
+    }
+}
+
+/// A key whose value is one number (an integer is taken as a float).
+#[derive(Debug, PartialEq)]
+pub struct Number {
+    pub name: &'static str,
+    /// `None`: the key is required, or (read as optional) absent means "not set".
+    pub default: Option<f64>,
+    pub range: NumRange,
+    /// Words after the range in messages, e.g. `black vs white is 1`.
+    pub note: Option<&'static str>,
+}
+
+impl Number {
+    /// A number with a default and no note.
+    pub const fn new(name: &'static str, default: f64, range: NumRange) -> Number {
+        Number { name, default: Some(default), range, note: None }
+    }
+}
+
+/// A key whose value is an array of numbers, each in one range.
+#[derive(Debug, PartialEq)]
+pub struct Numbers {
+    pub name: &'static str,
+    /// The default, which also gives the array's length.
+    pub default: &'static [f64],
+    pub range: NumRange,
+    /// One number also stands for the whole array (`scale = 2`).
+    pub one_for_all: bool,
+}
+
+impl Numbers {
+    pub const fn new(name: &'static str, default: &'static [f64], range: NumRange) -> Numbers {
+        Numbers { name, default, range, one_for_all: false }
+    }
+}
+
+/// A key whose value is a whole number in `min..=max`.
+#[derive(Debug, PartialEq)]
+pub struct Integer {
+    pub name: &'static str,
+    /// `None`: the key is required, or (read as optional) absent means "not set".
+    pub default: Option<u32>,
+    pub min: u32,
+    pub max: u32,
+    /// Words after the range in messages, e.g. `8-bit levels`.
+    pub note: Option<&'static str>,
+}
+
+impl Integer {
+    /// An integer with a default and no note.
+    pub const fn new(name: &'static str, default: u32, min: u32, max: u32) -> Integer {
+        Integer { name, default: Some(default), min, max, note: None }
+    }
+}
+
+/// A key whose value is an array of whole numbers, each with its name and range.
+#[derive(Debug, PartialEq)]
+pub struct Integers {
+    pub name: &'static str,
+    /// The default, which also gives the array's length.
+    pub default: &'static [u32],
+    /// Each element's name and range, `("around", 3, 4096)`.
+    pub parts: &'static [(&'static str, u32, u32)],
+}
+
+/// A key whose value is one of a few names.
+#[derive(Debug, PartialEq)]
+pub struct Choice {
+    pub name: &'static str,
+    /// `None`: the key is required.
+    pub default: Option<&'static str>,
+    pub names: &'static [&'static str],
+}
+
+/// A key whose value is `true` or `false`.
+#[derive(Debug, PartialEq)]
+pub struct Flag {
+    pub name: &'static str,
+    pub default: bool,
+}
+
+/// A key of a type of its own (a path, a list of overrides, a sub-table), read by
+/// the table's own code; `expects` completes "expected …" in its messages.
+#[derive(Debug, PartialEq)]
+pub struct Other {
+    pub name: &'static str,
+    pub expects: &'static str,
+}
+
+/// One key of a table, whatever its type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Key {
+    Number(&'static Number),
+    Numbers(&'static Numbers),
+    Integer(&'static Integer),
+    Integers(&'static Integers),
+    Choice(&'static Choice),
+    Flag(&'static Flag),
+    Other(&'static Other),
+}
+
+impl Key {
+    /// The key's name in its table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Key::Number(k) => k.name,
+            Key::Numbers(k) => k.name,
+            Key::Integer(k) => k.name,
+            Key::Integers(k) => k.name,
+            Key::Choice(k) => k.name,
+            Key::Flag(k) => k.name,
+            Key::Other(k) => k.name,
+        }
+    }
+}
+
+/// A key of a table and the variants it applies to.
+#[derive(Debug, PartialEq)]
+pub struct Slot {
+    pub key: Key,
+    /// The values of the table's variant key under which it applies; `None`: always.
+    pub only: Option<&'static [&'static str]>,
+}
+
+/// A key that applies whatever the variant.
+pub const fn always(key: Key) -> Slot {
+    Slot { key, only: None }
+}
+
+/// A key that applies under the variants `only`.
+pub const fn only(only: &'static [&'static str], key: Key) -> Slot {
+    Slot { key, only: Some(only) }
+}
+
+/// What one table takes.
+#[derive(Debug, PartialEq)]
+pub struct Table {
+    /// The table's name, `""` for a file's top level.
+    pub name: &'static str,
+    /// The key whose value picks which of the keys apply (`mesh.shape`), if any; it
+    /// is also among `keys`.
+    pub variant: Option<&'static Choice>,
+    /// Every key, in the order they are read and listed. A name may appear more than
+    /// once, with another type or range under other variants (`camera.near`).
+    pub keys: &'static [Slot],
+    /// Pairs `(lo, hi)` of number keys that must satisfy `lo < hi` (in each
+    /// component) wherever both apply.
+    pub ordered: &'static [(&'static str, &'static str)],
+}
+
+impl Table {
+    /// Every key name, each once, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        let mut out: Vec<&'static str> = Vec::new();
+        for slot in self.keys {
+            if !out.contains(&slot.key.name()) {
+                out.push(slot.key.name());
+            }
+        }
+        out
+    }
+
+    /// The keys that apply when the variant key is `variant` (every key for a table
+    /// without variants), in order.
+    pub fn keys_of<'a>(&'a self, variant: Option<&'a str>) -> impl Iterator<Item = Key> + 'a {
+        self.keys
+            .iter()
+            .filter(move |s| match (s.only, variant) {
+                (None, _) => true,
+                (Some(names), Some(v)) => names.contains(&v),
+                (Some(_), None) => false,
+            })
+            .map(|s| s.key)
+    }
+
+    /// The names of [`Self::keys_of`].
+    pub fn names_of(&self, variant: Option<&str>) -> Vec<&'static str> {
+        self.keys_of(variant).map(Key::name).collect()
+    }
+
+    /// Whether `name` is the table's variant key.
+    pub fn is_variant_key(&self, name: &str) -> bool {
+        self.variant.is_some_and(|v| v.name == name)
+    }
+}
+
+/// A scene file's tables: the top level first, then `[camera]`, `[model]`, `[mesh]`,
+/// `[light]`, `[bump]` and `[shading]`, in the order the parser reads them.
+pub const SCENE: [&Table; 7] =
+    [&TOP, &camera::TABLE, &model::TABLE, &mesh::TABLE, &light::TABLE, &bump::TABLE, &shading::TABLE];
+
+const COORD: NumRange = NumRange::Magnitude(MAX_COORD);
+const SIZE: NumRange = NumRange::Between(MIN_SIZE, MAX_COORD);
+const PERIOD: NumRange = NumRange::Between(MIN_PERIOD, MAX_PERIOD);
+const ANGLE: NumRange = NumRange::Magnitude(MAX_ANGLE_DEG);
+const DEPTH: NumRange = NumRange::Between(0.0, MAX_DEPTH);
+
+/// The top level's keys.
+pub mod top {
+    use super::*;
+    pub const WIDTH: Integer = Integer::new("width", 512, 1, 16384);
+    pub const HEIGHT: Integer = Integer::new("height", 512, 1, 16384);
+    pub const CONVENTION: Choice =
+        Choice { name: "convention", default: Some("surface-local"), names: &["surface-local", "eye"] };
+    pub const BACKGROUND: Numbers = Numbers::new("background", &[0.0; 3], NumRange::UNIT);
+}
+
+/// The top level of a scene file (its tables are the other entries of [`SCENE`]).
+pub const TOP: Table = Table {
+    name: "",
+    variant: None,
+    keys: &[
+        always(Key::Integer(&top::WIDTH)),
+        always(Key::Integer(&top::HEIGHT)),
+        always(Key::Choice(&top::CONVENTION)),
+        always(Key::Numbers(&top::BACKGROUND)),
+    ],
+    ordered: &[],
+};
+
+/// `[camera]`.
+pub mod camera {
+    use super::*;
+    pub const PROJECTION: Choice =
+        Choice { name: "projection", default: Some("perspective"), names: &["orthographic", "perspective"] };
+    pub const LEFT: Number = Number::new("left", -1.0, COORD);
+    pub const RIGHT: Number = Number::new("right", 1.0, COORD);
+    pub const BOTTOM: Number = Number::new("bottom", -1.0, COORD);
+    pub const TOP: Number = Number::new("top", 1.0, COORD);
+    pub const FOV_Y_DEG: Number = Number::new("fov_y_deg", 45.0, NumRange::Fov);
+    /// A perspective camera's near plane is in front of the eye.
+    pub const NEAR_PERSPECTIVE: Number = Number::new("near", 0.1, NumRange::Between(MIN_NEAR, MAX_DEPTH));
+    /// An orthographic camera's near plane may be at the eye.
+    pub const NEAR_ORTHOGRAPHIC: Number = Number::new("near", 0.1, DEPTH);
+    pub const FAR: Number = Number::new("far", 100.0, DEPTH);
+
+    const ORTHO: &[&str] = &["orthographic"];
+    const PERSPECTIVE: &[&str] = &["perspective"];
+    pub const TABLE: Table = Table {
+        name: "camera",
+        variant: Some(&PROJECTION),
+        keys: &[
+            always(Key::Choice(&PROJECTION)),
+            only(ORTHO, Key::Number(&LEFT)),
+            only(ORTHO, Key::Number(&RIGHT)),
+            only(ORTHO, Key::Number(&BOTTOM)),
+            only(ORTHO, Key::Number(&TOP)),
+            only(PERSPECTIVE, Key::Number(&FOV_Y_DEG)),
+            only(PERSPECTIVE, Key::Number(&NEAR_PERSPECTIVE)),
+            only(ORTHO, Key::Number(&NEAR_ORTHOGRAPHIC)),
+            always(Key::Number(&FAR)),
+        ],
+        ordered: &[("left", "right"), ("bottom", "top"), ("near", "far")],
+    };
+}
+
+/// `[model]`.
+pub mod model {
+    use super::*;
+    pub const TRANSLATE: Numbers = Numbers::new("translate", &[0.0; 3], COORD);
+    pub const ROTATE_DEG: Numbers = Numbers::new("rotate_deg", &[0.0; 3], ANGLE);
+    pub const SCALE: Numbers = Numbers {
+        name: "scale",
+        default: &[1.0; 3],
+        range: NumRange::MagnitudeBetween(MIN_SIZE, MAX_COORD),
+        one_for_all: true,
+    };
+    pub const TABLE: Table = Table {
+        name: "model",
+        variant: None,
+        keys: &[always(Key::Numbers(&TRANSLATE)), always(Key::Numbers(&ROTATE_DEG)), always(Key::Numbers(&SCALE))],
+        ordered: &[],
+    };
+}
+
+/// `[mesh]`.
+pub mod mesh {
+    use super::*;
+    pub const SHAPE: Choice = Choice { name: "shape", default: None, names: &["plane", "sphere", "torus"] };
+    pub const MIN: Numbers = Numbers::new("min", &[-1.0; 2], COORD);
+    pub const MAX: Numbers = Numbers::new("max", &[1.0; 2], COORD);
+    pub const SUBDIVISIONS: Integer = Integer::new("subdivisions", 32, 1, 2048);
+    pub const RADIUS: Number = Number::new("radius", 1.0, SIZE);
+    pub const SPHERE_SEGMENTS: Integers =
+        Integers { name: "segments", default: &[64, 32], parts: &[("around", 3, 4096), ("pole_to_pole", 2, 4096)] };
+    pub const MAJOR_RADIUS: Number = Number::new("major_radius", 1.0, SIZE);
+    pub const MINOR_RADIUS: Number = Number::new("minor_radius", 0.25, SIZE);
+    pub const TORUS_SEGMENTS: Integers =
+        Integers { name: "segments", default: &[64, 32], parts: &[("around", 3, 4096), ("around_tube", 3, 4096)] };
+
+    const PLANE: &[&str] = &["plane"];
+    const SPHERE: &[&str] = &["sphere"];
+    const TORUS: &[&str] = &["torus"];
+    pub const TABLE: Table = Table {
+        name: "mesh",
+        variant: Some(&SHAPE),
+        keys: &[
+            always(Key::Choice(&SHAPE)),
+            only(PLANE, Key::Numbers(&MIN)),
+            only(PLANE, Key::Numbers(&MAX)),
+            only(PLANE, Key::Integer(&SUBDIVISIONS)),
+            only(SPHERE, Key::Number(&RADIUS)),
+            only(SPHERE, Key::Integers(&SPHERE_SEGMENTS)),
+            only(TORUS, Key::Number(&MAJOR_RADIUS)),
+            only(TORUS, Key::Number(&MINOR_RADIUS)),
+            only(TORUS, Key::Integers(&TORUS_SEGMENTS)),
+        ],
+        ordered: &[("min", "max"), ("minor_radius", "major_radius")],
+    };
+}
+
+/// `[light]`.
+pub mod light {
+    use super::*;
+    pub const KIND: Choice = Choice { name: "kind", default: Some("point"), names: &["point", "directional"] };
+    /// A point light's position, or the direction toward a directional light (as
+    /// OpenGL's w = 0 light position), which must then be non-zero.
+    pub const POSITION: Numbers = Numbers::new("position", &[1.0, 1.0, 2.0], COORD);
+    pub const TABLE: Table = Table {
+        name: "light",
+        variant: Some(&KIND),
+        keys: &[always(Key::Choice(&KIND)), always(Key::Numbers(&POSITION))],
+        ordered: &[],
+    };
+}
+
+/// `[bump]`.
+pub mod bump {
+    use super::*;
+    pub const PATTERN: Choice =
+        Choice { name: "pattern", default: None, names: &["none", "ripple-planar", "ripple-radial", "orange-book"] };
+    pub const AMPLITUDE: Number = Number::new("amplitude", 0.01, NumRange::Magnitude(MAX_AMPLITUDE));
+    pub const PERIOD: Number = Number::new("period", 0.1, super::PERIOD);
+    pub const ANGLE_DEG: Number = Number::new("angle_deg", 0.0, ANGLE);
+    pub const CENTER: Numbers = Numbers::new("center", &[0.0; 2], COORD);
+    pub const TIME: Number = Number::new("time", 0.0, NumRange::Magnitude(MAX_TIME));
+    pub const DENSITY: Number = Number::new("density", 4.0, NumRange::PositiveUpTo(MAX_DENSITY));
+    pub const SIZE: Number = Number::new("size", 0.15, NumRange::PositiveUpTo(0.5));
+
+    const RIPPLES: &[&str] = &["ripple-planar", "ripple-radial"];
+    pub const TABLE: Table = Table {
+        name: "bump",
+        variant: Some(&PATTERN),
+        keys: &[
+            always(Key::Choice(&PATTERN)),
+            only(RIPPLES, Key::Number(&AMPLITUDE)),
+            only(RIPPLES, Key::Number(&PERIOD)),
+            only(&["ripple-planar"], Key::Number(&ANGLE_DEG)),
+            only(&["ripple-radial"], Key::Numbers(&CENTER)),
+            only(RIPPLES, Key::Number(&TIME)),
+            only(&["orange-book"], Key::Number(&DENSITY)),
+            only(&["orange-book"], Key::Number(&SIZE)),
+        ],
+        ordered: &[],
+    };
+}
+
+/// `[shading]`.
+pub mod shading {
+    use super::*;
+    pub const MODEL: Choice = Choice { name: "model", default: None, names: &["ads", "orange-book"] };
+    pub const COLOR: Numbers = Numbers::new("color", &[0.7, 0.6, 0.18], NumRange::UNIT);
+    pub const RENORMALIZE: Flag = Flag { name: "renormalize", default: false };
+    pub const SPECULAR_COLOR: Numbers = Numbers::new("specular_color", &[1.0; 3], NumRange::UNIT);
+    pub const KA: Number = Number::new("ka", 0.1, NumRange::UNIT);
+    pub const KD: Number = Number::new("kd", 0.7, NumRange::UNIT);
+    pub const KS: Number = Number::new("ks", 0.4, NumRange::UNIT);
+    pub const SHININESS: Number = Number::new("shininess", 32.0, NumRange::PositiveUpTo(MAX_EXPONENT));
+    pub const SPECULAR_FACTOR: Number =
+        Number::new("specular_factor", 0.5, NumRange::Between(0.0, MAX_SPECULAR_FACTOR));
+    pub const SPECULAR_EXPONENT: Number = Number::new("specular_exponent", 1.0, NumRange::PositiveUpTo(MAX_EXPONENT));
+
+    const ADS: &[&str] = &["ads"];
+    const ORANGE_BOOK: &[&str] = &["orange-book"];
+    pub const TABLE: Table = Table {
+        name: "shading",
+        variant: Some(&MODEL),
+        keys: &[
+            always(Key::Choice(&MODEL)),
+            always(Key::Numbers(&COLOR)),
+            always(Key::Flag(&RENORMALIZE)),
+            only(ADS, Key::Numbers(&SPECULAR_COLOR)),
+            only(ADS, Key::Number(&KA)),
+            only(ADS, Key::Number(&KD)),
+            only(ADS, Key::Number(&KS)),
+            only(ADS, Key::Number(&SHININESS)),
+            only(ORANGE_BOOK, Key::Number(&SPECULAR_FACTOR)),
+            only(ORANGE_BOOK, Key::Number(&SPECULAR_EXPONENT)),
+        ],
+        ordered: &[],
+    };
+}
+
+/// The scene table called `name` (`""`: the top level).
+pub fn scene_table(name: &str) -> Option<&'static Table> {
+    SCENE.into_iter().find(|t| t.name == name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Scene, DEFAULT_SCENE_TOML};
+
+    /// Every variant of every table, as `--set` assignments of its variant key.
+    fn every_variant() -> Vec<(&'static Table, Option<&'static str>)> {
+        let mut out = Vec::new();
+        for table in SCENE {
+            match table.variant {
+                Some(choice) => out.extend(choice.names.iter().map(|&v| (table, Some(v)))),
+                None => out.push((table, None)),
+            }
+        }
+        out
+    }
+
+    /// The keys `Scene::to_toml` writes in `table`, in order.
+    fn written_keys(toml: &str, table: &str) -> Vec<String> {
+        let mut current = String::new();
+        let mut keys = Vec::new();
+        for line in toml.lines() {
+            if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                current = name.to_owned();
+            } else if let Some((key, _)) = line.split_once(" = ") {
+                if current == table {
+                    keys.push(key.to_owned());
+                }
+            }
+        }
+        keys
+    }
+
+    #[test]
+    fn each_variant_parses_and_prints_exactly_the_keys_its_definition_lists() {
+        // Parsing also checks (debug builds) that the reader took exactly these keys.
+        let variants = every_variant();
+        assert_eq!(variants.len(), 1 + 2 + 1 + 3 + 2 + 4 + 2, "top, camera, model, mesh, light, bump, shading");
+        for (table, variant) in variants {
+            let set: Vec<String> =
+                variant.map(|v| format!("{}.{}={v}", table.name, table.variant.unwrap().name)).into_iter().collect();
+            let scene = Scene::parse(DEFAULT_SCENE_TOML, "default", &set).unwrap_or_else(|e| panic!("{set:?}: {e}"));
+            assert_eq!(
+                written_keys(&scene.to_toml(), table.name),
+                table.names_of(variant),
+                "[{}] {variant:?}",
+                table.name
+            );
+        }
+    }
+
+    #[test]
+    fn the_scene_keys_can_be_listed_with_their_types_defaults_and_ranges() {
+        let all: usize = SCENE.iter().map(|t| t.names().len()).sum();
+        assert_eq!(all, 4 + 8 + 3 + 8 + 2 + 8 + 10);
+        assert_eq!(
+            camera::TABLE.names_of(Some("orthographic")),
+            ["projection", "left", "right", "bottom", "top", "near", "far"]
+        );
+        assert_eq!(camera::TABLE.names_of(Some("perspective")), ["projection", "fov_y_deg", "near", "far"]);
+        // One name, two definitions: near may be 0 only for an orthographic camera.
+        let near = |v| camera::TABLE.keys_of(Some(v)).find(|k| k.name() == "near").unwrap();
+        assert_eq!(near("perspective"), Key::Number(&camera::NEAR_PERSPECTIVE));
+        assert_eq!(near("orthographic"), Key::Number(&camera::NEAR_ORTHOGRAPHIC));
+        assert!(!camera::NEAR_PERSPECTIVE.range.contains(0.0) && camera::NEAR_ORTHOGRAPHIC.range.contains(0.0));
+        assert_eq!(bump::PERIOD.range, NumRange::Between(1e-4, 1e4));
+        assert_eq!(bump::PERIOD.range.rule(), "in [1e-4, 10000]");
+        assert_eq!((top::WIDTH.default, top::WIDTH.min, top::WIDTH.max), (Some(512), 1, 16384));
+        assert_eq!(mesh::SHAPE.default, None, "required");
+        assert_eq!(mesh::SPHERE_SEGMENTS.parts[1], ("pole_to_pole", 2, 4096));
+        assert_eq!(mesh::TORUS_SEGMENTS.parts[1], ("around_tube", 3, 4096));
+        assert_eq!((model::SCALE.one_for_all, model::TRANSLATE.one_for_all), (true, false), "scale = 2 is allowed");
+        assert_eq!(
+            shading::TABLE.names_of(Some("orange-book")),
+            ["model", "color", "renormalize", "specular_factor", "specular_exponent"]
+        );
+        assert_eq!(scene_table("mesh").unwrap().ordered, [("min", "max"), ("minor_radius", "major_radius")]);
+        assert!(scene_table("lens").is_none());
+    }
+}
