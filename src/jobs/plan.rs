@@ -58,108 +58,11 @@ impl Plan {
     /// reported before anything renders) and checks the sizes, times and pattern.
     pub fn new(spec: &JobSpec) -> Result<Plan, JobError> {
         let keys: Vec<String> = spec.grid.axes.iter().map(|a| a.key.clone()).collect();
-        // Each image's scene is a clone of its point's: keep only the origins that a
-        // later check (the image size against a device's limit) needs.
-        let lean = |mut scene: Scene| {
-            scene.origins.retain(|k, _| k == "width" || k == "height");
-            scene
-        };
-        let points = if spec.grid.is_empty() {
-            vec![Point { scene: lean(spec.scene.clone()), overrides: Vec::new(), values: Vec::new() }]
-        } else {
-            let base = spec.scene.to_toml();
-            let origin = format!("{} (the resolved scene)", spec.origin);
-            spec.grid.validate(&base, &origin, &[])?;
-            (0..spec.grid.len())
-                .map(|n| {
-                    let overrides = spec.grid.overrides(n);
-                    let scene = spec
-                        .grid
-                        .scene(&base, &origin, &[], n)
-                        .map_err(|e| JobError::Invalid(format!("grid point {} ({}): {e}", n, overrides.join(", "))))?;
-                    let scene = lean(scene);
-                    let coords = spec.grid.coordinates(n);
-                    let values = coords.iter().zip(&spec.grid.axes).map(|(&i, a)| file_safe(&a.values[i])).collect();
-                    Ok(Point { scene, overrides, values })
-                })
-                .collect::<Result<Vec<_>, JobError>>()?
-        };
-        let conventions_per_point = spec.conventions.as_ref().map_or(1, Vec::len) as u64;
-        let frames = spec.animation.map_or(1, |a| a.frames as u64);
-        let images = points.len() as u64 * conventions_per_point * frames;
-        if images > MAX_JOB_IMAGES {
-            return Err(JobError::Invalid(format!(
-                "the job has {images} images ({} grid points x {conventions_per_point} conventions x {frames} frames), \
-                 more than the {MAX_JOB_IMAGES} allowed; split it into several jobs",
-                points.len()
-            )));
-        }
-        let (folder, pattern, single_file) = match &spec.destination {
-            Destination::Folder { folder, pattern } => {
-                let last = spec.animation.map(|a| a.start as u64 + a.frames as u64 - 1);
-                let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
-                let pattern = pattern.clone().unwrap_or_else(|| Pattern::default_for(&keys, last));
-                (folder.clone(), pattern, false)
-            }
-            Destination::File(path) => {
-                if images > 1 {
-                    return Err(JobError::Invalid(format!(
-                        "{}: {images} images are written (both conventions, frames or a grid); give a folder, e.g. \
-                         out/, or a pattern, e.g. 'out/{{frame:04}}.png'",
-                        path.display()
-                    )));
-                }
-                let name = path.file_name().map_or("image.png".into(), |n| n.to_string_lossy().into_owned());
-                let folder = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
-                (folder, Pattern::literal(&name), true)
-            }
-        };
-        for key in pattern.keys() {
-            if !keys.iter().any(|k| k == key) {
-                let hint = crate::scene::reader::did_you_mean(key, "", keys.iter().map(String::as_str));
-                let varied = if keys.is_empty() {
-                    "this job varies no key".to_string()
-                } else {
-                    format!("the varied keys are {}", keys.join(", "))
-                };
-                return Err(JobError::Invalid(format!(
-                    "output pattern {}: {{{key}}} is not a varied key{hint}; {varied}",
-                    pattern.as_str()
-                )));
-            }
-        }
-        let mut warnings = Vec::new();
-        if let Some(a) = spec.animation {
-            for p in &points {
-                let Some(t0) = p.scene.bump.time() else {
-                    let name = p.scene.bump.name();
-                    let w = format!("bump.pattern = \"{name}\" does not move with time: every frame is the same");
-                    if !warnings.contains(&w) {
-                        warnings.push(w);
-                    }
-                    continue;
-                };
-                for n in [a.start as u64, a.start as u64 + a.frames as u64 - 1] {
-                    let t = t0 + n as f64 / a.fps;
-                    if !t.is_finite() || t.abs() > MAX_TIME {
-                        return Err(JobError::Invalid(format!(
-                            "frame {n} is at animation time {t}, beyond [-{MAX_TIME}, {MAX_TIME}]: \
-                             use fewer frames, a lower start or a higher fps"
-                        )));
-                    }
-                }
-            }
-        }
-        let description = serde_json::json!({
-            "scene": spec.stem,
-            "set": spec.set,
-            "vary": spec.grid.axes.iter().map(|a| format!("{}={}", a.key, a.values.join(","))).collect::<Vec<_>>(),
-            "conventions": spec.conventions.as_ref().map(|cs| cs.iter().map(|c| c.name()).collect::<Vec<_>>()),
-            "frames": spec.animation.map(|a| a.frames),
-            "fps": spec.animation.map(|a| a.fps),
-            "start": spec.animation.map(|a| a.start),
-            "output": pattern.as_str(),
-        });
+        let points = grid_points(spec)?;
+        let images = count_images(spec, points.len())?;
+        let (folder, pattern, single_file) = destination(spec, &keys, images)?;
+        check_pattern_keys(&pattern, &keys)?;
+        let warnings = check_animation(spec, &points)?;
         Ok(Plan {
             stem: spec.stem.clone(),
             points,
@@ -167,11 +70,11 @@ impl Plan {
             conventions: spec.conventions.clone(),
             animation: spec.animation,
             folder,
+            description: description(spec, &pattern),
             pattern,
             single_file,
             images,
             warnings,
-            description,
             shards: spec.shards,
         })
     }
@@ -314,4 +217,127 @@ impl Plan {
         }
         Ok(())
     }
+}
+
+/// Every grid point's scene, each checked (one point, the job's scene, without a grid).
+fn grid_points(spec: &JobSpec) -> Result<Vec<Point>, JobError> {
+    // Each image's scene is a clone of its point's: keep only the origins that a
+    // later check (the image size against a device's limit) needs.
+    let lean = |mut scene: Scene| {
+        scene.origins.retain(|k, _| k == "width" || k == "height");
+        scene
+    };
+    if spec.grid.is_empty() {
+        return Ok(vec![Point { scene: lean(spec.scene.clone()), overrides: Vec::new(), values: Vec::new() }]);
+    }
+    let base = spec.scene.to_toml();
+    let origin = format!("{} (the resolved scene)", spec.origin);
+    spec.grid.validate(&base, &origin, &[])?;
+    (0..spec.grid.len())
+        .map(|n| {
+            let overrides = spec.grid.overrides(n);
+            let scene = spec
+                .grid
+                .scene(&base, &origin, &[], n)
+                .map_err(|e| JobError::Invalid(format!("grid point {} ({}): {e}", n, overrides.join(", "))))?;
+            let coords = spec.grid.coordinates(n);
+            let values = coords.iter().zip(&spec.grid.axes).map(|(&i, a)| file_safe(&a.values[i])).collect();
+            Ok(Point { scene: lean(scene), overrides, values })
+        })
+        .collect()
+}
+
+/// Points × conventions × frames, at most [`MAX_JOB_IMAGES`].
+fn count_images(spec: &JobSpec, points: usize) -> Result<u64, JobError> {
+    let conventions_per_point = spec.conventions.as_ref().map_or(1, Vec::len) as u64;
+    let frames = spec.animation.map_or(1, |a| a.frames as u64);
+    let images = points as u64 * conventions_per_point * frames;
+    if images > MAX_JOB_IMAGES {
+        return Err(JobError::Invalid(format!(
+            "the job has {images} images ({points} grid points x {conventions_per_point} conventions x {frames} \
+             frames), more than the {MAX_JOB_IMAGES} allowed; split it into several jobs"
+        )));
+    }
+    Ok(images)
+}
+
+/// The folder, the pattern (the default for the varied keys and frames if none was
+/// given) and whether the destination is one file, which takes one image only.
+fn destination(spec: &JobSpec, keys: &[String], images: u64) -> Result<(PathBuf, Pattern, bool), JobError> {
+    match &spec.destination {
+        Destination::Folder { folder, pattern } => {
+            let last = spec.animation.map(|a| a.start as u64 + a.frames as u64 - 1);
+            let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+            let pattern = pattern.clone().unwrap_or_else(|| Pattern::default_for(&keys, last));
+            Ok((folder.clone(), pattern, false))
+        }
+        Destination::File(path) => {
+            if images > 1 {
+                return Err(JobError::Invalid(format!(
+                    "{}: {images} images are written (both conventions, frames or a grid); give a folder, e.g. \
+                     out/, or a pattern, e.g. 'out/{{frame:04}}.png'",
+                    path.display()
+                )));
+            }
+            let name = path.file_name().map_or("image.png".into(), |n| n.to_string_lossy().into_owned());
+            let folder = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
+            Ok((folder, Pattern::literal(&name), true))
+        }
+    }
+}
+
+/// Every key placeholder of the pattern names a varied key.
+fn check_pattern_keys(pattern: &Pattern, keys: &[String]) -> Result<(), JobError> {
+    let Some(key) = pattern.keys().find(|key| !keys.iter().any(|k| k == key)) else { return Ok(()) };
+    let hint = crate::scene::reader::did_you_mean(key, "", keys.iter().map(String::as_str));
+    let varied = if keys.is_empty() {
+        "this job varies no key".to_string()
+    } else {
+        format!("the varied keys are {}", keys.join(", "))
+    };
+    Err(JobError::Invalid(format!(
+        "output pattern {}: {{{key}}} is not a varied key{hint}; {varied}",
+        pattern.as_str()
+    )))
+}
+
+/// An animation's first and last frames stay within the animation time's range;
+/// warns about patterns that do not move (every frame the same).
+fn check_animation(spec: &JobSpec, points: &[Point]) -> Result<Vec<String>, JobError> {
+    let mut warnings = Vec::new();
+    let Some(a) = spec.animation else { return Ok(warnings) };
+    for p in points {
+        let Some(t0) = p.scene.bump.time() else {
+            let name = p.scene.bump.name();
+            let w = format!("bump.pattern = \"{name}\" does not move with time: every frame is the same");
+            if !warnings.contains(&w) {
+                warnings.push(w);
+            }
+            continue;
+        };
+        for n in [a.start as u64, a.start as u64 + a.frames as u64 - 1] {
+            let t = t0 + n as f64 / a.fps;
+            if !t.is_finite() || t.abs() > MAX_TIME {
+                return Err(JobError::Invalid(format!(
+                    "frame {n} is at animation time {t}, beyond [-{MAX_TIME}, {MAX_TIME}]: \
+                     use fewer frames, a lower start or a higher fps"
+                )));
+            }
+        }
+    }
+    Ok(warnings)
+}
+
+/// The job as given, for the manifest.
+fn description(spec: &JobSpec, pattern: &Pattern) -> serde_json::Value {
+    serde_json::json!({
+        "scene": spec.stem,
+        "set": spec.set,
+        "vary": spec.grid.axes.iter().map(|a| format!("{}={}", a.key, a.values.join(","))).collect::<Vec<_>>(),
+        "conventions": spec.conventions.as_ref().map(|cs| cs.iter().map(|c| c.name()).collect::<Vec<_>>()),
+        "frames": spec.animation.map(|a| a.frames),
+        "fps": spec.animation.map(|a| a.fps),
+        "start": spec.animation.map(|a| a.start),
+        "output": pattern.as_str(),
+    })
 }
