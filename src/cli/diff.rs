@@ -76,6 +76,7 @@ impl DiffArgs {
             checkerboard: !self.no_checkerboard,
             window: self.window,
             diff_image: self.output.is_some(),
+            classify: false,
             alpha: self.alpha,
             aa_color: self.aa_color,
             diff_color: self.diff_color,

@@ -15,8 +15,11 @@
 //! - optionally the maximum count over N×N windows instead of the total.
 //!
 //! Beyond pixelmatch, [`DiffResult`] also has the largest and mean absolute channel
-//! difference, and [`IgnoreMask::from_image`] turns a mask PNG into pixelmatch's
-//! one-flag-per-pixel `ignoreMask`. [`read_png`] decodes a file to the very pixels
+//! difference and, on request, what became of each pixel ([`PixelClass`]: equal,
+//! within the threshold, excused as anti-aliasing, mismatched or ignored), so that a
+//! caller never has to read it back out of the diff image's colours; and
+//! [`IgnoreMask::from_image`] turns a mask PNG into pixelmatch's one-flag-per-pixel
+//! `ignoreMask`. [`read_png`] decodes a file to the very pixels
 //! pixelmatch's command line (pngjs) compares, for every PNG colour type.
 //!
 //! Speed, without changing a result: pixels that are bit-for-bit equal skip the colour
@@ -67,6 +70,8 @@ pub struct DiffOptions {
     pub window: Option<u32>,
     /// Make [`DiffResult::diff_image`]. Default false.
     pub diff_image: bool,
+    /// Make [`DiffResult::classes`]. Default false.
+    pub classify: bool,
     /// Opacity of the first image in the diff image's grey background, in [0, 1].
     /// Default 0.1.
     pub alpha: f64,
@@ -91,6 +96,7 @@ impl Default for DiffOptions {
             checkerboard: true,
             window: None,
             diff_image: false,
+            classify: false,
             alpha: 0.1,
             aa_color: [255, 255, 0],
             diff_color: [255, 0, 0],
@@ -157,6 +163,23 @@ impl IgnoreMask {
     }
 }
 
+/// What [`diff`] made of one pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum PixelClass {
+    /// Bit-for-bit equal in both images.
+    Equal,
+    /// Different, but within the threshold: pixelmatch counts it as matching.
+    Within,
+    /// Beyond the threshold and excused as anti-aliasing (never with
+    /// [`DiffOptions::include_aa`]).
+    AntiAliased,
+    /// Beyond the threshold and counted in [`DiffResult::mismatched`].
+    Mismatched,
+    /// Left out by the ignore mask, whatever its colours.
+    Ignored,
+}
+
 /// What [`diff`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DiffResult {
@@ -185,6 +208,8 @@ pub struct DiffResult {
     /// anti-aliased ones `aa_color`. With `diff_mask`, only the mismatched pixels,
     /// over transparent black.
     pub diff_image: Option<RgbaImage>,
+    /// With [`DiffOptions::classify`]: each pixel's class, row by row (`y * width + x`).
+    pub classes: Option<Vec<PixelClass>>,
 }
 
 impl DiffResult {
@@ -233,11 +258,15 @@ pub fn diff(
     };
 
     let mut image = opts.diff_image.then(|| vec![0u8; width * height * 4]);
-    let mut hits = opts.window.map(|_| vec![0u8; width * height]);
+    // The window's count is made from the classes too.
+    let mut classes = (opts.classify || opts.window.is_some()).then(|| match mask {
+        Some(m) => m.ignored.iter().map(|&i| if i { PixelClass::Ignored } else { PixelClass::Equal }).collect(),
+        None => vec![PixelClass::Equal; width * height],
+    });
     // Bands of rows, several per thread so that an uneven image still balances.
     let rows_per_band = height.div_ceil(rayon::current_num_threads() * 4).max(1);
     let bands = split(image.as_deref_mut(), rows_per_band * width * 4)
-        .zip(split(hits.as_deref_mut(), rows_per_band * width))
+        .zip(split(classes.as_deref_mut(), rows_per_band * width))
         .enumerate()
         .take(height.div_ceil(rows_per_band))
         .collect::<Vec<_>>();
@@ -245,19 +274,19 @@ pub fn diff(
         .into_par_iter()
         .map_init(
             || Memo::new(opts.threshold),
-            |memo, (band, (image, hits))| {
+            |memo, (band, (image, classes))| {
                 let rows = band * rows_per_band..((band + 1) * rows_per_band).min(height);
-                scan.rows(memo, rows, image, hits)
+                scan.rows(memo, rows, image, classes)
             },
         )
         .reduce(Tally::default, Tally::add);
 
     let ignored = mask.map_or(0, |m| m.ignored.iter().filter(|&&i| i).count() as u64);
     let compared = (width * height) as u64 - ignored;
-    let window_max = opts.window.map(|n| match (&hits, totals.mismatched) {
+    let window_max = opts.window.map(|n| match (&classes, totals.mismatched) {
         (_, 0) => 0,
-        (Some(hits), _) => window::max_count(hits, width, height, n as usize),
-        (None, _) => unreachable!("hits are kept when a window is asked for"),
+        (Some(classes), _) => window::max_count(classes, width, height, n as usize),
+        (None, _) => unreachable!("classes are kept when a window is asked for"),
     });
     Ok(DiffResult {
         mismatched: totals.mismatched,
@@ -268,12 +297,13 @@ pub fn diff(
         mean_abs: if compared == 0 { 0.0 } else { totals.sum_abs as f64 / (4 * compared) as f64 },
         window_max,
         diff_image: image.map(|px| RgbaImage::from_raw(a.width(), a.height(), px).expect("buffer sized to the image")),
+        classes: classes.filter(|_| opts.classify),
     })
 }
 
 /// `buf` cut into pieces of `len` (the last one shorter), or an endless run of `None`
 /// when there is no buffer.
-fn split(buf: Option<&mut [u8]>, len: usize) -> Box<dyn Iterator<Item = Option<&mut [u8]>> + '_> {
+fn split<T>(buf: Option<&mut [T]>, len: usize) -> Box<dyn Iterator<Item = Option<&mut [T]>> + '_> {
     match buf {
         Some(buf) => Box::new(buf.chunks_mut(len.max(1)).map(Some)),
         None => Box::new(std::iter::repeat_with(|| None)),
@@ -312,13 +342,14 @@ struct Scan<'a> {
 impl Scan<'_> {
     /// Compares the pixels of `rows` (pixelmatch 8.0.0, index.js, the main loop of
     /// `pixelmatch`), drawing into `image` (those rows of the diff image) and marking
-    /// counted mismatches in `hits` (those rows of the window bitmap).
+    /// the class of each pixel that differs in `classes` (those rows of the classes,
+    /// which start as equal or ignored).
     fn rows(
         &self,
         memo: &mut Memo,
         rows: std::ops::Range<usize>,
         mut image: Option<&mut [u8]>,
-        mut hits: Option<&mut [u8]>,
+        mut classes: Option<&mut [PixelClass]>,
     ) -> Tally {
         let opts = self.opts;
         let width = self.a.width;
@@ -384,7 +415,7 @@ impl Scan<'_> {
                 while bits != 0 {
                     let x = start + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
-                    self.pixel(memo, &mut aa, &mut t, x, y, first, image.as_deref_mut(), hits.as_deref_mut());
+                    self.pixel(memo, &mut aa, &mut t, x, y, first, image.as_deref_mut(), classes.as_deref_mut());
                 }
             }
             // Fewer than 1 in 8 found in the memo: rest it for 16 rows (a hit saves
@@ -412,25 +443,30 @@ impl Scan<'_> {
         y: usize,
         first: usize,
         image: Option<&mut [u8]>,
-        hits: Option<&mut [u8]>,
+        classes: Option<&mut [PixelClass]>,
     ) {
         let opts = self.opts;
         let i = y * self.a.width + x;
         let (p, q) = (self.a.rgba(i), self.b.rgba(i));
+        let class = |c: PixelClass| {
+            if let Some(classes) = classes {
+                classes[i - first] = c;
+            }
+        };
         let Some(change) = self.tables.delta(memo, p, q, i, opts.checkerboard) else {
+            class(PixelClass::Within);
             return;
         };
         let excused = !opts.include_aa && self.antialiased(aa, x, y);
         if excused {
             t.anti_aliased += 1;
+            class(PixelClass::AntiAliased);
             if !opts.diff_mask {
                 draw_pixel(image, i - first, opts.aa_color);
             }
         } else {
             t.mismatched += 1;
-            if let Some(h) = hits {
-                h[i - first] = 1;
-            }
+            class(PixelClass::Mismatched);
             let colour = match change {
                 Change::Lighter => opts.diff_color,
                 Change::Darker => opts.diff_color_alt.unwrap_or(opts.diff_color),
@@ -514,6 +550,65 @@ mod tests {
         memo.enabled = false;
         let pixels = a.pixels().zip(b.pixels()).enumerate();
         pixels.filter(|(i, (p, q))| p != q && TABLES.delta(&mut memo, p.0, q.0, *i, true).is_some()).count() as u64
+    }
+
+    #[test]
+    fn each_pixel_is_classified_as_counted_and_drawn() {
+        // 4x1: equal, 3 levels apart (within 0.1), black vs white (mismatched), and a
+        // masked pixel that differs.
+        let a = RgbaImage::from_pixel(4, 1, image::Rgba([100, 100, 100, 255]));
+        let mut b = a.clone();
+        b.put_pixel(1, 0, image::Rgba([103, 100, 100, 255]));
+        b.put_pixel(2, 0, image::Rgba([255, 255, 255, 255]));
+        b.put_pixel(3, 0, image::Rgba([0, 0, 0, 255]));
+        let mask = IgnoreMask::from_fn(4, 1, |x, _| x == 3);
+        let classify = DiffOptions { classify: true, ..DiffOptions::default() };
+        let r = diff(&a, &b, &classify, Some(&mask)).unwrap();
+        use PixelClass::*;
+        assert_eq!(r.classes.as_deref(), Some(&[Equal, Within, Mismatched, Ignored][..]));
+        assert_eq!(diff(&a, &b, &DiffOptions::default(), Some(&mask)).unwrap().classes, None, "only when asked");
+
+        // Noise with some transparency above, flat bands with one-pixel ramps between
+        // them below (which look anti-aliased when the ramp changes), and a mask,
+        // anti-aliasing excused or not: the classes add up to the counts, and the rest
+        // of the result is the same.
+        let mut rng = fastrand::Rng::with_seed(11);
+        let mut picture = |ramp: u8| {
+            RgbaImage::from_fn(96, 64, |x, y| match (y < 32, x % 16) {
+                (true, _) => {
+                    let v = rng.u8(..4) * 60;
+                    image::Rgba([v, v, rng.u8(..4) * 60, if rng.u8(..) < 30 { rng.u8(..) } else { 255 }])
+                }
+                (false, 7 | 15) => image::Rgba([ramp, ramp, ramp, 255]),
+                (false, x) => {
+                    if x < 7 {
+                        image::Rgba([0, 0, 0, 255])
+                    } else {
+                        image::Rgba([255, 255, 255, 255])
+                    }
+                }
+            })
+        };
+        let (a, b) = (picture(128), picture(40));
+        let mask = IgnoreMask::from_fn(96, 64, |x, y| (x + y) % 7 == 0);
+        for include_aa in [false, true] {
+            let plain = DiffOptions { include_aa, window: Some(5), diff_image: true, ..DiffOptions::default() };
+            let with = diff(&a, &b, &DiffOptions { classify: true, ..plain.clone() }, Some(&mask)).unwrap();
+            let classes = with.classes.clone().unwrap();
+            let count = |c: PixelClass| classes.iter().filter(|&&k| k == c).count() as u64;
+            assert_eq!(count(Mismatched), with.mismatched);
+            assert_eq!(count(AntiAliased), with.anti_aliased);
+            assert_eq!(count(Ignored), with.ignored);
+            assert!(with.mismatched > 500 && count(Within) > 100 && count(Equal) > 100, "{with:?}");
+            assert_eq!(with.anti_aliased > 0, !include_aa);
+            assert_eq!(DiffResult { classes: None, ..with.clone() }, diff(&a, &b, &plain, Some(&mask)).unwrap());
+            // With the default colours the diff image draws exactly the matching and
+            // ignored pixels grey.
+            let image = with.diff_image.unwrap();
+            for (p, c) in image.pixels().zip(&classes) {
+                assert_eq!(p[0] == p[1] && p[1] == p[2], matches!(c, Equal | Within | Ignored), "{p:?} {c:?}");
+            }
+        }
     }
 
     #[test]

@@ -6,9 +6,11 @@
 //! the largest square that fits. A CI threshold on this number catches a compact
 //! blob of changed pixels that a total count would let through among scattered noise.
 
-/// The largest sum of `hits` (one byte per pixel, 1 for a counted mismatch, else 0)
-/// over every n×n window of the `width × height` image.
-pub(crate) fn max_count(hits: &[u8], width: usize, height: usize, n: usize) -> u64 {
+use super::PixelClass;
+
+/// The largest number of mismatched pixels (of `classes`, one per pixel) in any n×n
+/// window of the `width × height` image.
+pub(crate) fn max_count(classes: &[PixelClass], width: usize, height: usize, n: usize) -> u64 {
     let n = n.max(1).min(width).min(height);
     if n == 0 {
         return 0;
@@ -21,15 +23,17 @@ pub(crate) fn max_count(hits: &[u8], width: usize, height: usize, n: usize) -> u
     let mut band = 0u64;
     let mut best = 0u64;
     for y in 0..height {
-        let entering = &hits[y * width..(y + 1) * width];
+        let entering = &classes[y * width..(y + 1) * width];
         for (c, &e) in columns.iter_mut().zip(entering) {
-            *c += e as u32;
+            let e = (e == PixelClass::Mismatched) as u32;
+            *c += e;
             band += e as u64;
         }
         if y >= n {
-            let leaving = &hits[(y - n) * width..(y - n + 1) * width];
+            let leaving = &classes[(y - n) * width..(y - n + 1) * width];
             for (c, &l) in columns.iter_mut().zip(leaving) {
-                *c -= l as u32;
+                let l = (l == PixelClass::Mismatched) as u32;
+                *c -= l;
                 band -= l as u64;
             }
         }
@@ -63,6 +67,12 @@ mod tests {
         best
     }
 
+    /// 1: mismatched; 0: any of the other classes, which count for nothing.
+    fn classes(hits: &[u8]) -> Vec<PixelClass> {
+        let others = [PixelClass::Equal, PixelClass::Within, PixelClass::AntiAliased, PixelClass::Ignored];
+        hits.iter().enumerate().map(|(i, &h)| if h == 1 { PixelClass::Mismatched } else { others[i % 4] }).collect()
+    }
+
     #[test]
     fn a_3x3_window_finds_the_densest_block() {
         // 6×4 with a diagonal in the top left and a full 2×2 block bottom right:
@@ -79,6 +89,7 @@ mod tests {
             0, 0, 1, 0, 1, 1,
             0, 0, 0, 0, 1, 1,
         ];
+        let hits = classes(&hits);
         assert_eq!(max_count(&hits, 6, 4, 3), 4);
         assert_eq!(max_count(&hits, 6, 4, 1), 1);
         assert_eq!(max_count(&hits, 6, 4, 2), 4);
@@ -95,7 +106,7 @@ mod tests {
             let density = rng.f64();
             let hits: Vec<u8> = (0..w * h).map(|_| u8::from(rng.f64() < density)).collect();
             let n = rng.usize(0..25);
-            assert_eq!(max_count(&hits, w, h, n), brute(&hits, w, h, n), "{w}x{h} n={n}");
+            assert_eq!(max_count(&classes(&hits), w, h, n), brute(&hits, w, h, n), "{w}x{h} n={n}");
         }
     }
 }

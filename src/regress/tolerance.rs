@@ -18,7 +18,7 @@
 //! with the same "did you mean").
 
 use super::RegressError;
-use crate::diff::{DiffError, DiffOptions, DiffResult, IgnoreMask};
+use crate::diff::{DiffError, DiffOptions, DiffResult, IgnoreMask, PixelClass};
 use crate::scene::reader::{self, did_you_mean, Entry, Reader};
 use crate::scene::schema::{always, Integer, Key, NumRange, Number, Other, Table};
 use crate::scene::SceneError;
@@ -161,10 +161,10 @@ impl Verdict {
 
 impl Tolerance {
     /// The diff options this tolerance compares with: pixelmatch's defaults but the
-    /// threshold, and a diff image (for the artifacts, the report and
-    /// [`Measured::max_abs_matching`]).
+    /// threshold, a diff image (for the artifacts and the report) and the pixels'
+    /// classes (for [`Measured::max_abs_matching`]).
     pub fn diff_options(&self) -> DiffOptions {
-        DiffOptions { threshold: self.threshold, diff_image: true, ..DiffOptions::default() }
+        DiffOptions { threshold: self.threshold, diff_image: true, classify: true, ..DiffOptions::default() }
     }
 
     /// Compares `actual` with `expected` (same size) as pixelmatch does.
@@ -175,8 +175,8 @@ impl Tolerance {
         mask: Option<&IgnoreMask>,
     ) -> Result<Measured, DiffError> {
         let diff = crate::diff::diff(expected, actual, &self.diff_options(), mask)?;
-        let image = diff.diff_image.as_ref().expect("asked for");
-        let max_abs_matching = max_abs_matching(expected, actual, image, mask);
+        let classes = diff.classes.as_deref().expect("asked for");
+        let max_abs_matching = max_abs_matching(expected, actual, classes);
         Ok(Measured { diff, max_abs_matching })
     }
 
@@ -216,18 +216,11 @@ impl Tolerance {
 }
 
 /// The largest difference of any channel over the pixels pixelmatch counts as
-/// matching: neither mismatched, nor excused as anti-aliasing, nor ignored.
-///
-/// Read from pixelmatch's diff image, drawn with the default colours: it draws a
-/// matching pixel grey (R = G = B), a mismatched one red (255, 0, 0) and an excused
-/// one yellow (255, 255, 0), so grey is exactly "matching".
-pub fn max_abs_matching(a: &RgbaImage, b: &RgbaImage, diff_image: &RgbaImage, mask: Option<&IgnoreMask>) -> u8 {
+/// matching: those within the threshold (not mismatched, not excused as
+/// anti-aliasing, not ignored), as `classes` ([`DiffResult::classes`]) says.
+pub fn max_abs_matching(a: &RgbaImage, b: &RgbaImage, classes: &[PixelClass]) -> u8 {
     let mut max = 0u8;
-    for (((x, y, d), pa), pb) in diff_image.enumerate_pixels().zip(a.pixels()).zip(b.pixels()) {
-        let grey = d[0] == d[1] && d[1] == d[2];
-        if !grey || mask.is_some_and(|m| m.is_ignored(x, y)) {
-            continue;
-        }
+    for ((pa, pb), _) in a.pixels().zip(b.pixels()).zip(classes).filter(|(_, &c)| c == PixelClass::Within) {
         for c in 0..4 {
             max = max.max(pa[c].abs_diff(pb[c]));
         }
@@ -570,6 +563,7 @@ mod tests {
             mean_abs: 0.5,
             window_max: None,
             diff_image: None,
+            classes: None,
         };
         Measured { diff, max_abs_matching }
     }
