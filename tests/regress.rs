@@ -295,6 +295,8 @@ fn update_missing_writes_only_the_missing_golden() {
     let out = stdout(&o);
     assert!(out.contains("FAIL    fail: 16 pixels mismatched"), "{out}");
     assert!(out.contains("5 scenes: 3 passed, 1 failed, 0 missing golden, 1 written"), "{out}");
+    // `moved` passes but its golden records the earlier scene (`foreign` records none).
+    assert!(out.contains("hint: 1 golden(s) pass but were made from an earlier version of their scene"), "{out}");
 }
 
 #[test]

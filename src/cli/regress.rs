@@ -154,11 +154,7 @@ fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
             "hint: if the changes are intended, `bumpmap regress {suite} --update changed` rewrites the failing goldens"
         );
     }
-    let stale = report
-        .cases
-        .iter()
-        .filter(|c| c.status == Status::Passed && c.notes.iter().any(|n| n.starts_with("the scene changed")))
-        .count();
+    let stale = report.cases.iter().filter(|c| c.status == Status::Passed && c.scene_changed.is_some()).count();
     if stale > 0 {
         println!(
             "hint: {stale} golden(s) pass but were made from an earlier version of their scene; `--update changed` \

@@ -75,7 +75,7 @@ fn details(case: &CaseResult) -> String {
     if let Some(device) = &case.golden_device {
         s += &format!("golden made on: {device}\n");
     }
-    for note in &case.notes {
+    for note in case.notes() {
         s += &format!("note: {note}\n");
     }
     for path in &case.artifacts {

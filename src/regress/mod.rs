@@ -17,19 +17,22 @@
 //! masks) before any render; [`run`] reads the goldens (an unreadable one is an
 //! error before any render), renders every scene on one [`Renderer`] with the frame
 //! ring kept full, compares each frame while the next is drawn, writes what
-//! `--update` asks for and the failures' artifacts, and hands each result to the
-//! caller (the HTML [`report`], progress lines); [`junit`] turns the results into
-//! JUnit XML.
+//! `--update` asks for ([`update::decide`], from the mode and the golden's state)
+//! and the failures' artifacts, and hands each result to the caller (the HTML
+//! [`report`], progress lines) as typed facts, with [`CaseResult::notes`] their
+//! wording; [`junit`] turns the results into JUnit XML.
 
 pub mod golden;
 pub mod junit;
 pub mod report;
 pub mod suite;
 pub mod tolerance;
+pub mod update;
 
 pub use golden::{Golden, GoldenMeta};
 pub use suite::{Case, Suite};
 pub use tolerance::{MaxMismatched, Tolerance};
+pub use update::{UpdateMode, WriteReason};
 
 use crate::gpu::DeviceInfo;
 use crate::output::OutputError;
@@ -39,6 +42,7 @@ use golden::{read_golden, GoldenError};
 use image::RgbaImage;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use update::{GoldenState, Record};
 
 /// Why a suite could not be run (exit status 2): each names the file, and where it
 /// applies the key and line.
@@ -61,33 +65,6 @@ pub enum RegressError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Diff(#[from] crate::diff::DiffError),
-}
-
-/// What `--update` may write. The modes are cumulative, as Playwright's
-/// `--update-snapshots`: each writes what the one before it does, and more.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum UpdateMode {
-    /// Goldens that do not exist yet.
-    Missing,
-    /// Also goldens that fail their tolerance, and goldens whose recorded scene hash
-    /// is not the scene's now (a golden with no record counts as changed). A
-    /// golden that passes and was made from the same scene is left alone, whatever
-    /// device made it.
-    Changed,
-    /// Every golden whose pixels or record would change. One that would be written
-    /// identical is left alone.
-    All,
-}
-
-impl UpdateMode {
-    /// The command-line spelling: `missing`, `changed`, `all`.
-    pub fn name(self) -> &'static str {
-        match self {
-            UpdateMode::Missing => "missing",
-            UpdateMode::Changed => "changed",
-            UpdateMode::All => "all",
-        }
-    }
 }
 
 /// Whether the `CI` environment variable says this is a CI run: set, non-empty,
@@ -120,30 +97,6 @@ pub enum Status {
     Missing,
     /// `--update` wrote its golden, for this reason.
     Written(WriteReason),
-}
-
-/// Why `--update` wrote a golden.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WriteReason {
-    Missing,
-    Failed,
-    SceneChanged,
-    NoRecord,
-    Unreadable,
-    All,
-}
-
-impl WriteReason {
-    fn says(self) -> &'static str {
-        match self {
-            WriteReason::Missing => "there was none",
-            WriteReason::Failed => "it failed",
-            WriteReason::SceneChanged => "its scene changed",
-            WriteReason::NoRecord => "it recorded no scene",
-            WriteReason::Unreadable => "it was unreadable",
-            WriteReason::All => "--update all",
-        }
-    }
 }
 
 /// The numbers of one comparison with the golden.
@@ -183,18 +136,77 @@ pub struct CaseResult {
     pub tolerance: Tolerance,
     /// Each bound the render broke, with the numbers; empty when it passed.
     pub failures: Vec<String>,
-    /// What may explain a failure, or should be known on a pass: the scene changed
-    /// since its golden was made, another device made it, it records nothing.
-    pub notes: Vec<String>,
+    /// The golden records another scene than this one: the scene changed since it
+    /// was made.
+    pub scene_changed: Option<SceneChange>,
+    /// The golden records no scene (it was not written by `bumpmap regress`).
+    pub records_no_scene: bool,
     /// The device and driver the golden records, if any.
     pub golden_device: Option<String>,
+    /// The golden records another device or driver than this render's.
+    pub device_changed: Option<DeviceChange>,
     /// The artifacts written for a failure: actual, expected, diff.
     pub artifacts: Vec<PathBuf>,
     /// Time spent on this scene (its share of the render, the compare, the writes).
     pub time: Duration,
 }
 
+/// How the scene a golden records differs from the scene now.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SceneChange {
+    /// The keys that differ, with their old and new values (`camera.far 20.0 →
+    /// 30.0`), the first few and how many more; empty when the golden does not
+    /// record its scene's text.
+    pub keys: Vec<String>,
+}
+
+/// The device and driver a golden was made on, and this render's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DeviceChange {
+    /// `"device" (driver)`.
+    pub golden: String,
+    pub render: String,
+}
+
 impl CaseResult {
+    /// A result that has passed until the comparison says otherwise.
+    fn new(case: &Case, size: (u32, u32)) -> CaseResult {
+        CaseResult {
+            name: case.name.clone(),
+            scene_path: case.scene_path.clone(),
+            golden_path: case.golden_path.clone(),
+            status: Status::Passed,
+            size,
+            comparison: None,
+            tolerance: case.tolerance.clone(),
+            failures: Vec::new(),
+            scene_changed: None,
+            records_no_scene: false,
+            golden_device: None,
+            device_changed: None,
+            artifacts: Vec::new(),
+            time: Duration::ZERO,
+        }
+    }
+
+    /// What may explain a failure, or should be known on a pass, in words: the
+    /// golden records no scene, the scene changed since its golden was made (and
+    /// how), another device made it.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.records_no_scene {
+            notes.push("the golden records no scene (it was not written by bumpmap regress)".to_owned());
+        }
+        if let Some(change) = &self.scene_changed {
+            let what = if change.keys.is_empty() { String::new() } else { format!(": {}", change.keys.join(", ")) };
+            notes.push(format!("the scene changed since its golden was made{what}"));
+        }
+        if let Some(DeviceChange { golden, render }) = &self.device_changed {
+            notes.push(format!("the golden was made on {golden}, this render on {render}"));
+        }
+        notes
+    }
+
     /// Whether it counts against the run (exit status 1): failed, or no golden.
     pub fn is_failure(&self) -> bool {
         matches!(self.status, Status::Failed | Status::Missing)
@@ -221,7 +233,7 @@ impl CaseResult {
                 vec![format!("wrote {} ({why})", self.golden_path.display())]
             }
         };
-        parts.extend(self.notes.iter().cloned());
+        parts.extend(self.notes());
         format!("{}: {}", self.name, parts.join("; "))
     }
 }
@@ -448,97 +460,99 @@ fn check(
     options: &RunOptions,
 ) -> Result<(CaseResult, CaseImages), RegressError> {
     let now = GoldenMeta::new(&case.scene, device);
-    let mut result = CaseResult {
-        name: case.name.clone(),
-        scene_path: case.scene_path.clone(),
-        golden_path: case.golden_path.clone(),
-        status: Status::Passed,
-        size: actual.dimensions(),
-        comparison: None,
-        tolerance: case.tolerance.clone(),
-        failures: Vec::new(),
-        notes: Vec::new(),
-        golden_device: None,
-        artifacts: Vec::new(),
-        time: Duration::ZERO,
-    };
+    let mut result = CaseResult::new(case, actual.dimensions());
     let mut images = CaseImages { actual, expected: None, diff: None };
-    // What the golden's record says about it: (scene changed, records nothing).
-    let mut changed = (false, false);
-    let mut identical = false;
-    match &prior {
-        Prior::Missing => result.status = Status::Missing,
-        Prior::Unreadable(message) => {
-            result.status = Status::Failed;
-            result.failures.push(format!("the golden was unreadable: {message}"));
-        }
-        Prior::Present(golden) => {
-            changed = describe_record(&golden.meta, &now, &mut result);
-            if golden.image.dimensions() != images.actual.dimensions() {
-                let ((w, h), (gw, gh)) = (images.actual.dimensions(), golden.image.dimensions());
-                result.status = Status::Failed;
-                result.failures.push(format!("the render is {w}x{h} but the golden is {gw}x{gh}"));
-            } else {
-                let t = &case.tolerance;
-                let measured = t.compare(&golden.image, &images.actual, case.mask.as_ref())?;
-                let verdict = t.check(&measured);
-                result.failures = t.explain(&measured, &verdict);
-                let r = measured.diff;
-                result.comparison = Some(Comparison {
-                    mismatched: r.mismatched,
-                    compared: r.compared(),
-                    ignored: r.ignored,
-                    anti_aliased: r.anti_aliased,
-                    max_abs: r.max_abs,
-                    max_abs_matching: measured.max_abs_matching,
-                    mean_abs: r.mean_abs,
-                    allowed_mismatched: verdict.allowed_mismatched,
-                });
-                if !verdict.passed() {
-                    result.status = Status::Failed;
-                }
-                identical = golden.image == images.actual;
-                images.diff = r.diff_image;
-            }
-            images.expected = Some(golden.image.clone());
-        }
-    }
-    let (scene_changed, no_record) = changed;
-    let reason = match (options.update, result.status, &prior) {
-        (None, _, _) => None,
-        (Some(_), Status::Missing, _) => Some(WriteReason::Missing),
-        (Some(UpdateMode::All), _, Prior::Unreadable(_)) => Some(WriteReason::Unreadable),
-        (Some(UpdateMode::Changed | UpdateMode::All), Status::Failed, _) => Some(WriteReason::Failed),
-        (Some(UpdateMode::Changed | UpdateMode::All), _, _) if scene_changed => Some(WriteReason::SceneChanged),
-        (Some(UpdateMode::Changed | UpdateMode::All), _, _) if no_record => Some(WriteReason::NoRecord),
-        (Some(UpdateMode::All), _, Prior::Present(g)) if !(identical && g.meta == now) => Some(WriteReason::All),
-        _ => None,
-    };
-    if let Some(reason) = reason {
+    let state = compare(case, &prior, &now, &mut result, &mut images)?;
+    if let Some(reason) = update::decide(options.update, state) {
         golden::write_golden(&case.golden_path, &images.actual, &now)?;
         result.status = Status::Written(reason);
     } else if result.is_failure() {
-        let [actual, expected, diff] = artifact_paths(&options.out_dir, &case.name);
-        // Exactly the golden `--update` would write: accepting it is copying it.
-        golden::write_golden(&actual, &images.actual, &now)?;
-        result.artifacts.push(actual);
-        if let Prior::Present(_) = prior {
-            let bytes = std::fs::read(&case.golden_path)
-                .map_err(|e| OutputError { path: case.golden_path.clone(), message: format!("cannot read: {e}") })?;
-            crate::output::write_file(&expected, &bytes)?;
-            result.artifacts.push(expected);
-        }
-        if let Some(image) = &images.diff {
-            crate::output::write_png(&diff, image)?;
-            result.artifacts.push(diff);
-        }
+        result.artifacts = write_artifacts(case, &prior, &images, &now, &options.out_dir)?;
     }
     Ok((result, images))
 }
 
-/// Notes what the golden's record says against the scene and device now; returns
-/// (the scene changed, the golden records no scene).
-fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> (bool, bool) {
+/// Holds the render to the golden as it was: fills in the result's status,
+/// failures, numbers and what the record says, and the images; returns the
+/// golden's state for the update decision.
+fn compare(
+    case: &Case,
+    prior: &Prior,
+    now: &GoldenMeta,
+    result: &mut CaseResult,
+    images: &mut CaseImages,
+) -> Result<GoldenState, RegressError> {
+    let golden = match prior {
+        Prior::Missing => {
+            result.status = Status::Missing;
+            return Ok(GoldenState::Missing);
+        }
+        Prior::Unreadable(message) => {
+            result.status = Status::Failed;
+            result.failures.push(format!("the golden was unreadable: {message}"));
+            return Ok(GoldenState::Unreadable);
+        }
+        Prior::Present(golden) => golden,
+    };
+    let record = describe_record(&golden.meta, now, result);
+    images.expected = Some(golden.image.clone());
+    if golden.image.dimensions() != images.actual.dimensions() {
+        let ((w, h), (gw, gh)) = (images.actual.dimensions(), golden.image.dimensions());
+        result.status = Status::Failed;
+        result.failures.push(format!("the render is {w}x{h} but the golden is {gw}x{gh}"));
+        return Ok(GoldenState::Present { passed: false, record, identical: false });
+    }
+    let t = &case.tolerance;
+    let measured = t.compare(&golden.image, &images.actual, case.mask.as_ref())?;
+    let verdict = t.check(&measured);
+    result.failures = t.explain(&measured, &verdict);
+    let r = measured.diff;
+    result.comparison = Some(Comparison {
+        mismatched: r.mismatched,
+        compared: r.compared(),
+        ignored: r.ignored,
+        anti_aliased: r.anti_aliased,
+        max_abs: r.max_abs,
+        max_abs_matching: measured.max_abs_matching,
+        mean_abs: r.mean_abs,
+        allowed_mismatched: verdict.allowed_mismatched,
+    });
+    if !verdict.passed() {
+        result.status = Status::Failed;
+    }
+    images.diff = r.diff_image;
+    let identical = golden.image == images.actual && golden.meta == *now;
+    Ok(GoldenState::Present { passed: verdict.passed(), record, identical })
+}
+
+/// The artifacts of a failure: the render as the golden `--update` would write,
+/// the golden as it is, and the diff image.
+fn write_artifacts(
+    case: &Case,
+    prior: &Prior,
+    images: &CaseImages,
+    now: &GoldenMeta,
+    out_dir: &Path,
+) -> Result<Vec<PathBuf>, RegressError> {
+    let [actual, expected, diff] = artifact_paths(out_dir, &case.name);
+    // Exactly the golden `--update` would write: accepting it is copying it.
+    golden::write_golden(&actual, &images.actual, now)?;
+    let mut written = vec![actual];
+    if let Prior::Present(_) = prior {
+        let bytes = std::fs::read(&case.golden_path)
+            .map_err(|e| OutputError { path: case.golden_path.clone(), message: format!("cannot read: {e}") })?;
+        crate::output::write_file(&expected, &bytes)?;
+        written.push(expected);
+    }
+    if let Some(image) = &images.diff {
+        crate::output::write_png(&diff, image)?;
+        written.push(diff);
+    }
+    Ok(written)
+}
+
+/// Records what the golden's record says against the scene and device now.
+fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> Record {
     let describe = |m: &GoldenMeta| match (&m.device, &m.driver) {
         (Some(device), Some(driver)) => Some(format!("\"{device}\" ({driver})")),
         (Some(device), None) => Some(format!("\"{device}\"")),
@@ -546,25 +560,23 @@ fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult)
     };
     result.golden_device = describe(then);
     let Some(hash) = &then.scene_sha256 else {
-        result.notes.push("the golden records no scene (it was not written by bumpmap regress)".into());
-        return (false, true);
+        result.records_no_scene = true;
+        return Record::NoScene;
     };
-    let mut scene_changed = false;
-    if Some(hash) != now.scene_sha256.as_ref() {
-        scene_changed = true;
-        let changes = match (&then.scene, &now.scene) {
-            (Some(old), Some(new)) => golden::scene_changes(old, new, 4),
-            _ => Vec::new(),
-        };
-        let what = if changes.is_empty() { String::new() } else { format!(": {}", changes.join(", ")) };
-        result.notes.push(format!("the scene changed since its golden was made{what}"));
-    }
     if (then.device.as_ref(), then.driver.as_ref()) != (now.device.as_ref(), now.driver.as_ref()) {
-        if let (Some(then), Some(now)) = (describe(then), describe(now)) {
-            result.notes.push(format!("the golden was made on {then}, this render on {now}"));
+        if let (Some(golden), Some(render)) = (describe(then), describe(now)) {
+            result.device_changed = Some(DeviceChange { golden, render });
         }
     }
-    (scene_changed, false)
+    if Some(hash) == now.scene_sha256.as_ref() {
+        return Record::SameScene;
+    }
+    let keys = match (&then.scene, &now.scene) {
+        (Some(old), Some(new)) => golden::scene_changes(old, new, 4),
+        _ => Vec::new(),
+    };
+    result.scene_changed = Some(SceneChange { keys });
+    Record::SceneChanged
 }
 
 #[cfg(test)]
@@ -585,11 +597,6 @@ mod tests {
         ] {
             assert_eq!(is_ci(value), ci, "CI={value:?}");
         }
-    }
-
-    #[test]
-    fn update_modes_are_cumulative() {
-        assert!(UpdateMode::Missing < UpdateMode::Changed && UpdateMode::Changed < UpdateMode::All);
     }
 
     #[test]

@@ -204,9 +204,10 @@ fn numbers(case: &CaseResult) -> String {
         let _ = writeln!(s, "<tr><th>golden by</th><td colspan=\"2\">{}</td></tr>", esc(device));
     }
     s += "</table>\n";
-    if !case.notes.is_empty() {
+    let notes = case.notes();
+    if !notes.is_empty() {
         s += "<ul class=\"notes\">\n";
-        for note in &case.notes {
+        for note in &notes {
             let _ = writeln!(s, "<li>{}</li>", esc(note));
         }
         s += "</ul>\n";

@@ -1,0 +1,138 @@
+//! What `--update` writes: one pure decision, [`decide`], from the mode and what the
+//! run found out about the golden ([`GoldenState`]), so that the whole rule (each
+//! mode against each state) is one table, tested as one.
+
+/// What `--update` may write. The modes are cumulative, as Playwright's
+/// `--update-snapshots`: each writes what the one before it does, and more.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdateMode {
+    /// Goldens that do not exist yet.
+    Missing,
+    /// Also goldens that fail their tolerance, and goldens whose recorded scene hash
+    /// is not the scene's now (a golden with no record counts as changed). A
+    /// golden that passes and was made from the same scene is left alone, whatever
+    /// device made it.
+    Changed,
+    /// Every golden whose pixels or record would change, and one that cannot be
+    /// read. One that would be written identical is left alone.
+    All,
+}
+
+impl UpdateMode {
+    /// The command-line spelling: `missing`, `changed`, `all`.
+    pub fn name(self) -> &'static str {
+        match self {
+            UpdateMode::Missing => "missing",
+            UpdateMode::Changed => "changed",
+            UpdateMode::All => "all",
+        }
+    }
+}
+
+/// Why `--update` wrote a golden.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WriteReason {
+    Missing,
+    Failed,
+    SceneChanged,
+    NoRecord,
+    Unreadable,
+    All,
+}
+
+impl WriteReason {
+    /// The reason in words: "wrote NAME.png (its scene changed)".
+    pub fn says(self) -> &'static str {
+        match self {
+            WriteReason::Missing => "there was none",
+            WriteReason::Failed => "it failed",
+            WriteReason::SceneChanged => "its scene changed",
+            WriteReason::NoRecord => "it recorded no scene",
+            WriteReason::Unreadable => "it was unreadable",
+            WriteReason::All => "--update all",
+        }
+    }
+}
+
+/// What a golden's record says about the scene it was made from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Record {
+    /// The scene it records is the scene now.
+    SameScene,
+    /// It records another scene (the scene file changed since).
+    SceneChanged,
+    /// It records no scene (a PNG that `bumpmap regress` did not write).
+    NoScene,
+}
+
+/// A golden before the run, held against this run's render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoldenState {
+    /// There is no golden file.
+    Missing,
+    /// The file is not a readable PNG (a run only gets this far with `--update all`).
+    Unreadable,
+    /// A golden was compared with the render.
+    Present {
+        /// Within its tolerance (false too for a golden of another size).
+        passed: bool,
+        record: Record,
+        /// Writing the render would write the golden's very pixels and record.
+        identical: bool,
+    },
+}
+
+/// Whether `--update mode` writes the golden in `state`, and why; `None` for a run
+/// without `--update`.
+pub fn decide(mode: Option<UpdateMode>, state: GoldenState) -> Option<WriteReason> {
+    use UpdateMode::{All, Changed};
+    let mode = mode?;
+    match state {
+        GoldenState::Missing => Some(WriteReason::Missing),
+        GoldenState::Unreadable => (mode == All).then_some(WriteReason::Unreadable),
+        GoldenState::Present { .. } if mode == UpdateMode::Missing => None,
+        GoldenState::Present { passed: false, .. } => Some(WriteReason::Failed),
+        GoldenState::Present { record: Record::SceneChanged, .. } => Some(WriteReason::SceneChanged),
+        GoldenState::Present { record: Record::NoScene, .. } => Some(WriteReason::NoRecord),
+        GoldenState::Present { identical: false, .. } if mode == All => Some(WriteReason::All),
+        GoldenState::Present { .. } => {
+            debug_assert!(matches!(mode, Changed | All));
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_mode_against_every_golden_state() {
+        use GoldenState::{Missing, Present, Unreadable};
+        use Record::{NoScene, SameScene, SceneChanged};
+        use WriteReason as W;
+        let passes = |record| Present { passed: true, record, identical: false };
+        let fails = |record| Present { passed: false, record, identical: false };
+        // The state, then what no --update, missing, changed and all write.
+        #[rustfmt::skip]
+        let table = [
+            ("missing",                      Missing,              [None, Some(W::Missing), Some(W::Missing),      Some(W::Missing)]),
+            ("unreadable",                   Unreadable,           [None, None,             None,                  Some(W::Unreadable)]),
+            ("passes, same scene, identical", Present { passed: true, record: SameScene, identical: true },
+                                                                   [None, None,             None,                  None]),
+            ("passes, same scene (another device or within tolerance)", passes(SameScene),
+                                                                   [None, None,             None,                  Some(W::All)]),
+            ("passes, scene changed",        passes(SceneChanged), [None, None,             Some(W::SceneChanged), Some(W::SceneChanged)]),
+            ("passes, no record",            passes(NoScene),      [None, None,             Some(W::NoRecord),     Some(W::NoRecord)]),
+            ("fails, same scene",            fails(SameScene),     [None, None,             Some(W::Failed),       Some(W::Failed)]),
+            ("fails, scene changed",         fails(SceneChanged),  [None, None,             Some(W::Failed),       Some(W::Failed)]),
+            ("fails, no record",             fails(NoScene),       [None, None,             Some(W::Failed),       Some(W::Failed)]),
+        ];
+        let modes = [None, Some(UpdateMode::Missing), Some(UpdateMode::Changed), Some(UpdateMode::All)];
+        for (name, state, expected) in table {
+            for (mode, want) in modes.into_iter().zip(expected) {
+                assert_eq!(decide(mode, state), want, "{name}, --update {:?}", mode.map(UpdateMode::name));
+            }
+        }
+    }
+}
