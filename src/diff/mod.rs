@@ -281,6 +281,9 @@ pub fn diff(
         )
         .reduce(Tally::default, Tally::add);
 
+    if let Some(classes) = classes.as_mut().filter(|_| opts.classify) {
+        mark_within(classes, a.as_raw(), b.as_raw());
+    }
     let ignored = mask.map_or(0, |m| m.ignored.iter().filter(|&&i| i).count() as u64);
     let compared = (width * height) as u64 - ignored;
     let window_max = opts.window.map(|n| match (&classes, totals.mismatched) {
@@ -299,6 +302,17 @@ pub fn diff(
         diff_image: image.map(|px| RgbaImage::from_raw(a.width(), a.height(), px).expect("buffer sized to the image")),
         classes: classes.filter(|_| opts.classify),
     })
+}
+
+/// Marks as within the threshold the pixels that differ but the scan neither counted,
+/// excused nor ignored (still [`PixelClass::Equal`]).
+fn mark_within(classes: &mut [PixelClass], a: &[u8], b: &[u8]) {
+    let pixels = a.as_chunks::<4>().0.iter().zip(b.as_chunks::<4>().0);
+    for (c, (p, q)) in classes.iter_mut().zip(pixels) {
+        if *c == PixelClass::Equal && p != q {
+            *c = PixelClass::Within;
+        }
+    }
 }
 
 /// `buf` cut into pieces of `len` (the last one shorter), or an endless run of `None`
@@ -342,8 +356,8 @@ struct Scan<'a> {
 impl Scan<'_> {
     /// Compares the pixels of `rows` (pixelmatch 8.0.0, index.js, the main loop of
     /// `pixelmatch`), drawing into `image` (those rows of the diff image) and marking
-    /// the class of each pixel that differs in `classes` (those rows of the classes,
-    /// which start as equal or ignored).
+    /// the pixels it counts or excuses in `classes` (those rows of the classes, which
+    /// start as equal or ignored).
     fn rows(
         &self,
         memo: &mut Memo,
@@ -448,25 +462,25 @@ impl Scan<'_> {
         let opts = self.opts;
         let i = y * self.a.width + x;
         let (p, q) = (self.a.rgba(i), self.b.rgba(i));
-        let class = |c: PixelClass| {
-            if let Some(classes) = classes {
-                classes[i - first] = c;
-            }
-        };
+        // Within the threshold: marked after the scan (`mark_within`), so that this,
+        // the common case, costs nothing more without classes.
         let Some(change) = self.tables.delta(memo, p, q, i, opts.checkerboard) else {
-            class(PixelClass::Within);
             return;
         };
         let excused = !opts.include_aa && self.antialiased(aa, x, y);
         if excused {
             t.anti_aliased += 1;
-            class(PixelClass::AntiAliased);
+            if let Some(c) = classes {
+                c[i - first] = PixelClass::AntiAliased;
+            }
             if !opts.diff_mask {
                 draw_pixel(image, i - first, opts.aa_color);
             }
         } else {
             t.mismatched += 1;
-            class(PixelClass::Mismatched);
+            if let Some(c) = classes {
+                c[i - first] = PixelClass::Mismatched;
+            }
             let colour = match change {
                 Change::Lighter => opts.diff_color,
                 Change::Darker => opts.diff_color_alt.unwrap_or(opts.diff_color),
