@@ -42,7 +42,7 @@ use golden::{read_golden, GoldenError};
 use image::RgbaImage;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use update::{GoldenState, Record};
+use update::{GoldenState, SceneRecord};
 
 /// Why a suite could not be run (exit status 2): each names the file, and where it
 /// applies the key and line.
@@ -552,7 +552,7 @@ fn write_artifacts(
 }
 
 /// Records what the golden's record says against the scene and device now.
-fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> Record {
+fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult) -> SceneRecord {
     let describe = |m: &GoldenMeta| match (&m.device, &m.driver) {
         (Some(device), Some(driver)) => Some(format!("\"{device}\" ({driver})")),
         (Some(device), None) => Some(format!("\"{device}\"")),
@@ -561,7 +561,7 @@ fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult)
     result.golden_device = describe(then);
     let Some(hash) = &then.scene_sha256 else {
         result.records_no_scene = true;
-        return Record::NoScene;
+        return SceneRecord::NoScene;
     };
     if (then.device.as_ref(), then.driver.as_ref()) != (now.device.as_ref(), now.driver.as_ref()) {
         if let (Some(golden), Some(render)) = (describe(then), describe(now)) {
@@ -569,14 +569,14 @@ fn describe_record(then: &GoldenMeta, now: &GoldenMeta, result: &mut CaseResult)
         }
     }
     if Some(hash) == now.scene_sha256.as_ref() {
-        return Record::SameScene;
+        return SceneRecord::SameScene;
     }
     let keys = match (&then.scene, &now.scene) {
         (Some(old), Some(new)) => golden::scene_changes(old, new, 4),
         _ => Vec::new(),
     };
     result.scene_changed = Some(SceneChange { keys });
-    Record::SceneChanged
+    SceneRecord::SceneChanged
 }
 
 #[cfg(test)]

@@ -56,7 +56,7 @@ impl WriteReason {
 
 /// What a golden's record says about the scene it was made from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Record {
+pub enum SceneRecord {
     /// The scene it records is the scene now.
     SameScene,
     /// It records another scene (the scene file changed since).
@@ -76,7 +76,7 @@ pub enum GoldenState {
     Present {
         /// Within its tolerance (false too for a golden of another size).
         passed: bool,
-        record: Record,
+        record: SceneRecord,
         /// Writing the render would write the golden's very pixels and record.
         identical: bool,
     },
@@ -92,8 +92,8 @@ pub fn decide(mode: Option<UpdateMode>, state: GoldenState) -> Option<WriteReaso
         GoldenState::Unreadable => (mode == All).then_some(WriteReason::Unreadable),
         GoldenState::Present { .. } if mode == UpdateMode::Missing => None,
         GoldenState::Present { passed: false, .. } => Some(WriteReason::Failed),
-        GoldenState::Present { record: Record::SceneChanged, .. } => Some(WriteReason::SceneChanged),
-        GoldenState::Present { record: Record::NoScene, .. } => Some(WriteReason::NoRecord),
+        GoldenState::Present { record: SceneRecord::SceneChanged, .. } => Some(WriteReason::SceneChanged),
+        GoldenState::Present { record: SceneRecord::NoScene, .. } => Some(WriteReason::NoRecord),
         GoldenState::Present { identical: false, .. } if mode == All => Some(WriteReason::All),
         GoldenState::Present { .. } => {
             debug_assert!(matches!(mode, Changed | All));
@@ -109,7 +109,7 @@ mod tests {
     #[test]
     fn every_mode_against_every_golden_state() {
         use GoldenState::{Missing, Present, Unreadable};
-        use Record::{NoScene, SameScene, SceneChanged};
+        use SceneRecord::{NoScene, SameScene, SceneChanged};
         use WriteReason as W;
         let passes = |record| Present { passed: true, record, identical: false };
         let fails = |record| Present { passed: false, record, identical: false };
