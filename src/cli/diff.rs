@@ -76,6 +76,7 @@ impl DiffArgs {
             checkerboard: !self.no_checkerboard,
             window: self.window,
             diff_image: self.output.is_some(),
+            classify: false,
             alpha: self.alpha,
             aa_color: self.aa_color,
             diff_color: self.diff_color,
@@ -239,6 +240,7 @@ mod tests {
             mean_abs: 1.25,
             window_max: Some(2),
             diff_image: None,
+            classes: None,
         };
         let line = json(&args, &opts, &result, (4, 3));
         assert_eq!(line.lines().count(), 1, "{line}");

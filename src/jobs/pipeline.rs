@@ -23,8 +23,9 @@
 //! encoded and written.
 
 use super::manifest::{self, FrameState};
-use super::plan::{Plan, Shard};
+use super::plan::Plan;
 use super::progress::Progress;
+use super::shard::Shard;
 use super::JobError;
 use crate::output::{self, OutputError};
 use crate::png_io::{self, ColorType, Pixels, PngOptions, Record};
