@@ -40,9 +40,14 @@ fn main() {
     let (segments, size, big) = if quick { ([25, 20], 64, [50, 40]) } else { ([250, 200], 512, [1000, 500]) };
     let mesh = torus(segments);
     let triangles = mesh.indices.len() / 3;
-    let camera = PixelCamera::new(&Camera { projection: Projection::Perspective { fov_y_deg: 40.0 }, near: 0.1, far: 10.0 }, size, size);
+    let camera = PixelCamera::new(
+        &Camera { projection: Projection::Perspective { fov_y_deg: 40.0 }, near: 0.1, far: 10.0 },
+        size,
+        size,
+    );
     // The torus tilted 60° about x, 4 units in front of the eye: rays go to model space.
-    let model = glam::DMat4::from_translation(DVec3::new(0.0, 0.0, -4.0)) * glam::DMat4::from_rotation_x(60f64.to_radians());
+    let model =
+        glam::DMat4::from_translation(DVec3::new(0.0, 0.0, -4.0)) * glam::DMat4::from_rotation_x(60f64.to_radians());
     let to_model = model.inverse();
     let (build, bvh) = fastest(3, || Bvh::build(&mesh).unwrap());
     let (trace, hits) = fastest(3, || {
@@ -75,12 +80,25 @@ fn main() {
         c.tangents = None;
         c
     };
-    let (mikk, _) = fastest(3, || bumpmap::asset::tangents::mikktspace_tangents(&corners().positions, corners().normals.as_ref().unwrap(), corners().st.as_ref().unwrap()));
+    let (mikk, _) = fastest(3, || {
+        bumpmap::asset::tangents::mikktspace_tangents(
+            &corners().positions,
+            corners().normals.as_ref().unwrap(),
+            corners().st.as_ref().unwrap(),
+        )
+    });
     println!("MikkTSpace: {triangles} triangles in {:.1} ms", mikk.as_secs_f64() * 1e3);
 
     let big = torus(big);
     let dir = tempfile::tempdir().unwrap();
-    let asset = GltfAsset { name: "big", mesh: &big, tangents: true, indices: IndexType::U32, normal_map: None, base_color: None };
+    let asset = GltfAsset {
+        name: "big",
+        mesh: &big,
+        tangents: true,
+        indices: IndexType::U32,
+        normal_map: None,
+        base_color: None,
+    };
     let path = write_files(dir.path(), &gltf_files(&asset, Layout::Binary).unwrap()).unwrap().remove(0);
     let (load, loaded) = fastest(3, || load_mesh(&path, &MeshOptions::default()).unwrap());
     println!(

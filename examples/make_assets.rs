@@ -1,7 +1,7 @@
 //! Writes the assets bumpmap ships, under `assets/`, from known height fields (the
 //! project's own f64 bump math, `math::bump`), so that nothing is downloaded:
 //! `cargo run --example make_assets`. The output is deterministic; the files are
-//! committed, and `tests/assets` checks what they hold.
+//! committed, and `tests/pure/assets` checks what they hold.
 //!
 //! Each mesh is built as a tool would export it: positions, normals and UVs, with
 //! MikkTSpace tangents (written as glTF `TANGENT` where the asset supplies them).
@@ -93,7 +93,14 @@ fn main() -> Result<()> {
     let plane = mesh(corners, "plane")?;
     let dir = root.join("plane");
     let normal = Image { file_name: "plane-normal.png", png: &png };
-    let asset = GltfAsset { name: "plane", mesh: &plane, tangents: true, indices: IndexType::U16, normal_map: Some((normal, 1.0)), base_color: None };
+    let asset = GltfAsset {
+        name: "plane",
+        mesh: &plane,
+        tangents: true,
+        indices: IndexType::U16,
+        normal_map: Some((normal, 1.0)),
+        base_color: None,
+    };
     write_gltf(&dir, &asset, &[Layout::Separate, Layout::Binary, Layout::Embedded])?;
     write_obj(&dir, &plane, "plane")?;
 
@@ -117,7 +124,14 @@ fn main() -> Result<()> {
     let tiles = mesh(corners, "tiles")?;
     let dir = root.join("tiles");
     let normal = Image { file_name: "tiles-normal.png", png: &tiles_png };
-    let asset = GltfAsset { name: "tiles", mesh: &tiles, tangents: true, indices: IndexType::U8, normal_map: Some((normal, 1.0)), base_color: None };
+    let asset = GltfAsset {
+        name: "tiles",
+        mesh: &tiles,
+        tangents: true,
+        indices: IndexType::U8,
+        normal_map: Some((normal, 1.0)),
+        base_color: None,
+    };
     write_gltf(&dir, &asset, &[Layout::Separate])?;
     write_obj(&dir, &tiles, "tiles")?;
 
@@ -127,7 +141,14 @@ fn main() -> Result<()> {
     row(&mut corners, 1.25, true);
     let mirrored = mesh(corners, "mirrored")?;
     let normal = Image { file_name: "tiles-normal.png", png: &tiles_png };
-    let asset = GltfAsset { name: "mirrored", mesh: &mirrored, tangents: true, indices: IndexType::U16, normal_map: Some((normal, 1.0)), base_color: None };
+    let asset = GltfAsset {
+        name: "mirrored",
+        mesh: &mirrored,
+        tangents: true,
+        indices: IndexType::U16,
+        normal_map: Some((normal, 1.0)),
+        base_color: None,
+    };
     write_gltf(&root.join("mirrored"), &asset, &[Layout::Binary])?;
 
     // The torus: R = 1, r = 0.4, 48 × 24 segments, Orange Book bumps, UV (s, 1 − t).
@@ -142,7 +163,14 @@ fn main() -> Result<()> {
     let bumps = BumpPattern::OrangeBook { density: 8.0, size: 0.15 };
     let torus_png = bake_png(256, 128, 8, &NormalEncoding::default(), baked(bumps))?;
     let normal = Image { file_name: "torus-normal.png", png: &torus_png };
-    let asset = GltfAsset { name: "torus", mesh: &torus, tangents: true, indices: IndexType::U16, normal_map: Some((normal, 1.0)), base_color: None };
+    let asset = GltfAsset {
+        name: "torus",
+        mesh: &torus,
+        tangents: true,
+        indices: IndexType::U16,
+        normal_map: Some((normal, 1.0)),
+        base_color: None,
+    };
     write_gltf(&root.join("torus"), &asset, &[Layout::Binary])?;
     Ok(())
 }

@@ -207,11 +207,21 @@ impl Builder<'_> {
         }
         let (cmin, cmax) = bounds(order.iter().map(|&i| self.centroids[i as usize]));
         let extent = cmax - cmin;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z { 0 } else if extent.y >= extent.z { 1 } else { 2 };
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
         if extent[axis] <= 0.0 {
             return; // all centroids at one point: one leaf
         }
-        let mid = if depth < MAX_SAH_DEPTH { self.sah_split(order, axis, cmin[axis], extent[axis], area(min, max)) } else { None };
+        let mid = if depth < MAX_SAH_DEPTH {
+            self.sah_split(order, axis, cmin[axis], extent[axis], area(min, max))
+        } else {
+            None
+        };
         let mid = match mid {
             Some(m) => m,
             None if depth >= MAX_SAH_DEPTH || order.len() > 2 * LEAF => {
@@ -294,7 +304,13 @@ impl ShearedRay {
     fn new(ray: &Ray) -> ShearedRay {
         let d = ray.direction;
         let a = d.abs();
-        let kz = if a.x >= a.y && a.x >= a.z { 0 } else if a.y >= a.z { 1 } else { 2 };
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
         let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);

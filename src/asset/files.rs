@@ -18,7 +18,8 @@ pub fn read_limited(path: &Path, limits: &Limits) -> Result<Vec<u8>, AssetError>
     Limits::check("the file size in bytes", "max_file_bytes", limits.max_file_bytes, metadata.len()).map_err(fail)?;
     let mut bytes = Vec::with_capacity(metadata.len() as usize);
     file.take(limits.max_file_bytes + 1).read_to_end(&mut bytes).map_err(unreadable)?;
-    Limits::check("the file size in bytes", "max_file_bytes", limits.max_file_bytes, bytes.len() as u64).map_err(fail)?;
+    Limits::check("the file size in bytes", "max_file_bytes", limits.max_file_bytes, bytes.len() as u64)
+        .map_err(fail)?;
     Ok(bytes)
 }
 

@@ -232,7 +232,12 @@ mod tests {
 
     #[test]
     fn welding_merges_only_bit_identical_corners_and_keeps_triangle_order() {
-        let v = |x: f32, w: f32| Vertex { position: [x, 0.0, 0.0], normal: [0.0, 0.0, 1.0], tangent: [1.0, 0.0, 0.0, w], st: [x, 0.0] };
+        let v = |x: f32, w: f32| Vertex {
+            position: [x, 0.0, 0.0],
+            normal: [0.0, 0.0, 1.0],
+            tangent: [1.0, 0.0, 0.0, w],
+            st: [x, 0.0],
+        };
         let corners = [v(0.0, 1.0), v(1.0, 1.0), v(2.0, 1.0), v(2.0, 1.0), v(1.0, 1.0), v(1.0, -1.0), v(-0.0, 1.0)];
         let mesh = weld(&corners);
         assert_eq!(mesh.indices, [0, 1, 2, 2, 1, 3, 4]);

@@ -211,7 +211,10 @@ fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), ErrorKind> {
         };
         let start = at + 8;
         let end = start.checked_add(len as usize).filter(|&e| e <= length).ok_or_else(|| {
-            bad(format!("the chunk at byte {at} says {len} bytes, and the file ends {} bytes after its header", length - start.min(length)))
+            bad(format!(
+                "the chunk at byte {at} says {len} bytes, and the file ends {} bytes after its header",
+                length - start.min(length)
+            ))
         })?;
         chunks.push((kind, &bytes[start..end]));
         at = end.next_multiple_of(4);
@@ -226,7 +229,10 @@ fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), ErrorKind> {
 
 /// The nodes to draw, each with its model matrix (the product of the transforms
 /// from the root down to it).
-fn instances<'a>(document: &'a ::gltf::Document, options: &MeshOptions) -> Result<Vec<(::gltf::Node<'a>, DMat4)>, ErrorKind> {
+fn instances<'a>(
+    document: &'a ::gltf::Document,
+    options: &MeshOptions,
+) -> Result<Vec<(::gltf::Node<'a>, DMat4)>, ErrorKind> {
     let local = |node: &::gltf::Node| DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
     let (roots, start): (Vec<::gltf::Node>, DMat4) = match &options.node {
         Some(pick) => {
@@ -254,9 +260,10 @@ fn instances<'a>(document: &'a ::gltf::Document, options: &MeshOptions) -> Resul
         None => {
             let scene = match &options.scene {
                 Some(pick) => find(document.scenes(), pick, "scene", |s| (s.index(), s.name()))?,
-                None => document.default_scene().or_else(|| document.scenes().next()).ok_or_else(|| {
-                    ErrorKind::Missing("the file has no scene (choose a node)".into())
-                })?,
+                None => document
+                    .default_scene()
+                    .or_else(|| document.scenes().next())
+                    .ok_or_else(|| ErrorKind::Missing("the file has no scene (choose a node)".into()))?,
             };
             (scene.nodes().collect(), DMat4::IDENTITY)
         }
@@ -266,7 +273,10 @@ fn instances<'a>(document: &'a ::gltf::Document, options: &MeshOptions) -> Resul
     let mut stack: Vec<(::gltf::Node, DMat4)> = roots.into_iter().rev().map(|n| (n, start)).collect();
     while let Some((node, above)) = stack.pop() {
         if std::mem::replace(&mut seen[node.index()], true) {
-            return Err(ErrorKind::Gltf(format!("node {} is reached twice: the node hierarchy is not a tree", node.index())));
+            return Err(ErrorKind::Gltf(format!(
+                "node {} is reached twice: the node hierarchy is not a tree",
+                node.index()
+            )));
         }
         let model = above * local(&node);
         if node.skin().is_some() {
@@ -330,7 +340,9 @@ impl File<'_> {
     /// The path of a relative URI (percent-decoded) against the glTF file's folder.
     fn resolve(&self, uri: &str, what: &str) -> Result<PathBuf, AssetError> {
         if uri.split('/').next().is_some_and(|first| first.contains(':')) {
-            return Err(self.fail(ErrorKind::Unsupported(format!("{what}'s uri {uri:?} (only relative paths and data: URIs are read)"))));
+            return Err(self.fail(ErrorKind::Unsupported(format!(
+                "{what}'s uri {uri:?} (only relative paths and data: URIs are read)"
+            ))));
         }
         let decoded = urlencoding::decode(uri)
             .map_err(|_| self.fail(ErrorKind::Gltf(format!("{what}'s uri {uri:?} is not percent-encoded UTF-8"))))?;
@@ -343,12 +355,19 @@ impl File<'_> {
             return Ok(data.clone());
         }
         let what = format!("buffer {index}");
-        Limits::check(format!("{what}'s byteLength"), "max_file_bytes", self.limits.max_file_bytes, buffer.length() as u64)
-            .map_err(|k| self.fail(k))?;
+        Limits::check(
+            format!("{what}'s byteLength"),
+            "max_file_bytes",
+            self.limits.max_file_bytes,
+            buffer.length() as u64,
+        )
+        .map_err(|k| self.fail(k))?;
         let data: Vec<u8> = match buffer.source() {
             ::gltf::buffer::Source::Bin => self
                 .bin
-                .ok_or_else(|| self.fail(ErrorKind::Gltf(format!("{what} is the GLB's BIN chunk, and the file has none"))))?
+                .ok_or_else(|| {
+                    self.fail(ErrorKind::Gltf(format!("{what} is the GLB's BIN chunk, and the file has none")))
+                })?
                 .to_vec(),
             ::gltf::buffer::Source::Uri(uri) => self.uri_bytes(uri, &what)?,
         };
@@ -403,7 +422,8 @@ impl File<'_> {
             return Err(self.fail(ErrorKind::Unsupported(format!("{what} is sparse (sparse accessors are not read)"))));
         }
         let count = accessor.count();
-        Limits::check(format!("the element count of {what}"), limit.0, limit.1, count as u64).map_err(|k| self.fail(k))?;
+        Limits::check(format!("the element count of {what}"), limit.0, limit.1, count as u64)
+            .map_err(|k| self.fail(k))?;
         let n = dims.multiplicity();
         let size = ty.size();
         let Some(view) = accessor.view() else {
@@ -458,12 +478,18 @@ impl File<'_> {
         allowed: &[(DataType, bool)],
         dims: Dimensions,
     ) -> Result<Vec<[f32; N]>, AssetError> {
-        let values = self.read(accessor, &format!("{place} {name}"), allowed, dims, ("max_vertices", self.limits.max_vertices))?;
+        let values =
+            self.read(accessor, &format!("{place} {name}"), allowed, dims, ("max_vertices", self.limits.max_vertices))?;
         let mut out = Vec::with_capacity(values.len() / N);
         for (i, v) in values.chunks_exact(N).enumerate() {
             let v: [f32; N] = std::array::from_fn(|k| v[k] as f32);
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(self.fail(ErrorKind::NotFinite { at: place.to_string(), attribute: name, vertex: i as u64, value: show(&v) }));
+                return Err(self.fail(ErrorKind::NotFinite {
+                    at: place.to_string(),
+                    attribute: name,
+                    vertex: i as u64,
+                    value: show(&v),
+                }));
             }
             out.push(v);
         }
@@ -488,8 +514,9 @@ impl File<'_> {
             return Err(self.fail(ErrorKind::Unsupported(format!("{place} has morph targets (they are not read)"))));
         }
         let float = [(DataType::F32, false)];
-        let position =
-            primitive.get(&Semantic::Positions).ok_or_else(|| self.fail(ErrorKind::Gltf(format!("{place} has no POSITION"))))?;
+        let position = primitive
+            .get(&Semantic::Positions)
+            .ok_or_else(|| self.fail(ErrorKind::Gltf(format!("{place} has no POSITION"))))?;
         let count = position.count();
         let positions: Vec<[f32; 3]> = self.attribute(&position, place, "POSITION", &float, Dimensions::Vec3)?;
         let same_count = |accessor: &::gltf::Accessor, name: &str| -> Result<(), AssetError> {
@@ -511,17 +538,23 @@ impl File<'_> {
             }
         }
         let normals: Option<Vec<[f32; 3]>> = match &normal {
-            Some(a) => Some(self.attribute(a, place, "NORMAL", &float, Dimensions::Vec3)?.into_iter().map(super::unit).collect()),
+            Some(a) => Some(
+                self.attribute(a, place, "NORMAL", &float, Dimensions::Vec3)?.into_iter().map(super::unit).collect(),
+            ),
             None => None,
         };
         let tangents: Option<Vec<[f32; 4]>> = match &tangent {
             Some(a) => {
                 let t: Vec<[f32; 4]> = self.attribute(a, place, "TANGENT", &float, Dimensions::Vec4)?;
                 // glTF's w makes w·cross(n, t) point up the image; the project's, down it.
-                Some(t.into_iter().map(|[x, y, z, w]| {
-                    let [x, y, z] = super::unit([x, y, z]);
-                    [x, y, z, -w]
-                }).collect())
+                Some(
+                    t.into_iter()
+                        .map(|[x, y, z, w]| {
+                            let [x, y, z] = super::unit([x, y, z]);
+                            [x, y, z, -w]
+                        })
+                        .collect(),
+                )
             }
             None => None,
         };
@@ -539,7 +572,13 @@ impl File<'_> {
         let indices: Vec<u32> = match primitive.indices() {
             Some(a) => {
                 let allowed = [(DataType::U8, false), (DataType::U16, false), (DataType::U32, false)];
-                let values = self.read(&a, &format!("{place} indices"), &allowed, Dimensions::Scalar, ("max_indices", self.limits.max_indices))?;
+                let values = self.read(
+                    &a,
+                    &format!("{place} indices"),
+                    &allowed,
+                    Dimensions::Scalar,
+                    ("max_indices", self.limits.max_indices),
+                )?;
                 values.into_iter().map(|v| v as u32).collect()
             }
             None => (0..count as u32).collect(),
@@ -549,13 +588,22 @@ impl File<'_> {
             _ => indices.len().saturating_sub(2),
         };
         if mode == Mode::Triangles && indices.len() % 3 != 0 {
-            return Err(self.fail(ErrorKind::Gltf(format!("{place}: {} indices is not a whole number of triangles", indices.len()))));
+            return Err(self.fail(ErrorKind::Gltf(format!(
+                "{place}: {} indices is not a whole number of triangles",
+                indices.len()
+            ))));
         }
         *corners_total += 3 * triangles as u64;
-        Limits::check("the number of corners", "max_vertices", self.limits.max_vertices, *corners_total).map_err(|k| self.fail(k))?;
-        Limits::check("the number of indices", "max_indices", self.limits.max_indices, *corners_total).map_err(|k| self.fail(k))?;
+        Limits::check("the number of corners", "max_vertices", self.limits.max_vertices, *corners_total)
+            .map_err(|k| self.fail(k))?;
+        Limits::check("the number of indices", "max_indices", self.limits.max_indices, *corners_total)
+            .map_err(|k| self.fail(k))?;
         if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
-            return Err(self.fail(ErrorKind::IndexOutOfRange { at: place.to_string(), index: bad as u64, count: count as u64 }));
+            return Err(self.fail(ErrorKind::IndexOutOfRange {
+                at: place.to_string(),
+                index: bad as u64,
+                count: count as u64,
+            }));
         }
         // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), fan (i+1, i+2, 0).
         let corner_index = |k: usize| -> usize {
@@ -614,7 +662,8 @@ impl File<'_> {
             }
             ::gltf::image::Source::Uri { uri, mime_type } => match data_uri(uri) {
                 Some(decoded) => {
-                    let (media, bytes) = decoded.map_err(|m| self.fail(ErrorKind::Gltf(format!("image {}: {m}", image.index()))))?;
+                    let (media, bytes) =
+                        decoded.map_err(|m| self.fail(ErrorKind::Gltf(format!("image {}: {m}", image.index()))))?;
                     let mime_type = mime_type.map(str::to_string).or(media);
                     Ok(ImageSource::Bytes { bytes: bytes.into(), mime_type, origin })
                 }
@@ -633,7 +682,8 @@ fn data_uri(uri: &str) -> Option<Result<(Option<String>, Vec<u8>), String>> {
         let media = header.strip_suffix(";base64").ok_or("a data URI that is not base64")?;
         let engine = base64::engine::GeneralPurpose::new(
             &base64::alphabet::STANDARD,
-            base64::engine::GeneralPurposeConfig::new().with_decode_padding_mode(base64::engine::DecodePaddingMode::Indifferent),
+            base64::engine::GeneralPurposeConfig::new()
+                .with_decode_padding_mode(base64::engine::DecodePaddingMode::Indifferent),
         );
         let bytes = engine.decode(data).map_err(|e| format!("its base64 data URI does not decode: {e}"))?;
         Ok(((!media.is_empty()).then(|| media.to_string()), bytes))

@@ -55,12 +55,15 @@ pub fn load_obj(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, AssetE
         let name = format!("object \"{}\"", model.name);
         let consistent = |len: usize, n: usize| len == 0 || len == n * count;
         if !consistent(m.texcoords.len(), 2) || !consistent(m.normals.len(), 3) {
-            return Err(fail(ErrorKind::Obj(format!("{name}: some corners have texture coordinates or normals and others not"))));
+            return Err(fail(ErrorKind::Obj(format!(
+                "{name}: some corners have texture coordinates or normals and others not"
+            ))));
         }
         let corner = |i: &u32| *i as usize;
         let positions = m.indices.iter().map(corner).map(|i| [0, 1, 2].map(|k| m.positions[3 * i + k])).collect();
-        let st = (!m.texcoords.is_empty())
-            .then(|| m.indices.iter().map(corner).map(|i| [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]).collect());
+        let st = (!m.texcoords.is_empty()).then(|| {
+            m.indices.iter().map(corner).map(|i| [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]).collect()
+        });
         let normals = (!m.normals.is_empty()).then(|| {
             m.indices.iter().map(corner).map(|i| super::unit([0, 1, 2].map(|k| m.normals[3 * i + k]))).collect()
         });
@@ -93,7 +96,12 @@ fn check(text: &str, limits: &Limits) -> Result<u64, ErrorKind> {
             return Err(ErrorKind::Obj(format!("line {n}: a {attribute} needs {need} numbers: {line:?}")));
         }
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(ErrorKind::NotFinite { at: format!("line {n}"), attribute, vertex: totals[kind] + 1, value: show(&values) });
+            return Err(ErrorKind::NotFinite {
+                at: format!("line {n}"),
+                attribute,
+                vertex: totals[kind] + 1,
+                value: show(&values),
+            });
         }
         totals[kind] += 1;
         Limits::check("the number of positions", "max_vertices", limits.max_vertices, totals[0])?;

@@ -96,7 +96,8 @@ pub fn decode_png(bytes: &[u8], path: &Path, role: Role, limits: &Limits) -> Res
     let png_error = |e: png::DecodingError| fail(ErrorKind::Png(e.to_string()));
     // The decoder's own allocations: the widest image the pixel limit allows, plus room.
     let budget = (limits.max_texture_pixels.saturating_mul(8).saturating_add(64 << 20)).min(usize::MAX as u64);
-    let mut decoder = png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: budget as usize });
+    let mut decoder =
+        png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: budget as usize });
     decoder.ignore_checksums(false);
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(png_error)?;
@@ -105,8 +106,13 @@ pub fn decode_png(bytes: &[u8], path: &Path, role: Role, limits: &Limits) -> Res
     for (what, side) in [("the image width", width), ("the image height", height)] {
         Limits::check(what, "max_texture_side", limits.max_texture_side as u64, side as u64).map_err(fail)?;
     }
-    Limits::check("the number of texels", "max_texture_pixels", limits.max_texture_pixels, width as u64 * height as u64)
-        .map_err(fail)?;
+    Limits::check(
+        "the number of texels",
+        "max_texture_pixels",
+        limits.max_texture_pixels,
+        width as u64 * height as u64,
+    )
+    .map_err(fail)?;
     use png::ColorType::*;
     let kind = match source {
         Grayscale => "grey",
@@ -121,7 +127,9 @@ pub fn decode_png(bytes: &[u8], path: &Path, role: Role, limits: &Limits) -> Res
     match (role, source) {
         (Role::NormalMap, Grayscale | GrayscaleAlpha) => return Err(refuse("an RGB or RGBA image")),
         (Role::HeightMap, Rgb | Rgba | Indexed) => return Err(refuse("a grey image")),
-        (Role::NormalMap, Indexed) | (Role::HeightMap, GrayscaleAlpha) | (Role::BaseColor, Indexed | Grayscale | GrayscaleAlpha) => {
+        (Role::NormalMap, Indexed)
+        | (Role::HeightMap, GrayscaleAlpha)
+        | (Role::BaseColor, Indexed | Grayscale | GrayscaleAlpha) => {
             log::info!("{}: {kind} image converted for {}", path.display(), role.name())
         }
         _ => {}
@@ -144,7 +152,9 @@ pub fn decode_png(bytes: &[u8], path: &Path, role: Role, limits: &Limits) -> Res
         .chunks_exact(stride)
         .map(|px| {
             let (rgb, a) = match channels {
-                1 | 2 => ([sample(px, 0); 3], if channels == 2 && role == Role::BaseColor { sample(px, 1) } else { 1.0 }),
+                1 | 2 => {
+                    ([sample(px, 0); 3], if channels == 2 && role == Role::BaseColor { sample(px, 1) } else { 1.0 })
+                }
                 _ => ([sample(px, 0), sample(px, 1), sample(px, 2)], if channels == 4 { sample(px, 3) } else { 1.0 }),
             };
             [color(rgb[0]), color(rgb[1]), color(rgb[2]), a as f32]

@@ -70,7 +70,8 @@ pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<
         other => return Err(ErrorKind::Unsupported(format!("vertex index {max_index} as {other:?}"))),
     };
     let v = bin.view(&bytes, Some(34963));
-    accessors.push(json!({ "bufferView": v, "componentType": component, "count": mesh.indices.len(), "type": "SCALAR" }));
+    accessors
+        .push(json!({ "bufferView": v, "componentType": component, "count": mesh.indices.len(), "type": "SCALAR" }));
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
     for v in &mesh.vertices {
         for k in 0..3 {
@@ -91,7 +92,8 @@ pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<
     let mut attributes = serde_json::Map::new();
     for (name, ty, values, extra) in columns {
         let bytes: Vec<u8> = values.iter().flat_map(|f| f.to_le_bytes()).collect();
-        let mut a = json!({ "bufferView": bin.view(&bytes, Some(34962)), "componentType": 5126, "count": n, "type": ty });
+        let mut a =
+            json!({ "bufferView": bin.view(&bytes, Some(34962)), "componentType": 5126, "count": n, "type": ty });
         if let Value::Object(m) = extra {
             a.as_object_mut().expect("an object").extend(m);
         }

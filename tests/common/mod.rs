@@ -210,12 +210,38 @@ pub fn chromium(page: &std::path::Path, extra: &[&str], budget_ms: u32) -> std::
 
 /// Runs the bumpmap binary with validation required (commands without a device
 /// ignore it).
+/// Variables from outside that change what bumpmap does (a CI job's `CI`, a
+/// scheduler's array index): cleared, so that a test run inside a CI job or a
+/// Slurm or Kubernetes job sees what a user at a terminal sees.
+const OUTSIDE_VARS: [&str; 7] = [
+    "CI",
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_STEP",
+    "JOB_COMPLETION_INDEX",
+    "BUMPMAP_SHARDS",
+];
+
+/// `bumpmap ARGS` with the validation layer required and none of the outside
+/// variables; set a folder, variables or pipes on it, then run it.
+pub fn command(args: &[&str]) -> std::process::Command {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_bumpmap"));
+    command.args(args).env("BUMPMAP_VALIDATE", "1");
+    for v in OUTSIDE_VARS {
+        command.env_remove(v);
+    }
+    command
+}
+
+/// Runs [`command`] to the end.
 pub fn bumpmap(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_bumpmap"))
-        .args(args)
-        .env("BUMPMAP_VALIDATE", "1")
-        .output()
-        .expect("run bumpmap")
+    command(args).output().expect("run bumpmap")
+}
+
+/// Runs [`command`] in `dir` to the end.
+pub fn bumpmap_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    command(args).current_dir(dir).output().expect("run bumpmap")
 }
 
 pub fn stderr(o: &std::process::Output) -> String {

@@ -4,7 +4,7 @@
 //! HTML report opened in headless Chromium. Renders run on lavapipe with the
 //! validation layer required (`BUMPMAP_VALIDATE=1`).
 
-mod common;
+use crate::common;
 use bumpmap::png_io::Record;
 use bumpmap::regress::golden::{read_golden, write_golden};
 use common::{stderr, stdout};
@@ -30,16 +30,6 @@ fn sized_scene(width: u32, height: u32, amplitude: f64, far: f64, regress: &str)
 
 fn plain_scene() -> String {
     scene(0.01, 20.0, "")
-}
-
-/// `bumpmap ARGS` with validation required and without CI (unless `env` sets it).
-fn bumpmap(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_bumpmap"));
-    command.args(args).env("BUMPMAP_VALIDATE", "1").env_remove("CI");
-    for (k, v) in env {
-        command.env(k, v);
-    }
-    command.output().expect("run bumpmap")
 }
 
 fn text(o: &Output) -> String {
@@ -91,7 +81,7 @@ impl Fixture {
         let (s, o) = (self.s(), self.o());
         let mut args = vec!["regress", s.as_str(), "--out", o.as_str()];
         args.extend_from_slice(more);
-        bumpmap(&args, env)
+        common::command(&args).envs(env.iter().copied()).output().expect("run bumpmap")
     }
 
     /// Every file in the suite with its bytes.
@@ -144,19 +134,16 @@ fn the_project_suite_passes_through_regress_with_a_junit_testcase_and_a_report_r
     let dir = tempfile::tempdir().unwrap();
     let (out, junit, report) = (dir.path().join("out"), dir.path().join("junit.xml"), dir.path().join("report"));
     let start = std::time::Instant::now();
-    let o = bumpmap(
-        &[
-            "regress",
-            "tests/golden",
-            "--out",
-            out.to_str().unwrap(),
-            "--junit",
-            junit.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-        ],
-        &[],
-    );
+    let o = common::bumpmap(&[
+        "regress",
+        "tests/golden",
+        "--out",
+        out.to_str().unwrap(),
+        "--junit",
+        junit.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
     let took = start.elapsed();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let scenes: Vec<String> = std::fs::read_dir("tests/golden")
@@ -275,7 +262,7 @@ fn five_states() -> Fixture {
     f.write_scene("moved", &scene(0.01, 30.0, ""));
     f.write_scene("foreign", &plain_scene());
     let scene = f.suite().join("foreign.toml");
-    let o = bumpmap(&["render", scene.to_str().unwrap(), "-o", f.golden("foreign").to_str().unwrap()], &[]);
+    let o = common::bumpmap(&["render", scene.to_str().unwrap(), "-o", f.golden("foreign").to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let pixels = image::open(f.golden("foreign")).unwrap().to_rgb8();
     pixels.save(f.golden("foreign")).unwrap();
@@ -542,7 +529,7 @@ fn artifacts_never_go_into_the_suite_and_no_driver_is_an_error() {
     for (option, path) in [("--out", "out"), ("--report", "report"), ("--junit", "j.xml")] {
         let inside = f.suite().join(path);
         let (s, i) = (f.s(), inside.display().to_string());
-        let o = bumpmap(&["regress", s.as_str(), option, i.as_str()], &[]);
+        let o = common::bumpmap(&["regress", s.as_str(), option, i.as_str()]);
         assert_eq!(o.status.code(), Some(2), "{option}\n{}", text(&o));
         assert!(stderr(&o).contains(&format!("{i}: {option} is inside the suite")), "{}", text(&o));
     }
@@ -563,7 +550,9 @@ fn a_golden_is_what_render_writes_with_its_record_and_diff_agrees_with_regress()
     make_goldens(&f);
     let rendered = f.dir.path().join("render.png");
     let scene_path = f.suite().join("a.toml");
-    assert!(bumpmap(&["render", scene_path.to_str().unwrap(), "-o", rendered.to_str().unwrap()], &[]).status.success());
+    assert!(common::bumpmap(&["render", scene_path.to_str().unwrap(), "-o", rendered.to_str().unwrap()])
+        .status
+        .success());
     let golden = read_golden(&f.golden("a")).unwrap().unwrap();
     assert_eq!(golden.image, bumpmap::png_io::read_rgba(&rendered).unwrap(), "the same pixels");
     let scene = bumpmap::scene::Scene::load(&scene_path, &[]).unwrap();
@@ -571,7 +560,7 @@ fn a_golden_is_what_render_writes_with_its_record_and_diff_agrees_with_regress()
     assert_eq!(golden.meta.scene, Some(scene.to_toml()));
     assert!(golden.meta.device.as_deref().is_some_and(|d| d.starts_with("llvmpipe")), "{:?}", golden.meta);
     assert!(golden.meta.driver.as_deref().is_some_and(|d| d.contains("Mesa")), "{:?}", golden.meta);
-    let o = bumpmap(&["diff", f.golden("a").to_str().unwrap(), rendered.to_str().unwrap()], &[]);
+    let o = common::bumpmap(&["diff", f.golden("a").to_str().unwrap(), rendered.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 }
 
@@ -580,7 +569,7 @@ fn a_frame_of_render_copied_into_a_suite_is_a_golden_that_records_its_scene() {
     let f = Fixture::new(&[("a", plain_scene())]);
     let scene_path = f.suite().join("a.toml");
     let frame = f.dir.path().join("frame.png");
-    let o = bumpmap(&["render", scene_path.to_str().unwrap(), "-o", frame.to_str().unwrap()], &[]);
+    let o = common::bumpmap(&["render", scene_path.to_str().unwrap(), "-o", frame.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     std::fs::copy(&frame, f.golden("a")).unwrap();
     let scene = bumpmap::scene::Scene::load(&scene_path, &[]).unwrap();

@@ -65,7 +65,7 @@ fn assert_accounts(a: &Ablation) {
 
 #[test]
 fn the_compared_reference_equals_the_hand_computed_pixels_of_the_orange_book_plane() {
-    // The known answers of tests/render_lavapipe.rs and tests/reference.rs, by hand
+    // The known answers of tests/gpu/render.rs and tests/pure/reference.rs, by hand
     // from C = (0.7, 0.6, 0.18), L = normalize(−1, −1, 2), Ê = normalize(x, y, −0.5):
     // colour = C·max(n·L, 0) + 0.5·max(Ê·reflect(L, n), 0), clamped, ×255. What
     // `compare` measures against must be them: unquantized within 1e-3 (the hand

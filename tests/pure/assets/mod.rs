@@ -3,8 +3,7 @@
 //! worked out by hand, the frame conventions, textures and the sampler against
 //! hand-computed values, and the BVH against brute force.
 
-#[path = "../common/mod.rs"]
-mod common;
+use crate::common;
 
 mod bad_input;
 mod bvh;

@@ -1,7 +1,7 @@
 //! Frame conversions: the rows matrix (eye → surface-local) and the columns matrix
 //! (surface-local → eye) are transposes; they are inverses only for orthonormal frames.
 
-mod common;
+use crate::common;
 use bumpmap::math::frame::Frame;
 use common::Rng;
 use glam::{DMat3, DVec3};

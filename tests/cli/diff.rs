@@ -2,7 +2,7 @@
 //! not, 2 on any error, with a message that names the file or option at fault; the
 //! one-line and JSON reports; the diff image written atomically.
 
-mod common;
+use crate::common;
 use common::{bumpmap, stderr, stdout};
 use std::path::{Path, PathBuf};
 use std::process::Output;

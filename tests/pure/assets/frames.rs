@@ -60,7 +60,11 @@ fn mikktspace_on_a_cylinder_gives_the_circles_tangent_at_every_vertex() {
     let (mut p, mut n, mut st) = (Vec::new(), Vec::new(), Vec::new());
     let at = |k: u32, z: f64| {
         let phi = TAU * k as f64 / seg as f64;
-        (DVec3::new(phi.cos(), phi.sin(), z), DVec3::new(phi.cos(), phi.sin(), 0.0), DVec2::new(k as f64 / seg as f64, 1.0 - z))
+        (
+            DVec3::new(phi.cos(), phi.sin(), z),
+            DVec3::new(phi.cos(), phi.sin(), 0.0),
+            DVec2::new(k as f64 / seg as f64, 1.0 - z),
+        )
     };
     for k in 0..seg {
         let quad = [at(k, 0.0), at(k + 1, 0.0), at(k + 1, 1.0), at(k, 1.0)];
@@ -99,9 +103,12 @@ fn t_runs_down_the_image_and_a_green_up_texel_tilts_toward_the_top_of_an_upright
         assert_eq!(v.tangent, [1.0, 0.0, 0.0, -1.0], "t down the image: w = −1");
     }
     // The file's own TANGENT.w is +1 (an unmirrored glTF island).
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(repo("assets/plane/plane.gltf")).unwrap()).unwrap();
-    let accessor = &json["accessors"][json["meshes"][0]["primitives"][0]["attributes"]["TANGENT"].as_u64().unwrap() as usize];
-    let offset = json["bufferViews"][accessor["bufferView"].as_u64().unwrap() as usize]["byteOffset"].as_u64().unwrap() as usize;
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(repo("assets/plane/plane.gltf")).unwrap()).unwrap();
+    let accessor =
+        &json["accessors"][json["meshes"][0]["primitives"][0]["attributes"]["TANGENT"].as_u64().unwrap() as usize];
+    let offset =
+        json["bufferViews"][accessor["bufferView"].as_u64().unwrap() as usize]["byteOffset"].as_u64().unwrap() as usize;
     let bin = std::fs::read(repo("assets/plane/plane.bin")).unwrap();
     let w_gltf = f32::from_le_bytes(bin[offset + 12..offset + 16].try_into().unwrap()) as f64;
     assert_eq!(w_gltf, 1.0);
@@ -145,7 +152,9 @@ fn mirrored_and_rotated_tiles_light_like_the_unrotated_tile() {
     let loaded = load(&repo("assets/mirrored/mirrored.glb"));
     let mesh = &loaded.mesh;
     let bvh = Bvh::build(mesh).unwrap();
-    let map = MipChain::single(load_texture(&repo("assets/tiles/tiles-normal.png"), Role::NormalMap, &Limits::default()).unwrap());
+    let map = MipChain::single(
+        load_texture(&repo("assets/tiles/tiles-normal.png"), Role::NormalMap, &Limits::default()).unwrap(),
+    );
     // The bottom row is unmirrored (glTF w = +1, w = −1 here), the top row mirrored.
     for v in &mesh.vertices {
         let mirrored = v.position[1] > 1.2;
@@ -208,7 +217,10 @@ fn green_down_on_a_green_flipped_map_equals_green_up_on_the_original() {
     let mut worst = 0.0f64;
     for _ in 0..500 {
         let st = DVec2::new(rng.range(-0.5, 1.5), rng.range(-0.5, 1.5));
-        let (dx, dy) = (DVec2::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05)), DVec2::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05)));
+        let (dx, dy) = (
+            DVec2::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05)),
+            DVec2::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05)),
+        );
         let n_up = up.decode(sampler.sample(&a, st, dx, dy).truncate());
         let n_down = down.decode(sampler.sample(&b, st, dx, dy).truncate());
         worst = worst.max((n_up - n_down).length());

@@ -6,7 +6,7 @@
 //! Pixel (col, row) has its centre at x = (col + ½)/W, y = 1 − (row + ½)/H for the
 //! orthographic unit-square camera used here: row 0 is the top (+y).
 
-mod common;
+use crate::common;
 use bumpmap::gpu::Validation;
 use bumpmap::render::{Renderer, RendererOptions, Variant};
 use bumpmap::scene::{Convention, Scene};

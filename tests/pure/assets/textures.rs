@@ -30,7 +30,10 @@ fn unorm_texels_are_c_over_2_to_the_bits_minus_1_for_each_format() {
         }
         assert_eq!(t[3], 1.0);
     }
-    assert!(rgb16.texels.iter().any(|t| ((t[0] as f64 * 65535.0).round() as u32) % 257 != 0), "some sample is not an 8-bit value");
+    assert!(
+        rgb16.texels.iter().any(|t| ((t[0] as f64 * 65535.0).round() as u32) % 257 != 0),
+        "some sample is not an 8-bit value"
+    );
     for (name, role) in [("rgb8.png", Role::NormalMap), ("palette2.png", Role::NormalMap)] {
         let t = load_texture(&formats(name), role, &limits).unwrap();
         let reference = image::open(formats(name)).unwrap().to_rgb8();
@@ -43,7 +46,10 @@ fn unorm_texels_are_c_over_2_to_the_bits_minus_1_for_each_format() {
         let t = load_texture(&formats(name), Role::HeightMap, &limits).unwrap();
         let reference = image::open(formats(name)).unwrap().to_luma16();
         for (t, p) in t.texels.iter().zip(reference.pixels()) {
-            assert!(close(t[0], p[0] as f64 / 65535.0) && t[0] == t[1] && t[1] == t[2] && t[3] == 1.0, "{name}: {t:?} {p:?}");
+            assert!(
+                close(t[0], p[0] as f64 / 65535.0) && t[0] == t[1] && t[1] == t[2] && t[3] == 1.0,
+                "{name}: {t:?} {p:?}"
+            );
         }
     }
     // A base colour is decoded from sRGB; alpha stays linear (a tRNS key gives 0).
@@ -78,7 +84,10 @@ fn nearest_and_linear_with_repeat_and_clamp_read_the_hand_computed_texels() {
     let chain = two_by_two();
     let at = |s: &Sampler, x: f64, y: f64| s.sample_lod(&chain, DVec2::new(x, y), 0.0).x;
     let nearest = sampler(Filter::Nearest, Wrap::Repeat);
-    assert_eq!([at(&nearest, 0.25, 0.25), at(&nearest, 0.75, 0.25), at(&nearest, 0.25, 0.75), at(&nearest, 0.99, 0.99)], [0.0, 1.0, 2.0, 3.0]);
+    assert_eq!(
+        [at(&nearest, 0.25, 0.25), at(&nearest, 0.75, 0.25), at(&nearest, 0.25, 0.75), at(&nearest, 0.99, 0.99)],
+        [0.0, 1.0, 2.0, 3.0]
+    );
     // s = 1.25 is texel column ⌊2.5⌋ = 2: repeat → column 0, clamp → column 1.
     assert_eq!(at(&nearest, 1.25, 0.25), 0.0);
     assert_eq!(at(&sampler(Filter::Nearest, Wrap::ClampToEdge), 1.25, 0.25), 1.0);
@@ -131,7 +140,9 @@ fn the_lod_comes_from_the_longer_derivative_and_picks_levels_as_vulkan_does() {
     // A diagonal derivative: ρ = |(1, 1)| = √2 texels, λ = ½.
     assert!((trilinear.lod(&chain, DVec2::new(0.25, 0.25), DVec2::ZERO) - 0.5).abs() < 1e-15);
     // Between levels: linear blends by frac(λ), nearest rounds ⌈λ + ½⌉ − 1.
-    for (lambda, linear, nearest) in [(1.25, 22.5, 20.0), (1.5, 25.0, 20.0), (1.6, 26.0, 30.0), (0.5, 15.0, 10.0), (9.0, 30.0, 30.0)] {
+    for (lambda, linear, nearest) in
+        [(1.25, 22.5, 20.0), (1.5, 25.0, 20.0), (1.6, 26.0, 30.0), (0.5, 15.0, 10.0), (9.0, 30.0, 30.0)]
+    {
         assert!((trilinear.sample_lod(&chain, st, lambda).x - linear).abs() < 1e-12, "λ = {lambda}");
         assert_eq!(mip_nearest.sample_lod(&chain, st, lambda).x, nearest, "λ = {lambda}");
     }

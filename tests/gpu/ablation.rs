@@ -6,7 +6,7 @@
 //! are the per-vertex light and eye vectors: steps 2 and 3 build them per fragment
 //! and must be exact (up to f32 and UNORM rounding) on any plane, however coarse.
 
-mod common;
+use crate::common;
 use bumpmap::gpu::Validation;
 use bumpmap::render::{AblationStep, Renderer, RendererOptions, Variant};
 use bumpmap::scene::Scene;

@@ -1,9 +1,9 @@
 //! The command line as a user meets it: exit codes, files written, error messages.
 
-mod common;
-use common::{bumpmap, files_in, stderr};
+use crate::common;
+use common::{bumpmap, bumpmap_in, files_in, stderr};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 #[test]
 fn render_both_conventions_of_the_built_in_scene_into_a_folder() {
@@ -144,16 +144,6 @@ fn an_unknown_device_lists_the_available_ones() {
         "{}",
         stderr(&o)
     );
-}
-
-/// Runs bumpmap in `dir` with validation required.
-fn bumpmap_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bumpmap"))
-        .args(args)
-        .current_dir(dir)
-        .env("BUMPMAP_VALIDATE", "1")
-        .output()
-        .expect("run bumpmap")
 }
 
 fn no_temporaries_in(dir: &Path) {

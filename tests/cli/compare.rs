@@ -4,7 +4,7 @@
 //! `scripts/dev` installs): every image loaded with a non-zero size, the tables
 //! present with their rows, a screenshot taken (kept in CARGO_TARGET_TMPDIR).
 
-mod common;
+use crate::common;
 use common::{bumpmap, files_in, stderr, stdout};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -178,7 +178,7 @@ fn compare_writes_every_file_and_its_page_opens_in_a_browser() {
 #[test]
 fn compare_measures_against_the_hand_computed_answer_on_the_orange_book_plane() {
     // reference.png is the exact answer rounded: the known pixels of
-    // tests/render_lavapipe.rs (hand-computed from the Orange Book formulas) within
+    // tests/gpu/render.rs (hand-computed from the Orange Book formulas) within
     // 0.5 level.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("ob");

@@ -9,7 +9,12 @@ use glam::DVec3;
 
 fn soup(rng: &mut Rng, n: usize) -> Mesh {
     let vertices = (0..3 * n)
-        .map(|_| Vertex { position: rng.vec3().as_vec3().to_array(), normal: [0.0, 0.0, 1.0], tangent: [1.0, 0.0, 0.0, 1.0], st: [0.0; 2] })
+        .map(|_| Vertex {
+            position: rng.vec3().as_vec3().to_array(),
+            normal: [0.0, 0.0, 1.0],
+            tangent: [1.0, 0.0, 0.0, 1.0],
+            st: [0.0; 2],
+        })
         .collect();
     Mesh { vertices, indices: (0..3 * n as u32).collect() }
 }

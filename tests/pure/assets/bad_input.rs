@@ -20,7 +20,10 @@ fn a_missing_or_unreadable_file_or_an_unsupported_format_is_named() {
     assert!(e.starts_with(&format!("{}: cannot read: ", missing.display())), "{e}");
     let folder = dir.path().join("folder.obj");
     std::fs::create_dir(&folder).unwrap();
-    assert_eq!(load_error(&folder, &MeshOptions::default()), format!("{}: cannot read: it is a folder", folder.display()));
+    assert_eq!(
+        load_error(&folder, &MeshOptions::default()),
+        format!("{}: cannot read: it is a folder", folder.display())
+    );
     let fbx = dir.path().join("model.fbx");
     std::fs::write(&fbx, b"Kaydara FBX Binary").unwrap();
     assert_eq!(
@@ -52,7 +55,15 @@ fn truncated_or_corrupt_gltf_glb_and_bin_files_are_named_errors() {
     let path = dir.path().join("cut.glb");
     std::fs::write(&path, &glb[..glb.len() - 100]).unwrap();
     let e = load_error(&path, &MeshOptions::default());
-    assert_eq!(e, format!("{}: invalid glTF: GLB: truncated: the header says {} bytes, the file has {}", path.display(), glb.len(), glb.len() - 100));
+    assert_eq!(
+        e,
+        format!(
+            "{}: invalid glTF: GLB: truncated: the header says {} bytes, the file has {}",
+            path.display(),
+            glb.len(),
+            glb.len() - 100
+        )
+    );
     let json = std::fs::read(repo("assets/plane/plane.gltf")).unwrap();
     let path = dir.path().join("cut.gltf");
     std::fs::write(&path, &json[..json.len() / 2]).unwrap();
@@ -66,7 +77,13 @@ fn truncated_or_corrupt_gltf_glb_and_bin_files_are_named_errors() {
     let full = parts.bin.len();
     parts.bin.truncate(full - 8);
     let e = load_error(&parts.write(dir.path()), &MeshOptions::default());
-    assert!(e.ends_with(&format!("quad.gltf: invalid glTF: buffer 0 has {} bytes, and the file declares byteLength {full} (truncated?)", full - 8)), "{e}");
+    assert!(
+        e.ends_with(&format!(
+            "quad.gltf: invalid glTF: buffer 0 has {} bytes, and the file declares byteLength {full} (truncated?)",
+            full - 8
+        )),
+        "{e}"
+    );
 }
 
 #[test]
@@ -90,7 +107,11 @@ fn accessors_and_views_out_of_bounds_and_indices_out_of_range_are_named() {
     let mut parts = Parts::quad();
     parts.json["bufferViews"][1]["byteOffset"] = json!(parts.bin.len() - 4);
     let e = load_error(&parts.write(dir.path()), &MeshOptions::default());
-    assert!(e.contains("out of bounds: bufferView 1 (bytes ") && e.contains(&format!("reaches past the end of buffer 0 ({} bytes)", parts.bin.len())), "{e}");
+    assert!(
+        e.contains("out of bounds: bufferView 1 (bytes ")
+            && e.contains(&format!("reaches past the end of buffer 0 ({} bytes)", parts.bin.len())),
+        "{e}"
+    );
     // An index past the vertices: the quad has 9.
     let mut parts = Parts::quad();
     let at = parts.element_offset(0, 4, 2);
@@ -101,13 +122,29 @@ fn accessors_and_views_out_of_bounds_and_indices_out_of_range_are_named() {
     let obj = dir.path().join("bad.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\n# a comment\nf 1 2 4\n").unwrap();
     let e = load_error(&obj, &MeshOptions::default());
-    assert_eq!(e, format!("{}: line 5, position of face corner \"4\": index 4 is out of range (there are 3 vertices)", obj.display()));
+    assert_eq!(
+        e,
+        format!(
+            "{}: line 5, position of face corner \"4\": index 4 is out of range (there are 3 vertices)",
+            obj.display()
+        )
+    );
     std::fs::write(&obj, "v 0 0 0\nvt 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/-2 3\n").unwrap();
     let e = load_error(&obj, &MeshOptions::default());
-    assert!(e.ends_with("line 5, texture coordinate of face corner \"2/-2\": index 2 is out of range (there are 1 vertices)"), "{e}");
+    assert!(
+        e.ends_with(
+            "line 5, texture coordinate of face corner \"2/-2\": index 2 is out of range (there are 1 vertices)"
+        ),
+        "{e}"
+    );
     std::fs::write(&obj, "v 0 0 0\nvt 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3\n").unwrap();
     let e = load_error(&obj, &MeshOptions::default());
-    assert!(e.ends_with("invalid OBJ: line 5: some face corners have texture coordinates (vt) and others not (face corner \"3\")"), "{e}");
+    assert!(
+        e.ends_with(
+            "invalid OBJ: line 5: some face corners have texture coordinates (vt) and others not (face corner \"3\")"
+        ),
+        "{e}"
+    );
     std::fs::write(&obj, "v 0 0 zero\n").unwrap();
     let e = load_error(&obj, &MeshOptions::default());
     assert!(e.ends_with("invalid OBJ: line 1: cannot read the position: \"v 0 0 zero\""), "{e}");
@@ -125,7 +162,10 @@ fn nan_or_infinite_positions_are_named_with_the_vertex() {
     assert!(e.ends_with("quad.gltf: mesh 0 \"quad\" primitive 0 (node 0 \"quad\"): POSITION of vertex 3 is not finite: [NaN, 0.5, 0]"), "{e}");
     let obj = dir.path().join("inf.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    assert_eq!(load_error(&obj, &MeshOptions::default()), format!("{}: line 2: position of vertex 2 is not finite: [1, inf, 0]", obj.display()));
+    assert_eq!(
+        load_error(&obj, &MeshOptions::default()),
+        format!("{}: line 2: position of vertex 2 is not finite: [1, inf, 0]", obj.display())
+    );
 }
 
 #[test]
@@ -140,12 +180,18 @@ fn sparse_accessors_morph_targets_and_required_extensions_are_refused_by_name() 
     let mut parts = Parts::quad();
     parts.primitive()["targets"] = json!([{ "POSITION": position }]);
     let e = load_error(&parts.write(dir.path()), &MeshOptions::default());
-    assert!(e.ends_with("unsupported: mesh 0 \"quad\" primitive 0 (node 0 \"quad\") has morph targets (they are not read)"), "{e}");
+    assert!(
+        e.ends_with("unsupported: mesh 0 \"quad\" primitive 0 (node 0 \"quad\") has morph targets (they are not read)"),
+        "{e}"
+    );
     let mut parts = Parts::quad();
     parts.json["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
     parts.json["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
     let e = load_error(&parts.write(dir.path()), &MeshOptions::default());
-    assert!(e.ends_with("quad.gltf: unsupported: the extension KHR_draco_mesh_compression, which the file requires"), "{e}");
+    assert!(
+        e.ends_with("quad.gltf: unsupported: the extension KHR_draco_mesh_compression, which the file requires"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -154,7 +200,13 @@ fn every_size_is_bounded_before_allocation_and_the_limit_named() {
     let path = Parts::quad().write(dir.path());
     let size = std::fs::metadata(&path).unwrap().len();
     let e = load_error(&path, &options(Limits { max_file_bytes: size - 1, ..Limits::default() }));
-    assert!(e.ends_with(&format!("quad.gltf: the file size in bytes is {size}, over the limit max_file_bytes = {}", size - 1)), "{e}");
+    assert!(
+        e.ends_with(&format!(
+            "quad.gltf: the file size in bytes is {size}, over the limit max_file_bytes = {}",
+            size - 1
+        )),
+        "{e}"
+    );
     let e = load_error(&path, &options(Limits { max_vertices: 8, ..Limits::default() }));
     assert!(e.ends_with("the element count of accessor 1 (mesh 0 \"quad\" primitive 0 (node 0 \"quad\") POSITION) is 9, over the limit max_vertices = 8"), "{e}");
     let e = load_error(&path, &options(Limits { max_indices: 23, ..Limits::default() }));
@@ -171,9 +223,12 @@ fn every_size_is_bounded_before_allocation_and_the_limit_named() {
     assert_eq!(e, format!("{}: the number of corners is 6, over the limit max_vertices = 5", obj.display()));
     // Textures: the side and the texel count, from the header, before the pixels.
     let png = tiny_png();
-    let e = decode_png(&png, Path::new("n.png"), Role::NormalMap, &Limits { max_texture_side: 1, ..Limits::default() }).unwrap_err();
+    let e = decode_png(&png, Path::new("n.png"), Role::NormalMap, &Limits { max_texture_side: 1, ..Limits::default() })
+        .unwrap_err();
     assert_eq!(e.to_string(), "n.png: the image width is 2, over the limit max_texture_side = 1");
-    let e = decode_png(&png, Path::new("n.png"), Role::NormalMap, &Limits { max_texture_pixels: 3, ..Limits::default() }).unwrap_err();
+    let e =
+        decode_png(&png, Path::new("n.png"), Role::NormalMap, &Limits { max_texture_pixels: 3, ..Limits::default() })
+            .unwrap_err();
     assert_eq!(e.to_string(), "n.png: the number of texels is 4, over the limit max_texture_pixels = 3");
     // A header claiming 100000 × 100000 is refused without allocating 40 GB.
     let mut huge = png.clone();
@@ -211,11 +266,22 @@ fn truncated_corrupt_and_wrong_kind_pngs_are_named() {
     assert!(e.starts_with("t.png: invalid PNG: "), "{e}");
     let formats = repo("tests/fixtures/diff/formats");
     let e = load_texture(&formats.join("gray8.png"), Role::NormalMap, &limits).unwrap_err().to_string();
-    assert!(e.ends_with("gray8.png: wrong kind of image: a normal map needs an RGB or RGBA image; this PNG is grey (8-bit)"), "{e}");
+    assert!(
+        e.ends_with(
+            "gray8.png: wrong kind of image: a normal map needs an RGB or RGBA image; this PNG is grey (8-bit)"
+        ),
+        "{e}"
+    );
     let e = load_texture(&formats.join("graya16.png"), Role::NormalMap, &limits).unwrap_err().to_string();
-    assert!(e.ends_with("wrong kind of image: a normal map needs an RGB or RGBA image; this PNG is grey + alpha (16-bit)"), "{e}");
+    assert!(
+        e.ends_with("wrong kind of image: a normal map needs an RGB or RGBA image; this PNG is grey + alpha (16-bit)"),
+        "{e}"
+    );
     let e = load_texture(&formats.join("rgb8.png"), Role::HeightMap, &limits).unwrap_err().to_string();
-    assert!(e.ends_with("rgb8.png: wrong kind of image: a height map needs a grey image; this PNG is RGB (8-bit)"), "{e}");
+    assert!(
+        e.ends_with("rgb8.png: wrong kind of image: a height map needs a grey image; this PNG is RGB (8-bit)"),
+        "{e}"
+    );
     let e = load_texture(&formats.join("palette2.png"), Role::HeightMap, &limits).unwrap_err().to_string();
     assert!(e.ends_with("wrong kind of image: a height map needs a grey image; this PNG is palette (2-bit)"), "{e}");
 }

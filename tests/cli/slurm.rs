@@ -5,9 +5,9 @@
 //! equal a single-machine run byte for byte. The daemons are stopped by their pid
 //! files whatever happens, also when the test fails.
 //!
-//! It needs root (slurmd runs jobs as their user) and installs the two packages if
-//! they are missing; without root, or where they cannot be installed, it says so
-//! and passes without running.
+//! It needs root (slurmd runs jobs as their user) and the two packages, which
+//! `scripts/dev` installs; without either it fails, saying which is missing and
+//! what to run. It never installs anything itself.
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -32,27 +32,9 @@ fn is_root() -> bool {
     Command::new("id").arg("-u").output().is_ok_and(|o| text(&o.stdout).trim() == "0")
 }
 
-/// Whether the daemons are installed, installing the packages if they are not.
-fn daemons_installed() -> Result<(), String> {
-    if DAEMONS.iter().all(|d| Path::new(d).exists()) {
-        return Ok(());
-    }
-    let install = || {
-        Command::new("apt-get")
-            .args(["install", "-y", "-q", "--no-install-recommends"])
-            .args(PACKAGES)
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .output()
-    };
-    let mut out = install().map_err(|e| format!("apt-get: {e}"))?;
-    if !out.status.success() {
-        let _ = run("apt-get", &["update", "-q"]);
-        out = install().map_err(|e| format!("apt-get: {e}"))?;
-    }
-    match DAEMONS.iter().find(|d| !Path::new(d).exists()) {
-        None => Ok(()),
-        Some(d) => Err(format!("{d} is missing after apt-get install {}: {}", PACKAGES.join(" "), text(&out.stderr))),
-    }
+/// The daemons that are not installed.
+fn missing_daemons() -> Vec<&'static str> {
+    DAEMONS.into_iter().filter(|d| !Path::new(d).exists()).collect()
 }
 
 /// Stops the daemons whose pid files it holds, when dropped (also on a panic).
@@ -101,7 +83,7 @@ fn wait_for(what: &str, bound: Duration, mut ready: impl FnMut() -> bool) {
 /// The bash block after the marker in docs/cluster.md.
 fn documented_script() -> String {
     let doc = std::fs::read_to_string("docs/cluster.md").unwrap();
-    let (_, after) = doc.split_once("<!-- tests/slurm.rs submits the next bash block -->").expect("the marker");
+    let (_, after) = doc.split_once("<!-- tests/cli/slurm.rs submits the next bash block -->").expect("the marker");
     let (_, block) = after.split_once("```bash\n").expect("a bash block after the marker");
     block.split_once("```").expect("the end of the block").0.to_string()
 }
@@ -125,14 +107,14 @@ const JOB: &str =
 
 #[test]
 fn the_documented_slurm_array_renders_the_bytes_of_a_single_machine_run() {
-    if !is_root() {
-        eprintln!("SKIPPED: the Slurm test starts slurmd, which needs root; run the suite as root to run it");
-        return;
-    }
-    if let Err(why) = daemons_installed() {
-        eprintln!("SKIPPED: the Slurm test needs {}, which cannot be installed: {why}", PACKAGES.join(" and "));
-        return;
-    }
+    assert!(is_root(), "the Slurm test starts slurmd, which needs root: run the suite as root (scripts/dev test)");
+    let missing = missing_daemons();
+    assert!(
+        missing.is_empty(),
+        "the Slurm test needs {} ({} missing): scripts/dev test installs them",
+        PACKAGES.join(" and "),
+        missing.join(", ")
+    );
     let started = Instant::now();
     let dir = tempfile::Builder::new().prefix("bumpmap-slurm-").tempdir().unwrap();
     let d = dir.path();

@@ -1,9 +1,9 @@
 //! The loaders on the shipped assets and on files changed from them.
 
 use super::support::{load, load_error, load_with, repo, Parts};
+use bumpmap::asset::sampler::{Filter, MipmapMode, Wrap};
 use bumpmap::asset::texture::{load_image, Role};
 use bumpmap::asset::write::{gltf_files, write_files, GltfAsset, IndexType, Layout};
-use bumpmap::asset::sampler::{Filter, MipmapMode, Wrap};
 use bumpmap::asset::{from_corners, ImageSource, Limits, MeshOptions, Pick, Provenance, TangentMode, TextureSampler};
 use bumpmap::math::mesh::{Mesh, Vertex};
 use glam::DVec3;
@@ -46,7 +46,9 @@ fn gltf_with_bin_glb_and_data_uris_load_identically_with_their_tangents_and_norm
             }
             (other, _) => panic!("{path}: {other:?}"),
         }
-        images.push(load_image(&normal.image, &repo("assets/plane").join(path), Role::NormalMap, &Limits::default()).unwrap());
+        images.push(
+            load_image(&normal.image, &repo("assets/plane").join(path), Role::NormalMap, &Limits::default()).unwrap(),
+        );
     }
     assert_eq!((images[0].width, images[0].height), (128, 128));
     assert_eq!(images[1], images[0]);
@@ -63,7 +65,10 @@ fn obj_uvs_are_flipped_to_the_top_left_origin_and_its_tangents_generated() {
     std::fs::write(&path, obj).unwrap();
     let loaded = load(&path);
     assert_eq!(loaded.primitives[0].name, "object \"quad\"");
-    assert_eq!((loaded.primitives[0].normals, loaded.primitives[0].tangents), (Provenance::File, Provenance::Generated));
+    assert_eq!(
+        (loaded.primitives[0].normals, loaded.primitives[0].tangents),
+        (Provenance::File, Provenance::Generated)
+    );
     let mesh = &loaded.mesh;
     assert_eq!(mesh.indices.len(), 6, "the quad is triangulated");
     for v in &mesh.vertices {
@@ -74,7 +79,12 @@ fn obj_uvs_are_flipped_to_the_top_left_origin_and_its_tangents_generated() {
         assert_eq!(v.tangent, [1.0, 0.0, 0.0, -1.0]);
     }
     let file = load_error(&path, &MeshOptions { tangents: TangentMode::File, ..Default::default() });
-    assert!(file.ends_with("object \"quad\" has no tangents, and tangents = \"file\" requires them (\"auto\" generates them)"), "{file}");
+    assert!(
+        file.ends_with(
+            "object \"quad\" has no tangents, and tangents = \"file\" requires them (\"auto\" generates them)"
+        ),
+        "{file}"
+    );
 }
 
 #[test]
@@ -86,7 +96,10 @@ fn the_tiles_as_gltf_and_as_obj_are_one_mesh_and_supplied_tangents_equal_generat
     // 4 tiles of 3×3 vertices, 8 triangles each.
     assert_eq!((gltf.mesh.vertices.len(), gltf.mesh.indices.len()), (36, 96));
     assert_eq!(obj.mesh, gltf.mesh, "the OBJ (tangents generated) is the glTF (tangents supplied), bit for bit");
-    let generated = load_with(&repo("assets/tiles/tiles.gltf"), &MeshOptions { tangents: TangentMode::Mikktspace, ..Default::default() });
+    let generated = load_with(
+        &repo("assets/tiles/tiles.gltf"),
+        &MeshOptions { tangents: TangentMode::Mikktspace, ..Default::default() },
+    );
     assert_eq!(generated.primitives[0].tangents, Provenance::Generated);
     assert_eq!(generated.mesh, gltf.mesh);
 }
@@ -99,7 +112,8 @@ fn u8_u16_and_u32_indices_load_the_same_mesh() {
         .iter()
         .map(|&indices| {
             let name = format!("{indices:?}");
-            let asset = GltfAsset { name: &name, mesh: &plane, tangents: true, indices, normal_map: None, base_color: None };
+            let asset =
+                GltfAsset { name: &name, mesh: &plane, tangents: true, indices, normal_map: None, base_color: None };
             let paths = write_files(dir.path(), &gltf_files(&asset, Layout::Embedded).unwrap()).unwrap();
             load(&paths[0]).mesh
         })
@@ -112,7 +126,12 @@ fn u8_u16_and_u32_indices_load_the_same_mesh() {
 /// A square of four vertices, `(0,0) (1,0) (0,1) (1,1)`, with `indices` drawn in `mode`.
 fn square(mode: u32, indices: &[u32]) -> Mesh {
     let dir = tempfile::tempdir().unwrap();
-    let v = |x: f32, y: f32| Vertex { position: [x, y, 0.0], normal: [0.0, 0.0, 1.0], tangent: [1.0, 0.0, 0.0, -1.0], st: [x, 1.0 - y] };
+    let v = |x: f32, y: f32| Vertex {
+        position: [x, y, 0.0],
+        normal: [0.0, 0.0, 1.0],
+        tangent: [1.0, 0.0, 0.0, -1.0],
+        st: [x, 1.0 - y],
+    };
     let mesh = Mesh { vertices: vec![v(0.0, 0.0), v(1.0, 0.0), v(0.0, 1.0), v(1.0, 1.0)], indices: indices.to_vec() };
     let mut parts = Parts::of(&mesh, IndexType::U16);
     parts.primitive()["mode"] = json!(mode);
@@ -121,10 +140,15 @@ fn square(mode: u32, indices: &[u32]) -> Mesh {
 
 /// The triangles as lists of corner positions (x, y).
 fn triangles(mesh: &Mesh) -> Vec<[[f32; 2]; 3]> {
-    mesh.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| {
-        let p = mesh.vertices[t[k] as usize].position;
-        [p[0], p[1]]
-    })).collect()
+    mesh.indices
+        .chunks_exact(3)
+        .map(|t| {
+            [0, 1, 2].map(|k| {
+                let p = mesh.vertices[t[k] as usize].position;
+                [p[0], p[1]]
+            })
+        })
+        .collect()
 }
 
 #[test]
@@ -173,14 +197,22 @@ fn a_mirroring_node_flips_handedness_keeps_winding_and_matches_mikktspace_on_the
     let corners = |range: std::ops::Range<usize>| -> Vec<Vertex> {
         mesh.indices[3 * range.start..3 * range.end].iter().map(|&i| mesh.vertices[i as usize]).collect()
     };
-    let (plain, mirrored) = (corners(loaded.primitives[0].triangles.clone()), corners(loaded.primitives[1].triangles.clone()));
+    let (plain, mirrored) =
+        (corners(loaded.primitives[0].triangles.clone()), corners(loaded.primitives[1].triangles.clone()));
     assert!(plain.iter().all(|v| v.tangent == [1.0, 0.0, 0.0, -1.0]));
     // Mirrored in x: s now runs along −x, the normal stays +z, t still runs down
     // (−y): −y = w·cross(+z, −x) = w·(−y), so w = +1.
-    assert!(mirrored.iter().all(|v| v.tangent == [-1.0, 0.0, 0.0, 1.0] && v.normal == [0.0, 0.0, 1.0]), "{:?}", mirrored[0]);
+    assert!(
+        mirrored.iter().all(|v| v.tangent == [-1.0, 0.0, 0.0, 1.0] && v.normal == [0.0, 0.0, 1.0]),
+        "{:?}",
+        mirrored[0]
+    );
     assert!(mirrored.iter().all(|v| (3.0 - 1.0..=3.0).contains(&v.position[0])));
     // MikkTSpace run on the mirrored corners as they are in the model gives the same.
-    let mut c = bumpmap::asset::geometry::Corners::from_mesh(&Mesh { vertices: mirrored.clone(), indices: (0..mirrored.len() as u32).collect() });
+    let mut c = bumpmap::asset::geometry::Corners::from_mesh(&Mesh {
+        vertices: mirrored.clone(),
+        indices: (0..mirrored.len() as u32).collect(),
+    });
     c.tangents = None;
     let again = from_corners(c, "mirrored", TangentMode::Mikktspace).unwrap();
     assert!(again.mesh.vertices.iter().all(|v| v.tangent == [-1.0, 0.0, 0.0, 1.0]));
@@ -284,7 +316,10 @@ fn the_shipped_assets_load_with_their_tangents_and_maps() {
         let loaded = load(&repo(path));
         assert_eq!((loaded.mesh.vertices.len(), loaded.mesh.indices.len()), (vertices, indices), "{path}");
         assert!(loaded.has_st(), "{path}");
-        assert!(loaded.primitives.iter().all(|p| p.tangents == Provenance::File && p.normals == Provenance::File), "{path}");
+        assert!(
+            loaded.primitives.iter().all(|p| p.tangents == Provenance::File && p.normals == Provenance::File),
+            "{path}"
+        );
         let map = loaded.shared_material().and_then(|m| m.normal_texture.clone()).expect(path);
         let texture = load_image(&map.image, &repo(path), Role::NormalMap, &Limits::default()).unwrap();
         assert!(texture.width >= 128 && texture.height >= 128, "{path}");

@@ -2,7 +2,7 @@
 //! the ripples rotate, travel and animate as specified, and the special points (the
 //! radial cone point, the Orange Book cell corners and rims) are defined.
 
-mod common;
+use crate::common;
 use bumpmap::math::bump::{self, RADIAL_CENTER_EPSILON};
 use bumpmap::scene::BumpPattern;
 use common::Rng;

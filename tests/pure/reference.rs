@@ -4,7 +4,7 @@
 //! Levels: 1 level = 1/255; `Reference::levels` are the unquantized colours in
 //! levels, `Reference::image` the UNORM8-rounded ones.
 
-mod common;
+use crate::common;
 use bumpmap::math::camera::Ray;
 use bumpmap::math::intersect;
 use bumpmap::math::mesh::Surface;
@@ -399,7 +399,7 @@ fn plane_params_are_the_model_x_and_y() {
 
 #[test]
 fn orange_book_scene_known_answer_pixels() {
-    // The values of tests/render_lavapipe.rs, by hand from C = (0.7, 0.6, 0.18),
+    // The values of tests/gpu/render.rs, by hand from C = (0.7, 0.6, 0.18),
     // L = normalize(−1, −1, 2), Ê = normalize(x, y, −0.5),
     // colour = C·max(n·L, 0) + 0.5·max(Ê·reflect(L, n), 0), clamped, ×255.
     let r = render(&load("scenes/orange-book-bumps.toml", &[]), 1);

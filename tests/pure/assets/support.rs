@@ -64,7 +64,8 @@ impl Parts {
     pub fn of(mesh: &Mesh, indices: IndexType) -> Parts {
         let png = tiny_png();
         let image = Image { file_name: "quad.png", png: &png };
-        let asset = GltfAsset { name: "quad", mesh, tangents: true, indices, normal_map: Some((image, 0.5)), base_color: None };
+        let asset =
+            GltfAsset { name: "quad", mesh, tangents: true, indices, normal_map: Some((image, 0.5)), base_color: None };
         let files = gltf_files(&asset, Layout::Separate).unwrap();
         Parts { json: serde_json::from_slice(&files[0].1).unwrap(), bin: files[1].1.clone(), png: files[2].1.clone() }
     }

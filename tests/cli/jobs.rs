@@ -2,33 +2,10 @@
 //! for byte, reruns that resume after a kill, a changed job refused, signals,
 //! progress lines, the animated PNG.
 
+use crate::common;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-/// Variables a scheduler sets; cleared so that a test run inside a Slurm or
-/// Kubernetes job does not shard these jobs.
-const SCHEDULER_VARS: [&str; 6] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_COUNT",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_STEP",
-    "JOB_COMPLETION_INDEX",
-    "BUMPMAP_SHARDS",
-];
-
-fn command(dir: &Path, args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_bumpmap"));
-    c.args(args).current_dir(dir).env("BUMPMAP_VALIDATE", "1");
-    for v in SCHEDULER_VARS {
-        c.env_remove(v);
-    }
-    c
-}
-
-fn bumpmap(dir: &Path, args: &[&str]) -> Output {
-    command(dir, args).output().expect("run bumpmap")
-}
 
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
@@ -95,14 +72,14 @@ const GRID_JOB: &str = "scene = \"s.toml\"\nset = [\"width=24\", \"height=20\"]\
 #[test]
 fn shards_in_any_order_with_any_frames_in_flight_and_encoders_write_the_bytes_of_one_run() {
     let dir = job_folder(GRID_JOB);
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "--in-flight", "1", "--encode-threads", "1", "-q"]));
+    ok(&common::bumpmap_in(dir.path(), &["job", "job.toml", "--in-flight", "1", "--encode-threads", "1", "-q"]));
     let whole = tree(&dir.path().join("out"));
     assert_eq!(whole.keys().filter(|n| n.ends_with(".png")).count(), 20);
     for (count, flight, threads) in [(3, "3", "2"), (4, "8", "3")] {
         let out = format!("sharded-{count}/{{mesh.subdivisions}}/{{convention}}-{{frame:03}}.png");
         for index in (0..count).rev() {
             let shard = format!("{index}/{count}");
-            let o = bumpmap(
+            let o = common::bumpmap_in(
                 dir.path(),
                 &["job", "job.toml", "-o", &out, "--shard", &shard, "--in-flight", flight, "--encode-threads", threads],
             );
@@ -115,9 +92,9 @@ fn shards_in_any_order_with_any_frames_in_flight_and_encoders_write_the_bytes_of
     }
     // More shards than images: the extra shards have nothing to do, and say so.
     let small = job_folder("scene = \"s.toml\"\nset = [\"width=16\", \"height=16\"]\nframes = 3\noutput = \"out/\"\n");
-    ok(&bumpmap(small.path(), &["job", "job.toml", "-o", "whole/", "-q"]));
+    ok(&common::bumpmap_in(small.path(), &["job", "job.toml", "-o", "whole/", "-q"]));
     for index in 0..5 {
-        let o = bumpmap(small.path(), &["job", "job.toml", "--shard", &format!("{index}/5")]);
+        let o = common::bumpmap_in(small.path(), &["job", "job.toml", "--shard", &format!("{index}/5")]);
         ok(&o);
         if index >= 3 {
             assert!(
@@ -134,10 +111,14 @@ fn shards_in_any_order_with_any_frames_in_flight_and_encoders_write_the_bytes_of
 #[test]
 fn shards_running_at_once_into_one_folder_write_one_manifest_and_every_frame() {
     let dir = job_folder(GRID_JOB);
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "-o", "whole/{mesh.subdivisions}/{convention}-{frame:03}.png", "-q"]));
+    ok(&common::bumpmap_in(
+        dir.path(),
+        &["job", "job.toml", "-o", "whole/{mesh.subdivisions}/{convention}-{frame:03}.png", "-q"],
+    ));
     let children: Vec<Child> = (0..4)
         .map(|i| {
-            command(dir.path(), &["job", "job.toml", "--shard", &format!("{i}/4"), "-q"])
+            common::command(&["job", "job.toml", "--shard", &format!("{i}/4"), "-q"])
+                .current_dir(dir.path())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::piped())
                 .spawn()
@@ -153,7 +134,8 @@ fn shards_running_at_once_into_one_folder_write_one_manifest_and_every_frame() {
 #[test]
 fn the_scheduler_index_picks_the_shard_and_a_missing_count_is_an_error() {
     let dir = job_folder(GRID_JOB);
-    let o = command(dir.path(), &["job", "job.toml"])
+    let o = common::command(&["job", "job.toml"])
+        .current_dir(dir.path())
         .env("SLURM_ARRAY_TASK_ID", "7")
         .env("SLURM_ARRAY_TASK_MIN", "6")
         .env("SLURM_ARRAY_TASK_COUNT", "3")
@@ -162,14 +144,19 @@ fn the_scheduler_index_picks_the_shard_and_a_missing_count_is_an_error() {
     ok(&o);
     assert!(text(&o.stdout).contains("shard 1/3: 7 of 20 images"), "{}", text(&o.stdout));
     assert_eq!(pngs(&dir.path().join("out")).len(), 7);
-    let o = command(dir.path(), &["job", "job.toml"]).env("JOB_COMPLETION_INDEX", "2").output().unwrap();
+    let o = common::command(&["job", "job.toml"])
+        .current_dir(dir.path())
+        .env("JOB_COMPLETION_INDEX", "2")
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr).contains("JOB_COMPLETION_INDEX=2 is set but the shard count is not"),
         "{}",
         text(&o.stderr)
     );
-    let o = command(dir.path(), &["job", "job.toml"])
+    let o = common::command(&["job", "job.toml"])
+        .current_dir(dir.path())
         .env("JOB_COMPLETION_INDEX", "2")
         .env("BUMPMAP_SHARDS", "3")
         .output()
@@ -177,8 +164,11 @@ fn the_scheduler_index_picks_the_shard_and_a_missing_count_is_an_error() {
     ok(&o);
     assert!(text(&o.stdout).contains("shard 2/3: 6 of 20 images"), "{}", text(&o.stdout));
     // --shard wins over the environment.
-    let o =
-        command(dir.path(), &["job", "job.toml", "--shard", "0/3"]).env("JOB_COMPLETION_INDEX", "9").output().unwrap();
+    let o = common::command(&["job", "job.toml", "--shard", "0/3"])
+        .current_dir(dir.path())
+        .env("JOB_COMPLETION_INDEX", "9")
+        .output()
+        .unwrap();
     ok(&o);
     assert_eq!(pngs(&dir.path().join("out")).len(), 20);
 }
@@ -191,7 +181,7 @@ fn frame(n: u32) -> String {
 
 /// Runs `ANIMATION_JOB` again and checks that it found all 12 frames done.
 fn rerun_renders_nothing(dir: &Path) {
-    let o = bumpmap(dir, &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir, &["job", "job.toml"]);
     ok(&o);
     assert!(
         text(&o.stdout).starts_with("0 frames in ") && text(&o.stdout).contains("(12 already done)"),
@@ -203,7 +193,7 @@ fn rerun_renders_nothing(dir: &Path) {
 #[test]
 fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_temporaries() {
     let dir = job_folder(ANIMATION_JOB);
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "-q"]));
+    ok(&common::bumpmap_in(dir.path(), &["job", "job.toml", "-q"]));
     let out = dir.path().join("out");
     let clean = tree(&out);
     // What a killed run and a bad disk leave behind: a truncated frame, a missing one,
@@ -225,7 +215,7 @@ fn a_rerun_skips_done_frames_redoes_damaged_ones_and_removes_only_its_own_stale_
     std::fs::File::options().write(true).open(&old).unwrap().set_modified(hour_ago).unwrap();
     std::fs::write(out.join(".bumpmap-bumpmap-manifest.Ty56Ui.json.tmp"), b"{").unwrap();
 
-    let o = bumpmap(dir.path(), &["job", "job.toml", "--shard", "0/2"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml", "--shard", "0/2"]);
     ok(&o);
     assert!(
         text(&o.stdout).starts_with("3 frames in ")
@@ -265,7 +255,7 @@ fn rewrite_as_previous_version(path: &Path) {
 #[test]
 fn a_rerun_recognizes_the_frames_the_previous_version_wrote() {
     let dir = job_folder(ANIMATION_JOB);
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "-q"]));
+    ok(&common::bumpmap_in(dir.path(), &["job", "job.toml", "-q"]));
     let out = dir.path().join("out");
     for n in 0..12 {
         rewrite_as_previous_version(&out.join(frame(n)));
@@ -277,7 +267,8 @@ fn a_rerun_recognizes_the_frames_the_previous_version_wrote() {
 
 /// Spawns a long job with stderr captured, and waits until `frames` PNGs exist.
 fn spawn_until(dir: &Path, args: &[&str], frames: usize) -> Child {
-    let mut child = command(dir, args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut child =
+        common::command(args).current_dir(dir).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let out = dir.join("out");
     let start = Instant::now();
     while !(out.exists() && pngs(&out).len() >= frames) {
@@ -318,7 +309,7 @@ fn sigkill_at_any_moment_leaves_only_complete_frames_and_a_rerun_completes_the_j
     for f in &survived {
         image::open(out.join(f)).unwrap_or_else(|e| panic!("{f} is not complete after SIGKILL: {e}"));
     }
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml"]);
     ok(&o);
     let want = format!("{} frames in ", 400 - survived.len());
     assert!(text(&o.stdout).starts_with(&want), "{want}…: {}", text(&o.stdout));
@@ -330,7 +321,7 @@ fn sigkill_at_any_moment_leaves_only_complete_frames_and_a_rerun_completes_the_j
     assert!(temporaries(&out).is_empty(), "{:?}", temporaries(&out));
     assert_eq!(pngs(&out).len(), 400);
     // The same bytes as an uninterrupted run.
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "-o", "clean/", "-q"]));
+    ok(&common::bumpmap_in(dir.path(), &["job", "job.toml", "-o", "clean/", "-q"]));
     assert_same_files(&out, &dir.path().join("clean"));
 }
 
@@ -350,7 +341,7 @@ fn sigterm_finishes_the_frames_being_encoded_exits_143_and_says_how_to_resume() 
     for f in &done {
         image::open(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml"]);
     ok(&o);
     assert!(text(&o.stdout).contains(&format!("({} already done)", done.len())), "{}", text(&o.stdout));
     assert_eq!(pngs(&out).len(), 400);
@@ -360,20 +351,20 @@ fn sigterm_finishes_the_frames_being_encoded_exits_143_and_says_how_to_resume() 
 fn a_changed_job_is_refused_and_force_re_renders_only_what_changed() {
     let job = "scene = \"s.toml\"\nset = [\"width=16\", \"height=16\"]\nvary = [\"mesh.subdivisions=2,4\"]\nframes = 3\noutput = \"out/\"\n";
     let dir = job_folder(job);
-    ok(&bumpmap(dir.path(), &["job", "job.toml", "-q"]));
+    ok(&common::bumpmap_in(dir.path(), &["job", "job.toml", "-q"]));
     let out = dir.path().join("out");
     let before = tree(&out);
     assert_eq!(before.len(), 7, "{:?}", before.keys());
 
     std::fs::write(dir.path().join("job.toml"), job.replace("2,4", "2,8")).unwrap();
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml"]);
     assert_eq!(o.status.code(), Some(2));
     let e = text(&o.stderr);
     assert!(e.contains("out/ holds the frames of another job (its bumpmap-manifest.json has job "), "{e}");
     assert!(e.contains("0 frames would change, 3 are new and 3 would be removed; render into another folder, or rerun with --force"), "{e}");
     assert_eq!(tree(&out), before, "a refused run changes nothing");
 
-    let o = bumpmap(dir.path(), &["job", "job.toml", "--force"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml", "--force"]);
     ok(&o);
     assert!(
         text(&o.stdout).starts_with("3 frames in ") && text(&o.stdout).contains("(3 already done)"),
@@ -400,10 +391,10 @@ fn a_changed_job_is_refused_and_force_re_renders_only_what_changed() {
     }
     // A change to every frame: all of them would change.
     std::fs::write(dir.path().join("job.toml"), job.replace("2,4", "2,8").replace("height=16", "height=17")).unwrap();
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("6 frames would change, 0 are new and 0 would be removed"), "{}", text(&o.stderr));
-    let o = bumpmap(dir.path(), &["job", "job.toml", "--force"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml", "--force"]);
     ok(&o);
     assert!(text(&o.stdout).contains("(6 redone)"), "{}", text(&o.stdout));
 }
@@ -411,7 +402,7 @@ fn a_changed_job_is_refused_and_force_re_renders_only_what_changed() {
 #[test]
 fn progress_is_plain_lines_in_a_log_and_quiet_prints_nothing() {
     let dir = job_folder("scene = \"s.toml\"\nset = [\"width=16\", \"height=16\"]\nframes = 40\noutput = \"out/\"\n");
-    let o = bumpmap(dir.path(), &["job", "job.toml"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml"]);
     ok(&o);
     let lines: Vec<String> = text(&o.stderr).lines().map(str::to_owned).collect();
     let counts: Vec<u64> = lines
@@ -432,7 +423,7 @@ fn progress_is_plain_lines_in_a_log_and_quiet_prints_nothing() {
     assert_eq!(frames, "40");
     assert!(seconds.parse::<f64>().unwrap() > 0.0 && rate.ends_with(" frames/s"), "{last}");
 
-    let o = bumpmap(dir.path(), &["job", "job.toml", "-o", "again/", "--quiet"]);
+    let o = common::bumpmap_in(dir.path(), &["job", "job.toml", "-o", "again/", "--quiet"]);
     ok(&o);
     assert_eq!((text(&o.stdout), text(&o.stderr)), (String::new(), String::new()));
     assert_eq!(pngs(&dir.path().join("again")).len(), 40);
@@ -460,7 +451,7 @@ fn render_frames_is_a_job_too_and_an_animated_png_holds_the_sequence() {
         "--png-level",
         "6",
     ];
-    let o = bumpmap(dir.path(), &args);
+    let o = common::bumpmap_in(dir.path(), &args);
     ok(&o);
     let names = pngs(&dir.path().join("seq"));
     assert_eq!(names, (10..16).map(|n| format!("f-{n:03}.png")).collect::<Vec<_>>());
@@ -477,10 +468,13 @@ fn render_frames_is_a_job_too_and_an_animated_png_holds_the_sequence() {
         assert_eq!(&buffer[..info.buffer_size()], frame.as_raw().as_slice(), "{name}");
     }
     // Rerun: everything done; the animated PNG is written again from the frames.
-    let o = bumpmap(dir.path(), &args);
+    let o = common::bumpmap_in(dir.path(), &args);
     ok(&o);
     assert!(text(&o.stdout).contains("(6 already done)"), "{}", text(&o.stdout));
-    let o = bumpmap(dir.path(), &["render", "--frames", "2", "--convention", "both", "-o", "two/", "--apng", "x.png"]);
+    let o = common::bumpmap_in(
+        dir.path(),
+        &["render", "--frames", "2", "--convention", "both", "-o", "two/", "--apng", "x.png"],
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--apng x.png: an animated PNG holds one sequence"), "{}", text(&o.stderr));
 }
@@ -489,12 +483,12 @@ fn render_frames_is_a_job_too_and_an_animated_png_holds_the_sequence() {
 fn a_one_off_render_writes_over_its_file_and_takes_no_job_flags() {
     let dir = tempfile::tempdir().unwrap();
     for _ in 0..2 {
-        let o = bumpmap(dir.path(), &["render", "--set", "width=8", "--set", "height=8", "-o", "out/"]);
+        let o = common::bumpmap_in(dir.path(), &["render", "--set", "width=8", "--set", "height=8", "-o", "out/"]);
         ok(&o);
         assert_eq!(text(&o.stdout), "out/default-surface-local.png\n");
     }
     assert_eq!(tree(&dir.path().join("out")).len(), 1, "no manifest for a one-off render");
-    let o = bumpmap(dir.path(), &["render", "--shard", "0/2", "-o", "out/"]);
+    let o = common::bumpmap_in(dir.path(), &["render", "--shard", "0/2", "-o", "out/"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--shard applies to a render job"), "{}", text(&o.stderr));
 }

@@ -1,0 +1,14 @@
+//! The `bumpmap` binary as a user, a CI job or a scheduler meets it: exit codes,
+//! files written, messages, signals, the HTML pages in headless Chromium, render
+//! jobs and their shards on a real one-node Slurm, and the documents' links.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod commands;
+mod compare;
+mod diff;
+mod docs;
+mod jobs;
+mod regress;
+mod slurm;
