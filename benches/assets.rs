@@ -3,6 +3,7 @@
 //!   cores): the CPU reference of a mesh asset must do both in ≤ 1 s on 2 cores;
 //! - MikkTSpace on those 100k triangles;
 //! - loading a 1M-triangle `.glb` (positions, normals, UVs, tangents).
+//!
 //! Each figure is the fastest of 3 runs. `cargo test --benches` runs it small.
 
 use bumpmap::asset::bvh::Bvh;

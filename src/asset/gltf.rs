@@ -587,7 +587,7 @@ impl File<'_> {
             Mode::Triangles => indices.len() / 3,
             _ => indices.len().saturating_sub(2),
         };
-        if mode == Mode::Triangles && indices.len() % 3 != 0 {
+        if mode == Mode::Triangles && !indices.len().is_multiple_of(3) {
             return Err(self.fail(ErrorKind::Gltf(format!(
                 "{place}: {} indices is not a whole number of triangles",
                 indices.len()
@@ -673,9 +673,12 @@ impl File<'_> {
     }
 }
 
+/// A data URI's media type (if it names one) and its decoded bytes.
+type DataUri = (Option<String>, Vec<u8>);
+
 /// `Some` for a `data:` URI: its media type and decoded bytes, or why it cannot be
 /// decoded (glTF's data URIs are base64; padding may be left out).
-fn data_uri(uri: &str) -> Option<Result<(Option<String>, Vec<u8>), String>> {
+fn data_uri(uri: &str) -> Option<Result<DataUri, String>> {
     let rest = uri.strip_prefix("data:")?;
     Some((|| {
         let (header, data) = rest.split_once(',').ok_or("a data URI without a comma")?;

@@ -42,7 +42,6 @@ pub fn load_obj(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, AssetE
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let (models, _materials) =
         tobj::load_obj_buf(&mut std::io::Cursor::new(&bytes), &load_options, |_| Ok(Default::default()))

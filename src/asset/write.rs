@@ -124,7 +124,7 @@ pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<
         material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": i });
     }
     let Bin { bytes: mut bin, views } = bin;
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let textures: Vec<Value> = (0..images.len()).map(|i| json!({ "sampler": 0, "source": i })).collect();
@@ -178,7 +178,7 @@ struct Bin {
 impl Bin {
     /// Appends `data` (4-byte aligned) as a new buffer view; its index.
     fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let mut v = json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": data.len() });
@@ -194,11 +194,11 @@ impl Bin {
 /// A GLB container (glTF 2.0 §4.4): header, the JSON chunk padded with spaces, the BIN
 /// chunk padded with zeros.
 pub fn glb(mut json: Vec<u8>, bin: &[u8]) -> Vec<u8> {
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };

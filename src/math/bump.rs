@@ -3,7 +3,7 @@
 //!
 //! Sources: the planar and radial ripples are from the seed notes ("Bump Mapping",
 //! mjb, April 24 2007); the bumps are 3Dlabs' procedural bump shaders as printed in
-//! Rost's *OpenGL Shading Language* (the Orange Book). See `DESIGN.md`.
+//! Rost's *OpenGL Shading Language* (the Orange Book). See `docs/design.md`.
 //!
 //! Every normal is surface-local and equals `normalize(−∂h/∂s, −∂h/∂t, 1)` of its
 //! pattern's [`height`] (the tests check this by finite differences), so a sign or

@@ -55,7 +55,7 @@ use glam::{DMat4, DVec3};
 
 /// Which quantity is converted between eye and surface-local coordinates.
 ///
-/// See `DESIGN.md`: `SurfaceLocal` converts L and E per vertex with the rows-B,T,N
+/// See `docs/design.md`: `SurfaceLocal` converts L and E per vertex with the rows-B,T,N
 /// matrix (the Orange Book); `Eye` converts the bump normal per fragment with the
 /// columns-B,T,N matrix (the seed author's preference).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

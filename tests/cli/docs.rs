@@ -1,8 +1,12 @@
 //! The documents a user reads stay true to the tree: every relative link in the
-//! README and in docs/ points at a file that exists, and nothing points outside the
-//! repository.
+//! README and in docs/ points at a file that exists, and nothing in the repository
+//! (documents, code, shaders, scripts) points at notes outside it.
 
 use std::path::Path;
+
+/// Notes beside the repository that nothing in it may point at; spelled in two
+/// halves, so that this file does not match itself.
+const OUTSIDE: [&str; 2] = [concat!("../", "shared"), concat!("DESIGN", ".md")];
 
 /// The targets of `[text](target)` links in markdown, without `#fragments`.
 fn links(markdown: &str) -> Vec<String> {
@@ -30,11 +34,9 @@ fn relative_links_in_the_readme_and_docs_point_at_files_in_the_repository() {
     let mut checked = 0;
     for file in &files {
         let text = std::fs::read_to_string(file).unwrap();
-        assert!(
-            !text.contains("../shared") && !text.contains("DESIGN.md"),
-            "{} points outside the repository",
-            file.display()
-        );
+        for name in OUTSIDE {
+            assert!(!text.contains(name), "{} points outside the repository ({name})", file.display());
+        }
         for link in links(&text) {
             if link.is_empty() || link.contains("://") || link.starts_with("mailto:") {
                 continue;
@@ -45,4 +47,31 @@ fn relative_links_in_the_readme_and_docs_point_at_files_in_the_repository() {
         }
     }
     assert!(checked >= 3, "checked {checked} links");
+}
+
+/// Every text file git tracks under `dir` (recursively), by extension.
+fn files_under(dir: &Path, extensions: &[&str], out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            files_under(&path, extensions, out);
+        } else if path.extension().and_then(|e| e.to_str()).is_some_and(|e| extensions.contains(&e)) {
+            out.push(path);
+        }
+    }
+}
+
+#[test]
+fn no_code_shader_or_script_points_at_notes_outside_the_repository() {
+    let mut files = vec![Path::new("build.rs").to_path_buf(), Path::new("scripts/dev").to_path_buf()];
+    for dir in ["src", "tests", "glsl", "benches", "examples", "scripts"] {
+        files_under(Path::new(dir), &["rs", "glsl", "vert", "frag", "sh", "py", "toml", "md", "html", "js", "css"], &mut files);
+    }
+    assert!(files.len() > 50, "read only {} files", files.len());
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        for name in OUTSIDE {
+            assert!(!text.contains(name), "{} names {name}, which is not part of the repository", file.display());
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! Rendering on lavapipe with the validation layer required: any validation
 //! message of error severity fails the frame, and so the test.
 //!
-//! Known answers are computed by hand from DESIGN.md's formulas at pixel centres;
+//! Known answers are computed by hand from docs/design.md's formulas at pixel centres;
 //! the tolerance is stated per test in 8-bit levels (1 level = 1/255).
 //! Pixel (col, row) has its centre at x = (col + ½)/W, y = 1 − (row + ½)/H for the
 //! orthographic unit-square camera used here: row 0 is the top (+y).

@@ -1,4 +1,4 @@
-//! The bump patterns of DESIGN.md: each normal is the normal of its own height field,
+//! The bump patterns of docs/design.md: each normal is the normal of its own height field,
 //! the ripples rotate, travel and animate as specified, and the special points (the
 //! radial cone point, the Orange Book cell corners and rims) are defined.
 

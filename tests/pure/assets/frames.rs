@@ -22,8 +22,11 @@ fn v3(a: [f32; 3]) -> DVec3 {
     DVec3::from_array(a.map(f64::from))
 }
 
+/// Positions, normals and (s, t) of a mesh's corners.
+type CornerArrays = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 2]>);
+
 /// A 3×3 grid of quads over [0, 1]² in z = 0, as corners, with `st(x, y)`.
-fn grid(st: impl Fn(f64, f64) -> DVec2) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 2]>) {
+fn grid(st: impl Fn(f64, f64) -> DVec2) -> CornerArrays {
     let mut c = Corners::default();
     c.push_flat_grid([0.0, 0.0], 1.0, 3, |x, y| st(x as f64, y as f64).as_vec2().to_array());
     (c.positions, c.normals.unwrap(), c.st.unwrap())
@@ -237,8 +240,8 @@ fn a_triangle_degenerate_in_uv_takes_the_tangent_of_its_neighbour_as_mikktspace_
     let st = [[0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [0.0, 0.0]];
     let n = [[0.0, 0.0, 1.0]; 6];
     let t = mikktspace_tangents(&p, &n, &st);
-    for corner in 0..3 {
-        assert_eq!(t[corner], [1.0, 0.0, 0.0, -1.0], "A, corner {corner}");
+    for (corner, tangent) in t[..3].iter().enumerate() {
+        assert_eq!(*tangent, [1.0, 0.0, 0.0, -1.0], "A, corner {corner}");
     }
     // B's corners on the shared edge inherit A's tangent space.
     assert_eq!(t[3], t[1]);

@@ -31,7 +31,7 @@ fn unorm_texels_are_c_over_2_to_the_bits_minus_1_for_each_format() {
         assert_eq!(t[3], 1.0);
     }
     assert!(
-        rgb16.texels.iter().any(|t| ((t[0] as f64 * 65535.0).round() as u32) % 257 != 0),
+        rgb16.texels.iter().any(|t| !((t[0] as f64 * 65535.0).round() as u32).is_multiple_of(257)),
         "some sample is not an 8-bit value"
     );
     for (name, role) in [("rgb8.png", Role::NormalMap), ("palette2.png", Role::NormalMap)] {
