@@ -63,6 +63,8 @@
 //! # Ok(()) }
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod asset;
 pub mod bench;
 pub mod compare;

@@ -39,11 +39,13 @@ pub mod limits {
     pub const MAX_AMPLITUDE: f64 = 100.0;
     /// Ripple period: in `[1e-4, 1e4]`.
     pub const MIN_PERIOD: f64 = 1e-4;
+    /// Ripple period: at most 1e4 (see [`MIN_PERIOD`]).
     pub const MAX_PERIOD: f64 = 1e4;
     /// Orange Book bump density: in `(0, 1e4]`.
     pub const MAX_DENSITY: f64 = 1e4;
     /// Perspective near plane: at least 1e-6; near and far at most 1e9.
     pub const MIN_NEAR: f64 = 1e-6;
+    /// Near and far planes: at most 1e9 from the eye (see [`MIN_NEAR`]).
     pub const MAX_DEPTH: f64 = 1e9;
     /// Specular exponents: in `(0, 1e4]`.
     pub const MAX_EXPONENT: f64 = 1e4;
@@ -60,11 +62,14 @@ use glam::{DMat4, DVec3};
 /// columns-B,T,N matrix (the seed author's preference).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Convention {
+    /// `surface-local`: L and E go to (s,t,h) per vertex, lit in surface-local space.
     SurfaceLocal,
+    /// `eye`: the bump normal goes to eye space per fragment, lit in eye space.
     Eye,
 }
 
 impl Convention {
+    /// Both conventions, surface-local first (the order `--convention both` renders).
     pub const ALL: [Convention; 2] = [Convention::SurfaceLocal, Convention::Eye];
 
     /// The scene-file spelling: `"surface-local"` or `"eye"`.
@@ -75,6 +80,7 @@ impl Convention {
         }
     }
 
+    /// The convention spelled `s` as in a scene file; `None` for any other word.
     pub fn from_name(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|c| c.name() == s)
     }
@@ -90,13 +96,27 @@ impl std::fmt::Display for Convention {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Projection {
     /// `left, right, bottom, top` are eye-space x/y extents of the view volume.
-    Orthographic { left: f64, right: f64, bottom: f64, top: f64 },
+    Orthographic {
+        /// Eye-space x of the view volume's left side.
+        left: f64,
+        /// Eye-space x of its right side (> `left`).
+        right: f64,
+        /// Eye-space y of its bottom side.
+        bottom: f64,
+        /// Eye-space y of its top side (> `bottom`).
+        top: f64,
+    },
     /// Vertical field of view; the aspect ratio is the image's width / height.
-    Perspective { fov_y_deg: f64 },
+    Perspective {
+        /// Vertical field of view in degrees, in (0, 180).
+        fov_y_deg: f64,
+    },
 }
 
+/// `[camera]`: the projection and its clip planes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
+    /// `camera.projection` with its own keys.
     pub projection: Projection,
     /// Distance to the near clip plane (> 0 for perspective, ≥ 0 for orthographic).
     pub near: f64,
@@ -107,6 +127,7 @@ pub struct Camera {
 /// `[model]`: model → eye transform.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelTransform {
+    /// Eye-space offset of the model's origin, applied last.
     pub translate: DVec3,
     /// Euler angles in degrees, applied about x, then y, then z.
     pub rotate_deg: DVec3,
@@ -131,45 +152,81 @@ impl ModelTransform {
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSpec {
     /// Model x,y in `[min, max]`, z = 0, `subdivisions` quads per side.
-    Plane { min: [f64; 2], max: [f64; 2], subdivisions: u32 },
+    Plane {
+        /// The low corner's model (x, y); on the plane (s,t) = (x,y), so also its (s,t).
+        min: [f64; 2],
+        /// The high corner's model (x, y), each component > `min`'s.
+        max: [f64; 2],
+        /// Quads along each side, 1..=2048.
+        subdivisions: u32,
+    },
     /// `segments = [around, pole to pole]`.
-    Sphere { radius: f64, segments: [u32; 2] },
+    Sphere {
+        /// Radius in model units, centred on the model origin.
+        radius: f64,
+        /// Quads `[around (3..=4096), pole to pole (2..=4096)]`.
+        segments: [u32; 2],
+    },
     /// Axis along model z; `segments = [around, around the tube]`.
-    Torus { major_radius: f64, minor_radius: f64, segments: [u32; 2] },
+    Torus {
+        /// Distance from the axis to the tube's centre line, model units.
+        major_radius: f64,
+        /// The tube's radius (< `major_radius`).
+        minor_radius: f64,
+        /// Quads `[around the axis, around the tube]`, each 3..=4096.
+        segments: [u32; 2],
+    },
 }
 
 /// `[light]`, in eye coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Light {
     /// A point light at `position`; L = normalize(position − P).
-    Point { position: DVec3 },
+    Point {
+        /// Eye-space position of the light.
+        position: DVec3,
+    },
     /// A light at infinity in the direction `direction` (the scene key is `position`,
     /// as OpenGL's w = 0 light position); L = normalize(direction).
-    Directional { direction: DVec3 },
+    Directional {
+        /// Eye-space direction toward the light (non-zero, not necessarily unit).
+        direction: DVec3,
+    },
 }
 
 /// `[bump]`: the procedural bump pattern, evaluated at the fragment's (s,t).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BumpPattern {
+    /// A flat surface: height 0, normal (0, 0, 1).
     None,
     /// Planar ripple: wave travelling along (−sin Θ, cos Θ) in (s,t).
     RipplePlanar {
+        /// A: peak height in units of s and t, in [−100, 100].
         amplitude: f64,
+        /// P: wavelength in units of s and t, in [1e-4, 1e4].
         period: f64,
+        /// Θ: the wave's direction in degrees, from +t toward −s.
         angle_deg: f64,
+        /// Animation time: the wave advances one period per unit.
         time: f64,
     },
     /// Radial ripple about `center` in (s,t).
     RippleRadial {
+        /// A: peak height in units of s and t, in [−100, 100].
         amplitude: f64,
+        /// P: wavelength in units of s and t, in [1e-4, 1e4].
         period: f64,
+        /// The rings' centre in (s,t).
         center: [f64; 2],
+        /// Animation time: the rings advance one period per unit.
         time: f64,
     },
     /// The Orange Book procedural bumps: `density` bumps per unit of s and t, `size`
     /// the squared radius threshold in cell units (0 < size ≤ 0.5 covers a cell).
     OrangeBook {
+        /// Bumps per unit of s and of t, in (0, 1e4].
         density: f64,
+        /// The squared cell-unit radius of each bump, in (0, 0.5].
         size: f64,
     },
 }
@@ -217,6 +274,7 @@ pub enum ShadingModel {
 }
 
 impl ShadingModel {
+    /// The scene-file spelling: `"ads"` or `"orange-book"`.
     pub fn name(self) -> &'static str {
         match self {
             ShadingModel::Ads => "ads",
@@ -228,13 +286,17 @@ impl ShadingModel {
 /// `[shading]`: the model and all its coefficients (each model reads its own).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shading {
+    /// Which formula lights the surface.
     pub model: ShadingModel,
     /// Surface colour C, each channel in 0..=1.
     pub color: DVec3,
     /// Specular colour C_spec (ads), each channel in 0..=1.
     pub specular_color: DVec3,
+    /// ads ambient coefficient, in 0..=1.
     pub ka: f64,
+    /// ads diffuse coefficient, in 0..=1.
     pub kd: f64,
+    /// ads specular coefficient, in 0..=1.
     pub ks: f64,
     /// ads specular exponent (> 0).
     pub shininess: f64,
@@ -254,14 +316,21 @@ pub struct Scene {
     pub width: u32,
     /// Image height in pixels (1 ..= device limit).
     pub height: u32,
+    /// Which quantity goes between eye and surface-local space.
     pub convention: Convention,
     /// Clear colour, each channel in 0..=1.
     pub background: DVec3,
+    /// `[camera]`: eye space → clip space.
     pub camera: Camera,
+    /// `[model]`: model space → eye space.
     pub model: ModelTransform,
+    /// `[mesh]`: the surface and its tessellation.
     pub mesh: MeshSpec,
+    /// `[light]`: the one light, in eye space.
     pub light: Light,
+    /// `[bump]`: the height field over (s,t).
     pub bump: BumpPattern,
+    /// `[shading]`: the lighting model and its coefficients.
     pub shading: Shading,
     /// Where each key was set (`file:line` or `--set key=…`), for errors found after
     /// parsing, such as an image size beyond a device's limit. Empty for scenes built

@@ -72,9 +72,11 @@ fn bound(v: f64) -> String {
 /// A key whose value is one number (an integer is taken as a float).
 #[derive(Debug, PartialEq)]
 pub struct Number {
+    /// The key's name in its table (`"period"`).
     pub name: &'static str,
     /// `None`: the key is required, or (read as optional) absent means "not set".
     pub default: Option<f64>,
+    /// The values it accepts.
     pub range: NumRange,
     /// Words after the range in messages, e.g. `black vs white is 1`.
     pub note: Option<&'static str>,
@@ -90,15 +92,18 @@ impl Number {
 /// A key whose value is an array of numbers, each in one range.
 #[derive(Debug, PartialEq)]
 pub struct Numbers {
+    /// The key's name in its table (`"background"`).
     pub name: &'static str,
     /// The default, which also gives the array's length.
     pub default: &'static [f64],
+    /// The range of every element.
     pub range: NumRange,
     /// One number also stands for the whole array (`scale = 2`).
     pub one_for_all: bool,
 }
 
 impl Numbers {
+    /// An array key that takes exactly `default.len()` numbers.
     pub const fn new(name: &'static str, default: &'static [f64], range: NumRange) -> Numbers {
         Numbers { name, default, range, one_for_all: false }
     }
@@ -107,10 +112,13 @@ impl Numbers {
 /// A key whose value is a whole number in `min..=max`.
 #[derive(Debug, PartialEq)]
 pub struct Integer {
+    /// The key's name in its table (`"width"`).
     pub name: &'static str,
     /// `None`: the key is required, or (read as optional) absent means "not set".
     pub default: Option<u32>,
+    /// The smallest value accepted.
     pub min: u32,
+    /// The largest value accepted.
     pub max: u32,
     /// Words after the range in messages, e.g. `8-bit levels`.
     pub note: Option<&'static str>,
@@ -126,6 +134,7 @@ impl Integer {
 /// A key whose value is an array of whole numbers, each with its name and range.
 #[derive(Debug, PartialEq)]
 pub struct Integers {
+    /// The key's name in its table (`"segments"`).
     pub name: &'static str,
     /// The default, which also gives the array's length.
     pub default: &'static [u32],
@@ -136,16 +145,20 @@ pub struct Integers {
 /// A key whose value is one of a few names.
 #[derive(Debug, PartialEq)]
 pub struct Choice {
+    /// The key's name in its table (`"shape"`).
     pub name: &'static str,
     /// `None`: the key is required.
     pub default: Option<&'static str>,
+    /// The accepted values, in the order messages list them.
     pub names: &'static [&'static str],
 }
 
 /// A key whose value is `true` or `false`.
 #[derive(Debug, PartialEq)]
 pub struct Flag {
+    /// The key's name in its table (`"renormalize"`).
     pub name: &'static str,
+    /// The value when the key is absent.
     pub default: bool,
 }
 
@@ -153,19 +166,28 @@ pub struct Flag {
 /// the table's own code; `expects` completes "expected …" in its messages.
 #[derive(Debug, PartialEq)]
 pub struct Other {
+    /// The key's name in its table (`"scene"`).
     pub name: &'static str,
+    /// What the value must be, completing "expected …" (`an array of strings, …`).
     pub expects: &'static str,
 }
 
 /// One key of a table, whatever its type.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Key {
+    /// One number ([`Number`]).
     Number(&'static Number),
+    /// An array of numbers ([`Numbers`]).
     Numbers(&'static Numbers),
+    /// One whole number ([`Integer`]).
     Integer(&'static Integer),
+    /// An array of whole numbers, each with its own range ([`Integers`]).
     Integers(&'static Integers),
+    /// One of a few names ([`Choice`]).
     Choice(&'static Choice),
+    /// `true` or `false` ([`Flag`]).
     Flag(&'static Flag),
+    /// A type read by the table's own code ([`Other`]).
     Other(&'static Other),
 }
 
@@ -187,6 +209,7 @@ impl Key {
 /// A key of a table and the variants it applies to.
 #[derive(Debug, PartialEq)]
 pub struct Slot {
+    /// The key's definition.
     pub key: Key,
     /// The values of the table's variant key under which it applies; `None`: always.
     pub only: Option<&'static [&'static str]>,
@@ -268,10 +291,14 @@ const DEPTH: NumRange = NumRange::Between(0.0, MAX_DEPTH);
 /// The top level's keys.
 pub mod top {
     use super::*;
+    /// `width`: image width in pixels (also bounded by the device's limit when rendered).
     pub const WIDTH: Integer = Integer::new("width", 512, 1, 16384);
+    /// `height`: image height in pixels (also bounded by the device's limit when rendered).
     pub const HEIGHT: Integer = Integer::new("height", 512, 1, 16384);
+    /// `convention`: which quantity goes between eye and surface-local space.
     pub const CONVENTION: Choice =
         Choice { name: "convention", default: Some("surface-local"), names: &["surface-local", "eye"] };
+    /// `background`: the clear colour, RGB each in [0, 1].
     pub const BACKGROUND: Numbers = Numbers::new("background", &[0.0; 3], NumRange::UNIT);
 }
 
@@ -291,21 +318,29 @@ pub const TOP: Table = Table {
 /// `[camera]`.
 pub mod camera {
     use super::*;
+    /// `camera.projection`: the variant key of `[camera]`.
     pub const PROJECTION: Choice =
         Choice { name: "projection", default: Some("perspective"), names: &["orthographic", "perspective"] };
+    /// `camera.left`: eye-space x of the orthographic view volume's left side.
     pub const LEFT: Number = Number::new("left", -1.0, COORD);
+    /// `camera.right`: eye-space x of its right side (> left).
     pub const RIGHT: Number = Number::new("right", 1.0, COORD);
+    /// `camera.bottom`: eye-space y of the orthographic view volume's bottom side.
     pub const BOTTOM: Number = Number::new("bottom", -1.0, COORD);
+    /// `camera.top`: eye-space y of its top side (> bottom).
     pub const TOP: Number = Number::new("top", 1.0, COORD);
+    /// `camera.fov_y_deg`: the perspective camera's vertical field of view, in degrees.
     pub const FOV_Y_DEG: Number = Number::new("fov_y_deg", 45.0, NumRange::Fov);
     /// A perspective camera's near plane is in front of the eye.
     pub const NEAR_PERSPECTIVE: Number = Number::new("near", 0.1, NumRange::Between(MIN_NEAR, MAX_DEPTH));
     /// An orthographic camera's near plane may be at the eye.
     pub const NEAR_ORTHOGRAPHIC: Number = Number::new("near", 0.1, DEPTH);
+    /// `camera.far`: distance from the eye to the far clip plane (> near).
     pub const FAR: Number = Number::new("far", 100.0, DEPTH);
 
     const ORTHO: &[&str] = &["orthographic"];
     const PERSPECTIVE: &[&str] = &["perspective"];
+    /// The `[camera]` table.
     pub const TABLE: Table = Table {
         name: "camera",
         variant: Some(&PROJECTION),
@@ -327,14 +362,18 @@ pub mod camera {
 /// `[model]`.
 pub mod model {
     use super::*;
+    /// `model.translate`: eye-space offset of the model origin, applied last.
     pub const TRANSLATE: Numbers = Numbers::new("translate", &[0.0; 3], COORD);
+    /// `model.rotate_deg`: Euler angles in degrees about x, then y, then z.
     pub const ROTATE_DEG: Numbers = Numbers::new("rotate_deg", &[0.0; 3], ANGLE);
+    /// `model.scale`: per-axis scale, applied first; one number scales all three axes.
     pub const SCALE: Numbers = Numbers {
         name: "scale",
         default: &[1.0; 3],
         range: NumRange::MagnitudeBetween(MIN_SIZE, MAX_COORD),
         one_for_all: true,
     };
+    /// The `[model]` table.
     pub const TABLE: Table = Table {
         name: "model",
         variant: None,
@@ -346,21 +385,31 @@ pub mod model {
 /// `[mesh]`.
 pub mod mesh {
     use super::*;
+    /// `mesh.shape`: the variant key of `[mesh]` (required).
     pub const SHAPE: Choice = Choice { name: "shape", default: None, names: &["plane", "sphere", "torus"] };
+    /// `mesh.min`: the plane's low corner, model (x, y) = (s, t).
     pub const MIN: Numbers = Numbers::new("min", &[-1.0; 2], COORD);
+    /// `mesh.max`: the plane's high corner (> min in each component).
     pub const MAX: Numbers = Numbers::new("max", &[1.0; 2], COORD);
+    /// `mesh.subdivisions`: the plane's quads per side.
     pub const SUBDIVISIONS: Integer = Integer::new("subdivisions", 32, 1, 2048);
+    /// `mesh.radius`: the sphere's radius, model units.
     pub const RADIUS: Number = Number::new("radius", 1.0, SIZE);
+    /// `mesh.segments` of a sphere: quads around the pole axis and from pole to pole.
     pub const SPHERE_SEGMENTS: Integers =
         Integers { name: "segments", default: &[64, 32], parts: &[("around", 3, 4096), ("pole_to_pole", 2, 4096)] };
+    /// `mesh.major_radius`: the torus' distance from its axis to the tube's centre line.
     pub const MAJOR_RADIUS: Number = Number::new("major_radius", 1.0, SIZE);
+    /// `mesh.minor_radius`: the torus' tube radius (< major_radius).
     pub const MINOR_RADIUS: Number = Number::new("minor_radius", 0.25, SIZE);
+    /// `mesh.segments` of a torus: quads around the axis and around the tube.
     pub const TORUS_SEGMENTS: Integers =
         Integers { name: "segments", default: &[64, 32], parts: &[("around", 3, 4096), ("around_tube", 3, 4096)] };
 
     const PLANE: &[&str] = &["plane"];
     const SPHERE: &[&str] = &["sphere"];
     const TORUS: &[&str] = &["torus"];
+    /// The `[mesh]` table.
     pub const TABLE: Table = Table {
         name: "mesh",
         variant: Some(&SHAPE),
@@ -382,10 +431,12 @@ pub mod mesh {
 /// `[light]`.
 pub mod light {
     use super::*;
+    /// `light.kind`: the variant key of `[light]`.
     pub const KIND: Choice = Choice { name: "kind", default: Some("point"), names: &["point", "directional"] };
     /// A point light's position, or the direction toward a directional light (as
     /// OpenGL's w = 0 light position), which must then be non-zero.
     pub const POSITION: Numbers = Numbers::new("position", &[1.0, 1.0, 2.0], COORD);
+    /// The `[light]` table.
     pub const TABLE: Table = Table {
         name: "light",
         variant: Some(&KIND),
@@ -397,17 +448,26 @@ pub mod light {
 /// `[bump]`.
 pub mod bump {
     use super::*;
+    /// `bump.pattern`: the variant key of `[bump]` (required).
     pub const PATTERN: Choice =
         Choice { name: "pattern", default: None, names: &["none", "ripple-planar", "ripple-radial", "orange-book"] };
+    /// `bump.amplitude`: a ripple's peak height A, in units of s and t.
     pub const AMPLITUDE: Number = Number::new("amplitude", 0.01, NumRange::Magnitude(MAX_AMPLITUDE));
+    /// `bump.period`: a ripple's wavelength P, in units of s and t.
     pub const PERIOD: Number = Number::new("period", 0.1, super::PERIOD);
+    /// `bump.angle_deg`: the planar ripple's direction Θ in degrees (it travels along (−sin Θ, cos Θ)).
     pub const ANGLE_DEG: Number = Number::new("angle_deg", 0.0, ANGLE);
+    /// `bump.center`: the radial ripple's centre in (s, t).
     pub const CENTER: Numbers = Numbers::new("center", &[0.0; 2], COORD);
+    /// `bump.time`: a ripple's animation time; one unit moves it by one period.
     pub const TIME: Number = Number::new("time", 0.0, NumRange::Magnitude(MAX_TIME));
+    /// `bump.density`: Orange Book bumps per unit of s and of t.
     pub const DENSITY: Number = Number::new("density", 4.0, NumRange::PositiveUpTo(MAX_DENSITY));
+    /// `bump.size`: the Orange Book bump's squared radius in cell units (0.5 covers the cell).
     pub const SIZE: Number = Number::new("size", 0.15, NumRange::PositiveUpTo(0.5));
 
     const RIPPLES: &[&str] = &["ripple-planar", "ripple-radial"];
+    /// The `[bump]` table.
     pub const TABLE: Table = Table {
         name: "bump",
         variant: Some(&PATTERN),
@@ -428,20 +488,31 @@ pub mod bump {
 /// `[shading]`.
 pub mod shading {
     use super::*;
+    /// `shading.model`: the variant key of `[shading]` (required).
     pub const MODEL: Choice = Choice { name: "model", default: None, names: &["ads", "orange-book"] };
+    /// `shading.color`: the surface colour C, RGB in [0, 1].
     pub const COLOR: Numbers = Numbers::new("color", &[0.7, 0.6, 0.18], NumRange::UNIT);
+    /// `shading.renormalize`: renormalize the interpolated L and E per fragment (surface-local).
     pub const RENORMALIZE: Flag = Flag { name: "renormalize", default: false };
+    /// `shading.specular_color`: the ads highlight colour C_spec, RGB in [0, 1].
     pub const SPECULAR_COLOR: Numbers = Numbers::new("specular_color", &[1.0; 3], NumRange::UNIT);
+    /// `shading.ka`: the ads ambient coefficient.
     pub const KA: Number = Number::new("ka", 0.1, NumRange::UNIT);
+    /// `shading.kd`: the ads diffuse coefficient.
     pub const KD: Number = Number::new("kd", 0.7, NumRange::UNIT);
+    /// `shading.ks`: the ads specular coefficient.
     pub const KS: Number = Number::new("ks", 0.4, NumRange::UNIT);
+    /// `shading.shininess`: the ads specular exponent.
     pub const SHININESS: Number = Number::new("shininess", 32.0, NumRange::PositiveUpTo(MAX_EXPONENT));
+    /// `shading.specular_factor`: the Orange Book specular weight.
     pub const SPECULAR_FACTOR: Number =
         Number::new("specular_factor", 0.5, NumRange::Between(0.0, MAX_SPECULAR_FACTOR));
+    /// `shading.specular_exponent`: the Orange Book specular exponent (1 in 3Dlabs' files, 6 in the printed book).
     pub const SPECULAR_EXPONENT: Number = Number::new("specular_exponent", 1.0, NumRange::PositiveUpTo(MAX_EXPONENT));
 
     const ADS: &[&str] = &["ads"];
     const ORANGE_BOOK: &[&str] = &["orange-book"];
+    /// The `[shading]` table.
     pub const TABLE: Table = Table {
         name: "shading",
         variant: Some(&MODEL),
