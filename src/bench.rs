@@ -21,7 +21,9 @@ use std::time::{Duration, Instant};
 /// One shader's per-frame timing.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchRow {
+    /// The variant timed, by its name in the table (`surface-local`, `eye`, `flat (floor)`).
     pub shader: String,
+    /// Timed frames (warm-up frames not counted).
     pub frames: usize,
     /// Median milliseconds per frame.
     pub median_ms: f64,
@@ -34,24 +36,36 @@ pub struct BenchRow {
 /// Frames per second with `frames_in_flight` frames in flight.
 #[derive(Clone, Debug, Serialize)]
 pub struct ThroughputRow {
+    /// The renderer's frame slots during the run (1 = one frame at a time).
     pub frames_in_flight: usize,
+    /// Frames streamed and timed ([`THROUGHPUT_FRAMES`]).
     pub frames: usize,
+    /// Frame width in pixels ([`THROUGHPUT_SIZE`]).
     pub width: u32,
+    /// Frame height in pixels ([`THROUGHPUT_SIZE`]).
     pub height: u32,
+    /// Wall seconds for the whole stream.
     pub seconds: f64,
+    /// `frames / seconds`.
     pub frames_per_second: f64,
 }
 
+/// What `bumpmap bench` measured: per-frame rows and throughput rows, with the conditions.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    /// The scene's width in pixels (the per-frame rows' size).
     pub width: u32,
+    /// The scene's height in pixels.
     pub height: u32,
+    /// The Vulkan device's name, as the driver reports it.
     pub device: String,
     /// Whether the validation layer was loaded while timing.
     pub validation: bool,
     /// Whether frames were read where they were rendered (no copy).
     pub reads_in_place: bool,
+    /// One row per shader of [`VARIANTS`], in that order.
     pub rows: Vec<BenchRow>,
+    /// One row at 1 frame in flight, and one at the renderer's depth if that differs.
     pub throughput: Vec<ThroughputRow>,
 }
 
@@ -59,6 +73,7 @@ pub struct BenchReport {
 pub const VARIANTS: [Variant; 3] = [Variant::SURFACE_LOCAL, Variant::EYE, Variant::FlatFloor];
 /// Frames and size of the throughput run.
 pub const THROUGHPUT_FRAMES: usize = 120;
+/// Width and height of each throughput frame, in pixels.
 pub const THROUGHPUT_SIZE: u32 = 512;
 
 const WARM_UP: usize = 2;
@@ -208,24 +223,36 @@ impl std::fmt::Display for BenchReport {
 /// the machine may be shared.
 #[derive(Clone, Debug, Serialize)]
 pub struct JobBench {
+    /// Frames the job rendered and wrote.
     pub frames: u64,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// The Vulkan device's name.
     pub device: String,
+    /// CPU cores available to the process (the limit's numerator).
     pub cores: usize,
+    /// PNG encoder threads the job ran.
     pub encode_threads: usize,
+    /// Frames in flight on the device.
     pub frames_in_flight: usize,
+    /// PNG compression level, 0..=9 (see [`crate::png_io::PngOptions::level`]).
     pub png_level: u8,
-    /// Render + readback, one frame at a time: wall and process CPU ms per frame.
+    /// Render + readback, one frame at a time: wall ms per frame.
     pub render_wall_ms: f64,
+    /// Render + readback, one frame at a time: process CPU ms per frame (lavapipe's
+    /// threads included).
     pub render_cpu_ms: f64,
-    /// RGBA → RGB, PNG encode and atomic write, one thread: wall and CPU ms per frame.
+    /// RGBA → RGB, PNG encode and atomic write, one thread: wall ms per frame.
     pub encode_wall_ms: f64,
+    /// The same on one thread: that thread's CPU ms per frame.
     pub encode_cpu_ms: f64,
     /// Bytes per PNG.
     pub png_bytes: u64,
     /// `cores / (render_cpu + encode_cpu)`.
     pub limit_fps: f64,
+    /// The job's frames per second, from the device being ready to the last frame written.
     pub job_fps: f64,
     /// The job's whole run, setup included.
     pub job_seconds: f64,

@@ -52,10 +52,13 @@ use std::time::Instant;
 /// Why a scene could not be compared.
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
+    /// A GPU frame failed.
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// The CPU reference failed.
     #[error("the exact reference: {0}")]
     Reference(#[from] ReferenceError),
+    /// The images could not be compared (their sizes differ).
     #[error(transparent)]
     Metrics(#[from] metrics::MetricsError),
 }
@@ -70,12 +73,16 @@ pub struct CompareOptions {
 /// The three pairs compared.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum PairKind {
+    /// The surface-local convention against the exact reference.
     SurfaceLocalVsReference,
+    /// The eye convention against the exact reference.
     EyeVsReference,
+    /// The two conventions against each other.
     SurfaceLocalVsEye,
 }
 
 impl PairKind {
+    /// The three pairs in report order.
     pub const ALL: [PairKind; 3] =
         [PairKind::SurfaceLocalVsReference, PairKind::EyeVsReference, PairKind::SurfaceLocalVsEye];
 
@@ -110,12 +117,16 @@ impl PairKind {
 /// The three pairs, compared.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pairs {
+    /// The surface-local image against the reference.
     pub surface_local_vs_reference: Pair,
+    /// The eye image against the reference.
     pub eye_vs_reference: Pair,
+    /// The two GPU images against each other.
     pub surface_local_vs_eye: Pair,
 }
 
 impl Pairs {
+    /// The pair of `kind`.
     pub fn get(&self, kind: PairKind) -> &Pair {
         match kind {
             PairKind::SurfaceLocalVsReference => &self.surface_local_vs_reference,
@@ -133,14 +144,20 @@ impl Pairs {
 /// The device that drew the GPU images, for reports.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct DeviceSummary {
+    /// The device name the driver reports.
     pub name: String,
+    /// `cpu`, `discrete gpu`, … (see [`DeviceInfo::device_type`]).
     pub device_type: String,
+    /// The driver's name (`llvmpipe`).
     pub driver: String,
+    /// The driver's version text.
     pub driver_info: String,
+    /// The Vulkan version the device supports.
     pub api_version: String,
 }
 
 impl DeviceSummary {
+    /// The summary of a device the renderer reports.
     pub fn from_info(info: &DeviceInfo) -> DeviceSummary {
         DeviceSummary {
             name: info.name.clone(),
@@ -173,7 +190,10 @@ pub struct Timings {
 pub struct AblationEntry {
     /// 0 to 5.
     pub step: usize,
+    /// The step's short name: `surface-local`, a GPU step's (`renormalize`, …),
+    /// `exact-geometry`, `no-rounding`.
     pub name: &'static str,
+    /// What the step switches on, in words.
     pub description: &'static str,
     /// `mean_abs` against the reference with this step (and those before it)
     /// switched on, in levels.
@@ -197,6 +217,7 @@ pub struct Ablation {
     pub order: &'static str,
     /// The pixels measured: covered by every GPU step and by the reference.
     pub compared: usize,
+    /// Steps 0 to 5, in order.
     pub steps: Vec<AblationEntry>,
     /// The shares' sum (1 up to rounding, by construction; `None` without shares).
     pub share_sum: Option<f64>,
@@ -217,6 +238,7 @@ impl Ablation {
 /// A scene compared.
 #[derive(Clone, Debug)]
 pub struct Comparison {
+    /// The scene compared, as resolved.
     pub scene: Scene,
     /// The surface-local convention (alpha = coverage).
     pub surface_local: image::RgbaImage,
@@ -224,9 +246,13 @@ pub struct Comparison {
     pub eye: image::RgbaImage,
     /// The exact reference, one sample per pixel centre.
     pub reference: Reference,
+    /// The three pairs' metrics and difference maps.
     pub pairs: Pairs,
+    /// The error attribution, with [`CompareOptions::ablate`].
     pub ablation: Option<Ablation>,
+    /// The device that drew the GPU images.
     pub device: DeviceSummary,
+    /// Where the time went.
     pub timings: Timings,
 }
 

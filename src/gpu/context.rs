@@ -91,12 +91,19 @@ impl Default for ContextOptions {
 /// What a physical device is, for `bumpmap info` and reports.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DeviceInfo {
+    /// Its position in the loader's enumeration, as `--device N` picks it.
     pub index: usize,
+    /// The device name the driver reports (`llvmpipe (LLVM 15.0.6, 256 bits)`).
     pub name: String,
+    /// `VkPhysicalDeviceType` in words: `cpu`, `discrete gpu`, `integrated gpu`, …
     pub device_type: String,
+    /// The driver's name (`llvmpipe`), from `VkPhysicalDeviceDriverProperties`.
     pub driver_name: String,
+    /// The driver's version text (`Mesa 22.3.6 (LLVM 15.0.6)`).
     pub driver_info: String,
+    /// The Vulkan version the device supports, `major.minor.patch`.
     pub api_version: String,
+    /// `maxImageDimension2D`: the largest width or height of a frame, in pixels.
     pub max_image_dimension_2d: u32,
 }
 
@@ -110,6 +117,7 @@ impl DeviceInfo {
 /// Every device, and what validation can do: what `bumpmap info` shows.
 #[derive(Debug)]
 pub struct DeviceListing {
+    /// Every physical device the loader enumerates, in its order.
     pub devices: Vec<DeviceInfo>,
     /// The index of the device a [`DeviceChoice`] picks, or why it picks none.
     pub chosen: Result<usize, GpuError>,

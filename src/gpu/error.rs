@@ -21,7 +21,10 @@ pub enum GpuError {
     NoLoader(#[source] ash::LoadingError),
     /// The loader found no driver, or no device with a graphics queue.
     #[error("no usable Vulkan device{detail}")]
-    NoDevice { detail: String },
+    NoDevice {
+        /// What was found instead, starting with its separator (`: …`), or empty.
+        detail: String,
+    },
     /// A [`DeviceChoice`](super::DeviceChoice) matched nothing.
     #[error("no Vulkan device matches {wanted:?}; available: {available}")]
     DeviceNotFound {
@@ -34,7 +37,12 @@ pub enum GpuError {
     #[error(
         "device \"{name}\" supports Vulkan {version}; bumpmap needs Vulkan 1.3 (dynamic rendering, synchronization2)"
     )]
-    DeviceTooOld { name: String, version: String },
+    DeviceTooOld {
+        /// The device's name.
+        name: String,
+        /// The Vulkan version it supports, `major.minor.patch`.
+        version: String,
+    },
     /// [`Validation::Required`](super::Validation::Required) without the layer.
     #[error("validation was required but {LAYER} is not installed")]
     NoValidationLayer,
@@ -48,40 +56,63 @@ pub enum GpuError {
     /// Host or device memory ran out in `call`.
     #[error("out of {kind} memory in {call} ({what})")]
     OutOfMemory {
+        /// The Vulkan or allocator call that failed (`vkQueueSubmit`).
         call: &'static str,
+        /// `host` or `device`.
         kind: &'static str,
+        /// What was being created or done.
         what: String,
+        /// The Vulkan result or allocator error.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The device is gone; nothing more can be rendered on it.
     #[error("the Vulkan device was lost in {call} while {during}")]
     DeviceLost {
+        /// The call that returned `VK_ERROR_DEVICE_LOST`.
         call: &'static str,
+        /// What was being done, e.g. which frame was rendering.
         during: String,
+        /// Always `VK_ERROR_DEVICE_LOST`.
         #[source]
         source: vk::Result,
     },
     /// A fence wait ran past its bound.
     #[error("{during} did not finish within {after:?}")]
-    Timeout { during: String, after: Duration },
+    Timeout {
+        /// What was waited for, e.g. which frame.
+        during: String,
+        /// The bound the wait ran past.
+        after: Duration,
+    },
     /// Any other failed Vulkan call.
     #[error("{call} failed")]
     Vulkan {
+        /// The failed call (`vkCreateImage`).
         call: &'static str,
+        /// Its result.
         #[source]
         source: vk::Result,
     },
     /// The allocator failed for another reason than running out of memory.
     #[error("GPU memory for {what}")]
     Allocation {
+        /// The named allocation it was for.
         what: String,
+        /// The allocator's error.
         #[source]
         source: gpu_allocator::AllocationError,
     },
     /// The layer reported errors under [`Validation::Required`](super::Validation::Required).
     #[error("{count} Vulkan validation error(s) in {during}; first: {first}")]
-    Validation { count: usize, during: String, first: String },
+    Validation {
+        /// Error messages the layer sent.
+        count: usize,
+        /// What was being done when they were counted.
+        during: String,
+        /// The first message, whole.
+        first: String,
+    },
     /// Something the caller asked for that the device cannot do.
     #[error("{0}")]
     Unsupported(String),

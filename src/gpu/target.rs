@@ -42,8 +42,11 @@ pub(crate) struct Target {
 #[derive(Clone, Copy, Debug)]
 pub struct Pixels<'a> {
     bytes: &'a [u8],
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Bytes from the start of one row to the next (at least `4·width`).
     pub row_pitch: usize,
 }
 

@@ -25,6 +25,7 @@ pub const THRESHOLDS: [u32; 4] = [1, 2, 4, 8];
 /// Why two images cannot be compared.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum MetricsError {
+    /// The first image's width and height, then the second's.
     #[error("cannot compare a {0}×{1} image with a {2}×{3} one")]
     Size(u32, u32, u32, u32),
 }
@@ -33,7 +34,9 @@ pub enum MetricsError {
 /// `row·width + col`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LevelImage {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     /// RGB in levels, `255·c`.
     pub levels: Vec<[f64; 3]>,
@@ -99,8 +102,11 @@ pub struct CoverageMismatch {
 /// One bin of the histogram of per-pixel differences: `from ≤ d < to` levels.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Bin {
+    /// The bin's lower edge, in levels (inclusive).
     pub from: f64,
+    /// Its upper edge (exclusive, except 256 for the last bin).
     pub to: f64,
+    /// Compared pixels in the bin.
     pub count: usize,
 }
 
@@ -109,13 +115,17 @@ pub struct Bin {
 pub struct PairMetrics {
     /// Pixels covered in both images: the ones whose colours are compared.
     pub compared: usize,
+    /// The largest channel difference, in levels (0 when nothing is compared).
     pub max_abs: f64,
+    /// The mean channel difference, in levels.
     pub mean_abs: f64,
+    /// The root mean square channel difference, in levels.
     pub rmse: f64,
     /// dB; `None` when the images are identical on the compared pixels.
     pub psnr: Option<f64>,
     /// Above 1, 2, 4 and 8 levels.
     pub over: Vec<Over>,
+    /// Pixels covered in one image only (not in the errors above).
     pub coverage_mismatch: CoverageMismatch,
     /// Per-pixel largest channel difference, in bins `[0, 1), [1, 2), [2, 4), …,
     /// [128, 256]`.
@@ -143,8 +153,11 @@ pub enum PixelDifference {
 /// The per-pixel difference of a pair, for heatmaps.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DifferenceMap {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Pixel `(col, row)` at `row·width + col`.
     pub pixels: Vec<PixelDifference>,
 }
 
@@ -158,7 +171,9 @@ impl DifferenceMap {
 /// A pair compared: its metrics and its difference map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pair {
+    /// The errors over the compared pixels.
     pub metrics: PairMetrics,
+    /// The per-pixel largest channel difference, for the heatmap.
     pub map: DifferenceMap,
 }
 

@@ -3,25 +3,39 @@
 // every shader includes that header, so a code or an id cannot drift between the two.
 // Keep this file to plain `pub const` items: build.rs `include!`s it as is.
 
-/// `BumpPattern` codes.
+// `BumpPattern` codes, one per `scene::BumpPattern` variant.
+/// `BumpPattern` code of `pattern = "none"`: no bump.
 pub const BUMP_NONE: u32 = 0;
+/// `BumpPattern` code of `pattern = "ripple-planar"`.
 pub const BUMP_RIPPLE_PLANAR: u32 = 1;
+/// `BumpPattern` code of `pattern = "ripple-radial"`.
 pub const BUMP_RIPPLE_RADIAL: u32 = 2;
+/// `BumpPattern` code of `pattern = "orange-book"` (3Dlabs' procedural bumps).
 pub const BUMP_ORANGE_BOOK: u32 = 3;
-/// `ShadingModel` codes.
+/// `ShadingModel` code of `model = "ads"`.
 pub const SHADING_ADS: u32 = 0;
+/// `ShadingModel` code of `model = "orange-book"`.
 pub const SHADING_ORANGE_BOOK: u32 = 1;
-/// `SurfaceKind` codes: the analytic surface whose exact frame the `ExactFrame`
-/// variant evaluates per fragment (`glsl/surface_frame.glsl`).
+// `SurfaceKind` codes: the analytic surface whose exact frame the `ExactFrame`
+// variant evaluates per fragment (`glsl/surface_frame.glsl`).
+/// `SurfaceKind` code of the plane (its frame is the identity).
 pub const SURFACE_PLANE: u32 = 0;
+/// `SurfaceKind` code of the sphere (pole axis = model y).
 pub const SURFACE_SPHERE: u32 = 1;
+/// `SurfaceKind` code of the torus (axis = model z).
 pub const SURFACE_TORUS: u32 = 2;
 
-/// Specialization constant ids (`layout(constant_id = …)`).
+// Specialization constant ids (`layout(constant_id = …)`).
+/// Specialization id of `BumpPattern`: which height field the fragment shader evaluates.
 pub const SPEC_BUMP_PATTERN: u32 = 0;
+/// Specialization id of `ShadingModel`: ads or the Orange Book's.
 pub const SPEC_SHADING_MODEL: u32 = 1;
+/// Specialization id of `DirectionalLight`: the light position's w is 0 (L is constant).
 pub const SPEC_DIRECTIONAL_LIGHT: u32 = 2;
+/// Specialization id of `Renormalize`: renormalize the interpolated L and E per fragment.
 pub const SPEC_RENORMALIZE: u32 = 3;
+/// Specialization id of `ConstantFrame`: the mesh's frame is the same at every vertex
+/// (a plane), so the shaders take it from the uniforms.
 pub const SPEC_CONSTANT_FRAME: u32 = 4;
 /// Error attribution (`compare --ablate`): the per-fragment surface-local program
 /// uses the surface's exact frame at the fragment's (s, t), not the interpolated one.

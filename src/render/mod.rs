@@ -2,7 +2,7 @@
 //! frames in flight.
 //!
 //! This layer maps a [`Scene`] onto the GPU layer's plain values: the uniform
-//! block ([`uniforms`]), a pipeline key from the [`Variant`] and the scene's
+//! block (`uniforms`), a pipeline key from the [`Variant`] and the scene's
 //! pattern, model and light (`programs`), the mesh's vertex and index bytes, and
 //! the Vulkan clip-space conventions (y flip, depth range) around the camera's
 //! pixel → ray mapping (`crate::math::camera`).
@@ -45,7 +45,7 @@
 mod coverage;
 pub mod interface;
 pub(crate) mod programs;
-pub mod uniforms;
+pub(crate) mod uniforms;
 mod variant;
 
 pub use crate::gpu::{DeviceChoice, Pixels, ReadbackPath, Ticket, Validation, DEFAULT_FRAMES_IN_FLIGHT};
@@ -69,6 +69,7 @@ pub enum RenderError {
     /// than its limit); the message names the key and where it was set.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The GPU layer failed (out of memory, device lost, a timed-out wait, …).
     #[error(transparent)]
     Gpu(#[from] GpuError),
 }
@@ -91,6 +92,7 @@ impl RenderError {
 /// How to create a [`Renderer`].
 #[derive(Clone, Debug)]
 pub struct RendererOptions {
+    /// Which physical device to render on (default: prefer a CPU device, lavapipe).
     pub device: DeviceChoice,
     /// Off by default: the library loads no layer unless asked.
     pub validation: Validation,
@@ -98,6 +100,7 @@ pub struct RendererOptions {
     pub wait_timeout: Duration,
     /// Frames in flight, `1..=MAX_FRAMES_IN_FLIGHT` (default 2).
     pub frames_in_flight: usize,
+    /// How frames reach the host (default: in place on a CPU device, else a copy).
     pub readback: ReadbackPath,
 }
 

@@ -12,7 +12,7 @@ use crate::math::camera::{Frustum, PixelCamera};
 use crate::math::frame::Frame;
 use crate::scene::{BumpPattern, Light, MeshSpec, Scene};
 use bytemuck::{Pod, Zeroable};
-use glam::{DMat3, DMat4, DVec3, DVec4};
+use glam::{DMat3, DMat4, DVec3};
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -141,21 +141,22 @@ pub fn constant_frame(mesh: &MeshSpec) -> Option<Frame> {
     }
 }
 
-/// Where eye-space point `p` lands in the framebuffer through `clip`: `(x, y)` in
-/// pixels (y down) and the depth in `[0, 1]`.
-pub fn framebuffer_position(clip: DMat4, p: DVec3, width: u32, height: u32) -> (f64, f64, f64) {
-    let c: DVec4 = clip * p.extend(1.0);
-    let ndc = c.truncate() / c.w;
-    ((ndc.x + 1.0) / 2.0 * width as f64, (ndc.y + 1.0) / 2.0 * height as f64, ndc.z)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::render::programs::{program, PROGRAMS};
     use crate::render::Variant;
     use crate::scene::{Camera, Convention, Projection};
+    use glam::DVec4;
     use std::mem::offset_of;
+
+/// Where eye-space point `p` lands in the framebuffer through `clip`: `(x, y)` in
+/// pixels (y down) and the depth in `[0, 1]`.
+fn framebuffer_position(clip: DMat4, p: DVec3, width: u32, height: u32) -> (f64, f64, f64) {
+    let c: DVec4 = clip * p.extend(1.0);
+    let ndc = c.truncate() / c.w;
+    ((ndc.x + 1.0) / 2.0 * width as f64, (ndc.y + 1.0) / 2.0 * height as f64, ndc.z)
+}
 
     #[test]
     fn every_camera_ray_lands_on_its_pixel_through_the_clip_matrix() {

@@ -72,7 +72,9 @@ impl AblationStep {
 }
 
 impl Variant {
+    /// The surface-local convention (the Orange Book; `shading.renormalize` as the scene says).
     pub const SURFACE_LOCAL: Variant = Variant::Convention(Convention::SurfaceLocal);
+    /// The eye convention (the bump normal to eye space per fragment).
     pub const EYE: Variant = Variant::Convention(Convention::Eye);
 
     /// `surface-local`, `eye`, `flat (floor)` or `ablation N (step name)`.
