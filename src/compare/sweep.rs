@@ -11,17 +11,25 @@ use std::time::Instant;
 /// Why a sweep stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// A point's overrides do not make a valid scene.
     #[error("grid point {point} ({overrides}): {source}")]
     Scene {
+        /// The point's index in the grid (row-major).
         point: usize,
+        /// Its overrides, `key=value` joined by spaces.
         overrides: String,
+        /// What is wrong with the scene.
         #[source]
         source: SceneError,
     },
+    /// A point's scene could not be compared.
     #[error("grid point {point} ({overrides}): {source}")]
     Compare {
+        /// The point's index in the grid (row-major).
         point: usize,
+        /// Its overrides, `key=value` joined by spaces.
         overrides: String,
+        /// Why the comparison failed.
         #[source]
         source: CompareError,
     },
@@ -52,11 +60,15 @@ impl SweepPoint {
 /// A finished sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
+    /// The axes swept.
     pub grid: Grid,
+    /// Every point, in grid order.
     pub points: Vec<SweepPoint>,
+    /// The device that drew the GPU images.
     pub device: DeviceSummary,
     /// The base scene's size (the first point's, unless the grid varies it).
     pub width: u32,
+    /// The base scene's height, as `width`.
     pub height: u32,
 }
 

@@ -219,13 +219,32 @@ impl DiffResult {
 /// Why two images could not be compared.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DiffError {
+    /// The two images are not the same size.
     #[error("the images differ in size: {}x{} and {}x{}", .a.0, .a.1, .b.0, .b.1)]
-    SizeMismatch { a: (u32, u32), b: (u32, u32) },
+    SizeMismatch {
+        /// The first image's (width, height).
+        a: (u32, u32),
+        /// The second image's.
+        b: (u32, u32),
+    },
+    /// The ignore mask is not the images' size.
     #[error("the ignore mask is {}x{} but the images are {}x{}", .mask.0, .mask.1, .image.0, .image.1)]
-    MaskSizeMismatch { mask: (u32, u32), image: (u32, u32) },
-    /// `option` is the [`DiffOptions`] field.
+    MaskSizeMismatch {
+        /// The mask's (width, height).
+        mask: (u32, u32),
+        /// The images' (width, height).
+        image: (u32, u32),
+    },
+    /// A [`DiffOptions`] field out of its range.
     #[error("{option} {value}: {rule}")]
-    InvalidOption { option: &'static str, value: String, rule: &'static str },
+    InvalidOption {
+        /// The field's name (`threshold`).
+        option: &'static str,
+        /// The value given, as written.
+        value: String,
+        /// What it must be (`must be in [0, 1]`).
+        rule: &'static str,
+    },
 }
 
 /// Compares `a` (the expected image) with `b` (the actual one) as pixelmatch 8.0.0

@@ -57,6 +57,7 @@ pub fn job_hash(plan: &Plan) -> String {
 /// What a frame's file on disk is.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum FrameState {
+    /// Nothing at the frame's path.
     Missing,
     /// Complete, the right size and format, and of the expected scene.
     Done,

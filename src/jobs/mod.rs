@@ -60,6 +60,7 @@ pub enum JobError {
     /// out of range.
     #[error(transparent)]
     File(#[from] SceneError),
+    /// A `vary` axis is malformed, repeated, or makes too large a grid.
     #[error(transparent)]
     Grid(#[from] GridError),
     /// A job that cannot run as asked: too many images, two images with one name, an
@@ -69,8 +70,10 @@ pub enum JobError {
     /// The output folder belongs to another job (or its manifest is unreadable).
     #[error("{0}")]
     Manifest(String),
+    /// A frame could not be rendered.
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// A frame or the manifest could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
     /// A PNG encode thread died (a panic) with a frame it was writing: that frame is

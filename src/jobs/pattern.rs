@@ -32,8 +32,11 @@ pub struct Pattern {
 
 /// What one image's name is made of.
 pub struct NameParts<'a> {
+    /// What `{scene}` is: the scene file's stem.
     pub scene: &'a str,
+    /// What `{convention}` is: `surface-local` or `eye`.
     pub convention: &'a str,
+    /// What `{frame}` is: the frame number.
     pub frame: u64,
     /// `(key, value)` of each varied key, the value already safe for a file name.
     pub values: &'a [(&'a str, &'a str)],
@@ -212,7 +215,12 @@ pub fn frame_digits(last: u64) -> usize {
 pub enum Destination {
     /// A folder, and the pattern naming the images in it (`None`: the default). A
     /// resumable job keeps its manifest here.
-    Folder { folder: PathBuf, pattern: Option<Pattern> },
+    Folder {
+        /// The folder, resolved against the job file's folder.
+        folder: PathBuf,
+        /// The pattern of the names in it, relative to the folder; `None`: the default.
+        pattern: Option<Pattern>,
+    },
     /// One `.png` file: one image, written over whatever is there.
     File(PathBuf),
 }

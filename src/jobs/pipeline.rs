@@ -45,7 +45,9 @@ pub struct RunOptions {
     pub renderer: RendererOptions,
     /// PNG encoding threads (at least 1).
     pub encode_threads: usize,
+    /// PNG compression and whether each file is fsynced.
     pub png: PngOptions,
+    /// Which part of the job this process renders ([`Shard::WHOLE`]: all of it).
     pub shard: Shard,
     /// A resumable job: keep the manifest, skip the frames done, remove stale
     /// temporary files. Off for a one-off render, which writes every image over
@@ -73,6 +75,7 @@ pub struct BufferStats {
 pub struct JobReport {
     /// Images in the whole job.
     pub images: u64,
+    /// The shard this run rendered, when the job was split (`None`: the whole job).
     pub shard: Option<Shard>,
     /// Images of this shard.
     pub shard_images: u64,
@@ -93,6 +96,7 @@ pub struct JobReport {
     pub render_seconds: f64,
     /// Stopped early (a signal): only `present + written` frames are done.
     pub stopped: bool,
+    /// How the pixel buffers between rendering and encoding were used.
     pub buffers: BufferStats,
 }
 

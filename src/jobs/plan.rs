@@ -25,8 +25,11 @@ struct Point {
 /// One image of a job.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Image {
+    /// Its position in the job, `0..plan.len()`: grid point, then convention, then frame.
     pub index: u64,
+    /// The grid point, in grid order.
     pub point: usize,
+    /// The convention it is rendered in.
     pub convention: Convention,
     /// The frame number (from `start`; 0 without an animation).
     pub frame: u64,
@@ -94,6 +97,7 @@ impl Plan {
         &self.folder
     }
 
+    /// The pattern naming each image in [`Plan::folder`].
     pub fn pattern(&self) -> &Pattern {
         &self.pattern
     }
@@ -103,6 +107,7 @@ impl Plan {
         self.single_file
     }
 
+    /// The frames of each sequence, `None` for a job of still images.
     pub fn animation(&self) -> Option<Animation> {
         self.animation
     }

@@ -10,15 +10,21 @@ use super::spec::MAX_SHARDS;
 /// sizes differ by at most one).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// Which shard this is, `0..count`.
     pub index: u64,
+    /// How many shards the job is split into (at least 1).
     pub count: u64,
 }
 
 /// The environment variables a scheduler's array task is told its index by.
 pub const SLURM_TASK_ID: &str = "SLURM_ARRAY_TASK_ID";
+/// How many tasks the Slurm array has (with [`SLURM_TASK_ID`]).
 pub const SLURM_TASK_COUNT: &str = "SLURM_ARRAY_TASK_COUNT";
+/// The Slurm array's first task id.
 pub const SLURM_TASK_MIN: &str = "SLURM_ARRAY_TASK_MIN";
+/// The step between the Slurm array's task ids (1 when unset).
 pub const SLURM_TASK_STEP: &str = "SLURM_ARRAY_TASK_STEP";
+/// The index of a Kubernetes indexed Job's pod, `0..completions`.
 pub const K8S_COMPLETION_INDEX: &str = "JOB_COMPLETION_INDEX";
 /// The shard count, where the scheduler does not say it (Kubernetes).
 pub const SHARDS_ENV: &str = "BUMPMAP_SHARDS";

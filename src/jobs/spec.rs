@@ -27,12 +27,16 @@ pub const MAX_FPS: f64 = 1e4;
 /// The keys of a job file.
 pub mod keys {
     use super::*;
+    /// `scene`: the scene file, relative to the job file, or an inline `[scene]` table.
     pub const SCENE: Other =
         Other { name: "scene", expects: "a scene file path (relative to the job file) or a [scene] table" };
+    /// `set`: `--set`-style overrides of the scene.
     pub const SET: Other =
         Other { name: "set", expects: "an array of strings, e.g. set = [\"width=256\", \"bump.amplitude=0.03\"]" };
+    /// `vary`: the grid's axes, `KEY=V1,V2,…` each.
     pub const VARY: Other =
         Other { name: "vary", expects: "an array of strings, e.g. vary = [\"mesh.subdivisions=2,8,32\"]" };
+    /// `conventions`: each image is rendered in each of them.
     pub const CONVENTIONS: Other = Other {
         name: "conventions",
         expects: "an array of conventions, each one of [\"surface-local\", \"eye\"], none twice",
@@ -40,8 +44,11 @@ pub mod keys {
     /// No default: without it the job is no animation.
     pub const FRAMES: Integer =
         Integer { name: "frames", default: None, min: 1, max: MAX_JOB_IMAGES as u32, note: None };
+    /// `fps`: frame n is at the scene's animation time plus n / fps.
     pub const FPS: Number = Number::new("fps", 24.0, NumRange::PositiveUpTo(MAX_FPS));
+    /// `start`: the first frame's number.
     pub const START: Integer = Integer::new("start", 0, 0, MAX_START_FRAME);
+    /// `output`: a folder, a pattern, or one `.png` file, relative to the job file.
     pub const OUTPUT: Other = Other {
         name: "output",
         expects: "a folder (ending in /), a .png file or a pattern such as \"out/{frame:04}.png\"",
@@ -72,8 +79,11 @@ pub const JOB_FILE: Table = Table {
 /// animation time plus n / fps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Animation {
+    /// How many frames each sequence has, 1 to `MAX_JOB_IMAGES`.
     pub frames: u32,
+    /// Frames per second, in (0, 1e4].
     pub fps: f64,
+    /// The first frame's number, 0 to 10⁹.
     pub start: u32,
 }
 
@@ -87,10 +97,13 @@ pub struct JobSpec {
     pub stem: String,
     /// The overrides as given, for the manifest's description.
     pub set: Vec<String>,
+    /// The `vary` axes (empty: one point, the scene itself).
     pub grid: Grid,
     /// The conventions to render each image in; `None`: the scene's own.
     pub conventions: Option<Vec<Convention>>,
+    /// `frames`, `fps` and `start`; `None`: no animation.
     pub animation: Option<Animation>,
+    /// Where the images go: the job file's `output` or `-o`.
     pub destination: Destination,
     /// The shard count for a scheduler's array index (`JOB_COMPLETION_INDEX`).
     pub shards: Option<u32>,

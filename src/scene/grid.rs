@@ -31,12 +31,28 @@ pub struct Grid {
 /// Why a grid could not be built; each message names the argument.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum GridError {
+    /// Not `KEY=V1,V2,…`.
     #[error("{origin}: {message}")]
-    Syntax { origin: String, message: String },
+    Syntax {
+        /// The argument (`--vary …`) or job file line it came from.
+        origin: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// One key on two axes.
     #[error("{origin}: {key} is varied twice")]
-    Duplicate { origin: String, key: String },
+    Duplicate {
+        /// The second argument that varies it.
+        origin: String,
+        /// The dotted scene key.
+        key: String,
+    },
+    /// More points than [`MAX_GRID_POINTS`].
     #[error("the grid has {points} points, more than the {MAX_GRID_POINTS} allowed; vary fewer values")]
-    TooLarge { points: usize },
+    TooLarge {
+        /// The product of the axes' lengths.
+        points: usize,
+    },
     /// A value the scene rejects (unknown key, wrong type, out of range).
     #[error("{origin}: {source}")]
     Value {
