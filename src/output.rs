@@ -20,10 +20,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+/// A file could not be written (or its temporary file renamed into place).
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {message}")]
 pub struct OutputError {
+    /// The file that was to be written.
     pub path: PathBuf,
+    /// What went wrong, the OS error included.
     pub message: String,
 }
 

@@ -1,7 +1,7 @@
 //! The camera as pixels see it: which eye-space ray each image position looks along.
 //!
 //! This is the one place that says how an image position maps into eye space. The
-//! GPU projection (`render::projection`, which adds Vulkan's y flip and depth range)
+//! GPU projection (`render::uniforms::clip_from_eye`, which adds Vulkan's y flip and depth range)
 //! is built from the same [`Frustum`], and a test checks that every ray lands on its
 //! pixel through that matrix; the CPU reference and the tests shoot these rays.
 //!
@@ -21,7 +21,9 @@ use glam::{DMat4, DVec3};
 /// A ray in eye space: `P(d) = origin + d·direction`, `d` the eye depth (`direction.z = −1`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// The point at depth 0: the eye (perspective), or on the plane z = 0 (orthographic).
     pub origin: DVec3,
+    /// The step per unit of eye depth (z = −1; not unit length off-axis in perspective).
     pub direction: DVec3,
 }
 
@@ -45,20 +47,30 @@ impl Ray {
 /// box (orthographic), and the depth range `near..far`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frustum {
+    /// `glOrtho`'s box (`true`) or `glFrustum`'s pyramid (`false`).
     pub orthographic: bool,
+    /// Eye-space x of the left side (on the near plane, in perspective).
     pub left: f64,
+    /// Eye-space x of the right side.
     pub right: f64,
+    /// Eye-space y of the bottom side.
     pub bottom: f64,
+    /// Eye-space y of the top side.
     pub top: f64,
+    /// Eye depth of the near plane (> 0 in perspective).
     pub near: f64,
+    /// Eye depth of the far plane (> near).
     pub far: f64,
 }
 
 /// A scene's camera at one image size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PixelCamera {
+    /// The view volume, its extents fitted to the image's aspect in perspective.
     pub frustum: Frustum,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
 }
 

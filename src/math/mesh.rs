@@ -52,7 +52,9 @@ const _: () = assert!(size_of::<Vertex>() == 12 * size_of::<f32>());
 /// A triangle list: counter-clockwise seen from the normal side.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
+    /// Every vertex once; seams repeat a position with its own (s,t).
     pub vertices: Vec<Vertex>,
+    /// Three indices into `vertices` per triangle.
     pub indices: Vec<u32>,
 }
 
@@ -134,19 +136,32 @@ fn grid_value(lo: f64, hi: f64, i: u32, n: u32) -> f64 {
 pub enum Surface {
     /// `P = (s, t, 0)`: (s, t) are model x and y, over `[min, max]`. Normal +z,
     /// direction of increasing s +x, of increasing t +y.
-    Plane { min: DVec2, max: DVec2 },
+    Plane {
+        /// The low corner, model (x, y) = (s, t).
+        min: DVec2,
+        /// The high corner.
+        max: DVec2,
+    },
     /// Pole axis = model y. Longitude `φ = 2π·s` (`s ∈ [0, 1]` around), latitude
     /// `λ = π·(t − ½)` (`t ∈ [0, 1]` from the south pole t = 0 to the north pole t = 1):
     /// `P = r·(cos λ·sin φ, sin λ, cos λ·cos φ)`. At (s, t) = (0, ½) the point faces
     /// +z with s along +x, t along +y, normal +z, as on the plane. The direction of
     /// increasing s is `(cos φ, 0, −sin φ)` everywhere, at the poles too (there ∂P/∂s
     /// vanishes; this is its limit direction).
-    Sphere { radius: f64 },
+    Sphere {
+        /// Radius in model units, centred on the origin.
+        radius: f64,
+    },
     /// Axis = model z. `φ = 2π·s` around the axis, `θ = 2π·t` around the tube:
     /// `P = ((R + r·cos θ)·cos φ, (R + r·cos θ)·sin φ, r·sin θ)`, outward normal
     /// `(cos θ cos φ, cos θ sin φ, sin θ)`, increasing s along `(−sin φ, cos φ, 0)`,
     /// increasing t along `(−sin θ cos φ, −sin θ sin φ, cos θ)`.
-    Torus { major_radius: f64, minor_radius: f64 },
+    Torus {
+        /// From the axis to the tube's centre line.
+        major_radius: f64,
+        /// The tube's radius.
+        minor_radius: f64,
+    },
 }
 
 impl Surface {

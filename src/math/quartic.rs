@@ -115,8 +115,11 @@ fn polish_cubic(p: f64, q: f64, mut u: f64) -> f64 {
 /// The depressed quartic `u⁴ + p·u² + q·u + r` and its derivative.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DepressedQuartic {
+    /// The coefficient of `u²`.
     pub p: f64,
+    /// The coefficient of `u`.
     pub q: f64,
+    /// The constant term.
     pub r: f64,
 }
 

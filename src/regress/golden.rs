@@ -25,7 +25,9 @@ pub const GOLDEN_PNG_LEVEL: u8 = png_io::MAX_PNG_LEVEL;
 /// its record.
 #[derive(Clone, Debug)]
 pub struct Golden {
+    /// The pixels, RGBA8.
     pub image: RgbaImage,
+    /// What it records: scene identity and text, device, driver.
     pub meta: Record,
 }
 
@@ -33,7 +35,9 @@ pub struct Golden {
 #[derive(Debug, thiserror::Error)]
 #[error("{}: {message}", path.display())]
 pub struct GoldenError {
+    /// The golden's path.
     pub path: PathBuf,
+    /// Why it cannot be read.
     pub message: String,
 }
 

@@ -56,14 +56,22 @@ pub enum RegressError {
     Scene(#[from] SceneError),
     /// The suite folder, or a path given for the run's output.
     #[error("{}: {message}", path.display())]
-    Suite { path: PathBuf, message: String },
+    Suite {
+        /// The folder or file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A golden that exists but is not a readable PNG.
     #[error(transparent)]
     Golden(#[from] GoldenError),
+    /// A scene could not be rendered.
     #[error("rendering the suite: {0}")]
     Render(#[from] RenderError),
+    /// An artifact, report or golden could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A render and its golden could not be compared (a mask of another size).
     #[error(transparent)]
     Diff(#[from] crate::diff::DiffError),
 }
@@ -125,15 +133,20 @@ pub struct Comparison {
 /// The outcome of one scene.
 #[derive(Clone, Debug)]
 pub struct CaseResult {
+    /// The scene's name: its file stem.
     pub name: String,
+    /// The scene file.
     pub scene_path: PathBuf,
+    /// Its golden, `NAME.png` beside it.
     pub golden_path: PathBuf,
+    /// Passed, failed, missing or written.
     pub status: Status,
     /// The render's width and height.
     pub size: (u32, u32),
     /// The comparison with the golden as it was before this run; `None` when there
     /// was none, or it could not be compared (another size, unreadable).
     pub comparison: Option<Comparison>,
+    /// The bounds the scene was held to.
     pub tolerance: Tolerance,
     /// Each bound the render broke, with the numbers; empty when it passed.
     pub failures: Vec<String>,
@@ -166,6 +179,7 @@ pub struct SceneChange {
 pub struct DeviceChange {
     /// `"device" (driver)`.
     pub golden: String,
+    /// `"device" (driver)` of this run's render.
     pub render: String,
 }
 
@@ -254,11 +268,17 @@ pub struct CaseImages {
 /// A whole run.
 #[derive(Clone, Debug)]
 pub struct RunReport {
+    /// The suite folder.
     pub suite: PathBuf,
+    /// The device the suite was rendered on.
     pub device: DeviceInfo,
+    /// The `--update` mode, if any.
     pub update: Option<UpdateMode>,
+    /// Where failure artifacts and reports went (`--out`).
     pub out_dir: PathBuf,
+    /// One result per case, in suite order.
     pub cases: Vec<CaseResult>,
+    /// The whole run.
     pub time: Duration,
 }
 

@@ -18,12 +18,15 @@ use std::path::{Path, PathBuf};
 pub struct Case {
     /// The file stem: `torus` for `torus.toml`.
     pub name: String,
+    /// The scene file, `NAME.toml` in the suite folder.
     pub scene_path: PathBuf,
     /// `NAME.png` beside the scene (it may not exist yet).
     pub golden_path: PathBuf,
+    /// The scene, resolved.
     pub scene: Scene,
     /// The scene's identity, hex ([`SceneIdentity::hex`]).
     pub scene_hash: String,
+    /// Its tolerance: the scene's `[regress]` over the suite file's, over the defaults.
     pub tolerance: Tolerance,
     /// The ignore mask, read and checked against the scene's size.
     pub mask: Option<IgnoreMask>,
@@ -32,7 +35,9 @@ pub struct Case {
 /// A suite: its cases in name order.
 #[derive(Clone, Debug)]
 pub struct Suite {
+    /// The suite folder.
     pub root: PathBuf,
+    /// Every `*.toml` scene but the suite file, in name order.
     pub cases: Vec<Case>,
     /// PNGs in the folder that are no scene's golden and no mask (a scene renamed or
     /// deleted, its golden left behind).

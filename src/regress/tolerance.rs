@@ -33,15 +33,19 @@ pub const SUITE_FILE: &str = "regress.toml";
 /// The keys of a tolerance table, with the built-in defaults.
 pub mod keys {
     use super::*;
+    /// `threshold`: pixelmatch's colour distance up to which two pixels match, in [0, 1].
     pub const THRESHOLD: Number =
         Number { name: "threshold", default: Some(0.1), range: NumRange::UNIT, note: Some("black vs white is 1") };
+    /// `max_mismatched`: pixels allowed beyond the threshold, a count or a percentage.
     pub const MAX_MISMATCHED: Other = Other {
         name: "max_mismatched",
         expects:
             "a count of pixels (an integer, e.g. 12) or a percentage of the compared pixels (a string, e.g. \"0.05%\")",
     };
+    /// `max_abs`: the largest 8-bit channel difference allowed where pixels match.
     pub const MAX_ABS: Integer =
         Integer { name: "max_abs", default: Some(2), min: 0, max: 255, note: Some("8-bit levels") };
+    /// `ignore_mask`: a PNG whose visible, non-black pixels are left out of every count.
     pub const IGNORE_MASK: Other =
         Other { name: "ignore_mask", expects: "the path of a PNG, relative to the suite folder" };
 }

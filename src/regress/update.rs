@@ -32,11 +32,18 @@ impl UpdateMode {
 /// Why `--update` wrote a golden.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WriteReason {
+    /// No golden existed (`--update missing` and up).
     Missing,
+    /// The render was beyond the golden's tolerance (`--update changed` and up).
     Failed,
+    /// The golden passed but recorded another scene (`--update changed` and up).
     SceneChanged,
+    /// The golden passed but recorded no scene (`--update changed` and up).
     NoRecord,
+    /// The golden could not be read (`--update all`).
     Unreadable,
+    /// The golden passed, of the same scene, but its pixels or record differ from the
+    /// render's (`--update all`).
     All,
 }
 
@@ -76,6 +83,7 @@ pub enum GoldenState {
     Present {
         /// Within its tolerance (false too for a golden of another size).
         passed: bool,
+        /// What its record says about its scene.
         record: SceneRecord,
         /// Writing the render would write the golden's very pixels and record.
         identical: bool,
