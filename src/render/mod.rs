@@ -43,6 +43,7 @@
 //! for the device and destroys them before the context goes.
 
 mod coverage;
+/// The codes and ids the shaders share with Rust (`build.rs` writes `interface.glsl` from it).
 pub mod interface;
 pub(crate) mod programs;
 pub(crate) mod uniforms;

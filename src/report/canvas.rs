@@ -9,14 +9,19 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 /// Horizontal alignment of a text at its anchor point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Align {
+    /// The anchor is the text's left end.
     Left,
+    /// The anchor is the text's middle.
     Center,
+    /// The anchor is the text's right end.
     Right,
 }
 
 /// An RGB image being drawn on.
 pub struct Canvas {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     rgb: Vec<u8>,
 }

@@ -18,12 +18,20 @@ pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A report file could not be written.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    /// plotters could not draw text or a chart.
     #[error("drawing: {0}")]
     Draw(String),
+    /// A JSON or CSV file could not be encoded.
     #[error("encoding {what}: {message}")]
-    Encode { what: String, message: String },
+    Encode {
+        /// The file being encoded (`metrics.json`, `sweep.csv`).
+        what: String,
+        /// The encoder's error.
+        message: String,
+    },
 }
 
 impl ReportError {

@@ -25,6 +25,7 @@ pub struct Axis {
 /// The cartesian product of its axes.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Grid {
+    /// The axes; the last varies fastest.
     pub axes: Vec<Axis>,
 }
 
@@ -56,7 +57,9 @@ pub enum GridError {
     /// A value the scene rejects (unknown key, wrong type, out of range).
     #[error("{origin}: {source}")]
     Value {
+        /// The argument or job file line the axis came from.
         origin: String,
+        /// Why the scene rejects the value.
         #[source]
         source: SceneError,
     },

@@ -38,21 +38,54 @@ pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/default.toml");
 pub enum SceneError {
     /// The scene file could not be read.
     #[error("{path}: cannot read the scene file: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The scene file, as given.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
     /// The text is not valid TOML.
     #[error("{origin}:{line}:{column}: TOML syntax error: {message}")]
-    Syntax { origin: String, line: usize, column: usize, message: String },
+    Syntax {
+        /// The file (or `--set` argument) the text came from.
+        origin: String,
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// The TOML parser's message.
+        message: String,
+    },
     /// A key that is unknown, of the wrong type, or out of range. `at` is `file:line`
     /// (or just `file` for a defaulted key) or `--set key=value`; `key` is the dotted
     /// path; `message` is the full explanation, starting with the key.
     #[error("{at}: {message}")]
-    Key { at: String, key: String, message: String },
+    Key {
+        /// Where the key was set.
+        at: String,
+        /// The dotted key path (`camera.near`).
+        key: String,
+        /// The full explanation.
+        message: String,
+    },
     /// A required key is absent; `message` says what it may be.
     #[error("{origin}: missing key {key}: {message}")]
-    Missing { origin: String, key: String, message: String },
+    Missing {
+        /// The file that lacks it.
+        origin: String,
+        /// The dotted key path.
+        key: String,
+        /// What the key may be.
+        message: String,
+    },
     /// A `--set` argument that is not `key=value`.
     #[error("--set {arg}: {message}")]
-    Override { arg: String, message: String },
+    Override {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 type Result<T> = std::result::Result<T, SceneError>;
