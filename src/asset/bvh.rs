@@ -54,8 +54,11 @@ struct Node {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("triangle {triangle} uses vertex {index}, and the mesh has {vertices}")]
 pub struct BadIndex {
+    /// The triangle's index.
     pub triangle: usize,
+    /// The vertex index it holds.
     pub index: u32,
+    /// How many vertices there are.
     pub vertices: usize,
 }
 

@@ -50,6 +50,7 @@ impl Limits {
 pub struct AssetError {
     /// The file at fault (a glTF's `.bin` or image when that is what is wrong).
     pub path: PathBuf,
+    /// What is wrong with it.
     pub kind: ErrorKind,
 }
 
@@ -70,7 +71,16 @@ pub enum ErrorKind {
     Unsupported(String),
     /// A size over one of the [`Limits`].
     #[error("{what} is {actual}, over the limit {limit} = {max}")]
-    TooLarge { what: String, limit: &'static str, max: u64, actual: u64 },
+    TooLarge {
+        /// What is too large (`triangles of mesh 0`).
+        what: String,
+        /// The [`Limits`] field that bounds it.
+        limit: &'static str,
+        /// That field's value.
+        max: u64,
+        /// The size found.
+        actual: u64,
+    },
     /// Not a well-formed glTF (JSON, GLB container, references), or truncated.
     #[error("invalid glTF: {0}")]
     Gltf(String),
@@ -85,10 +95,26 @@ pub enum ErrorKind {
     OutOfBounds(String),
     /// A vertex index at or past the vertex count.
     #[error("{at}: index {index} is out of range (there are {count} vertices)")]
-    IndexOutOfRange { at: String, index: u64, count: u64 },
+    IndexOutOfRange {
+        /// Where in the file (accessor, primitive or line).
+        at: String,
+        /// The index found.
+        index: u64,
+        /// The vertex count it must stay below.
+        count: u64,
+    },
     /// A NaN or infinite attribute value.
     #[error("{at}: {attribute} of vertex {vertex} is not finite: {value}")]
-    NotFinite { at: String, attribute: &'static str, vertex: u64, value: String },
+    NotFinite {
+        /// Where in the file.
+        at: String,
+        /// The attribute (`POSITION`, `NORMAL`, …).
+        attribute: &'static str,
+        /// The vertex's index.
+        vertex: u64,
+        /// The value as read.
+        value: String,
+    },
     /// An image whose kind (colour type) cannot serve its role.
     #[error("wrong kind of image: {0}")]
     ImageKind(String),

@@ -22,9 +22,13 @@ type Map<K, V> = HashMap<K, V, foldhash::fast::FixedState>;
 /// (`w` such that the direction of increasing t is `w · cross(normal, xyz)`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Corners {
+    /// Model-space position of each corner.
     pub positions: Vec<[f32; 3]>,
+    /// Unit normal of each corner, if the file gives normals.
     pub normals: Option<Vec<[f32; 3]>>,
+    /// `(s, t)` of each corner, if the file gives texture coordinates.
     pub st: Option<Vec<[f32; 2]>>,
+    /// Tangent of each corner (`xyz`, handedness `w`), if the file gives them.
     pub tangents: Option<Vec<[f32; 4]>>,
 }
 

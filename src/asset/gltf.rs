@@ -42,6 +42,7 @@ use std::sync::Arc;
 pub struct Material {
     /// Its index in the file (`None` for glTF's default material).
     pub index: Option<usize>,
+    /// Its `name`, if the file gives one.
     pub name: Option<String>,
     /// `normalTexture`: a tangent-space normal map (sampled as UNORM).
     pub normal_texture: Option<TextureRef>,
@@ -51,15 +52,18 @@ pub struct Material {
     pub base_color_texture: Option<TextureRef>,
     /// `pbrMetallicRoughness.baseColorFactor`, linear RGBA.
     pub base_color_factor: [f64; 4],
+    /// `doubleSided`: lit from both sides, not culled.
     pub double_sided: bool,
 }
 
 /// A texture a material uses.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TextureRef {
+    /// Where the image's bytes are.
     pub image: ImageSource,
     /// The `TEXCOORD_n` set it is mapped with (it may differ from the one loaded).
     pub texcoord: u32,
+    /// How it is sampled.
     pub sampler: TextureSampler,
 }
 
@@ -67,8 +71,11 @@ pub struct TextureRef {
 /// the file leaves the choice to the viewer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TextureSampler {
+    /// `wrapS`: across s.
     pub wrap_s: Wrap,
+    /// `wrapT`: along t.
     pub wrap_t: Wrap,
+    /// `magFilter`, if the file sets it.
     pub mag_filter: Option<Filter>,
     /// The filter within a level and how levels are used: `(Linear, None)` is glTF's
     /// `LINEAR` (no mipmaps), `(Linear, Some(Linear))` its `LINEAR_MIPMAP_LINEAR`.
@@ -110,7 +117,9 @@ pub enum ImageSource {
     Path(PathBuf),
     /// Inside the file: a buffer view of a `.glb`, or a data URI.
     Bytes {
+        /// The encoded image.
         bytes: Arc<[u8]>,
+        /// `mimeType` (`image/png`), if the file gives one.
         mime_type: Option<String>,
         /// What it is, for messages: `image 1 of scene.glb`.
         origin: String,

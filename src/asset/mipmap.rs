@@ -17,6 +17,7 @@ use super::texture::Texture;
 /// A texture's levels, level 0 the full-size image.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MipChain {
+    /// Level 0 the full size, each next level half as large (rounded down, at least 1).
     pub levels: Vec<Texture>,
 }
 

@@ -74,7 +74,9 @@ use std::path::{Path, PathBuf};
 /// A glTF scene or node, by index or by name.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Pick {
+    /// The `n`th in the file's array, from 0.
     Index(usize),
+    /// The first one with this `name`.
     Name(String),
 }
 
@@ -89,6 +91,7 @@ pub struct MeshOptions {
     pub scene: Option<Pick>,
     /// A glTF node (with its children and its transform from the root) instead of a scene.
     pub node: Option<Pick>,
+    /// Bounds on what a file may make the loader read and allocate.
     pub limits: Limits,
 }
 
@@ -96,6 +99,7 @@ pub struct MeshOptions {
 /// it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoadedMesh {
+    /// The welded triangles, every vertex with a normal, a tangent and `(s, t)`.
     pub mesh: Mesh,
     /// In mesh order: each one's triangles follow the one before's.
     pub primitives: Vec<Primitive>,
@@ -111,7 +115,9 @@ pub struct Primitive {
     /// Whether the file gives it texture coordinates (without them every `(s, t)` is
     /// zero and its tangents are MikkTSpace's fallback: a normal map cannot be used).
     pub has_st: bool,
+    /// Whether its normals are the file's or generated (area- and angle-weighted).
     pub normals: Provenance,
+    /// Whether its tangents are the file's or generated (MikkTSpace).
     pub tangents: Provenance,
     /// glTF's material, if the primitive has one.
     pub material: Option<Material>,

@@ -46,7 +46,9 @@ pub enum Channels {
 pub struct NormalEncoding {
     /// Applied to x and y after the remap (glTF's `normalTexture.scale`).
     pub scale: f64,
+    /// Which way the green channel points.
     pub green: Green,
+    /// Which channels hold the normal.
     pub channels: Channels,
 }
 

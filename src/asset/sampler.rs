@@ -27,7 +27,9 @@ use glam::{DVec2, DVec4};
 /// A filter within one level.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Filter {
+    /// The texel nearest the sample point.
     Nearest,
+    /// The 2×2 texels around it, blended bilinearly.
     #[default]
     Linear,
 }
@@ -45,9 +47,12 @@ pub enum MipmapMode {
 /// What happens past the texture's edge.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Wrap {
+    /// The texture tiles: index modulo size.
     #[default]
     Repeat,
+    /// The edge texel repeats.
     ClampToEdge,
+    /// The texture tiles, every other copy mirrored.
     MirroredRepeat,
 }
 
@@ -69,14 +74,19 @@ impl Wrap {
 /// The parts of `VkSamplerCreateInfo` that the asset textures use.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sampler {
+    /// `magFilter`: when a texel covers more than a pixel (λ ≤ 0).
     pub mag_filter: Filter,
+    /// `minFilter`: when a pixel covers more than a texel (λ > 0).
     pub min_filter: Filter,
+    /// `mipmapMode`: how levels are chosen and blended.
     pub mipmap_mode: MipmapMode,
     /// `addressModeU` (across s).
     pub wrap_s: Wrap,
     /// `addressModeV` (along t).
     pub wrap_t: Wrap,
+    /// `mipLodBias`, added to λ.
     pub lod_bias: f64,
+    /// `minLod`: λ is clamped to at least this.
     pub min_lod: f64,
     /// `VK_LOD_CLAMP_NONE` is `f64::INFINITY` here.
     pub max_lod: f64,

@@ -36,7 +36,9 @@ pub enum TangentMode {
 /// Where a mesh's normals or tangents came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Provenance {
+    /// Read from the file.
     File,
+    /// Computed by the loader.
     Generated,
 }
 

@@ -23,8 +23,11 @@ use std::path::Path;
 /// What an image is used for, which decides what it may be and how it is decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
+    /// A tangent-space normal map: an RGB(A) image, read as UNORM (not sRGB).
     NormalMap,
+    /// A height map: a grey image, read as UNORM.
     HeightMap,
+    /// A base colour: RGB(A) or grey, sRGB-encoded, decoded to linear (alpha as is).
     BaseColor,
 }
 
@@ -41,8 +44,11 @@ impl Role {
 /// One image level: `width × height` RGBA texels, row by row from the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
+    /// Width in texels.
     pub width: u32,
+    /// Height in texels.
     pub height: u32,
+    /// `width·height` texels, row-major from the top row.
     pub texels: Vec<[f32; 4]>,
 }
 

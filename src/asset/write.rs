@@ -26,15 +26,20 @@ pub enum Layout {
 /// The index type a glTF file is written with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum IndexType {
+    /// `UNSIGNED_BYTE` indices.
     U8,
+    /// `UNSIGNED_SHORT` indices.
     U16,
+    /// `UNSIGNED_INT` indices.
     U32,
 }
 
 /// An encoded PNG and the file name it has in the [`Layout::Separate`] layout.
 #[derive(Clone, Copy, Debug)]
 pub struct Image<'a> {
+    /// Its name in [`Layout::Separate`], next to the `.gltf` file.
     pub file_name: &'a str,
+    /// The encoded PNG.
     pub png: &'a [u8],
 }
 
@@ -43,9 +48,11 @@ pub struct Image<'a> {
 pub struct GltfAsset<'a> {
     /// The file stem: `NAME.gltf`, `NAME.bin`, `NAME.glb`.
     pub name: &'a str,
+    /// The triangles and their vertices, written as they are.
     pub mesh: &'a Mesh,
     /// Write `TANGENT` (else the reader generates them).
     pub tangents: bool,
+    /// The index type (an error if the largest index does not fit).
     pub indices: IndexType,
     /// The material's `normalTexture` and its scale.
     pub normal_map: Option<(Image<'a>, f64)>,

@@ -68,14 +68,26 @@ pub enum ReferenceError {
          (N×N per pixel; 1 = the pixel centre)",
         max = MAX_SAMPLES
     )]
-    Samples { samples: u32 },
+    /// `samples` outside `1..=MAX_SAMPLES`.
+    Samples {
+        /// The count asked for.
+        samples: u32,
+    },
     #[error(
         "the model transform is not invertible (det = {determinant:e}): the reference maps each ray into model \
          space with its inverse; every scale component must be non-zero"
     )]
-    SingularModel { determinant: f64 },
+    /// The model transform has no inverse (a zero scale).
+    SingularModel {
+        /// The model matrix's determinant.
+        determinant: f64,
+    },
+    /// A scene the reference cannot trace.
     #[error("the exact reference cannot render this scene: {what}")]
-    Unsupported { what: String },
+    Unsupported {
+        /// What it cannot do, in words.
+        what: String,
+    },
 }
 
 /// How to render the reference.
@@ -95,7 +107,9 @@ impl Default for ReferenceOptions {
 /// A reference rendering. Pixel `(col, row)` is entry `row·width + col` of each vector.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     /// The `samples` it was rendered with (N×N per pixel).
     pub samples: u32,
