@@ -1,23 +1,25 @@
 //! `bumpmap bench`: per-frame times of each convention against the flat floor, and
 //! the throughput with 1 and N frames in flight (see `bumpmap::bench`).
 
-use super::{Outcome, SceneInput};
-use anyhow::{bail, Result};
+use super::{ranges, Outcome, SceneInput};
+use anyhow::Result;
 use bumpmap::png_io::PngOptions;
+use bumpmap::jobs::spec::MAX_JOB_IMAGES;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
+use bumpmap::scene::schema::top;
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
     #[command(flatten)]
     input: SceneInput,
-    /// Image width and height in pixels for the per-frame times.
-    #[arg(long, default_value_t = 1024)]
+    /// Image width and height in pixels for the per-frame times (1 to 16384).
+    #[arg(long, value_name = "PIXELS", default_value_t = 1024, value_parser = ranges::whole(1, top::WIDTH.max))]
     size: u32,
-    /// Timed frames per shader (at least 1).
-    #[arg(long, default_value_t = 30)]
-    frames: usize,
+    /// Timed frames per shader, or with --job the job's frames (1 to 1000000).
+    #[arg(long, value_name = "N", default_value_t = 30, value_parser = ranges::whole(1, MAX_JOB_IMAGES as u32))]
+    frames: u32,
     /// Frames in flight for the throughput figure (it is also measured with 1).
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES_IN_FLIGHT, value_parser = super::frames_in_flight)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES_IN_FLIGHT, value_parser = ranges::in_flight())]
     in_flight: usize,
     /// Print the report as one JSON object.
     #[arg(long)]
@@ -26,33 +28,24 @@ pub struct BenchArgs {
     /// CPU-bound limit of this machine.
     #[arg(long)]
     job: bool,
-    /// PNG encoding threads for --job (default: one per core).
-    #[arg(long, value_name = "N", requires = "job")]
-    encode_threads: Option<usize>,
+    /// PNG encoding threads for --job, 1 to 256 (default: one per core).
+    #[arg(long, value_name = "N", requires = "job", value_parser = ranges::encode_threads())]
+    encode_threads: Option<u16>,
     /// PNG compression for --job.
-    #[arg(long, value_name = "0-9", default_value_t = 1, requires = "job",
-          value_parser = clap::value_parser!(u8).range(0..=bumpmap::png_io::MAX_PNG_LEVEL as i64))]
+    #[arg(long, value_name = "0-9", default_value_t = 1, requires = "job", value_parser = ranges::png_level())]
     png_level: u8,
 }
 
 pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
-    if args.size == 0 || args.size > 16384 {
-        bail!("--size {}: must be in 1..=16384", args.size);
-    }
-    if args.frames == 0 {
-        bail!("--frames 0: must be at least 1");
-    }
     let (mut scene, _) = args.input.load()?;
     (scene.width, scene.height) = (args.size, args.size);
     scene.origins.insert("width".into(), "--size".into());
     scene.origins.insert("height".into(), "--size".into());
     let options = RendererOptions { frames_in_flight: args.in_flight, ..options };
     if args.job {
-        let threads =
-            args.encode_threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+        let threads = ranges::encode_threads_or_cores(args.encode_threads);
         let png = PngOptions { level: args.png_level, fsync: false };
-        let frames = u32::try_from(args.frames).unwrap_or(u32::MAX);
-        let report = bumpmap::bench::job(&options, &scene, frames, threads.max(1), png)?;
+        let report = bumpmap::bench::job(&options, &scene, args.frames, threads, png)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
@@ -60,7 +53,7 @@ pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
         }
         return Ok(Outcome::Success);
     }
-    let report = bumpmap::bench::run(&options, &scene, args.frames)?;
+    let report = bumpmap::bench::run(&options, &scene, args.frames as usize)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -5,7 +5,8 @@
 //! caller prints `bumpmap: error: {e:#}`); clap's own usage errors exit 2 as well.
 
 use anyhow::{bail, Result};
-use bumpmap::diff::{self, DiffError, DiffOptions, DiffResult, IgnoreMask};
+use bumpmap::diff::{self, DiffOptions, DiffResult, IgnoreMask};
+use bumpmap::scene::schema::NumRange;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +21,8 @@ pub struct DiffArgs {
     #[arg(short, long, value_name = "DIFF.png")]
     pub output: Option<PathBuf>,
     /// Largest OKLab HyAB distance at which pixels still match, in [0, 1] (black vs white is 1).
-    #[arg(long, value_name = "T", default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, value_name = "T", default_value_t = 0.1, allow_negative_numbers = true,
+          value_parser = super::ranges::number(NumRange::UNIT))]
     pub threshold: f64,
     /// Count anti-aliased pixels as mismatches instead of detecting and excusing them.
     #[arg(long)]
@@ -32,10 +34,11 @@ pub struct DiffArgs {
     #[arg(long, value_name = "MASK.png")]
     pub ignore_mask: Option<PathBuf>,
     /// Also report the largest mismatched count in any N×N window (N clamped to the image).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = super::ranges::whole(1, u32::MAX))]
     pub window: Option<u32>,
     /// Diff image: opacity of A in the grey background, in [0, 1].
-    #[arg(long, value_name = "A", default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, value_name = "A", default_value_t = 0.1, allow_negative_numbers = true,
+          value_parser = super::ranges::number(NumRange::UNIT))]
     pub alpha: f64,
     /// Diff image: colour of excused anti-aliased pixels.
     #[arg(long, value_name = "R,G,B", default_value = "255,255,0", value_parser = parse_rgb)]
@@ -90,9 +93,6 @@ impl DiffArgs {
 /// did (exit 0), Err for an error (exit 2).
 pub fn run(args: &DiffArgs) -> Result<bool> {
     let opts = args.options();
-    if let Err(DiffError::InvalidOption { option, value, rule }) = opts.validate() {
-        bail!("--{} {value}: {rule}", option.replace('_', "-"));
-    }
     let a = bumpmap::png_io::read_rgba(&args.a)?;
     let b = bumpmap::png_io::read_rgba(&args.b)?;
     let size = |img: &image::RgbaImage| format!("{}x{}", img.width(), img.height());

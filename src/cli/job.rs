@@ -1,10 +1,10 @@
 //! `bumpmap job JOB.toml`, and the run options that `render` shares with it: wires
 //! a job spec to `bumpmap::jobs` (plan, shard, pipeline, progress, animated PNG).
 
-use super::{interrupt, Outcome};
+use super::{interrupt, ranges, Outcome};
 use anyhow::{bail, Result};
 use bumpmap::jobs::{self, apng, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
-use bumpmap::png_io::{PngOptions, MAX_PNG_LEVEL};
+use bumpmap::png_io::PngOptions;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 use std::path::PathBuf;
 
@@ -24,14 +24,13 @@ pub struct JobArgs {
 #[derive(clap::Args)]
 pub struct RunArgs {
     /// Frames in flight on the device (1 to 8).
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES_IN_FLIGHT, value_parser = super::frames_in_flight)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES_IN_FLIGHT, value_parser = ranges::in_flight())]
     in_flight: usize,
-    /// PNG encoding threads (default: one per core).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
+    /// PNG encoding threads, 1 to 256 (default: one per core).
+    #[arg(long, value_name = "N", value_parser = ranges::encode_threads())]
     encode_threads: Option<u16>,
     /// PNG compression: 0 none, 1 fastest (default), 2-9 zlib levels, 9 smallest.
-    #[arg(long, value_name = "0-9", default_value_t = 1,
-          value_parser = clap::value_parser!(u8).range(0..=MAX_PNG_LEVEL as i64))]
+    #[arg(long, value_name = "0-9", default_value_t = 1, value_parser = ranges::png_level())]
     png_level: u8,
     /// fsync each frame before renaming it into place (durable across a power loss; slower).
     #[arg(long)]
@@ -91,8 +90,7 @@ pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: Rendere
     if let Some(out) = &args.apng {
         apng::check(&plan, shard, out)?;
     }
-    let threads =
-        args.encode_threads.map_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()), usize::from);
+    let threads = ranges::encode_threads_or_cores(args.encode_threads);
     let run = RunOptions {
         renderer: RendererOptions { frames_in_flight: args.in_flight, ..options },
         encode_threads: threads,

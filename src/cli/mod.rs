@@ -16,6 +16,7 @@ mod diff;
 mod info;
 mod interrupt;
 mod job;
+mod ranges;
 mod reference;
 mod regress;
 mod render;
@@ -26,6 +27,7 @@ use anyhow::Result;
 use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
+use bumpmap::scene::schema::NumRange;
 use bumpmap::scene::Scene;
 use clap::{Parser, Subcommand};
 use std::path::Path;
@@ -48,7 +50,7 @@ struct Cli {
     validate: bool,
     /// Seconds to wait for one frame before giving up with an error naming it.
     #[arg(long, global = true, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
-          value_parser = positive_seconds)]
+          value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
     gpu_timeout: f64,
     #[command(subcommand)]
     command: Command,
@@ -156,22 +158,6 @@ fn print(text: &str) {
         if e.kind() != std::io::ErrorKind::BrokenPipe {
             log::warn!("cannot print to stdout: {e}");
         }
-    }
-}
-
-fn positive_seconds(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(v),
-        _ => Err(format!("{text}: expected a number of seconds in (0, 1e9]")),
-    }
-}
-
-/// `1..=MAX_FRAMES_IN_FLIGHT`, for `--in-flight`.
-fn frames_in_flight(text: &str) -> Result<usize, String> {
-    let max = bumpmap::gpu::MAX_FRAMES_IN_FLIGHT;
-    match text.parse::<usize>() {
-        Ok(v) if (1..=max).contains(&v) => Ok(v),
-        _ => Err(format!("{text}: expected a whole number in 1..={max}")),
     }
 }
 

@@ -1,7 +1,7 @@
 //! `bumpmap reference`: the exact CPU rendering of a scene, as an RGBA PNG whose
 //! alpha is the coverage. No Vulkan device is opened.
 
-use super::{Outcome, SceneInput};
+use super::{ranges, Outcome, SceneInput};
 use anyhow::{bail, Result};
 use bumpmap::reference::{self, ReferenceOptions, MAX_SAMPLES};
 use std::path::PathBuf;
@@ -14,16 +14,8 @@ pub struct ReferenceArgs {
     #[arg(short, long)]
     output: PathBuf,
     /// N×N stratified sub-pixel positions per pixel, box-filtered (1 = the pixel centre, as the rasterizer samples).
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = samples)]
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = ranges::whole(1, MAX_SAMPLES))]
     samples: u32,
-}
-
-/// `--samples`: `1..=MAX_SAMPLES`.
-pub fn samples(text: &str) -> Result<u32, String> {
-    match text.parse::<u32>() {
-        Ok(v) if (1..=MAX_SAMPLES).contains(&v) => Ok(v),
-        _ => Err(format!("{text}: expected a whole number in 1..={MAX_SAMPLES} (N×N sub-pixel positions per pixel)")),
-    }
 }
 
 pub fn run(args: ReferenceArgs) -> Result<Outcome> {

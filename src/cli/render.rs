@@ -2,12 +2,14 @@
 //! a render job, all through the job pipeline (`bumpmap::jobs`).
 
 use super::job::{self, RunArgs};
-use super::{Outcome, SceneInput};
+use super::{ranges, Outcome, SceneInput};
 use anyhow::{bail, Result};
+use bumpmap::jobs::spec::{MAX_FPS, MAX_JOB_IMAGES, MAX_START_FRAME};
 use bumpmap::jobs::{Animation, Destination, JobSpec};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::grid::{Axis, Grid};
-use bumpmap::scene::{Convention, Scene};
+use bumpmap::scene::schema::NumRange;
+use bumpmap::scene::{Convention, Scene, MAX_TIME};
 use clap::ValueEnum;
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -30,22 +32,21 @@ pub struct RenderArgs {
     #[arg(long, value_enum)]
     convention: Option<ConventionArg>,
     /// Animation time of the ripple patterns, like --set bump.time=T (giving both is an error).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, value_parser = ranges::number(NumRange::Magnitude(MAX_TIME)))]
     time: Option<f64>,
     /// Render a grid: every combination of the values of each varied key, e.g.
     /// --vary mesh.subdivisions=2,8,32 (repeatable).
     #[arg(long = "vary", value_name = "KEY=V1,V2,...", allow_hyphen_values = true)]
     vary: Vec<String>,
     /// Render an animation of N frames; frame n is at the scene's time (or --time) + n / fps.
-    #[arg(long, value_name = "N",
-          value_parser = clap::value_parser!(u32).range(1..=bumpmap::jobs::spec::MAX_JOB_IMAGES as i64))]
+    #[arg(long, value_name = "N", value_parser = ranges::whole(1, MAX_JOB_IMAGES as u32))]
     frames: Option<u32>,
     /// Frames per second of the animation.
-    #[arg(long, default_value_t = 24.0, requires = "frames", allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 24.0, requires = "frames", allow_negative_numbers = true,
+          value_parser = ranges::number(NumRange::PositiveUpTo(MAX_FPS)))]
     fps: f64,
     /// The first frame's number (frames start..start+N).
-    #[arg(long, value_name = "N", requires = "frames",
-          value_parser = clap::value_parser!(u32).range(0..=bumpmap::jobs::spec::MAX_START_FRAME as i64))]
+    #[arg(long, value_name = "N", requires = "frames", value_parser = ranges::whole(0, MAX_START_FRAME))]
     start: Option<u32>,
     #[command(flatten)]
     run: RunArgs,
@@ -56,9 +57,6 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
         && args.input.overrides.iter().any(|o| o.split('=').next().map(str::trim) == Some("bump.time"))
     {
         bail!("--time and --set bump.time both set the animation time; give one of them");
-    }
-    if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= bumpmap::jobs::spec::MAX_FPS) {
-        bail!("--fps {}: must be a number in (0, {}]", args.fps, bumpmap::jobs::spec::MAX_FPS);
     }
     let destination = Destination::parse(&args.output, "".as_ref(), "-o").map_err(anyhow::Error::msg)?;
     let (mut scene, stem) = args.input.load()?;
@@ -91,9 +89,6 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
 fn set_time(scene: &mut Scene, t: f64) -> Result<()> {
     if scene.bump.time().is_none() {
         bail!("--time {t}: bump.pattern = \"{}\" does not move with time (only the ripples do)", scene.bump.name());
-    }
-    if !(t.is_finite() && t.abs() <= bumpmap::scene::MAX_TIME) {
-        bail!("--time {t}: must be a number in [-{0}, {0}]", bumpmap::scene::MAX_TIME);
     }
     scene.bump = scene.bump.at_time(t);
     scene.origins.insert("bump.time".into(), format!("--time {t}"));

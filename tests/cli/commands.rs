@@ -216,7 +216,32 @@ fn every_error_exits_2_and_usage_errors_too() {
         stderr(&o)
     );
     let o = bumpmap_in(dir.path(), &["bench", "--frames", "0"]);
-    assert!(stderr(&o).contains("--frames 0: must be at least 1"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("invalid value '0' for '--frames <N>': 0 is not in 1..=1000000"), "{}", stderr(&o));
+}
+
+#[test]
+fn numeric_flags_are_refused_while_parsing_with_their_range() {
+    let dir = tempfile::tempdir().unwrap();
+    // The same flag has the same range in every subcommand that takes it.
+    for (args, message) in [
+        (&["render", "-o", "x.png", "--encode-threads", "0"][..], "'--encode-threads <N>': 0 is not in 1..=256"),
+        (&["job", "job.toml", "--encode-threads", "257"][..], "'--encode-threads <N>': 257 is not in 1..=256"),
+        (&["bench", "--job", "--encode-threads", "0"][..], "'--encode-threads <N>': 0 is not in 1..=256"),
+        (&["render", "-o", "x.png", "--in-flight", "0"][..], "'--in-flight <N>': 0 is not in 1..=8"),
+        (&["job", "job.toml", "--in-flight", "9"][..], "'--in-flight <N>': 9 is not in 1..=8"),
+        (&["bench", "--in-flight", "nine"][..], "'--in-flight <N>': expected a whole number in 1..=8"),
+        (&["bench", "--job", "--png-level", "10"][..], "'--png-level <0-9>': 10 is not in 0..=9"),
+        (&["bench", "--size", "16385"][..], "'--size <PIXELS>': 16385 is not in 1..=16384"),
+        (&["render", "-o", "out/", "--frames", "2", "--fps", "0"][..], "'--fps <FPS>': 0 is not in (0, 10000]"),
+        (&["render", "-o", "x.png", "--time", "2e9"][..], "'--time <TIME>': 2e9 is not in [-1e9, 1e9]"),
+        (&["--gpu-timeout", "0", "info"][..], "'--gpu-timeout <SECONDS>': 0 is not in (0, 1e9]"),
+    ] {
+        let o = bumpmap_in(dir.path(), args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).starts_with("error: invalid value '"), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+    assert!(files_in(dir.path()).is_empty(), "{:?}", files_in(dir.path()));
 }
 
 #[test]

@@ -176,12 +176,20 @@ fn bad_option_values_are_errors_naming_the_option() {
     let dir = tempfile::tempdir().unwrap();
     let a = write_png(dir.path(), "a.png", 2, 2, [0, 0, 0, 255]);
     let run = |args: &[&str]| bumpmap(&[&["diff", s(&a), s(&a)], args].concat());
-    assert_error(&run(&["--threshold", "1.5"]), "--threshold 1.5: must be in [0, 1]");
-    assert_error(&run(&["--threshold", "-0.1"]), "--threshold -0.1: must be in [0, 1]");
-    assert_error(&run(&["--threshold", "NaN"]), "--threshold NaN: must be in [0, 1]");
-    assert_error(&run(&["--alpha", "2"]), "--alpha 2: must be in [0, 1]");
-    assert_error(&run(&["--window", "0"]), "--window 0: must be at least 1");
-    // Values that do not parse are clap's usage errors: also exit 2, naming the option.
+    // A value out of range is a usage error while clap parses: exit 2, naming the
+    // option, the value and the range.
+    let usage_error = |o: &Output, message: &str| {
+        assert_eq!(o.status.code(), Some(2), "stdout {} stderr {}", stdout(o), stderr(o));
+        assert!(stderr(o).starts_with(&format!("error: {message}\n")), "{}", stderr(o));
+        assert_eq!(stdout(o), "");
+    };
+    usage_error(&run(&["--threshold", "1.5"]), "invalid value '1.5' for '--threshold <T>': 1.5 is not in [0, 1]");
+    usage_error(&run(&["--threshold", "-0.1"]), "invalid value '-0.1' for '--threshold <T>': -0.1 is not in [0, 1]");
+    usage_error(&run(&["--threshold", "NaN"]), "invalid value 'NaN' for '--threshold <T>': NaN is not in [0, 1]");
+    usage_error(&run(&["--threshold", "abc"]), "invalid value 'abc' for '--threshold <T>': expected a number in [0, 1]");
+    usage_error(&run(&["--alpha", "2"]), "invalid value '2' for '--alpha <A>': 2 is not in [0, 1]");
+    usage_error(&run(&["--window", "0"]), "invalid value '0' for '--window <N>': 0 is not in 1..=4294967295");
+    // Values that do not parse are clap's usage errors too, naming the option.
     for (args, option) in [
         (&["--threshold", "abc"][..], "--threshold <T>"),
         (&["--window", "-3"][..], "--window <N>"),
