@@ -506,7 +506,8 @@ impl File<'_> {
     }
 
     /// One primitive's corners in its local space, or `None` for a primitive that is
-    /// not made of triangles (logged).
+    /// not made of triangles (logged): its vertex attributes, its triangles' indices,
+    /// then one corner per triangle corner.
     fn corners(
         &mut self,
         primitive: &::gltf::Primitive,
@@ -522,6 +523,20 @@ impl File<'_> {
         if primitive.morph_targets().len() > 0 {
             return Err(self.fail(ErrorKind::Unsupported(format!("{place} has morph targets (they are not read)"))));
         }
+        let vertices = self.vertex_attributes(primitive, place, options)?;
+        let indices = self.triangle_indices(primitive, place, vertices.positions.len(), corners_total)?;
+        Ok(Some(unroll(mode, &indices, &vertices)))
+    }
+
+    /// A primitive's vertex attributes, one element per vertex (a [`Corners`] whose
+    /// corner k is vertex k), in the project's conventions: unit normals, unit
+    /// tangents with the project's handedness.
+    fn vertex_attributes(
+        &mut self,
+        primitive: &::gltf::Primitive,
+        place: &str,
+        options: &MeshOptions,
+    ) -> Result<Corners, AssetError> {
         let float = [(DataType::F32, false)];
         let position = primitive
             .get(&Semantic::Positions)
@@ -577,7 +592,20 @@ impl File<'_> {
                 None
             }
         };
+        Ok(Corners { positions, normals, st, tangents })
+    }
 
+    /// A primitive's indices (`0..count` without an index accessor), checked: a whole
+    /// number of triangles, each index below `count`, and the corners of every
+    /// primitive so far (`corners_total`, updated) within the limits.
+    fn triangle_indices(
+        &mut self,
+        primitive: &::gltf::Primitive,
+        place: &str,
+        count: usize,
+        corners_total: &mut u64,
+    ) -> Result<Vec<u32>, AssetError> {
+        let mode = primitive.mode();
         let indices: Vec<u32> = match primitive.indices() {
             Some(a) => {
                 let allowed = [(DataType::U8, false), (DataType::U16, false), (DataType::U32, false)];
@@ -592,17 +620,13 @@ impl File<'_> {
             }
             None => (0..count as u32).collect(),
         };
-        let triangles = match mode {
-            Mode::Triangles => indices.len() / 3,
-            _ => indices.len().saturating_sub(2),
-        };
         if mode == Mode::Triangles && !indices.len().is_multiple_of(3) {
             return Err(self.fail(ErrorKind::Gltf(format!(
                 "{place}: {} indices is not a whole number of triangles",
                 indices.len()
             ))));
         }
-        *corners_total += 3 * triangles as u64;
+        *corners_total += 3 * triangle_count(mode, indices.len()) as u64;
         Limits::check("the number of corners", "max_vertices", self.limits.max_vertices, *corners_total)
             .map_err(|k| self.fail(k))?;
         Limits::check("the number of indices", "max_indices", self.limits.max_indices, *corners_total)
@@ -614,23 +638,7 @@ impl File<'_> {
                 count: count as u64,
             }));
         }
-        // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), fan (i+1, i+2, 0).
-        let corner_index = |k: usize| -> usize {
-            let (tri, corner) = (k / 3, k % 3);
-            indices[match mode {
-                Mode::TriangleStrip => [tri, tri + 1 + tri % 2, tri + 2 - tri % 2][corner],
-                Mode::TriangleFan => [tri + 1, tri + 2, 0][corner],
-                _ => k,
-            }] as usize
-        };
-        let n = 3 * triangles;
-        let pick = |k| corner_index(k);
-        Ok(Some(Corners {
-            positions: (0..n).map(|k| positions[pick(k)]).collect(),
-            normals: normals.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-            st: st.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-            tangents: tangents.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-        }))
+        Ok(indices)
     }
 
     fn material(&mut self, document: &::gltf::Document, index: Option<usize>) -> Result<Option<Material>, AssetError> {
@@ -679,6 +687,35 @@ impl File<'_> {
                 None => Ok(ImageSource::Path(self.resolve(uri, &format!("image {}", image.index()))?)),
             },
         }
+    }
+}
+
+/// Triangles in a list (`Triangles`), strip or fan of `indices` indices.
+fn triangle_count(mode: Mode, indices: usize) -> usize {
+    match mode {
+        Mode::Triangles => indices / 3,
+        _ => indices.saturating_sub(2),
+    }
+}
+
+/// The triangle list of `indices` in `mode`: each triangle's three corners, taking
+/// each attribute of `vertices` at the corner's vertex.
+fn unroll(mode: Mode, indices: &[u32], vertices: &Corners) -> Corners {
+    // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), fan (i+1, i+2, 0).
+    let pick = |k: usize| -> usize {
+        let (tri, corner) = (k / 3, k % 3);
+        indices[match mode {
+            Mode::TriangleStrip => [tri, tri + 1 + tri % 2, tri + 2 - tri % 2][corner],
+            Mode::TriangleFan => [tri + 1, tri + 2, 0][corner],
+            _ => k,
+        }] as usize
+    };
+    let n = 3 * triangle_count(mode, indices.len());
+    Corners {
+        positions: (0..n).map(|k| vertices.positions[pick(k)]).collect(),
+        normals: vertices.normals.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
+        st: vertices.st.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
+        tangents: vertices.tangents.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
     }
 }
 

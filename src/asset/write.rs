@@ -62,87 +62,18 @@ pub struct GltfAsset<'a> {
 
 /// The files of a glTF asset, `(file name, bytes)`, the glTF or GLB file first.
 /// Errors if the indices do not fit the chosen index type.
+///
+/// The binary buffer holds, in order, the indices, the vertex attributes and (in the
+/// binary layout) the images; accessor 0 is the indices'.
 pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<u8>)>, ErrorKind> {
-    let mesh = asset.mesh;
     let mut bin = Bin::default();
-    let mut accessors: Vec<Value> = Vec::new();
-    let n = mesh.vertices.len();
-    let max_index = mesh.indices.iter().copied().max().unwrap_or(0);
-    let (component, bytes): (u32, Vec<u8>) = match asset.indices {
-        IndexType::U8 if max_index <= u8::MAX as u32 => (5121, mesh.indices.iter().map(|&i| i as u8).collect()),
-        IndexType::U16 if max_index <= u16::MAX as u32 => {
-            (5123, mesh.indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect())
-        }
-        IndexType::U32 => (5125, mesh.indices.iter().flat_map(|&i| i.to_le_bytes()).collect()),
-        other => return Err(ErrorKind::Unsupported(format!("vertex index {max_index} as {other:?}"))),
-    };
-    let v = bin.view(&bytes, Some(34963));
-    accessors
-        .push(json!({ "bufferView": v, "componentType": component, "count": mesh.indices.len(), "type": "SCALAR" }));
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for v in &mesh.vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(v.position[k]);
-            hi[k] = hi[k].max(v.position[k]);
-        }
-    }
-    let verts = &mesh.vertices;
-    let mut columns: Vec<(&str, &str, Vec<f32>, Value)> = vec![
-        ("POSITION", "VEC3", verts.iter().flat_map(|v| v.position).collect(), json!({ "min": lo, "max": hi })),
-        ("NORMAL", "VEC3", verts.iter().flat_map(|v| v.normal).collect(), json!({})),
-        ("TEXCOORD_0", "VEC2", verts.iter().flat_map(|v| v.st).collect(), json!({})),
-    ];
-    if asset.tangents {
-        let t = verts.iter().flat_map(|v| [v.tangent[0], v.tangent[1], v.tangent[2], -v.tangent[3]]).collect();
-        columns.push(("TANGENT", "VEC4", t, json!({})));
-    }
-    let mut attributes = serde_json::Map::new();
-    for (name, ty, values, extra) in columns {
-        let bytes: Vec<u8> = values.iter().flat_map(|f| f.to_le_bytes()).collect();
-        let mut a =
-            json!({ "bufferView": bin.view(&bytes, Some(34962)), "componentType": 5126, "count": n, "type": ty });
-        if let Value::Object(m) = extra {
-            a.as_object_mut().expect("an object").extend(m);
-        }
-        accessors.push(a);
-        attributes.insert(name.to_string(), json!(accessors.len() - 1));
-    }
-
-    let mut images: Vec<Value> = Vec::new();
-    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
-    let mut image = |bin: &mut Bin, img: &Image| -> usize {
-        images.push(match layout {
-            Layout::Separate => {
-                files.push((img.file_name.to_string(), img.png.to_vec()));
-                json!({ "uri": img.file_name })
-            }
-            Layout::Embedded => json!({ "uri": format!("data:image/png;base64,{}", BASE64.encode(img.png)) }),
-            Layout::Binary => json!({ "bufferView": bin.view(img.png, None), "mimeType": "image/png" }),
-        });
-        images.len() - 1
-    };
-    let mut material = json!({ "pbrMetallicRoughness": { "metallicFactor": 0.0, "roughnessFactor": 0.5 } });
-    if let Some((img, scale)) = &asset.normal_map {
-        let i = image(&mut bin, img);
-        material["normalTexture"] = json!({ "index": i, "scale": scale });
-    }
-    if let Some(img) = &asset.base_color {
-        let i = image(&mut bin, img);
-        material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": i });
-    }
+    let mut accessors = vec![index_accessor(asset.mesh, asset.indices, &mut bin)?];
+    let attributes = vertex_accessors(asset.mesh, asset.tangents, &mut bin, &mut accessors);
+    let (material, images, mut files) = material(asset, layout, &mut bin);
     let Bin { bytes: mut bin, views } = bin;
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
-    let textures: Vec<Value> = (0..images.len()).map(|i| json!({ "sampler": 0, "source": i })).collect();
-    let buffer = match layout {
-        Layout::Separate => json!({ "byteLength": bin.len(), "uri": format!("{}.bin", asset.name) }),
-        Layout::Embedded => json!({
-            "byteLength": bin.len(),
-            "uri": format!("data:application/octet-stream;base64,{}", BASE64.encode(&bin)),
-        }),
-        Layout::Binary => json!({ "byteLength": bin.len() }),
-    };
     let mut doc = json!({
         "asset": { "version": "2.0", "generator": "bumpmap asset::write" },
         "scene": 0,
@@ -152,9 +83,10 @@ pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<
         "materials": [material],
         "accessors": accessors,
         "bufferViews": views,
-        "buffers": [buffer],
+        "buffers": [buffer(&bin, layout, asset.name)],
     });
     if !images.is_empty() {
+        let textures: Vec<Value> = (0..images.len()).map(|i| json!({ "sampler": 0, "source": i })).collect();
         doc["images"] = json!(images);
         doc["textures"] = json!(textures);
         doc["samplers"] = json!([{}]);
@@ -169,9 +101,112 @@ pub fn gltf_files(asset: &GltfAsset, layout: Layout) -> Result<Vec<(String, Vec<
         Layout::Embedded => out.push((format!("{}.gltf", asset.name), json)),
         Layout::Binary => out.push((format!("{}.glb", asset.name), glb(json, &bin))),
     }
-    out.extend(files);
-    Ok(out)
+    files.splice(0..0, out);
+    Ok(files)
 }
+
+/// The indices as `index_type`, in a view of their own, and their accessor; an
+/// error if the largest index does not fit.
+fn index_accessor(mesh: &Mesh, index_type: IndexType, bin: &mut Bin) -> Result<Value, ErrorKind> {
+    let max_index = mesh.indices.iter().copied().max().unwrap_or(0);
+    let (component, bytes): (u32, Vec<u8>) = match index_type {
+        IndexType::U8 if max_index <= u8::MAX as u32 => (5121, mesh.indices.iter().map(|&i| i as u8).collect()),
+        IndexType::U16 if max_index <= u16::MAX as u32 => {
+            (5123, mesh.indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect())
+        }
+        IndexType::U32 => (5125, mesh.indices.iter().flat_map(|&i| i.to_le_bytes()).collect()),
+        other => return Err(ErrorKind::Unsupported(format!("vertex index {max_index} as {other:?}"))),
+    };
+    let v = bin.view(&bytes, Some(34963));
+    Ok(json!({ "bufferView": v, "componentType": component, "count": mesh.indices.len(), "type": "SCALAR" }))
+}
+
+/// `POSITION` (with its bounds, which glTF requires), `NORMAL`, `TEXCOORD_0` and,
+/// with `tangents`, `TANGENT` (glTF's handedness), each in a view of its own, their
+/// accessors appended to `accessors`; returns the primitive's `attributes`.
+fn vertex_accessors(
+    mesh: &Mesh,
+    tangents: bool,
+    bin: &mut Bin,
+    accessors: &mut Vec<Value>,
+) -> serde_json::Map<String, Value> {
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for v in &mesh.vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v.position[k]);
+            hi[k] = hi[k].max(v.position[k]);
+        }
+    }
+    let verts = &mesh.vertices;
+    let mut columns: Vec<(&str, &str, Vec<f32>, Value)> = vec![
+        ("POSITION", "VEC3", verts.iter().flat_map(|v| v.position).collect(), json!({ "min": lo, "max": hi })),
+        ("NORMAL", "VEC3", verts.iter().flat_map(|v| v.normal).collect(), json!({})),
+        ("TEXCOORD_0", "VEC2", verts.iter().flat_map(|v| v.st).collect(), json!({})),
+    ];
+    if tangents {
+        let t = verts.iter().flat_map(|v| [v.tangent[0], v.tangent[1], v.tangent[2], -v.tangent[3]]).collect();
+        columns.push(("TANGENT", "VEC4", t, json!({})));
+    }
+    let mut attributes = serde_json::Map::new();
+    for (name, ty, values, extra) in columns {
+        let bytes: Vec<u8> = values.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let mut a = json!({
+            "bufferView": bin.view(&bytes, Some(34962)),
+            "componentType": 5126,
+            "count": verts.len(),
+            "type": ty,
+        });
+        if let Value::Object(m) = extra {
+            a.as_object_mut().expect("an object").extend(m);
+        }
+        accessors.push(a);
+        attributes.insert(name.to_string(), json!(accessors.len() - 1));
+    }
+    attributes
+}
+
+/// The material, with the asset's normal map and base colour as its textures; its
+/// `images`, and the image files the separate layout writes beside the glTF file.
+fn material(asset: &GltfAsset, layout: Layout, bin: &mut Bin) -> (Value, Vec<Value>, Vec<NamedFile>) {
+    let mut images: Vec<Value> = Vec::new();
+    let mut files: Vec<NamedFile> = Vec::new();
+    let mut image = |bin: &mut Bin, img: &Image| -> usize {
+        images.push(match layout {
+            Layout::Separate => {
+                files.push((img.file_name.to_string(), img.png.to_vec()));
+                json!({ "uri": img.file_name })
+            }
+            Layout::Embedded => json!({ "uri": format!("data:image/png;base64,{}", BASE64.encode(img.png)) }),
+            Layout::Binary => json!({ "bufferView": bin.view(img.png, None), "mimeType": "image/png" }),
+        });
+        images.len() - 1
+    };
+    let mut material = json!({ "pbrMetallicRoughness": { "metallicFactor": 0.0, "roughnessFactor": 0.5 } });
+    if let Some((img, scale)) = &asset.normal_map {
+        let i = image(bin, img);
+        material["normalTexture"] = json!({ "index": i, "scale": scale });
+    }
+    if let Some(img) = &asset.base_color {
+        let i = image(bin, img);
+        material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": i });
+    }
+    (material, images, files)
+}
+
+/// The one buffer: `NAME.bin`, a data URI, or (binary layout) the GLB's BIN chunk.
+fn buffer(bin: &[u8], layout: Layout, name: &str) -> Value {
+    match layout {
+        Layout::Separate => json!({ "byteLength": bin.len(), "uri": format!("{name}.bin") }),
+        Layout::Embedded => json!({
+            "byteLength": bin.len(),
+            "uri": format!("data:application/octet-stream;base64,{}", BASE64.encode(bin)),
+        }),
+        Layout::Binary => json!({ "byteLength": bin.len() }),
+    }
+}
+
+/// A file to write: its name and its bytes.
+type NamedFile = (String, Vec<u8>);
 
 const BASE64: base64::engine::GeneralPurpose = base64::engine::general_purpose::STANDARD;
 
