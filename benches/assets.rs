@@ -34,6 +34,7 @@ fn fastest<T>(runs: usize, mut f: impl FnMut() -> T) -> (Duration, T) {
 
 fn torus(triangles_over_2: [u32; 2]) -> Mesh {
     Mesh::build(&MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.4, segments: triangles_over_2 })
+        .expect("analytic")
 }
 
 fn main() {

@@ -153,7 +153,7 @@ fn main() -> Result<()> {
 
     // The torus: R = 1, r = 0.4, 48 × 24 segments, Orange Book bumps, UV (s, 1 − t).
     let spec = MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.4, segments: [48, 24] };
-    let analytic = Mesh::build(&spec);
+    let analytic = Mesh::build(&spec).ok_or("a torus is analytic")?;
     let mut corners = Corners::from_mesh(&analytic);
     corners.tangents = None;
     for st in corners.st.iter_mut().flatten() {

@@ -46,7 +46,7 @@
 //!     "default",
 //!     &["width=64".into(), "height=64".into()],
 //! )?;
-//! let base = scene.bump;
+//! let base = scene.bump.clone();
 //! let frames: Vec<Scene> = (0..3)
 //!     .map(|n| {
 //!         scene.bump = base.at_time(n as f64 / 24.0);

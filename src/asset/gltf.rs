@@ -339,14 +339,8 @@ impl File<'_> {
 
     /// The path of a relative URI (percent-decoded) against the glTF file's folder.
     fn resolve(&self, uri: &str, what: &str) -> Result<PathBuf, AssetError> {
-        if uri.split('/').next().is_some_and(|first| first.contains(':')) {
-            return Err(self.fail(ErrorKind::Unsupported(format!(
-                "{what}'s uri {uri:?} (only relative paths and data: URIs are read)"
-            ))));
-        }
-        let decoded = urlencoding::decode(uri)
-            .map_err(|_| self.fail(ErrorKind::Gltf(format!("{what}'s uri {uri:?} is not percent-encoded UTF-8"))))?;
-        Ok(self.base.join(decoded.as_ref()))
+        let decoded = decode_uri(uri, what).map_err(|k| self.fail(k))?;
+        Ok(self.base.join(decoded))
     }
 
     fn buffer(&mut self, buffer: ::gltf::Buffer) -> Result<Arc<[u8]>, AssetError> {
@@ -671,6 +665,50 @@ impl File<'_> {
             },
         }
     }
+}
+
+/// A relative URI percent-decoded; any other scheme than `data:` (handled before) is
+/// refused by name.
+fn decode_uri(uri: &str, what: &str) -> Result<String, ErrorKind> {
+    if uri.split('/').next().is_some_and(|first| first.contains(':')) {
+        return Err(ErrorKind::Unsupported(format!(
+            "{what}'s uri {uri:?} (only relative paths and data: URIs are read)"
+        )));
+    }
+    urlencoding::decode(uri)
+        .map(|d| d.into_owned())
+        .map_err(|_| ErrorKind::Gltf(format!("{what}'s uri {uri:?} is not percent-encoded UTF-8")))
+}
+
+/// Whether `path` names a glTF file (`.gltf` or `.glb`, any case).
+pub fn is_gltf(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+}
+
+/// The external files the glTF file `path` (whose bytes are `bytes`) names: each
+/// buffer and image given by a relative URI (not a data URI, not the GLB's BIN
+/// chunk), in the file's order, each once, as the URI percent-decoded and as the
+/// path it resolves to. What a scene's identity hashes beside the file itself.
+pub fn external_files(bytes: &[u8], path: &Path) -> Result<Vec<(String, PathBuf)>, AssetError> {
+    let fail = |kind| AssetError::new(path, kind);
+    let json = if bytes.starts_with(b"glTF") { split_glb(bytes).map_err(fail)?.0 } else { bytes };
+    let root: ::gltf::json::Root =
+        ::gltf::json::deserialize::from_slice(json).map_err(|e| fail(ErrorKind::Gltf(e.to_string())))?;
+    let base = path.parent().unwrap_or(Path::new(""));
+    let buffers = root.buffers.iter().enumerate().map(|(i, b)| (b.uri.as_deref(), format!("buffer {i}")));
+    let images = root.images.iter().enumerate().map(|(i, m)| (m.uri.as_deref(), format!("image {i}")));
+    let mut out: Vec<(String, PathBuf)> = Vec::new();
+    for (uri, what) in buffers.chain(images) {
+        let Some(uri) = uri.filter(|u| !u.starts_with("data:")) else { continue };
+        let decoded = decode_uri(uri, &what).map_err(fail)?;
+        if !out.iter().any(|(u, _)| *u == decoded) {
+            let resolved = base.join(&decoded);
+            out.push((decoded, resolved));
+        }
+    }
+    Ok(out)
 }
 
 /// A data URI's media type (if it names one) and its decoded bytes.

@@ -9,6 +9,11 @@
 //! pattern's [`height`] (the tests check this by finite differences), so a sign or
 //! rotation mistake in either shows up as a mismatch between the two.
 //!
+//! A normal or height map (`BumpPattern::NormalMap`, `HeightMap`) has no formula:
+//! its normal is sampled from its image, not evaluated here. These functions treat
+//! a map as the flat surface (height 0, normal (0, 0, 1)); callers that draw or trace
+//! maps sample them instead.
+//!
 //! `fract` is GLSL's `x − floor(x)` (in `[0, 1)` also for negative x), not Rust's
 //! `f64::fract` (`x − trunc(x)`, negative for negative x).
 
@@ -57,6 +62,7 @@ pub fn height(pattern: &BumpPattern, s: f64, t: f64) -> f64 {
             let d = orange_book_offset(density, s, t).length_squared();
             -d.min(size) / (2.0 * density)
         }
+        BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => 0.0,
     }
 }
 
@@ -96,6 +102,7 @@ pub fn unnormalized_normal(pattern: &BumpPattern, s: f64, t: f64) -> DVec3 {
                 p.extend(1.0)
             }
         }
+        BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => DVec3::Z,
     }
 }
 

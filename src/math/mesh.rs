@@ -65,13 +65,15 @@ impl Mesh {
     ///   indices (the degenerate triangles at the poles are left out).
     /// - torus `[a, b]`: `(a+1)(b+1)` vertices (both seams duplicated), `6ab` indices.
     ///
-    /// Zero counts are treated as 1.
-    pub fn build(spec: &MeshSpec) -> Mesh {
-        let surface = Surface::from_spec(spec);
+    /// Zero counts are treated as 1. `None` for a mesh file, which is loaded
+    /// (`crate::asset`), not built.
+    pub fn build(spec: &MeshSpec) -> Option<Mesh> {
+        let surface = Surface::from_spec(spec)?;
         let ([cols, rows], is_sphere) = match *spec {
             MeshSpec::Plane { subdivisions, .. } => ([subdivisions; 2], false),
             MeshSpec::Sphere { segments, .. } => (segments, true),
             MeshSpec::Torus { segments, .. } => (segments, false),
+            MeshSpec::File(_) => return None,
         };
         let (cols, rows) = (cols.max(1), rows.max(1));
         let (lo, hi) = surface.param_range();
@@ -111,7 +113,7 @@ impl Mesh {
                 }
             }
         }
-        Mesh { vertices, indices }
+        Some(Mesh { vertices, indices })
     }
 
     /// The vertices as bytes, for a vertex buffer (`Vertex::STRIDE` bytes each).
@@ -150,15 +152,17 @@ pub enum Surface {
 }
 
 impl Surface {
-    /// The surface a mesh spec tessellates.
-    pub fn from_spec(spec: &MeshSpec) -> Surface {
-        match *spec {
+    /// The surface a mesh spec tessellates; `None` for a mesh file, whose triangles
+    /// are all there is.
+    pub fn from_spec(spec: &MeshSpec) -> Option<Surface> {
+        Some(match *spec {
             MeshSpec::Plane { min, max, .. } => {
                 Surface::Plane { min: DVec2::from_array(min), max: DVec2::from_array(max) }
             }
             MeshSpec::Sphere { radius, .. } => Surface::Sphere { radius },
             MeshSpec::Torus { major_radius, minor_radius, .. } => Surface::Torus { major_radius, minor_radius },
-        }
+            MeshSpec::File(_) => return None,
+        })
     }
 
     /// The (s, t) rectangle the mesh covers: `(min, max)` for the plane, `[0,1]²` otherwise.

@@ -53,7 +53,7 @@ use crate::math::frame::Frame;
 use crate::math::intersect;
 use crate::math::mesh::Surface;
 use crate::math::shading;
-use crate::scene::{Projection, Scene};
+use crate::scene::{BumpPattern, Projection, Scene};
 use glam::{DMat3, DMat4, DVec2, DVec3};
 use rayon::prelude::*;
 
@@ -239,7 +239,7 @@ impl<'a> Tracer<'a> {
     /// Prepares `scene`; fails for a singular model transform and for surfaces or
     /// cameras outside what the scene parser accepts (possible in scenes built in code).
     pub fn new(scene: &'a Scene) -> Result<Tracer<'a>, ReferenceError> {
-        check_scene(scene)?;
+        let surface = check_scene(scene)?;
         let model = scene.model.matrix();
         let linear = DMat3::from_mat4(model);
         let determinant = linear.determinant();
@@ -253,7 +253,7 @@ impl<'a> Tracer<'a> {
         Ok(Tracer {
             scene,
             camera: PixelCamera::new(&scene.camera, scene.width, scene.height),
-            surface: Surface::from_spec(&scene.mesh),
+            surface,
             to_model,
             linear,
             normal_matrix: linear.inverse().transpose(),
@@ -336,10 +336,19 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// The scene parser's ranges for what the reference relies on, for scenes built in code.
-fn check_scene(scene: &Scene) -> Result<(), ReferenceError> {
+/// The scene parser's ranges for what the reference relies on, for scenes built in
+/// code; the analytic surface. Mesh files and maps are not traced (yet).
+fn check_scene(scene: &Scene) -> Result<Surface, ReferenceError> {
     let unsupported = |what: String| Err(ReferenceError::Unsupported { what });
-    let surface = Surface::from_spec(&scene.mesh);
+    let Some(surface) = Surface::from_spec(&scene.mesh) else {
+        return unsupported(format!("a {} mesh file (the reference traces analytic surfaces)", scene.mesh.shape()));
+    };
+    if let BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) = scene.bump {
+        return unsupported(format!(
+            "bump.pattern = {:?} (the reference evaluates procedural bumps)",
+            scene.bump.name()
+        ));
+    }
     match surface {
         Surface::Plane { min, max } if !(min.is_finite() && max.is_finite() && min.x < max.x && min.y < max.y) => {
             return unsupported(format!("a plane from {min} to {max} (needs finite min < max in x and y)"));
@@ -374,5 +383,5 @@ fn check_scene(scene: &Scene) -> Result<(), ReferenceError> {
             c.near, c.far
         ));
     }
-    Ok(())
+    Ok(surface)
 }

@@ -51,11 +51,12 @@ mod variant;
 pub use crate::gpu::{DeviceChoice, Pixels, ReadbackPath, Ticket, Validation, DEFAULT_FRAMES_IN_FLIGHT};
 pub use variant::{AblationStep, Variant};
 
+use crate::asset::{AssetError, ErrorKind};
 use crate::gpu::{
     Context, ContextOptions, DeviceInfo, Draw, FrameRing, Geometry, GpuError, Pipelines, ValidationMonitor, Winding,
 };
 use crate::math::mesh::Mesh;
-use crate::scene::{MeshSpec, Scene, SceneError};
+use crate::scene::{BumpPattern, MeshSpec, Scene, SceneError};
 use std::borrow::Borrow;
 use std::collections::VecDeque;
 use std::mem::ManuallyDrop;
@@ -71,6 +72,9 @@ pub enum RenderError {
     Scene(#[from] SceneError),
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A file the scene names could not be used.
+    #[error(transparent)]
+    Asset(#[from] AssetError),
 }
 
 impl RenderError {
@@ -83,7 +87,7 @@ impl RenderError {
     pub fn gpu(&self) -> Option<&GpuError> {
         match self {
             RenderError::Gpu(e) => Some(e),
-            RenderError::Scene(_) => None,
+            RenderError::Scene(_) | RenderError::Asset(_) => None,
         }
     }
 }
@@ -221,6 +225,7 @@ impl Renderer {
     /// slots hold frames that were not waited for yet.
     pub fn submit(&mut self, scene: &Scene, variant: Variant) -> Result<Ticket, RenderError> {
         self.check_size(scene)?;
+        check_drawable(scene)?;
         let DeviceObjects { pipelines, ring, mesh } = &mut *self.gpu;
         let geometry = prepare_mesh(mesh, ring, &mut self.ctx, &scene.mesh)?;
         let pipeline = pipelines.get(&self.ctx, programs::pipeline_key(scene, variant))?;
@@ -331,6 +336,17 @@ impl Renderer {
     }
 }
 
+/// Mesh files and maps are read by the scene but not drawn yet.
+fn check_drawable(scene: &Scene) -> Result<(), AssetError> {
+    let map = matches!(scene.bump, BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_));
+    if !map && scene.files().next().is_none() {
+        return Ok(());
+    }
+    let path = scene.files().next().map_or_else(|| "the scene".into(), |f| f.resolved.clone());
+    let kind = ErrorKind::Unsupported("drawing mesh files, maps and colour images (not implemented yet)".into());
+    Err(AssetError { path, kind })
+}
+
 /// The geometry of `spec`, built if the current mesh is another: the old one is
 /// retired, destroyed once the frames in flight that draw it are finished.
 fn prepare_mesh<'a>(
@@ -345,7 +361,7 @@ fn prepare_mesh<'a>(
     let mesh = match current {
         Some(mesh) => mesh,
         None => {
-            let built = Mesh::build(spec);
+            let built = Mesh::build(spec).expect("a mesh file is refused before (check_drawable)");
             let geometry = Geometry::new(ctx, "mesh", built.vertex_bytes(), &built.indices)?;
             current.insert(CurrentMesh { spec: spec.clone(), geometry })
         }

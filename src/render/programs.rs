@@ -70,12 +70,13 @@ pub(crate) fn program(variant: Variant) -> &'static Program {
     }
 }
 
-/// The `SurfaceKind` code of a mesh's analytic surface.
-pub(crate) fn surface_kind(mesh: &MeshSpec) -> u32 {
+/// The `SurfaceKind` code of a mesh's analytic surface; `None` for a mesh file.
+pub(crate) fn surface_kind(mesh: &MeshSpec) -> Option<u32> {
     match mesh {
-        MeshSpec::Plane { .. } => SURFACE_PLANE,
-        MeshSpec::Sphere { .. } => SURFACE_SPHERE,
-        MeshSpec::Torus { .. } => SURFACE_TORUS,
+        MeshSpec::Plane { .. } => Some(SURFACE_PLANE),
+        MeshSpec::Sphere { .. } => Some(SURFACE_SPHERE),
+        MeshSpec::Torus { .. } => Some(SURFACE_TORUS),
+        MeshSpec::File(_) => None,
     }
 }
 
@@ -98,6 +99,8 @@ pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
                 BumpPattern::RipplePlanar { .. } => BUMP_RIPPLE_PLANAR,
                 BumpPattern::RippleRadial { .. } => BUMP_RIPPLE_RADIAL,
                 BumpPattern::OrangeBook { .. } => BUMP_ORANGE_BOOK,
+                // Refused before a pipeline is asked for (`Renderer::submit`).
+                BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => BUMP_NONE,
             },
         );
         set(
@@ -117,7 +120,7 @@ pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
     }
     if variant == Variant::Ablation(AblationStep::ExactFrame) {
         set(SPEC_EXACT_FRAME, 1);
-        set(SPEC_SURFACE_KIND, surface_kind(&scene.mesh));
+        set(SPEC_SURFACE_KIND, surface_kind(&scene.mesh).unwrap_or(SURFACE_PLANE));
     }
     if variant == Variant::EYE {
         // A frame that is the same at every vertex is a uniform, not three varyings

@@ -127,6 +127,7 @@ impl Uniforms {
             BumpPattern::OrangeBook { density, size } => {
                 (u.bump_density, u.bump_size) = (density as f32, size as f32);
             }
+            BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => {}
         }
         u
     }
@@ -137,7 +138,7 @@ impl Uniforms {
 pub fn constant_frame(mesh: &MeshSpec) -> Option<Frame> {
     match mesh {
         MeshSpec::Plane { .. } => Some(Frame::IDENTITY),
-        MeshSpec::Sphere { .. } | MeshSpec::Torus { .. } => None,
+        MeshSpec::Sphere { .. } | MeshSpec::Torus { .. } | MeshSpec::File(_) => None,
     }
 }
 

@@ -28,6 +28,7 @@ pub fn scene_summary(scene: &Scene) -> String {
         MeshSpec::Plane { subdivisions, .. } => format!("plane, {subdivisions}×{subdivisions} quads"),
         MeshSpec::Sphere { segments, .. } => format!("sphere, {}×{} segments", segments[0], segments[1]),
         MeshSpec::Torus { segments, .. } => format!("torus, {}×{} segments", segments[0], segments[1]),
+        MeshSpec::File(file) => format!("{} mesh {}", file.format.name(), file.path.written),
     };
     let light = match scene.light {
         Light::Point { position } => format!("point light at ({}, {}, {})", position.x, position.y, position.z),
@@ -35,12 +36,17 @@ pub fn scene_summary(scene: &Scene) -> String {
             format!("directional light toward ({}, {}, {})", direction.x, direction.y, direction.z)
         }
     };
-    let bump = match scene.bump {
+    let bump = match &scene.bump {
         BumpPattern::None => "no bumps".to_string(),
         BumpPattern::RipplePlanar { period, .. } | BumpPattern::RippleRadial { period, .. } => {
             format!("{} (period {period})", scene.bump.name())
         }
         BumpPattern::OrangeBook { density, .. } => format!("orange-book bumps (density {density})"),
+        BumpPattern::NormalMap(map) => match &map.image {
+            Some(image) => format!("normal map {}", image.written),
+            None => "the material's normal map".to_string(),
+        },
+        BumpPattern::HeightMap(map) => format!("height map {}", map.image.written),
     };
     format!("{mesh} · {light} · {bump} · {} shading", scene.shading.model.name())
 }

@@ -7,12 +7,14 @@
 //! and a suite scene's `[regress]` table do not change the identity, while a changed
 //! default does.
 //!
-//! **Extension point (assets).** A scene that names files (meshes, textures) depends
-//! on their bytes as well as on its keys. [`SceneIdentity::files`] is where they go:
-//! each named file with the SHA-256 of its contents, in the order the scene names
-//! them, and [`SceneIdentity::digest`] folds them in. No scene key names a file yet,
-//! so the list is empty and the identity is exactly the SHA-256 of the TOML, the value
-//! every frame and golden written so far records.
+//! **Files.** A scene that names files (`mesh.path`, `bump.image`,
+//! `shading.color_image`) depends on their bytes as well as on its keys.
+//! [`SceneIdentity::files`] holds each named file with the SHA-256 of its contents
+//! (hashed when the scene was read, see [`super::assets`]; a `.gltf`'s buffers and
+//! images included), in the order the scene names them, and
+//! [`SceneIdentity::digest`] folds them in. A scene that names no file has an empty
+//! list, and its identity is exactly the SHA-256 of the TOML, the value frames and
+//! goldens made before assets record.
 
 use super::Scene;
 use sha2::{Digest as _, Sha256};
@@ -60,7 +62,8 @@ pub struct NamedFile {
 pub struct SceneIdentity {
     /// The SHA-256 of the resolved scene's TOML.
     pub toml: Sha256Digest,
-    /// The files the scene names, in its order: none until scenes name assets.
+    /// The files the scene names, in its order ([`Scene::files`], each with its
+    /// [`contents`](super::AssetPath::contents)).
     pub files: Vec<NamedFile>,
 }
 
@@ -71,7 +74,8 @@ const FOLDED_PREFIX: &str = "bumpmap scene identity 1\n";
 impl SceneIdentity {
     /// The identity of `scene`.
     pub fn of(scene: &Scene) -> SceneIdentity {
-        SceneIdentity { toml: Sha256Digest::of(scene.to_toml().as_bytes()), files: Vec::new() }
+        let files = scene.files().flat_map(|f| f.contents.iter().cloned()).collect();
+        SceneIdentity { toml: Sha256Digest::of(scene.to_toml().as_bytes()), files }
     }
 
     /// The one digest that stands for the scene: the TOML's digest when the scene

@@ -9,6 +9,7 @@
 //! `translate · Rz · Ry · Rx · scale` (scale first, then rotate about x, y, z, then
 //! translate).
 
+pub mod assets;
 pub mod grid;
 pub mod identity;
 mod parse;
@@ -17,6 +18,7 @@ pub mod schema;
 mod seams;
 mod write;
 
+pub use assets::{AssetPath, HeightMap, MeshFile, MeshFormat, NormalMap, Sampling};
 pub use identity::{SceneIdentity, Sha256Digest};
 pub use limits::MAX_TIME;
 pub(crate) use parse::parse_scene_table;
@@ -136,6 +138,21 @@ pub enum MeshSpec {
     Sphere { radius: f64, segments: [u32; 2] },
     /// Axis along model z; `segments = [around, around the tube]`.
     Torus { major_radius: f64, minor_radius: f64, segments: [u32; 2] },
+    /// A mesh file (OBJ or glTF): triangles with their own (s, t) and frame; no
+    /// analytic surface behind it.
+    File(MeshFile),
+}
+
+impl MeshSpec {
+    /// The scene-file spelling of `mesh.shape`.
+    pub fn shape(&self) -> &'static str {
+        match self {
+            MeshSpec::Plane { .. } => "plane",
+            MeshSpec::Sphere { .. } => "sphere",
+            MeshSpec::Torus { .. } => "torus",
+            MeshSpec::File(file) => file.format.name(),
+        }
+    }
 }
 
 /// `[light]`, in eye coordinates.
@@ -148,8 +165,9 @@ pub enum Light {
     Directional { direction: DVec3 },
 }
 
-/// `[bump]`: the procedural bump pattern, evaluated at the fragment's (s,t).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `[bump]`: the bump pattern, evaluated at the fragment's (s,t): procedural, or a
+/// normal or height map sampled there.
+#[derive(Clone, Debug, PartialEq)]
 pub enum BumpPattern {
     None,
     /// Planar ripple: wave travelling along (−sin Θ, cos Θ) in (s,t).
@@ -172,6 +190,10 @@ pub enum BumpPattern {
         density: f64,
         size: f64,
     },
+    /// A tangent-space normal map.
+    NormalMap(NormalMap),
+    /// A grey height map.
+    HeightMap(HeightMap),
 }
 
 impl BumpPattern {
@@ -182,6 +204,8 @@ impl BumpPattern {
             BumpPattern::RipplePlanar { .. } => "ripple-planar",
             BumpPattern::RippleRadial { .. } => "ripple-radial",
             BumpPattern::OrangeBook { .. } => "orange-book",
+            BumpPattern::NormalMap(_) => "normal-map",
+            BumpPattern::HeightMap(_) => "height-map",
         }
     }
 
@@ -194,15 +218,15 @@ impl BumpPattern {
     }
 
     /// The same pattern at another animation time (patterns without time are unchanged).
-    pub fn at_time(self, t: f64) -> Self {
-        match self {
+    pub fn at_time(&self, t: f64) -> Self {
+        match *self {
             BumpPattern::RipplePlanar { amplitude, period, angle_deg, .. } => {
                 BumpPattern::RipplePlanar { amplitude, period, angle_deg, time: t }
             }
             BumpPattern::RippleRadial { amplitude, period, center, .. } => {
                 BumpPattern::RippleRadial { amplitude, period, center, time: t }
             }
-            other => other,
+            ref other => other.clone(),
         }
     }
 }
@@ -245,6 +269,9 @@ pub struct Shading {
     /// Renormalize the interpolated L and E per fragment in the surface-local
     /// convention. Off by default: the Orange Book does not.
     pub renormalize: bool,
+    /// A base colour image (sRGB PNG) whose texel multiplies `color`. Without one, a
+    /// glTF mesh's `baseColorTexture` is used, if its material has one.
+    pub color_image: Option<AssetPath>,
 }
 
 /// One frame's full description.
@@ -300,6 +327,22 @@ impl Scene {
         extra: &[&str],
     ) -> Result<(Scene, ExtraTables), SceneError> {
         parse::parse_scene_with_extra(text, origin, overrides, extra)
+    }
+
+    /// The files the scene names, in its order: the mesh file, the bump's image, the
+    /// base colour image (each with the files it names in turn, see
+    /// [`AssetPath::contents`]).
+    pub fn files(&self) -> impl Iterator<Item = &AssetPath> {
+        let mesh = match &self.mesh {
+            MeshSpec::File(file) => Some(&file.path),
+            _ => None,
+        };
+        let bump = match &self.bump {
+            BumpPattern::NormalMap(map) => map.image.as_ref(),
+            BumpPattern::HeightMap(map) => Some(&map.image),
+            _ => None,
+        };
+        mesh.into_iter().chain(bump).chain(self.shading.color_image.as_ref())
     }
 
     /// Where `key` (dotted path) was set, if known.

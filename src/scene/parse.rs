@@ -19,14 +19,20 @@
 
 use std::collections::BTreeMap;
 
+use std::path::Path;
+
 use glam::DVec3;
 use toml_edit::{Item, TableLike, Value};
 
+use super::assets::{AssetPath, HeightMap, MeshFile, MeshFormat, NormalMap, Sampling};
 use super::reader::{self, dotted, fmt_arr, show, Entry, Reader};
-use super::schema::{bump, camera, light, mesh, model, shading, top, Number, Table, SCENE, TOP};
+use super::schema::{bump, camera, light, mesh, model, shading, top, Number, Other, Table, SCENE, TOP};
 use super::{
     BumpPattern, Camera, Convention, Light, MeshSpec, ModelTransform, Projection, Scene, Shading, ShadingModel,
 };
+use crate::asset::normal_map::{Channels, Green, NormalEncoding};
+use crate::asset::sampler::{Filter, Wrap};
+use crate::asset::{Limits, Pick, TangentMode};
 
 /// The built-in default scene, `scenes/default.toml`.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/default.toml");
@@ -128,6 +134,9 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
     };
     let background = DVec3::from(top.numbers(&top::BACKGROUND)?);
     top.finish()?;
+    // Files are named relative to the scene file (for an inline scene, the file
+    // that holds it).
+    let base = Path::new(origin).parent().unwrap_or(Path::new(""));
 
     Ok(Scene {
         width,
@@ -136,10 +145,10 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
         background,
         camera: read_camera(reader(&camera::TABLE))?,
         model: read_model(reader(&model::TABLE))?,
-        mesh: read_mesh(reader(&mesh::TABLE))?,
+        mesh: read_mesh(reader(&mesh::TABLE), base)?,
         light: read_light(reader(&light::TABLE))?,
-        bump: read_bump(reader(&bump::TABLE))?,
-        shading: read_shading(reader(&shading::TABLE))?,
+        bump: read_bump(reader(&bump::TABLE), base)?,
+        shading: read_shading(reader(&shading::TABLE), base)?,
         origins,
     })
 }
@@ -171,21 +180,91 @@ fn read_model(mut r: Reader) -> Result<ModelTransform> {
     Ok(model)
 }
 
-fn read_mesh(mut r: Reader) -> Result<MeshSpec> {
+fn read_mesh(mut r: Reader, base: &Path) -> Result<MeshSpec> {
     use mesh::*;
     let mesh = match r.choice(&SHAPE)? {
         "plane" => {
             MeshSpec::Plane { min: r.numbers(&MIN)?, max: r.numbers(&MAX)?, subdivisions: r.integer(&SUBDIVISIONS)? }
         }
         "sphere" => MeshSpec::Sphere { radius: r.number(&RADIUS)?, segments: r.integers(&SPHERE_SEGMENTS)? },
-        _ => MeshSpec::Torus {
+        "torus" => MeshSpec::Torus {
             major_radius: r.number(&MAJOR_RADIUS)?,
             minor_radius: r.number(&MINOR_RADIUS)?,
             segments: r.integers(&TORUS_SEGMENTS)?,
         },
+        shape => {
+            let format = if shape == "obj" { MeshFormat::Obj } else { MeshFormat::Gltf };
+            let path = mesh_path(&mut r, format, base)?;
+            let (scene, node, texcoord) = match format {
+                MeshFormat::Gltf => {
+                    let (scene, node) = (pick(&mut r, &SCENE)?, pick(&mut r, &NODE)?);
+                    if scene.is_some() && node.is_some() {
+                        let why = ": give mesh.scene or mesh.node, not both (a node is drawn instead of a scene)";
+                        return Err(r.fail(NODE.name, &show_pick(node.as_ref()), why));
+                    }
+                    (scene, node, r.integer(&TEXCOORD)?)
+                }
+                MeshFormat::Obj => (None, None, 0),
+            };
+            let tangents = match r.choice(&TANGENTS)? {
+                "mikktspace" => TangentMode::Mikktspace,
+                "file" => TangentMode::File,
+                _ => TangentMode::Auto,
+            };
+            MeshSpec::File(MeshFile { format, path, scene, node, texcoord, tangents })
+        }
     };
     r.finish()?;
     Ok(mesh)
+}
+
+/// `mesh.path`: required, ending as the format's files do, read and hashed.
+fn mesh_path(r: &mut Reader, format: MeshFormat, base: &Path) -> Result<AssetPath> {
+    let item = r.require(&mesh::PATH)?;
+    let written = item.as_str().filter(|s| !s.is_empty()).ok_or_else(|| r.expected(&mesh::PATH, &item))?;
+    let ending = Path::new(written).extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !ending.as_deref().is_some_and(|e| format.extensions().contains(&e)) {
+        let endings: Vec<String> = format.extensions().iter().map(|e| format!(".{e}")).collect();
+        let why = format!(
+            ": a mesh of shape = {:?} is a file ending in {} (set mesh.shape to the file's format)",
+            format.name(),
+            endings.join(" or ")
+        );
+        return Err(r.fail(mesh::PATH.name, &show(&item), &why));
+    }
+    resolve(r, &mesh::PATH, &item, base)
+}
+
+/// A key naming a file, if given: a non-empty string, resolved against `base`.
+fn asset(r: &mut Reader, key: &'static Other, base: &Path) -> Result<Option<AssetPath>> {
+    let Some(item) = r.item(key) else { return Ok(None) };
+    resolve(r, key, &item, base).map(Some)
+}
+
+/// Resolves, reads and hashes the file `item` names; an error names the key, its
+/// line and what is wrong with the file.
+fn resolve(r: &Reader, key: &'static Other, item: &Item, base: &Path) -> Result<AssetPath> {
+    let written = item.as_str().filter(|s| !s.is_empty()).ok_or_else(|| r.expected(key, item))?;
+    AssetPath::resolve(written, base, &Limits::default()).map_err(|e| r.fail(key.name, &show(item), &format!(": {e}")))
+}
+
+/// A glTF scene or node, if given: an index (an integer ≥ 0) or a name (a string).
+fn pick(r: &mut Reader, key: &'static Other) -> Result<Option<Pick>> {
+    let Some(item) = r.item(key) else { return Ok(None) };
+    match (item.as_integer(), item.as_str()) {
+        (Some(i), _) if i >= 0 => Ok(Some(Pick::Index(i as usize))),
+        (_, Some(name)) => Ok(Some(Pick::Name(name.to_owned()))),
+        _ => Err(r.expected(key, &item)),
+    }
+}
+
+/// A pick as the scene file writes it: `2` or `"Name"`.
+pub(crate) fn show_pick(pick: Option<&Pick>) -> String {
+    match pick {
+        Some(Pick::Index(i)) => i.to_string(),
+        Some(Pick::Name(name)) => format!("{name:?}"),
+        None => String::new(),
+    }
 }
 
 fn read_light(mut r: Reader) -> Result<Light> {
@@ -200,7 +279,7 @@ fn read_light(mut r: Reader) -> Result<Light> {
     Ok(if directional { Light::Directional { direction: position } } else { Light::Point { position } })
 }
 
-fn read_bump(mut r: Reader) -> Result<BumpPattern> {
+fn read_bump(mut r: Reader, base: &Path) -> Result<BumpPattern> {
     use bump::*;
     let bump = match r.choice(&PATTERN)? {
         "none" => BumpPattern::None,
@@ -216,13 +295,38 @@ fn read_bump(mut r: Reader) -> Result<BumpPattern> {
             center: r.numbers(&CENTER)?,
             time: r.number(&TIME)?,
         },
-        _ => BumpPattern::OrangeBook { density: r.number(&DENSITY)?, size: r.number(&SIZE)? },
+        "orange-book" => BumpPattern::OrangeBook { density: r.number(&DENSITY)?, size: r.number(&SIZE)? },
+        "normal-map" => {
+            let image = asset(&mut r, &IMAGE, base)?;
+            let encoding = NormalEncoding {
+                scale: r.number(&SCALE)?,
+                green: if r.choice(&GREEN)? == "down" { Green::Down } else { Green::Up },
+                channels: if r.choice(&CHANNELS)? == "xy" { Channels::Xy } else { Channels::Xyz },
+            };
+            BumpPattern::NormalMap(NormalMap { image, encoding, sampling: sampling(&mut r)? })
+        }
+        _ => {
+            let item = r.require(&IMAGE)?;
+            let image = resolve(&r, &IMAGE, &item, base)?;
+            let amplitude = r.number(&HEIGHT_AMPLITUDE)?;
+            BumpPattern::HeightMap(HeightMap { image, amplitude, sampling: sampling(&mut r)? })
+        }
     };
     r.finish()?;
     Ok(bump)
 }
 
-fn read_shading(mut r: Reader) -> Result<Shading> {
+/// A map's `filter`, `wrap` and `mipmaps`.
+fn sampling(r: &mut Reader) -> Result<Sampling> {
+    use bump::*;
+    Ok(Sampling {
+        filter: if r.choice(&FILTER)? == "nearest" { Filter::Nearest } else { Filter::Linear },
+        wrap: if r.choice(&WRAP)? == "clamp" { Wrap::ClampToEdge } else { Wrap::Repeat },
+        mipmaps: r.flag(&MIPMAPS)?,
+    })
+}
+
+fn read_shading(mut r: Reader, base: &Path) -> Result<Shading> {
     use shading::*;
     let ads = r.choice(&MODEL)? == "ads";
     let default = |key: &Number| key.default.expect("a shading coefficient has a default");
@@ -231,6 +335,7 @@ fn read_shading(mut r: Reader) -> Result<Shading> {
         model: if ads { ShadingModel::Ads } else { ShadingModel::OrangeBook },
         color: DVec3::from(r.numbers(&COLOR)?),
         renormalize: r.flag(&RENORMALIZE)?,
+        color_image: asset(&mut r, &COLOR_IMAGE, base)?,
         specular_color: DVec3::from(<[f64; 3]>::try_from(SPECULAR_COLOR.default).expect("three channels")),
         ka: default(&KA),
         kd: default(&KD),

@@ -346,7 +346,8 @@ pub mod model {
 /// `[mesh]`.
 pub mod mesh {
     use super::*;
-    pub const SHAPE: Choice = Choice { name: "shape", default: None, names: &["plane", "sphere", "torus"] };
+    pub const SHAPE: Choice =
+        Choice { name: "shape", default: None, names: &["plane", "sphere", "torus", "obj", "gltf"] };
     pub const MIN: Numbers = Numbers::new("min", &[-1.0; 2], COORD);
     pub const MAX: Numbers = Numbers::new("max", &[1.0; 2], COORD);
     pub const SUBDIVISIONS: Integer = Integer::new("subdivisions", 32, 1, 2048);
@@ -357,10 +358,24 @@ pub mod mesh {
     pub const MINOR_RADIUS: Number = Number::new("minor_radius", 0.25, SIZE);
     pub const TORUS_SEGMENTS: Integers =
         Integers { name: "segments", default: &[64, 32], parts: &[("around", 3, 4096), ("around_tube", 3, 4096)] };
+    /// A mesh file's path, relative to the scene file.
+    pub const PATH: Other = Other { name: "path", expects: "a file path (relative to the scene file), as a string" };
+    /// A glTF scene (by index or name) instead of the file's default scene.
+    pub const SCENE: Other =
+        Other { name: "scene", expects: "a glTF scene: its index (0, 1, …) or its name as a string" };
+    /// A glTF node (with its children, under its transform from the root) instead of a scene.
+    pub const NODE: Other =
+        Other { name: "node", expects: "a glTF node: its index (0, 1, …) or its name as a string" };
+    /// Which `TEXCOORD_n` of a glTF file gives (s, t).
+    pub const TEXCOORD: Integer = Integer::new("texcoord", 0, 0, 31);
+    pub const TANGENTS: Choice =
+        Choice { name: "tangents", default: Some("auto"), names: &["auto", "mikktspace", "file"] };
 
     const PLANE: &[&str] = &["plane"];
     const SPHERE: &[&str] = &["sphere"];
     const TORUS: &[&str] = &["torus"];
+    const FILES: &[&str] = &["obj", "gltf"];
+    const GLTF: &[&str] = &["gltf"];
     pub const TABLE: Table = Table {
         name: "mesh",
         variant: Some(&SHAPE),
@@ -374,6 +389,11 @@ pub mod mesh {
             only(TORUS, Key::Number(&MAJOR_RADIUS)),
             only(TORUS, Key::Number(&MINOR_RADIUS)),
             only(TORUS, Key::Integers(&TORUS_SEGMENTS)),
+            only(FILES, Key::Other(&PATH)),
+            only(GLTF, Key::Other(&SCENE)),
+            only(GLTF, Key::Other(&NODE)),
+            only(GLTF, Key::Integer(&TEXCOORD)),
+            only(FILES, Key::Choice(&TANGENTS)),
         ],
         ordered: &[("min", "max"), ("minor_radius", "major_radius")],
     };
@@ -397,8 +417,11 @@ pub mod light {
 /// `[bump]`.
 pub mod bump {
     use super::*;
-    pub const PATTERN: Choice =
-        Choice { name: "pattern", default: None, names: &["none", "ripple-planar", "ripple-radial", "orange-book"] };
+    pub const PATTERN: Choice = Choice {
+        name: "pattern",
+        default: None,
+        names: &["none", "ripple-planar", "ripple-radial", "orange-book", "normal-map", "height-map"],
+    };
     pub const AMPLITUDE: Number = Number::new("amplitude", 0.01, NumRange::Magnitude(MAX_AMPLITUDE));
     pub const PERIOD: Number = Number::new("period", 0.1, super::PERIOD);
     pub const ANGLE_DEG: Number = Number::new("angle_deg", 0.0, ANGLE);
@@ -406,8 +429,28 @@ pub mod bump {
     pub const TIME: Number = Number::new("time", 0.0, NumRange::Magnitude(MAX_TIME));
     pub const DENSITY: Number = Number::new("density", 4.0, NumRange::PositiveUpTo(MAX_DENSITY));
     pub const SIZE: Number = Number::new("size", 0.15, NumRange::PositiveUpTo(0.5));
+    /// A normal or height map's PNG, relative to the scene file. A normal map without
+    /// one takes the glTF material's `normalTexture`.
+    pub const IMAGE: Other =
+        Other { name: "image", expects: "a PNG file path (relative to the scene file), as a string" };
+    /// glTF's `normalTexture.scale`: multiplies the map's x and y.
+    pub const SCALE: Number = Number::new("scale", 1.0, NumRange::Magnitude(MAX_AMPLITUDE));
+    pub const GREEN: Choice = Choice { name: "green", default: Some("up"), names: &["up", "down"] };
+    pub const CHANNELS: Choice = Choice { name: "channels", default: Some("xyz"), names: &["xyz", "xy"] };
+    /// A height map's height, in texel widths, of a step from 0 to 1 in the image.
+    pub const HEIGHT_AMPLITUDE: Number = Number {
+        name: "amplitude",
+        default: Some(1.0),
+        range: NumRange::Magnitude(MAX_AMPLITUDE),
+        note: Some("texel widths per unit of the image's grey"),
+    };
+    pub const FILTER: Choice = Choice { name: "filter", default: Some("linear"), names: &["linear", "nearest"] };
+    pub const WRAP: Choice = Choice { name: "wrap", default: Some("repeat"), names: &["repeat", "clamp"] };
+    pub const MIPMAPS: Flag = Flag { name: "mipmaps", default: true };
 
     const RIPPLES: &[&str] = &["ripple-planar", "ripple-radial"];
+    const MAPS: &[&str] = &["normal-map", "height-map"];
+    const NORMAL_MAP: &[&str] = &["normal-map"];
     pub const TABLE: Table = Table {
         name: "bump",
         variant: Some(&PATTERN),
@@ -420,6 +463,14 @@ pub mod bump {
             only(RIPPLES, Key::Number(&TIME)),
             only(&["orange-book"], Key::Number(&DENSITY)),
             only(&["orange-book"], Key::Number(&SIZE)),
+            only(MAPS, Key::Other(&IMAGE)),
+            only(NORMAL_MAP, Key::Number(&SCALE)),
+            only(NORMAL_MAP, Key::Choice(&GREEN)),
+            only(NORMAL_MAP, Key::Choice(&CHANNELS)),
+            only(&["height-map"], Key::Number(&HEIGHT_AMPLITUDE)),
+            only(MAPS, Key::Choice(&FILTER)),
+            only(MAPS, Key::Choice(&WRAP)),
+            only(MAPS, Key::Flag(&MIPMAPS)),
         ],
         ordered: &[],
     };
@@ -439,6 +490,9 @@ pub mod shading {
     pub const SPECULAR_FACTOR: Number =
         Number::new("specular_factor", 0.5, NumRange::Between(0.0, MAX_SPECULAR_FACTOR));
     pub const SPECULAR_EXPONENT: Number = Number::new("specular_exponent", 1.0, NumRange::PositiveUpTo(MAX_EXPONENT));
+    /// A base colour PNG (sRGB), relative to the scene file: it multiplies `color`.
+    pub const COLOR_IMAGE: Other =
+        Other { name: "color_image", expects: "a PNG file path (relative to the scene file), as a string" };
 
     const ADS: &[&str] = &["ads"];
     const ORANGE_BOOK: &[&str] = &["orange-book"];
@@ -449,6 +503,7 @@ pub mod shading {
             always(Key::Choice(&MODEL)),
             always(Key::Numbers(&COLOR)),
             always(Key::Flag(&RENORMALIZE)),
+            always(Key::Other(&COLOR_IMAGE)),
             only(ADS, Key::Numbers(&SPECULAR_COLOR)),
             only(ADS, Key::Number(&KA)),
             only(ADS, Key::Number(&KD)),
@@ -499,28 +554,60 @@ mod tests {
         keys
     }
 
+    /// A one-texel grey PNG in a temporary folder, for the height-map variant.
+    fn grey_png(dir: &std::path::Path) -> String {
+        let path = dir.join("height.png");
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, 1, 1);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.write_header().unwrap().write_image_data(&[128]).unwrap();
+        std::fs::write(&path, bytes).unwrap();
+        path.display().to_string()
+    }
+
     #[test]
     fn each_variant_parses_and_prints_exactly_the_keys_its_definition_lists() {
         // Parsing also checks (debug builds) that the reader took exactly these keys.
+        let dir = tempfile::tempdir().unwrap();
+        let height = grey_png(dir.path());
         let variants = every_variant();
-        assert_eq!(variants.len(), 1 + 2 + 1 + 3 + 2 + 4 + 2, "top, camera, model, mesh, light, bump, shading");
+        assert_eq!(variants.len(), 1 + 2 + 1 + 5 + 2 + 6 + 2, "top, camera, model, mesh, light, bump, shading");
         for (table, variant) in variants {
-            let set: Vec<String> =
+            let mut set: Vec<String> =
                 variant.map(|v| format!("{}.{}={v}", table.name, table.variant.unwrap().name)).into_iter().collect();
-            let scene = Scene::parse(DEFAULT_SCENE_TOML, "default", &set).unwrap_or_else(|e| panic!("{set:?}: {e}"));
-            assert_eq!(
-                written_keys(&scene.to_toml(), table.name),
-                table.names_of(variant),
-                "[{}] {variant:?}",
-                table.name
+            // The keys a variant requires, and the optional file keys, so that they print.
+            set.extend(
+                match variant {
+                    Some("obj") => vec!["mesh.path=assets/plane/plane.obj".to_string()],
+                    Some("gltf") => vec!["mesh.path=assets/plane/plane.glb".to_string()],
+                    Some("normal-map") => vec!["bump.image=assets/plane/plane-normal.png".to_string()],
+                    Some("height-map") => vec![format!("bump.image={height:?}")],
+                    _ => vec![],
+                }
+                .into_iter()
+                .chain((table.name == "shading").then(|| "shading.color_image=assets/plane/plane-normal.png".into())),
             );
+            let scene = Scene::parse(DEFAULT_SCENE_TOML, "default", &set).unwrap_or_else(|e| panic!("{set:?}: {e}"));
+            // A glTF file's scene and node are unset unless chosen (below).
+            let expected: Vec<&str> = table
+                .names_of(variant)
+                .into_iter()
+                .filter(|k| !(variant == Some("gltf") && ["scene", "node"].contains(k)))
+                .collect();
+            assert_eq!(written_keys(&scene.to_toml(), table.name), expected, "[{}] {variant:?}", table.name);
+        }
+        for (pick, written) in [("mesh.scene=0", "scene"), ("mesh.node=\"Plane\"", "node")] {
+            let set = ["mesh.shape=gltf", "mesh.path=assets/plane/plane.glb", pick].map(String::from);
+            let scene = Scene::parse(DEFAULT_SCENE_TOML, "default", &set).unwrap();
+            let keys = written_keys(&scene.to_toml(), "mesh");
+            assert_eq!(keys, ["shape", "path", written, "texcoord", "tangents"]);
         }
     }
 
     #[test]
     fn the_scene_keys_can_be_listed_with_their_types_defaults_and_ranges() {
         let all: usize = SCENE.iter().map(|t| t.names().len()).sum();
-        assert_eq!(all, 4 + 8 + 3 + 8 + 2 + 8 + 10);
+        assert_eq!(all, 4 + 8 + 3 + 13 + 2 + 15 + 11);
         assert_eq!(
             camera::TABLE.names_of(Some("orthographic")),
             ["projection", "left", "right", "bottom", "top", "near", "far"]
@@ -540,8 +627,22 @@ mod tests {
         assert_eq!((model::SCALE.one_for_all, model::TRANSLATE.one_for_all), (true, false), "scale = 2 is allowed");
         assert_eq!(
             shading::TABLE.names_of(Some("orange-book")),
-            ["model", "color", "renormalize", "specular_factor", "specular_exponent"]
+            ["model", "color", "renormalize", "color_image", "specular_factor", "specular_exponent"]
         );
+        assert_eq!(mesh::TABLE.names_of(Some("obj")), ["shape", "path", "tangents"]);
+        assert_eq!(mesh::TABLE.names_of(Some("gltf")), ["shape", "path", "scene", "node", "texcoord", "tangents"]);
+        assert_eq!(
+            bump::TABLE.names_of(Some("normal-map")),
+            ["pattern", "image", "scale", "green", "channels", "filter", "wrap", "mipmaps"]
+        );
+        assert_eq!(
+            bump::TABLE.names_of(Some("height-map")),
+            ["pattern", "image", "amplitude", "filter", "wrap", "mipmaps"]
+        );
+        // One name, two definitions: a height map's amplitude is in texel widths.
+        let amplitude = |v| bump::TABLE.keys_of(Some(v)).find(|k| k.name() == "amplitude").unwrap();
+        assert_eq!(amplitude("height-map"), Key::Number(&bump::HEIGHT_AMPLITUDE));
+        assert_eq!((bump::HEIGHT_AMPLITUDE.default, bump::AMPLITUDE.default), (Some(1.0), Some(0.01)));
         assert_eq!(scene_table("mesh").unwrap().ordered, [("min", "max"), ("minor_radius", "major_radius")]);
         assert!(scene_table("lens").is_none());
     }

@@ -18,12 +18,15 @@ impl Scene {
             MeshSpec::Plane { .. } => return Vec::new(),
             MeshSpec::Sphere { .. } => ("sphere", &[("s", true)]),
             MeshSpec::Torus { .. } => ("torus", &[("s", true), ("t", false)]),
+            // A mesh file's seams are its UV islands' edges, which it knows.
+            MeshSpec::File(_) => return Vec::new(),
         };
         let mut out = Vec::new();
         for &(param, along_s) in seams {
             let seam = format!("the {shape}'s seam where {param} wraps from 1 to 0");
             match self.bump {
-                BumpPattern::None => {}
+                // A map wraps as its image does: seams are the image's business.
+                BumpPattern::None | BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => {}
                 BumpPattern::RipplePlanar { period, angle_deg, .. } => {
                     // The phase 2π·w/P, w = −s·sinΘ + t·cosΘ, changes by 2π·sinΘ/P over
                     // one turn in s and by 2π·cosΘ/P over one turn in t.

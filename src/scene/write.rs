@@ -1,7 +1,12 @@
 //! A scene written back as a scene file, with every key resolved: what
 //! `bumpmap scene` prints. Parsing the text gives the same scene back (tested).
 
+use super::assets::{AssetPath, MeshFormat, Sampling};
+use super::parse::show_pick;
 use super::{BumpPattern, Light, MeshSpec, Projection, Scene, ShadingModel};
+use crate::asset::normal_map::{Channels, Green};
+use crate::asset::sampler::{Filter, Wrap};
+use crate::asset::TangentMode;
 use glam::DVec3;
 use std::fmt::Write as _;
 
@@ -21,6 +26,38 @@ fn arr(v: &[f64]) -> String {
 
 fn v3(v: DVec3) -> String {
     arr(&v.to_array())
+}
+
+/// A TOML basic string: `"`, `\` and control characters escaped.
+fn string(s: &str) -> String {
+    let mut o = String::from('"');
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            c if c.is_control() => o.push_str(&format!("\\u{:04X}", c as u32)),
+            c => o.push(c),
+        }
+    }
+    o.push('"');
+    o
+}
+
+/// A file key's value: the path as the scene wrote it.
+fn path(p: &AssetPath) -> String {
+    string(&p.written)
+}
+
+fn sampling(o: &mut String, s: &Sampling) -> std::fmt::Result {
+    let filter = match s.filter {
+        Filter::Linear => "linear",
+        Filter::Nearest => "nearest",
+    };
+    let wrap = match s.wrap {
+        Wrap::ClampToEdge => "clamp",
+        _ => "repeat",
+    };
+    writeln!(o, "filter = \"{filter}\"\nwrap = \"{wrap}\"\nmipmaps = {}", s.mipmaps)
 }
 
 impl Scene {
@@ -66,6 +103,24 @@ impl Scene {
                 f(*major_radius),
                 f(*minor_radius)
             )?,
+            MeshSpec::File(file) => {
+                writeln!(o, "shape = {:?}\npath = {}", file.format.name(), path(&file.path))?;
+                if file.format == MeshFormat::Gltf {
+                    if let Some(scene) = &file.scene {
+                        writeln!(o, "scene = {}", show_pick(Some(scene)))?;
+                    }
+                    if let Some(node) = &file.node {
+                        writeln!(o, "node = {}", show_pick(Some(node)))?;
+                    }
+                    writeln!(o, "texcoord = {}", file.texcoord)?;
+                }
+                let tangents = match file.tangents {
+                    TangentMode::Auto => "auto",
+                    TangentMode::Mikktspace => "mikktspace",
+                    TangentMode::File => "file",
+                };
+                writeln!(o, "tangents = \"{tangents}\"")?
+            }
         }
         let (kind, position) = match self.light {
             Light::Point { position } => ("point", position),
@@ -92,6 +147,20 @@ impl Scene {
                 f(time)
             )?,
             BumpPattern::OrangeBook { density, size } => writeln!(o, "density = {}\nsize = {}", f(density), f(size))?,
+            BumpPattern::NormalMap(ref map) => {
+                if let Some(image) = &map.image {
+                    writeln!(o, "image = {}", path(image))?;
+                }
+                let e = &map.encoding;
+                let green = if e.green == Green::Down { "down" } else { "up" };
+                let channels = if e.channels == Channels::Xy { "xy" } else { "xyz" };
+                writeln!(o, "scale = {}\ngreen = \"{green}\"\nchannels = \"{channels}\"", f(e.scale))?;
+                sampling(o, &map.sampling)?
+            }
+            BumpPattern::HeightMap(ref map) => {
+                writeln!(o, "image = {}\namplitude = {}", path(&map.image), f(map.amplitude))?;
+                sampling(o, &map.sampling)?
+            }
         }
         let s = &self.shading;
         writeln!(
@@ -101,6 +170,9 @@ impl Scene {
             v3(s.color),
             s.renormalize
         )?;
+        if let Some(image) = &s.color_image {
+            writeln!(o, "color_image = {}", path(image))?;
+        }
         match s.model {
             ShadingModel::Ads => writeln!(
                 o,

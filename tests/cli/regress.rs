@@ -175,11 +175,7 @@ fn the_project_suite_covers_every_pattern_mesh_model_light_and_convention_and_an
     let mut seen = std::collections::BTreeSet::new();
     for case in &suite.cases {
         let s = &case.scene;
-        let mesh = match s.mesh {
-            bumpmap::scene::MeshSpec::Plane { .. } => "plane",
-            bumpmap::scene::MeshSpec::Sphere { .. } => "sphere",
-            bumpmap::scene::MeshSpec::Torus { .. } => "torus",
-        };
+        let mesh = s.mesh.shape();
         let light = match s.light {
             bumpmap::scene::Light::Point { .. } => "point",
             bumpmap::scene::Light::Directional { .. } => "directional",

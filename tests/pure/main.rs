@@ -17,4 +17,5 @@ mod jobs;
 mod mesh;
 mod reference;
 mod scene;
+mod scene_assets;
 mod shading;

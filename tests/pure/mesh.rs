@@ -53,11 +53,12 @@ fn fd_partials(surface: &Surface, p: DVec2) -> (DVec3, DVec3) {
 #[test]
 fn vertex_and_index_counts_follow_the_formulas() {
     for spec in specs() {
-        let mesh = Mesh::build(&spec);
+        let mesh = Mesh::build(&spec).unwrap();
         let (vertices, indices) = match spec {
             MeshSpec::Plane { subdivisions: n, .. } => ((n + 1) * (n + 1), 6 * n * n),
             MeshSpec::Sphere { segments: [a, b], .. } => ((a + 1) * (b + 1), 6 * a * (b - 1)),
             MeshSpec::Torus { segments: [a, b], .. } => ((a + 1) * (b + 1), 6 * a * b),
+            MeshSpec::File(_) => unreachable!("specs() are analytic"),
         };
         assert_eq!(mesh.vertices.len(), vertices as usize, "{spec:?}");
         assert_eq!(mesh.indices.len(), indices as usize, "{spec:?}");
@@ -65,14 +66,14 @@ fn vertex_and_index_counts_follow_the_formulas() {
     }
     // Concrete numbers: a 32 × 16 sphere has 33·17 = 561 vertices and 32·15 quads'
     // worth of triangles (the two pole rings have one triangle per quad).
-    let sphere = Mesh::build(&MeshSpec::Sphere { radius: 1.0, segments: [32, 16] });
+    let sphere = Mesh::build(&MeshSpec::Sphere { radius: 1.0, segments: [32, 16] }).unwrap();
     assert_eq!((sphere.vertices.len(), sphere.indices.len() / 3), (561, 960));
 }
 
 #[test]
 fn every_vertex_frame_is_orthonormal_and_right_handed() {
     for spec in specs() {
-        for v in &Mesh::build(&spec).vertices {
+        for v in &Mesh::build(&spec).unwrap().vertices {
             assert_eq!(v.tangent[3], 1.0, "{spec:?}: handedness");
             let frame = vertex_frame(v);
             assert!(frame.is_orthonormal(F32_TOL), "{spec:?}: {frame:?} at st {:?}", v.st);
@@ -84,8 +85,8 @@ fn every_vertex_frame_is_orthonormal_and_right_handed() {
 #[test]
 fn vertex_position_is_the_surface_point_at_its_st() {
     for spec in specs() {
-        let surface = Surface::from_spec(&spec);
-        for v in &Mesh::build(&spec).vertices {
+        let surface = Surface::from_spec(&spec).unwrap();
+        for v in &Mesh::build(&spec).unwrap().vertices {
             let p = st(v);
             let err = (v3(v.position) - surface.point(p.x, p.y)).abs().max_element();
             assert!(err <= 1e-6, "{spec:?} at st {:?}: error {err:e}", v.st);
@@ -96,8 +97,8 @@ fn vertex_position_is_the_surface_point_at_its_st() {
 #[test]
 fn vertex_tangent_is_the_direction_of_increasing_s_by_finite_differences() {
     for spec in specs() {
-        let surface = Surface::from_spec(&spec);
-        for v in Mesh::build(&spec).vertices.iter().filter(|v| !is_sphere_pole(&spec, v)) {
+        let surface = Surface::from_spec(&spec).unwrap();
+        for v in Mesh::build(&spec).unwrap().vertices.iter().filter(|v| !is_sphere_pole(&spec, v)) {
             let (ds, _) = fd_partials(&surface, st(v));
             let b = v3([v.tangent[0], v.tangent[1], v.tangent[2]]);
             let err = (b - ds.normalize()).abs().max_element();
@@ -109,8 +110,8 @@ fn vertex_tangent_is_the_direction_of_increasing_s_by_finite_differences() {
 #[test]
 fn vertex_normal_is_the_finite_difference_normal() {
     for spec in specs() {
-        let surface = Surface::from_spec(&spec);
-        for v in Mesh::build(&spec).vertices.iter().filter(|v| !is_sphere_pole(&spec, v)) {
+        let surface = Surface::from_spec(&spec).unwrap();
+        for v in Mesh::build(&spec).unwrap().vertices.iter().filter(|v| !is_sphere_pole(&spec, v)) {
             let (ds, dt) = fd_partials(&surface, st(v));
             let expected = ds.cross(dt).normalize();
             let err = (v3(v.normal) - expected).abs().max_element();
@@ -122,7 +123,7 @@ fn vertex_normal_is_the_finite_difference_normal() {
 #[test]
 fn triangles_are_counter_clockwise_seen_from_the_normal_side() {
     for spec in specs() {
-        let mesh = Mesh::build(&spec);
+        let mesh = Mesh::build(&spec).unwrap();
         for tri in mesh.indices.chunks_exact(3) {
             let [a, b, c] = [0, 1, 2].map(|k| &mesh.vertices[tri[k] as usize]);
             let face = (v3(b.position) - v3(a.position)).cross(v3(c.position) - v3(a.position));
@@ -138,12 +139,12 @@ fn triangles_are_counter_clockwise_seen_from_the_normal_side() {
 #[test]
 fn st_covers_the_parameter_rectangle_exactly() {
     for spec in specs() {
-        let mesh = Mesh::build(&spec);
+        let mesh = Mesh::build(&spec).unwrap();
         let (lo, hi) = match spec {
             MeshSpec::Plane { min, max, .. } => (min, max),
             _ => ([0.0, 0.0], [1.0, 1.0]),
         };
-        assert_eq!(Surface::from_spec(&spec).param_range(), (DVec2::from_array(lo), DVec2::from_array(hi)));
+        assert_eq!(Surface::from_spec(&spec).unwrap().param_range(), (DVec2::from_array(lo), DVec2::from_array(hi)));
         for axis in 0..2 {
             let values = mesh.vertices.iter().map(|v| v.st[axis]);
             let min = values.clone().fold(f32::INFINITY, f32::min);
@@ -155,7 +156,7 @@ fn st_covers_the_parameter_rectangle_exactly() {
 
 #[test]
 fn plane_st_is_model_x_y() {
-    let mesh = Mesh::build(&MeshSpec::Plane { min: [-1.0, -2.0], max: [3.0, 0.5], subdivisions: 4 });
+    let mesh = Mesh::build(&MeshSpec::Plane { min: [-1.0, -2.0], max: [3.0, 0.5], subdivisions: 4 }).unwrap();
     for v in &mesh.vertices {
         assert_eq!([v.position[0], v.position[1], v.position[2]], [v.st[0], v.st[1], 0.0]);
         assert_eq!((v.normal, v.tangent), ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0]));
@@ -165,7 +166,7 @@ fn plane_st_is_model_x_y() {
 #[test]
 fn seams_are_duplicated_vertices_at_the_same_point() {
     for spec in specs().into_iter().filter(|s| !matches!(s, MeshSpec::Plane { .. })) {
-        let mesh = Mesh::build(&spec);
+        let mesh = Mesh::build(&spec).unwrap();
         let at = |s: f32, t: f32| mesh.vertices.iter().find(|v| v.st == [s, t]).unwrap();
         for v in mesh.vertices.iter().filter(|v| v.st[0] == 0.0) {
             let twin = at(1.0, v.st[1]);
@@ -261,7 +262,7 @@ fn vertex_layout_and_byte_views() {
         [Vertex::POSITION_OFFSET, Vertex::NORMAL_OFFSET, Vertex::TANGENT_OFFSET, Vertex::ST_OFFSET],
         [0, 12, 24, 40]
     );
-    let mesh = Mesh::build(&MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [5, 7] });
+    let mesh = Mesh::build(&MeshSpec::Torus { major_radius: 2.0, minor_radius: 0.5, segments: [5, 7] }).unwrap();
     let bytes = mesh.vertex_bytes();
     assert_eq!(bytes.len(), mesh.vertices.len() * 48);
     let v = &mesh.vertices[9];

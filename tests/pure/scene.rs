@@ -79,6 +79,7 @@ fn default_scene_parses_with_the_values_in_scenes_default_toml() {
             specular_factor: 0.5,
             specular_exponent: 1.0,
             renormalize: false,
+            color_image: None,
         }
     );
 }
@@ -107,6 +108,7 @@ fn minimal_scene_with_only_the_required_keys_gets_every_default() {
             specular_factor: 0.5,
             specular_exponent: 1.0,
             renormalize: false,
+            color_image: None,
         }
     );
 }
@@ -306,7 +308,7 @@ fn wrong_type_names_the_key_line_and_expected_type() {
     );
     assert_eq!(
         error("[mesh]\nshape = \"cube\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n"),
-        "x.toml:2: mesh.shape = \"cube\": expected one of \"plane\", \"sphere\", \"torus\""
+        "x.toml:2: mesh.shape = \"cube\": expected one of \"plane\", \"sphere\", \"torus\", \"obj\", \"gltf\""
     );
     assert_eq!(
         error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\nrenormalize = 1\n"),
@@ -522,7 +524,7 @@ fn key_of_another_variant_is_an_error_listing_what_the_chosen_variant_takes() {
     );
     assert_eq!(
         e,
-        "x.toml:7: shading.shininess does not apply when model = \"orange-book\"; [shading] then takes model, color, renormalize, specular_factor, specular_exponent"
+        "x.toml:7: shading.shininess does not apply when model = \"orange-book\"; [shading] then takes model, color, renormalize, color_image, specular_factor, specular_exponent"
     );
     let e = error(&with_required("[camera]\nleft = -2"));
     assert_eq!(
@@ -541,11 +543,11 @@ fn key_of_another_variant_is_an_error_listing_what_the_chosen_variant_takes() {
 #[test]
 fn missing_required_key_names_the_key_and_its_choices() {
     let e = error("[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n");
-    assert_eq!(e, "x.toml: missing key mesh.shape: one of \"plane\", \"sphere\", \"torus\"");
+    assert_eq!(e, "x.toml: missing key mesh.shape: one of \"plane\", \"sphere\", \"torus\", \"obj\", \"gltf\"");
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\namplitude = 1\n[shading]\nmodel = \"ads\"\n");
     assert_eq!(
         e,
-        "x.toml: missing key bump.pattern: one of \"none\", \"ripple-planar\", \"ripple-radial\", \"orange-book\""
+        "x.toml: missing key bump.pattern: one of \"none\", \"ripple-planar\", \"ripple-radial\", \"orange-book\", \"normal-map\", \"height-map\""
     );
     let e = error("[mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n");
     assert_eq!(e, "x.toml: missing key shading.model: one of \"ads\", \"orange-book\"");
@@ -595,7 +597,7 @@ fn override_can_set_a_key_of_a_table_the_file_lacks() {
 fn override_of_an_unknown_key_is_an_error_naming_the_set_argument() {
     assert_eq!(
         error_with(REQUIRED, &["bump.amplitdue=1"]),
-        "--set bump.amplitdue=1: unknown key bump.amplitdue (did you mean bump.amplitude?); [bump] takes pattern, amplitude, period, angle_deg, center, time, density, size"
+        "--set bump.amplitdue=1: unknown key bump.amplitdue (did you mean bump.amplitude?); [bump] takes pattern, amplitude, period, angle_deg, center, time, density, size, image, scale, green, channels, filter, wrap, mipmaps"
     );
     assert_has(
         &error_with(REQUIRED, &["lens.zoom=2"]),
@@ -716,7 +718,7 @@ fn shipped_scenes_have_no_seams_and_the_spheres_seam_faces_away() {
     // the viewer at the origin.
     let s = Scene::load(std::path::Path::new("scenes/sphere.toml"), &[]).unwrap();
     let m = s.model.matrix();
-    let surface = bumpmap::math::mesh::Surface::from_spec(&s.mesh);
+    let surface = bumpmap::math::mesh::Surface::from_spec(&s.mesh).unwrap();
     let p = m.transform_point3(surface.point(0.0, 0.5));
     let n = m.transform_vector3(surface.frame(0.0, 0.5).normal);
     assert!(n.dot(-p.normalize()) < -0.5, "seam normal {n} at {p} faces the camera");

@@ -19,6 +19,7 @@ fn orange_book(specular_factor: f64, specular_exponent: f64) -> Shading {
         specular_factor,
         specular_exponent,
         renormalize: false,
+        color_image: None,
     }
 }
 
@@ -34,6 +35,7 @@ fn ads(ka: f64, kd: f64, ks: f64, shininess: f64) -> Shading {
         specular_factor: 0.0,
         specular_exponent: 1.0,
         renormalize: false,
+        color_image: None,
     }
 }
 

@@ -27,7 +27,7 @@ fn point(mesh: &Mesh, triangle: u32, b: DVec3) -> DVec3 {
 #[test]
 fn the_bvh_finds_the_same_nearest_hit_as_testing_every_triangle() {
     let mut rng = Rng::new(3);
-    let torus = Mesh::build(&MeshSpec::Torus { major_radius: 0.6, minor_radius: 0.25, segments: [32, 16] });
+    let torus = Mesh::build(&MeshSpec::Torus { major_radius: 0.6, minor_radius: 0.25, segments: [32, 16] }).unwrap();
     for mesh in [soup(&mut rng, 300), torus] {
         let bvh = Bvh::build(&mesh).unwrap();
         assert_eq!(bvh.len(), mesh.indices.len() / 3);
@@ -64,7 +64,7 @@ fn rays_through_shared_edges_and_vertices_never_slip_through() {
     // A 16×16 grid: straight down through every vertex, every edge's midpoint and
     // every cell's diagonal, and from a point above through every vertex.
     let n = 16;
-    let mesh = Mesh::build(&MeshSpec::Plane { min: [-1.0, -1.0], max: [1.0, 1.0], subdivisions: n });
+    let mesh = Mesh::build(&MeshSpec::Plane { min: [-1.0, -1.0], max: [1.0, 1.0], subdivisions: n }).unwrap();
     let bvh = Bvh::build(&mesh).unwrap();
     let mut rays = 0;
     for j in 0..=2 * n {
@@ -87,7 +87,7 @@ fn rays_through_shared_edges_and_vertices_never_slip_through() {
 
 #[test]
 fn an_index_past_the_vertices_is_an_error() {
-    let mut mesh = Mesh::build(&MeshSpec::Plane { min: [0.0, 0.0], max: [1.0, 1.0], subdivisions: 1 });
+    let mut mesh = Mesh::build(&MeshSpec::Plane { min: [0.0, 0.0], max: [1.0, 1.0], subdivisions: 1 }).unwrap();
     mesh.indices[4] = 9;
     assert_eq!(Bvh::build(&mesh).unwrap_err(), BadIndex { triangle: 1, index: 9, vertices: 4 });
     assert_eq!(Bvh::build(&mesh).unwrap_err().to_string(), "triangle 1 uses vertex 9, and the mesh has 4");
