@@ -1,5 +1,6 @@
-// Procedural bump normals in surface-local (s,t,h) coordinates, normalized.
-// The f64 mirror, with the derivations and tests, is src/bump.rs.
+// Bump normals in surface-local (s,t,h) coordinates, normalized: the procedural
+// patterns, and a normal map's filtered texel decoded. The f64 mirrors, with the
+// derivations and tests, are src/math/bump.rs and src/asset/normal_map.rs.
 
 const float PI = 3.14159265358979;
 
@@ -42,8 +43,24 @@ vec3 orangeBookBumps(vec2 st)
     return vec3(p.x, p.y, 1.0) * f;
 }
 
+// A normal map: sample the encoded texel (filtered, trilinear with mipmaps), then
+// decode it (decoding after filtering, as asset::normal_map::NormalEncoding::decode):
+// x = 2r - 1, y = 2g - 1, z = 2b - 1 or, for a two-channel map, sqrt(max(0, 1 - x^2 - y^2))
+// after the remap; x and y times MapScale; t = MapGreen * y (the project's t runs
+// down the image, a green-up map's y up it); normalized, a zero vector giving (0, 0, 1).
+vec3 mapNormal(vec2 st)
+{
+    vec3 c = texture(NormalMap, st).rgb;
+    float x = 2.0 * c.r - 1.0, y = 2.0 * c.g - 1.0;
+    float z = MapTwoChannel ? sqrt(max(0.0, 1.0 - x * x - y * y)) : 2.0 * c.b - 1.0;
+    vec3 n = vec3(x * MapScale, MapGreen * y * MapScale, z);
+    float len2 = dot(n, n);
+    return len2 > 0.0 ? n * inversesqrt(len2) : vec3(0.0, 0.0, 1.0);
+}
+
 vec3 bumpNormal(vec2 st)
 {
+    if (BumpPattern == BUMP_NORMAL_MAP)    return mapNormal(st);
     if (BumpPattern == BUMP_RIPPLE_PLANAR) return ripplePlanar(st);
     if (BumpPattern == BUMP_RIPPLE_RADIAL) return rippleRadial(st);
     if (BumpPattern == BUMP_ORANGE_BOOK)   return orangeBookBumps(st);

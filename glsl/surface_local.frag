@@ -19,5 +19,5 @@ void main()
     float side = gl_FrontFacing ? 1.0 : -1.0;
     vec3 L = side * (Renormalize ? normalize(LightDir) : LightDir);
     vec3 E = side * (Renormalize ? normalize(EyeDir) : EyeDir);
-    FragColor = vec4(shade(bumpNormal(TexCoord), L, -E), 1.0);   // alpha: covered
+    FragColor = vec4(shade(bumpNormal(TexCoord), L, -E, surfaceColor(TexCoord)), 1.0);   // alpha: covered
 }

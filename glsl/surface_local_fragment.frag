@@ -43,5 +43,6 @@ void main()
     v = ECPosition;                                   // eye -> surface, as in the Orange Book
     vec3 EyeDir = normalize(vec3(dot(v, b), dot(v, t), dot(v, n)));
 
-    FragColor = vec4(shade(bumpNormal(TexCoord), side * LightDir, -side * EyeDir), 1.0);   // alpha: covered
+    vec3 C = surfaceColor(TexCoord);
+    FragColor = vec4(shade(bumpNormal(TexCoord), side * LightDir, -side * EyeDir, C), 1.0);   // alpha: covered
 }

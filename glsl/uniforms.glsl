@@ -17,11 +17,26 @@ layout(std140, set = 0, binding = 0) uniform Uniforms {
     float ModelViewHandedness;              // sign(det(MVMatrix)): -1 for a mirroring transform
     vec4  FrameS;                           // ConstantFrame: eye-space B; w = handedness of (B, T, N)
     vec4  FrameN;                           // ConstantFrame: eye-space N
+    float MapScale;                         // normal map: x and y times this
+    float MapGreen;                         // normal map: t = MapGreen * y (-1: green up, +1: down)
 };
+
 
 // The pattern and model codes and the specialization constants (variants, so each
 // pipeline compiles only its own path) come from src/render/interface.rs.
 #include "interface.glsl"
+
+// Set 1, the material: a normal map (encoded texels, RGBA f32) and a base colour
+// (linear RGB). Frames without them bind 1x1 stand-ins.
+layout(set = 1, binding = 0) uniform sampler2D NormalMap;
+layout(set = 1, binding = 1) uniform sampler2D ColorMap;
+
+// The surface colour C at (s, t): the base colour texture times SurfaceColor, or
+// SurfaceColor alone.
+vec3 surfaceColor(vec2 st)
+{
+    return ColorImage ? SurfaceColor.rgb * texture(ColorMap, st).rgb : SurfaceColor.rgb;
+}
 
 // Unnormalized surface -> light vector at an eye-space position with front normal
 // `normal`. A point light on the surface itself has no direction; it gets the

@@ -40,13 +40,14 @@
 //! mirrored UV island (`w_gltf = −1`) has `w = +1`. The surface normal a map gives is
 //! the same either way: `x·B + (−y)·T + z·N = x·tangent + y·bitangent + z·N`.
 //!
-//! Modules: [`error`] (limits and errors), [`files`] (bounded reads, SHA-256),
+//! Modules: [`cache`] (a scene's assets, loaded once), [`error`] (limits and errors), [`files`] (bounded reads, SHA-256),
 //! [`geometry`] (corners, generated normals, transforms, welding), [`tangents`]
 //! (MikkTSpace), [`obj`], [`gltf`](mod@gltf), [`write`](mod@write) (glTF and OBJ out, for the
 //! shipped assets and the tests), [`texture`] (PNG → texels), [`normal_map`]
 //! (texel → (s,t,h) normal, height maps), [`mipmap`], [`sampler`], [`bvh`].
 
 pub mod bvh;
+pub mod cache;
 pub mod error;
 pub mod files;
 pub mod geometry;

@@ -1,6 +1,7 @@
 //! All mapping from this layer's plain values to Vulkan enums and formats, in one
 //! place (as wgpu-hal's `vulkan/conv.rs`).
 
+use crate::asset::sampler::{Filter, MipmapMode, Wrap};
 use ash::vk;
 
 /// Colour target: 8-bit UNORM, values written as computed (no sRGB encoding), like
@@ -36,5 +37,41 @@ pub(crate) fn front_face(winding: Winding) -> vk::FrontFace {
     match winding {
         Winding::CounterClockwise => vk::FrontFace::COUNTER_CLOCKWISE,
         Winding::Clockwise => vk::FrontFace::CLOCKWISE,
+    }
+}
+
+/// Sampled textures: RGBA 32-bit float, so the shader samples the very texels of
+/// the exact f64-made mip chain (`asset::mipmap`), rounded once to f32, with no
+/// 8- or 16-bit requantization.
+pub(crate) const TEXTURE_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+pub(crate) fn filter(filter: Filter) -> vk::Filter {
+    match filter {
+        Filter::Nearest => vk::Filter::NEAREST,
+        Filter::Linear => vk::Filter::LINEAR,
+    }
+}
+
+pub(crate) fn mipmap_mode(mode: MipmapMode) -> vk::SamplerMipmapMode {
+    match mode {
+        MipmapMode::Nearest => vk::SamplerMipmapMode::NEAREST,
+        MipmapMode::Linear => vk::SamplerMipmapMode::LINEAR,
+    }
+}
+
+pub(crate) fn address_mode(wrap: Wrap) -> vk::SamplerAddressMode {
+    match wrap {
+        Wrap::Repeat => vk::SamplerAddressMode::REPEAT,
+        Wrap::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        Wrap::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+    }
+}
+
+/// `VK_LOD_CLAMP_NONE` for an unbounded LOD.
+pub(crate) fn lod(lod: f64) -> f32 {
+    if lod.is_finite() {
+        lod as f32
+    } else {
+        vk::LOD_CLAMP_NONE
     }
 }

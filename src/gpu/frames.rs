@@ -10,8 +10,8 @@
 //! and hypermine's `PIPELINE_DEPTH`. Pixels come only out of `wait`, so the host
 //! never reads memory a frame in flight still writes.
 //!
-//! Deferred destruction: geometry replaced while frames that use it are in flight
-//! is [retired](FrameRing::retire), remembered with the slots and serials in flight
+//! Deferred destruction: geometry or a material replaced while frames that use it
+//! are in flight is [retired](FrameRing::retire), remembered with the slots and serials in flight
 //! at that moment, and destroyed only once each of those frames is known to be
 //! finished (kajiya's `defer_release`). Nothing is destroyed early; nothing leaks:
 //! [`FrameRing::destroy`] frees whatever is still waiting; it is `unsafe`, since
@@ -24,6 +24,7 @@ use super::fault::Fault;
 use super::geometry::Geometry;
 use super::pipeline::Pipeline;
 use super::target::{Pixels, Target};
+use super::texture::Material;
 use super::Context;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -57,6 +58,8 @@ pub(crate) struct Draw<'a> {
     /// decides whether the target gets a depth attachment.
     pub(crate) pipeline: &'a Pipeline,
     pub(crate) geometry: &'a Geometry,
+    /// Set 1: the textures the shaders sample.
+    pub(crate) material: &'a Material,
     /// The uniform block's bytes (std140), at most the ring's uniform size.
     pub(crate) uniforms: &'a [u8],
     pub(crate) width: u32,
@@ -82,9 +85,29 @@ struct Slot {
     label: String,
 }
 
-/// Geometry waiting for the frames that may use it.
+/// What frames in flight may still use after it was replaced.
+pub(crate) enum Garbage {
+    Geometry(Geometry),
+    Material(Material),
+}
+
+impl Garbage {
+    /// # Safety
+    /// As the destroy of what it holds: no frame that uses it is pending.
+    unsafe fn destroy(self, ctx: &mut Context) {
+        // SAFETY: this function's contract is the one of both.
+        unsafe {
+            match self {
+                Garbage::Geometry(g) => g.destroy(ctx),
+                Garbage::Material(m) => m.destroy(ctx),
+            }
+        }
+    }
+}
+
+/// Something waiting for the frames that may use it.
 struct Retired {
-    geometry: Geometry,
+    garbage: Garbage,
     /// (slot, serial) of each frame in flight when it was retired.
     waits_for: Vec<(usize, u64)>,
 }
@@ -239,11 +262,11 @@ impl FrameRing {
             .map_err(|r| GpuError::from_vk("vkGetFenceStatus", r, || slot.label.clone()))
     }
 
-    /// Destroys `geometry` once the frames now in flight are finished.
-    pub(crate) fn retire(&mut self, ctx: &mut Context, geometry: Geometry) -> Result<(), GpuError> {
+    /// Destroys `garbage` once the frames now in flight are finished.
+    pub(crate) fn retire(&mut self, ctx: &mut Context, garbage: Garbage) -> Result<(), GpuError> {
         let waits_for: Vec<(usize, u64)> =
             self.slots.iter().enumerate().filter_map(|(i, s)| s.in_flight.map(|serial| (i, serial))).collect();
-        self.retired.push(Retired { geometry, waits_for });
+        self.retired.push(Retired { garbage, waits_for });
         self.collect_garbage(ctx)
     }
 
@@ -274,8 +297,8 @@ impl FrameRing {
         for r in done {
             // SAFETY: every frame in flight when it was retired has finished (its
             // fence was waited for or seen signalled), and frames submitted since
-            // draw the geometry that replaced it.
-            unsafe { r.geometry.destroy(ctx) };
+            // use what replaced it.
+            unsafe { r.garbage.destroy(ctx) };
         }
         Ok(())
     }
@@ -292,7 +315,7 @@ impl FrameRing {
         // descriptor sets are freed with their pool, after the slots.
         unsafe {
             for r in self.retired {
-                r.geometry.destroy(ctx);
+                r.garbage.destroy(ctx);
             }
             for slot in self.slots {
                 slot.destroy(ctx);
@@ -410,7 +433,8 @@ impl Slot {
         // target has a depth attachment exactly when the pipeline tests depth
         // (`prepare_target`); viewport, scissor and front face, the pipelines'
         // dynamic state, are set before the draw; every index names a whole vertex
-        // (`submit` checked `fits_stride`).
+        // (`submit` checked `fits_stride`). The material's set matches set 1 of the
+        // layout, and its images were uploaded (and waited for) when it was made.
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
@@ -418,7 +442,14 @@ impl Slot {
             target.begin(ctx, cmd, draw.clear, p.depth_test);
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.handle);
             d.cmd_set_front_face(cmd, conv::front_face(draw.front_face));
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, p.layout, 0, &[self.set], &[]);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                p.layout,
+                0,
+                &[self.set, draw.material.set],
+                &[],
+            );
             d.cmd_bind_vertex_buffers(cmd, 0, &[g.vertices.handle], &[0]);
             d.cmd_bind_index_buffer(cmd, g.indices.handle, 0, vk::IndexType::UINT32);
             d.cmd_draw_indexed(cmd, g.index_count, 1, 0, 0, 0);
@@ -447,7 +478,7 @@ impl Slot {
 
 /// Waits for `fence` within the context's bound. `serial`, when given, is the frame
 /// the wait is for (an injected fault counts frames by it).
-fn wait_fence(ctx: &Context, fence: vk::Fence, label: &str, serial: Option<u64>) -> Result<(), GpuError> {
+pub(crate) fn wait_fence(ctx: &Context, fence: vk::Fence, label: &str, serial: Option<u64>) -> Result<(), GpuError> {
     if serial.is_some_and(|s| ctx.fault == Some(Fault::DeviceLost { frame: s - 1 })) {
         return Err(GpuError::DeviceLost {
             call: "vkWaitForFences",

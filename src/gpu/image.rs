@@ -1,4 +1,5 @@
-//! A 2D `VkImage` with its view and gpu-allocator memory.
+//! A 2D `VkImage` with its view and gpu-allocator memory: one level (targets) or a
+//! mip chain (sampled textures).
 //!
 //! Like a [`Buffer`](super::buffer::Buffer), an image is given back with the
 //! `unsafe` [`Image::destroy`]; dropping one instead trips a debug assertion.
@@ -26,6 +27,7 @@ pub(crate) enum Placement {
 }
 
 impl Image {
+    /// A single-level image.
     pub(crate) fn new(
         ctx: &mut Context,
         name: &str,
@@ -35,6 +37,22 @@ impl Image {
         aspect: vk::ImageAspectFlags,
         placement: Placement,
     ) -> Result<Image, GpuError> {
+        Image::with_levels(ctx, name, extent, format, usage, aspect, placement, 1)
+    }
+
+    /// An image of `levels` mip levels (Vulkan's sizes: each half the one above,
+    /// rounded down, at least 1), its view covering them all.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn with_levels(
+        ctx: &mut Context,
+        name: &str,
+        extent: vk::Extent2D,
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+        placement: Placement,
+        levels: u32,
+    ) -> Result<Image, GpuError> {
         let (tiling, location) = match placement {
             Placement::Device => (vk::ImageTiling::OPTIMAL, MemoryLocation::GpuOnly),
             Placement::HostLinear => (vk::ImageTiling::LINEAR, MemoryLocation::GpuToCpu),
@@ -43,18 +61,19 @@ impl Image {
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
             .extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 })
-            .mip_levels(1)
+            .mip_levels(levels)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(tiling)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        // SAFETY: `ctx.device` is alive; `info` describes a single-level 2D image
-        // with exclusive sharing and an undefined initial layout, and lives across
-        // the call. Its format, tiling and usage are ones the device supports: the
-        // depth format was queried (`choose_depth_format`), and `Target::new` checks
-        // linear colour attachments before asking for one.
+        // SAFETY: `ctx.device` is alive; `info` describes a 2D image with exclusive
+        // sharing and an undefined initial layout, and lives across the call. Its
+        // format, tiling, usage and level count are ones the device supports: the
+        // depth format was queried (`choose_depth_format`), `Target::new` checks
+        // linear colour attachments before asking for one, and `texture::Material`
+        // checks its format's features and the size (levels follow from it).
         let handle = unsafe { ctx.device.create_image(&info, None) }.vk("vkCreateImage")?;
         ctx.set_name(handle, name);
         let mut image = Image { handle, view: vk::ImageView::null(), allocation: None, name: name.to_string() };
@@ -91,9 +110,9 @@ impl Image {
             .image(handle)
             .view_type(vk::ImageViewType::TYPE_2D)
             .format(format)
-            .subresource_range(subresource_range(aspect));
+            .subresource_range(subresource_range(aspect).level_count(levels));
         // SAFETY: `handle` is an image of `ctx.device` with memory bound; the view has
-        // the image's format and covers its one level and layer with the aspect it
+        // the image's format and covers its levels and its layer with the aspect it
         // was made for; `view_info` lives across the call.
         match unsafe { ctx.device.create_image_view(&view_info, None) } {
             Ok(view) => image.view = view,

@@ -8,7 +8,8 @@
 //! - `context`: instance, device choice, device, queue, allocator; the one owner.
 //! - `frames`: the ring of frames in flight, [`Ticket`]s, deferred destruction.
 //! - `pipeline`: the pipeline cache.
-//! - `buffer`, `image`, `target`, `geometry`: resources; `validation`: the debug
+//! - `buffer`, `image`, `target`, `geometry`, `texture` (sampled textures and the
+//!   material set that binds them): resources; `validation`: the debug
 //!   messenger; `conv`: all enum and format mapping; [`fault`]: faults tests inject.
 //!
 //! Lifetimes: every object is created from the context and destroyed by a consuming
@@ -32,6 +33,7 @@ mod geometry;
 mod image;
 mod pipeline;
 mod target;
+mod texture;
 mod validation;
 
 pub use context::{list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT};
@@ -42,6 +44,7 @@ pub use validation::{Validation, ValidationMonitor};
 
 pub(crate) use context::{Context, ContextOptions};
 pub(crate) use conv::{VertexFormat, Winding};
-pub(crate) use frames::{Draw, FrameRing};
+pub(crate) use frames::{Draw, FrameRing, Garbage};
 pub(crate) use geometry::Geometry;
 pub(crate) use pipeline::{PipelineKey, Pipelines, Program, VertexAttribute, MAX_SPECIALIZATION};
+pub(crate) use texture::{Material, TextureDesc};

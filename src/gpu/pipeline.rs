@@ -1,5 +1,6 @@
-//! Graphics pipelines: one layout (a single uniform buffer), one pipeline per
-//! [`PipelineKey`], created on first use and kept for the cache's life.
+//! Graphics pipelines: one layout (set 0: the frame's uniform buffer; set 1: a
+//! [`Material`](super::Material)'s two textures), one pipeline per [`PipelineKey`],
+//! created on first use and kept for the cache's life.
 //!
 //! This layer knows programs only as SPIR-V, a vertex layout and a handful of
 //! specialization constants; what the constants mean is the render layer's business.
@@ -17,7 +18,7 @@ use std::collections::HashMap;
 
 /// How many specialization constants a key carries: constant_id `i` is
 /// `specialization[i]`, a 32-bit value (a `bool` is a VkBool32).
-pub(crate) const MAX_SPECIALIZATION: usize = 8;
+pub(crate) const MAX_SPECIALIZATION: usize = 10;
 
 /// A vertex attribute: shader location, format, byte offset in the vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -78,7 +79,10 @@ pub(crate) struct Pipeline {
 
 /// The pipeline cache: the layout every program shares and one pipeline per key.
 pub(crate) struct Pipelines {
+    /// Set 0: the uniform buffer.
     pub(crate) set_layout: vk::DescriptorSetLayout,
+    /// Set 1: a material's textures.
+    pub(crate) material_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
     modules: HashMap<&'static str, (vk::ShaderModule, vk::ShaderModule)>,
     pipelines: HashMap<PipelineKey, Pipeline>,
@@ -88,6 +92,7 @@ impl Pipelines {
     pub(crate) fn new(ctx: &Context) -> Result<Pipelines, GpuError> {
         let mut p = Pipelines {
             set_layout: vk::DescriptorSetLayout::null(),
+            material_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             modules: HashMap::new(),
             pipelines: HashMap::new(),
@@ -114,7 +119,8 @@ impl Pipelines {
             self.set_layout = d
                 .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
                 .vk("vkCreateDescriptorSetLayout")?;
-            let set_layouts = [self.set_layout];
+            self.material_layout = super::texture::create_set_layout(ctx)?;
+            let set_layouts = [self.set_layout, self.material_layout];
             self.layout = d
                 .create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts), None)
                 .vk("vkCreatePipelineLayout")?;
@@ -179,6 +185,7 @@ impl Pipelines {
             }
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
+            d.destroy_descriptor_set_layout(self.material_layout, None);
         }
     }
 }

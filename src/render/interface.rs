@@ -8,6 +8,8 @@ pub const BUMP_NONE: u32 = 0;
 pub const BUMP_RIPPLE_PLANAR: u32 = 1;
 pub const BUMP_RIPPLE_RADIAL: u32 = 2;
 pub const BUMP_ORANGE_BOOK: u32 = 3;
+/// A tangent-space normal map (a height map is turned into one on the host).
+pub const BUMP_NORMAL_MAP: u32 = 4;
 /// `ShadingModel` codes.
 pub const SHADING_ADS: u32 = 0;
 pub const SHADING_ORANGE_BOOK: u32 = 1;
@@ -28,6 +30,10 @@ pub const SPEC_CONSTANT_FRAME: u32 = 4;
 pub const SPEC_EXACT_FRAME: u32 = 5;
 /// Which analytic surface that exact frame is evaluated on (`SURFACE_*`).
 pub const SPEC_SURFACE_KIND: u32 = 6;
+/// A two-channel normal map: z is rebuilt from x and y after the remap.
+pub const SPEC_MAP_TWO_CHANNEL: u32 = 7;
+/// A base colour texture multiplies the surface colour.
+pub const SPEC_COLOR_IMAGE: u32 = 8;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
 /// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
@@ -42,6 +48,7 @@ pub const GLSL_INTS: &[(&str, u32)] = &[
     ("BUMP_RIPPLE_PLANAR", BUMP_RIPPLE_PLANAR),
     ("BUMP_RIPPLE_RADIAL", BUMP_RIPPLE_RADIAL),
     ("BUMP_ORANGE_BOOK", BUMP_ORANGE_BOOK),
+    ("BUMP_NORMAL_MAP", BUMP_NORMAL_MAP),
     ("SHADING_ADS", SHADING_ADS),
     ("SHADING_ORANGE_BOOK", SHADING_ORANGE_BOOK),
     ("SURFACE_PLANE", SURFACE_PLANE),
@@ -63,4 +70,6 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_CONSTANT_FRAME, "bool", "ConstantFrame", "false"),
     (SPEC_EXACT_FRAME, "bool", "ExactFrame", "false"),
     (SPEC_SURFACE_KIND, "int", "SurfaceKind", "SURFACE_PLANE"),
+    (SPEC_MAP_TWO_CHANNEL, "bool", "MapTwoChannel", "false"),
+    (SPEC_COLOR_IMAGE, "bool", "ColorImage", "false"),
 ];

@@ -3,9 +3,15 @@
 //!
 //! This layer maps a [`Scene`] onto the GPU layer's plain values: the uniform
 //! block ([`uniforms`]), a pipeline key from the [`Variant`] and the scene's
-//! pattern, model and light (`programs`), the mesh's vertex and index bytes, and
-//! the Vulkan clip-space conventions (y flip, depth range) around the camera's
-//! pixel → ray mapping (`crate::math::camera`).
+//! pattern, model and light (`programs`), the mesh's vertex and index bytes, the
+//! textures of its maps (a material), and the Vulkan clip-space conventions (y
+//! flip, depth range) around the camera's pixel → ray mapping
+//! (`crate::math::camera`).
+//!
+//! Assets: the renderer keeps an [`AssetCache`], so the frames of a job, a stream
+//! or a suite that name the same files load them once; and it keeps the mesh and
+//! the material on the device while frames keep using them (replaced ones are
+//! destroyed after the frames in flight that use them).
 //!
 //! Three ways to drive it, from most to least control:
 //! - [`Renderer::submit`] returns a [`Ticket`] at once; [`Renderer::wait`] redeems it
@@ -51,15 +57,20 @@ mod variant;
 pub use crate::gpu::{DeviceChoice, Pixels, ReadbackPath, Ticket, Validation, DEFAULT_FRAMES_IN_FLIGHT};
 pub use variant::{AblationStep, Variant};
 
-use crate::asset::{AssetError, ErrorKind};
+use crate::asset::cache::{AssetCache, SampledTexture, SceneAssets};
+use crate::asset::mipmap::MipChain;
+use crate::asset::texture::Texture;
+use crate::asset::{AssetError, ErrorKind, Limits};
 use crate::gpu::{
-    Context, ContextOptions, DeviceInfo, Draw, FrameRing, Geometry, GpuError, Pipelines, ValidationMonitor, Winding,
+    Context, ContextOptions, DeviceInfo, Draw, FrameRing, Garbage, Geometry, GpuError, Material, Pipelines,
+    TextureDesc, ValidationMonitor, Winding,
 };
 use crate::math::mesh::Mesh;
-use crate::scene::{BumpPattern, MeshSpec, Scene, SceneError};
+use crate::scene::{MeshSpec, Scene, SceneError};
 use std::borrow::Borrow;
 use std::collections::VecDeque;
 use std::mem::ManuallyDrop;
+use std::sync::Arc;
 use std::time::Duration;
 use uniforms::Uniforms;
 
@@ -124,12 +135,22 @@ struct CurrentMesh {
     geometry: Geometry,
 }
 
+/// The material on the device and the textures it was made from (`None`: the
+/// 1×1 stand-in). Holding the textures keeps their identity (`Arc::ptr_eq`) valid.
+struct CurrentMaterial {
+    normal: Option<Arc<SampledTexture>>,
+    color: Option<Arc<SampledTexture>>,
+    material: Material,
+}
+
 /// What the renderer made on the device.
 struct DeviceObjects {
     pipelines: Pipelines,
     ring: FrameRing,
     /// `None` until the first frame.
     mesh: Option<CurrentMesh>,
+    /// `None` until the first frame.
+    material: Option<CurrentMaterial>,
 }
 
 impl DeviceObjects {
@@ -143,6 +164,9 @@ impl DeviceObjects {
             if let Some(mesh) = self.mesh {
                 mesh.geometry.destroy(ctx);
             }
+            if let Some(material) = self.material {
+                material.material.destroy(ctx);
+            }
             self.ring.destroy(ctx);
             self.pipelines.destroy(ctx);
         }
@@ -154,6 +178,7 @@ pub struct Renderer {
     /// Taken and destroyed in `Drop`, before the context goes.
     gpu: ManuallyDrop<DeviceObjects>,
     validation: Validation,
+    assets: AssetCache,
     /// Declared last: dropped after `Drop for Renderer` destroyed `gpu`.
     ctx: Context,
 }
@@ -177,8 +202,9 @@ impl Renderer {
                 return Err(e.into());
             }
         };
-        let gpu = ManuallyDrop::new(DeviceObjects { pipelines, ring, mesh: None });
-        let renderer = Renderer { gpu, validation: options.validation, ctx };
+        let gpu = ManuallyDrop::new(DeviceObjects { pipelines, ring, mesh: None, material: None });
+        let assets = AssetCache::new(Limits::default());
+        let renderer = Renderer { gpu, validation: options.validation, assets, ctx };
         check_validation(&renderer.ctx, renderer.validation, || "device setup".to_string())?;
         Ok(renderer)
     }
@@ -215,7 +241,12 @@ impl Renderer {
         self.ctx.live_allocations()
     }
 
-    /// How many replaced meshes still wait for frames in flight.
+    /// The loaded assets, kept between frames.
+    pub fn assets(&self) -> &AssetCache {
+        &self.assets
+    }
+
+    /// How many replaced meshes and materials still wait for frames in flight.
     pub fn retired_pending(&self) -> usize {
         self.gpu.ring.retired_pending()
     }
@@ -225,17 +256,23 @@ impl Renderer {
     /// slots hold frames that were not waited for yet.
     pub fn submit(&mut self, scene: &Scene, variant: Variant) -> Result<Ticket, RenderError> {
         self.check_size(scene)?;
-        check_drawable(scene)?;
-        let DeviceObjects { pipelines, ring, mesh } = &mut *self.gpu;
-        let geometry = prepare_mesh(mesh, ring, &mut self.ctx, &scene.mesh)?;
-        let pipeline = pipelines.get(&self.ctx, programs::pipeline_key(scene, variant))?;
-        let uniforms = Uniforms::from_scene(scene);
+        let assets = self.assets.assets(scene)?;
+        check_assets(scene, &assets, variant)?;
+        let DeviceObjects { pipelines, ring, mesh, material } = &mut *self.gpu;
+        let geometry = prepare_mesh(mesh, ring, &mut self.ctx, &scene.mesh, &assets)?;
+        let material = prepare_material(material, ring, &mut self.ctx, pipelines.material_layout, &assets)?;
+        let pipeline = pipelines.get(&self.ctx, programs::pipeline_key(scene, &assets, variant))?;
+        let mut uniforms = Uniforms::from_scene(scene);
+        if let Some(map) = &assets.normal_map {
+            uniforms.set_normal_encoding(&map.encoding);
+        }
         let bg = scene.background;
         // sign(det MV), as the uniforms carry it for the shaders.
         let mirrored = uniforms.model_view_handedness < 0.0;
         let draw = Draw {
             pipeline,
             geometry,
+            material,
             uniforms: bytemuck::bytes_of(&uniforms),
             width: scene.width,
             height: scene.height,
@@ -336,37 +373,107 @@ impl Renderer {
     }
 }
 
-/// Mesh files and maps are read by the scene but not drawn yet.
-fn check_drawable(scene: &Scene) -> Result<(), AssetError> {
-    let map = matches!(scene.bump, BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_));
-    if !map && scene.files().next().is_none() {
-        return Ok(());
+/// What a scene's assets must have for its variant: texture coordinates for a map,
+/// an analytic surface for the exact-frame attribution step.
+fn check_assets(scene: &Scene, assets: &SceneAssets, variant: Variant) -> Result<(), RenderError> {
+    if let (Some(mesh), Some(_), MeshSpec::File(file)) = (&assets.mesh, &assets.normal_map, &scene.mesh) {
+        if let Some(p) = mesh.primitives.iter().find(|p| !p.has_st) {
+            let why = format!("{} has no texture coordinates, which a {} needs", p.name, scene.bump.name());
+            return Err(AssetError { path: file.path.resolved.clone(), kind: ErrorKind::Missing(why) }.into());
+        }
     }
-    let path = scene.files().next().map_or_else(|| "the scene".into(), |f| f.resolved.clone());
-    let kind = ErrorKind::Unsupported("drawing mesh files, maps and colour images (not implemented yet)".into());
-    Err(AssetError { path, kind })
+    if variant == Variant::Ablation(AblationStep::ExactFrame) && programs::surface_kind(&scene.mesh).is_none() {
+        return Err(SceneError::Key {
+            at: scene.origin_of("mesh.shape").unwrap_or("the scene").to_string(),
+            key: "mesh.shape".into(),
+            message: format!(
+                "mesh.shape = {:?}: the exact-frame attribution step needs an analytic surface (plane, sphere, \
+                 torus), and a mesh file has none",
+                scene.mesh.shape()
+            ),
+        }
+        .into());
+    }
+    Ok(())
 }
 
-/// The geometry of `spec`, built if the current mesh is another: the old one is
-/// retired, destroyed once the frames in flight that draw it are finished.
+/// The geometry of `spec`, built (or taken from the loaded mesh file) if the
+/// current mesh is another: the old one is retired, destroyed once the frames in
+/// flight that draw it are finished.
 fn prepare_mesh<'a>(
     current: &'a mut Option<CurrentMesh>,
     ring: &mut FrameRing,
     ctx: &mut Context,
     spec: &MeshSpec,
+    assets: &SceneAssets,
 ) -> Result<&'a Geometry, GpuError> {
     if let Some(stale) = current.take_if(|m| &m.spec != spec) {
-        ring.retire(ctx, stale.geometry)?;
+        ring.retire(ctx, Garbage::Geometry(stale.geometry))?;
     }
     let mesh = match current {
         Some(mesh) => mesh,
         None => {
-            let built = Mesh::build(spec).expect("a mesh file is refused before (check_drawable)");
-            let geometry = Geometry::new(ctx, "mesh", built.vertex_bytes(), &built.indices)?;
+            let built;
+            let mesh = match &assets.mesh {
+                Some(loaded) => &loaded.mesh,
+                None => {
+                    built = Mesh::build(spec).expect("a built-in surface (a mesh file comes with its assets)");
+                    &built
+                }
+            };
+            let geometry = Geometry::new(ctx, "mesh", mesh.vertex_bytes(), &mesh.indices)?;
             current.insert(CurrentMesh { spec: spec.clone(), geometry })
         }
     };
     Ok(&mesh.geometry)
+}
+
+/// The material of the scene's textures, made if the current one is of others
+/// (the old one is retired as a mesh is). A missing texture is a 1×1 stand-in: a
+/// flat normal (0.5, 0.5, 1) or white.
+fn prepare_material<'a>(
+    current: &'a mut Option<CurrentMaterial>,
+    ring: &mut FrameRing,
+    ctx: &mut Context,
+    layout: ash::vk::DescriptorSetLayout,
+    assets: &SceneAssets,
+) -> Result<&'a Material, GpuError> {
+    let normal = assets.normal_map.as_ref().map(|m| m.texture.clone());
+    let color = assets.base_color.clone();
+    let same = |a: &Option<Arc<SampledTexture>>, b: &Option<Arc<SampledTexture>>| match (a, b) {
+        (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+        (None, None) => true,
+        _ => false,
+    };
+    if let Some(stale) = current.take_if(|m| !(same(&m.normal, &normal) && same(&m.color, &color))) {
+        ring.retire(ctx, Garbage::Material(stale.material))?;
+    }
+    if current.is_none() {
+        let flat = MipChain::single(Texture::from_fn(1, 1, |_, _| [0.5, 0.5, 1.0, 1.0]));
+        let white = MipChain::single(Texture::from_fn(1, 1, |_, _| [1.0; 4]));
+        let name = |t: &Option<Arc<SampledTexture>>, what: &str| {
+            t.as_ref().map_or_else(|| format!("{what} (none)"), |t| format!("{what} {}", t.origin))
+        };
+        fn desc<'t>(t: &'t Option<Arc<SampledTexture>>, stand_in: &'t MipChain, name: &'t str) -> TextureDesc<'t> {
+            TextureDesc {
+                name,
+                chain: t.as_ref().map_or(stand_in, |t| &t.chain),
+                sampler: t.as_ref().map_or_else(Default::default, |t| t.sampling.sampler()),
+            }
+        }
+        let (normal_name, color_name) = (name(&normal, "normal map"), name(&color, "base colour"));
+        let material = Material::new(
+            ctx,
+            layout,
+            "material",
+            &desc(&normal, &flat, &normal_name),
+            &desc(&color, &white, &color_name),
+        )?;
+        *current = Some(CurrentMaterial { normal, color, material });
+    }
+    let made = current.as_mut().expect("made above");
+    made.material.settle(ctx)?;
+    Ok(&made.material)
 }
 
 /// With validation required, any error the layer reported fails the frame.

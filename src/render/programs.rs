@@ -3,6 +3,8 @@
 
 use super::interface::*;
 use super::{AblationStep, Variant};
+use crate::asset::cache::SceneAssets;
+use crate::asset::normal_map::Channels;
 use crate::gpu::{PipelineKey, Program, VertexAttribute, VertexFormat, MAX_SPECIALIZATION};
 use crate::math::mesh::Vertex;
 use crate::scene::{BumpPattern, Convention, Light, MeshSpec, Scene, ShadingModel};
@@ -81,14 +83,15 @@ pub(crate) fn surface_kind(mesh: &MeshSpec) -> Option<u32> {
 }
 
 /// A single plane never occludes itself: it is drawn without a depth attachment.
-/// Closed meshes need the depth test.
+/// Closed meshes, and mesh files (which may be anything), need the depth test.
 pub(crate) fn needs_depth(mesh: &MeshSpec) -> bool {
     !matches!(mesh, MeshSpec::Plane { .. })
 }
 
-/// The pipeline for `scene` drawn as `variant`. Constants a program does not read
-/// stay zero, so it never compiles the same pipeline twice.
-pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
+/// The pipeline for `scene` (with its loaded `assets`) drawn as `variant`.
+/// Constants a program does not read stay zero, so it never compiles the same
+/// pipeline twice.
+pub(crate) fn pipeline_key(scene: &Scene, assets: &SceneAssets, variant: Variant) -> PipelineKey {
     let mut spec = [0u32; MAX_SPECIALIZATION];
     let mut set = |id: u32, value: u32| spec[id as usize] = value;
     if variant != Variant::FlatFloor {
@@ -99,10 +102,13 @@ pub(crate) fn pipeline_key(scene: &Scene, variant: Variant) -> PipelineKey {
                 BumpPattern::RipplePlanar { .. } => BUMP_RIPPLE_PLANAR,
                 BumpPattern::RippleRadial { .. } => BUMP_RIPPLE_RADIAL,
                 BumpPattern::OrangeBook { .. } => BUMP_ORANGE_BOOK,
-                // Refused before a pipeline is asked for (`Renderer::submit`).
-                BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => BUMP_NONE,
+                BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) => BUMP_NORMAL_MAP,
             },
         );
+        if let Some(map) = &assets.normal_map {
+            set(SPEC_MAP_TWO_CHANNEL, (map.encoding.channels == Channels::Xy) as u32);
+        }
+        set(SPEC_COLOR_IMAGE, assets.base_color.is_some() as u32);
         set(
             SPEC_SHADING_MODEL,
             match scene.shading.model {
@@ -174,14 +180,20 @@ mod tests {
             assert!(used.contains(&id), "the per-fragment surface-local shader reads constant {id}: {used:?}");
         }
         assert!(!used.contains(&SPEC_RENORMALIZE), "it always normalizes L and E");
+        for program in [&SURFACE_LOCAL, &EYE, &SURFACE_LOCAL_PER_FRAGMENT] {
+            let used = spec_ids(program.fragment_spirv);
+            for id in [SPEC_MAP_TWO_CHANNEL, SPEC_COLOR_IMAGE] {
+                assert!(used.contains(&id), "{} reads the map's constant {id}: {used:?}", program.name);
+            }
+        }
     }
 
     #[test]
     fn ablation_steps_switch_one_constant_each_on_top_of_surface_local() {
         let mut scene = Scene::default_scene();
         scene.mesh = MeshSpec::Torus { major_radius: 1.0, minor_radius: 0.3, segments: [8, 4] };
-        let base = pipeline_key(&scene, Variant::SURFACE_LOCAL);
-        let key = |step| pipeline_key(&scene, Variant::Ablation(step));
+        let base = pipeline_key(&scene, &SceneAssets::default(), Variant::SURFACE_LOCAL);
+        let key = |step| pipeline_key(&scene, &SceneAssets::default(), Variant::Ablation(step));
         let renorm = key(AblationStep::Renormalized);
         assert!(std::ptr::eq(renorm.program, &SURFACE_LOCAL));
         let mut expected = base.specialization;
@@ -208,14 +220,21 @@ mod tests {
     fn keys_zero_what_a_program_does_not_read_and_planes_skip_depth() {
         let mut scene = Scene::default_scene();
         scene.shading.renormalize = true;
-        let eye = pipeline_key(&scene, Variant::EYE);
+        let eye = pipeline_key(&scene, &SceneAssets::default(), Variant::EYE);
         assert_eq!(eye.specialization[SPEC_RENORMALIZE as usize], 0);
-        assert_eq!(pipeline_key(&scene, Variant::SURFACE_LOCAL).specialization[SPEC_RENORMALIZE as usize], 1);
-        assert_eq!(pipeline_key(&scene, Variant::FlatFloor).specialization, [0; MAX_SPECIALIZATION]);
+        assert_eq!(
+            pipeline_key(&scene, &SceneAssets::default(), Variant::SURFACE_LOCAL).specialization
+                [SPEC_RENORMALIZE as usize],
+            1
+        );
+        assert_eq!(
+            pipeline_key(&scene, &SceneAssets::default(), Variant::FlatFloor).specialization,
+            [0; MAX_SPECIALIZATION]
+        );
         assert!(!eye.depth_test, "the default scene is a plane");
         assert_eq!(eye.specialization[SPEC_CONSTANT_FRAME as usize], 1, "a plane's frame is constant");
         scene.mesh = MeshSpec::Sphere { radius: 1.0, segments: [8, 4] };
-        let eye = pipeline_key(&scene, Variant::EYE);
+        let eye = pipeline_key(&scene, &SceneAssets::default(), Variant::EYE);
         assert!(eye.depth_test);
         assert_eq!(eye.specialization[SPEC_CONSTANT_FRAME as usize], 0);
     }

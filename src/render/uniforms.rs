@@ -8,6 +8,7 @@
 //! the ripple angle modulo 360°, the animation time modulo 1 (the patterns' phase
 //! is `2π·Time`), so a large time or angle keeps its precision.
 
+use crate::asset::normal_map::{Green, NormalEncoding};
 use crate::math::camera::{Frustum, PixelCamera};
 use crate::math::frame::Frame;
 use crate::scene::{BumpPattern, Light, MeshSpec, Scene};
@@ -44,6 +45,12 @@ pub struct Uniforms {
     /// coordinates, for the `ConstantFrame` variant: B with the handedness in w, and N.
     pub frame_s: [f32; 4],
     pub frame_n: [f32; 4],
+    /// A normal map's x and y are multiplied by this (glTF's `normalTexture.scale`).
+    pub map_scale: f32,
+    /// A normal map's t is this times its y: −1 for a green-up map (its +y runs up
+    /// the image, the project's t down it), +1 for green down.
+    pub map_green: f32,
+    pub _pad_end: [f32; 2],
 }
 
 fn mat(m: DMat4) -> [[f32; 4]; 4] {
@@ -81,6 +88,17 @@ pub fn clip_from_eye(f: &Frustum) -> DMat4 {
 }
 
 impl Uniforms {
+    /// Sets how the normal map's filtered texels decode (`glsl/bump.glsl`'s
+    /// `mapNormal`): the scale, and the green channel's direction. Two-channel maps
+    /// are a variant (specialization constant), not a uniform.
+    pub fn set_normal_encoding(&mut self, encoding: &NormalEncoding) {
+        self.map_scale = encoding.scale as f32;
+        self.map_green = match encoding.green {
+            Green::Up => -1.0,
+            Green::Down => 1.0,
+        };
+    }
+
     pub fn from_scene(scene: &Scene) -> Uniforms {
         let mv = scene.model.matrix();
         let normal = DMat3::from_mat4(mv).inverse().transpose();
@@ -222,6 +240,8 @@ mod tests {
             offset_of!(Uniforms, model_view_handedness),
             offset_of!(Uniforms, frame_s),
             offset_of!(Uniforms, frame_n),
+            offset_of!(Uniforms, map_scale),
+            offset_of!(Uniforms, map_green),
         ]
         .map(|o| o as u32)
         .to_vec()
@@ -285,8 +305,9 @@ mod tests {
             }
         }
         assert_eq!(seen.len(), rust.len(), "every member of the GLSL block has a Rust twin and vice versa");
-        // std140 rounds the scalars to 16 bytes (300 → 304), then two vec4s.
-        assert_eq!(std::mem::size_of::<Uniforms>(), 336);
+        // std140 rounds the scalars to 16 bytes (300 → 304), then two vec4s and the
+        // map's two scalars, padded to 16 bytes.
+        assert_eq!(std::mem::size_of::<Uniforms>(), 352);
         let _ = program(Variant::Convention(Convention::Eye));
     }
 }

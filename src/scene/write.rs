@@ -205,8 +205,9 @@ mod tests {
         for path in paths {
             let scene = Scene::load(&path, &[]).unwrap();
             let text = scene.to_toml();
-            let back =
-                Scene::parse(&text, "printed", &[]).unwrap_or_else(|e| panic!("{}: {e}\n{text}", path.display()));
+            // Read from where the scene file is: paths are relative to it.
+            let origin = path.display().to_string();
+            let back = Scene::parse(&text, &origin, &[]).unwrap_or_else(|e| panic!("{origin}: {e}\n{text}"));
             assert_eq!(Scene { origins: Default::default(), ..back }, Scene { origins: Default::default(), ..scene });
         }
     }
