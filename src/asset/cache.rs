@@ -28,6 +28,7 @@ use super::texture::{load_image, Role};
 use super::{load_gltf, load_obj, AssetError, ErrorKind, Limits, LoadedMesh, MeshOptions};
 use crate::scene::identity::Sha256Digest;
 use crate::scene::{AssetPath, BumpPattern, MeshFile, MeshFormat, MeshSpec, Sampling, Scene};
+use glam::{DVec2, DVec3, DVec4};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -42,6 +43,15 @@ pub struct SampledTexture {
     pub sampling: Sampling,
 }
 
+impl SampledTexture {
+    /// The filtered RGBA at `st`, with the LOD the GPU takes from the screen-space
+    /// derivatives of (s, t) (`d_dx` per pixel right, `d_dy` per pixel down): what
+    /// `texture()` returns in the shaders, in f64 ([`super::sampler`]).
+    pub fn sample(&self, st: DVec2, d_dx: DVec2, d_dy: DVec2) -> DVec4 {
+        self.sampling.sampler().sample(&self.chain, st, d_dx, d_dy)
+    }
+}
+
 /// A normal map (or a height map turned into one) and how to decode its texels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NormalTexture {
@@ -50,6 +60,14 @@ pub struct NormalTexture {
     /// glTF material's `normalTexture.scale` when the map is the material's;
     /// [`NormalEncoding::DERIVED`] for a height map.
     pub encoding: NormalEncoding,
+}
+
+impl NormalTexture {
+    /// The unit (s, t, h) normal at `st`: the filtered texel ([`SampledTexture::sample`]),
+    /// then decoded (`mapNormal` in `glsl/bump.glsl`).
+    pub fn normal(&self, st: DVec2, d_dx: DVec2, d_dy: DVec2) -> DVec3 {
+        self.encoding.decode(self.texture.sample(st, d_dx, d_dy).truncate())
+    }
 }
 
 /// Everything a scene's frame needs beyond its keys.
@@ -192,11 +210,18 @@ impl AssetCache {
             return Ok(mesh);
         }
         let path = &file.path.resolved;
+        let start = std::time::Instant::now();
         let loaded = match file.format {
             MeshFormat::Obj => load_obj(path, &key.options)?,
             MeshFormat::Gltf => load_gltf(path, &key.options)?,
         };
         self.loads += 1;
+        log::info!(
+            "loaded {} ({} triangles) in {:.1} ms",
+            path.display(),
+            loaded.mesh.indices.len() / 3,
+            start.elapsed().as_secs_f64() * 1e3
+        );
         let mesh = Arc::new(loaded);
         keep(&mut self.meshes, key, mesh.clone());
         Ok(mesh)
@@ -260,8 +285,10 @@ impl AssetCache {
         if let Some(texture) = take(&mut self.textures, &key) {
             return Ok(texture);
         }
+        let start = std::time::Instant::now();
         let mut base = load_image(source, gltf_path, key.role, &self.limits)?;
         self.loads += 1;
+        log::info!("loaded {origin} ({}×{}) in {:.1} ms", base.width, base.height, start.elapsed().as_secs_f64() * 1e3);
         if let Some(amplitude) = amplitude {
             base = height_to_normals(&base, amplitude, [key.sampling.wrap; 2]);
         }

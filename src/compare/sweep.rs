@@ -81,7 +81,7 @@ where
     for n in 0..grid.len() {
         let start = Instant::now();
         let overrides = || grid.overrides(n).join(" ");
-        let scene = grid.scene(text, origin, base_overrides, n).map_err(|source| SweepError::Scene {
+        let scene = grid.scene(text, origin, None, base_overrides, n).map_err(|source| SweepError::Scene {
             point: n,
             overrides: overrides(),
             source,

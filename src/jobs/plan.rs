@@ -232,13 +232,15 @@ fn grid_points(spec: &JobSpec) -> Result<Vec<Point>, JobError> {
     }
     let base = spec.scene.to_toml();
     let origin = format!("{} (the resolved scene)", spec.origin);
-    spec.grid.validate(&base, &origin, &[])?;
+    // Read again where the scene came from: its file paths are relative to it.
+    let folder = Some(spec.scene.base.as_path());
+    spec.grid.validate(&base, &origin, folder, &[])?;
     (0..spec.grid.len())
         .map(|n| {
             let overrides = spec.grid.overrides(n);
             let scene = spec
                 .grid
-                .scene(&base, &origin, &[], n)
+                .scene(&base, &origin, folder, &[], n)
                 .map_err(|e| JobError::Invalid(format!("grid point {} ({}): {e}", n, overrides.join(", "))))?;
             let coords = spec.grid.coordinates(n);
             let values = coords.iter().zip(&spec.grid.axes).map(|(&i, a)| file_safe(&a.values[i])).collect();

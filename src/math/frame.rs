@@ -63,6 +63,16 @@ impl Frame {
         Frame { tangent_s, tangent_t, normal }
     }
 
+    /// The frame a normal map is baked against, as the eye shader builds it per
+    /// fragment (MikkTSpace's rule, mikktspace.h): the interpolated `normal` and
+    /// `tangent` as they are, **not** normalized, and
+    /// `tangent_t = handedness · cross(normal, tangent)` rebuilt from them. A map's
+    /// normal `l` then goes to eye space as `normalize(frame.to_eye(l))`. (The vertex
+    /// shader normalized each vertex's vectors before they were interpolated.)
+    pub fn from_interpolated(normal: DVec3, tangent: DVec3, handedness: f64) -> Frame {
+        Frame { tangent_s: tangent, tangent_t: handedness * normal.cross(tangent), normal }
+    }
+
     /// The frame of the back side: all three vectors negated. Lighting is two-sided
     /// (see `crate::math::shading`): a surface seen from behind is shaded with this
     /// frame, so its bumped normal is the front one negated. Still right-handed.

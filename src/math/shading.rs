@@ -38,18 +38,23 @@ pub fn reflect(i: DVec3, n: DVec3) -> DVec3 {
 ///   specular_exponent)` added to every channel, with `Ê = −v` (the Orange Book's
 ///   `EyeDir`, eye → surface).
 pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
+    shade_colored(shading, shading.color, n, l, v)
+}
+
+/// [`shade`] with the surface colour `color` in place of `shading.color`: what a
+/// base colour texture gives, `shading.color · texel.rgb` (`surfaceColor` in
+/// `glsl/uniforms.glsl`).
+pub fn shade_colored(shading: &Shading, color: DVec3, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
     let n_dot_l = n.dot(l);
     let color = match shading.model {
         ShadingModel::Ads => {
             let spec = if n_dot_l > 0.0 { v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess) } else { 0.0 };
-            shading.ka * shading.color
-                + shading.kd * n_dot_l.max(0.0) * shading.color
-                + shading.ks * spec * shading.specular_color
+            shading.ka * color + shading.kd * n_dot_l.max(0.0) * color + shading.ks * spec * shading.specular_color
         }
         ShadingModel::OrangeBook => {
             let eye_dir = -v;
             let spec = eye_dir.dot(reflect(l, n)).max(0.0).powf(shading.specular_exponent);
-            shading.color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
+            color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
         }
     };
     color.clamp(DVec3::ZERO, DVec3::ONE)

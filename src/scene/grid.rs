@@ -7,6 +7,7 @@
 //! `light.position=[0,0,1],[0,0,2]` is two values.
 
 use super::{Scene, SceneError};
+use std::path::Path;
 
 /// The most points a grid may have.
 pub const MAX_GRID_POINTS: usize = 10_000;
@@ -144,25 +145,47 @@ impl Grid {
         self.coordinates(n).into_iter().zip(&self.axes).map(|(i, a)| a.assignment(i)).collect()
     }
 
-    /// The scene of point `n`: `base_overrides` first, then the point's.
-    pub fn scene(&self, text: &str, origin: &str, base_overrides: &[String], n: usize) -> Result<Scene, SceneError> {
+    /// The scene of point `n`: `base_overrides` first, then the point's. Its file
+    /// paths are relative to `base`, or without one to the folder of the file
+    /// `origin` names (see [`Scene::parse_relative`]).
+    pub fn scene(
+        &self,
+        text: &str,
+        origin: &str,
+        base: Option<&Path>,
+        base_overrides: &[String],
+        n: usize,
+    ) -> Result<Scene, SceneError> {
         let mut overrides = base_overrides.to_vec();
         overrides.extend(self.overrides(n));
-        Scene::parse(text, origin, &overrides)
+        parse(text, origin, base, &overrides)
     }
 
     /// Checks every value of every axis against the base scene, so a bad value is
     /// reported before anything renders, naming its `--vary` argument.
-    pub fn validate(&self, text: &str, origin: &str, base_overrides: &[String]) -> Result<(), GridError> {
+    pub fn validate(
+        &self,
+        text: &str,
+        origin: &str,
+        base: Option<&Path>,
+        base_overrides: &[String],
+    ) -> Result<(), GridError> {
         for a in &self.axes {
             for i in 0..a.values.len() {
                 let mut overrides = base_overrides.to_vec();
                 overrides.push(a.assignment(i));
-                Scene::parse(text, origin, &overrides)
+                parse(text, origin, base, &overrides)
                     .map_err(|source| GridError::Value { origin: a.origin.clone(), source })?;
             }
         }
         Ok(())
+    }
+}
+
+fn parse(text: &str, origin: &str, base: Option<&Path>, overrides: &[String]) -> Result<Scene, SceneError> {
+    match base {
+        Some(base) => Scene::parse_relative(text, origin, base, overrides),
+        None => Scene::parse(text, origin, overrides),
     }
 }
 
@@ -204,7 +227,7 @@ mod tests {
         assert_eq!(g.coordinates(1), [0, 1]);
         assert_eq!(g.coordinates(5), [2, 1]);
         assert_eq!(g.overrides(3), ["mesh.subdivisions=4", "bump.period=0.2"]);
-        let s = g.scene(DEFAULT_SCENE_TOML, "default", &[], 5).unwrap();
+        let s = g.scene(DEFAULT_SCENE_TOML, "default", None, &[], 5).unwrap();
         assert_eq!(s.mesh, crate::scene::MeshSpec::Plane { min: [-1.0; 2], max: [1.0; 2], subdivisions: 8 });
         assert_eq!(Grid::default().len(), 1);
     }
@@ -222,7 +245,7 @@ mod tests {
     #[test]
     fn every_value_is_checked_against_the_scene_naming_its_argument() {
         let g = Grid::new(vec![axis("mesh.subdivisions=2,0"), axis("bump.period=0.1")]).unwrap();
-        let e = g.validate(DEFAULT_SCENE_TOML, "default", &[]).unwrap_err().to_string();
+        let e = g.validate(DEFAULT_SCENE_TOML, "default", None, &[]).unwrap_err().to_string();
         assert!(
             e.starts_with(
                 "--vary mesh.subdivisions=2,0: --set mesh.subdivisions=0: mesh.subdivisions = 0 is out of range"
@@ -230,7 +253,7 @@ mod tests {
             "{e}"
         );
         let g = Grid::new(vec![axis("mesh.subdivisons=2")]).unwrap();
-        let e = g.validate(DEFAULT_SCENE_TOML, "default", &[]).unwrap_err().to_string();
+        let e = g.validate(DEFAULT_SCENE_TOML, "default", None, &[]).unwrap_err().to_string();
         assert!(e.contains("unknown key mesh.subdivisons (did you mean mesh.subdivisions?)"), "{e}");
     }
 }

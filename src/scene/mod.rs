@@ -290,6 +290,11 @@ pub struct Scene {
     pub light: Light,
     pub bump: BumpPattern,
     pub shading: Shading,
+    /// The folder the scene's file paths are relative to: the scene file's (for an
+    /// inline scene, the file's that holds it). Re-reading the resolved scene
+    /// ([`Scene::parse_relative`] with [`Scene::to_toml`]) from here finds the same
+    /// files.
+    pub base: std::path::PathBuf,
     /// Where each key was set (`file:line` or `--set key=…`), for errors found after
     /// parsing, such as an image size beyond a device's limit. Empty for scenes built
     /// in code.
@@ -314,6 +319,18 @@ impl Scene {
     /// Parses scene text; `origin` names the source in error messages.
     pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Scene, SceneError> {
         parse::parse_scene(text, origin, overrides)
+    }
+
+    /// Parses scene text whose file paths are relative to `base` (not to `origin`'s
+    /// folder): how a resolved scene ([`Scene::to_toml`]) is read again, with
+    /// overrides, where it came from.
+    pub fn parse_relative(
+        text: &str,
+        origin: &str,
+        base: &std::path::Path,
+        overrides: &[String],
+    ) -> Result<Scene, SceneError> {
+        parse::parse_scene_relative(text, origin, base, overrides)
     }
 
     /// Parses scene text whose top level may also hold the tables named in `extra`

@@ -79,6 +79,12 @@ pub(crate) fn parse_scene(text: &str, origin: &str, overrides: &[String]) -> Res
     parse_scene_with_extra(text, origin, overrides, &FOREIGN_TABLES).map(|(scene, _)| scene)
 }
 
+/// Parses a scene whose file paths are relative to `base` (whatever `origin` says).
+pub(crate) fn parse_scene_relative(text: &str, origin: &str, base: &Path, overrides: &[String]) -> Result<Scene> {
+    let doc = reader::document(text, origin)?;
+    read_scene(doc.as_table(), text, origin, overrides, &FOREIGN_TABLES, Some(base))
+}
+
 /// Parses a scene file whose top level may also hold the tables named in `extra`:
 /// those are returned untouched (any value under such a name, for the caller to
 /// check), and every other key is read as strictly as ever.
@@ -95,13 +101,13 @@ pub(crate) fn parse_scene_with_extra(
             extras.insert(key.get().to_owned(), item.clone());
         }
     }
-    Ok((read_scene(doc.as_table(), text, origin, overrides, extra)?, extras))
+    Ok((read_scene(doc.as_table(), text, origin, overrides, extra, None)?, extras))
 }
 
 /// Parses a scene held in `root`, a table of a larger document (`text`), such as the
 /// `[scene]` table of a job file: lines are those of `text`.
 pub(crate) fn parse_scene_table(root: &dyn TableLike, text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
-    read_scene(root, text, origin, overrides, &[])
+    read_scene(root, text, origin, overrides, &[], None)
 }
 
 /// The names of the sub-tables, `["camera", "model", …]`.
@@ -109,8 +115,16 @@ fn sub_tables() -> impl Iterator<Item = &'static str> {
     SCENE.into_iter().map(|t| t.name).filter(|name| !name.is_empty())
 }
 
-/// The scene in `root`, leaving out the top-level keys named in `extra`.
-fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[String], extra: &[&str]) -> Result<Scene> {
+/// The scene in `root`, leaving out the top-level keys named in `extra`; its file
+/// paths are relative to `base`, or else to the folder of the file `origin` names.
+fn read_scene(
+    root: &dyn TableLike,
+    text: &str,
+    origin: &str,
+    overrides: &[String],
+    extra: &[&str],
+    base: Option<&Path>,
+) -> Result<Scene> {
     let mut tables = collect(root, text, origin, extra)?;
     for arg in overrides {
         apply_override(arg, &mut tables)?;
@@ -136,7 +150,7 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
     top.finish()?;
     // Files are named relative to the scene file (for an inline scene, the file
     // that holds it).
-    let base = Path::new(origin).parent().unwrap_or(Path::new(""));
+    let base = base.unwrap_or_else(|| Path::new(origin).parent().unwrap_or(Path::new("")));
 
     Ok(Scene {
         width,
@@ -149,6 +163,7 @@ fn read_scene(root: &dyn TableLike, text: &str, origin: &str, overrides: &[Strin
         light: read_light(reader(&light::TABLE))?,
         bump: read_bump(reader(&bump::TABLE), base)?,
         shading: read_shading(reader(&shading::TABLE), base)?,
+        base: base.to_path_buf(),
         origins,
     })
 }

@@ -254,7 +254,7 @@ fn a_grid_may_vary_the_mesh_path_each_relative_to_the_scene_file() {
     .unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let origin = path.display().to_string();
-    let scenes: Vec<Scene> = (0..2).map(|n| grid.scene(&text, &origin, &[], n).unwrap()).collect();
+    let scenes: Vec<Scene> = (0..2).map(|n| grid.scene(&text, &origin, None, &[], n).unwrap()).collect();
     let resolved: Vec<PathBuf> = scenes
         .iter()
         .map(|s| match &s.mesh {
@@ -267,4 +267,18 @@ fn a_grid_may_vary_the_mesh_path_each_relative_to_the_scene_file() {
         [root.join("scenes/../assets/plane/plane.glb"), root.join("scenes/../assets/plane/plane-embedded.gltf")]
     );
     assert_ne!(SceneIdentity::of(&scenes[0]).hex(), SceneIdentity::of(&scenes[1]).hex());
+    // A render job re-reads the resolved scene, from its folder, for each point.
+    let resolved = scenes[0].to_toml();
+    let again = Scene::parse_relative(&resolved, "the resolved scene", &scenes[0].base, &[]).unwrap();
+    assert_eq!(again.mesh, scenes[0].mesh);
+    let other = Scene::parse_relative(
+        &resolved,
+        "the resolved scene",
+        &scenes[0].base,
+        &["mesh.path=../assets/plane/plane.gltf".into()],
+    )
+    .unwrap();
+    let MeshSpec::File(file) = &other.mesh else { panic!() };
+    assert_eq!(file.path.resolved, root.join("scenes/../assets/plane/plane.gltf"));
+    assert_eq!(scenes[0].base, root.join("scenes"));
 }
