@@ -1,5 +1,6 @@
 //! `bumpmap scene`: the scene as it will be rendered, every key resolved (defaults,
-//! `--set` overrides, variant switches), printed as a scene file.
+//! `--set` overrides, variant switches), printed as a scene file, with a comment
+//! line naming each file it names and its SHA-256.
 
 use super::{Outcome, SceneInput};
 use anyhow::Result;
@@ -12,6 +13,6 @@ pub struct SceneArgs {
 
 pub fn run(args: SceneArgs) -> Result<Outcome> {
     let (scene, _) = args.input.load()?;
-    print!("{}", scene.to_toml());
+    print!("{}", bumpmap::scene::identity::recorded(&scene));
     Ok(Outcome::Success)
 }

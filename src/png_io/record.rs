@@ -69,7 +69,7 @@ impl Record {
     pub fn of_scene(scene: &Scene, device: &DeviceInfo) -> Record {
         Record {
             scene_sha256: Some(SceneIdentity::of(scene).hex()),
-            scene: Some(scene.to_toml()),
+            scene: Some(crate::scene::identity::recorded(scene)),
             ..Record::of_device(device)
         }
     }

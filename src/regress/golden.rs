@@ -15,6 +15,7 @@
 //! the same file.
 
 use crate::png_io::{self, Pixels, PngOptions, Record};
+use crate::scene::identity::recorded_files;
 use image::RgbaImage;
 use std::path::{Path, PathBuf};
 
@@ -63,12 +64,16 @@ pub fn write_golden(path: &Path, image: &RgbaImage, meta: &Record) -> Result<(),
 }
 
 /// What changed between the scene a golden was made from and the scene now, as
-/// `key old → new` (both the resolved TOML `Scene::to_toml` writes: one
-/// `key = value` a line under `[table]` headers), at most `limit` of them and a
-/// count of the rest.
+/// `key old → new` (both the resolved scene as recorded,
+/// [`crate::scene::identity::recorded`]: one `key = value` a line under `[table]`
+/// headers, then a line per named file with its SHA-256), and `file <path> changed`
+/// for a named file whose contents did; at most `limit` of them and a count of
+/// the rest.
 pub fn scene_changes(old: &str, new: &str, limit: usize) -> Vec<String> {
+    let (old_files, new_files) = (recorded_files(old), recorded_files(new));
     let (old, new) = (keys_of(old), keys_of(new));
     let mut changes = Vec::new();
+
     for (key, value) in &new {
         match old.iter().find(|(k, _)| k == key) {
             Some((_, was)) if was != value => changes.push(format!("{key} {was} → {value}")),
@@ -79,6 +84,21 @@ pub fn scene_changes(old: &str, new: &str, limit: usize) -> Vec<String> {
     for (key, value) in &old {
         if !new.iter().any(|(k, _)| k == key) {
             changes.push(format!("{key} = {value} (gone)"));
+        }
+    }
+    let short = |hex: &str| hex.chars().take(12).collect::<String>();
+    for (path, hash) in &new_files {
+        match old_files.iter().find(|(p, _)| p == path) {
+            Some((_, was)) if was != hash => {
+                changes.push(format!("file {path} changed (sha256 {}… → {}…)", short(was), short(hash)))
+            }
+            Some(_) => {}
+            None => changes.push(format!("file {path} (new)")),
+        }
+    }
+    for (path, _) in &old_files {
+        if !new_files.iter().any(|(p, _)| p == path) {
+            changes.push(format!("file {path} (gone)"));
         }
     }
     if changes.len() > limit {
@@ -143,6 +163,18 @@ mod tests {
         std::fs::write(&lfs, "version https://git-lfs.github.com/spec/v1\noid sha256:abc\nsize 12\n").unwrap();
         let e = read_golden(&lfs).unwrap_err().to_string();
         assert!(e.ends_with("lfs.png: a Git LFS pointer, not a PNG: fetch the goldens with `git lfs pull`"), "{e}");
+    }
+
+    #[test]
+    fn scene_changes_name_a_named_file_whose_contents_changed() {
+        let text = "[mesh]\nshape = \"gltf\"\npath = \"a.glb\"\n";
+        let old = format!("{text}# file a.glb sha256 {}\n# file b.png sha256 {}\n", "1".repeat(64), "2".repeat(64));
+        let new = format!("{text}# file a.glb sha256 {}\n# file c.png sha256 {}\n", "3".repeat(64), "2".repeat(64));
+        assert_eq!(
+            scene_changes(&old, &new, 4),
+            ["file a.glb changed (sha256 111111111111… → 333333333333…)", "file c.png (new)", "file b.png (gone)"]
+        );
+        assert!(scene_changes(&old, &old, 4).is_empty());
     }
 
     #[test]

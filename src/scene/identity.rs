@@ -101,6 +101,31 @@ impl SceneIdentity {
     }
 }
 
+/// What introduces a named file's line in [`recorded`] text.
+const FILE_LINE: &str = "# file ";
+
+/// The resolved scene as bumpmap prints and records it (`bumpmap scene`, a golden's
+/// `bumpmap:scene`): [`Scene::to_toml`], then a comment line
+/// `# file <path> sha256 <hex>` for each file it names (see [`SceneIdentity::files`]).
+/// It reads back as the same scene (the lines are comments), and it says what the
+/// identity is made of, so a changed file can be named ([`recorded_files`]).
+pub fn recorded(scene: &Scene) -> String {
+    let mut text = scene.to_toml();
+    for file in SceneIdentity::of(scene).files {
+        text += &format!("{FILE_LINE}{} sha256 {}\n", file.path, file.sha256);
+    }
+    text
+}
+
+/// The `(path, sha256 hex)` of each file line of [`recorded`] text, in order.
+pub fn recorded_files(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .filter_map(|l| l.strip_prefix(FILE_LINE))
+        .filter_map(|l| l.rsplit_once(" sha256 "))
+        .map(|(path, hex)| (path.to_owned(), hex.to_owned()))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -177,3 +177,46 @@ fn bad_mesh_and_image_files_are_exit_2_naming_the_file_with_nothing_written() {
     assert!(e.contains(&format!("{}: ", plane("bare.obj"))), "{e}");
     assert!(e.contains("has no texture coordinates, which a normal-map needs"), "{e}");
 }
+
+#[test]
+fn a_regress_suite_of_asset_scenes_reports_an_edited_texture_as_a_scene_change() {
+    let (_dir, root) = project();
+    let suite = root.join("suite");
+    std::fs::create_dir_all(&suite).unwrap();
+    let text = std::fs::read_to_string(root.join("scenes/normal-mapped-plane.toml")).unwrap();
+    let text = text.replace("width = 512\nheight = 512", "width = 64\nheight = 64");
+    std::fs::write(suite.join("plane.toml"), &text).unwrap();
+    let regress = |args: &[&str]| {
+        let mut all = vec!["regress", "suite", "--out", "out"];
+        all.extend(args);
+        bumpmap_in(&root, &all)
+    };
+    let o = regress(&["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let golden = bumpmap::regress::golden::read_golden(&suite.join("plane.png")).unwrap().unwrap();
+    let recorded = golden.meta.scene.unwrap();
+    assert!(recorded.contains("\n# file ../assets/plane/plane-normal.png sha256 "), "{recorded}");
+    let o = regress(&[]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    // Edit one texel of the normal map (a valid PNG still): the keys are the same,
+    // the scene is not.
+    let png = root.join("assets/plane/plane-normal.png");
+    let mut map = image::open(&png).unwrap().to_rgb8();
+    map.get_pixel_mut(5, 5).0[0] ^= 0x40;
+    map.save(&png).unwrap();
+    let o = regress(&[]);
+    let out = stdout(&o);
+    assert!(
+        out.contains(
+            "the scene changed since its golden was made: file ../assets/plane/plane-normal.png changed (sha256 "
+        ),
+        "{out}{}",
+        stderr(&o)
+    );
+    // --update changed rewrites it, recording the new hash; then it is the same scene.
+    let o = regress(&["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let o = regress(&[]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(!stdout(&o).contains("changed since"), "{}", stdout(&o));
+}

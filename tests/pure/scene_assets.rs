@@ -282,3 +282,21 @@ fn a_grid_may_vary_the_mesh_path_each_relative_to_the_scene_file() {
     assert_eq!(file.path.resolved, root.join("scenes/../assets/plane/plane.gltf"));
     assert_eq!(scenes[0].base, root.join("scenes"));
 }
+
+#[test]
+fn the_recorded_scene_names_each_file_with_its_hash_and_reads_back_as_the_scene() {
+    let (_dir, root) = project();
+    let path = write_scene(&root, PLANE_GLTF);
+    let scene = load(&path, &[]).unwrap();
+    let text = bumpmap::scene::identity::recorded(&scene);
+    let id = SceneIdentity::of(&scene);
+    let files = bumpmap::scene::identity::recorded_files(&text);
+    let expected: Vec<(String, String)> = id.files.iter().map(|f| (f.path.clone(), f.sha256.hex())).collect();
+    assert_eq!(files, expected);
+    assert!(text.ends_with(&format!("# file ../assets/plane/plane-normal.png sha256 {}\n", id.files[2].sha256)));
+    let back = Scene::parse(&text, &path.display().to_string(), &[]).unwrap();
+    assert_eq!(SceneIdentity::of(&back), id);
+    // A scene that names no file records its TOML alone.
+    let plain = Scene::default_scene();
+    assert_eq!(bumpmap::scene::identity::recorded(&plain), plain.to_toml());
+}
