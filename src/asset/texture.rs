@@ -1,4 +1,5 @@
-//! PNG images as textures: RGBA f32 texels in [0, 1], row 0 the top of the image.
+//! PNG images as textures: RGBA f32 texels in [0, 1], row 0 the top of the image,
+//! decoded by the program's one PNG reader (`crate::png_io::decode_samples`).
 //!
 //! 8- and 16-bit samples become UNORM values `c / (2ᵇ − 1)`, computed in f64 and
 //! rounded once to f32, the value Vulkan's `_UNORM` formats give a shader (1-, 2- and
@@ -18,6 +19,7 @@
 use super::error::{AssetError, ErrorKind, Limits};
 use super::files::read_limited;
 use super::gltf::ImageSource;
+use crate::png_io::{decode_samples, Header, SampleLimits, SamplesError};
 use std::path::Path;
 
 /// What an image is used for, which decides what it may be and how it is decoded.
@@ -83,84 +85,72 @@ pub fn load_image(source: &ImageSource, gltf_path: &Path, role: Role, limits: &L
     }
 }
 
-/// Decodes PNG `bytes` (from `path`, for messages) as a texture for `role`; the
-/// image's size is checked against `limits` before its pixels are allocated.
+/// Decodes PNG `bytes` (from `path`, for messages) as a texture for `role`, through
+/// the program's one PNG decoder ([`crate::png_io::decode_samples`]); the image's
+/// size and kind are checked from its header, before its pixels are allocated.
 pub fn decode_png(bytes: &[u8], path: &Path, role: Role, limits: &Limits) -> Result<Texture, AssetError> {
     let fail = |kind| AssetError::new(path, kind);
     if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
         return Err(fail(ErrorKind::Unsupported("a JPEG image (textures are read from PNG files)".into())));
     }
-    if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
-        return Err(fail(ErrorKind::Png("not a PNG file".into())));
-    }
-    let png_error = |e: png::DecodingError| fail(ErrorKind::Png(e.to_string()));
     // The decoder's own allocations: the widest image the pixel limit allows, plus room.
     let budget = (limits.max_texture_pixels.saturating_mul(8).saturating_add(64 << 20)).min(usize::MAX as u64);
-    let mut decoder =
-        png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: budget as usize });
-    decoder.ignore_checksums(false);
-    decoder.set_transformations(png::Transformations::EXPAND);
-    let mut reader = decoder.read_info().map_err(png_error)?;
-    let info = reader.info();
-    let (width, height, source, bits) = (info.width, info.height, info.color_type, info.bit_depth as u8);
-    for (what, side) in [("the image width", width), ("the image height", height)] {
-        Limits::check(what, "max_texture_side", limits.max_texture_side as u64, side as u64).map_err(fail)?;
-    }
-    Limits::check(
-        "the number of texels",
-        "max_texture_pixels",
-        limits.max_texture_pixels,
-        width as u64 * height as u64,
-    )
-    .map_err(fail)?;
-    use png::ColorType::*;
-    let kind = match source {
+    let check = |header: &Header| -> Result<(), ErrorKind> {
+        for (what, side) in [("the image width", header.width), ("the image height", header.height)] {
+            Limits::check(what, "max_texture_side", limits.max_texture_side as u64, side as u64)?;
+        }
+        let texels = header.width as u64 * header.height as u64;
+        Limits::check("the number of texels", "max_texture_pixels", limits.max_texture_pixels, texels)?;
+        check_kind(role, header, path)
+    };
+    let samples =
+        decode_samples(bytes, &SampleLimits { decoder_bytes: budget as usize }, check).map_err(|e| match e {
+            SamplesError::Png(message) => fail(ErrorKind::Png(message.trim_start_matches("invalid PNG: ").to_string())),
+            SamplesError::Refused(kind) => fail(kind),
+        })?;
+    let max = samples.max() as f64;
+    let srgb = role == Role::BaseColor;
+    let color = |c: f64| if srgb { srgb_to_linear(c) } else { c } as f32;
+    let channels = samples.channels();
+    let texels = (0..samples.width as usize * samples.height as usize)
+        .map(|i| {
+            let at = |k: usize| samples.sample(i, k) as f64 / max;
+            let (rgb, a) = match channels {
+                1 | 2 => ([at(0); 3], if channels == 2 && role == Role::BaseColor { at(1) } else { 1.0 }),
+                _ => ([at(0), at(1), at(2)], if channels == 4 { at(3) } else { 1.0 }),
+            };
+            [color(rgb[0]), color(rgb[1]), color(rgb[2]), a as f32]
+        })
+        .collect();
+    Ok(Texture { width: samples.width, height: samples.height, texels })
+}
+
+/// Refuses an image whose colour type cannot serve `role` (see the module notes),
+/// and logs one that is converted.
+fn check_kind(role: Role, header: &Header, path: &Path) -> Result<(), ErrorKind> {
+    use crate::png_io::ColorType::*;
+    let kind = match header.color {
         Grayscale => "grey",
         GrayscaleAlpha => "grey + alpha",
         Rgb => "RGB",
         Rgba => "RGBA",
         Indexed => "palette",
     };
+    let bits = header.bit_depth;
     let refuse = |needs: &str| {
-        fail(ErrorKind::ImageKind(format!("{} needs {needs}; this PNG is {kind} ({bits}-bit)", role.name())))
+        Err(ErrorKind::ImageKind(format!("{} needs {needs}; this PNG is {kind} ({bits}-bit)", role.name())))
     };
-    match (role, source) {
-        (Role::NormalMap, Grayscale | GrayscaleAlpha) => return Err(refuse("an RGB or RGBA image")),
-        (Role::HeightMap, Rgb | Rgba | Indexed) => return Err(refuse("a grey image")),
+    match (role, header.color) {
+        (Role::NormalMap, Grayscale | GrayscaleAlpha) => refuse("an RGB or RGBA image"),
+        (Role::HeightMap, Rgb | Rgba | Indexed) => refuse("a grey image"),
         (Role::NormalMap, Indexed)
         | (Role::HeightMap, GrayscaleAlpha)
         | (Role::BaseColor, Indexed | Grayscale | GrayscaleAlpha) => {
-            log::info!("{}: {kind} image converted for {}", path.display(), role.name())
+            log::info!("{}: {kind} image converted for {}", path.display(), role.name());
+            Ok(())
         }
-        _ => {}
+        _ => Ok(()),
     }
-    let size = reader.output_buffer_size().ok_or_else(|| fail(ErrorKind::Png("image too large".into())))?;
-    let mut buf = vec![0u8; size];
-    let frame = reader.next_frame(&mut buf).map_err(png_error)?;
-    reader.finish().map_err(png_error)?;
-    let sixteen = frame.bit_depth == png::BitDepth::Sixteen;
-    let channels = frame.color_type.samples();
-    let max = if sixteen { 65535.0 } else { 255.0 };
-    let sample = |px: &[u8], k: usize| -> f64 {
-        let c = if sixteen { u16::from_be_bytes([px[2 * k], px[2 * k + 1]]) as f64 } else { px[k] as f64 };
-        c / max
-    };
-    let stride = channels * if sixteen { 2 } else { 1 };
-    let srgb = role == Role::BaseColor;
-    let color = |c: f64| if srgb { srgb_to_linear(c) } else { c } as f32;
-    let texels = buf[..frame.buffer_size()]
-        .chunks_exact(stride)
-        .map(|px| {
-            let (rgb, a) = match channels {
-                1 | 2 => {
-                    ([sample(px, 0); 3], if channels == 2 && role == Role::BaseColor { sample(px, 1) } else { 1.0 })
-                }
-                _ => ([sample(px, 0), sample(px, 1), sample(px, 2)], if channels == 4 { sample(px, 3) } else { 1.0 }),
-            };
-            [color(rgb[0]), color(rgb[1]), color(rgb[2]), a as f32]
-        })
-        .collect();
-    Ok(Texture { width: frame.width, height: frame.height, texels })
 }
 
 /// The sRGB transfer function's inverse (IEC 61966-2-1), as glTF's base colour uses it.

@@ -6,6 +6,9 @@
 //!   end chunk) into the RGBA8 pixels pixelmatch's pngjs would see, for every colour
 //!   type and bit depth, with the format the file stores and its [`Record`]. So
 //!   `diff`, `regress` and a resumed job agree on what a file holds.
+//! - [`decode_samples`] decodes the same way into the samples as stored (16-bit
+//!   kept), refusing a file by its header before allocating its pixels: what the
+//!   textures of `crate::asset::texture` are made from.
 //! - [`write_png`] encodes 8-bit RGB or RGBA with a [`Record`] at a compression level
 //!   ([`PngOptions`]) into a temporary file renamed over the destination.
 //! - [`record`] is what a PNG records about how it was made (scene identity, device,
@@ -18,6 +21,8 @@ pub mod record;
 mod write;
 
 pub use png::ColorType;
-pub use read::{decode_png, read_png, read_rgba, Png, ReadError};
+pub use read::{
+    decode_png, decode_samples, read_png, read_rgba, Header, Png, ReadError, SampleLimits, Samples, SamplesError,
+};
 pub use record::Record;
 pub use write::{encode_png, encoder, push_rgb, write_png, write_rgba, Pixels, PngOptions, MAX_PNG_LEVEL};

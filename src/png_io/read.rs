@@ -1,7 +1,9 @@
 //! Reading a PNG: the whole file is decoded (every chunk's CRC and the image
-//! data's Adler-32 checked, up to the end chunk), into the RGBA8 pixels that
-//! pixelmatch's command line (through pngjs 7) would compare, with the format the
-//! file stores and its [`Record`].
+//! data's Adler-32 checked, up to the end chunk), into its samples as stored
+//! ([`decode_samples`]: 8 or 16 bits, grey or colour, what textures read, with a
+//! check of the header before the pixels are allocated), and from them into the
+//! RGBA8 pixels that pixelmatch's command line (through pngjs 7) would compare
+//! ([`decode_png`]), with the format the file stores and its [`Record`].
 //!
 //! For 8-bit RGBA files any decoder agrees. The other formats are brought to RGBA8 the
 //! way pngjs does it, so that the same file gives the same count:
@@ -57,62 +59,177 @@ pub fn read_rgba(path: &Path) -> Result<RgbaImage, ReadError> {
 
 /// Decodes a PNG file's bytes; the error says why they are not a complete PNG.
 pub fn decode_png(bytes: &[u8]) -> Result<Png, String> {
-    if !bytes.starts_with(SIGNATURE) {
-        return Err("not a PNG file".into());
+    let samples = decode_samples(bytes, &SampleLimits::default(), |_| Ok::<(), std::convert::Infallible>(())).map_err(
+        |e| match e {
+            SamplesError::Png(message) => message,
+            SamplesError::Refused(never) => match never {},
+        },
+    )?;
+    let (color, bit_depth) = (samples.stored, samples.bit_depth);
+    let record = samples.record.clone();
+    Ok(Png { image: to_rgba(&samples), color, bit_depth, record })
+}
+
+/// What a PNG's header says, for a caller to refuse the file before its pixels
+/// are allocated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Header {
+    pub width: u32,
+    pub height: u32,
+    /// The colour type the file stores (`Indexed` for a palette).
+    pub color: png::ColorType,
+    /// The bit depth the file stores: 1, 2, 4, 8 or 16.
+    pub bit_depth: u8,
+}
+
+/// A PNG's samples as the file stores them, with only what makes every file
+/// alike: a palette becomes RGB (RGBA with a tRNS chunk), grey of 1, 2 or 4 bits
+/// becomes 8 (keeping `c/(2ᵇ − 1)`), a tRNS colour key becomes an alpha channel.
+/// 16-bit samples stay 16-bit (what a texture wants; `diff` rounds them to 8).
+#[derive(Clone, Debug)]
+pub struct Samples {
+    pub width: u32,
+    pub height: u32,
+    /// The channels of `data`: grey, grey + alpha, RGB or RGBA.
+    pub color: png::ColorType,
+    /// The colour type and bit depth the file stores.
+    pub stored: png::ColorType,
+    pub bit_depth: u8,
+    /// Whether a tRNS colour key made the alpha channel.
+    pub colour_key: bool,
+    /// Row by row from the top; 16-bit samples big-endian.
+    pub data: Vec<u8>,
+    pub record: Record,
+}
+
+impl Samples {
+    /// Samples per pixel.
+    pub fn channels(&self) -> usize {
+        self.color.samples()
     }
-    let invalid = |e: png::DecodingError| format!("invalid PNG: {e}");
-    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+
+    /// Whether samples are 16-bit.
+    pub fn is_sixteen(&self) -> bool {
+        self.data.len() == 2 * self.width as usize * self.height as usize * self.channels()
+    }
+
+    /// The largest sample value: 255 or 65535.
+    pub fn max(&self) -> u16 {
+        if self.is_sixteen() {
+            u16::MAX
+        } else {
+            255
+        }
+    }
+
+    /// Sample `k` of pixel `i` (row by row), as stored.
+    #[inline]
+    pub fn sample(&self, i: usize, k: usize) -> u16 {
+        let at = i * self.channels() + k;
+        if self.is_sixteen() {
+            u16::from_be_bytes([self.data[2 * at], self.data[2 * at + 1]])
+        } else {
+            self.data[at] as u16
+        }
+    }
+}
+
+/// Bounds on what decoding a PNG may allocate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SampleLimits {
+    /// Bytes the decoder may allocate for its own buffers (the png crate's limit).
+    pub decoder_bytes: usize,
+}
+
+impl Default for SampleLimits {
+    /// The png crate's default (64 MiB).
+    fn default() -> Self {
+        SampleLimits { decoder_bytes: png::Limits::default().bytes }
+    }
+}
+
+/// Why PNG bytes were not decoded: not a complete, valid PNG, or refused by the
+/// caller's check of its header.
+#[derive(Debug, PartialEq)]
+pub enum SamplesError<E> {
+    Png(String),
+    Refused(E),
+}
+
+/// Decodes PNG bytes into their [`Samples`] (every CRC and the Adler-32 checked, to
+/// the end chunk). `check` sees the header before any pixel is allocated, and may
+/// refuse the file (its size, its colour type).
+pub fn decode_samples<E>(
+    bytes: &[u8],
+    limits: &SampleLimits,
+    check: impl FnOnce(&Header) -> Result<(), E>,
+) -> Result<Samples, SamplesError<E>> {
+    if !bytes.starts_with(SIGNATURE) {
+        return Err(SamplesError::Png("not a PNG file".into()));
+    }
+    let invalid = |e: png::DecodingError| SamplesError::Png(format!("invalid PNG: {e}"));
+    let mut decoder =
+        png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: limits.decoder_bytes });
     decoder.ignore_checksums(false);
     // Palette → RGB(A), bit depths below 8 → 8, tRNS → an alpha channel.
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(invalid)?;
-    let (color, bit_depth) = (reader.info().color_type, reader.info().bit_depth as u8);
-    let colour_key = reader.info().trns.is_some() && matches!(color, png::ColorType::Grayscale | png::ColorType::Rgb);
-    let size = reader.output_buffer_size().ok_or("invalid PNG: the image is too large")?;
-    let mut buf = vec![0; size];
-    let frame = reader.next_frame(&mut buf).map_err(invalid)?;
+    let info = reader.info();
+    let header =
+        Header { width: info.width, height: info.height, color: info.color_type, bit_depth: info.bit_depth as u8 };
+    check(&header).map_err(SamplesError::Refused)?;
+    let colour_key = info.trns.is_some() && matches!(header.color, png::ColorType::Grayscale | png::ColorType::Rgb);
+    let size = reader.output_buffer_size().ok_or(SamplesError::Png("invalid PNG: the image is too large".into()))?;
+    let mut data = vec![0; size];
+    let frame = reader.next_frame(&mut data).map_err(invalid)?;
     // To the end chunk: a file cut after its image data is not complete, and text
     // chunks may follow the image data.
     reader.finish().map_err(invalid)?;
-    let record = Record::from_info(reader.info()).map_err(|e| format!("invalid PNG: {e}"))?;
-    buf.truncate(frame.buffer_size());
-    let image = to_rgba(buf, &frame, colour_key);
-    Ok(Png { image, color, bit_depth, record })
+    let record = Record::from_info(reader.info()).map_err(|e| SamplesError::Png(format!("invalid PNG: {e}")))?;
+    data.truncate(frame.buffer_size());
+    Ok(Samples {
+        width: frame.width,
+        height: frame.height,
+        color: frame.color_type,
+        stored: header.color,
+        bit_depth: header.bit_depth,
+        colour_key,
+        data,
+        record,
+    })
 }
 
-/// The decoder's output (after EXPAND) as pngjs' RGBA8.
-fn to_rgba(buf: Vec<u8>, frame: &png::OutputInfo, colour_key: bool) -> RgbaImage {
-    let (width, height) = (frame.width, frame.height);
-
-    let sixteen = frame.bit_depth == png::BitDepth::Sixteen;
-    let samples = frame.color_type.samples();
-    let mut rgba = if frame.color_type == png::ColorType::Rgba && !sixteen {
-        buf
+/// Samples as pngjs' RGBA8.
+fn to_rgba(samples: &Samples) -> RgbaImage {
+    let (width, height) = (samples.width, samples.height);
+    let sixteen = samples.is_sixteen();
+    let mut rgba = if samples.color == png::ColorType::Rgba && !sixteen {
+        samples.data.clone()
     } else {
-        let sample = |s: &[u8], k: usize| -> u8 {
+        let sample = |i: usize, k: usize| -> u8 {
+            let v = samples.sample(i, k);
             if sixteen {
                 // (v + 128) / 257 is round(v / 257) = round(v × 255 / 65535): pngjs'
                 // `Math.floor(v * 255 / 65535 + 0.5)` (v / 257 is never a half).
-                ((u16::from_be_bytes([s[2 * k], s[2 * k + 1]]) as u32 + 128) / 257) as u8
+                ((v as u32 + 128) / 257) as u8
             } else {
-                s[k]
+                v as u8
             }
         };
-        let stride = samples * if sixteen { 2 } else { 1 };
         let mut out = Vec::with_capacity(width as usize * height as usize * 4);
-        for s in buf.chunks_exact(stride) {
-            let px = match frame.color_type {
-                png::ColorType::Grayscale => [sample(s, 0), sample(s, 0), sample(s, 0), 255],
-                png::ColorType::GrayscaleAlpha => [sample(s, 0), sample(s, 0), sample(s, 0), sample(s, 1)],
-                png::ColorType::Rgb => [sample(s, 0), sample(s, 1), sample(s, 2), 255],
+        for i in 0..width as usize * height as usize {
+            let px = match samples.color {
+                png::ColorType::Grayscale => [sample(i, 0), sample(i, 0), sample(i, 0), 255],
+                png::ColorType::GrayscaleAlpha => [sample(i, 0), sample(i, 0), sample(i, 0), sample(i, 1)],
+                png::ColorType::Rgb => [sample(i, 0), sample(i, 1), sample(i, 2), 255],
                 // Rgba (Indexed does not survive EXPAND).
-                _ => [sample(s, 0), sample(s, 1), sample(s, 2), sample(s, 3)],
+                _ => [sample(i, 0), sample(i, 1), sample(i, 2), sample(i, 3)],
             };
             out.extend_from_slice(&px);
         }
         out
     };
-    if colour_key {
+    if samples.colour_key {
         for px in rgba.chunks_exact_mut(4).filter(|px| px[3] == 0) {
             px.fill(0);
         }
