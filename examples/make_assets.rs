@@ -12,6 +12,9 @@
 //!
 //! - `plane/`: a normal-mapped plane (planar ripple), as `.gltf` + `.bin` + `.png`,
 //!   `.glb`, a data-URI `.gltf`, and an `.obj` of the same mesh without tangents;
+//!   beside them a 16-bit grey height map (a radial ripple, `plane-height.png`) and
+//!   an sRGB base colour image (`plane-color.png`) for `bump.pattern = "height-map"`
+//!   and `shading.color_image`;
 //! - `tiles/`: four tiles whose UVs are rotated by 0°, 90°, 180° and 270°, sharing a
 //!   radial-ripple map that is symmetric under those rotations, so each lights like
 //!   the first; `.gltf` with supplied tangents, `.obj` of the same mesh without;
@@ -75,6 +78,32 @@ fn write_gltf(dir: &Path, asset: &GltfAsset, layouts: &[Layout]) -> Result<()> {
     Ok(())
 }
 
+/// A PNG whose pixel (x, y) has the samples `pixel(x, y)` (big-endian for 16 bits),
+/// maximally compressed.
+fn write_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    pixel: impl Fn(u32, u32) -> Vec<u8>,
+) -> Result<()> {
+    let data: Vec<u8> =
+        (0..height).flat_map(|y| (0..width).map(move |x| (x, y))).flat_map(|(x, y)| pixel(x, y)).collect();
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, width, height);
+    encoder.set_color(color);
+    encoder.set_depth(depth);
+    encoder.set_deflate_compression(png::DeflateCompression::Level(9));
+    encoder.set_filter(png::Filter::Adaptive);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(&data)?;
+    writer.finish()?;
+    bumpmap::output::write_file(path, &bytes)?;
+    println!("{}", path.display());
+    Ok(())
+}
+
 fn write_obj(dir: &Path, mesh: &Mesh, name: &str) -> Result<()> {
     let path = dir.join(format!("{name}.obj"));
     bumpmap::output::write_file(&path, obj_text(mesh, name).as_bytes())?;
@@ -103,6 +132,18 @@ fn main() -> Result<()> {
     };
     write_gltf(&dir, &asset, &[Layout::Separate, Layout::Binary, Layout::Embedded])?;
     write_obj(&dir, &plane, "plane")?;
+    write_png(&dir.join("plane-height.png"), 128, 128, png::ColorType::Grayscale, png::BitDepth::Sixteen, |x, y| {
+        // A radial ripple about the image's centre, heights in [0, 1].
+        let r = DVec2::new(x as f64 + 0.5 - 64.0, y as f64 + 0.5 - 64.0).length();
+        let h = 0.5 + 0.5 * (std::f64::consts::TAU * r / 24.0).cos();
+        ((h * 65535.0).round() as u16).to_be_bytes().to_vec()
+    })?;
+    write_png(&dir.join("plane-color.png"), 64, 64, png::ColorType::Rgb, png::BitDepth::Eight, |x, y| {
+        // Bands of warm and cool colours across s, darker down t (sRGB-encoded).
+        let (s, t) = ((x as f64 + 0.5) / 64.0, (y as f64 + 0.5) / 64.0);
+        let band = (0.5 + 0.5 * (std::f64::consts::TAU * 3.0 * s).cos()) * (1.0 - 0.5 * t);
+        [0.95 * band + 0.05, 0.55 + 0.3 * t * band, 0.9 - 0.6 * band].map(|c| (c * 255.0).round() as u8).to_vec()
+    })?;
 
     // Tiles: four 1×1 tiles in a row, 2×2 cells each, UVs turned by 0..3 quarter turns.
     let radial = BumpPattern::RippleRadial { amplitude: 0.004, period: 0.125, center: [0.5, 0.5], time: 0.0 };

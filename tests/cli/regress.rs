@@ -203,6 +203,10 @@ fn the_project_suite_covers_every_pattern_mesh_model_light_and_convention_and_an
         "mesh plane",
         "mesh sphere",
         "mesh torus",
+        "mesh gltf",
+        "mesh obj",
+        "pattern normal-map",
+        "pattern height-map",
         "model ads",
         "model orange-book",
         "light point",
@@ -760,27 +764,36 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
     let line = workflow.lines().map(str::trim).find_map(|l| l.strip_prefix("run: bumpmap ")).expect("a bumpmap step");
     let args: Vec<&str> = line.split_whitespace().collect();
     assert_eq!(args[..2], ["regress", "goldens"], "{line}");
-    // A user's project: the suite in goldens/, the command run at the top.
-    let project = tempfile::tempdir().unwrap();
-    std::fs::create_dir(project.path().join("goldens")).unwrap();
+    // A user's project: the suite in goldens/, the command run at the top. The
+    // suite's asset scenes name `../../assets/…`: the shipped assets go there.
+    let outer = tempfile::tempdir().unwrap();
+    for sub in ["plane", "tiles", "mirrored", "torus"] {
+        let to = outer.path().join("assets").join(sub);
+        std::fs::create_dir_all(&to).unwrap();
+        for (name, bytes) in files(&Path::new("assets").join(sub)) {
+            std::fs::write(to.join(name), bytes).unwrap();
+        }
+    }
+    let project = &outer.path().join("project");
+    std::fs::create_dir_all(project.join("goldens")).unwrap();
     for (name, bytes) in files(Path::new("tests/golden")) {
-        std::fs::write(project.path().join("goldens").join(name), bytes).unwrap();
+        std::fs::write(project.join("goldens").join(name), bytes).unwrap();
     }
     let o = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
         .args(&args)
-        .current_dir(project.path())
+        .current_dir(project)
         .env("BUMPMAP_VALIDATE", "1")
         .env("CI", "true")
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     for uploaded in ["regress-out/junit.xml", "regress-out/report/index.html", "regress-out/summary.txt"] {
-        assert!(project.path().join(uploaded).is_file(), "{uploaded} is not written");
+        assert!(project.join(uploaded).is_file(), "{uploaded} is not written");
         let step = if uploaded.ends_with(".xml") { "report_paths: project/" } else { "path: project/regress-out/" };
         assert!(workflow.contains(step), "the workflow does not upload {uploaded}");
     }
     assert_eq!(
-        names(&files(&project.path().join("goldens"))).len(),
+        names(&files(&project.join("goldens"))).len(),
         files(Path::new("tests/golden")).len(),
         "nothing written into the suite"
     );
