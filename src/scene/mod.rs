@@ -9,6 +9,7 @@
 //! `translate · Rz · Ry · Rx · scale` (scale first, then rotate about x, y, z, then
 //! translate).
 
+pub mod assets;
 pub mod grid;
 pub mod identity;
 mod parse;
@@ -17,6 +18,7 @@ pub mod schema;
 mod seams;
 mod write;
 
+pub use assets::{AssetPath, HeightMap, MeshFile, MeshFormat, NormalMap, Sampling};
 pub use identity::{SceneIdentity, Sha256Digest};
 pub use limits::MAX_TIME;
 pub(crate) use parse::parse_scene_table;
@@ -176,6 +178,21 @@ pub enum MeshSpec {
         /// Quads `[around the axis, around the tube]`, each 3..=4096.
         segments: [u32; 2],
     },
+    /// A mesh file (OBJ or glTF): triangles with their own (s, t) and frame; no
+    /// analytic surface behind it.
+    File(MeshFile),
+}
+
+impl MeshSpec {
+    /// The scene-file spelling of `mesh.shape`.
+    pub fn shape(&self) -> &'static str {
+        match self {
+            MeshSpec::Plane { .. } => "plane",
+            MeshSpec::Sphere { .. } => "sphere",
+            MeshSpec::Torus { .. } => "torus",
+            MeshSpec::File(file) => file.format.name(),
+        }
+    }
 }
 
 /// `[light]`, in eye coordinates.
@@ -194,8 +211,9 @@ pub enum Light {
     },
 }
 
-/// `[bump]`: the procedural bump pattern, evaluated at the fragment's (s,t).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `[bump]`: the bump pattern, evaluated at the fragment's (s,t): procedural, or a
+/// normal or height map sampled there.
+#[derive(Clone, Debug, PartialEq)]
 pub enum BumpPattern {
     /// A flat surface: height 0, normal (0, 0, 1).
     None,
@@ -229,6 +247,10 @@ pub enum BumpPattern {
         /// The squared cell-unit radius of each bump, in (0, 0.5].
         size: f64,
     },
+    /// A tangent-space normal map.
+    NormalMap(NormalMap),
+    /// A grey height map.
+    HeightMap(HeightMap),
 }
 
 impl BumpPattern {
@@ -239,6 +261,8 @@ impl BumpPattern {
             BumpPattern::RipplePlanar { .. } => "ripple-planar",
             BumpPattern::RippleRadial { .. } => "ripple-radial",
             BumpPattern::OrangeBook { .. } => "orange-book",
+            BumpPattern::NormalMap(_) => "normal-map",
+            BumpPattern::HeightMap(_) => "height-map",
         }
     }
 
@@ -251,15 +275,15 @@ impl BumpPattern {
     }
 
     /// The same pattern at another animation time (patterns without time are unchanged).
-    pub fn at_time(self, t: f64) -> Self {
-        match self {
+    pub fn at_time(&self, t: f64) -> Self {
+        match *self {
             BumpPattern::RipplePlanar { amplitude, period, angle_deg, .. } => {
                 BumpPattern::RipplePlanar { amplitude, period, angle_deg, time: t }
             }
             BumpPattern::RippleRadial { amplitude, period, center, .. } => {
                 BumpPattern::RippleRadial { amplitude, period, center, time: t }
             }
-            other => other,
+            ref other => other.clone(),
         }
     }
 }
@@ -307,6 +331,9 @@ pub struct Shading {
     /// Renormalize the interpolated L and E per fragment in the surface-local
     /// convention. Off by default: the Orange Book does not.
     pub renormalize: bool,
+    /// A base colour image (sRGB PNG) whose texel multiplies `color`. Without one, a
+    /// glTF mesh's `baseColorTexture` is used, if its material has one.
+    pub color_image: Option<AssetPath>,
 }
 
 /// One frame's full description.
@@ -332,6 +359,11 @@ pub struct Scene {
     pub bump: BumpPattern,
     /// `[shading]`: the lighting model and its coefficients.
     pub shading: Shading,
+    /// The folder the scene's file paths are relative to: the scene file's (for an
+    /// inline scene, the file's that holds it). Re-reading the resolved scene
+    /// ([`Scene::parse_relative`] with [`Scene::to_toml`]) from here finds the same
+    /// files.
+    pub base: std::path::PathBuf,
     /// Where each key was set (`file:line` or `--set key=…`), for errors found after
     /// parsing, such as an image size beyond a device's limit. Empty for scenes built
     /// in code.
@@ -358,6 +390,18 @@ impl Scene {
         parse::parse_scene(text, origin, overrides)
     }
 
+    /// Parses scene text whose file paths are relative to `base` (not to `origin`'s
+    /// folder): how a resolved scene ([`Scene::to_toml`]) is read again, with
+    /// overrides, where it came from.
+    pub fn parse_relative(
+        text: &str,
+        origin: &str,
+        base: &std::path::Path,
+        overrides: &[String],
+    ) -> Result<Scene, SceneError> {
+        parse::parse_scene_relative(text, origin, base, overrides)
+    }
+
     /// Parses scene text whose top level may also hold the tables named in `extra`
     /// (e.g. `&["regress"]`), which are returned whole for their own reader: their
     /// spans are those of `text`. Every other key is read as strictly as by
@@ -369,6 +413,22 @@ impl Scene {
         extra: &[&str],
     ) -> Result<(Scene, ExtraTables), SceneError> {
         parse::parse_scene_with_extra(text, origin, overrides, extra)
+    }
+
+    /// The files the scene names, in its order: the mesh file, the bump's image, the
+    /// base colour image (each with the files it names in turn, see
+    /// [`AssetPath::contents`]).
+    pub fn files(&self) -> impl Iterator<Item = &AssetPath> {
+        let mesh = match &self.mesh {
+            MeshSpec::File(file) => Some(&file.path),
+            _ => None,
+        };
+        let bump = match &self.bump {
+            BumpPattern::NormalMap(map) => map.image.as_ref(),
+            BumpPattern::HeightMap(map) => Some(&map.image),
+            _ => None,
+        };
+        mesh.into_iter().chain(bump).chain(self.shading.color_image.as_ref())
     }
 
     /// Where `key` (dotted path) was set, if known.
