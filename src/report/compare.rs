@@ -125,78 +125,292 @@ fn stat_lines(m: &PairMetrics) -> [String; 4] {
     ]
 }
 
+/// A box on a sheet, in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub x: u32,
+    pub y: u32,
+    pub w: u32,
+    pub h: u32,
+}
+
+impl Rect {
+    /// Whether the two boxes share a pixel.
+    pub fn overlaps(&self, o: &Rect) -> bool {
+        self.x < o.x + o.w && o.x < self.x + self.w && self.y < o.y + o.h && o.y < self.y + self.h
+    }
+
+    /// The row below the box.
+    pub fn bottom(&self) -> u32 {
+        self.y + self.h
+    }
+}
+
+/// Where the heatmaps' scale goes on a sheet.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalePlace {
+    /// Upright beside the heatmaps, exactly as tall as they are.
+    Beside(Rect),
+    /// Lying down under their numbers: the heatmaps are shorter than the upright bar.
+    Under(Rect),
+}
+
+/// The words on a sheet, measured by the layout.
+#[derive(Clone, Debug)]
+pub struct SheetText {
+    /// The title, the scene line and the device line.
+    pub header: [String; 3],
+    pub image_titles: [String; 3],
+    /// `covers N px` under each image.
+    pub covers: [String; 3],
+    pub heatmap_titles: [String; 3],
+    /// The numbers under each heatmap.
+    pub stats: [[String; 4]; 3],
+    /// The attribution chart's title, its note, and per step its name, its
+    /// description and its numbers.
+    pub chart: Option<(String, String, Vec<[String; 3]>)>,
+}
+
+/// One text of a sheet: what, where (its top-left corner and measured size), how big.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Placed {
+    pub text: String,
+    pub rect: Rect,
+    pub size: f64,
+    /// Drawn in the dimmer ink (secondary lines).
+    pub dim: bool,
+}
+
+impl Placed {
+    fn dim(self) -> Placed {
+        Placed { dim: true, ..self }
+    }
+}
+
+/// A step of the attribution chart: its name and description, where its bar's zero
+/// line is, how long a share of 100% is, and where its numbers go.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChartRow {
+    pub name: Placed,
+    pub description: Placed,
+    pub zero: u32,
+    pub bar_y: u32,
+    pub full: u32,
+    pub numbers: Placed,
+}
+
+/// What goes where on `compare.png`, from the image size and the words alone, so
+/// that it can be checked at any size without drawing: every column is as wide as
+/// its widest word or its image, whichever is wider; the scale stands beside the
+/// heatmaps when they are at least as tall as it, and lies under them otherwise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SheetLayout {
+    pub width: u32,
+    pub height: u32,
+    /// The size every image and heatmap is shown at ([`heatmap::display_size`]).
+    pub shown: (u32, u32),
+    /// The three images, then the three heatmaps.
+    pub images: [Rect; 6],
+    /// Every text but the scale's and the chart's rows.
+    pub texts: Vec<Placed>,
+    pub scale: ScalePlace,
+    pub chart: Vec<ChartRow>,
+}
+
+const MARGIN: u32 = 24;
+const GAP: u32 = 20;
+const TITLE_SIZE: f64 = 18.0;
+const STAT_SIZE: f64 = 14.0;
+const SMALL_SIZE: f64 = 13.0;
+
+impl SheetLayout {
+    /// Lays out a sheet of images of `width × height` with `text`, measuring each
+    /// text with `measure(text, size)` (its width in pixels).
+    pub fn new(width: u32, height: u32, text: &SheetText, measure: impl Fn(&str, f64) -> u32) -> SheetLayout {
+        let (tw, th) = heatmap::display_size(width, height);
+        let line = |size: f64| (size * 1.3).ceil() as u32;
+        let place = |text: &str, x: u32, y: u32, size: f64| Placed {
+            text: text.to_string(),
+            rect: Rect { x, y, w: measure(text, size), h: line(size) },
+            size,
+            dim: false,
+        };
+        let widest = |texts: &[&String], size: f64| texts.iter().map(|t| measure(t, size)).max().unwrap_or(0);
+        let column_w = [
+            tw,
+            widest(&text.image_titles.iter().chain(&text.heatmap_titles).collect::<Vec<_>>(), TITLE_SIZE),
+            widest(&text.stats.iter().flatten().collect::<Vec<_>>(), STAT_SIZE),
+            widest(&text.covers.iter().collect::<Vec<_>>(), SMALL_SIZE),
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(tw);
+        let column = |i: u32| MARGIN + i * (column_w + GAP);
+
+        let mut texts = vec![
+            place(&text.header[0], MARGIN, 14, 28.0),
+            place(&text.header[1], MARGIN, 52, 16.0),
+            place(&text.header[2], MARGIN, 76, STAT_SIZE).dim(),
+        ];
+        let title_h = line(TITLE_SIZE) + 4;
+        let row1_y = 104;
+        let image_y = row1_y + title_h;
+        let row2_y = image_y + th + 5 + line(SMALL_SIZE) + GAP;
+        let heatmap_y = row2_y + title_h;
+        let mut images = [Rect { x: 0, y: 0, w: tw, h: th }; 6];
+        for i in 0..3 {
+            let x = column(i as u32);
+            texts.push(place(&text.image_titles[i], x, row1_y, TITLE_SIZE));
+            images[i] = Rect { x, y: image_y, w: tw, h: th };
+            texts.push(place(&text.covers[i], x, image_y + th + 5, SMALL_SIZE).dim());
+            texts.push(place(&text.heatmap_titles[i], x, row2_y, TITLE_SIZE));
+            images[3 + i] = Rect { x, y: heatmap_y, w: tw, h: th };
+            for (j, stat) in text.stats[i].iter().enumerate() {
+                texts.push(place(stat, x, heatmap_y + th + 6 + (line(STAT_SIZE) + 1) * j as u32, STAT_SIZE));
+            }
+        }
+        let stats_bottom = heatmap_y + th + 6 + (line(STAT_SIZE) + 1) * 4;
+        let columns_right = column(2) + column_w;
+        let (scale, bottom, mut width) = if th >= heatmap::SCALE_MIN_HEIGHT {
+            let r = Rect { x: columns_right + GAP, y: heatmap_y, w: heatmap::SCALE_WIDTH, h: th };
+            (ScalePlace::Beside(r), stats_bottom, r.x + r.w + MARGIN)
+        } else {
+            let w = heatmap::SCALE_ACROSS_MIN_WIDTH.max(columns_right - MARGIN);
+            let r = Rect { x: MARGIN, y: stats_bottom + 10, w, h: heatmap::SCALE_ACROSS_HEIGHT };
+            (ScalePlace::Under(r), r.bottom(), columns_right + MARGIN)
+        };
+
+        // The attribution: a label column, the bars, the numbers at the right.
+        let mut chart = Vec::new();
+        let mut height = bottom + MARGIN;
+        if let Some((title, note, steps)) = &text.chart {
+            let chart_y = bottom + GAP;
+            texts.push(place(title, MARGIN, chart_y, TITLE_SIZE));
+            texts.push(place(note, MARGIN, chart_y + 24, SMALL_SIZE).dim());
+            let label_w = steps
+                .iter()
+                .map(|[name, description, _]| measure(name, 15.0).max(16 + measure(description, 12.0)))
+                .max()
+                .unwrap_or(0)
+                + GAP;
+            let numbers_w = steps.iter().map(|[_, _, numbers]| measure(numbers, 15.0)).max().unwrap_or(0);
+            let bar_w = 300;
+            width = width
+                .max(MARGIN + label_w + bar_w + 12 + numbers_w + MARGIN)
+                .max(texts.iter().map(|t| t.rect.x + t.rect.w + MARGIN).max().unwrap_or(0));
+            let bar_x = MARGIN + label_w;
+            let zero = bar_x + bar_w / 5; // room for negative shares on the left
+            for (i, [name, description, numbers]) in steps.iter().enumerate() {
+                let row_y = chart_y + 52 + ABLATION_ROW * i as u32;
+                chart.push(ChartRow {
+                    name: place(name, MARGIN, row_y, 15.0),
+                    description: place(description, MARGIN + 16, row_y + line(15.0), 12.0).dim(),
+                    zero,
+                    bar_y: row_y + 2,
+                    full: bar_w - bar_w / 5,
+                    numbers: place(numbers, bar_x + bar_w + 12, row_y + 2, 15.0),
+                });
+            }
+            height = chart_y + 52 + ABLATION_ROW * steps.len() as u32 + MARGIN;
+        }
+        let width = width.max(texts.iter().map(|t| t.rect.x + t.rect.w + MARGIN).max().unwrap_or(0));
+        SheetLayout { width, height, shown: (tw, th), images, texts, scale, chart }
+    }
+}
+
+/// The words of `c`'s sheet.
+fn sheet_text(c: &Comparison, name: &str) -> SheetText {
+    let covers = [covered(&c.surface_local), covered(&c.eye), c.reference.covered_count].map(|n| format!("covers {n} px"));
+    let chart = c.ablation.as_ref().map(|a| {
+        let steps = a
+            .steps
+            .iter()
+            .map(|e| {
+                let numbers = match (e.share, e.change) {
+                    (Some(share), Some(change)) => format!("{}  · error {:.3} · change {:.3}", pct(share), e.error, change),
+                    _ => format!("error {:.3}", e.error),
+                };
+                [format!("{} {}", e.step, e.name), e.description.to_string(), numbers]
+            })
+            .collect();
+        (
+            format!(
+                "Error attribution: mean |surface-local − reference| = {:.3} levels over {} px, steps switched on cumulatively",
+                a.total(),
+                a.compared
+            ),
+            "share = error removed by the step / surface-local error (the shares sum to 100%); error = mean |step − reference|; \
+             change = mean |step − previous step|"
+                .to_string(),
+            steps,
+        )
+    });
+    SheetText {
+        header: [
+            format!("bumpmap compare · {name}"),
+            format!("{}×{} · {}", c.scene.width, c.scene.height, scene_summary(&c.scene)),
+            format!("GPU: {} · reference: exact, CPU f64, one ray per pixel centre", c.device.describe()),
+        ],
+        image_titles: IMAGE_TITLES.map(String::from),
+        covers,
+        heatmap_titles: PairKind::ALL.map(|k| heatmap_title(k).to_string()),
+        stats: PairKind::ALL.map(|k| stat_lines(c.pairs.metrics(k))),
+        chart,
+    }
+}
+
+/// The three images' titles, in the order surface-local, eye, reference.
+const IMAGE_TITLES: [&str; 3] = ["surface-local (Orange Book)", "eye (per-fragment normal)", "exact reference (CPU, f64)"];
+
+fn heatmap_title(kind: PairKind) -> &'static str {
+    match kind {
+        PairKind::SurfaceLocalVsReference => "|surface-local − reference|",
+        PairKind::EyeVsReference => "|eye − reference|",
+        PairKind::SurfaceLocalVsEye => "|surface-local − eye|",
+    }
+}
+
 /// `compare.png`: the three images, the three heatmaps with their numbers and the
 /// shared scale, the scene and the device; with an attribution, its bar chart.
+/// Laid out by [`SheetLayout`].
 pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError> {
-    let (tw, th) = heatmap::display_size(c.scene.width, c.scene.height);
-    let (margin, gap, header) = (24u32, 20u32, 104u32);
-    let title_h = 28u32;
-    let stats_h = 4 * 18 + 8;
-    let chart_h = if let Some(a) = &c.ablation { 60 + ABLATION_ROW * a.steps.len() as u32 } else { 0 };
-    let width = 2 * margin + 3 * tw + 3 * gap + heatmap::SCALE_WIDTH;
-    let row1_y = header;
-    let row2_y = row1_y + title_h + th + 26 + gap;
-    let chart_y = row2_y + title_h + th.max(heatmap::SCALE_MIN_HEIGHT) + stats_h + gap;
-    let height = chart_y + chart_h + margin;
-    let mut canvas = Canvas::new(width, height, PAPER);
-
-    canvas.text(&format!("bumpmap compare · {name}"), margin as i32, 14, 28.0, INK, Align::Left)?;
-    canvas.text(
-        &format!("{}×{} · {}", c.scene.width, c.scene.height, scene_summary(&c.scene)),
-        margin as i32,
-        52,
-        16.0,
-        INK,
-        Align::Left,
-    )?;
-    canvas.text(
-        &format!("GPU: {} · reference: exact, CPU f64, one ray per pixel centre", c.device.describe()),
-        margin as i32,
-        76,
-        14.0,
-        [170, 170, 180],
-        Align::Left,
-    )?;
-
-    let column = |i: u32| margin + i * (tw + gap);
-    let images: [(&str, image::RgbImage, usize); 3] = [
-        ("surface-local (Orange Book)", rgb(&c.surface_local), covered(&c.surface_local)),
-        ("eye (per-fragment normal)", rgb(&c.eye), covered(&c.eye)),
-        ("exact reference (CPU, f64)", rgb(&c.reference.image), c.reference.covered_count),
-    ];
-    for (i, (title, img, cov)) in images.iter().enumerate() {
-        let x = column(i as u32);
-        canvas.text(title, x as i32, row1_y as i32, 18.0, INK, Align::Left)?;
-        canvas.blit(&heatmap::fit(img, (tw, th), true), x, row1_y + title_h);
-        canvas.text(
-            &format!("covers {cov} px"),
-            x as i32,
-            (row1_y + title_h + th + 5) as i32,
-            13.0,
-            [170, 170, 180],
-            Align::Left,
-        )?;
+    let text = sheet_text(c, name);
+    let probe = Canvas::new(1, 1, PAPER);
+    let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));
+    let mut canvas = Canvas::new(layout.width, layout.height, PAPER);
+    let write = |canvas: &mut Canvas, t: &Placed| {
+        canvas.text(&t.text, t.rect.x as i32, t.rect.y as i32, t.size, if t.dim { DIM } else { INK }, Align::Left)
+    };
+    for t in &layout.texts {
+        write(&mut canvas, t)?;
     }
-
+    let images = [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)];
+    for (i, img) in images.iter().enumerate() {
+        canvas.blit(&heatmap::fit(img, layout.shown, true), layout.images[i].x, layout.images[i].y);
+    }
     for (i, kind) in PairKind::ALL.into_iter().enumerate() {
-        let x = column(i as u32);
-        let pair = c.pairs.get(kind);
-        let title = match kind {
-            PairKind::SurfaceLocalVsReference => "|surface-local − reference|",
-            PairKind::EyeVsReference => "|eye − reference|",
-            PairKind::SurfaceLocalVsEye => "|surface-local − eye|",
-        };
-        canvas.text(title, x as i32, row2_y as i32, 18.0, INK, Align::Left)?;
-        canvas.blit(&heatmap::fit(&heatmap::map_image(&pair.map), (tw, th), false), x, row2_y + title_h);
-        for (j, line) in stat_lines(&pair.metrics).iter().enumerate() {
-            let y = row2_y + title_h + th + 6 + 18 * j as u32;
-            canvas.text(line, x as i32, y as i32, 14.0, INK, Align::Left)?;
-        }
+        let r = layout.images[3 + i];
+        canvas.blit(&heatmap::fit(&heatmap::map_image(&c.pairs.get(kind).map), layout.shown, false), r.x, r.y);
     }
-    heatmap::draw_scale(&mut canvas, column(3), row2_y + title_h, th)?;
-
+    match layout.scale {
+        ScalePlace::Beside(r) => heatmap::draw_scale(&mut canvas, r.x, r.y, r.h)?,
+        ScalePlace::Under(r) => heatmap::draw_scale_across(&mut canvas, r.x, r.y, r.w)?,
+    }
     if let Some(a) = &c.ablation {
-        draw_ablation(&mut canvas, a, margin, chart_y, width - 2 * margin)?;
+        for (row, e) in layout.chart.iter().zip(&a.steps) {
+            write(&mut canvas, &row.name)?;
+            write(&mut canvas, &row.description)?;
+            canvas.fill(row.zero, row.bar_y - 2, 1, 20, INK); // the zero line, beside the bar
+            if let Some(share) = e.share {
+                let len = ((share.abs().min(1.0) * row.full as f64).round() as u32).max(1);
+                if share >= 0.0 {
+                    canvas.fill(row.zero, row.bar_y, len, 16, [241, 96, 93]);
+                } else {
+                    canvas.fill(row.zero.saturating_sub(len), row.bar_y, len, 16, [90, 140, 230]);
+                }
+            }
+            write(&mut canvas, &row.numbers)?;
+        }
     }
     Ok(canvas.into_image())
 }
@@ -205,61 +419,11 @@ fn covered(img: &image::RgbaImage) -> usize {
     img.pixels().filter(|p| p[3] != 0).count()
 }
 
+/// The secondary lines' ink.
+const DIM: [u8; 3] = [170, 170, 180];
+
 /// The height of one step of the attribution chart.
 const ABLATION_ROW: u32 = 40;
-
-/// The attribution as horizontal bars of each step's share.
-fn draw_ablation(canvas: &mut Canvas, a: &Ablation, x: u32, y: u32, width: u32) -> Result<(), ReportError> {
-    canvas.text(
-        &format!(
-            "Error attribution: mean |surface-local − reference| = {:.3} levels over {} px, steps switched on cumulatively",
-            a.total(),
-            a.compared
-        ),
-        x as i32,
-        y as i32,
-        18.0,
-        INK,
-        Align::Left,
-    )?;
-    canvas.text(
-        "share = error removed by the step / surface-local error (the shares sum to 100%); error = mean |step − reference|; \
-         change = mean |step − previous step|",
-        x as i32,
-        y as i32 + 24,
-        13.0,
-        [170, 170, 180],
-        Align::Left,
-    )?;
-    // Each step: its name, the bar and the numbers on one line, what it switches
-    // on in small print below.
-    let label_w = 240u32;
-    let bar_x = x + label_w;
-    let bar_w = width.saturating_sub(label_w + 310);
-    let zero = bar_x + bar_w / 5; // room for negative shares on the left
-    let scale = (bar_w - bar_w / 5) as f64;
-    for (i, e) in a.steps.iter().enumerate() {
-        let row_y = y + 52 + ABLATION_ROW * i as u32;
-        canvas.text(&format!("{} {}", e.step, e.name), x as i32, row_y as i32, 15.0, INK, Align::Left)?;
-        canvas.text(e.description, x as i32 + 16, row_y as i32 + 19, 12.0, [170, 170, 180], Align::Left)?;
-        canvas.fill(zero, row_y, 1, 20, INK); // the zero line, beside the bar
-        if let Some(share) = e.share {
-            let len = (share.abs().min(1.0) * scale).round() as u32;
-            let color = if share >= 0.0 { [241, 96, 93] } else { [90, 140, 230] };
-            if share >= 0.0 {
-                canvas.fill(zero, row_y + 2, len.max(1), 16, color);
-            } else {
-                canvas.fill(zero.saturating_sub(len), row_y + 2, len.max(1), 16, color);
-            }
-        }
-        let text = match (e.share, e.change) {
-            (Some(share), Some(change)) => format!("{}  · error {:.3} · change {:.3}", pct(share), e.error, change),
-            _ => format!("error {:.3}", e.error),
-        };
-        canvas.text(&text, (bar_x + bar_w + 12) as i32, row_y as i32 + 2, 15.0, INK, Align::Left)?;
-    }
-    Ok(())
-}
 
 /// The pages' style sheet.
 pub const STYLE: &str = "body{background:#18181c;color:#e6e6e6;font-family:sans-serif;margin:24px}\
@@ -483,4 +647,90 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
     crate::output::write_file(&path, html(c, name).as_bytes())?;
     written.push(path);
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The widest words a sheet can have: the largest numbers, a long scene line,
+    /// the device string, and the six steps of an attribution.
+    fn widest_text(ablation: bool) -> SheetText {
+        let stats = ["max 255.0 · mean 127.50 levels", "RMSE 127.50 · PSNR 6.0 dB", "> 1 level: 100.0% · > 8: 100.0%", "coverage mismatch: 16777216 px"];
+        SheetText {
+            header: [
+                "bumpmap compare · a-scene-with-a-long-name".into(),
+                "4096×4096 · torus, 4096×4096 segments · point light at (-10000, -10000, -10000) · ripple-planar (period 0.0001) · orange-book shading".into(),
+                "GPU: llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6 · reference: exact, CPU f64, one ray per pixel centre".into(),
+            ],
+            image_titles: IMAGE_TITLES.map(String::from),
+            covers: ["covers 16777216 px".into(), "covers 16777216 px".into(), "covers 16777216 px".into()],
+            heatmap_titles: PairKind::ALL.map(|k| heatmap_title(k).to_string()),
+            stats: [stats.map(String::from), stats.map(String::from), stats.map(String::from)],
+            chart: ablation.then(|| {
+                let steps = (0..6)
+                    .map(|k| {
+                        [
+                            format!("{k} per-fragment-vectors"),
+                            "L and E per fragment from the interpolated position, converted with the interpolated frame".into(),
+                            "-100.0%  · error 127.500 · change 127.500".into(),
+                        ]
+                    })
+                    .collect();
+                ("Error attribution: mean |surface-local − reference| = 127.500 levels over 16777216 px, steps switched on cumulatively".into(),
+                 "share = error removed by the step / surface-local error (the shares sum to 100%); error = mean |step − reference|; change = mean |step − previous step|".into(),
+                 steps)
+            }),
+        }
+    }
+
+    #[test]
+    fn the_sheet_layout_never_overprints_and_keeps_the_scale_within_its_row_at_any_size() {
+        let probe = Canvas::new(1, 1, PAPER);
+        let measure = |t: &str, size: f64| probe.text_width(t, size);
+        for (w, h, shown, beside) in [
+            (32, 512, (32, 512), true),
+            (1024, 64, (512, 32), false),
+            (128, 128, (256, 256), true),
+            (4096, 4096, (512, 512), true),
+        ] {
+            for ablation in [false, true] {
+                let text = widest_text(ablation);
+                let l = SheetLayout::new(w, h, &text, measure);
+                let at = format!("{w}×{h}, ablation {ablation}");
+                assert_eq!(l.shown, shown, "{at}");
+                let mut boxes: Vec<(String, Rect)> = l.texts.iter().map(|t| (t.text.clone(), t.rect)).collect();
+                for (i, r) in l.images.iter().enumerate() {
+                    assert_eq!((r.w, r.h), shown, "{at}: image {i}");
+                    boxes.push((format!("image {i}"), *r));
+                }
+                for row in &l.chart {
+                    boxes.extend([&row.name, &row.description, &row.numbers].map(|t| (t.text.clone(), t.rect)));
+                    let bars = Rect { x: row.zero - row.full / 4, y: row.bar_y, w: row.full + row.full / 4, h: 16 };
+                    boxes.push(("bar".into(), bars));
+                }
+                assert_eq!(l.chart.len(), if ablation { 6 } else { 0 });
+                let scale = match l.scale {
+                    ScalePlace::Beside(r) => {
+                        assert!(beside, "{at}: the scale should lie under the heatmaps");
+                        // As tall as the heatmaps, level with them: never taller than the row.
+                        assert_eq!((r.y, r.h), (l.images[3].y, shown.1), "{at}");
+                        r
+                    }
+                    ScalePlace::Under(r) => {
+                        assert!(!beside, "{at}: the scale should stand beside the heatmaps");
+                        assert!(r.y > l.images[3].bottom() && r.h == heatmap::SCALE_ACROSS_HEIGHT, "{at}");
+                        r
+                    }
+                };
+                boxes.push(("scale".into(), scale));
+                for (i, (a, ra)) in boxes.iter().enumerate() {
+                    assert!(ra.x + ra.w <= l.width && ra.bottom() <= l.height, "{at}: {a} {ra:?} leaves the {}×{} sheet", l.width, l.height);
+                    for (b, rb) in &boxes[i + 1..] {
+                        assert!(!ra.overlaps(rb), "{at}: {a} {ra:?} overprints {b} {rb:?}");
+                    }
+                }
+            }
+        }
+    }
 }

@@ -53,13 +53,52 @@ pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
 /// The labelled ticks of the scale bar, in levels.
 pub const TICKS: [f64; 10] = [0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 255.0];
 
+/// The scale as data, for pages that draw its bar themselves (the viewer, `bumpmap
+/// serve`'s `/api/heatmap-scale`): one home for the colours, here.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Scale {
+    /// [`position`] in words.
+    pub formula: &'static str,
+    /// [`TICKS`].
+    pub ticks: Vec<u32>,
+    /// The colour at position `i / 255`, for `i` in `0..256`: the bar.
+    pub colors: Vec<Rgb>,
+    /// The colour of a difference of `d` whole levels, for `d` in `0..256`: what a
+    /// page colours the difference of two 8-bit images with.
+    pub levels: Vec<Rgb>,
+    /// [`OUTSIDE`].
+    pub outside: Rgb,
+    /// [`MISMATCH`].
+    pub mismatch: Rgb,
+}
+
+/// The scale every heatmap is drawn on.
+pub fn scale() -> Scale {
+    let at = |t: f64| {
+        let c = colorous::MAGMA.eval_continuous(t);
+        [c.r, c.g, c.b]
+    };
+    Scale {
+        formula: "log2(1 + d) / 8",
+        ticks: TICKS.iter().map(|&t| t as u32).collect(),
+        colors: (0..256).map(|i| at(i as f64 / 255.0)).collect(),
+        levels: (0..256).map(|d| color(d as f64)).collect(),
+        outside: OUTSIDE,
+        mismatch: MISMATCH,
+    }
+}
+
 /// Width of [`draw_scale`]'s drawing.
 pub const SCALE_WIDTH: u32 = 150;
-/// Height [`draw_scale`] needs at least.
+/// Height [`draw_scale`] needs at least; a shorter row takes [`draw_scale_across`].
 pub const SCALE_MIN_HEIGHT: u32 = 240;
+/// Height of [`draw_scale_across`]'s drawing.
+pub const SCALE_ACROSS_HEIGHT: u32 = 86;
+/// Width [`draw_scale_across`] needs at least.
+pub const SCALE_ACROSS_MIN_WIDTH: u32 = 340;
 
-/// Draws the scale bar and the legend of the two other colours in the
-/// `SCALE_WIDTH × height` box at `(x, y)`.
+/// Draws the scale bar, upright, and the legend of the two other colours in the
+/// `SCALE_WIDTH × height` box at `(x, y)` (`height` at least [`SCALE_MIN_HEIGHT`]).
 pub fn draw_scale(canvas: &mut Canvas, x: u32, y: u32, height: u32) -> Result<(), ReportError> {
     let height = height.max(SCALE_MIN_HEIGHT);
     canvas.text("|difference|", x as i32 + 4, y as i32, 15.0, INK, Align::Left)?;
@@ -85,9 +124,36 @@ pub fn draw_scale(canvas: &mut Canvas, x: u32, y: u32, height: u32) -> Result<()
     Ok(())
 }
 
-/// The size images are shown at on sheets and heatmap files: as they are up to
-/// 512 pixels, larger ones shrunk to 512, smaller than 256 enlarged by a whole
-/// factor (each pixel a square block, so single pixels stay visible).
+/// Draws the scale bar lying down, for rows too short for [`draw_scale`]: the
+/// title, the bar with its ticks under it, and the legend, in the
+/// `width × SCALE_ACROSS_HEIGHT` box at `(x, y)` (`width` at least
+/// [`SCALE_ACROSS_MIN_WIDTH`]).
+pub fn draw_scale_across(canvas: &mut Canvas, x: u32, y: u32, width: u32) -> Result<(), ReportError> {
+    let width = width.max(SCALE_ACROSS_MIN_WIDTH);
+    canvas.text("|difference|, 8-bit levels, log", x as i32, y as i32, 13.0, INK, Align::Left)?;
+    let (bar_x, bar_y, bar_h) = (x + 8, y + 20, 14);
+    let bar_w = width - 24;
+    for col in 0..bar_w {
+        let c = colorous::MAGMA.eval_continuous(col as f64 / (bar_w - 1) as f64);
+        canvas.fill(bar_x + col, bar_y, 1, bar_h, [c.r, c.g, c.b]);
+    }
+    canvas.outline(bar_x - 1, bar_y - 1, bar_w + 2, bar_h + 2, INK);
+    for v in TICKS {
+        let tx = bar_x + (position(v) * (bar_w - 1) as f64).round() as u32;
+        canvas.fill(tx, bar_y + bar_h, 1, 5, INK);
+        canvas.text(&format!("{v:.0}"), tx as i32, (bar_y + bar_h + 6) as i32, 12.0, INK, Align::Center)?;
+    }
+    let legend_y = bar_y + bar_h + 28;
+    canvas.fill(bar_x, legend_y, 14, 14, OUTSIDE);
+    canvas.text("no surface", (bar_x + 20) as i32, legend_y as i32, 13.0, INK, Align::Left)?;
+    canvas.fill(bar_x + 120, legend_y, 14, 14, MISMATCH);
+    canvas.text("in one image only", (bar_x + 140) as i32, legend_y as i32, 13.0, INK, Align::Left)?;
+    Ok(())
+}
+
+/// The size images are shown at on sheets: as they are up to 512 pixels, larger
+/// ones shrunk to 512, smaller than 256 enlarged by a whole factor (each pixel a
+/// square block, so single pixels stay visible).
 pub fn display_size(width: u32, height: u32) -> (u32, u32) {
     let longest = width.max(height).max(1);
     if longest > 512 {
@@ -115,14 +181,21 @@ pub fn fit(img: &image::RgbImage, size: (u32, u32), smooth: bool) -> image::RgbI
     image::imageops::resize(img, size.0, size.1, filter)
 }
 
-/// A heatmap file's image: the map at [`display_size`], with the scale bar and
-/// legend to its right.
+/// A heatmap file's image: the map at the render's own size, one pixel per pixel
+/// (never resampled, so a single-pixel error is a pixel of the file), with the scale
+/// bar to its right, or under it when the map is shorter than the upright bar.
 pub fn heatmap(map: &DifferenceMap) -> Result<image::RgbImage, ReportError> {
-    let (w, h) = display_size(map.width, map.height);
-    let height = h.max(SCALE_MIN_HEIGHT);
-    let mut canvas = Canvas::new(w + SCALE_WIDTH + 8, height, PAPER);
-    canvas.blit(&fit(&map_image(map), (w, h), false), 0, 0);
-    draw_scale(&mut canvas, w + 8, 4, height - 4)?;
+    let (w, h) = (map.width, map.height);
+    let mut canvas;
+    if h >= SCALE_MIN_HEIGHT {
+        canvas = Canvas::new(w + SCALE_WIDTH + 8, h, PAPER);
+        draw_scale(&mut canvas, w + 8, 4, h - 4)?;
+    } else {
+        let width = w.max(SCALE_ACROSS_MIN_WIDTH + 8);
+        canvas = Canvas::new(width, h + 12 + SCALE_ACROSS_HEIGHT, PAPER);
+        draw_scale_across(&mut canvas, 4, h + 12, width - 8)?;
+    }
+    canvas.blit(&map_image(map), 0, 0);
     Ok(canvas.into_image())
 }
 
@@ -158,21 +231,49 @@ mod tests {
     }
 
     #[test]
-    fn a_heatmap_has_the_map_left_and_the_scale_right() {
-        let map = DifferenceMap {
-            width: 3,
-            height: 1,
-            pixels: vec![PixelDifference::Outside, PixelDifference::Mismatch, PixelDifference::Value(5.0)],
+    fn a_heatmap_file_holds_the_map_pixel_for_pixel_with_the_scale_beside_or_under_it() {
+        let value = |x: u32, y: u32| match (x + y) % 7 {
+            0 => PixelDifference::Outside,
+            1 => PixelDifference::Mismatch,
+            k => PixelDifference::Value(k as f64 * 30.0),
         };
-        // 3×1 is enlarged 86 times to 258×86, each pixel a block.
-        let img = heatmap(&map).unwrap();
-        assert_eq!(img.dimensions(), (258 + SCALE_WIDTH + 8, SCALE_MIN_HEIGHT));
-        assert_eq!(img.get_pixel(0, 0).0, OUTSIDE);
-        assert_eq!(img.get_pixel(85, 85).0, OUTSIDE);
-        assert_eq!(img.get_pixel(86, 0).0, MISMATCH);
-        assert_eq!(img.get_pixel(200, 40).0, color(5.0));
-        // The labels drew something light on the panel.
+        let map = |w: u32, h: u32| DifferenceMap {
+            width: w,
+            height: h,
+            pixels: (0..h).flat_map(|y| (0..w).map(move |x| value(x, y))).collect(),
+        };
+        let expect = |x: u32, y: u32| match value(x, y) {
+            PixelDifference::Outside => OUTSIDE,
+            PixelDifference::Mismatch => MISMATCH,
+            PixelDifference::Value(v) => color(v),
+        };
+        // 1024 tall: the upright bar to the right, the map not halved to 512.
+        let img = heatmap(&map(600, 1024)).unwrap();
+        assert_eq!(img.dimensions(), (600 + SCALE_WIDTH + 8, 1024));
+        for (x, y) in [(0, 0), (1, 0), (599, 1023), (300, 517), (598, 1)] {
+            assert_eq!(img.get_pixel(x, y).0, expect(x, y), "({x}, {y})");
+        }
+        // 3×1: not enlarged either; the bar lies under it.
+        let img = heatmap(&map(3, 1)).unwrap();
+        assert_eq!(img.dimensions(), (SCALE_ACROSS_MIN_WIDTH + 8, 1 + 12 + SCALE_ACROSS_HEIGHT));
+        assert_eq!([img.get_pixel(0, 0).0, img.get_pixel(1, 0).0, img.get_pixel(2, 0).0], [expect(0, 0), expect(1, 0), expect(2, 0)]);
+        assert_eq!(img.get_pixel(3, 0).0, PAPER, "nothing beside the map");
+        // The labels drew something light under it.
         let ink = img.pixels().filter(|p| p.0.iter().all(|&c| c > 200)).count();
         assert!(ink > 100, "{ink} light pixels");
+    }
+
+    #[test]
+    fn the_scale_as_data_has_the_bar_and_the_colour_of_every_whole_level() {
+        let s = scale();
+        assert_eq!((s.colors.len(), s.levels.len()), (256, 256));
+        assert_eq!((s.colors[0], s.colors[255]), ([0, 0, 4], [252, 253, 191]));
+        for d in [0u32, 1, 2, 7, 15, 100, 255] {
+            assert_eq!(s.levels[d as usize], color(d as f64), "level {d}");
+        }
+        // Level 15 is half way along the bar.
+        assert_eq!(s.levels[15], { let c = colorous::MAGMA.eval_continuous(0.5); [c.r, c.g, c.b] });
+        assert_eq!(s.ticks, [0, 1, 2, 4, 8, 16, 32, 64, 128, 255]);
+        assert_eq!((s.outside, s.mismatch), (OUTSIDE, MISMATCH));
     }
 }
