@@ -151,9 +151,9 @@ impl DeviceSummary {
         }
     }
 
-    /// `name (driver driver_info)`.
+    /// The device and driver in one line, as [`DeviceInfo::describe`] has them.
     pub fn describe(&self) -> String {
-        format!("{} ({} {})", self.name, self.driver, self.driver_info)
+        crate::gpu::device_label(&self.name, &format!("{} {}", self.driver, self.driver_info))
     }
 }
 

@@ -101,9 +101,44 @@ pub struct DeviceInfo {
 }
 
 impl DeviceInfo {
-    /// `name (driver driver_info)`, for reports and golden-image metadata.
+    /// The device and its driver in one clean line, for people (see [`device_label`]):
+    /// `llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6`.
     pub fn describe(&self) -> String {
-        format!("{} ({} {})", self.name, self.driver_name, self.driver_info)
+        device_label(&self.name, &format!("{} {}", self.driver_name, self.driver_info))
+    }
+}
+
+/// A device `name` and its `driver` string ("driver name, version") in one line,
+/// each fact once: the driver's first word goes when the name starts with it, and a
+/// parenthesised part of the driver goes when the name says it already. Drivers
+/// repeat their device: lavapipe's `llvmpipe (LLVM 15.0.6, 256 bits)` and
+/// `llvmpipe Mesa 22.3.6 (LLVM 15.0.6)` become
+/// `llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6`.
+pub fn device_label(name: &str, driver: &str) -> String {
+    let name = name.trim();
+    let mut rest = driver.trim();
+    if let (Some(first), Some(name_first)) = (rest.split_whitespace().next(), name.split([' ', '(']).next()) {
+        if first == name_first {
+            rest = rest[first.len()..].trim_start();
+        }
+    }
+    let mut kept = String::new();
+    let mut text = rest;
+    while let Some(open) = text.find('(') {
+        let Some(close) = text[open..].find(')').map(|c| open + c) else { break };
+        kept.push_str(&text[..open]);
+        let inner = &text[open + 1..close];
+        if !name.contains(inner.trim()) {
+            kept.push_str(&text[open..=close]);
+        }
+        text = &text[close + 1..];
+    }
+    kept.push_str(text);
+    let driver = kept.split_whitespace().collect::<Vec<_>>().join(" ");
+    if driver.is_empty() {
+        name.to_string()
+    } else {
+        format!("{name} · {driver}")
     }
 }
 
@@ -600,6 +635,21 @@ fn c_text(name: Result<&std::ffi::CStr, std::ffi::FromBytesUntilNulError>) -> St
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_device_and_its_driver_are_named_once_each() {
+        let cases = [
+            ("llvmpipe (LLVM 15.0.6, 256 bits)", "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)", "llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6"),
+            ("SwiftShader Device (Subzero)", "SwiftShader driver 5.0.0", "SwiftShader Device (Subzero) · driver 5.0.0"),
+            ("NVIDIA GeForce RTX 3080", "NVIDIA 535.54.03", "NVIDIA GeForce RTX 3080 · 535.54.03"),
+            ("Imaginary GPU 9000", "imaginary 1.2.3", "Imaginary GPU 9000 · imaginary 1.2.3"),
+            ("AMD Radeon (RADV NAVI21)", "radv Mesa 23.0 (RADV NAVI21) (LLVM 15)", "AMD Radeon (RADV NAVI21) · radv Mesa 23.0 (LLVM 15)"),
+            ("Some GPU", "  ", "Some GPU"),
+        ];
+        for (name, driver, want) in cases {
+            assert_eq!(device_label(name, driver), want, "{name} / {driver}");
+        }
+    }
 
     #[test]
     fn required_validation_without_sync_validation_is_an_error_not_a_downgrade() {

@@ -164,7 +164,7 @@ pub struct SceneChange {
 /// The device and driver a golden was made on, and this render's.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DeviceChange {
-    /// `"device" (driver)`.
+    /// `"device · driver"` ([`crate::gpu::device_label`]).
     pub golden: String,
     pub render: String,
 }
@@ -557,7 +557,7 @@ fn write_artifacts(
 /// Records what the golden's record says against the scene and device now.
 fn describe_record(then: &Record, now: &Record, result: &mut CaseResult) -> SceneRecord {
     let describe = |m: &Record| match (&m.device, &m.driver) {
-        (Some(device), Some(driver)) => Some(format!("\"{device}\" ({driver})")),
+        (Some(device), Some(driver)) => Some(format!("\"{}\"", crate::gpu::device_label(device, driver))),
         (Some(device), None) => Some(format!("\"{device}\"")),
         _ => None,
     };

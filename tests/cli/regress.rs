@@ -452,11 +452,13 @@ fn a_failure_says_when_the_golden_was_made_on_another_device_or_from_another_sce
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let out = stdout(&o);
     let now = golden.meta.device.as_deref().unwrap();
+    // Each device and driver named once (the driver's repeat of the device dropped).
     let a = format!(
         "FAIL    a: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1); the golden was made on \"Imaginary GPU \
-         9000\" (imaginary 1.2.3), this render on \"{now}\" ({})",
-        golden.meta.driver.as_deref().unwrap()
+         9000 · imaginary 1.2.3\", this render on \"{}\"",
+        bumpmap::gpu::device_label(now, golden.meta.driver.as_deref().unwrap())
     );
+    assert!(!out.contains("(llvmpipe "), "no nested device string: {out}");
     assert!(out.contains(&a), "want {a}\nin {out}");
     assert!(out.contains("; the scene changed since its golden was made: bump.amplitude 0.01 → 0.03\n"), "{out}");
     assert!(!out.lines().find(|l| l.contains(" b: ")).unwrap().contains("another"), "{out}");
@@ -466,7 +468,7 @@ fn a_failure_says_when_the_golden_was_made_on_another_device_or_from_another_sce
     f.write_scene("b", &plain_scene());
     let o = f.regress(&[], &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    assert!(stdout(&o).contains("ok      a: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels within the threshold, allowed 2; the golden was made on \"Imaginary GPU 9000\""), "{}", text(&o));
+    assert!(stdout(&o).contains("ok      a: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels within the threshold, allowed 2; the golden was made on \"Imaginary GPU 9000 · imaginary 1.2.3\""), "{}", text(&o));
 }
 
 #[test]
