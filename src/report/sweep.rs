@@ -144,13 +144,28 @@ fn tick(v: f64) -> String {
     }
 }
 
-/// One line of a plot.
+/// One line of a plot: a pair at one value of the other keys.
 struct Line {
     pair: PairKind,
     /// Index of its value on the other axes (0 with one axis).
     group: usize,
-    label: String,
-    points: Vec<(f64, f64)>,
+    /// The other keys' values, `mesh.subdivisions=16`; empty with one key.
+    group_label: String,
+    /// `(x, y, sweep point)` of each point that has a value.
+    points: Vec<(f64, f64, usize)>,
+    /// An earlier line with exactly these values, which this one is drawn over
+    /// (dashed, with hollow markers, so that both show).
+    same_as: Option<usize>,
+}
+
+impl Line {
+    fn label(&self) -> String {
+        if self.group_label.is_empty() {
+            self.pair.title().to_string()
+        } else {
+            format!("{}, {}", self.pair.title(), self.group_label)
+        }
+    }
 }
 
 /// What one plot shows.
@@ -161,6 +176,8 @@ struct PlotData {
     /// x positions of the first key's values, and their labels for a key that is
     /// not numeric.
     categories: Option<Vec<String>>,
+    /// The first key's values are all whole numbers.
+    x_integer: bool,
     groups: usize,
     lines: Vec<Line>,
 }
@@ -187,34 +204,37 @@ fn plot_data(sweep: &Sweep, name: &str, scene: &str) -> PlotData {
     let (xs, categories) = x_positions(sweep);
     let axes = &sweep.grid.axes;
     let per_value: usize = axes[1..].iter().map(|a| a.values.len()).product();
-    let mut lines = Vec::new();
+    let mut lines: Vec<Line> = Vec::new();
     for group in 0..per_value {
         for pair in PairKind::ALL {
             let mut points = Vec::new();
-            let mut label = String::new();
+            let mut group_label = String::new();
             for (i, &x) in xs.iter().enumerate() {
                 let n = i * per_value + group;
                 let Some(p) = sweep.points.get(n) else { continue };
-                if label.is_empty() {
+                if i == 0 {
                     let rest: Vec<String> =
                         axes[1..].iter().zip(&p.values[1..]).map(|(a, v)| format!("{}={v}", a.key)).collect();
-                    label = if rest.is_empty() {
-                        pair.title().to_string()
-                    } else {
-                        format!("{}, {}", pair.title(), rest.join(", "))
-                    };
+                    group_label = rest.join(", ");
                 }
                 if let Some(y) = metric(p.pair(pair), name).filter(|y| y.is_finite()) {
-                    points.push((x, y));
+                    points.push((x, y, n));
                 }
             }
-            lines.push(Line { pair, group, label, points });
+            let same = |l: &Line| {
+                !points.is_empty()
+                    && l.points.len() == points.len()
+                    && l.points.iter().zip(&points).all(|(a, b)| a.0 == b.0 && a.1 == b.1)
+            };
+            let same_as = lines.iter().position(same);
+            lines.push(Line { pair, group, group_label, points, same_as });
         }
     }
     PlotData {
         title: format!("{} vs {} · {scene}", metric_title(name), axes[0].key),
         x_title: axes[0].key.clone(),
         y_title: metric_title(name).to_string(),
+        x_integer: categories.is_none() && xs.iter().all(|x| x.fract() == 0.0),
         categories,
         groups: per_value,
         lines,
@@ -230,6 +250,97 @@ fn lighter(c: RGBColor, group: usize, groups: usize) -> RGBColor {
     RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
 
+/// The labelled values of a logarithmic axis over `[lo, hi]`: 1, 2 and 5 times the
+/// powers of ten in it, or every whole multiple when that leaves fewer than three
+/// (so an axis spanning one decade has labels on both sides of its power of ten).
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let ticks = |multiples: &[f64]| -> Vec<f64> {
+        let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        let mut out = Vec::new();
+        for k in k0..=k1 {
+            for m in multiples {
+                // Divided, so that 0.3 is 0.3 and not 3 × 0.1 = 0.30000000000000004.
+                let v = if k < 0 { m / 10f64.powi(-k) } else { m * 10f64.powi(k) };
+                if v >= lo && v <= hi {
+                    out.push(v);
+                }
+            }
+        }
+        out
+    };
+    let coarse = ticks(&[1.0, 2.0, 5.0]);
+    if coarse.len() >= 3 {
+        coarse
+    } else {
+        ticks(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])
+    }
+}
+
+/// Where a point was drawn on a plot, in the plot image's pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Spot {
+    /// The sweep point.
+    pub point: usize,
+    pub x: i32,
+    pub y: i32,
+}
+
+/// The height of the plot above its legend.
+const CHART_HEIGHT: u32 = 430;
+/// The width of a plot (wider when its legend needs it).
+const PLOT_WIDTH: u32 = 880;
+const LEGEND_FONT: f64 = 14.0;
+const LEGEND_ROW: u32 = 22;
+
+/// The legend under a plot: a column per pair, a row per value of the other keys,
+/// each cell the line's swatch, `no values` for a line with none, or a note mark
+/// for a line with the same values as another.
+struct Legend {
+    /// x of each pair's column, and of the row labels.
+    columns: [i32; 3],
+    label_x: i32,
+    notes: Vec<String>,
+    width: u32,
+    height: u32,
+}
+
+fn text_width(text: &str) -> u32 {
+    ("sans-serif", LEGEND_FONT).into_font().box_size(text).map(|(w, _)| w).unwrap_or(text.len() as u32 * 8)
+}
+
+fn legend(data: &PlotData) -> Legend {
+    let label_w = data.lines.iter().map(|l| text_width(&l.group_label)).max().unwrap_or(0);
+    let label_w = if label_w > 0 { label_w + 24 } else { 0 };
+    let column_w = PairKind::ALL.iter().map(|k| text_width(k.title()).max(120) + 28).max().unwrap_or(160);
+    let columns = [0, 1, 2].map(|i| (16 + label_w + i * column_w) as i32);
+    let notes: Vec<String> = data
+        .lines
+        .iter()
+        .filter_map(|l| {
+            let other = &data.lines[l.same_as?];
+            Some(format!("{} has the same values as {} (drawn dashed, over it)", l.label(), other.label()))
+        })
+        .enumerate()
+        .map(|(i, n)| format!("{} {n}", note_mark(i)))
+        .collect();
+    let notes_w = notes.iter().map(|n| text_width(n)).max().unwrap_or(0) + 32;
+    Legend {
+        columns,
+        label_x: 16,
+        width: (16 + label_w + 3 * column_w + 16).max(notes_w),
+        height: 8 + LEGEND_ROW * (1 + data.groups as u32) + 20 * notes.len() as u32 + 8,
+        notes,
+    }
+}
+
+/// The mark of the `i`-th note: `*1`, `*2`, ….
+fn note_mark(i: usize) -> String {
+    format!("*{}", i + 1)
+}
+
 fn draw_chart<DB, X, Y>(
     root: &DrawingArea<DB, Shift>,
     data: &PlotData,
@@ -237,7 +348,7 @@ fn draw_chart<DB, X, Y>(
     y: Y,
     x_log: bool,
     y_log: bool,
-) -> Result<(), ReportError>
+) -> Result<Vec<Spot>, ReportError>
 where
     DB: DrawingBackend,
     X: AsRangedCoord<Value = f64>,
@@ -247,9 +358,8 @@ where
 {
     let err = ReportError::draw;
     root.fill(&WHITE).map_err(err)?;
-    // The legend has its own column on the right, so it never hides a line.
-    let (plot_area, legend_area) = root.split_horizontally(root.dim_in_pixel().0.saturating_sub(LEGEND_WIDTH));
-    let mut chart = ChartBuilder::on(&plot_area)
+    let (chart_area, legend_area) = root.split_vertically(CHART_HEIGHT);
+    let mut chart = ChartBuilder::on(&chart_area)
         .caption(&data.title, ("sans-serif", 20))
         .margin(16)
         .x_label_area_size(48)
@@ -257,6 +367,7 @@ where
         .build_cartesian_2d(x, y)
         .map_err(err)?;
     let categories = data.categories.clone();
+    let integer = data.x_integer;
     let x_format = move |v: &f64| match &categories {
         Some(labels) => {
             let i = v.round();
@@ -266,6 +377,8 @@ where
                 String::new()
             }
         }
+        // A whole-number key is never labelled between its values.
+        None if integer && v.fract().abs() > 1e-9 => String::new(),
         None => tick(*v),
     };
     let x_desc = format!("{}{}", data.x_title, if x_log { " (log scale)" } else { "" });
@@ -281,42 +394,83 @@ where
         mesh.x_labels(labels.len());
     }
     mesh.draw().map_err(err)?;
-    let mut legend_y = 60;
+
+    let legend = legend(data);
+    let cell_y = |group: usize| (8 + LEGEND_ROW * (1 + group as u32) + LEGEND_ROW / 2) as i32;
+    for (i, kind) in PairKind::ALL.into_iter().enumerate() {
+        let at = (legend.columns[i], 8);
+        legend_area.draw(&Text::new(kind.title(), at, ("sans-serif", LEGEND_FONT))).map_err(err)?;
+    }
+    let mut spots = Vec::new();
+    let mut notes = 0;
     for line in &data.lines {
-        if line.points.is_empty() {
-            continue;
-        }
         let color = lighter(pair_color(line.pair), line.group, data.groups);
         let style = ShapeStyle::from(&color).stroke_width(2);
-        chart.draw_series(LineSeries::new(line.points.clone(), style)).map_err(err)?;
+        let column = legend.columns[PairKind::ALL.iter().position(|&k| k == line.pair).expect("a pair")];
+        let (cx, cy) = (column, cell_y(line.group));
+        if line.pair == PairKind::ALL[0] && !line.group_label.is_empty() {
+            let label = Text::new(line.group_label.clone(), (legend.label_x, cy - 8), ("sans-serif", LEGEND_FONT));
+            legend_area.draw(&label).map_err(err)?;
+        }
+        if line.points.is_empty() {
+            let none = Text::new("no values", (cx, cy - 8), ("sans-serif", LEGEND_FONT).into_font().color(&color));
+            legend_area.draw(&none).map_err(err)?;
+            continue;
+        }
+        let xy: Vec<(f64, f64)> = line.points.iter().map(|p| (p.0, p.1)).collect();
+        let hollow = line.same_as.is_some();
+        // Categories have no order between them: their points are not joined.
+        if data.categories.is_none() {
+            if hollow {
+                chart.draw_series(DashedLineSeries::new(xy.clone(), 8, 6, style)).map_err(err)?;
+            } else {
+                chart.draw_series(LineSeries::new(xy.clone(), style)).map_err(err)?;
+            }
+        }
         let pair = line.pair;
         chart
-            .draw_series(line.points.iter().map(|&p| EmptyElement::at(p) + marker(pair, (0, 0), color)))
+            .draw_series(xy.iter().map(|&p| EmptyElement::at(p) + marker(pair, (0, 0), color, hollow)))
             .map_err(err)?;
-        legend_area
-            .draw(
-                &(EmptyElement::at((8, legend_y))
-                    + PathElement::new(vec![(0, 0), (26, 0)], style)
-                    + marker(pair, (13, 0), color)
-                    + Text::new(line.label.clone(), (34, -8), ("sans-serif", 14))),
-            )
-            .map_err(err)?;
-        legend_y += 24;
+        spots.extend(line.points.iter().map(|&(x, y, point)| {
+            let (px, py) = chart.backend_coord(&(x, y));
+            Spot { point, x: px, y: py }
+        }));
+        let swatch = EmptyElement::at((cx, cy)) + PathElement::new(vec![(0, 0), (26, 0)], style) + marker(pair, (13, 0), color, hollow);
+        legend_area.draw(&swatch).map_err(err)?;
+        if hollow {
+            let mark = Text::new(note_mark(notes), (cx + 34, cy - 8), ("sans-serif", LEGEND_FONT));
+            legend_area.draw(&mark).map_err(err)?;
+            notes += 1;
+        }
     }
-    root.present().map_err(err)
+    for (i, note) in legend.notes.iter().enumerate() {
+        let y = (8 + LEGEND_ROW * (1 + data.groups as u32) + 6 + 20 * i as u32) as i32;
+        legend_area.draw(&Text::new(note.clone(), (legend.label_x, y), ("sans-serif", 13))).map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(spots)
 }
 
-/// The marker of a pair: circle, triangle, square.
-fn marker<DB: DrawingBackend>(kind: PairKind, at: (i32, i32), color: RGBColor) -> DynElement<'static, DB, (i32, i32)> {
-    let style = ShapeStyle::from(&color).filled();
+/// The marker of a pair: circle, triangle, square; `hollow` ones a size larger, so
+/// a filled one under them shows.
+fn marker<DB: DrawingBackend>(
+    kind: PairKind,
+    at: (i32, i32),
+    color: RGBColor,
+    hollow: bool,
+) -> DynElement<'static, DB, (i32, i32)> {
+    let style = if hollow { ShapeStyle::from(&color).stroke_width(2) } else { ShapeStyle::from(&color).filled() };
+    let grow = if hollow { 3 } else { 0 };
     match kind {
-        PairKind::SurfaceLocalVsReference => Circle::new(at, 4, style).into_dyn(),
-        PairKind::EyeVsReference => TriangleMarker::new(at, 6, style).into_dyn(),
-        PairKind::SurfaceLocalVsEye => Rectangle::new([(at.0 - 4, at.1 - 4), (at.0 + 4, at.1 + 4)], style).into_dyn(),
+        PairKind::SurfaceLocalVsReference => Circle::new(at, 4 + grow, style).into_dyn(),
+        PairKind::EyeVsReference => TriangleMarker::new(at, 6 + grow, style).into_dyn(),
+        PairKind::SurfaceLocalVsEye => {
+            Rectangle::new([(at.0 - 4 - grow, at.1 - 4 - grow), (at.0 + 4 + grow, at.1 + 4 + grow)], style).into_dyn()
+        }
     }
 }
 
-fn draw_plot<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &PlotData) -> Result<(), ReportError> {
+fn draw_plot<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &PlotData) -> Result<Vec<Spot>, ReportError> {
     let xs: Vec<f64> = data.lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)).collect();
     let ys: Vec<f64> = data.lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)).collect();
     let bounds = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
@@ -338,40 +492,45 @@ fn draw_plot<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &PlotData)
     let (y_lo, y_hi) = pad(y_lo, y_hi, y_log);
     // Counts and fractions start at 0.
     let y_lo = if !y_log && ys.iter().all(|&y| y >= 0.0) { y_lo.max(0.0) } else { y_lo };
-    // A log x axis is labelled at the values swept (its own ticks would be 10, 20, …).
+    // A log x axis is labelled at the values swept (up to 16 of them; its own ticks
+    // would be 10, 20, …), a log y axis at 1, 2, 5 × 10ᵏ; a linear whole-number
+    // axis only at whole numbers (the formatter).
     let mut keys = xs.clone();
     keys.sort_by(f64::total_cmp);
     keys.dedup();
+    if x_log && keys.len() > 16 {
+        keys = log_ticks(x_lo, x_hi);
+    }
+    let y_keys = if y_log { log_ticks(y_lo, y_hi) } else { Vec::new() };
     let log_x = || (x_lo..x_hi).log_scale().with_key_points(keys.clone());
+    let log_y = || (y_lo..y_hi).log_scale().with_key_points(y_keys.clone());
     match (x_log, y_log) {
         (false, false) => draw_chart(root, data, x_lo..x_hi, y_lo..y_hi, false, false),
         (true, false) => draw_chart(root, data, log_x(), y_lo..y_hi, true, false),
-        (false, true) => draw_chart(root, data, x_lo..x_hi, (y_lo..y_hi).log_scale(), false, true),
-        (true, true) => draw_chart(root, data, log_x(), (y_lo..y_hi).log_scale(), true, true),
+        (false, true) => draw_chart(root, data, x_lo..x_hi, log_y(), false, true),
+        (true, true) => draw_chart(root, data, log_x(), log_y(), true, true),
     }
 }
 
-/// The plot size, in pixels.
-pub const PLOT_SIZE: (u32, u32) = (1100, 560);
-/// The legend's column, at the right of the plot.
-const LEGEND_WIDTH: u32 = 330;
-
-/// One metric's plot as a PNG image and an SVG document.
-pub fn plot(sweep: &Sweep, name: &str, scene: &str) -> Result<(image::RgbImage, String), ReportError> {
+/// One metric's plot: a PNG image, an SVG document, and where each point was drawn.
+/// The legend is under the plot, sized to what it says, so nothing is clipped and
+/// no part of the image is left empty.
+pub fn plot(sweep: &Sweep, name: &str, scene: &str) -> Result<(image::RgbImage, String, Vec<Spot>), ReportError> {
     super::register_font();
     let data = plot_data(sweep, name, scene);
-    let (w, h) = PLOT_SIZE;
+    let legend = legend(&data);
+    let (w, h) = (PLOT_WIDTH.max(legend.width), CHART_HEIGHT + legend.height);
     let mut rgb = vec![255u8; (w * h * 3) as usize];
-    {
+    let spots = {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw_plot(&root, &data)?;
-    }
+        draw_plot(&root, &data)?
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         draw_plot(&root, &data)?;
     }
-    Ok((image::RgbImage::from_raw(w, h, rgb).expect("w × h × 3"), svg))
+    Ok((image::RgbImage::from_raw(w, h, rgb).expect("w × h × 3"), svg, spots))
 }
 
 /// The line printed for a finished point when not on a terminal.
@@ -442,7 +601,7 @@ pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Ve
     crate::output::write_file(&path, csv(sweep)?.as_bytes())?;
     written.push(path);
     for name in PLOT_METRICS {
-        let (png, svg) = plot(sweep, name, scene)?;
+        let (png, svg, _spots) = plot(sweep, name, scene)?;
         let path = dir.join(format!("plot-{name}.png"));
         crate::png_io::write_png(&path, &crate::png_io::Pixels::rgb(&png), &Default::default(), &Default::default())?;
         written.push(path);
@@ -492,6 +651,151 @@ mod tests {
         assert!(!wants_log(&[0.0, 1.0, 100.0]), "zero has no logarithm");
         assert!(!wants_log(&[]));
         assert!(wants_log(&[0.25, 8.3]));
+    }
+
+    /// A sweep over `keys` (each `KEY=V1,V2,…`) whose point `n` has the metrics
+    /// `each(n)` for its three pairs.
+    fn fake_sweep(keys: &[&str], each: impl Fn(usize) -> [PairMetrics; 3]) -> Sweep {
+        let axes = keys.iter().map(|k| crate::scene::grid::Axis::parse(k, "test").unwrap()).collect();
+        let grid = crate::scene::grid::Grid::new(axes).unwrap();
+        let points = (0..grid.len())
+            .map(|n| SweepPoint {
+                index: n,
+                values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
+                metrics: each(n).to_vec(),
+                ablation: None,
+                ms: 1.0,
+            })
+            .collect();
+        let device = crate::compare::DeviceSummary {
+            name: "test".into(),
+            device_type: "cpu".into(),
+            driver: "d".into(),
+            driver_info: "1".into(),
+            api_version: "1.3".into(),
+        };
+        Sweep { grid, points, device, width: 2, height: 1 }
+    }
+
+    /// The texts of an SVG: (text-anchor, x, y, text).
+    fn svg_texts(svg: &str) -> Vec<(String, f64, f64, String)> {
+        let attr = |tag: &str, name: &str| -> String {
+            let tag = format!(" {tag}");
+            let at = tag.find(&format!(" {name}=\"")).map(|i| i + name.len() + 3);
+            at.map(|i| tag[i..].split('"').next().unwrap_or("").to_string()).unwrap_or_default()
+        };
+        svg.split("<text ")
+            .skip(1)
+            .map(|t| {
+                let (tag, rest) = t.split_once('>').unwrap();
+                let text = rest.split("</text>").next().unwrap().trim().to_string();
+                (attr(tag, "text-anchor"), attr(tag, "x").parse().unwrap_or(f64::NAN), attr(tag, "y").parse().unwrap_or(f64::NAN), text)
+            })
+            .collect()
+    }
+
+    /// The y-axis labels (right-aligned) and x-axis labels (centred, under the plot) of a plot.
+    fn axis_labels(svg: &str) -> (Vec<String>, Vec<String>) {
+        let texts = svg_texts(svg);
+        let y = texts.iter().filter(|t| t.0 == "end").map(|t| t.3.clone()).collect();
+        let x = texts
+            .iter()
+            .filter(|t| t.0 == "middle" && t.2 > 300.0 && t.2 < CHART_HEIGHT as f64 - 30.0 && !t.3.is_empty())
+            .map(|t| t.3.clone())
+            .collect();
+        (y, x)
+    }
+
+    #[test]
+    fn a_whole_number_key_is_labelled_at_whole_numbers_only() {
+        let sweep = fake_sweep(&["mesh.subdivisions=1,2,3,4,5"], |n| {
+            [metrics(10.0 - n as f64, 0.0), metrics(0.3, 0.0), metrics(9.0 - n as f64, 0.0)]
+        });
+        let (_, svg, spots) = plot(&sweep, "mean_abs", "test").unwrap();
+        let (_, x) = axis_labels(&svg);
+        assert!(x.len() >= 5, "{x:?}");
+        for label in &x {
+            assert!(label.parse::<u32>().is_ok(), "x label {label:?} of {x:?}: a whole-number key has no fractions");
+        }
+        for want in ["1", "3", "5"] {
+            assert!(x.iter().any(|l| l == want), "{want} in {x:?}");
+        }
+        assert_eq!(spots.len(), 15, "every point of the three lines has a spot");
+    }
+
+    #[test]
+    fn a_log_axis_spanning_one_decade_is_labelled_below_its_power_of_ten_too() {
+        assert_eq!(log_ticks(0.16, 3.75), [0.2, 0.5, 1.0, 2.0]);
+        assert_eq!(log_ticks(0.2, 1.5), [0.2, 0.5, 1.0]);
+        assert_eq!(log_ticks(0.2, 0.9), [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]);
+        assert_eq!(log_ticks(4.0, 80.0), [5.0, 10.0, 20.0, 50.0]);
+        assert!(log_ticks(0.0, 3.0).is_empty(), "no logarithm of 0");
+        // mean_abs from 0.25 to 3: one decade, across 1.
+        let sweep = fake_sweep(&["mesh.subdivisions=2,4,8"], |n| {
+            let v = [3.0, 1.0, 0.25][n];
+            [metrics(v, 0.0), metrics(v * 0.9, 0.0), metrics(v * 0.8, 0.0)]
+        });
+        let (_, svg, _) = plot(&sweep, "mean_abs", "test").unwrap();
+        let (y, _) = axis_labels(&svg);
+        let values: Vec<f64> = y.iter().map(|l| l.parse().unwrap()).collect();
+        assert!(values.iter().any(|&v| v < 1.0) && values.iter().any(|&v| v >= 1.0), "y labels {y:?}");
+    }
+
+    #[test]
+    fn the_legend_lists_every_line_names_the_empty_and_the_identical_and_fits_the_image() {
+        // Point 0 of eye vs reference has images alike (PSNR null) at every point: a
+        // line with no values; surface-local vs eye equals surface-local vs reference.
+        let sweep = fake_sweep(&["mesh.subdivisions=2,4,8", "light.position=[0,0,1],[0,0,2]"], |n| {
+            let v = 1.0 + n as f64;
+            [metrics(v, 0.0), metrics(5.0, 5.0), metrics(v, 0.0)]
+        });
+        let (png, svg, _) = plot(&sweep, "psnr", "test").unwrap();
+        let texts = svg_texts(&svg);
+        let all: Vec<&str> = texts.iter().map(|t| t.3.as_str()).collect();
+        assert_eq!(all.iter().filter(|t| **t == "no values").count(), 2, "eye vs reference at both lights: {all:?}");
+        let notes: Vec<&&str> = all.iter().filter(|t| t.contains("has the same values as")).collect();
+        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert!(notes[0].starts_with("*1 surface-local vs eye, light.position=[0,0,1] has the same values as surface-local vs reference, light.position=[0,0,1]"), "{notes:?}");
+        for label in ["light.position=[0,0,1]", "light.position=[0,0,2]"] {
+            assert!(all.contains(&label), "the legend names {label}: {all:?}");
+        }
+        // No text runs past the right edge.
+        for (anchor, x, _, text) in &texts {
+            if anchor == "start" || anchor.is_empty() {
+                let right = *x + text_width(text) as f64;
+                assert!(right <= png.width() as f64, "{text:?} ends at {right}, past {}", png.width());
+            }
+        }
+        // No third of the image, across or down, is left empty.
+        let (w, h) = png.dimensions();
+        for cx in 0..3 {
+            for cy in 0..3 {
+                let ink = (cx * w / 3..(cx + 1) * w / 3)
+                    .flat_map(|x| (cy * h / 3..(cy + 1) * h / 3).map(move |y| (x, y)))
+                    .filter(|&(x, y)| png.get_pixel(x, y).0 != [255, 255, 255])
+                    .count();
+                assert!(ink > 50, "cell ({cx}, {cy}) of the {w}×{h} plot has {ink} pixels of ink");
+            }
+        }
+    }
+
+    #[test]
+    fn points_of_a_key_that_is_not_a_number_are_not_joined() {
+        let sweep = fake_sweep(&["light.position=[0,0,1],[0,1,1],[1,1,1]"], |n| {
+            let v = 1.0 + n as f64;
+            [metrics(v, 0.0), metrics(v / 2.0, 0.0), metrics(v / 3.0, 0.0)]
+        });
+        let (_, svg, spots) = plot(&sweep, "mean_abs", "test").unwrap();
+        let joined = svg.split("<polyline").skip(1).filter(|p| {
+            let points = p.split("points=\"").nth(1).unwrap_or("").split('"').next().unwrap_or("");
+            points.split_whitespace().count() >= 3
+        });
+        assert_eq!(joined.count(), 0, "no line through three or more points");
+        assert_eq!(spots.len(), 9);
+        // The numbers do join theirs.
+        let sweep = fake_sweep(&["mesh.subdivisions=1,2,3"], |_| [metrics(1.0, 0.0), metrics(2.0, 0.0), metrics(3.0, 0.0)]);
+        let (_, svg, _) = plot(&sweep, "mean_abs", "test").unwrap();
+        assert!(svg.split("<polyline").skip(1).any(|p| p.split("points=\"").nth(1).unwrap().split('"').next().unwrap().split_whitespace().count() == 3));
     }
 
     #[test]
