@@ -189,6 +189,23 @@ pub fn render(scene: &Scene, options: &ReferenceOptions) -> Result<Reference, Re
     })
 }
 
+/// The exact `(s, t)` of the surface point each pixel centre sees, row 0 (the top)
+/// first, `[NaN, NaN]` where the ray misses: what the pages' pixel inspector shows
+/// (`bumpmap serve`'s `/st.bin`, the reports' viewer).
+pub fn surface_params(scene: &Scene) -> Result<Vec<[f32; 2]>, ReferenceError> {
+    let tracer = Tracer::new(scene)?;
+    let width = scene.width as usize;
+    let mut st = vec![[f32::NAN; 2]; width * scene.height as usize];
+    st.par_chunks_mut(width.max(1)).enumerate().for_each(|(row, line)| {
+        for (col, out) in line.iter_mut().enumerate() {
+            if let Some(hit) = tracer.hit(&tracer.camera().pixel_ray(col as u32, row as u32)) {
+                *out = [hit.st.x as f32, hit.st.y as f32];
+            }
+        }
+    });
+    Ok(st)
+}
+
 /// Where an eye-space ray meets the exact surface, with everything shading needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {

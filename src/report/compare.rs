@@ -7,7 +7,7 @@
 //! | `compare.png` | one labelled sheet of all of them (and the attribution's bar chart with `--ablate`) |
 //! | `ablation-<n>-<name>.png` | with `--ablate`: the GPU images of steps 1 to 3 |
 //! | `metrics.json` | the metrics of each pair, the attribution, the scene, its hash, the device |
-//! | `index.html` | a page of the images and tables; opens from disk (the images are beside it) |
+//! | `index.html` | the viewer (the images embedded), the tables, links to the files; opens from disk |
 //!
 //! Every heatmap uses one fixed logarithmic scale (see [`heatmap`]), so their
 //! colours compare at a glance.
@@ -15,6 +15,7 @@
 use super::canvas::{Align, Canvas};
 use super::heatmap::{self, INK, PAPER};
 use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
+use super::viewer::{self, Embedded, Mode, PairSlot, Slot};
 use super::ReportError;
 use crate::compare::{Ablation, Comparison, PairKind};
 use crate::metrics::PairMetrics;
@@ -425,52 +426,36 @@ const DIM: [u8; 3] = [170, 170, 180];
 /// The height of one step of the attribution chart.
 const ABLATION_ROW: u32 = 40;
 
-/// The pages' style sheet.
+/// The dark pages' style sheet (`compare`'s and `sweep`'s).
 pub const STYLE: &str = "body{background:#18181c;color:#e6e6e6;font-family:sans-serif;margin:24px}\
 h1{font-size:24px;margin:0 0 4px}h2{font-size:18px;margin:28px 0 8px}.dim{color:#aaa}\
-.grid{display:grid;grid-template-columns:repeat(3,minmax(0,1fr));gap:16px;max-width:1800px}\
-figure{margin:0}figcaption{font-size:14px;margin:4px 0}.grid img{display:block;width:100%;height:auto;image-rendering:pixelated}\
+a{color:#8cb4ff}a:visited{color:#c3a6ff}\
 table{border-collapse:collapse;font-size:14px}td,th{border:1px solid #444;padding:4px 8px;text-align:right}\
 th:first-child,td:first-child{text-align:left}.bar{display:inline-block;height:14px;background:#f1605d}\
-.bar.neg{background:#5a8ce6}.broken img{outline:3px solid #f1605d}pre{background:#222;padding:8px;font-size:12px;overflow:auto}";
+.bar.neg{background:#5a8ce6}.broken img{outline:3px solid #f1605d}pre{background:#222;padding:8px;font-size:12px;overflow:auto}\
+button{font:inherit;color:#e6e6e6;background:#2a2a31;border:1px solid #555;border-radius:4px;cursor:pointer}\
+ul.files{columns:2;font-size:14px}";
 
-fn metric_row(kind: PairKind, m: &PairMetrics) -> String {
-    let over: String = m.over.iter().map(|o| format!("<td>{} ({})</td>", o.count, pct(o.fraction))).collect();
-    format!(
-        "<tr data-pair=\"{}\"><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td><td>{:.3}</td><td>{}</td>{over}<td>{} ({} + {})</td></tr>\n",
-        kind.key(),
-        kind.title(),
-        m.compared,
-        m.max_abs,
-        m.mean_abs,
-        m.rmse,
-        fmt_psnr(m),
-        m.coverage_mismatch.total,
-        m.coverage_mismatch.first_only,
-        m.coverage_mismatch.second_only,
-    )
-}
-
-/// The metric table as HTML (`id="metrics"`, one `data-pair` row per pair).
-pub fn metric_table_html(c: &Comparison) -> String {
-    let mut html = String::from(
-        "<table id=\"metrics\"><tr><th>pair</th><th>compared px</th><th>max_abs</th><th>mean_abs</th><th>rmse</th>\
-         <th>psnr</th><th>&gt; 1</th><th>&gt; 2</th><th>&gt; 4</th><th>&gt; 8</th><th>coverage mismatch</th></tr>\n",
-    );
-    for kind in PairKind::ALL {
-        html += &metric_row(kind, c.pairs.metrics(kind));
+/// The id of step `k`'s image in the viewer: 0 is surface-local, 1 to 3 the GPU
+/// steps, 4 the reference (rounded, as its PNG); 5 has none.
+fn step_image(k: usize) -> Option<String> {
+    match k {
+        0 => Some("surface-local".into()),
+        1..=3 => Some(format!("ablation-{k}")),
+        4 => Some("reference".into()),
+        _ => None,
     }
-    html + "</table>\n"
 }
 
-/// The attribution as an HTML table with bars (`id="ablation"`).
+/// The attribution as an HTML table with bars (`id="ablation"`); each step with an
+/// image has a button that swipes between it and the step before.
 pub fn ablation_html(a: &Ablation) -> String {
     let mut html = format!(
         "<p>Metric: {} against the reference over the {} pixels every step covers, steps switched on {}ly. \
          Share = (previous error − error) / surface-local error; the shares sum to {}. \
          Change = mean |image − previous image| (the step alone; the changes sum to {:.3} ≥ {:.3}).</p>\n\
          <table id=\"ablation\"><tr><th>step</th><th>switched on</th><th>error</th><th>max_abs</th><th>change</th>\
-         <th>share</th><th></th></tr>\n",
+         <th>share</th><th></th><th>images</th></tr>\n",
         a.metric,
         a.compared,
         a.order,
@@ -483,8 +468,15 @@ pub fn ablation_html(a: &Ablation) -> String {
             let class = if s < 0.0 { "bar neg" } else { "bar" };
             format!("<span class=\"{class}\" style=\"width:{:.0}px\"></span>", (s.abs().min(1.0) * 300.0).max(1.0))
         });
+        let view = match (e.step.checked_sub(1).and_then(step_image), step_image(e.step)) {
+            (Some(before), Some(this)) => format!(
+                "<button type=\"button\" data-view-a=\"{before}\" data-view-b=\"{this}\">swipe from step {}</button>",
+                e.step - 1
+            ),
+            _ => String::new(),
+        };
         html += &format!(
-            "<tr data-step=\"{}\"><td>{} {}</td><td style=\"text-align:left\">{}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{bar}</td></tr>\n",
+            "<tr data-step=\"{}\"><td>{} {}</td><td style=\"text-align:left\">{}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{bar}</td><td>{view}</td></tr>\n",
             e.step,
             e.step,
             escape(e.name),
@@ -498,7 +490,60 @@ pub fn ablation_html(a: &Ablation) -> String {
     html + "</table>\n"
 }
 
-/// `index.html`.
+/// What `index.html`'s viewer shows: the three images (and the attribution's
+/// steps), bumpmap's three heatmaps at the render's own size, each pixel's exact
+/// `(s, t)`, and `metrics.json` for the table.
+pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
+    let mut slots = vec![
+        Slot::new("surface-local", IMAGE_TITLES[0], "surface-local", true),
+        Slot::new("eye", IMAGE_TITLES[1], "eye", true),
+        Slot::new("reference", IMAGE_TITLES[2], "reference", true),
+    ];
+    let mut images = vec![("surface-local".to_string(), &c.surface_local), ("eye".into(), &c.eye), ("reference".into(), &c.reference.image)];
+    let mut modes = Mode::comparison();
+    if let Some(a) = &c.ablation {
+        let mut steps = vec!["surface-local".to_string()];
+        for (step, img) in &a.images {
+            let id = format!("ablation-{}", step.number());
+            slots.push(Slot::new(&id, &format!("step {} {}", step.number(), step.name()), &format!("step {}", step.number()), false));
+            images.push((id.clone(), img));
+            steps.push(id);
+        }
+        steps.push("reference".into());
+        let steps: Vec<&str> = steps.iter().map(String::as_str).collect();
+        modes.push(Mode::new("steps", "attribution steps", "side", Some(&steps)));
+    }
+    let pairs = PairKind::ALL
+        .map(|k| {
+            let m = c.pairs.metrics(k);
+            PairSlot::compare(k, Some(format!("max {:.1} · mean {:.2}", m.max_abs, m.mean_abs)))
+        })
+        .to_vec();
+    let mut data = viewer::Data::new(slots, pairs, modes);
+    data.images = images.into_iter().map(|(id, img)| Embedded { id, png: viewer::rgba_base64(img) }).collect();
+    data.heatmaps = PairKind::ALL
+        .map(|k| Embedded { id: k.key().into(), png: viewer::rgb_base64(&heatmap::map_image(&c.pairs.get(k).map)) })
+        .to_vec();
+    data.st = crate::reference::surface_params(&c.scene).ok().map(|st| viewer::embed_st(c.scene.width, c.scene.height, &st));
+    data.metrics = Some(metrics_json(c, name));
+    data
+}
+
+/// The page's own script: the metrics table, and the attribution's buttons.
+const COMPARE_INIT: &str = r#"  document.getElementById("metrics-table").append(BumpmapViewer.metricsTable(data.metrics, data.config.pairs));
+  started.then((viewer) => {
+    for (const b of document.querySelectorAll("[data-view-a]")) {
+      b.addEventListener("click", () => {
+        viewer.update({ mode: "swipe", a: b.dataset.viewA, b: b.dataset.viewB });
+        document.getElementById("viewer").scrollIntoView();
+      });
+    }
+  });"#;
+
+/// `index.html`: the viewer (side by side, swipe, blink, the heatmaps at the
+/// render's own size, zoom, the pixel inspector), the metrics, the attribution,
+/// the files beside it and the scene. It opens from disk: the viewer's images are
+/// in the page.
 pub fn html(c: &Comparison, name: &str) -> String {
     let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
     let mut body = format!(
@@ -509,35 +554,28 @@ pub fn html(c: &Comparison, name: &str) -> String {
         escape(&scene_summary(&c.scene)),
         escape(&c.device.describe()),
     );
-    body += "<div class=\"grid\">\n";
-    for (file, caption) in [
-        ("surface-local.png", "surface-local (Orange Book)"),
-        ("eye.png", "eye (per-fragment normal)"),
-        ("reference.png", "exact reference (CPU, f64)"),
-    ] {
-        body += &format!("<figure><figcaption>{caption}</figcaption><img src=\"{file}\" alt=\"{caption}\"></figure>\n");
-    }
-    for kind in PairKind::ALL {
-        let m = c.pairs.metrics(kind);
-        body += &format!(
-            "<figure><figcaption>|{}| · max {:.1} · mean {:.2}</figcaption><img src=\"{}\" alt=\"{} heatmap\"></figure>\n",
-            escape(kind.title()).replace(" vs ", " − "),
-            m.max_abs,
-            m.mean_abs,
-            kind.heatmap_file(),
-            kind.title()
-        );
-    }
-    body += "</div>\n<h2>Metrics (8-bit levels)</h2>\n";
-    body += &metric_table_html(c);
+    body += &viewer::html("viewer", &viewer_data(c, name), COMPARE_INIT);
+    body += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
     body += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
              largest channel difference is above N levels; coverage mismatch (first only + second only) is not \
-             part of the errors.</p>\n";
+             part of the errors. The heatmaps compare with the reference's unrounded levels; the inspector's |Δ| \
+             is between the two 8-bit images.</p>\n";
     if let Some(a) = &c.ablation {
         body += "<h2>Error attribution</h2>\n";
         body += &ablation_html(a);
     }
-    body += "<h2>Sheet</h2>\n<img src=\"compare.png\" alt=\"compare sheet\" style=\"max-width:100%\">\n";
+    body += "<h2>Files</h2>\n<ul class=\"files\">\n";
+    let mut files: Vec<String> = ["surface-local.png", "eye.png", "reference.png"].map(String::from).to_vec();
+    files.extend(PairKind::ALL.map(|k| k.heatmap_file().to_string()));
+    if let Some(a) = &c.ablation {
+        files.extend(a.images.iter().map(|(step, _)| ablation_file(*step)));
+    }
+    files.extend(["compare.png".to_string(), "metrics.json".to_string()]);
+    for f in files {
+        let what = if f == "compare.png" { " (the sheet)" } else { "" };
+        body += &format!("<li><a href=\"{f}\">{f}</a>{what}</li>\n");
+    }
+    body += "</ul>\n";
     body += &format!("<h2>Scene</h2>\n<pre>{}</pre>\n", escape(&toml));
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap compare · {}</title>\

@@ -11,6 +11,7 @@ pub mod compare;
 pub mod heatmap;
 pub mod html;
 pub mod sweep;
+pub mod viewer;
 
 /// DejaVu Sans 2.37, unmodified (`assets/fonts/LICENSE-DejaVu.txt`).
 pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

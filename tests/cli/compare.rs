@@ -163,10 +163,13 @@ fn compare_writes_every_file_and_its_page_opens_in_a_browser() {
     assert_eq!((eye.width(), eye.height(), eye.color()), (96, 96, image::ColorType::Rgba8));
     let sheet = image::open(out.join("compare.png")).unwrap();
     assert!(sheet.width() > 3 * 256 && sheet.height() > 2 * 256, "{}×{}", sheet.width(), sheet.height());
-    // The page, in a browser: the 3 images, the 3 heatmaps and the sheet (the
-    // attribution's step images are files only).
+    // The page, in a browser: its viewer decoded the 3 images, the attribution's 3
+    // step images and the 3 heatmaps it carries (tests/cli/viewer.rs uses it); the
+    // sheet is a link, not repeated on the page.
     let page = browse(&out.join("index.html"), "compare-index.png");
-    assert_images_loaded(&page, 7);
+    assert_images_loaded(&page, 0);
+    assert!(page.dom.contains("data-viewer=\"ready 9\""), "{}", &page.dom[..page.dom.len().min(3000)]);
+    assert!(page.dom.contains("<a href=\"compare.png\">"), "the sheet is linked");
     assert!(page.dom.contains("id=\"metrics\""));
     for pair in ["surface_local_vs_reference", "eye_vs_reference", "surface_local_vs_eye"] {
         assert_eq!(count(&page.dom, &format!("data-pair=\"{pair}\"")), 1, "{pair} row");

@@ -12,3 +12,4 @@ mod docs;
 mod jobs;
 mod regress;
 mod slurm;
+mod viewer;

@@ -179,6 +179,21 @@ pattern = "none"
 model = "ads"
 "#;
 
+pub mod webdriver;
+
+/// What headless Chromium runs with in the tests, as root, on this machine's closed
+/// network (its background services would otherwise try to reach it and fail).
+pub const CHROMIUM_ARGS: [&str; 8] = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+];
+
 /// Runs headless Chromium on the page at `page` with `extra` options (e.g.
 /// `--dump-dom`, `--screenshot=…`), in a fresh profile, with the options this
 /// machine's closed network needs, and gives it `budget_ms` of virtual time for
@@ -186,15 +201,7 @@ model = "ads"
 pub fn chromium(page: &std::path::Path, extra: &[&str], budget_ms: u32) -> std::process::Output {
     let profile = tempfile::tempdir().unwrap();
     let o = std::process::Command::new("chromium")
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-        ])
+        .args(CHROMIUM_ARGS)
         .arg(format!("--virtual-time-budget={budget_ms}"))
         .arg(format!("--user-data-dir={}", profile.path().display()))
         .args(extra)

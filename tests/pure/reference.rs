@@ -830,3 +830,22 @@ fn every_shipped_scene_has_a_reference_with_background_and_alpha_where_nothing_i
         }
     }
 }
+
+#[test]
+fn surface_params_are_each_pixel_centres_exact_s_t_and_nan_off_the_surface() {
+    // On the unit plane seen orthographically, (s, t) is the pixel centre's (x, y).
+    let plane = Scene::parse(&(common::UNIT_PLANE_VIEW.to_string() + common::RIPPLE_TAIL), "test", &[]).unwrap();
+    let st = bumpmap::reference::surface_params(&plane).unwrap();
+    assert_eq!(st.len(), 100 * 100);
+    for (col, row) in [(0, 0), (99, 0), (37, 58), (99, 99)] {
+        let (s, t) = common::unit_plane_pixel_centre(&plane, col, row);
+        let got = st[(row * 100 + col) as usize];
+        assert!((got[0] as f64 - s).abs() < 1e-6 && (got[1] as f64 - t).abs() < 1e-6, "({col}, {row}): {got:?} vs ({s}, {t})");
+    }
+    // The sphere covers a disc of radius 25 pixels at the centre: the corners miss.
+    let sphere = Scene::parse(common::SPHERE_VIEW, "test", &[]).unwrap();
+    let st = bumpmap::reference::surface_params(&sphere).unwrap();
+    assert!(st[0][0].is_nan() && st[0][1].is_nan(), "corner {:?}", st[0]);
+    let centre = st[50 * 100 + 50];
+    assert!((0.0..1.0).contains(&centre[0]) && (0.0..1.0).contains(&centre[1]), "centre {centre:?}");
+}

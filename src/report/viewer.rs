@@ -1,0 +1,253 @@
+//! The image viewer of every page: `src/serve/page/viewer.js`, one file, which
+//! `bumpmap serve` serves as `/page/viewer.js` and the pages written to disk
+//! (`compare`'s, `sweep`'s, `regress --report`'s) carry inline as [`SCRIPT`].
+//!
+//! A page opened from `file://` cannot read back the pixels of the images beside it
+//! (Chromium taints a canvas that drew a `file://` image), and the pixel inspector
+//! needs them. So a page embeds the PNG bytes themselves, base64 in a JSON block
+//! ([`Data`]), and the viewer decodes them (its own PNG decoder, the browser's
+//! inflate): what it shows is the file's RGB, byte for byte, with no colour
+//! management or premultiplied alpha in between. The exact `(s, t)` of each pixel
+//! centre travels the same way, as zlib-compressed little-endian `f32` pairs.
+
+use super::heatmap::{self, Scale};
+use crate::compare::PairKind;
+use crate::png_io::{Pixels, PngOptions, Record};
+use base64::Engine as _;
+use serde::Serialize;
+use std::io::Write as _;
+
+/// The viewer, inlined into the pages written to disk.
+pub const SCRIPT: &str = include_str!("../serve/page/viewer.js");
+
+/// An image the viewer shows.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Slot {
+    /// Its id in the page (`surface-local`, `expected`).
+    pub id: String,
+    /// Its title over the image.
+    pub label: String,
+    /// Its name in the inspector.
+    pub short: String,
+    /// Shown in the side-by-side view.
+    pub side: bool,
+}
+
+impl Slot {
+    /// An image called `label` (`short` in the inspector).
+    pub fn new(id: &str, label: &str, short: &str, side: bool) -> Slot {
+        Slot { id: id.into(), label: label.into(), short: short.into(), side }
+    }
+}
+
+/// A pair of images the viewer compares: the inspector's `|Δ|`, and a heatmap.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PairSlot {
+    /// Its id (`surface_local_vs_reference`, the key in `metrics.json`).
+    pub id: String,
+    /// The heatmap's title, `|surface-local − reference|`.
+    pub label: String,
+    /// Its name in the inspector, `local − ref`.
+    pub short: String,
+    /// The pair in words, `surface-local vs reference`, for the metrics table.
+    pub title: String,
+    /// The two images' ids.
+    pub a: String,
+    pub b: String,
+    /// The heatmap is computed by the page from the two 8-bit images (on
+    /// [`Scale::levels`]); else the page is given bumpmap's.
+    pub computed: bool,
+    /// Words after the heatmap's title (`max 107.0 · mean 1.39`).
+    pub note: Option<String>,
+}
+
+impl PairSlot {
+    /// The pair `kind` of the three `compare` images, with its heatmap given.
+    pub fn compare(kind: PairKind, note: Option<String>) -> PairSlot {
+        let (a, b) = match kind {
+            PairKind::SurfaceLocalVsReference => ("surface-local", "reference"),
+            PairKind::EyeVsReference => ("eye", "reference"),
+            PairKind::SurfaceLocalVsEye => ("surface-local", "eye"),
+        };
+        let short = match kind {
+            PairKind::SurfaceLocalVsReference => "local − ref",
+            PairKind::EyeVsReference => "eye − ref",
+            PairKind::SurfaceLocalVsEye => "local − eye",
+        };
+        PairSlot {
+            id: kind.key().into(),
+            label: format!("|{a} − {b}|"),
+            short: short.into(),
+            title: kind.title().into(),
+            a: a.into(),
+            b: b.into(),
+            computed: false,
+            note,
+        }
+    }
+}
+
+/// A view of the viewer (its toolbar's buttons).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Mode {
+    pub id: String,
+    pub label: String,
+    /// `side`, `swipe`, `blink`, `single` or `heatmap`.
+    pub kind: &'static str,
+    /// The images it shows (`side`: the panes; `single`: the one); `None`: its default.
+    pub images: Option<Vec<String>>,
+}
+
+impl Mode {
+    /// A view of `kind` showing `images` (`None`: the kind's default).
+    pub fn new(id: &str, label: &str, kind: &'static str, images: Option<&[&str]>) -> Mode {
+        Mode { id: id.into(), label: label.into(), kind, images: images.map(|v| v.iter().map(|s| s.to_string()).collect()) }
+    }
+
+    /// Side by side, swipe, blink and the heatmaps: the views of a comparison.
+    pub fn comparison() -> Vec<Mode> {
+        vec![
+            Mode::new("side", "side by side", "side", None),
+            Mode::new("swipe", "swipe", "swipe", None),
+            Mode::new("blink", "blink (1, 2, 3)", "blink", None),
+            Mode::new("heatmap", "heatmaps", "heatmap", None),
+        ]
+    }
+}
+
+/// What the viewer is set up with.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Config {
+    /// Every image, in order (keys 1 to 9 blink them).
+    pub images: Vec<Slot>,
+    pub pairs: Vec<PairSlot>,
+    pub modes: Vec<Mode>,
+    pub scale: Scale,
+}
+
+/// An image's PNG bytes, base64.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Embedded {
+    /// The [`Slot`] (or, for a heatmap, the [`PairSlot`]) it fills.
+    pub id: String,
+    pub png: String,
+}
+
+/// The exact `(s, t)` of every pixel centre, zlib-compressed `f32` pairs, base64.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EmbeddedSt {
+    pub width: u32,
+    pub height: u32,
+    pub zlib_f32: String,
+}
+
+/// What a page written to disk embeds for its viewer.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Data {
+    pub config: Config,
+    pub images: Vec<Embedded>,
+    /// bumpmap's heatmaps, by pair.
+    pub heatmaps: Vec<Embedded>,
+    pub st: Option<EmbeddedSt>,
+    /// `metrics.json`, for the metrics table.
+    pub metrics: Option<serde_json::Value>,
+}
+
+impl Data {
+    /// A viewer of `images` and `pairs` with `modes`, nothing embedded yet.
+    pub fn new(images: Vec<Slot>, pairs: Vec<PairSlot>, modes: Vec<Mode>) -> Data {
+        Data {
+            config: Config { images, pairs, modes, scale: heatmap::scale() },
+            images: Vec::new(),
+            heatmaps: Vec::new(),
+            st: None,
+            metrics: None,
+        }
+    }
+}
+
+/// `bytes` in standard base64.
+pub fn base64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// `pixels` as a PNG (the fast default level, no record), base64: what a page embeds.
+pub fn png_base64(pixels: &Pixels<'_>) -> String {
+    let mut bytes = Vec::new();
+    crate::png_io::encode_png(&mut bytes, pixels, PngOptions::default().level, &Record::default())
+        .expect("encoding an image into memory");
+    base64(&bytes)
+}
+
+/// An RGBA image as [`png_base64`].
+pub fn rgba_base64(image: &image::RgbaImage) -> String {
+    png_base64(&Pixels::rgba(image))
+}
+
+/// An RGB image as [`png_base64`].
+pub fn rgb_base64(image: &image::RgbImage) -> String {
+    png_base64(&Pixels::rgb(image))
+}
+
+/// The `(s, t)` map of a `width × height` image ([`crate::reference::surface_params`]),
+/// as a page embeds it.
+pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+    for p in st {
+        z.write_all(&p[0].to_le_bytes()).and_then(|()| z.write_all(&p[1].to_le_bytes())).expect("into memory");
+    }
+    EmbeddedSt { width, height, zlib_f32: base64(&z.finish().expect("into memory")) }
+}
+
+/// `value` as JSON that may stand inside a `<script>` element: every `<` is
+/// written `\u003c` (valid JSON, and no `</script>` can end the element early).
+pub fn script_json(value: &impl Serialize) -> String {
+    serde_json::to_string(value).expect("plain data").replace('<', "\\u003c")
+}
+
+/// The HTML of a viewer: its element (`id`), the data in a JSON block
+/// (`id-data`), and the viewer's script. `BumpmapViewer.fromData` starts it;
+/// `init` is the page's own script run after (it may use `data` and the promise
+/// `started`, which resolves to the viewer).
+pub fn html(id: &str, data: &Data, init: &str) -> String {
+    format!(
+        "<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">{}</script>\n<script>{SCRIPT}</script>\n\
+         <script>\n(function () {{\n  const data = JSON.parse(document.getElementById(\"{id}-data\").textContent);\n  \
+         const started = BumpmapViewer.fromData(document.getElementById(\"{id}\"), data);\n  \
+         document.addEventListener(\"DOMContentLoaded\", () => {{\n{init}\n  }});\n}})();\n</script>\n",
+        script_json(data)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_in_a_script_element_cannot_end_it() {
+        let json = script_json(&serde_json::json!({"toml": "name = \"</script><script>alert(1)</script>\""}));
+        assert!(!json.contains('<'), "{json}");
+        let back: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(back["toml"], "name = \"</script><script>alert(1)</script>\"");
+    }
+
+    #[test]
+    fn the_st_map_is_embedded_as_zlib_compressed_little_endian_floats() {
+        let st = [[0.25f32, 0.5], [f32::NAN, f32::NAN], [1.0, -2.0]];
+        let e = embed_st(3, 1, &st);
+        let bytes = base64::engine::general_purpose::STANDARD.decode(&e.zlib_f32).unwrap();
+        let mut raw = Vec::new();
+        std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&bytes[..]), &mut raw).unwrap();
+        let floats: Vec<f32> = raw.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+        assert_eq!((floats[0], floats[1], floats[4], floats[5]), (0.25, 0.5, 1.0, -2.0));
+        assert!(floats[2].is_nan() && floats[3].is_nan());
+        assert_eq!((e.width, e.height), (3, 1));
+    }
+
+    #[test]
+    fn an_embedded_png_decodes_to_the_same_pixels() {
+        let img = image::RgbaImage::from_fn(5, 3, |x, y| image::Rgba([x as u8 * 40, y as u8 * 80, 7, if x == 2 { 0 } else { 255 }]));
+        let bytes = base64::engine::general_purpose::STANDARD.decode(rgba_base64(&img)).unwrap();
+        assert_eq!(crate::png_io::decode_png(&bytes).unwrap().image, img);
+    }
+}
