@@ -36,7 +36,8 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         ),
         None => (bumpmap::scene::DEFAULT_SCENE_TOML.to_string(), "built-in default scene".into(), "default".into()),
     };
-    let base = bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
+    // The base scene's own errors first, then the grid's.
+    bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes).context("--vary")?;
     grid.validate(&text, &origin, &args.input.overrides)?;
@@ -53,7 +54,9 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         &args.input.overrides,
         &grid,
         &CompareOptions { ablate: args.ablate },
-        |point, len| -> Result<()> {
+        |point, comparison, len| -> Result<()> {
+            bumpmap::report::sweep::write_point(staged.path(), point.index, comparison, &name)
+                .with_context(|| format!("point {}: {}", point.index + 1, nothing()))?;
             let line = bumpmap::report::sweep::point_line(len, &grid.axes, point);
             if terminal {
                 bar.inc(1);
@@ -69,8 +72,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         Ok(e) => anyhow::Error::new(e).context(nothing()),
         Err(e) => e,
     })?;
-    let summary = bumpmap::report::compare::scene_summary(&base);
-    bumpmap::report::sweep::write(&sweep, &name, &summary, staged.path()).with_context(nothing)?;
+    bumpmap::report::sweep::write(&sweep, &name, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
     super::print(&format!("{} points; wrote {}\n", sweep.points.len(), args.output.display()));

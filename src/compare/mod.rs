@@ -212,6 +212,19 @@ impl Ablation {
     pub fn total(&self) -> f64 {
         self.steps[0].error
     }
+
+    /// The numbers alone (what a sweep keeps of each point).
+    pub fn without_images(&self) -> Ablation {
+        Ablation {
+            metric: self.metric,
+            order: self.order,
+            compared: self.compared,
+            steps: self.steps.clone(),
+            share_sum: self.share_sum,
+            change_sum: self.change_sum,
+            images: Vec::new(),
+        }
+    }
 }
 
 /// A scene compared.

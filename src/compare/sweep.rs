@@ -1,11 +1,11 @@
 //! `sweep`: [`compare`](super::compare) over a [`Grid`] of `--set`-style overrides
 //! with one renderer, keeping each point's metrics (not its images).
 
-use super::{Ablation, CompareError, CompareOptions, DeviceSummary, PairKind};
+use super::{Ablation, CompareError, CompareOptions, Comparison, DeviceSummary, PairKind};
 use crate::metrics::PairMetrics;
 use crate::render::Renderer;
 use crate::scene::grid::Grid;
-use crate::scene::SceneError;
+use crate::scene::{Scene, SceneError};
 use std::time::Instant;
 
 /// Why a sweep stopped.
@@ -34,6 +34,8 @@ pub struct SweepPoint {
     pub index: usize,
     /// Its value on each axis, as given.
     pub values: Vec<String>,
+    /// Its scene: the base with the point's overrides.
+    pub scene: Scene,
     /// The three pairs' metrics, in [`PairKind::ALL`] order.
     pub metrics: Vec<PairMetrics>,
     /// The attribution (without its images), with `ablate`.
@@ -62,7 +64,8 @@ pub struct Sweep {
 
 /// Compares every point of `grid` (the scene `text` from `origin` with
 /// `base_overrides`, then the point's), in order, handing each to `each` as it
-/// finishes (for progress; an error from it stops the sweep).
+/// finishes, with its whole comparison (for progress and the point's images; an
+/// error from it stops the sweep). The sweep keeps the metrics, not the images.
 pub fn sweep<E, F>(
     renderer: &mut Renderer,
     text: &str,
@@ -74,7 +77,7 @@ pub fn sweep<E, F>(
 ) -> Result<Sweep, E>
 where
     E: From<SweepError>,
-    F: FnMut(&SweepPoint, usize) -> Result<(), E>,
+    F: FnMut(&SweepPoint, &Comparison, usize) -> Result<(), E>,
 {
     let mut points = Vec::with_capacity(grid.len());
     let (mut width, mut height) = (0, 0);
@@ -89,23 +92,21 @@ where
         if n == 0 {
             (width, height) = (scene.width, scene.height);
         }
-        let mut c = super::compare(renderer, &scene, options).map_err(|source| SweepError::Compare {
+        let c = super::compare(renderer, &scene, options).map_err(|source| SweepError::Compare {
             point: n,
             overrides: overrides(),
             source,
         })?;
-        let ablation = c.ablation.take().map(|mut a| {
-            a.images.clear();
-            a
-        });
+        let ablation = c.ablation.as_ref().map(Ablation::without_images);
         let point = SweepPoint {
             index: n,
             values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
+            scene,
             metrics: PairKind::ALL.iter().map(|&k| c.pairs.metrics(k).clone()).collect(),
             ablation,
             ms: start.elapsed().as_secs_f64() * 1e3,
         };
-        each(&point, grid.len())?;
+        each(&point, &c, grid.len())?;
         points.push(point);
     }
     Ok(Sweep { grid: grid.clone(), points, device: DeviceSummary::from_info(renderer.device_info()), width, height })

@@ -25,6 +25,11 @@ use std::path::{Path, PathBuf};
 
 /// One line on what the scene is: mesh, light, pattern, model.
 pub fn scene_summary(scene: &Scene) -> String {
+    summary_parts(scene).join(" · ")
+}
+
+/// [`scene_summary`]'s parts: the mesh, the light, the pattern, the model.
+pub fn summary_parts(scene: &Scene) -> [String; 4] {
     let mesh = match &scene.mesh {
         MeshSpec::Plane { subdivisions, .. } => format!("plane, {subdivisions}×{subdivisions} quads"),
         MeshSpec::Sphere { segments, .. } => format!("sphere, {}×{} segments", segments[0], segments[1]),
@@ -43,7 +48,7 @@ pub fn scene_summary(scene: &Scene) -> String {
         }
         BumpPattern::OrangeBook { density, .. } => format!("orange-book bumps (density {density})"),
     };
-    format!("{mesh} · {light} · {bump} · {} shading", scene.shading.model.name())
+    [mesh, light, bump, format!("{} shading", scene.shading.model.name())]
 }
 
 fn pair_json(m: &PairMetrics) -> serde_json::Value {

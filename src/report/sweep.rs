@@ -8,11 +8,12 @@
 //! more; keys whose values are not all numbers are placed evenly and labelled
 //! with their text.
 
-use super::compare::STYLE;
+use super::compare::{summary_parts, STYLE};
+use super::viewer::script_json;
 use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use super::ReportError;
 use crate::compare::sweep::{Sweep, SweepPoint};
-use crate::compare::PairKind;
+use crate::compare::{Comparison, PairKind};
 use crate::metrics::PairMetrics;
 use plotters::coord::combinators::BindKeyPoints;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
@@ -546,37 +547,130 @@ pub fn point_line(sweep_len: usize, axes: &[crate::scene::grid::Axis], p: &Sweep
     )
 }
 
-/// `index.html`: the plots, a table of the points (`id="sweep"`, one `data-point`
-/// row each) and links to the CSV and the SVGs.
-pub fn html(sweep: &Sweep, scene: &str, summary: &str) -> String {
+/// What a sweep's scenes are, in one line: each part of [`summary_parts`] that
+/// every point shares as it is, and each part that varies as its first and last
+/// values (`plane, 2×2 … 64×64 quads`).
+pub fn swept_summary(sweep: &Sweep) -> String {
+    let parts: Vec<[String; 4]> = sweep.points.iter().map(|p| summary_parts(&p.scene)).collect();
+    let Some(first) = parts.first() else { return String::new() };
+    (0..4)
+        .map(|i| {
+            let mut seen: Vec<&String> = Vec::new();
+            for p in &parts {
+                if !seen.contains(&&p[i]) {
+                    seen.push(&p[i]);
+                }
+            }
+            match seen.len() {
+                1 => first[i].clone(),
+                2 => format!("{} | {}", seen[0], seen[1]),
+                n => format!("{} … {} ({n} values)", seen[0], seen[n - 1]),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" · ")
+}
+
+/// The file of point `index`'s images and numbers, beside `index.html`:
+/// `points/0003.js` (numbered as `sweep.csv`'s rows, from 0).
+pub fn point_file(index: usize) -> String {
+    format!("points/{index:04}.js")
+}
+
+/// Writes [`point_file`]: a script that hands the viewer the point's comparison
+/// (`report::compare::viewer_data`: its images, heatmaps, `(s, t)` and metrics), so
+/// that the page, opened from disk, loads one point's images when it is asked for.
+pub fn write_point(dir: &Path, index: usize, c: &Comparison, name: &str) -> Result<PathBuf, ReportError> {
+    let data = super::compare::viewer_data(c, name);
+    let script = format!("BumpmapViewer.deliver(\"{index}\", {});\n", script_json(&data));
+    let path = dir.join(point_file(index));
+    crate::output::write_file(&path, script.as_bytes())?;
+    Ok(path)
+}
+
+/// The page's own script: a click on a table row or a plot's point shows that
+/// point's images (its [`point_file`], loaded on demand); point 0 first.
+const SWEEP_INIT: &str = r#"(function () {
+  const root = document.getElementById("viewer");
+  let viewer = null, loading = Promise.resolve();
+  const show = (n) => {
+    loading = loading.then(async () => {
+      const data = await BumpmapViewer.fetchScript(root.dataset.pattern.replace("N", String(n).padStart(4, "0")), String(n));
+      if (viewer) await BumpmapViewer.load(viewer, data);
+      else viewer = await BumpmapViewer.fromData(root, data);
+      const table = document.getElementById("point-metrics");
+      table.textContent = "";
+      table.append(BumpmapViewer.metricsTable(data.metrics, data.config.pairs));
+      for (const e of document.querySelectorAll("[data-point]")) e.classList.toggle("shown", e.dataset.point === String(n));
+      const row = document.querySelector(`tr[data-point="${n}"]`);
+      document.getElementById("point-title").textContent = "Point " + (n + 1) + ": " + row.dataset.keys;
+      root.dataset.point = n;
+    }).catch((e) => { root.dataset.viewer = "error: " + e.message; });
+  };
+  for (const e of document.querySelectorAll("[data-point]")) {
+    e.addEventListener("click", (ev) => { ev.preventDefault(); show(Number(e.dataset.point)); });
+  }
+  show(0);
+})();"#;
+
+/// The sweep page's own style, after [`STYLE`].
+const SWEEP_STYLE: &str = ".plots{display:grid;grid-template-columns:repeat(auto-fill,minmax(460px,1fr));gap:14px;max-width:1900px}\
+.plot{position:relative;margin:0}.plot img{display:block;width:100%;height:auto}\
+.spot{position:absolute;width:16px;height:16px;margin:-8px 0 0 -8px;border-radius:50%;cursor:pointer}\
+.spot:hover,.spot.shown{outline:2px solid #e0a000}\
+tr[data-point]{cursor:pointer}tr[data-point]:hover td{background:#26262c}tr.shown td{background:#30303a}";
+
+/// `index.html`: the swept scene, the viewer of one point's images (a click on a
+/// plot's point or a table row picks it), the plots (each point of each a link),
+/// a table of the points (`id="sweep"`, one `data-point` row each) and links to
+/// the CSV and the SVGs. `spots[i]` is where [`plot`] drew each point of
+/// [`PLOT_METRICS`]`[i]`, in an image of `sizes[i]`.
+pub fn html(sweep: &Sweep, scene: &str, plots: &[(Vec<Spot>, (u32, u32))]) -> String {
     let keys: Vec<&str> = sweep.grid.axes.iter().map(|a| a.key.as_str()).collect();
+    let values: Vec<String> =
+        sweep.grid.axes.iter().map(|a| format!("{} = {}", a.key, a.values.join(", "))).collect();
     let mut body = format!(
-        "<h1>bumpmap sweep · {}</h1>\n<p>{} points over {} · {}×{} · {}</p>\n<p class=\"dim\">GPU: {} · \
-         <a href=\"sweep.csv\">sweep.csv</a></p>\n<h2>Plots</h2>\n",
+        "<h1>bumpmap sweep · {}</h1>\n<p>{} points: {} · {}×{}</p>\n<p>{}</p>\n<p class=\"dim\">GPU: {} · \
+         <a href=\"sweep.csv\">sweep.csv</a></p>\n",
         escape(scene),
         sweep.points.len(),
-        escape(&keys.join(" × ")),
+        escape(&values.join(" × ")),
         sweep.width,
         sweep.height,
-        escape(summary),
+        escape(&swept_summary(sweep)),
         escape(&sweep.device.describe())
     );
-    for name in PLOT_METRICS {
-        body += &format!(
-            "<figure><img src=\"plot-{name}.png\" alt=\"{name}\" style=\"width:100%;max-width:1100px\"><figcaption>\
-             <a href=\"plot-{name}.svg\">plot-{name}.svg</a></figcaption></figure>\n"
-        );
+    body += &format!(
+        "<h2 id=\"point-title\">Point 1</h2>\n<div id=\"viewer\" data-pattern=\"{}\"></div>\n<div id=\"point-metrics\"></div>\n",
+        point_file(0).replace("0000", "N")
+    );
+    body += "<h2>Plots</h2>\n<p class=\"dim\">Click a point to see its images.</p>\n<div class=\"plots\">\n";
+    for (name, (spots, (w, h))) in PLOT_METRICS.iter().zip(plots) {
+        body += &format!("<figure class=\"plot\" data-plot=\"{name}\"><img src=\"plot-{name}.png\" alt=\"{name}\">");
+        for s in spots {
+            body += &format!(
+                "<a class=\"spot\" href=\"#\" data-point=\"{}\" style=\"left:{:.3}%;top:{:.3}%\" title=\"point {}\"></a>",
+                s.point,
+                100.0 * s.x as f64 / *w as f64,
+                100.0 * s.y as f64 / *h as f64,
+                s.point + 1
+            );
+        }
+        body += &format!("<figcaption><a href=\"plot-{name}.svg\">plot-{name}.svg</a></figcaption></figure>\n");
     }
-    body += "<h2>Points (8-bit levels)</h2>\n<table id=\"sweep\"><tr>";
+    body += "</div>\n<h2>Points (8-bit levels)</h2>\n<table id=\"sweep\"><tr>";
     for k in &keys {
         body += &format!("<th>{}</th>", escape(k));
     }
     for kind in PairKind::ALL {
-        body += &format!("<th>{} mean_abs</th><th>max_abs</th>", escape(kind.title()));
+        for m in ["mean_abs", "max_abs"] {
+            body += &format!("<th>{}<br>{m}</th>", escape(kind.title()));
+        }
     }
     body += "</tr>\n";
     for p in &sweep.points {
-        body += &format!("<tr data-point=\"{}\">", p.index);
+        let point_keys: Vec<String> = keys.iter().zip(&p.values).map(|(k, v)| format!("{k}={v}")).collect();
+        body += &format!("<tr data-point=\"{}\" data-keys=\"{}\">", p.index, escape(&point_keys.join(" ")));
         for v in &p.values {
             body += &format!("<td>{}</td>", escape(v));
         }
@@ -589,19 +683,24 @@ pub fn html(sweep: &Sweep, scene: &str, summary: &str) -> String {
     body += "</table>\n";
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap sweep · {}</title>\
-         <style>{STYLE}</style></head>\n{BODY}\n{body}{IMAGE_CHECK_SCRIPT}</body></html>\n",
-        escape(scene)
+         <style>{STYLE}{SWEEP_STYLE}</style></head>\n{BODY}\n{body}<script>{}</script>\n<script>{SWEEP_INIT}</script>\n\
+         {IMAGE_CHECK_SCRIPT}</body></html>\n",
+        escape(scene),
+        super::viewer::SCRIPT
     )
 }
 
-/// Writes `sweep.csv`, the plots and `index.html` into `dir` (a staging folder).
-pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+/// Writes `sweep.csv`, the plots and `index.html` into `dir` (a staging folder;
+/// the points' files are written as they finish, by [`write_point`]).
+pub fn write(sweep: &Sweep, scene: &str, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut written = Vec::new();
     let path = dir.join("sweep.csv");
     crate::output::write_file(&path, csv(sweep)?.as_bytes())?;
     written.push(path);
+    let mut plots = Vec::new();
     for name in PLOT_METRICS {
-        let (png, svg, _spots) = plot(sweep, name, scene)?;
+        let (png, svg, spots) = plot(sweep, name, scene)?;
+        plots.push((spots, png.dimensions()));
         let path = dir.join(format!("plot-{name}.png"));
         crate::png_io::write_png(&path, &crate::png_io::Pixels::rgb(&png), &Default::default(), &Default::default())?;
         written.push(path);
@@ -610,7 +709,7 @@ pub fn write(sweep: &Sweep, scene: &str, summary: &str, dir: &Path) -> Result<Ve
         written.push(path);
     }
     let path = dir.join("index.html");
-    crate::output::write_file(&path, html(sweep, scene, summary).as_bytes())?;
+    crate::output::write_file(&path, html(sweep, scene, &plots).as_bytes())?;
     written.push(path);
     Ok(written)
 }
@@ -662,6 +761,7 @@ mod tests {
             .map(|n| SweepPoint {
                 index: n,
                 values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
+                scene: crate::scene::Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &grid.overrides(n)).unwrap(),
                 metrics: each(n).to_vec(),
                 ablation: None,
                 ms: 1.0,
@@ -796,6 +896,29 @@ mod tests {
         let sweep = fake_sweep(&["mesh.subdivisions=1,2,3"], |_| [metrics(1.0, 0.0), metrics(2.0, 0.0), metrics(3.0, 0.0)]);
         let (_, svg, _) = plot(&sweep, "mean_abs", "test").unwrap();
         assert!(svg.split("<polyline").skip(1).any(|p| p.split("points=\"").nth(1).unwrap().split('"').next().unwrap().split_whitespace().count() == 3));
+    }
+
+    #[test]
+    fn the_page_says_what_was_swept_and_every_column_names_its_pair() {
+        let sweep = fake_sweep(&["mesh.subdivisions=2,4,8", "bump.period=0.1,0.2"], |_| {
+            [metrics(1.0, 0.0), metrics(2.0, 0.0), metrics(3.0, 0.0)]
+        });
+        // The default scene is a plane of 8×8 quads, a radial ripple of period 0.2: both varied here.
+        assert_eq!(
+            swept_summary(&sweep),
+            "plane, 2×2 quads … plane, 8×8 quads (3 values) · point light at (0.2, 0.3, -2.9) · \
+             ripple-radial (period 0.1) | ripple-radial (period 0.2) · ads shading"
+        );
+        let html = html(&sweep, "test", &[]);
+        assert!(html.contains("6 points: mesh.subdivisions = 2, 4, 8 × bump.period = 0.1, 0.2"), "{html}");
+        let header = html.split("<table id=\"sweep\"><tr>").nth(1).unwrap().split("</tr>").next().unwrap();
+        let cells: Vec<&str> = header.split("<th>").skip(1).map(|c| c.trim_end_matches("</th>")).collect();
+        assert_eq!(cells[..2], ["mesh.subdivisions", "bump.period"]);
+        assert_eq!(cells.len(), 2 + 6);
+        for (cell, kind) in cells[2..].iter().zip(PairKind::ALL.iter().flat_map(|k| [k, k])) {
+            assert!(cell.starts_with(kind.title()), "{cell:?} names {}", kind.title());
+        }
+        assert_eq!(point_file(3), "points/0003.js");
     }
 
     #[test]

@@ -247,13 +247,15 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
     assert!(o.status.success(), "{}", stderr(&o));
     // Not a terminal: one plain line per point on stderr.
     assert_eq!(stderr(&o).lines().filter(|l| l.starts_with("point ")).count(), 6, "{}", stderr(&o));
-    let mut expected = vec!["index.html".to_string(), "sweep.csv".to_string()];
+    let mut expected = vec!["index.html".to_string(), "points".to_string(), "sweep.csv".to_string()];
     for m in ["coverage_mismatch", "max_abs", "mean_abs", "over_1_fraction", "over_8_fraction", "psnr", "rmse"] {
         expected.push(format!("plot-{m}.png"));
         expected.push(format!("plot-{m}.svg"));
     }
     expected.sort();
     assert_eq!(files_in(&out), expected);
+    // Each point's images and numbers, for the page's viewer.
+    assert_eq!(files_in(&out.join("points")), ["0000.js", "0001.js", "0002.js", "0003.js", "0004.js", "0005.js"]);
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let mut rows = csv.lines();
     let header: Vec<&str> = rows.next().unwrap().split(',').collect();
@@ -292,7 +294,7 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
     let page = browse(&out.join("index.html"), "sweep-index.png");
     assert_images_loaded(&page, 7);
     assert!(page.dom.contains("id=\"sweep\""));
-    assert_eq!(count(&page.dom, "data-point=\""), 6, "one row per point");
+    assert_eq!(count(&page.dom, "<tr data-point=\""), 6, "one row per point");
 }
 
 #[test]

@@ -220,3 +220,67 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     assert_eq!(row[2], format!("{:.2}", json["surface_local_vs_reference"]["max_abs"].as_f64().unwrap()));
     assert_eq!(row[3], format!("{:.3}", json["surface_local_vs_reference"]["mean_abs"].as_f64().unwrap()));
 }
+
+/// `bumpmap render` of the default scene with `sets` (each `KEY=VALUE`) in `convention`, as RGBA.
+fn render(dir: &Path, sets: &[String], convention: &str) -> image::RgbaImage {
+    let out = dir.join(format!("render-{}-{convention}.png", sets.join("_").replace(['/', '[', ']', ','], "-")));
+    let mut args = vec!["render".to_string(), "--convention".into(), convention.into(), "-o".into(), out.display().to_string()];
+    for s in sets {
+        args.extend(["--set".to_string(), s.clone()]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = bumpmap(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    png(&out)
+}
+
+#[test]
+fn the_sweep_page_from_disk_shows_the_images_of_the_point_clicked_in_the_table_or_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sw");
+    let size = ["width=72".to_string(), "height=64".to_string()];
+    let mut args: Vec<String> = ["sweep", "--vary", "mesh.subdivisions=2,8", "--vary", "bump.period=0.1,0.25"].map(String::from).to_vec();
+    for s in &size {
+        args.extend(["--set".to_string(), s.clone()]);
+    }
+    args.extend(["-o".to_string(), out.display().to_string()]);
+    let o = bumpmap(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Point 0 is shown at first: 3 images and 3 heatmaps.
+    let b = open(&out.join("index.html"), 6);
+    let point = |b: &Browser, n: usize| {
+        b.wait_for(&format!("point {n}"), 20.0, &format!("return document.getElementById('viewer').dataset.point === '{n}';"));
+    };
+    point(&b, 0);
+    let check = |b: &Browser, sets: &[&str], what: &str| {
+        let mut all: Vec<String> = size.to_vec();
+        all.extend(sets.iter().map(|s| s.to_string()));
+        for (id, convention) in [("surface-local", "surface-local"), ("eye", "eye")] {
+            let want = render(dir.path(), &all, convention);
+            let d = drawn(b, &format!(".bmv-pane[data-image='{id}']"));
+            let n = d.assert_shows(&want, 0..d.canvas.width(), &format!("{what}, {id}"));
+            assert!(n >= 72 * 64, "{what}: {n} pixels checked");
+        }
+    };
+    check(&b, &["mesh.subdivisions=2", "bump.period=0.1"], "point 0");
+    // A row of the table: point 3 (mesh.subdivisions=8, bump.period=0.25).
+    b.click(&b.find("#sweep tr[data-point='3']"));
+    point(&b, 3);
+    check(&b, &["mesh.subdivisions=8", "bump.period=0.25"], "point 3, from the table");
+    let title = b.run("return document.getElementById('point-title').textContent;", json!([]));
+    assert_eq!(title, "Point 4: mesh.subdivisions=8 bump.period=0.25");
+    assert_eq!(b.run("return document.querySelectorAll('#sweep tr.shown').length;", json!([])), 1);
+    // A point of a plot: point 1 (mesh.subdivisions=2, bump.period=0.25) on the mean_abs plot.
+    let spot = b.find("[data-plot='mean_abs'] .spot[data-point='1']");
+    b.run("arguments[0].scrollIntoView({block: 'center'});", json!([spot.0]));
+    let r = b.rect(&spot);
+    b.click_at(&spot, r.2 / 2.0, r.3 / 2.0);
+    point(&b, 1);
+    check(&b, &["mesh.subdivisions=2", "bump.period=0.25"], "point 1, from the plot");
+    // The spot sits on the plot.
+    let img = b.rect(&b.find("[data-plot='mean_abs'] img"));
+    assert!(r.0 > img.0 && r.0 + r.2 < img.0 + img.2 && r.1 > img.1 && r.1 + r.3 < img.1 + img.3, "the spot is on the plot");
+    b.screenshot(&shot("viewer-sweep.png"));
+    // The plots fit the window two abreast.
+    assert!(img.2 < 700.0, "a plot is {} px wide in a 1400 px window", img.2);
+}

@@ -160,6 +160,15 @@ impl Browser {
             {"type": "pointerMove", "duration": 0, "origin": element.0, "x": dx, "y": dy}]}]));
     }
 
+    /// Clicks with the mouse at `(x, y)` pixels from `element`'s top-left corner
+    /// (whatever is on top there gets the click, as for a person).
+    pub fn click_at(&self, element: &Element, x: f64, y: f64) {
+        let (dx, dy) = self.from_centre(element, x, y);
+        self.actions(json!([{"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": [
+            {"type": "pointerMove", "duration": 0, "origin": element.0, "x": dx, "y": dy},
+            {"type": "pointerDown", "button": 0}, {"type": "pointerUp", "button": 0}]}]));
+    }
+
     /// Drags with the left button from `(x, y)` pixels from `element`'s top-left
     /// corner, by `(by_x, by_y)`, in `steps` moves.
     pub fn drag(&self, element: &Element, (x, y): (f64, f64), (by_x, by_y): (f64, f64), steps: u32) {
