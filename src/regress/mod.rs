@@ -249,6 +249,8 @@ pub struct CaseImages {
     pub expected: Option<RgbaImage>,
     /// pixelmatch's diff image, when the two could be compared.
     pub diff: Option<RgbaImage>,
+    /// The pixels the scene's ignore mask leaves out, if it has one.
+    pub ignored: Option<crate::diff::IgnoreMask>,
 }
 
 /// A whole run.
@@ -464,7 +466,7 @@ fn check(
 ) -> Result<(CaseResult, CaseImages), RegressError> {
     let now = Record::of_scene(&case.scene, device);
     let mut result = CaseResult::new(case, actual.dimensions());
-    let mut images = CaseImages { actual, expected: None, diff: None };
+    let mut images = CaseImages { actual, expected: None, diff: None, ignored: case.mask.clone() };
     let state = compare(case, &prior, &now, &mut result, &mut images)?;
     if let Some(reason) = update::decide(options.update, state) {
         golden::write_golden(&case.golden_path, &images.actual, &now)?;

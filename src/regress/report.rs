@@ -12,9 +12,8 @@
 //! browser.
 
 use super::{CaseImages, CaseResult, RunReport, Status};
-use crate::png_io::{Pixels, PngOptions, Record};
 use crate::report::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
-use base64::Engine as _;
+use crate::report::viewer::{self, Embedded, Mode, Overlay, PairSlot, Slot};
 use image::RgbaImage;
 use std::fmt::Write as _;
 
@@ -91,6 +90,7 @@ impl HtmlReport {
             }
         }
         html += "</main>\n";
+        html += &viewer::script_element();
         html += IMAGE_CHECK_SCRIPT;
         html += "</body>\n</html>\n";
         html
@@ -108,24 +108,95 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
     let _ = write!(
         s,
         "<article class=\"case {class}\" id=\"scene-{}\" data-status=\"{class}\">\n<h3><span class=\"badge\">{badge}</span>\
-         <span class=\"name\">{}</span><span class=\"size\">{}×{}</span></h3>\n<p class=\"line\">{}</p>\n<div class=\"body\">\n\
-         <div class=\"images\">\n",
+         <span class=\"name\">{}</span><span class=\"size\">{}×{}</span></h3>\n<p class=\"line\">{}</p>\n<div class=\"body\">\n",
         escape(&case.name),
         escape(&case.name),
         case.size.0,
         case.size.1,
         escape(case.line().split_once(": ").map_or("", |(_, rest)| rest))
     );
-    let expected_caption =
-        if matches!(case.status, Status::Written(_)) { "golden before" } else { "expected (golden)" };
-    let no_diff = if images.expected.is_some() { "another size: no diff" } else { "no diff" };
-    s += &figure(images.expected.as_ref(), case.size, expected_caption, "no golden");
-    s += &figure(Some(&images.actual), case.size, "actual (this render)", "");
-    s += &figure(images.diff.as_ref(), case.size, "diff (pixelmatch)", no_diff);
-    s += "</div>\n";
+    if case.is_failure() {
+        s += "<div class=\"viewer\">\n";
+        s += &viewer::element(&format!("viewer-{}", escape(&case.name)), &viewer_data(case, images), "");
+        s += "</div>\n";
+    } else {
+        s += "<div class=\"images\">\n";
+        let expected_caption =
+            if matches!(case.status, Status::Written(_)) { "golden before" } else { "expected (golden)" };
+        let no_diff = if images.expected.is_some() { "another size: no diff" } else { "no diff" };
+        s += &figure(images.expected.as_ref(), case.size, expected_caption, "no golden");
+        s += &figure(Some(&images.actual), case.size, "actual (this render)", "");
+        s += &figure(images.diff.as_ref(), case.size, "diff (pixelmatch)", no_diff);
+        s += "</div>\n";
+    }
     s += &numbers(case);
     s += "</div>\n</article>\n";
     s
+}
+
+/// Whether `case` failed on the largest level difference alone: pixelmatch counted
+/// no more mismatched pixels than allowed, so its diff image shows nothing.
+fn max_abs_alone(case: &CaseResult) -> bool {
+    case.comparison.as_ref().is_some_and(|c| {
+        c.mismatched <= c.allowed_mismatched && c.max_abs_matching > case.tolerance.max_abs
+    })
+}
+
+/// A failure's viewer, with tabs as Playwright's report has them: diff, actual,
+/// expected, side by side, slider; and where the pixels changed, amplified, which a
+/// failure on `max_abs` alone opens with (pixelmatch's diff is blank there). The
+/// pixels the ignore mask leaves out are hatched in every view.
+fn viewer_data(case: &CaseResult, images: &CaseImages) -> viewer::Data {
+    let mut slots = Vec::new();
+    let mut embedded = vec![];
+    if let Some(expected) = &images.expected {
+        slots.push(Slot::new("expected", "expected (golden)", "expected", true));
+        embedded.push(Embedded { id: "expected".into(), png: viewer::rgba_base64(expected) });
+    }
+    slots.push(Slot::new("actual", "actual (this render)", "actual", true));
+    embedded.push(Embedded { id: "actual".into(), png: viewer::rgba_base64(&images.actual) });
+    if let Some(diff) = &images.diff {
+        slots.push(Slot::new("diff", "diff (pixelmatch)", "diff", true));
+        embedded.push(Embedded { id: "diff".into(), png: viewer::rgba_base64(diff) });
+    }
+    let comparable = images.diff.is_some();
+    let mut modes = Vec::new();
+    if comparable {
+        modes.push(Mode::new("diff", "diff", "single", Some(&["diff"])));
+    }
+    modes.push(Mode::new("actual", "actual", "single", Some(&["actual"])));
+    if images.expected.is_some() {
+        modes.push(Mode::new("expected", "expected", "single", Some(&["expected"])));
+        modes.push(Mode::new("side", "side by side", "side", None));
+        modes.push(Mode::new("slider", "slider", "swipe", None));
+    }
+    let mut pairs = Vec::new();
+    if comparable {
+        modes.push(Mode::new("changes", "changed pixels (amplified)", "heatmap", None));
+        pairs.push(PairSlot {
+            id: "changes".into(),
+            label: "where actual and expected differ".into(),
+            short: "actual − expected".into(),
+            title: "actual vs expected".into(),
+            a: "expected".into(),
+            b: "actual".into(),
+            computed: true,
+            note: Some("grey: unchanged; orange → yellow: 1 → 255 levels".into()),
+            amplified: true,
+        });
+    }
+    let mut data = viewer::Data::new(slots, pairs, modes);
+    data.config.start = Some(if max_abs_alone(case) { "changes" } else if comparable { "diff" } else { "actual" }.into());
+    if let Some(mask) = &images.ignored {
+        let (w, h) = mask.dimensions();
+        let hatch = RgbaImage::from_fn(w, h, |x, y| {
+            if mask.is_ignored(x, y) { image::Rgba([255, 255, 255, 255]) } else { image::Rgba([0, 0, 0, 0]) }
+        });
+        embedded.push(Embedded { id: "mask".into(), png: viewer::rgba_base64(&hatch) });
+        data.config.overlay = Some(Overlay { id: "mask".into(), label: "ignored by the mask".into() });
+    }
+    data.images = embedded;
+    data
 }
 
 /// The size an image of `w`×`h` is shown at, and whether it is enlarged: small
@@ -156,7 +227,7 @@ fn figure(image: Option<&RgbaImage>, size: (u32, u32), caption: &str, none: &str
     format!(
         "<figure><img{class} src=\"data:image/png;base64,{}\" width=\"{dw}\" height=\"{dh}\" alt=\"{}\">\
          <figcaption>{}</figcaption></figure>\n",
-        png_base64(image),
+        viewer::rgba_base64(image),
         escape(caption),
         escape(caption)
     )
@@ -239,14 +310,6 @@ fn group(n: u64) -> String {
     out
 }
 
-/// `image` as a PNG (the fast default level, no record) in base64, for a `data:` URI.
-fn png_base64(image: &RgbaImage) -> String {
-    let mut bytes = Vec::new();
-    crate::png_io::encode_png(&mut bytes, &Pixels::rgba(image), PngOptions::default().level, &Record::default())
-        .expect("encoding an RGBA image into memory");
-    base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
 const STYLE: &str = r#"
 :root { --pass: #1a7f37; --fail: #cf222e; --missing: #bc4c00; --written: #0969da; --bg: #f6f8fa;
         --text: #1f2328; --muted: #59636e; --line: #d1d9e0; }
@@ -291,6 +354,7 @@ img.pixelated { image-rendering: pixelated; }
 .none { display: flex; align-items: center; justify-content: center; border: 1px dashed var(--line);
         color: var(--muted); font-size: 13px; background: #fafbfc; }
 .numbers { min-width: 300px; flex: 1; }
+.viewer { flex: 1 1 100%; min-width: 0; }
 table { border-collapse: collapse; font-size: 13px; }
 th, td { padding: 2px 14px 2px 0; text-align: left; vertical-align: top; }
 th { color: var(--muted); font-weight: normal; white-space: nowrap; }

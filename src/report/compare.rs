@@ -559,7 +559,8 @@ pub fn html(c: &Comparison, name: &str) -> String {
         escape(&scene_summary(&c.scene)),
         escape(&c.device.describe()),
     );
-    body += &viewer::html("viewer", &viewer_data(c, name), COMPARE_INIT);
+    body += &viewer::element("viewer", &viewer_data(c, name), COMPARE_INIT);
+    body += &viewer::script_element();
     body += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
     body += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
              largest channel difference is above N levels; coverage mismatch (first only + second only) is not \

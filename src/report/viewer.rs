@@ -59,6 +59,9 @@ pub struct PairSlot {
     pub computed: bool,
     /// Words after the heatmap's title (`max 107.0 · mean 1.39`).
     pub note: Option<String>,
+    /// A computed heatmap that shows where the images differ at all (the
+    /// viewer's `amplifiedOf`), not how much on compare's scale.
+    pub amplified: bool,
 }
 
 impl PairSlot {
@@ -83,6 +86,7 @@ impl PairSlot {
             b: b.into(),
             computed: false,
             note,
+            amplified: false,
         }
     }
 }
@@ -115,6 +119,15 @@ impl Mode {
     }
 }
 
+/// An image drawn over every view: its visible pixels hatched (an ignore mask).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Overlay {
+    /// The embedded image's id.
+    pub id: String,
+    /// What the hatching means, beside its toggle.
+    pub label: String,
+}
+
 /// What the viewer is set up with.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Config {
@@ -122,6 +135,9 @@ pub struct Config {
     pub images: Vec<Slot>,
     pub pairs: Vec<PairSlot>,
     pub modes: Vec<Mode>,
+    /// The mode shown first; `None`: the first.
+    pub start: Option<String>,
+    pub overlay: Option<Overlay>,
     pub scale: Scale,
 }
 
@@ -157,7 +173,7 @@ impl Data {
     /// A viewer of `images` and `pairs` with `modes`, nothing embedded yet.
     pub fn new(images: Vec<Slot>, pairs: Vec<PairSlot>, modes: Vec<Mode>) -> Data {
         Data {
-            config: Config { images, pairs, modes, scale: heatmap::scale() },
+            config: Config { images, pairs, modes, start: None, overlay: None, scale: heatmap::scale() },
             images: Vec::new(),
             heatmaps: Vec::new(),
             st: None,
@@ -205,18 +221,24 @@ pub fn script_json(value: &impl Serialize) -> String {
     serde_json::to_string(value).expect("plain data").replace('<', "\\u003c")
 }
 
-/// The HTML of a viewer: its element (`id`), the data in a JSON block
-/// (`id-data`), and the viewer's script. `BumpmapViewer.fromData` starts it;
-/// `init` is the page's own script run after (it may use `data` and the promise
-/// `started`, which resolves to the viewer).
-pub fn html(id: &str, data: &Data, init: &str) -> String {
+/// The HTML of a viewer: its element (`id`), its data in a JSON block
+/// (`id-data`), and a script that starts it (`BumpmapViewer.fromData`) once the
+/// page is parsed, then runs `init`, the page's own script (it may use `data` and
+/// the promise `started`, which resolves to the viewer). The page carries
+/// [`SCRIPT`] once, for all its viewers.
+pub fn element(id: &str, data: &Data, init: &str) -> String {
     format!(
-        "<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">{}</script>\n<script>{SCRIPT}</script>\n\
-         <script>\n(function () {{\n  const data = JSON.parse(document.getElementById(\"{id}-data\").textContent);\n  \
-         const started = BumpmapViewer.fromData(document.getElementById(\"{id}\"), data);\n  \
-         document.addEventListener(\"DOMContentLoaded\", () => {{\n{init}\n  }});\n}})();\n</script>\n",
+        "<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">{}</script>\n<script>\n\
+         document.addEventListener(\"DOMContentLoaded\", () => {{\n  \
+         const data = JSON.parse(document.getElementById(\"{id}-data\").textContent);\n  \
+         const started = BumpmapViewer.fromData(document.getElementById(\"{id}\"), data);\n{init}\n}});\n</script>\n",
         script_json(data)
     )
+}
+
+/// [`SCRIPT`] as the element a page carries once.
+pub fn script_element() -> String {
+    format!("<script>{SCRIPT}</script>\n")
 }
 
 #[cfg(test)]

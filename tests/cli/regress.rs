@@ -662,8 +662,11 @@ fn the_report_opens_in_headless_chromium_with_every_image_loaded_and_a_row_per_s
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(!html.contains("src=\"http") && !html.contains("src=\"file"), "no image outside the page");
     let dom = chromium_dom(&page);
-    // pass and fail: expected, actual, diff; missing: actual only.
-    assert!(dom.contains("<body data-images=\"loaded 7\">"), "{}", &dom[..dom.len().min(2000)]);
+    // pass: expected, actual, diff as images; the failures in viewers, with their
+    // images embedded (fail: expected, actual, diff; missing: actual only).
+    assert!(dom.contains("<body data-images=\"loaded 3\">"), "{}", &dom[..dom.len().min(2000)]);
+    assert_eq!(dom.matches("data-viewer=\"ready 3\"").count(), 1, "fail's viewer");
+    assert_eq!(dom.matches("data-viewer=\"ready 1\"").count(), 1, "missing's viewer");
     let rows: Vec<&str> = ["failed", "missing", "passed"]
         .into_iter()
         .filter(|status| dom.contains(&format!("data-status=\"{status}\"")))
@@ -790,4 +793,112 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
         files(Path::new("tests/golden")).len(),
         "nothing written into the suite"
     );
+}
+
+/// The three artifacts of a failed scene, as RGBA.
+fn artifacts(f: &Fixture, name: &str) -> [RgbaImage; 3] {
+    ["actual", "expected", "diff"].map(|kind| image::open(f.out().join(format!("{name}-{kind}.png"))).unwrap().to_rgba8())
+}
+
+#[test]
+fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and_the_masked_pixels() {
+    use crate::viewer::{drawn, shot};
+    use serde_json::json;
+    let f = Fixture::new(&[("block", plain_scene()), ("faint", plain_scene()), ("masked", plain_scene())]);
+    make_goldens(&f);
+    tamper(&f.golden("block"), paint_block);
+    // 3 levels of red in a 10×10 square: below pixelmatch's threshold, above max_abs 2.
+    tamper(&f.golden("faint"), |x, y, p| {
+        if (20..30).contains(&x) && (5..15).contains(&y) {
+            p[0] = if p[0] >= 3 { p[0] - 3 } else { p[0] + 3 };
+        }
+    });
+    tamper(&f.golden("masked"), paint_block);
+    let mask = RgbaImage::from_fn(48, 32, |x, y| {
+        Rgba(if (30..36).contains(&x) && (20..26).contains(&y) { [255, 255, 255, 255] } else { [0, 0, 0, 255] })
+    });
+    mask.save(f.suite().join("mask.png")).unwrap();
+    f.write_scene("masked", &scene(0.01, 20.0, "\n[regress]\nignore_mask = \"mask.png\"\n"));
+    let report = f.dir.path().join("report");
+    let o = f.regress(&["--report", report.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(stdout(&o).contains("FAIL    faint: max |Δ| 3 levels within the threshold, allowed 2"), "{}", text(&o));
+
+    let b = crate::common::webdriver::Browser::start(1400, 1000);
+    b.goto(&format!("file://{}", report.join("index.html").display()));
+    let ready = b.wait_for("three viewers", 30.0, "const v = [...document.querySelectorAll('.bmv')].map(e => e.dataset.viewer); return v.length === 3 && v.every(s => s && s.startsWith('ready')) ? v : null;");
+    assert_eq!(ready, json!(["ready 3", "ready 3", "ready 4"]), "block, faint: expected, actual, diff; masked: and its mask");
+
+    // block: opens on pixelmatch's diff; each tab shows its file, pixel for pixel.
+    let [actual, expected, diff] = artifacts(&f, "block");
+    let mode = |b: &crate::common::webdriver::Browser, v: &str| b.run(&format!("return document.querySelector('#viewer-{v}').dataset.mode;"), json!([]));
+    assert_eq!(mode(&b, "block"), "diff");
+    let pane = |v: &str, id: &str| format!("#viewer-{v} .bmv-pane[data-image='{id}']");
+    let d = drawn(&b, &pane("block", "diff"));
+    assert!(d.assert_shows(&diff, 0..d.canvas.width(), "diff tab") >= 48 * 32);
+    for (tab, id, file) in [("actual", "actual", &actual), ("expected", "expected", &expected)] {
+        b.click(&b.find(&format!("#viewer-block [data-mode='{tab}']")));
+        let d = drawn(&b, &pane("block", id));
+        assert!(d.assert_shows(file, 0..d.canvas.width(), tab) >= 48 * 32, "{tab}");
+    }
+    b.click(&b.find("#viewer-block [data-mode='side']"));
+    for (id, file) in [("expected", &expected), ("actual", &actual), ("diff", &diff)] {
+        let d = drawn(&b, &pane("block", id));
+        d.assert_shows(file, 0..d.canvas.width(), &format!("side by side, {id}"));
+    }
+    b.click(&b.find("#viewer-block [data-mode='slider']"));
+    let s = drawn(&b, "#viewer-block .bmv-pane[data-swipe]");
+    let split = b.run("return Number(document.querySelector('#viewer-block .bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([])).as_u64().unwrap() as u32;
+    s.assert_shows(&expected, 0..split, "slider, left");
+    s.assert_shows(&actual, split..s.canvas.width(), "slider, right");
+
+    // faint: pixelmatch's diff is blank, so it opens on the changed pixels: the
+    // 10×10 square in colour, everything else grey.
+    assert_eq!(mode(&b, "faint"), "changes");
+    let [actual, expected, _] = artifacts(&f, "faint");
+    let d = drawn(&b, "#viewer-faint .bmv-pane[data-heatmap='changes']");
+    let (mut coloured, mut grey) = (0, 0);
+    for cy in 0..d.canvas.height() {
+        for cx in 0..d.canvas.width() {
+            let (x, y) = d.pixel_at(cx, cy);
+            if !(0..48).contains(&x) || !(0..32).contains(&y) {
+                continue;
+            }
+            let p = d.canvas.get_pixel(cx, cy).0;
+            let changed = actual.get_pixel(x as u32, y as u32) != expected.get_pixel(x as u32, y as u32);
+            let is_grey = p[0] == p[1] && p[1] == p[2];
+            assert_eq!(!is_grey, changed, "({x}, {y}) changed {changed} but drawn {p:?}");
+            assert!(!changed || p[0] > 200, "a 3-level change is drawn bright: {p:?}");
+            if changed { coloured += 1 } else { grey += 1 }
+        }
+    }
+    assert!(coloured as f64 >= 100.0 * d.zoom * d.zoom && grey > coloured, "{coloured} coloured, {grey} grey");
+    b.screenshot(&shot("regress-report-faint.png"));
+
+    // masked: the mask's 6×6 square is hatched over the image; without the hatching the file's pixels.
+    let [actual, _, _] = artifacts(&f, "masked");
+    b.click(&b.find("#viewer-masked [data-mode='actual']"));
+    let d = drawn(&b, &pane("masked", "actual"));
+    let (mut hatched, mut clear) = (0, 0);
+    for cy in 0..d.canvas.height() {
+        for cx in 0..d.canvas.width() {
+            let (x, y) = d.pixel_at(cx, cy);
+            if !(0..48).contains(&x) || !(0..32).contains(&y) {
+                continue;
+            }
+            let same = d.canvas.get_pixel(cx, cy).0[..3] == actual.get_pixel(x as u32, y as u32).0[..3];
+            if (30..36).contains(&x) && (20..26).contains(&y) {
+                assert!(!same, "masked ({x}, {y}) is hatched");
+                hatched += 1;
+            } else {
+                assert!(same, "({x}, {y}) is not masked");
+                clear += 1;
+            }
+        }
+    }
+    assert!(hatched > 0 && clear > hatched);
+    b.click(&b.find("#viewer-masked [data-overlay]"));
+    let d = drawn(&b, &pane("masked", "actual"));
+    d.assert_shows(&actual, 0..d.canvas.width(), "masked, hatching off");
+    b.screenshot(&shot("regress-report-masked.png"));
 }

@@ -73,7 +73,7 @@ pub fn shot(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name)
 }
 
-fn png(path: &Path) -> image::RgbaImage {
+pub fn png(path: &Path) -> image::RgbaImage {
     image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgba8()
 }
 
@@ -127,8 +127,11 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     let d = drawn(&b, ".bmv-pane[data-image='eye']");
     assert_eq!(d.zoom, 1.0);
     d.assert_shows(&eye, 0..d.canvas.width(), "eye at 1:1");
-    let (x, y) = (61i64, 47i64);
-    b.hover(&pane, (d.ox + x) as f64 + 0.5, (d.oy + y) as f64 + 0.5);
+    // The pixel under the pointer is the one the inspector shows (the canvas is
+    // 1:1 with CSS pixels here: one device pixel each).
+    let (px, py) = b.hover(&pane, (d.ox + 61) as f64 + 0.5, (d.oy + 47) as f64 + 0.5);
+    let (x, y) = d.pixel_at(px as u32, py as u32);
+    assert!((60..=62).contains(&x) && (46..=48).contains(&y), "the pointer went to ({px}, {py}): pixel ({x}, {y})");
     let i = b.wait_for("the inspector", 5.0, "return document.querySelector('[data-inspector]').dataset.x || null;");
     assert_eq!(i.as_str().unwrap(), x.to_string());
     let i = inspector(&b);

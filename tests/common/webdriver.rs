@@ -153,11 +153,15 @@ impl Browser {
         self.send("DELETE", "/actions", None);
     }
 
-    /// Moves the mouse to `(x, y)` pixels from `element`'s top-left corner.
-    pub fn hover(&self, element: &Element, x: f64, y: f64) {
+    /// Moves the mouse to `(x, y)` pixels from `element`'s top-left corner; returns
+    /// where it went, from that corner (WebDriver moves by whole pixels from the
+    /// element's centre, itself rounded down).
+    pub fn hover(&self, element: &Element, x: f64, y: f64) -> (f64, f64) {
         let (dx, dy) = self.from_centre(element, x, y);
         self.actions(json!([{"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": [
             {"type": "pointerMove", "duration": 0, "origin": element.0, "x": dx, "y": dy}]}]));
+        let r = self.rect(element);
+        ((r.0 + r.2 / 2.0).floor() + dx as f64 - r.0, (r.1 + r.3 / 2.0).floor() + dy as f64 - r.1)
     }
 
     /// Clicks with the mouse at `(x, y)` pixels from `element`'s top-left corner

@@ -62,6 +62,8 @@
 .bmv-ticks { position: relative; height: 222px; width: 40px; font-size: 11px; }
 .bmv-ticks span { position: absolute; left: 0; transform: translateY(-50%); white-space: nowrap; }
 .bmv-legend { font-size: 12px; }
+.bmv-hatch { display: inline-block; width: 14px; height: 14px; border: 1px solid #777;
+  background: repeating-linear-gradient(45deg, #ff00c8 0 3px, #000 3px 6px); }
 .bmv-metrics { border-collapse: collapse; font-size: 13px; margin-top: 8px; }
 .bmv-metrics td, .bmv-metrics th { border: 1px solid var(--bmv-line, #444); padding: 3px 8px; text-align: right; }
 .bmv-metrics th:first-child, .bmv-metrics td:first-child { text-align: left; }
@@ -196,6 +198,46 @@
     return makeImage(a.width, a.height, rgb, null);
   }
 
+  /**
+   * Where two 8-bit images differ, made plain even for a change of one level: unchanged pixels as the first
+   * image's grey at 30% (so the picture is recognisable), changed pixels in the bright end of compare's
+   * scale, from orange (1 level) to pale yellow (255 levels), where no unchanged pixel can be.
+   */
+  function amplifiedOf(a, b, scale) {
+    const n = a.width * a.height;
+    const rgb = new Uint8Array(n * 3);
+    for (let i = 0; i < n; i++) {
+      const d = delta(a, b, i);
+      if (d === 0) {
+        const y = Math.round(0.3 * (0.2126 * a.rgb[3 * i] + 0.7152 * a.rgb[3 * i + 1] + 0.0722 * a.rgb[3 * i + 2]));
+        rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = y;
+      } else {
+        rgb.set(scale.colors[Math.round(160 + 95 * Math.min(1, Math.log2(1 + d) / 8))], 3 * i);
+      }
+    }
+    return makeImage(a.width, a.height, rgb, null);
+  }
+
+  /** An overlay that hatches the pixels where `mask` is visible (alpha > 0), clear elsewhere. */
+  function hatchOf(mask) {
+    const canvas = document.createElement("canvas");
+    canvas.width = mask.width;
+    canvas.height = mask.height;
+    const ctx = canvas.getContext("2d");
+    const data = ctx.createImageData(mask.width, mask.height);
+    for (let y = 0; y < mask.height; y++) {
+      for (let x = 0; x < mask.width; x++) {
+        const i = y * mask.width + x;
+        if (mask.alpha ? mask.alpha[i] > 0 : mask.rgb[3 * i] > 0) {
+          const on = (x + y) % 4 < 2;
+          data.data.set(on ? [255, 0, 200, 200] : [0, 0, 0, 90], 4 * i);
+        }
+      }
+    }
+    ctx.putImageData(data, 0, 0);
+    return canvas;
+  }
+
   // ---------------------------------------------------------------- the viewer
 
   const ZOOMS = [1 / 16, 1 / 8, 1 / 4, 1 / 3, 1 / 2, 2 / 3, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64];
@@ -224,8 +266,10 @@
   /**
    * A viewer in `root`. `config`:
    * - `images`: `[{id, label, side}]` in order (keys 1 to 9 blink them); `side: true` puts it in side by side;
-   * - `pairs`: `[{id, label, a, b, computed}]`: the image ids each pair compares; `computed: true` makes its
-   *   heatmap here from the two images (else `setHeatmap` gives bumpmap's);
+   * - `pairs`: `[{id, label, a, b, computed, amplified}]`: the image ids each pair compares; `computed: true`
+   *   makes its heatmap here from the two images (`amplified`: `amplifiedOf`; else `setHeatmap` gives bumpmap's);
+   * - `start`: the mode shown first (default: the first);
+   * - `overlay`: `{id, label}`: an image whose visible pixels are hatched over every view (a toggle);
    * - `modes`: `[{id, label, kind, images}]`, kind `side`, `swipe`, `blink`, `single` (one image, `images[0]`)
    *   or `heatmap`; default: side by side, swipe, blink, heatmap;
    * - `scale`: compare's heatmap scale (`bumpmap::report::heatmap::Scale`);
@@ -247,7 +291,7 @@
       ];
       const ids = config.images.map((i) => i.id);
       this.state = {
-        mode: this.modes[0].id,
+        mode: this.modes.some((m) => m.id === config.start) ? config.start : this.modes[0].id,
         zoom: null, // device pixels per image pixel; null: fit on first draw
         cx: null, cy: null, // the image point at the panes' centre
         a: ids[0], b: ids[Math.min(1, ids.length - 1)], swipe: 0.5,
@@ -255,6 +299,8 @@
       };
       this.hover = null;
       this.panes = [];
+      this.hatch = null; // the overlay, once its image is there
+      if (!Viewer.active) Viewer.active = this;
       this.build();
       this.observer = new ResizeObserver(() => this.layout());
       this.observer.observe(this.panesEl);
@@ -282,6 +328,12 @@
         this.zoomLabel);
       const bar = el("div", { class: "bmv-bar" },
         el("span", { class: "bmv-group" }, ...this.modeButtons), this.swipeGroup, this.blinkGroup, zoomGroup);
+      if (c.overlay) {
+        this.overlayBox = el("input", { type: "checkbox", "data-overlay": "", onchange: () => this.invalidate() });
+        this.overlayBox.checked = true;
+        bar.append(el("label", { class: "bmv-group" }, this.overlayBox, el("span", { class: "bmv-hatch" }), c.overlay.label));
+      }
+      this.root.addEventListener("pointerenter", () => { Viewer.active = this; });
       this.panesEl = el("div", { class: "bmv-panes" });
       this.inspector = el("div", { class: "bmv-inspector", "data-inspector": "" });
       this.scaleEl = this.buildScale();
@@ -321,6 +373,7 @@
     /** Sets image `id` (an image from `decodePng`), or marks it pending with `null`. */
     setImage(id, image) {
       this.images.set(id, image);
+      if (this.config.overlay && id === this.config.overlay.id) this.hatch = image ? hatchOf(image) : null;
       for (const p of this.config.pairs || []) {
         if (p.computed && (p.a === id || p.b === id)) this.heatmaps.delete(p.id);
       }
@@ -343,7 +396,8 @@
       if (!this.heatmaps.get(pair.id) && pair.computed) {
         const a = this.images.get(pair.a), b = this.images.get(pair.b);
         if (a && b && a.width === b.width && a.height === b.height) {
-          this.heatmaps.set(pair.id, heatmapOf(a, b, this.config.scale));
+          const of = pair.amplified ? amplifiedOf : heatmapOf;
+          this.heatmaps.set(pair.id, of(a, b, this.config.scale));
         }
       }
       return this.heatmaps.get(pair.id) || null;
@@ -392,6 +446,7 @@
     }
 
     onKey(e) {
+      if (Viewer.active !== this) return;
       const t = e.target;
       if (t && (t.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName))) return;
       if (e.ctrlKey || e.metaKey || e.altKey) return;
@@ -433,14 +488,11 @@
       this.selB.value = this.state.b;
       this.blinkGroup.style.display = m.kind === "blink" ? "" : "none";
       this.blinkGroup.textContent = images.map((im, i) => `${i + 1} ${im.label}`).slice(0, 9).join(" · ");
-      this.scaleEl.style.display = m.kind === "heatmap" || panes.some((p) => p.id && this.isHeatmapImage(p.id)) ? "" : "none";
+      // The bar is compare's scale: not for an amplified view, which says its colours in its title.
+      const onScale = (this.config.pairs || []).some((p) => !p.amplified);
+      this.scaleEl.style.display = m.kind === "heatmap" && onScale ? "" : "none";
       this.root.dataset.mode = m.id;
       this.layout();
-    }
-
-    isHeatmapImage(id) {
-      const i = this.config.images.find((im) => im.id === id);
-      return i && i.heatmap;
     }
 
     makePane(spec) {
@@ -475,8 +527,8 @@
       const width = this.panesEl.clientWidth;
       const n = Math.max(1, this.panes.length);
       const paneW = Math.floor((width - 8 * (n - 1)) / n) - 2;
-      // As tall as the image at the pane's width, within 40–75% of the window's height.
-      const paneH = Math.max(120, Math.min(Math.round((paneW * size[1]) / size[0]), Math.round(0.75 * innerHeight)));
+      // As tall as the image at the pane's width, at most 560 pixels or 75% of the window's height.
+      const paneH = Math.max(120, Math.min(Math.round((paneW * size[1]) / size[0]), 560, Math.round(0.75 * innerHeight)));
       for (const p of this.panes) {
         p.frame.style.height = paneH + "px";
         p.canvas.width = Math.max(1, Math.round(p.frame.clientWidth * dpr));
@@ -665,6 +717,7 @@
       ctx.imageSmoothingEnabled = z < 1; // pixelated at and past 1:1
       ctx.setTransform(z, 0, 0, z, ox, oy);
       ctx.drawImage(img.canvas, 0, 0);
+      if (this.hatch && this.overlayBox.checked && img.width === this.hatch.width) ctx.drawImage(this.hatch, 0, 0);
       ctx.restore();
     }
 
@@ -716,7 +769,7 @@
       }
       for (const im of this.config.images) {
         const img = this.images.get(im.id);
-        if (im.heatmap) continue;
+        if (this.config.overlay && im.id === this.config.overlay.id) continue;
         let value = "pending";
         const attrs = { "data-image": im.id };
         if (img && img.width === size[0] && img.height === size[1]) {
