@@ -30,7 +30,8 @@
 //! - [`compare`](mod@compare): renderer + reference + metrics + error attribution,
 //!   for one scene and over a grid (`compare::sweep`);
 //! - [`regress`](mod@regress): suites of scenes held to their golden images, for CI
-//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report).
+//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report);
+//! - [`serve`]: the local web server of `bumpmap serve`, its page and its API.
 //!
 //! ## Example
 //! One renderer, many frames: the device, pipelines and frame slots are created
@@ -78,3 +79,4 @@ pub mod regress;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod serve;

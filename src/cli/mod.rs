@@ -20,6 +20,7 @@ mod reference;
 mod regress;
 mod render;
 mod scene;
+mod serve;
 mod sweep;
 
 use anyhow::Result;
@@ -76,6 +77,8 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Render a suite of scenes and compare each with its golden PNG (exit 0 all pass, 1 any fails or is missing).
     Regress(regress::RegressArgs),
+    /// Serve the live comparison page and its HTTP API on 127.0.0.1 (the URL with its token is the first line).
+    Serve(serve::ServeArgs),
 }
 
 /// What a successful command found.
@@ -124,6 +127,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Bench(args) => bench::run(args, options),
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
         Command::Regress(args) => regress::run(args, options),
+        Command::Serve(args) => serve::run(args, options),
     }
 }
 

@@ -249,9 +249,41 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     let reference = reference::render(scene, &ReferenceOptions::default())?;
     let reference_ms = start.elapsed().as_secs_f64() * 1e3;
 
-    let start = Instant::now();
     let mut images = images.into_iter();
     let (surface_local, eye) = (images.next().expect("rendered"), images.next().expect("rendered"));
+    let rendered = Rendered {
+        surface_local,
+        eye,
+        steps: options.ablate.then(|| AblationStep::ALL.into_iter().zip(images).collect()),
+    };
+    let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
+    measure(scene, rendered, reference, DeviceSummary::from_info(renderer.device_info()), timings)
+}
+
+/// The GPU images of a scene, rendered by the caller, for [`measure`].
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// `Variant::SURFACE_LOCAL` (alpha = coverage).
+    pub surface_local: image::RgbaImage,
+    /// `Variant::EYE` (alpha = coverage).
+    pub eye: image::RgbaImage,
+    /// The attribution's steps 1 to 3, in order, when it is wanted.
+    pub steps: Option<Vec<(AblationStep, image::RgbaImage)>>,
+}
+
+/// Compares `scene`'s GPU images with its exact `reference` (one sample per pixel
+/// centre): what [`compare`] does after rendering, for callers that render the
+/// images and the reference apart (the server computes the reference off its
+/// render thread). `timings.metrics_ms` is measured here.
+pub fn measure(
+    scene: &Scene,
+    rendered: Rendered,
+    reference: Reference,
+    device: DeviceSummary,
+    timings: Timings,
+) -> Result<Comparison, CompareError> {
+    let start = Instant::now();
+    let Rendered { surface_local, eye, steps } = rendered;
     let (local_levels, eye_levels) = (LevelImage::from_rgba(&surface_local), LevelImage::from_rgba(&eye));
     let exact = LevelImage::from_reference(&reference);
     let pairs = Pairs {
@@ -259,11 +291,9 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
         eye_vs_reference: metrics::compare(&eye_levels, &exact)?,
         surface_local_vs_eye: metrics::compare(&local_levels, &eye_levels)?,
     };
-    let ablation = if options.ablate {
-        let steps: Vec<(AblationStep, image::RgbaImage)> = AblationStep::ALL.into_iter().zip(images).collect();
-        Some(attribute(scene, &local_levels, steps, &exact)?)
-    } else {
-        None
+    let ablation = match steps {
+        Some(steps) => Some(attribute(scene, &local_levels, steps, &exact)?),
+        None => None,
     };
     let metrics_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(Comparison {
@@ -273,8 +303,8 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
         reference,
         pairs,
         ablation,
-        device: DeviceSummary::from_info(renderer.device_info()),
-        timings: Timings { gpu_ms, reference_ms, metrics_ms },
+        device,
+        timings: Timings { metrics_ms, ..timings },
     })
 }
 

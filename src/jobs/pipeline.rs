@@ -330,7 +330,7 @@ fn outcome(
 }
 
 /// What a thread's panic said.
-fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
+pub(crate) fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
     match payload.downcast::<String>() {
         Ok(text) => *text,
         Err(payload) => payload.downcast_ref::<&str>().map_or("(no message)", |text| text).to_string(),
@@ -459,7 +459,7 @@ pub const ENCODER_NICENESS: i32 = 10;
 /// frames to encode runs dry, and then a core idles. The encoders have slack (their
 /// queue), so they take the cycles rendering leaves. Measured on 2 cores, this takes
 /// a 512x512 job from about 75% to about 90% of the CPU-bound limit.
-fn yield_to_rendering() {
+pub(crate) fn yield_to_rendering() {
     #[cfg(target_os = "linux")]
     // SAFETY: getpriority and setpriority take and return plain integers; on Linux,
     // `who = 0` with PRIO_PROCESS is the calling thread. Raising one's own nice

@@ -1,0 +1,23 @@
+//! The page `bumpmap serve` shows, embedded in the binary: plain HTML, CSS and JS
+//! with no build step, loading nothing from the network. `GET /` is [`INDEX`];
+//! `GET /page/NAME` is the asset of that name in [`ASSETS`].
+
+/// A file of the page.
+pub struct Asset {
+    pub name: &'static str,
+    pub content_type: &'static str,
+    pub bytes: &'static [u8],
+}
+
+/// `GET /`.
+pub const INDEX: Asset =
+    Asset { name: "index.html", content_type: "text/html; charset=utf-8", bytes: include_bytes!("index.html") };
+
+/// `GET /page/NAME`.
+pub const ASSETS: &[Asset] =
+    &[Asset { name: "page.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("page.js") }];
+
+/// The asset called `name`.
+pub fn asset(name: &str) -> Option<&'static Asset> {
+    ASSETS.iter().find(|a| a.name == name)
+}
