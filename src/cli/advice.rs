@@ -7,6 +7,7 @@ use bumpmap::compare::CompareError;
 use bumpmap::gpu::GpuError;
 use bumpmap::jobs::JobError;
 use bumpmap::render::RenderError;
+use bumpmap::serve::ServeError;
 
 /// Debian packages with a CPU Vulkan driver (lavapipe) and the loader.
 pub const DRIVER_PACKAGES: &str = "mesa-vulkan-drivers libvulkan1";
@@ -58,6 +59,8 @@ fn gpu_error<'a>(cause: &'a (dyn std::error::Error + 'static)) -> Option<&'a Gpu
     } else if let Some(JobError::Render(render)) = cause.downcast_ref::<JobError>() {
         render
     } else if let Some(CompareError::Render(render)) = cause.downcast_ref::<CompareError>() {
+        render
+    } else if let Some(ServeError::Render(render)) = cause.downcast_ref::<ServeError>() {
         render
     } else {
         return None;

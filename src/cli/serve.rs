@@ -71,7 +71,8 @@ fn server_scene(args: &ServeArgs) -> Result<ServerScene> {
     let overrides = args.input.overrides.clone();
     Ok(match &args.input.scene {
         Some(path) => ServerScene {
-            text: std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the scene file", path.display()))?,
+            text: std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read the scene file", path.display()))?,
             origin: path.display().to_string(),
             overrides,
             name: path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()),

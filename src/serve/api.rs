@@ -45,7 +45,7 @@ pub(crate) struct App {
     pub device: DeviceSummary,
     pub references: Cache<Timed<Reference>>,
     pub surface_params: Cache<Vec<[f32; 2]>>,
-    pub comparisons: Cache<Comparison>,
+    pub comparisons: Cache<Compared>,
     pub clients: Clients,
     pub permits: Arc<Semaphore>,
     pub stats: Arc<Stats>,
@@ -56,6 +56,12 @@ pub(crate) struct App {
 pub(crate) struct Timed<V> {
     value: V,
     ms: f64,
+}
+
+/// A comparison, and whether its reference was known before it.
+pub(crate) struct Compared {
+    comparison: Comparison,
+    reference_cached: bool,
 }
 
 /// Why a request is not answered with what it asked for.
@@ -113,7 +119,8 @@ impl ApiError {
             ApiError::Forbidden(m) => text(StatusCode::FORBIDDEN, m),
             ApiError::NotFound(m) => text(StatusCode::NOT_FOUND, m),
             ApiError::Method(allow) => {
-                let mut r = text(StatusCode::METHOD_NOT_ALLOWED, format!("method not allowed: this path takes {allow}"));
+                let mut r =
+                    text(StatusCode::METHOD_NOT_ALLOWED, format!("method not allowed: this path takes {allow}"));
                 r.headers_mut().insert(header::ALLOW, HeaderValue::from_static(allow));
                 r
             }
@@ -229,7 +236,8 @@ impl ServerTiming {
 
     fn finish(mut self, start: Instant, mut r: Response<Body>) -> Response<Body> {
         self.add("total", start.elapsed().as_secs_f64() * 1e3);
-        r.headers_mut().insert(HeaderName::from_static("server-timing"), HeaderValue::from_str(&self.0).expect("ASCII"));
+        r.headers_mut()
+            .insert(HeaderName::from_static("server-timing"), HeaderValue::from_str(&self.0).expect("ASCII"));
         r
     }
 }
@@ -456,13 +464,14 @@ impl App {
     fn stats_json(&self) -> serde_json::Value {
         let s = &self.stats;
         let n = |a: &AtomicU64| a.load(Ordering::Relaxed);
-        let ((gpu_queued, gpu_busy), (exact_queued, exact_busy)) = (self.gpu.load(), self.exact.load());
+        let ((gpu_queued, gpu_busy, gpu_dropped), (exact_queued, exact_busy, exact_dropped)) =
+            (self.gpu.load(), self.exact.load());
         serde_json::json!({
             "requests": n(&s.requests),
             "rendered": n(&s.rendered),
             "references": n(&s.references),
             "superseded": n(&s.superseded),
-            "cancelled": n(&s.cancelled),
+            "cancelled": gpu_dropped + exact_dropped,
             "refused_busy": n(&s.refused_busy),
             "refused": n(&s.refused),
             "queued": gpu_queued + exact_queued,
@@ -473,7 +482,13 @@ impl App {
 
     /// A request that computes something: admitted within the bound, as its
     /// client's latest, and dropped when superseded.
-    async fn work(&self, endpoint: Endpoint, query: &Query, body: Option<String>, start: Instant) -> Result<Response<Body>> {
+    async fn work(
+        &self,
+        endpoint: Endpoint,
+        query: &Query,
+        body: Option<String>,
+        start: Instant,
+    ) -> Result<Response<Body>> {
         let scene = self.scene_of(query, body)?;
         let _permit = self.permits.clone().try_acquire_owned().map_err(|_| ApiError::Busy)?;
         let (client, subscription) = match query.get("client") {
@@ -540,41 +555,54 @@ impl App {
                 }
                 let image = reference.value.image.clone();
                 let encode = Instant::now();
-                let png = encode_png(image.width(), image.height(), ColorType::Rgba, image.into_raw(), Record::default())
-                    .await?;
+                let png =
+                    encode_png(image.width(), image.height(), ColorType::Rgba, image.into_raw(), Record::default())
+                        .await?;
                 timing.add("encode", encode.elapsed().as_secs_f64() * 1e3);
                 response(StatusCode::OK, "image/png", png)
             }
             Endpoint::Metrics | Endpoint::Heatmap => {
                 let pair = match (endpoint, query.get("pair")) {
-                    (Endpoint::Heatmap, Some(p)) => Some(
-                        PairKind::ALL.into_iter().find(|k| k.key().replace('_', "-") == p).ok_or_else(|| {
+                    (Endpoint::Heatmap, Some(p)) => {
+                        Some(PairKind::ALL.into_iter().find(|k| k.key().replace('_', "-") == p).ok_or_else(|| {
                             ApiError::BadRequest(format!(
                                 "pair={p}: expected surface-local-vs-reference, eye-vs-reference or \
                                  surface-local-vs-eye"
                             ))
-                        })?,
-                    ),
+                        })?)
+                    }
                     (Endpoint::Heatmap, None) => Some(PairKind::SurfaceLocalVsReference),
                     _ => None,
                 };
-                let (comparison, cached) = self.comparison(client, &scene).await?;
+                let (compared, cached) = self.comparison(client, &scene).await?;
+                let comparison = &compared.comparison;
                 if cached {
                     timing.cached("compare");
                 } else {
                     let t = &comparison.timings;
-                    timing.add("render", t.gpu_ms).add("reference", t.reference_ms).add("metrics", t.metrics_ms);
+                    timing.add("render", t.gpu_ms);
+                    if compared.reference_cached {
+                        timing.cached("reference");
+                    } else {
+                        timing.add("reference", t.reference_ms);
+                    }
+                    timing.add("metrics", t.metrics_ms);
                 }
                 match pair {
                     None => {
-                        let metrics = crate::report::compare::metrics_json(&comparison, &name);
+                        let metrics = crate::report::compare::metrics_json(comparison, &name);
                         json(&metrics)
                     }
                     Some(kind) => {
                         let image = heatmap::map_image(&comparison.pairs.get(kind).map);
-                        let png =
-                            encode_png(image.width(), image.height(), ColorType::Rgb, image.into_raw(), Record::default())
-                                .await?;
+                        let png = encode_png(
+                            image.width(),
+                            image.height(),
+                            ColorType::Rgb,
+                            image.into_raw(),
+                            Record::default(),
+                        )
+                        .await?;
                         response(StatusCode::OK, "image/png", png)
                     }
                 }
@@ -619,7 +647,7 @@ impl App {
 
     /// `scene` compared as `bumpmap compare` compares it: both conventions on the
     /// GPU and the reference at the same time, then the metrics.
-    async fn comparison(&self, client: ClientKey, scene: &Scene) -> Result<(Arc<Comparison>, bool)> {
+    async fn comparison(&self, client: ClientKey, scene: &Scene) -> Result<(Arc<Compared>, bool)> {
         let pixels = u64::from(scene.width) * u64::from(scene.height);
         let key = SceneIdentity::of(scene).digest();
         self.comparisons
@@ -629,16 +657,16 @@ impl App {
                     self.reference(client.clone(), scene)
                 );
                 let (GpuDone::Pair { surface_local, eye }, times) = pair? else { unreachable!("a pair job") };
-                let (reference, _) = reference?;
+                let (reference, reference_cached) = reference?;
                 let rendered = Rendered { surface_local, eye, steps: None };
-                let timings = Timings { gpu_ms: times.work_ms, reference_ms: reference.ms, metrics_ms: 0.0 };
+                let reference_ms = if reference_cached { 0.0 } else { reference.ms };
+                let timings = Timings { gpu_ms: times.work_ms, reference_ms, metrics_ms: 0.0 };
                 let (scene, exact, device) = (scene.clone(), reference.value.clone(), self.device.clone());
-                let measured = tokio::task::spawn_blocking(move || {
-                    compare::measure(&scene, rendered, exact, device, timings)
-                })
-                .await
-                .map_err(|e| ApiError::Internal(format!("measuring the comparison: {e}")))?;
-                Ok(measured?)
+                let measured =
+                    tokio::task::spawn_blocking(move || compare::measure(&scene, rendered, exact, device, timings))
+                        .await
+                        .map_err(|e| ApiError::Internal(format!("measuring the comparison: {e}")))?;
+                Ok(Compared { comparison: measured?, reference_cached })
             })
             .await
     }

@@ -52,6 +52,9 @@ pub const DEFAULT_MAX_PIXELS: u64 = 4096 * 4096;
 /// The most connections open at once; one more is answered 503 and closed.
 pub const MAX_CONNECTIONS: usize = 256;
 
+/// Threads that encode PNGs and measure comparisons.
+const BLOCKING_THREADS: usize = 4;
+
 /// How long a client may take to send a request's head.
 const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -114,8 +117,6 @@ pub struct Stats {
     pub references: AtomicU64,
     /// Requests answered 409.
     pub superseded: AtomicU64,
-    /// Jobs skipped because no one waited for them any more.
-    pub cancelled: AtomicU64,
     /// Requests answered 503 because the queue was full.
     pub refused_busy: AtomicU64,
     /// Other refusals (403, 404, 413, 422, …).
@@ -145,7 +146,8 @@ impl Server {
         })?;
         let listener = std::net::TcpListener::bind(options.bind)
             .map_err(|e| ServeError::Bind { addr: options.bind, message: e.to_string() })?;
-        let addr = listener.local_addr().map_err(|e| ServeError::Bind { addr: options.bind, message: e.to_string() })?;
+        let addr =
+            listener.local_addr().map_err(|e| ServeError::Bind { addr: options.bind, message: e.to_string() })?;
         let token = Token::generate().map_err(|e| ServeError::Token(e.to_string()))?;
         let stats = Arc::new(Stats::default());
         let gpu = worker::Gpu::start(options.renderer.clone(), stats.clone())?;
@@ -172,9 +174,12 @@ impl Server {
 
     /// Serves until `shutdown` resolves, then stops as the module notes say.
     pub fn run(self, shutdown: impl Future<Output = ()>) -> Result<(), ServeError> {
+        // The blocking pool encodes PNGs and measures comparisons: a few threads
+        // are enough for two cores' worth of rendering, and bound the memory.
         let runtime = tokio::runtime::Builder::new_current_thread()
             .enable_io()
             .enable_time()
+            .max_blocking_threads(BLOCKING_THREADS)
             .build()
             .map_err(|e| ServeError::Runtime(e.to_string()))?;
         let served = runtime.block_on(self.serve(shutdown));

@@ -28,13 +28,13 @@ pub enum ClientKey {
 pub struct Popped<J> {
     pub client: ClientKey,
     pub job: J,
-    /// Jobs whose requester had gone, dropped on the way to this one.
-    pub skipped: usize,
 }
 
 struct QueueState<J> {
     waiting: VecDeque<(ClientKey, J)>,
     in_flight: Vec<ClientKey>,
+    /// Jobs dropped unstarted because their requester had gone.
+    abandoned: u64,
     closed: bool,
 }
 
@@ -47,7 +47,12 @@ pub struct JobQueue<J> {
 impl<J> Default for JobQueue<J> {
     fn default() -> Self {
         JobQueue {
-            state: Mutex::new(QueueState { waiting: VecDeque::new(), in_flight: Vec::new(), closed: false }),
+            state: Mutex::new(QueueState {
+                waiting: VecDeque::new(),
+                in_flight: Vec::new(),
+                abandoned: 0,
+                closed: false,
+            }),
             changed: Condvar::new(),
         }
     }
@@ -70,22 +75,22 @@ impl<J> JobQueue<J> {
     }
 
     /// The next job whose client has none in flight, dropping on the way every job
-    /// that is `abandoned`; waits for one. `None` once the queue is closed. The
-    /// client is in flight until [`finish`](Self::finish).
+    /// that is `abandoned` (counted: [`abandoned`](Self::abandoned)); waits for one.
+    /// `None` once the queue is closed. The client is in flight until
+    /// [`finish`](Self::finish).
     pub fn pop(&self, abandoned: impl Fn(&J) -> bool) -> Option<Popped<J>> {
         let mut state = self.lock();
-        let mut skipped = 0;
         loop {
             if state.closed {
                 return None;
             }
             let before = state.waiting.len();
             state.waiting.retain(|(_, job)| !abandoned(job));
-            skipped += before - state.waiting.len();
+            state.abandoned += (before - state.waiting.len()) as u64;
             let next = state.waiting.iter().position(|(client, _)| !state.in_flight.contains(client));
             if let Some((client, job)) = next.and_then(|i| state.waiting.remove(i)) {
                 state.in_flight.push(client.clone());
-                return Some(Popped { client, job, skipped });
+                return Some(Popped { client, job });
             }
             state = self.changed.wait(state).unwrap_or_else(|e| e.into_inner());
         }
@@ -121,6 +126,11 @@ impl<J> JobQueue<J> {
     /// How many jobs are in flight.
     pub fn in_flight(&self) -> usize {
         self.lock().in_flight.len()
+    }
+
+    /// How many jobs `pop` dropped unstarted, since the queue was made.
+    pub fn abandoned(&self) -> u64 {
+        self.lock().abandoned
     }
 }
 
@@ -224,7 +234,7 @@ mod tests {
             queue.push(ClientKey::Anonymous(job), job as i32).unwrap();
         }
         let popped = queue.pop(|&job| job < 4).unwrap();
-        assert_eq!((popped.job, popped.skipped), (4, 3));
+        assert_eq!((popped.job, queue.abandoned()), (4, 3));
         let waiter = {
             let queue = queue.clone();
             // Job 5's client is free, but it is abandoned too: pop waits.
@@ -232,6 +242,7 @@ mod tests {
         };
         std::thread::sleep(std::time::Duration::from_millis(50));
         assert_eq!(queue.close(), Vec::<i32>::new(), "job 5 was dropped by the waiting pop");
+        assert_eq!(queue.abandoned(), 4, "and counted at once");
         assert_eq!(waiter.join().unwrap(), None);
         assert_eq!(queue.push(ClientKey::Anonymous(9), 9), Err(9), "closed");
     }

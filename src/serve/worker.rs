@@ -72,13 +72,8 @@ async fn run<W, T>(queue: &JobQueue<Job<W, T>>, client: ClientKey, work: W) -> R
 }
 
 /// Takes jobs from `queue` until it is closed, answering each with `work`'s result.
-fn serve_queue<W, T>(
-    queue: &JobQueue<Job<W, T>>,
-    stats: &Stats,
-    mut work: impl FnMut(W) -> Result<T, WorkError>,
-) {
+fn serve_queue<W, T>(queue: &JobQueue<Job<W, T>>, mut work: impl FnMut(W) -> Result<T, WorkError>) {
     while let Some(popped) = queue.pop(|job| job.answer.is_closed()) {
-        stats.cancelled.fetch_add(popped.skipped as u64, Ordering::Relaxed);
         let Job { work: w, queued, answer } = popped.job;
         let start = Instant::now();
         let result = work(w);
@@ -120,7 +115,7 @@ impl Gpu {
                             return;
                         }
                     };
-                    serve_queue(&queue, &stats, |work| {
+                    serve_queue(&queue, |work| {
                         let done = render(&mut renderer, work)?;
                         stats.rendered.fetch_add(1, Ordering::Relaxed);
                         Ok(done)
@@ -153,9 +148,9 @@ impl Gpu {
         run(&self.queue, client, work).await
     }
 
-    /// Jobs waiting, and in flight.
-    pub fn load(&self) -> (usize, usize) {
-        (self.queue.len(), self.queue.in_flight())
+    /// Jobs waiting, in flight, and dropped unstarted (no one waited any more).
+    pub fn load(&self) -> (usize, usize, u64) {
+        (self.queue.len(), self.queue.in_flight(), self.queue.abandoned())
     }
 
     /// Drops the waiting jobs, lets the one in flight finish, and waits for the
@@ -237,7 +232,7 @@ impl Exact {
                         .start_handler(|_| crate::jobs::pipeline::yield_to_rendering())
                         .build()
                         .expect("a thread pool");
-                    serve_queue(&queue, &stats, |work| {
+                    serve_queue(&queue, |work| {
                         let done = pool.install(|| exact(work))?;
                         if matches!(done, ExactDone::Reference(_)) {
                             stats.references.fetch_add(1, Ordering::Relaxed);
@@ -255,9 +250,9 @@ impl Exact {
         run(&self.queue, client, work).await
     }
 
-    /// Jobs waiting, and in flight.
-    pub fn load(&self) -> (usize, usize) {
-        (self.queue.len(), self.queue.in_flight())
+    /// Jobs waiting, in flight, and dropped unstarted (no one waited any more).
+    pub fn load(&self) -> (usize, usize, u64) {
+        (self.queue.len(), self.queue.in_flight(), self.queue.abandoned())
     }
 
     /// Drops the waiting jobs and waits for the one in flight.
@@ -281,7 +276,9 @@ impl Drop for Exact {
 fn exact(work: ExactWork) -> Result<ExactDone, WorkError> {
     use rayon::prelude::*;
     match work {
-        ExactWork::Reference(scene) => Ok(ExactDone::Reference(reference::render(&scene, &ReferenceOptions::default())?)),
+        ExactWork::Reference(scene) => {
+            Ok(ExactDone::Reference(reference::render(&scene, &ReferenceOptions::default())?))
+        }
         ExactWork::SurfaceParams(scene) => {
             let tracer = Tracer::new(&scene)?;
             let width = scene.width as usize;

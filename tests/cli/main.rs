@@ -11,4 +11,5 @@ mod diff;
 mod docs;
 mod jobs;
 mod regress;
+mod serve;
 mod slurm;
