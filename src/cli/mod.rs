@@ -7,7 +7,8 @@
 //! - `2`: an error: bad arguments or input, no driver, a failed render. The message
 //!   says what and where, and nothing half-written is left behind;
 //! - `130` / `143`: interrupted by SIGINT / SIGTERM, after finishing the file being
-//!   written and removing temporary files.
+//!   written and removing temporary files (`serve` runs until a signal stops it, and
+//!   exits 0 then: that is how it ends).
 
 mod advice;
 mod bench;
@@ -38,7 +39,7 @@ use std::process::ExitCode;
     version,
     about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions",
     after_help = "Exit status: 0 success, 1 images differ / regression (diff, regress), 2 error, \
-                  130/143 interrupted by SIGINT/SIGTERM."
+                  130/143 interrupted by SIGINT/SIGTERM (serve: 0)."
 )]
 struct Cli {
     /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).

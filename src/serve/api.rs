@@ -201,6 +201,23 @@ impl Query {
         Ok(Query(pairs))
     }
 
+    /// Refuses a parameter that `path` does not take (a typo is not ignored).
+    fn check(&self, path: &str) -> Result<()> {
+        let takes: &[&str] = match path {
+            "/render.png" => &["token", "file", "set", "client", "seq", "convention"],
+            "/heatmap.png" => &["token", "file", "set", "client", "seq", "pair"],
+            "/reference.png" | "/metrics.json" | "/st.bin" => &["token", "file", "set", "client", "seq"],
+            "/api/scene" => &["token", "file", "set"],
+            _ => &["token"],
+        };
+        match self.0.iter().find(|(k, _)| !takes.contains(&k.as_str())) {
+            Some((k, _)) => {
+                Err(ApiError::BadRequest(format!("{k}: {path} takes no such parameter; it takes {}", takes.join(", "))))
+            }
+            None => Ok(()),
+        }
+    }
+
     fn get(&self, key: &str) -> Option<&str> {
         self.0.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
     }
@@ -364,6 +381,7 @@ impl App {
         }
         let method = request.method().clone();
         let path = request.uri().path().to_string();
+        query.check(&path)?;
         let endpoint = match path.as_str() {
             "/render.png" => Some(Endpoint::Render),
             "/reference.png" => Some(Endpoint::Reference),

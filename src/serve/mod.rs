@@ -180,6 +180,9 @@ impl Server {
             .enable_io()
             .enable_time()
             .max_blocking_threads(BLOCKING_THREADS)
+            // Kept, not ended when idle and started again: each new thread may take
+            // a fresh allocator arena.
+            .thread_keep_alive(Duration::from_secs(24 * 3600))
             .build()
             .map_err(|e| ServeError::Runtime(e.to_string()))?;
         let served = runtime.block_on(self.serve(shutdown));

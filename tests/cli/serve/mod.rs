@@ -398,6 +398,12 @@ fn images_and_metrics_are_what_render_reference_and_compare_write_for_the_same_s
         assert_eq!(image.get_pixel(0, 0).0, [72, 72, 72], "{pair}: the corner sees no surface");
     }
     assert_eq!(served.get(&format!("/heatmap.png?pair=eye{query}")).status, 400);
+    let typo = served.get(&format!("/render.png?conventon=eye{query}"));
+    assert_eq!(typo.status, 400);
+    assert_eq!(
+        typo.text().trim(),
+        "conventon: /render.png takes no such parameter; it takes token, file, set, client, seq, convention"
+    );
     let scale = served.get("/api/heatmap-scale").json();
     assert_eq!((scale["colors"].as_array().unwrap().len(), &scale["colors"][0]), (256, &serde_json::json!([0, 0, 4])));
 
@@ -531,12 +537,12 @@ fn load(served: &Served, round: usize) -> Vec<u16> {
                 for n in 0..EACH {
                     let seq = round * EACH + n;
                     let amplitude = 0.001 * (1 + (c * 7 + seq) % 97) as f64;
-                    let scene =
-                        format!("client=c{c}&seq={seq}&set=width=32&set=height=32&set=bump.amplitude={amplitude}");
+                    let scene = format!("set=width=96&set=height=96&set=bump.amplitude={amplitude}");
+                    let page = format!("client=c{c}&seq={seq}&{scene}");
                     let target = match n % 5 {
-                        0 => format!("/render.png?convention=eye&{scene}"),
-                        1 => format!("/render.png?convention=surface-local&{scene}"),
-                        2 => format!("/metrics.json?{scene}"),
+                        0 => format!("/render.png?convention=eye&{page}"),
+                        1 => format!("/render.png?convention=surface-local&{page}"),
+                        2 => format!("/metrics.json?{page}"),
                         3 => "/api/schema?".into(),
                         _ => format!("/api/scene?{scene}"),
                     };
@@ -553,28 +559,32 @@ fn load(served: &Served, round: usize) -> Vec<u16> {
 fn fifty_clients_over_a_thousand_requests_are_all_answered_with_the_memory_flat() {
     let served = Served::start(&[]);
     let pid = served.pid();
+    // A first round of 500 warms every pool, cache and allocator arena up; then 1000
+    // more in two rounds, the RSS sampled after each. A leak grows each round alike.
+    let warm_up = load(&served, 0);
+    assert!(warm_up.iter().all(|&s| s == 200 || s == 503), "{warm_up:?}");
+    let mut rss = vec![rss_kb(pid)];
     let start = Instant::now();
-    // Two rounds of 500: the first warms every pool, cache and arena up; a leak would
-    // grow the second as much as the first.
-    let first = load(&served, 0);
-    let warm = rss_kb(pid);
-    let second = load(&served, 1);
-    let last = rss_kb(pid);
+    let mut statuses = Vec::new();
+    for round in 1..=2 {
+        statuses.extend(load(&served, round));
+        rss.push(rss_kb(pid));
+    }
     let seconds = start.elapsed().as_secs_f64();
-    let statuses: Vec<u16> = first.into_iter().chain(second).collect();
     let count = |s: u16| statuses.iter().filter(|&&x| x == s).count();
     assert_eq!(statuses.len(), 1000);
     let (ok, busy) = (count(200), count(503));
-    assert_eq!(ok + busy, statuses.len(), "answered 200, or 503 when the queue is full: {statuses:?}");
+    let other: Vec<&u16> = statuses.iter().filter(|&&s| s != 200 && s != 503).collect();
+    assert!(other.is_empty(), "answered 200, or 503 when the queue is full; also {} others: {other:?}", other.len());
     assert!(ok >= statuses.len() * 9 / 10, "{ok} of {} answered 200", statuses.len());
     eprintln!(
-        "1000 requests from 50 clients in {seconds:.1} s ({:.0}/s): {ok} × 200, {busy} × 503; RSS after the first \
-         500 {} kB, after the second {} kB",
+        "1000 requests from 50 clients in {seconds:.1} s ({:.0}/s): {ok} × 200, {busy} × 503; RSS after the warm-up \
+         and after each 500: {rss:?} kB",
         statuses.len() as f64 / seconds,
-        warm,
-        last
     );
     let stats = served.stats();
     assert_eq!((&stats["queued"], &stats["in_flight"]), (&0.into(), &0.into()), "{stats}");
-    assert!(last <= warm + 4 * 1024, "RSS grew from {warm} kB to {last} kB over the second 500 requests");
+    // At 96², one image leaked per render would be 27 kB × 400 renders = 11 MB.
+    let (warm, peak) = (rss[0], *rss.iter().max().unwrap());
+    assert!(peak <= warm + 8 * 1024, "RSS grew from {warm} kB to {peak} kB over 1000 requests: {rss:?}");
 }
