@@ -8,6 +8,7 @@ use super::security::{Hosts, Token};
 use super::worker::{Exact, ExactDone, ExactWork, Gpu, GpuDone, GpuWork, WorkError};
 use super::{page, schema, ServerScene, Stats};
 use crate::compare::{self, CompareError, Comparison, DeviceSummary, PairKind, Rendered, Timings};
+use crate::gpu::DeviceInfo;
 use crate::png_io::{self, ColorType, Pixels, Record};
 use crate::reference::Reference;
 use crate::render::Variant;
@@ -277,12 +278,12 @@ impl App {
         root: Root,
         scene: ServerScene,
         max_pixels: u64,
-        gpu: Gpu,
+        (gpu, device): (Gpu, DeviceInfo),
         exact: Exact,
         stats: Arc<Stats>,
     ) -> App {
-        let record = Record::of_device(gpu.device());
-        let device = DeviceSummary::from_info(gpu.device());
+        let record = Record::of_device(&device);
+        let device = DeviceSummary::from_info(&device);
         // The last few scenes' results, and never more pixels than a few of the
         // largest scenes allowed.
         let pixels = max_pixels.max(4 * 512 * 512);

@@ -150,10 +150,11 @@ impl Server {
             listener.local_addr().map_err(|e| ServeError::Bind { addr: options.bind, message: e.to_string() })?;
         let token = Token::generate().map_err(|e| ServeError::Token(e.to_string()))?;
         let stats = Arc::new(Stats::default());
-        let gpu = worker::Gpu::start(options.renderer.clone(), stats.clone())?;
+        let (gpu, device) = worker::start_gpu(options.renderer.clone(), stats.clone())?;
         let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-        let exact = worker::Exact::start(threads, stats.clone());
-        let app = App::new(token, Hosts::new(addr), root, options.scene, options.max_pixels, gpu, exact, stats);
+        let exact = worker::start_exact(threads, stats.clone());
+        let app =
+            App::new(token, Hosts::new(addr), root, options.scene, options.max_pixels, (gpu, device), exact, stats);
         Ok(Server { app: Arc::new(app), listener, addr })
     }
 

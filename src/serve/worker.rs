@@ -63,12 +63,62 @@ struct Job<W, T> {
     answer: Answer<T>,
 }
 
-/// Runs `work` in `queue`'s next free slot and waits for its answer.
-async fn run<W, T>(queue: &JobQueue<Job<W, T>>, client: ClientKey, work: W) -> Result<(T, JobTimes), WorkError> {
-    let (answer, done) = oneshot::channel();
-    queue.push(client, Job { work, queued: Instant::now(), answer }).map_err(|_| WorkError::ShuttingDown)?;
-    // A dropped sender: the queue was closed before the job ran.
-    done.await.unwrap_or(Err(WorkError::ShuttingDown))
+/// A thread that does one kind of work, fed by a [`JobQueue`].
+pub struct Worker<W, T> {
+    queue: Arc<JobQueue<Job<W, T>>>,
+    thread: Mutex<Option<JoinHandle<()>>>,
+    name: &'static str,
+}
+
+impl<W: Send + 'static, T: Send + 'static> Worker<W, T> {
+    /// Starts thread `name`, which runs `body` with the queue: `body` takes jobs
+    /// with [`serve_queue`] until the queue is closed.
+    fn spawn(name: &'static str, body: impl FnOnce(&JobQueue<Job<W, T>>) + Send + 'static) -> Worker<W, T> {
+        let queue: Arc<JobQueue<Job<W, T>>> = Arc::default();
+        let thread = {
+            let queue = queue.clone();
+            std::thread::Builder::new()
+                .name(format!("bumpmap-{name}"))
+                .spawn(move || body(&queue))
+                .unwrap_or_else(|e| panic!("spawn the {name} thread: {e}"))
+        };
+        Worker { queue, thread: Mutex::new(Some(thread)), name }
+    }
+
+    /// Queues `work` for `client` (one job of each client at a time) and waits for
+    /// its answer.
+    pub async fn run(&self, client: ClientKey, work: W) -> Result<(T, JobTimes), WorkError> {
+        let (answer, done) = oneshot::channel();
+        let job = Job { work, queued: Instant::now(), answer };
+        self.queue.push(client, job).map_err(|_| WorkError::ShuttingDown)?;
+        // A dropped sender: the queue was closed before the job ran.
+        done.await.unwrap_or(Err(WorkError::ShuttingDown))
+    }
+}
+
+impl<W, T> Worker<W, T> {
+    /// Jobs waiting, in flight, and dropped unstarted (no one waited any more).
+    pub fn load(&self) -> (usize, usize, u64) {
+        (self.queue.len(), self.queue.in_flight(), self.queue.abandoned())
+    }
+
+    /// Drops the waiting jobs (their requesters are answered 503), lets the one in
+    /// flight finish, and waits for the thread to end.
+    pub fn stop(&self) {
+        drop(self.queue.close());
+        let thread = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(thread) = thread {
+            if let Err(panic) = thread.join() {
+                log::error!("the {} thread panicked: {}", self.name, crate::jobs::pipeline::panic_message(panic));
+            }
+        }
+    }
+}
+
+impl<W, T> Drop for Worker<W, T> {
+    fn drop(&mut self) {
+        self.stop();
+    }
 }
 
 /// Takes jobs from `queue` until it is closed, answering each with `work`'s result.
@@ -87,88 +137,36 @@ fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-/// The render thread and its queue.
-pub struct Gpu {
-    queue: Arc<JobQueue<Job<GpuWork, GpuDone>>>,
-    thread: Mutex<Option<JoinHandle<()>>>,
-    device: DeviceInfo,
-}
+/// The render thread.
+pub type Gpu = Worker<GpuWork, GpuDone>;
 
-impl Gpu {
-    /// Starts the render thread and opens the device on it; fails as
-    /// [`Renderer::new`] does.
-    pub fn start(options: RendererOptions, stats: Arc<Stats>) -> Result<Gpu, RenderError> {
-        let queue: Arc<JobQueue<Job<GpuWork, GpuDone>>> = Arc::default();
-        let (ready, opened) = std::sync::mpsc::channel();
-        let thread = {
-            let queue = queue.clone();
-            std::thread::Builder::new()
-                .name("bumpmap-render".into())
-                .spawn(move || {
-                    let mut renderer = match Renderer::new(&options) {
-                        Ok(renderer) => {
-                            let _ = ready.send(Ok(renderer.device_info().clone()));
-                            renderer
-                        }
-                        Err(e) => {
-                            let _ = ready.send(Err(e));
-                            return;
-                        }
-                    };
-                    serve_queue(&queue, |work| {
-                        let done = render(&mut renderer, work)?;
-                        stats.rendered.fetch_add(1, Ordering::Relaxed);
-                        Ok(done)
-                    });
-                    // The renderer is dropped here, on its own thread: device idle,
-                    // every allocation freed.
-                })
-                .expect("spawn the render thread")
+/// Starts the render thread and opens the device on it (fails as [`Renderer::new`]
+/// does); the thread keeps the one renderer until it is stopped.
+pub fn start_gpu(options: RendererOptions, stats: Arc<Stats>) -> Result<(Gpu, DeviceInfo), RenderError> {
+    let (ready, opened) = std::sync::mpsc::channel();
+    let gpu = Gpu::spawn("render", move |queue| {
+        let mut renderer = match Renderer::new(&options) {
+            Ok(renderer) => {
+                let _ = ready.send(Ok(renderer.device_info().clone()));
+                renderer
+            }
+            Err(e) => {
+                let _ = ready.send(Err(e));
+                return;
+            }
         };
-        match opened.recv() {
-            Ok(Ok(device)) => Ok(Gpu { queue, thread: Mutex::new(Some(thread)), device }),
-            Ok(Err(e)) => {
-                let _ = thread.join();
-                Err(e)
-            }
-            Err(_) => {
-                let panic = thread.join().err().map(crate::jobs::pipeline::panic_message).unwrap_or_default();
-                panic!("the render thread ended before opening the device: {panic}")
-            }
-        }
-    }
-
-    /// The device frames are drawn on.
-    pub fn device(&self) -> &DeviceInfo {
-        &self.device
-    }
-
-    /// Renders `work` for `client` (one job of each client at a time).
-    pub async fn run(&self, client: ClientKey, work: GpuWork) -> Result<(GpuDone, JobTimes), WorkError> {
-        run(&self.queue, client, work).await
-    }
-
-    /// Jobs waiting, in flight, and dropped unstarted (no one waited any more).
-    pub fn load(&self) -> (usize, usize, u64) {
-        (self.queue.len(), self.queue.in_flight(), self.queue.abandoned())
-    }
-
-    /// Drops the waiting jobs, lets the one in flight finish, and waits for the
-    /// renderer to be torn down.
-    pub fn stop(&self) {
-        drop(self.queue.close());
-        let thread = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take();
-        if let Some(thread) = thread {
-            if let Err(panic) = thread.join() {
-                log::error!("the render thread panicked: {}", crate::jobs::pipeline::panic_message(panic));
-            }
-        }
-    }
-}
-
-impl Drop for Gpu {
-    fn drop(&mut self) {
-        self.stop();
+        serve_queue(queue, |work| {
+            let done = render(&mut renderer, work)?;
+            stats.rendered.fetch_add(1, Ordering::Relaxed);
+            Ok(done)
+        });
+        // The renderer is dropped here, on its own thread: device idle, every
+        // allocation freed.
+    });
+    match opened.recv() {
+        Ok(Ok(device)) => Ok((gpu, device)),
+        Ok(Err(e)) => Err(e),
+        Err(_) => panic!("the render thread ended before opening the device"),
     }
 }
 
@@ -210,67 +208,27 @@ pub enum ExactDone {
     SurfaceParams(Vec<[f32; 2]>),
 }
 
-/// The exact thread and its queue.
-pub struct Exact {
-    queue: Arc<JobQueue<Job<ExactWork, ExactDone>>>,
-    thread: Mutex<Option<JoinHandle<()>>>,
-}
+/// The exact thread.
+pub type Exact = Worker<ExactWork, ExactDone>;
 
-impl Exact {
-    /// Starts the exact thread, with a pool of `threads` below the render thread's
-    /// priority for the per-pixel work.
-    pub fn start(threads: usize, stats: Arc<Stats>) -> Exact {
-        let queue: Arc<JobQueue<Job<ExactWork, ExactDone>>> = Arc::default();
-        let thread = {
-            let queue = queue.clone();
-            std::thread::Builder::new()
-                .name("bumpmap-exact".into())
-                .spawn(move || {
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads.max(1))
-                        .thread_name(|i| format!("bumpmap-exact-{i}"))
-                        .start_handler(|_| crate::jobs::pipeline::yield_to_rendering())
-                        .build()
-                        .expect("a thread pool");
-                    serve_queue(&queue, |work| {
-                        let done = pool.install(|| exact(work))?;
-                        if matches!(done, ExactDone::Reference(_)) {
-                            stats.references.fetch_add(1, Ordering::Relaxed);
-                        }
-                        Ok(done)
-                    });
-                })
-                .expect("spawn the exact thread")
-        };
-        Exact { queue, thread: Mutex::new(Some(thread)) }
-    }
-
-    /// Computes `work` (requests of one client one at a time, as on the GPU).
-    pub async fn run(&self, client: ClientKey, work: ExactWork) -> Result<(ExactDone, JobTimes), WorkError> {
-        run(&self.queue, client, work).await
-    }
-
-    /// Jobs waiting, in flight, and dropped unstarted (no one waited any more).
-    pub fn load(&self) -> (usize, usize, u64) {
-        (self.queue.len(), self.queue.in_flight(), self.queue.abandoned())
-    }
-
-    /// Drops the waiting jobs and waits for the one in flight.
-    pub fn stop(&self) {
-        drop(self.queue.close());
-        let thread = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take();
-        if let Some(thread) = thread {
-            if let Err(panic) = thread.join() {
-                log::error!("the exact thread panicked: {}", crate::jobs::pipeline::panic_message(panic));
+/// Starts the exact thread, with a pool of `threads` below the render thread's
+/// priority for the per-pixel work.
+pub fn start_exact(threads: usize, stats: Arc<Stats>) -> Exact {
+    Exact::spawn("exact", move |queue| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .thread_name(|i| format!("bumpmap-exact-{i}"))
+            .start_handler(|_| crate::jobs::pipeline::yield_to_rendering())
+            .build()
+            .expect("a thread pool");
+        serve_queue(queue, |work| {
+            let done = pool.install(|| exact(work))?;
+            if matches!(done, ExactDone::Reference(_)) {
+                stats.references.fetch_add(1, Ordering::Relaxed);
             }
-        }
-    }
-}
-
-impl Drop for Exact {
-    fn drop(&mut self) {
-        self.stop();
-    }
+            Ok(done)
+        });
+    })
 }
 
 fn exact(work: ExactWork) -> Result<ExactDone, WorkError> {

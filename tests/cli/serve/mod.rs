@@ -79,6 +79,12 @@ impl Served {
         Request::new("GET", self.with_token(target)).send(self.addr)
     }
 
+    /// `get` on a thread of its own, for a request that takes a while.
+    fn get_in_background(&self, target: &str) -> std::thread::JoinHandle<Reply> {
+        let (request, addr) = (Request::new("GET", self.with_token(target)), self.addr);
+        std::thread::spawn(move || request.send(addr))
+    }
+
     fn post(&self, target: &str, body: &str) -> Reply {
         Request::new("POST", self.with_token(target)).body(body).send(self.addr)
     }
@@ -423,11 +429,7 @@ const SLOW: &str = "set=width=640&set=height=640";
 #[test]
 fn a_newer_seq_from_the_same_client_supersedes_the_older_requests_and_a_stale_one_is_refused() {
     let served = Served::start(&[]);
-    let addr = served.addr;
-    let older = {
-        let target = served.with_token(&format!("/reference.png?client=page-1&seq=1&{SLOW}"));
-        std::thread::spawn(move || Request::new("GET", target).send(addr))
-    };
+    let older = served.get_in_background(&format!("/reference.png?client=page-1&seq=1&{SLOW}"));
     served.wait_for("the older request to be at work", |s| s["in_flight"] == 1);
     let sibling = served.get(&format!("/render.png?client=page-1&seq=1&{SMALL}"));
     assert_eq!(sibling.status, 200, "the same seq belongs to the same state");
@@ -447,10 +449,7 @@ fn a_newer_seq_from_the_same_client_supersedes_the_older_requests_and_a_stale_on
 fn a_client_that_goes_away_cancels_its_queued_work() {
     let served = Served::start(&[]);
     let addr = served.addr;
-    let busy = {
-        let target = served.with_token(&format!("/reference.png?{SLOW}"));
-        std::thread::spawn(move || Request::new("GET", target).send(addr))
-    };
+    let busy = served.get_in_background(&format!("/reference.png?{SLOW}"));
     served.wait_for("the first reference to be at work", |s| s["in_flight"] == 1);
     // Another scene's reference waits behind it; its client hangs up.
     let mut gone = client::connect(addr);
@@ -469,10 +468,7 @@ fn sigint_and_sigterm_stop_the_server_cleanly_after_the_answer_in_flight() {
         let served = Served::start(&[]);
         assert_eq!(served.get(&format!("/render.png?{SMALL}")).status, 200);
         let addr = served.addr;
-        let in_flight = {
-            let target = served.with_token(&format!("/reference.png?{SLOW}"));
-            std::thread::spawn(move || Request::new("GET", target).send(addr))
-        };
+        let in_flight = served.get_in_background(&format!("/reference.png?{SLOW}"));
         served.wait_for("the reference to be at work", |s| s["in_flight"] == 1);
         let (status, stderr) = served.stop(signal);
         assert_eq!(status.code(), Some(0), "signal {signal}: {stderr}");
