@@ -18,8 +18,8 @@ fn env_or(name: &str, default: usize) -> usize {
 }
 
 /// Milliseconds from sending `targets` at once (one connection each) to the last
-/// byte of the last answer.
-fn at_once(addr: SocketAddr, targets: &[String]) -> f64 {
+/// byte of the last answer, and the answers' `Server-Timing` entries.
+fn at_once(addr: SocketAddr, targets: &[String]) -> (f64, Vec<(String, f64)>) {
     let start = Instant::now();
     let threads: Vec<_> = targets
         .iter()
@@ -28,11 +28,32 @@ fn at_once(addr: SocketAddr, targets: &[String]) -> f64 {
             std::thread::spawn(move || request.send(addr))
         })
         .collect();
+    let mut timings = Vec::new();
     for t in threads {
         let reply = t.join().unwrap();
         assert_eq!(reply.status, 200, "{}", reply.text());
+        for entry in reply.header("server-timing").unwrap_or("").split(", ") {
+            if let Some((name, rest)) = entry.split_once(";dur=") {
+                timings.push((name.to_string(), rest.split(';').next().unwrap().parse().unwrap()));
+            }
+        }
     }
-    start.elapsed().as_secs_f64() * 1e3
+    (start.elapsed().as_secs_f64() * 1e3, timings)
+}
+
+/// The request-to-last-byte times of `rounds`, and each server-side entry's times.
+fn measure(rounds: impl Iterator<Item = (f64, Vec<(String, f64)>)>) -> (Vec<f64>, Vec<(String, Vec<f64>)>) {
+    let (mut total, mut entries) = (Vec::new(), Vec::<(String, Vec<f64>)>::new());
+    for (ms, timings) in rounds {
+        total.push(ms);
+        for (name, dur) in timings {
+            match entries.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, v)) => v.push(dur),
+                None => entries.push((name, vec![dur])),
+            }
+        }
+    }
+    (total, entries)
 }
 
 /// `min / median / p90` of `ms`.
@@ -73,14 +94,19 @@ fn main() {
     for n in 0..3 {
         at_once(addr, &pair(n));
     }
-    let mut both: Vec<f64> = (0..rounds).map(|n| at_once(addr, &pair(100 + n))).collect();
-    let mut one: Vec<f64> = (0..rounds).map(|n| at_once(addr, &pair(200 + n)[1..])).collect();
-    let mut reference: Vec<f64> =
-        (0..rounds.min(10)).map(|n| at_once(addr, &[format!("/reference.png?{}", scene(300 + n))])).collect();
-    println!("bumpmap serve, {size}×{size}, default scene, {rounds} rounds (min / median / p90), request to last byte:");
-    println!("  both conventions at once  {}", summary(&mut both));
-    println!("  eye alone                 {}", summary(&mut one));
-    println!("  reference (new scene)     {}", summary(&mut reference));
+    let both = measure((0..rounds).map(|n| at_once(addr, &pair(100 + n))));
+    let one = measure((0..rounds).map(|n| at_once(addr, &pair(200 + n)[1..])));
+    let reference =
+        measure((0..rounds.min(10)).map(|n| at_once(addr, &[format!("/reference.png?{}", scene(300 + n))])));
+    println!("bumpmap serve, {size}×{size}, default scene, {rounds} rounds (min / median / p90):");
+    for (what, (mut total, entries)) in
+        [("both conventions at once", both), ("eye alone", one), ("reference (new scene)", reference)]
+    {
+        println!("  {what:<25} request to last byte {}", summary(&mut total));
+        for (name, mut ms) in entries.into_iter().filter(|(n, _)| n != "total") {
+            println!("  {:<25}   server {name:<9}      {}", "", summary(&mut ms));
+        }
+    }
     stop.send(()).unwrap();
     serving.join().unwrap().unwrap();
 }
