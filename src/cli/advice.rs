@@ -118,6 +118,8 @@ mod tests {
         assert!(text.len() > worded.len() && format!("{job:#}").ends_with(&text[worded.len()..]), "{text}");
         let compare = Error::from(CompareError::Render(RenderError::Gpu(lost())));
         assert!(describe(&compare).contains("rerun the command"), "{}", describe(&compare));
+        let serve = Error::from(ServeError::Render(RenderError::Gpu(GpuError::NoDevice { detail: String::new() })));
+        assert!(describe(&serve).ends_with("apt-get install mesa-vulkan-drivers libvulkan1"), "{}", describe(&serve));
         // Anything else reads as `{:#}` does.
         let plain = anyhow::anyhow!("inner").context("outer");
         assert_eq!(describe(&plain), format!("{plain:#}"));
