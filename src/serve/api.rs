@@ -284,8 +284,8 @@ impl App {
     ) -> App {
         let record = Record::of_device(&device);
         let device = DeviceSummary::from_info(&device);
-        // The last few scenes' results, and never more pixels than a few of the
-        // largest scenes allowed.
+        // The last four scenes' results, in the pixels of one scene of the largest
+        // size allowed (or of four at 512²): a 4096² comparison alone holds 1.5 GB.
         let pixels = max_pixels.max(4 * 512 * 512);
         App {
             token,

@@ -423,8 +423,9 @@ fn images_and_metrics_are_what_render_reference_and_compare_write_for_the_same_s
     assert!(values[centre].abs() < 0.1 && values[centre + 1].abs() < 1.0, "{:?}", &values[centre..centre + 2]);
 }
 
-/// A slow reference: 640² of the default scene takes a few hundred ms on 2 cores.
-const SLOW: &str = "set=width=640&set=height=640";
+/// A slow reference: 800² of the default scene takes about a second (debug build, 2
+/// cores), time for the tests to queue other work behind it.
+const SLOW: &str = "set=width=800&set=height=800";
 
 #[test]
 fn a_newer_seq_from_the_same_client_supersedes_the_older_requests_and_a_stale_one_is_refused() {
@@ -433,6 +434,7 @@ fn a_newer_seq_from_the_same_client_supersedes_the_older_requests_and_a_stale_on
     served.wait_for("the older request to be at work", |s| s["in_flight"] == 1);
     let sibling = served.get(&format!("/render.png?client=page-1&seq=1&{SMALL}"));
     assert_eq!(sibling.status, 200, "the same seq belongs to the same state");
+    assert!(!older.is_finished(), "the render did not wait for the reference, off the render path");
     let newer = served.get(&format!("/render.png?client=page-1&seq=2&{SMALL}"));
     assert_eq!(newer.status, 200);
     let older = older.join().unwrap();
