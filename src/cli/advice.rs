@@ -4,6 +4,7 @@
 
 use anyhow::Error;
 use bumpmap::compare::CompareError;
+use bumpmap::gpu::drivers::{self, Absence};
 use bumpmap::gpu::GpuError;
 use bumpmap::jobs::JobError;
 use bumpmap::render::RenderError;
@@ -12,6 +13,8 @@ use bumpmap::render::RenderError;
 pub const DRIVER_PACKAGES: &str = "mesa-vulkan-drivers libvulkan1";
 /// The Debian package with the Khronos validation layer.
 pub const LAYER_PACKAGE: &str = "vulkan-validationlayers";
+/// The Debian package that ships SwiftShader (in Chromium's library folder).
+pub const SWIFTSHADER_PACKAGE: &str = "chromium-common";
 
 /// The error and its causes joined by ": ", as `{:#}` prints them, with a GPU
 /// error worded for the command line.
@@ -38,6 +41,16 @@ pub fn for_gpu(error: &GpuError) -> String {
             "no Vulkan device matches --device {wanted:?}; available: {available}; use an index or part of a name \
              (see `bumpmap info`)"
         ),
+        GpuError::DriverNotFound { driver, why, .. } => match why {
+            Absence::NotInstalled { .. } => {
+                let package = if *driver == &drivers::SWIFTSHADER { SWIFTSHADER_PACKAGE } else { DRIVER_PACKAGES };
+                format!("{error}; install it with: apt-get install {package}")
+            }
+            Absence::UserChose { variable, .. } => {
+                format!("{error}; unset {variable}, or add the driver's manifest to it")
+            }
+            Absence::NotOffered { .. } => format!("{error}; `VK_LOADER_DEBUG=driver bumpmap info` shows why"),
+        },
         GpuError::NoValidationLayer => format!("{error}; install it with: apt-get install {LAYER_PACKAGE}"),
         GpuError::NoSyncValidation => format!("{error}; install a newer {LAYER_PACKAGE}"),
         GpuError::OutOfMemory { .. } => format!("{error}; try a smaller image or fewer frames in flight (--in-flight)"),
@@ -95,6 +108,21 @@ mod tests {
         assert!(no_layer.contains("not installed") && no_layer.contains("apt-get install vulkan-validationlayers"));
         let no_sync = for_gpu(&GpuError::NoSyncValidation);
         assert!(no_sync.ends_with("cannot be enabled; install a newer vulkan-validationlayers"), "{no_sync}");
+        let swiftshader = |why| GpuError::DriverNotFound {
+            driver: &drivers::SWIFTSHADER,
+            why,
+            available: "0: \"llvmpipe (LLVM 15.0.6, 256 bits)\"".into(),
+        };
+        let absent =
+            for_gpu(&swiftshader(Absence::NotInstalled { looked_for: &["/usr/lib/chromium/vk_swiftshader_icd.json"] }));
+        assert_eq!(
+            absent,
+            "no SwiftShader device (swiftshader): its ICD manifest is not installed (looked for \
+             /usr/lib/chromium/vk_swiftshader_icd.json); available: 0: \"llvmpipe (LLVM 15.0.6, 256 bits)\"; install it \
+             with: apt-get install chromium-common"
+        );
+        let chose = for_gpu(&swiftshader(Absence::UserChose { variable: "VK_ICD_FILENAMES", value: "/a.json".into() }));
+        assert!(chose.ends_with("; unset VK_ICD_FILENAMES, or add the driver's manifest to it"), "{chose}");
         let no_device = for_gpu(&GpuError::NoDevice { detail: String::new() });
         assert_eq!(no_device, "no usable Vulkan device; for the CPU driver (lavapipe) run: apt-get install mesa-vulkan-drivers libvulkan1");
     }

@@ -5,6 +5,7 @@
 use super::advice::{DRIVER_PACKAGES, LAYER_PACKAGE};
 use super::Outcome;
 use anyhow::{bail, Result};
+use bumpmap::gpu::drivers::LoaderSetup;
 use bumpmap::gpu::{self, Validation};
 use bumpmap::render::RendererOptions;
 
@@ -16,6 +17,14 @@ pub fn run(options: &RendererOptions) -> Result<Outcome> {
         (true, true) => "installed, with synchronization validation".to_string(),
     };
     println!("validation layer VK_LAYER_KHRONOS_validation: {layer}");
+    match &listing.loader {
+        LoaderSetup::UserChose { variable, value } => println!("drivers: {variable}={value} (bumpmap adds none)"),
+        LoaderSetup::Added(paths) => {
+            let paths: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+            println!("drivers: the loader's own, and {} (added to VK_ADD_DRIVER_FILES)", paths.join(", "))
+        }
+        LoaderSetup::NothingToAdd => println!("drivers: the loader's own"),
+    }
     if listing.devices.is_empty() {
         println!("no Vulkan devices; install the CPU driver: apt-get install {DRIVER_PACKAGES}");
     }
@@ -24,7 +33,8 @@ pub fn run(options: &RendererOptions) -> Result<Outcome> {
         println!("device {}{mark}: {}", d.index, d.name);
         let max = d.max_image_dimension_2d;
         println!("  type: {}, Vulkan {}, max image {max}x{max}", d.device_type, d.api_version);
-        println!("  driver: {} {}", d.driver_name, d.driver_info);
+        let (driver, key) = (bumpmap::png_io::record::driver_of(d), &d.driver_key);
+        println!("  driver: {driver}; identity {key} (--device {key}, driver-specific goldens NAME.{key}.png)");
     }
     if let Err(why) = listing.chosen {
         return Err(why.into());

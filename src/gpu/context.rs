@@ -2,10 +2,13 @@
 //! the one owner of the Vulkan device.
 //!
 //! [`Context::headless`] is the single constructor (no surface, no window). Device
-//! choice is by policy: prefer a CPU device (lavapipe), since this is a batch tool
-//! whose images must match across machines; `DeviceChoice::Index`/`Name` override
-//! it. Vulkan is loaded at run time, so a missing loader is an error, not a link
-//! failure. The library loads no layer unless asked ([`Validation::Required`]).
+//! choice is by policy: lavapipe whatever else is installed, since this is a batch
+//! tool whose images must match across machines (then any other CPU device, then a
+//! GPU); `DeviceChoice::Driver`/`Index`/`Name` override it. Vulkan is loaded at run
+//! time, so a missing loader is an error, not a link failure; before it is loaded
+//! the loader is told of the known drivers it does not find itself
+//! ([`drivers::prepare_loader`]). The library loads no layer unless asked
+//! ([`Validation::Required`]).
 //!
 //! Drop order follows ash's examples and gpu-allocator's: wait idle, command pool,
 //! leak check, allocator, device, messenger, instance. Everything created on the
@@ -13,38 +16,51 @@
 //! holds then is reported as a leak through the validation log, so a test that
 //! checks the [`ValidationMonitor`] after teardown catches it.
 
+use super::drivers::{self, KnownDriver, LoaderSetup};
 use super::error::{GpuError, VkResultExt};
 use super::fault::{self, Fault};
 use super::validation::{debug_callback, Validation, ValidationLog, ValidationMonitor, LAYER_NAME};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
 /// Which physical device to use.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub enum DeviceChoice {
-    /// Prefer a CPU device (lavapipe), then discrete, integrated, virtual, other.
+    /// lavapipe whatever else is installed, then any other CPU device, then
+    /// discrete, integrated, virtual, other; the lowest index among equals.
     #[default]
-    PreferCpu,
+    PreferLavapipe,
+    /// The first device of a driver bumpmap knows ([`KnownDriver::named`]).
+    Driver(&'static KnownDriver),
     /// The device at this index in `vkEnumeratePhysicalDevices` order (see `bumpmap info`).
     Index(usize),
-    /// The first device whose name contains this text (case-insensitive).
+    /// The first device whose name contains this text (case-insensitive), or
+    /// whose driver key ([`DeviceInfo::driver_key`]) it is.
     Name(String),
 }
 
 impl DeviceChoice {
-    /// Parses `--device`: a number is an index, anything else a name fragment.
+    /// Parses `--device`: a number is an index, a known driver's name
+    /// (`swiftshader`, `llvmpipe`, `lavapipe`) that driver, anything else a name
+    /// fragment.
     pub fn parse(text: &str) -> DeviceChoice {
-        match text.trim().parse::<usize>() {
-            Ok(index) => DeviceChoice::Index(index),
-            Err(_) => DeviceChoice::Name(text.trim().to_string()),
+        let text = text.trim();
+        if let Ok(index) = text.parse::<usize>() {
+            return DeviceChoice::Index(index);
+        }
+        match KnownDriver::named(text) {
+            Some(driver) => DeviceChoice::Driver(driver),
+            None => DeviceChoice::Name(text.to_string()),
         }
     }
 
     fn wanted(&self) -> String {
         match self {
-            DeviceChoice::PreferCpu => String::new(),
+            DeviceChoice::PreferLavapipe => String::new(),
+            DeviceChoice::Driver(d) => d.key.to_string(),
             DeviceChoice::Index(i) => i.to_string(),
             DeviceChoice::Name(n) => n.clone(),
         }
@@ -96,6 +112,8 @@ pub struct DeviceInfo {
     pub device_type: String,
     pub driver_name: String,
     pub driver_info: String,
+    /// The driver's identity ([`drivers::driver_key`]): `llvmpipe`, `swiftshader`, …
+    pub driver_key: String,
     pub api_version: String,
     pub max_image_dimension_2d: u32,
 }
@@ -117,6 +135,8 @@ pub struct DeviceListing {
     pub validation_layer: bool,
     /// Whether that layer offers synchronization validation (`VK_EXT_validation_features`).
     pub sync_validation: bool,
+    /// What bumpmap told the loader about drivers.
+    pub loader: LoaderSetup,
 }
 
 /// The instance and its debug messenger; dropped after everything on the device.
@@ -378,11 +398,13 @@ pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
         chosen,
         validation_layer,
         sync_validation,
+        loader: drivers::prepare_loader().clone(),
     })
 }
 
-/// Loads the system's Vulkan loader.
+/// Loads the system's Vulkan loader, once it knows of every known driver.
 fn load_entry() -> Result<ash::Entry, GpuError> {
+    drivers::prepare_loader();
     // SAFETY: the loader library is the system's libvulkan, whose initialisation has
     // no preconditions; its symbols are only called through `ash`, which checks that
     // each was found.
@@ -472,6 +494,7 @@ struct Candidate {
     info: DeviceInfo,
     api: u32,
     device_type: vk::PhysicalDeviceType,
+    driver_id: vk::DriverId,
     graphics_family: Option<u32>,
 }
 
@@ -501,6 +524,7 @@ fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
                 device_type: format!("{:?}", props.device_type).to_lowercase().replace('_', " "),
                 driver_name: c_text(driver.driver_name_as_c_str()),
                 driver_info: c_text(driver.driver_info_as_c_str()),
+                driver_key: drivers::driver_key(driver.driver_id, &c_text(driver.driver_name_as_c_str())),
                 api_version: format!(
                     "{}.{}.{}",
                     vk::api_version_major(api),
@@ -511,6 +535,7 @@ fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
             },
             api,
             device_type: props.device_type,
+            driver_id: driver.driver_id,
             graphics_family,
         });
     }
@@ -527,16 +552,18 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
             names.join(", ")
         }
     };
+    let not_found = || GpuError::DeviceNotFound { wanted: choice.wanted(), available: listing() };
     match choice {
-        DeviceChoice::PreferCpu => {
-            let rank = |t: vk::PhysicalDeviceType| match t {
-                vk::PhysicalDeviceType::CPU => 0,
-                vk::PhysicalDeviceType::DISCRETE_GPU => 1,
-                vk::PhysicalDeviceType::INTEGRATED_GPU => 2,
-                vk::PhysicalDeviceType::VIRTUAL_GPU => 3,
-                _ => 4,
+        DeviceChoice::PreferLavapipe => {
+            let rank = |d: &Candidate| match d.device_type {
+                _ if d.driver_id == drivers::LAVAPIPE.id => 0,
+                vk::PhysicalDeviceType::CPU => 1,
+                vk::PhysicalDeviceType::DISCRETE_GPU => 2,
+                vk::PhysicalDeviceType::INTEGRATED_GPU => 3,
+                vk::PhysicalDeviceType::VIRTUAL_GPU => 4,
+                _ => 5,
             };
-            usable.into_iter().min_by_key(|d| (rank(d.device_type), d.info.index)).ok_or_else(|| GpuError::NoDevice {
+            usable.into_iter().min_by_key(|d| (rank(d), d.info.index)).ok_or_else(|| GpuError::NoDevice {
                 detail: if devices.is_empty() {
                     String::new()
                 } else {
@@ -544,16 +571,18 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
                 },
             })
         }
-        DeviceChoice::Index(i) => usable
-            .into_iter()
-            .find(|d| d.info.index == *i)
-            .ok_or_else(|| GpuError::DeviceNotFound { wanted: choice.wanted(), available: listing() }),
+        DeviceChoice::Driver(driver) => {
+            usable.into_iter().find(|d| d.driver_id == driver.id).ok_or_else(|| GpuError::DriverNotFound {
+                driver,
+                why: drivers::absence(driver, drivers::prepare_loader(), Path::is_file),
+                available: listing(),
+            })
+        }
+        DeviceChoice::Index(i) => usable.into_iter().find(|d| d.info.index == *i).ok_or_else(not_found),
         DeviceChoice::Name(name) => {
             let wanted = name.to_lowercase();
-            usable
-                .into_iter()
-                .find(|d| d.info.name.to_lowercase().contains(&wanted))
-                .ok_or_else(|| GpuError::DeviceNotFound { wanted: choice.wanted(), available: listing() })
+            let matches = |d: &&Candidate| d.info.name.to_lowercase().contains(&wanted) || d.info.driver_key == wanted;
+            usable.into_iter().find(matches).ok_or_else(not_found)
         }
     }
 }
@@ -611,6 +640,59 @@ mod tests {
         assert_eq!(no_layer, "validation was required but VK_LAYER_KHRONOS_validation is not installed");
         let no_sync = plan(Validation::Required, true, false).unwrap_err();
         assert!(no_sync.contains("synchronization validation cannot be enabled"), "{no_sync}");
+    }
+
+    /// A device as `enumerate` would make it, with no handle behind it.
+    fn candidate(index: usize, name: &str, device_type: vk::PhysicalDeviceType, driver: &KnownDriver) -> Candidate {
+        Candidate {
+            handle: vk::PhysicalDevice::null(),
+            info: DeviceInfo {
+                index,
+                name: name.into(),
+                device_type: format!("{device_type:?}"),
+                driver_name: driver.title.into(),
+                driver_info: String::new(),
+                driver_key: driver.key.into(),
+                api_version: "1.3.0".into(),
+                max_image_dimension_2d: 16384,
+            },
+            api: vk::API_VERSION_1_3,
+            device_type,
+            driver_id: driver.id,
+            graphics_family: Some(0),
+        }
+    }
+
+    #[test]
+    fn lavapipe_is_the_default_whatever_else_is_installed_and_drivers_are_chosen_by_name() {
+        use vk::PhysicalDeviceType as T;
+        const NVIDIA: KnownDriver = KnownDriver {
+            key: "nvidia",
+            aliases: &[],
+            title: "NVIDIA",
+            id: vk::DriverId::NVIDIA_PROPRIETARY,
+            manifests: &[],
+            found_by_loader: true,
+        };
+        // As the loader lists them with SwiftShader added: SwiftShader first.
+        let devices = [
+            candidate(0, "SwiftShader Device (Subzero)", T::CPU, &drivers::SWIFTSHADER),
+            candidate(1, "GeForce RTX 3060", T::DISCRETE_GPU, &NVIDIA),
+            candidate(2, "llvmpipe (LLVM 15.0.6, 256 bits)", T::CPU, &drivers::LAVAPIPE),
+        ];
+        let chosen = |choice: &DeviceChoice| choose_device(&devices, choice).map(|d| d.info.index);
+        assert_eq!(chosen(&DeviceChoice::default()).unwrap(), 2);
+        for (text, index) in [("swiftshader", 0), ("SwiftShader", 0), ("llvmpipe", 2), ("lavapipe", 2), ("1", 1)] {
+            assert_eq!(chosen(&DeviceChoice::parse(text)).unwrap(), index, "--device {text}");
+        }
+        assert_eq!(chosen(&DeviceChoice::parse("geforce")).unwrap(), 1, "a name fragment");
+        assert_eq!(chosen(&DeviceChoice::parse("nvidia")).unwrap(), 1, "a driver key");
+        // Without lavapipe, another CPU device comes before a GPU.
+        assert_eq!(choose_device(&devices[..2], &DeviceChoice::default()).unwrap().info.index, 0);
+        assert_eq!(choose_device(&devices[1..2], &DeviceChoice::default()).unwrap().info.index, 1);
+        let e = choose_device(&devices[1..], &DeviceChoice::parse("swiftshader")).err().unwrap().to_string();
+        assert!(e.starts_with("no SwiftShader device (swiftshader): "), "{e}");
+        assert!(e.ends_with("available: 1: \"GeForce RTX 3060\", 2: \"llvmpipe (LLVM 15.0.6, 256 bits)\""), "{e}");
     }
 
     #[test]

@@ -30,6 +30,15 @@ pub enum GpuError {
         /// Every device, as `index: "name"`, or `none`.
         available: String,
     },
+    /// A [`DeviceChoice::Driver`](super::DeviceChoice::Driver) whose driver offers no device.
+    #[error("no {} device ({}): {why}; available: {available}", driver.title, driver.key)]
+    DriverNotFound {
+        driver: &'static super::drivers::KnownDriver,
+        /// Why the loader offers none: not installed, or the user chose other drivers.
+        why: super::drivers::Absence,
+        /// Every device, as `index: "name"`, or `none`.
+        available: String,
+    },
     /// The device lacks Vulkan 1.3.
     #[error(
         "device \"{name}\" supports Vulkan {version}; bumpmap needs Vulkan 1.3 (dynamic rendering, synchronization2)"

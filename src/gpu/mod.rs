@@ -6,6 +6,8 @@
 //! hold Vulkan objects: they are crate-private.
 //!
 //! - `context`: instance, device choice, device, queue, allocator; the one owner.
+//! - [`drivers`]: the drivers known by name (lavapipe, SwiftShader), their ICD
+//!   manifests and identities, and what the loader is told of them.
 //! - `frames`: the ring of frames in flight, [`Ticket`]s, deferred destruction.
 //! - `pipeline`: the pipeline cache.
 //! - `buffer`, `image`, `target`, `geometry`: resources; `validation`: the debug
@@ -24,6 +26,7 @@
 mod buffer;
 mod context;
 pub(crate) mod conv;
+pub mod drivers;
 mod error;
 #[doc(hidden)]
 pub mod fault;

@@ -146,6 +146,7 @@ pub(crate) mod tests {
             device_type: "cpu".into(),
             driver_name: "llvmpipe".into(),
             driver_info: "Mesa 22.3.6 (LLVM 15.0.6)".into(),
+            driver_key: "llvmpipe".into(),
             api_version: "1.3.230".into(),
             max_image_dimension_2d: 16384,
         }

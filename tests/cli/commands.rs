@@ -1,7 +1,7 @@
 //! The command line as a user meets it: exit codes, files written, error messages.
 
 use crate::common;
-use common::{bumpmap, bumpmap_in, files_in, stderr};
+use common::{bumpmap, bumpmap_in, command, files_in, stderr, stdout};
 use std::path::Path;
 use std::process::Command;
 
@@ -122,7 +122,62 @@ fn info_names_the_cpu_device_and_the_validation_layer() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("validation layer VK_LAYER_KHRONOS_validation: installed"), "{text}");
-    assert!(text.contains("device 0 (chosen): llvmpipe") && text.contains("type: cpu"), "{text}");
+    assert!(text.contains("(chosen): llvmpipe (LLVM") && text.contains("type: cpu"), "{text}");
+}
+
+#[test]
+fn info_lists_swiftshader_found_in_chromium_and_lavapipe_stays_the_default() {
+    let o = bumpmap(&["info"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains(
+            "drivers: the loader's own, and /usr/lib/chromium/vk_swiftshader_icd.json (added to VK_ADD_DRIVER_FILES)"
+        ),
+        "{text}"
+    );
+    assert!(text.contains(": SwiftShader Device (Subzero)\n"), "{text}");
+    assert!(
+        text.contains("identity swiftshader (--device swiftshader, driver-specific goldens NAME.swiftshader.png)"),
+        "{text}"
+    );
+    assert_eq!(text.matches("(chosen)").count(), 1, "{text}");
+    assert!(text.contains("(chosen): llvmpipe (LLVM 15.0.6, 256 bits)\n"), "{text}");
+    // By name, each driver is chosen: by its identity, its alias, or part of the device name.
+    for (device, chosen) in [
+        ("swiftshader", "SwiftShader Device (Subzero)"),
+        ("SwiftShader", "SwiftShader Device (Subzero)"),
+        ("subzero", "SwiftShader Device (Subzero)"),
+        ("llvmpipe", "llvmpipe (LLVM 15.0.6, 256 bits)"),
+        ("lavapipe", "llvmpipe (LLVM 15.0.6, 256 bits)"),
+    ] {
+        let o = bumpmap(&["--device", device, "info"]);
+        assert!(o.status.success(), "--device {device}: {}", stderr(&o));
+        assert!(stdout(&o).contains(&format!("(chosen): {chosen}\n")), "--device {device}: {}", stdout(&o));
+    }
+}
+
+#[test]
+fn drivers_the_user_chose_are_left_alone_and_then_swiftshader_is_refused_saying_why() {
+    let lvp = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
+    let o = command(&["info"]).env("VK_DRIVER_FILES", lvp).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains(&format!("drivers: VK_DRIVER_FILES={lvp} (bumpmap adds none)")), "{}", stdout(&o));
+    assert!(!stdout(&o).contains("SwiftShader"), "{}", stdout(&o));
+    let o = command(&["--device", "swiftshader", "info"]).env("VK_DRIVER_FILES", lvp).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains(&format!(
+            "no SwiftShader device (swiftshader): VK_DRIVER_FILES={lvp} chooses the drivers the Vulkan loader uses; \
+             available: 0: \"llvmpipe (LLVM 15.0.6, 256 bits)\"; unset VK_DRIVER_FILES"
+        )),
+        "{}",
+        stderr(&o)
+    );
+    // The user's own extra drivers are kept, SwiftShader's manifest added after them.
+    let o = command(&["info"]).env("VK_ADD_DRIVER_FILES", "/nonexistent/extra_icd.json").output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("SwiftShader Device (Subzero)"), "{}", stdout(&o));
 }
 
 #[test]
@@ -140,7 +195,7 @@ fn an_unknown_device_lists_the_available_ones() {
     let o = bumpmap(&["render", "--device", "no-such-gpu", "-o", "never.png"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("no Vulkan device matches --device \"no-such-gpu\"; available: 0: \"llvmpipe"),
+        stderr(&o).contains("no Vulkan device matches --device \"no-such-gpu\"; available: 0: \"SwiftShader Device (Subzero)\", 1: \"llvmpipe"),
         "{}",
         stderr(&o)
     );
@@ -293,7 +348,8 @@ fn an_unknown_device_has_one_wording_everywhere() {
     let info = bumpmap(&["--device", "nvidia", "info"]);
     let render = bumpmap(&["--device", "nvidia", "render", "-o", "never.png"]);
     let bench = bumpmap(&["--device", "nvidia", "bench", "--size", "8", "--frames", "1"]);
-    let wording = "no Vulkan device matches --device \"nvidia\"; available: 0: \"llvmpipe";
+    let wording =
+        "no Vulkan device matches --device \"nvidia\"; available: 0: \"SwiftShader Device (Subzero)\", 1: \"llvmpipe";
     for o in [&info, &render, &bench] {
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(o).contains(wording), "{}", stderr(o));
