@@ -1,8 +1,65 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)] // each test crate uses its own subset
 
+use bumpmap::gpu::drivers::{KnownDriver, KNOWN_DRIVERS, LAVAPIPE, SWIFTSHADER};
+use bumpmap::render::{DeviceChoice, Renderer, RendererOptions, Validation};
 use bumpmap::scene::Scene;
 use glam::{DQuat, DVec3};
+
+/// A driver the GPU tests run on: lavapipe or SwiftShader.
+pub type Driver = &'static KnownDriver;
+
+/// The drivers every GPU test runs on, the default first.
+pub const DRIVERS: [Driver; 2] = KNOWN_DRIVERS;
+
+/// Runs the GPU test `fn NAME(driver: Driver)` once per driver, as the tests
+/// `NAME::llvmpipe` and `NAME::swiftshader`: a failure's name says which driver it
+/// ran on, and `cargo test swiftshader` runs one driver's.
+#[macro_export]
+macro_rules! on_each_driver {
+    ($name:ident) => {
+        mod $name {
+            #[test]
+            fn llvmpipe() {
+                super::$name(&bumpmap::gpu::drivers::LAVAPIPE)
+            }
+            #[test]
+            fn swiftshader() {
+                super::$name(&bumpmap::gpu::drivers::SWIFTSHADER)
+            }
+        }
+    };
+}
+
+/// Renderer options on `driver` with the validation layer required.
+pub fn options(driver: Driver) -> RendererOptions {
+    RendererOptions { device: DeviceChoice::Driver(driver), validation: Validation::Required, ..Default::default() }
+}
+
+/// A renderer on `driver` with the validation layer required.
+pub fn renderer(driver: Driver) -> Renderer {
+    renderer_with(&options(driver))
+}
+
+/// A renderer with `options`; a failure to start says what to install.
+pub fn renderer_with(options: &RendererOptions) -> Renderer {
+    Renderer::new(options).unwrap_or_else(|e| {
+        panic!(
+            "{e}: the GPU tests need lavapipe and SwiftShader with VK_LAYER_KHRONOS_validation (apt-get install \
+             mesa-vulkan-drivers vulkan-validationlayers chromium-common; scripts/dev installs them)"
+        )
+    })
+}
+
+/// The value measured for `driver`: a bound that differs between the drivers, each
+/// stated and measured where it is used.
+pub fn per_driver<T>(driver: Driver, llvmpipe: T, swiftshader: T) -> T {
+    match driver.key {
+        k if k == LAVAPIPE.key => llvmpipe,
+        k if k == SWIFTSHADER.key => swiftshader,
+        _ => panic!("no bound measured for {}", driver.title),
+    }
+}
 
 /// Seeded random numbers, so every run checks the same points.
 pub struct Rng(fastrand::Rng);

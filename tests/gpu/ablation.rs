@@ -1,5 +1,5 @@
-//! The error attribution's variants (`compare --ablate`) on lavapipe with the
-//! validation layer required, against the f64 formulas.
+//! The error attribution's variants (`compare --ablate`) on lavapipe and on
+//! SwiftShader with the validation layer required, against the f64 formulas.
 //!
 //! On a flat plane the frame is the same everywhere and the flat triangles are the
 //! surface, so the only things that can separate a variant from the exact answer
@@ -7,16 +7,10 @@
 //! and must be exact (up to f32 and UNORM rounding) on any plane, however coarse.
 
 use crate::common;
-use bumpmap::gpu::Validation;
-use bumpmap::render::{AblationStep, Renderer, RendererOptions, Variant};
+use crate::on_each_driver;
+use bumpmap::render::{AblationStep, Variant};
 use bumpmap::scene::Scene;
-use common::{exact_unit_plane_pixel, UNIT_PLANE_VIEW};
-
-fn renderer() -> Renderer {
-    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
-        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
-    )
-}
+use common::{exact_unit_plane_pixel, renderer, Driver, UNIT_PLANE_VIEW};
 
 /// The largest |pixel − exact| over the image and every channel, in levels.
 fn worst(img: &image::RgbaImage, s: &Scene) -> f64 {
@@ -55,12 +49,13 @@ const LIGHTS: [&[&str]; 2] = [
     &["light.kind=directional", "light.position=[-0.3,0.5,0.8]"],
 ];
 
-#[test]
-fn every_ablation_step_matches_the_f64_formulas_on_a_fine_plane() {
+on_each_driver!(every_ablation_step_matches_the_f64_formulas_on_a_fine_plane);
+fn every_ablation_step_matches_the_f64_formulas_on_a_fine_plane(driver: Driver) {
     // 100 quads per side, one per pixel: even the per-vertex steps interpolate over
     // a pixel only. Tolerance 1 level, as for the surface-local convention in
-    // render_lavapipe.rs (UNORM rounding 0.5 + f32 + interpolation over one pixel).
-    let mut r = renderer();
+    // render.rs (UNORM rounding 0.5 + f32 + interpolation over one pixel; measured
+    // worst 0.537 on lavapipe, 0.566 on SwiftShader).
+    let mut r = renderer(driver);
     for pattern in PATTERNS {
         for model in MODELS {
             for light in LIGHTS {
@@ -77,17 +72,18 @@ fn every_ablation_step_matches_the_f64_formulas_on_a_fine_plane() {
     }
 }
 
-#[test]
-fn per_fragment_light_and_eye_vectors_are_exact_on_a_coarse_plane() {
+on_each_driver!(per_fragment_light_and_eye_vectors_are_exact_on_a_coarse_plane);
+fn per_fragment_light_and_eye_vectors_are_exact_on_a_coarse_plane(driver: Driver) {
     // One quad (two triangles) for the whole plane and the point light 0.3 above it:
     // per-vertex L is far from the per-fragment one. Steps 2 and 3 build L and E per
     // fragment from the interpolated position, which on a flat triangle is the exact
     // point, so they must be within 0.6 level (UNORM rounding + f32, as the eye
-    // convention in render_lavapipe.rs; measured: 0.500 for both models); the
+    // convention in render.rs; measured: 0.500 for both models on lavapipe, 0.524
+    // (ads) and 0.519 (orange-book) on SwiftShader); the
     // per-vertex steps 0 and 1 are not (measured worst: step 0 166 (ads) and 188
     // (orange-book) levels, step 1 96 and 67: renormalizing fixes the length of
     // the interpolated L, not its direction).
-    let mut r = renderer();
+    let mut r = renderer(driver);
     for model in MODELS {
         let overrides: Vec<&str> =
             ["mesh.subdivisions=1"].iter().chain(PATTERNS[0]).chain(model).chain(LIGHTS[0]).copied().collect();

@@ -1,26 +1,23 @@
-//! `compare` and its error attribution on lavapipe with the validation layer
+//! `compare` and its error attribution on lavapipe and on SwiftShader with the validation layer
 //! required: where the two conventions agree with the exact answer, where they
 //! do not, by how much, and which step of the surface-local pipeline the error
 //! comes from.
 //!
-//! The numbers asserted here were measured (lavapipe, Mesa 22.3.6, LLVM 15) at
-//! the sizes below; the bounds leave a few percent for another LLVM's f32 code.
+//! The numbers asserted here were measured (lavapipe, Mesa 22.3.6, LLVM 15; and
+//! SwiftShader as Debian 12's Chromium ships it) at the sizes below; the bounds
+//! leave a few percent for another LLVM's f32 code, and where SwiftShader differs
+//! its own bound is stated beside lavapipe's, with what was measured.
 //! Where they come from is said at each test; docs/conventions.md has the
 //! pictures. Errors are `mean_abs` in 8-bit levels against the unquantized
 //! reference over the pixels both images cover (see `bumpmap::metrics`); the
 //! floor of any 8-bit image is ~0.25 (the mean of a uniform rounding error), so
 //! "exact" reads 0.25 mean, 0.5 max.
 
+use crate::common::{per_driver, renderer, Driver};
+use crate::on_each_driver;
 use bumpmap::compare::{self, Ablation, CompareOptions, Comparison, PairKind};
-use bumpmap::gpu::Validation;
-use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::render::Renderer;
 use bumpmap::scene::Scene;
-
-fn renderer() -> Renderer {
-    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
-        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
-    )
-}
 
 fn load(path: &str, overrides: &[&str]) -> Scene {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -63,15 +60,15 @@ fn assert_accounts(a: &Ablation) {
     assert_eq!(a.steps.last().unwrap().error, 0.0, "the reference against itself");
 }
 
-#[test]
-fn the_compared_reference_equals_the_hand_computed_pixels_of_the_orange_book_plane() {
+on_each_driver!(the_compared_reference_equals_the_hand_computed_pixels_of_the_orange_book_plane);
+fn the_compared_reference_equals_the_hand_computed_pixels_of_the_orange_book_plane(driver: Driver) {
     // The known answers of tests/gpu/render.rs and tests/pure/reference.rs, by hand
     // from C = (0.7, 0.6, 0.18), L = normalize(−1, −1, 2), Ê = normalize(x, y, −0.5):
     // colour = C·max(n·L, 0) + 0.5·max(Ê·reflect(L, n), 0), clamped, ×255. What
     // `compare` measures against must be them: unquantized within 1e-3 (the hand
     // values' decimals), and its 8-bit image within 0.5 level (rounding).
     let s = load("scenes/orange-book-bumps.toml", &[]);
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let c = run(&mut r, &s, false);
     let cases = [
         ((0, 99), [248.797, 227.976, 140.529]),
@@ -107,16 +104,22 @@ fn the_compared_reference_equals_the_hand_computed_pixels_of_the_orange_book_pla
     }
 }
 
-#[test]
-fn on_a_fine_plane_under_a_directional_light_both_conventions_are_within_a_level_of_the_exact_answer() {
+on_each_driver!(on_a_fine_plane_under_a_directional_light_both_conventions_are_within_a_level_of_the_exact_answer);
+fn on_a_fine_plane_under_a_directional_light_both_conventions_are_within_a_level_of_the_exact_answer(driver: Driver) {
     // Theory: with a directional light L is the same at every vertex and fragment,
     // a plane's frame is constant and its triangles are the surface, so only the
     // per-vertex eye vector is interpolated, over 1/128 of the plane: far below a
     // level. The radial ripple's cone point (the normal jumps at R = 0 when the
     // ripple has moved, bump.time ≠ 0) is excluded: pixels whose exact (s, t) is
-    // within 0.02 of the centre (2 pixels here). Measured worst elsewhere: 0.51
-    // (surface-local) and 0.50 (eye) levels, at both times; 0 coverage mismatch.
-    let mut r = renderer();
+    // within 0.02 of the centre (2 pixels here). Measured worst elsewhere on
+    // lavapipe: 0.51 (surface-local) and 0.50 (eye) levels, at both times; 0
+    // coverage mismatch. On SwiftShader: 1.902 (time 0) and 2.085 (time 0.3) in
+    // both conventions, at the highlight (its pow(x, 32) is less exact, see
+    // docs/drivers.md), mean 0.2567 and 0.2571; 2 pixels at the plane's far edge
+    // covered by the render and not by the exact surface (its coarser sub-pixel
+    // grid puts their centres inside the edge).
+    let (bound, coverage) = per_driver(driver, (1.0, 0), (2.2, 2));
+    let mut r = renderer(driver);
     for time in ["0", "0.3"] {
         let s = load(
             "scenes/default.toml",
@@ -145,50 +148,59 @@ fn on_a_fine_plane_under_a_directional_light_both_conventions_are_within_a_level
                 let exact = c.reference.level(col, row);
                 worst = (0..3).fold(worst, |w, ch| w.max((p[ch] as f64 - exact[ch]).abs()));
             }
-            assert!(worst <= 1.0, "time {time}, {kind:?}: {worst:.3} levels from the exact answer");
+            assert!(worst <= bound, "time {time}, {kind:?}: {worst:.3} levels from the exact answer (allowed {bound})");
             let m = c.pairs.metrics(kind);
             assert!(m.mean_abs < 0.26, "time {time}, {kind:?}: mean {:.4}, the rounding floor", m.mean_abs);
-            assert_eq!(m.coverage_mismatch.total, 0, "time {time}, {kind:?}");
+            assert_eq!(m.coverage_mismatch.total, coverage, "time {time}, {kind:?}");
         }
     }
 }
 
-#[test]
-fn a_near_point_light_over_large_triangles_is_surface_locals_error_and_eye_is_exact() {
+on_each_driver!(a_near_point_light_over_large_triangles_is_surface_locals_error_and_eye_is_exact);
+fn a_near_point_light_over_large_triangles_is_surface_locals_error_and_eye_is_exact(driver: Driver) {
     // The default scene (a point light 0.3 above a tilted plane) on 2×2 quads, 192².
     // Theory: on a plane, eye builds L and E per fragment from the exact point, so
     // it is exact; surface-local converts L and E at 9 vertices a unit apart and
     // interpolates them, which loses the highlight under the light.
-    // Measured: surface-local mean 8.346, max 140.8 levels, 91.0% of the pixels
-    // above 1 level; eye mean 0.248, max 0.50 (rounding only).
+    // Measured on lavapipe: surface-local mean 8.346, max 140.8 levels, 91.0% of
+    // the pixels above 1 level; eye mean 0.248, max 0.50 (rounding only). On
+    // SwiftShader eye is not quite exact: mean 0.289, max 3.05 levels, under the
+    // light, where its pow(x, 32) in the highlight is a few levels off (and its
+    // sin in the ripple up to 1.2: docs/drivers.md); surface-local is as on
+    // lavapipe (mean 8.348).
     // Attribution (cumulative, shares of 8.346): renormalizing the shortened
     // interpolated vectors 8.3%, building them per fragment 88.7% (their direction:
     // interpolation turns L away from the light), the exact frame and the exact
     // geometry 0 (a plane's frame is constant and its triangles are the surface,
-    // so these steps change no pixel), 8-bit rounding 3.0%.
+    // so these steps change no pixel), 8-bit rounding 3.0%. On SwiftShader "exact
+    // geometry", the step from its GPU image to the rounded reference, also takes
+    // its pow's error: share 0.49%, change 0.124 levels (lavapipe 0.0001).
     let s = load("scenes/default.toml", &["width=192", "height=192", "mesh.subdivisions=2"]);
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let c = run(&mut r, &s, true);
     let local = c.pairs.metrics(PairKind::SurfaceLocalVsReference);
     let eye = c.pairs.metrics(PairKind::EyeVsReference);
     assert_within(local.mean_abs, 8.0, 8.7, "surface-local mean_abs");
     assert_within(local.max_abs, 130.0, 150.0, "surface-local max_abs");
     assert_within(local.over(1).unwrap().fraction, 0.88, 0.94, "surface-local fraction above 1 level");
-    assert!(eye.max_abs <= 0.5 + 1e-3 && eye.mean_abs < 0.26, "eye: max {}, mean {}", eye.max_abs, eye.mean_abs);
+    let (eye_max, eye_mean) = per_driver(driver, (0.5 + 1e-3, 0.26), (3.2, 0.30));
+    assert!(eye.max_abs <= eye_max && eye.mean_abs < eye_mean, "eye: max {}, mean {}", eye.max_abs, eye.mean_abs);
     let a = c.ablation.as_ref().unwrap();
     assert_accounts(a);
     assert_within(share(a, "renormalize"), 0.06, 0.11, "share of renormalize");
     assert_within(share(a, "per-fragment-vectors"), 0.86, 0.91, "share of per-fragment vectors");
-    assert!(share(a, "exact-frame").abs() < 1e-3 && share(a, "exact-geometry").abs() < 1e-3, "{:?}", errors(a));
+    let (geometry_share, change) = per_driver(driver, (1e-3, 1e-3), (0.006, 0.13));
+    assert!(share(a, "exact-frame").abs() < 1e-3, "{:?}", errors(a));
+    assert!(share(a, "exact-geometry").abs() < geometry_share, "{:?}", errors(a));
     assert_within(share(a, "no-rounding"), 0.025, 0.035, "share of rounding");
     // Steps 2 to 4 are the exact answer rounded: they change (almost) nothing.
     for step in &a.steps[3..5] {
-        assert!(step.change.unwrap() < 1e-3, "{}: change {:?}", step.name, step.change);
+        assert!(step.change.unwrap() < change, "{}: change {:?}", step.name, step.change);
     }
 }
 
-#[test]
-fn on_a_coarse_sphere_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps() {
+on_each_driver!(on_a_coarse_sphere_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps);
+fn on_a_coarse_sphere_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps(driver: Driver) {
     // scenes/sphere.toml (Orange Book bumps, 16 around) on 8×4 segments, 192².
     // Theory: across triangles 45° wide the frame turns, the interpolated L and E
     // come out short (cos 22.5° = 0.92 halfway between two vertices) and turned,
@@ -201,9 +213,10 @@ fn on_a_coarse_sphere_both_conventions_diverge_and_every_step_toward_the_exact_a
     // the polygon outline or the sphere only (kept out of the errors).
     // Attribution of 23.18: renormalize 31.6%, per-fragment vectors 4.8%, exact
     // frame 2.0%, exact geometry 60.7% (the bumps in the wrong place), rounding
-    // 1.0%; the error falls at every step.
+    // 1.0%; the error falls at every step. SwiftShader: the same to the digits
+    // shown, but exact frame 1.9% and 3246 outline pixels (lavapipe 3242).
     let s = load("scenes/sphere.toml", &["width=192", "height=192", "mesh.segments=[8,4]"]);
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let c = run(&mut r, &s, true);
     let local = c.pairs.metrics(PairKind::SurfaceLocalVsReference);
     let eye = c.pairs.metrics(PairKind::EyeVsReference);
@@ -224,8 +237,8 @@ fn on_a_coarse_sphere_both_conventions_diverge_and_every_step_toward_the_exact_a
     assert_within(share(a, "exact-geometry"), 0.58, 0.64, "share of the exact geometry");
 }
 
-#[test]
-fn on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps() {
+on_each_driver!(on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps);
+fn on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_answer_helps(driver: Driver) {
     // scenes/torus.toml (a planar ripple, a directional light) on 12×6 segments, 192².
     // Theory: as on the sphere; 60° around the tube per segment puts an edge's
     // midpoint 1 − cos 30° = 13% of the tube radius inside the tube. The light is
@@ -233,9 +246,11 @@ fn on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_an
     // wrong through the turning frame, and the interpolated E through the
     // perspective. Measured: surface-local mean 11.63, eye 9.57, between them
     // 6.27; attribution of 11.63: renormalize 20.1%, per-fragment vectors 0.8%,
-    // exact frame 3.3%, exact geometry 73.5%, rounding 2.2%.
+    // exact frame 3.3%, exact geometry 73.5%, rounding 2.2%. SwiftShader:
+    // surface-local 11.64, eye 9.59, between 6.28; renormalize 20.0%, exact
+    // geometry 73.7%, the rest the same.
     let s = load("scenes/torus.toml", &["width=192", "height=192", "mesh.segments=[12,6]"]);
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let c = run(&mut r, &s, true);
     let local = c.pairs.metrics(PairKind::SurfaceLocalVsReference);
     let eye = c.pairs.metrics(PairKind::EyeVsReference);

@@ -1,15 +1,17 @@
-//! Frames in flight on lavapipe, with the validation layer and synchronization
-//! validation required: any message fails the frame, and the monitor, which
+//! Frames in flight on lavapipe and on SwiftShader, with the validation layer and
+//! synchronization validation required: any message fails the frame, and the monitor, which
 //! outlives the renderer, also sees messages and leaks at teardown.
 
+use crate::common::{self, renderer_with, Driver};
+use crate::on_each_driver;
 use bumpmap::gpu::fault::{self, Fault};
-use bumpmap::gpu::{GpuError, Validation};
+use bumpmap::gpu::GpuError;
 use bumpmap::render::{ReadbackPath, RenderError, Renderer, RendererOptions, Variant};
 use bumpmap::scene::{MeshSpec, Scene};
 use std::time::Duration;
 
-fn options(frames_in_flight: usize) -> RendererOptions {
-    RendererOptions { validation: Validation::Required, frames_in_flight, ..Default::default() }
+fn options(driver: Driver, frames_in_flight: usize) -> RendererOptions {
+    RendererOptions { frames_in_flight, ..common::options(driver) }
 }
 
 fn scene(overrides: &[&str]) -> Scene {
@@ -39,7 +41,7 @@ fn varied_frames() -> Vec<(Scene, Variant)> {
 
 /// Every frame of `frames`, rendered with `options` through the stream.
 fn stream_all(options: &RendererOptions, frames: &[(Scene, Variant)]) -> Vec<image::RgbaImage> {
-    let mut r = Renderer::new(options).unwrap();
+    let mut r = renderer_with(options);
     let monitor = r.validation_monitor();
     let mut images = Vec::new();
     r.stream(frames.iter().enumerate().map(|(i, (s, v))| (s, *v, i)), |i, pixels| {
@@ -54,31 +56,32 @@ fn stream_all(options: &RendererOptions, frames: &[(Scene, Variant)]) -> Vec<ima
     images
 }
 
-#[test]
-fn frames_are_byte_identical_whatever_the_number_in_flight_and_the_readback_path() {
+on_each_driver!(frames_are_byte_identical_whatever_the_number_in_flight_and_the_readback_path);
+fn frames_are_byte_identical_whatever_the_number_in_flight_and_the_readback_path(driver: Driver) {
     let frames = varied_frames();
-    let reference = stream_all(&options(1), &frames);
+    let reference = stream_all(&options(driver, 1), &frames);
     assert!(reference.iter().any(|i| i.dimensions() == (96, 96)) && reference.iter().any(|i| i.dimensions() == (7, 5)));
     for n in [2, 3, 8] {
-        let images = stream_all(&options(n), &frames);
+        let images = stream_all(&options(driver, n), &frames);
         for (i, (a, b)) in reference.iter().zip(&images).enumerate() {
             assert!(a == b, "frame {i} differs with {n} in flight");
         }
     }
-    // The copy path that discrete GPUs take, forced on lavapipe.
-    let copy = RendererOptions { readback: ReadbackPath::Copy, ..options(3) };
-    assert!(!Renderer::new(&copy).unwrap().reads_in_place());
+    // The copy path that discrete GPUs take, forced (on lavapipe, which otherwise
+    // reads in place; SwiftShader cannot render into a linear image and copies).
+    let copy = RendererOptions { readback: ReadbackPath::Copy, ..options(driver, 3) };
+    assert!(!renderer_with(&copy).reads_in_place());
     for (i, (a, b)) in reference.iter().zip(&stream_all(&copy, &frames)).enumerate() {
         assert!(a == b, "frame {i} differs through the copy path");
     }
 }
 
-#[test]
-fn three_in_flight_changing_mesh_and_size_mid_stream_is_validation_clean() {
+on_each_driver!(three_in_flight_changing_mesh_and_size_mid_stream_is_validation_clean);
+fn three_in_flight_changing_mesh_and_size_mid_stream_is_validation_clean(driver: Driver) {
     // stream_all asserts a clean monitor after teardown; this run submits through
     // the ticket API to keep three frames in flight across every change.
     let frames = varied_frames();
-    let mut r = Renderer::new(&options(3)).unwrap();
+    let mut r = renderer_with(&options(driver, 3));
     assert!(r.validation_active());
     let monitor = r.validation_monitor();
     let mut tickets = std::collections::VecDeque::new();
@@ -99,9 +102,9 @@ fn three_in_flight_changing_mesh_and_size_mid_stream_is_validation_clean() {
     assert_eq!(monitor.failures(), 0, "{:?}", monitor.messages());
 }
 
-#[test]
-fn a_replaced_mesh_is_destroyed_only_after_the_frames_that_draw_it() {
-    let mut r = Renderer::new(&options(2)).unwrap();
+on_each_driver!(a_replaced_mesh_is_destroyed_only_after_the_frames_that_draw_it);
+fn a_replaced_mesh_is_destroyed_only_after_the_frames_that_draw_it(driver: Driver) {
+    let mut r = renderer_with(&options(driver, 2));
     // Frame a is large, so it is almost always still drawing when b replaces its mesh.
     let plane = scene(&["width=2048", "height=2048", "mesh.subdivisions=512"]);
     let torus = scene(&["width=32", "height=32", "mesh.shape=torus"]);
@@ -122,9 +125,9 @@ fn a_replaced_mesh_is_destroyed_only_after_the_frames_that_draw_it() {
     r.wait(b).unwrap();
 }
 
-#[test]
-fn more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable() {
-    let mut r = Renderer::new(&options(2)).unwrap();
+on_each_driver!(more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable);
+fn more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable(driver: Driver) {
+    let mut r = renderer_with(&options(driver, 2));
     let s = scene(&["width=16", "height=16"]);
     let a = r.submit(&s, Variant::EYE).unwrap();
     let b = r.submit(&s, Variant::EYE).unwrap();
@@ -135,9 +138,9 @@ fn more_tickets_than_slots_is_a_usage_error_and_the_renderer_stays_usable() {
     assert_eq!(r.render(&s).unwrap().dimensions(), (16, 16));
 }
 
-#[test]
-fn an_error_in_a_stream_leaves_no_frame_in_flight() {
-    let mut r = Renderer::new(&options(3)).unwrap();
+on_each_driver!(an_error_in_a_stream_leaves_no_frame_in_flight);
+fn an_error_in_a_stream_leaves_no_frame_in_flight(driver: Driver) {
+    let mut r = renderer_with(&options(driver, 3));
     let s = scene(&["width=16", "height=16"]);
     let frames = (0..6).map(|i| (&s, Variant::EYE, i));
     let result = r.stream(frames, |i, _| if i == 1 { Err(StreamTestError("stop".into())) } else { Ok(()) });
@@ -158,10 +161,10 @@ impl From<RenderError> for StreamTestError {
 #[derive(Debug, PartialEq)]
 struct StreamTestError(String);
 
-#[test]
-fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
+on_each_driver!(a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs);
+fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs(driver: Driver) {
     fault::inject(Fault::DeviceLost { frame: 2 });
-    let mut r = Renderer::new(&options(2)).unwrap();
+    let mut r = renderer_with(&options(driver, 2));
     let s = scene(&["width=16", "height=16"]);
     let frames = (0..5).map(|i| (&s, Variant::SURFACE_LOCAL, i));
     let mut seen = Vec::new();
@@ -174,22 +177,22 @@ fn a_lost_device_is_an_error_naming_the_frame_and_nothing_hangs() {
     assert_eq!(seen, [0, 1], "frames before the lost one came through");
     assert!(e.0.contains("device was lost in vkWaitForFences while frame 2 (surface-local)"), "{e:?}");
     fault::inject(Fault::DeviceLost { frame: 0 });
-    let direct = Renderer::new(&options(1)).unwrap().render(&s);
+    let direct = renderer_with(&options(driver, 1)).render(&s);
     let e = direct.unwrap_err();
     assert!(e.is_device_lost(), "{e:?}");
     assert!(matches!(e, RenderError::Gpu(GpuError::DeviceLost { .. })));
     // The fault was the next context's only: this one renders.
-    assert_eq!(Renderer::new(&options(1)).unwrap().render(&s).unwrap().dimensions(), (16, 16));
+    assert_eq!(renderer_with(&options(driver, 1)).render(&s).unwrap().dimensions(), (16, 16));
     // Dropping the renderers above waited for the device and destroyed everything.
 }
 
-#[test]
-fn a_wait_past_its_bound_is_an_error_naming_the_frame() {
+on_each_driver!(a_wait_past_its_bound_is_an_error_naming_the_frame);
+fn a_wait_past_its_bound_is_an_error_naming_the_frame(driver: Driver) {
     // Frame 0 never signals its fence (an injected hang), so the real fence wait
     // runs into its 20 ms bound, however fast or loaded the device is.
     let bound = Duration::from_millis(20);
     fault::inject(Fault::Hang { frame: 0 });
-    let mut r = Renderer::new(&RendererOptions { wait_timeout: bound, ..options(1) }).unwrap();
+    let mut r = renderer_with(&RendererOptions { wait_timeout: bound, ..options(driver, 1) });
     let monitor = r.validation_monitor();
     let s = scene(&["width=16", "height=16", "mesh.shape=torus"]);
     let start = std::time::Instant::now();
@@ -201,9 +204,9 @@ fn a_wait_past_its_bound_is_an_error_naming_the_frame() {
     assert_eq!(monitor.failures(), 0, "a timed-out frame is torn down cleanly: {:?}", monitor.messages());
 }
 
-#[test]
-fn teardown_leaves_the_allocator_empty() {
-    let mut r = Renderer::new(&options(2)).unwrap();
+on_each_driver!(teardown_leaves_the_allocator_empty);
+fn teardown_leaves_the_allocator_empty(driver: Driver) {
+    let mut r = renderer_with(&options(driver, 2));
     r.render(&scene(&["width=24", "height=24", "mesh.shape=sphere"])).unwrap();
     let live = r.live_allocations();
     // Two slots' uniforms and targets (colour + depth for the sphere's slot), and the mesh.

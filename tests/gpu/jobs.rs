@@ -1,14 +1,16 @@
-//! The job pipeline on lavapipe, driven through the library: host memory stays
+//! The job pipeline on lavapipe and on SwiftShader, driven through the library: host memory stays
 //! bounded by the buffer pool however many frames a job has.
 
+use crate::common::{self, Driver};
+use crate::on_each_driver;
 use bumpmap::jobs::{self, Animation, Destination, JobSpec, Plan, Progress, RunOptions, Shard};
 use bumpmap::png_io::PngOptions;
-use bumpmap::render::{RendererOptions, Validation};
+use bumpmap::render::RendererOptions;
 use bumpmap::scene::grid::Grid;
 use bumpmap::scene::Scene;
 
-#[test]
-fn a_large_job_through_one_encoder_never_holds_more_than_two_frames_on_the_host() {
+on_each_driver!(a_large_job_through_one_encoder_never_holds_more_than_two_frames_on_the_host);
+fn a_large_job_through_one_encoder_never_holds_more_than_two_frames_on_the_host(driver: Driver) {
     let dir = tempfile::tempdir().unwrap();
     let scene = Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "default", &["width=128".into(), "height=128".into()])
         .unwrap();
@@ -25,7 +27,7 @@ fn a_large_job_through_one_encoder_never_holds_more_than_two_frames_on_the_host(
     };
     let plan = Plan::new(&spec).unwrap();
     let options = RunOptions {
-        renderer: RendererOptions { validation: Validation::Required, frames_in_flight: 3, ..Default::default() },
+        renderer: RendererOptions { frames_in_flight: 3, ..common::options(driver) },
         encode_threads: 1,
         // The slowest encoding, so that the encoder is the bottleneck and the
         // render thread has to wait for buffers.

@@ -1,6 +1,8 @@
-//! The library on a Vulkan device (lavapipe), with the validation layer required:
-//! rendering against the f64 formulas, frames in flight, compare and its error
-//! attribution, the job pipeline. Any validation message fails its test.
+//! The library on two Vulkan drivers, lavapipe and SwiftShader, with the validation
+//! layer required: rendering against the f64 formulas, frames in flight, compare
+//! and its error attribution, the job pipeline. Any validation message fails its
+//! test. Every test runs on each driver (`common::on_each_driver!`), as
+//! `NAME::llvmpipe` and `NAME::swiftshader`.
 
 #[path = "../common/mod.rs"]
 mod common;

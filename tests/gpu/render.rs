@@ -1,5 +1,7 @@
-//! Rendering on lavapipe with the validation layer required: any validation
-//! message of error severity fails the frame, and so the test.
+//! Rendering on lavapipe and on SwiftShader with the validation layer required:
+//! any validation message of error severity fails the frame, and so the test.
+//! Every test runs on each driver (`NAME::llvmpipe`, `NAME::swiftshader`); a bound
+//! that differs between them is stated for each, as measured.
 //!
 //! Known answers are computed by hand from docs/design.md's formulas at pixel centres;
 //! the tolerance is stated per test in 8-bit levels (1 level = 1/255).
@@ -7,19 +9,13 @@
 //! orthographic unit-square camera used here: row 0 is the top (+y).
 
 use crate::common;
-use bumpmap::gpu::Validation;
-use bumpmap::render::{Renderer, RendererOptions, Variant};
+use crate::on_each_driver;
+use bumpmap::render::{RendererOptions, Variant};
 use bumpmap::scene::{Convention, Scene};
 use common::{
-    every_pattern_model_and_light, exact_unit_plane_pixel, near_orange_book_edge, RIPPLE_TAIL, SPHERE_VIEW,
-    UNIT_PLANE_VIEW,
+    every_pattern_model_and_light, exact_unit_plane_pixel, near_orange_book_edge, options, renderer, renderer_with,
+    Driver, RIPPLE_TAIL, SPHERE_VIEW, UNIT_PLANE_VIEW,
 };
-
-fn renderer() -> Renderer {
-    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
-        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
-    )
-}
 
 fn scene(text: &str) -> Scene {
     Scene::parse(text, "test scene", &[]).unwrap_or_else(|e| panic!("{e}"))
@@ -47,12 +43,12 @@ fn max_channel_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
     a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
 }
 
-#[test]
-fn orange_book_scene_known_answer_pixels_in_both_conventions() {
+on_each_driver!(orange_book_scene_known_answer_pixels_in_both_conventions);
+fn orange_book_scene_known_answer_pixels_in_both_conventions(driver: Driver) {
     // C = (0.7, 0.6, 0.18), L = normalize(-1,-1,2), Ê = normalize(x, y, -0.5),
     // colour = C·max(n·L,0) + 0.5·max(Ê·reflect(L,n),0), clamped; ×255.
     let s = load("scenes/orange-book-bumps.toml");
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let cases = [
         // (col,row), (s,t), n, exact levels
         ((0, 99), "flat corner of a cell at (0.005, 0.005), n = (0,0,1)", [248.797, 227.976, 140.529]),
@@ -65,7 +61,8 @@ fn orange_book_scene_known_answer_pixels_in_both_conventions() {
         assert_eq!(img.dimensions(), (100, 100));
         for ((col, row), what, expected) in cases {
             // 1 level: UNORM rounding of an f32 result, plus the per-vertex
-            // interpolation of the normalized eye vector in surface-local.
+            // interpolation of the normalized eye vector in surface-local
+            // (measured worst of these pixels and the ripple's: 0.576 on both drivers).
             assert_pixel(&img, col, row, expected, 1.0, &format!("{convention}: {what}"));
         }
     }
@@ -77,8 +74,8 @@ fn ripple() -> String {
     UNIT_PLANE_VIEW.to_string() + RIPPLE_TAIL
 }
 
-#[test]
-fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
+on_each_driver!(planar_ripple_known_answers_at_crest_and_steepest_slopes);
+fn planar_ripple_known_answers_at_crest_and_steepest_slopes(driver: Driver) {
     // φ = 2π(t/P − Time), P = 0.2, Time = 0.025, A·k = 0.01·2π/0.2 = 0.314159.
     //   row 89: t = 0.105, φ = π (crest): n = (0,0,1), n·L = 0.8
     //   row 94: t = 0.055, φ = π/2: n = (0,-0.314159,1)/1.048187, n·L = 0.583394
@@ -89,7 +86,7 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
     let down = [0.8 * f_down * 255.0, 0.5 * f_down * 255.0, 0.2 * f_down * 255.0];
     let up = [0.8 * f_up * 255.0, 0.5 * f_up * 255.0, 0.2 * f_up * 255.0];
     let s = scene(&ripple());
-    let mut r = renderer();
+    let mut r = renderer(driver);
     for convention in Convention::ALL {
         let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
         for col in [3, 50, 96] {
@@ -101,12 +98,12 @@ fn planar_ripple_known_answers_at_crest_and_steepest_slopes() {
     }
 }
 
-#[test]
-fn planar_ripple_at_90_degrees_travels_along_minus_s() {
+on_each_driver!(planar_ripple_at_90_degrees_travels_along_minus_s);
+fn planar_ripple_at_90_degrees_travels_along_minus_s(driver: Driver) {
     // Θ = 90°: w = −s, so the image varies along columns and is constant down each one.
     let s = Scene::parse(&ripple(), "test scene", &["bump.angle_deg=90".into(), "light.position=[0.6,0.0,0.8]".into()])
         .unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let img = r.render(&s).unwrap();
     let column_spread =
         (0..100).map(|row| img.get_pixel(50, row).0[0]).fold((255u8, 0u8), |(lo, hi), v| (lo.min(v), hi.max(v)));
@@ -116,8 +113,8 @@ fn planar_ripple_at_90_degrees_travels_along_minus_s() {
     assert!(row_spread.1 - row_spread.0 >= 40, "along a row: {row_spread:?}");
 }
 
-#[test]
-fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light() {
+on_each_driver!(conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light);
+fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light(driver: Driver) {
     // Perspective, tilted plane, radial ripple, ads with specular: per-vertex L is
     // exact (directional), and at 128 subdivisions the interpolated eye vector's
     // error is far below a level.
@@ -133,7 +130,7 @@ fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light(
         ],
     )
     .unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let a = r.render_variant(&s, Variant::Convention(Convention::SurfaceLocal)).unwrap();
     let b = r.render_variant(&s, Variant::Convention(Convention::Eye)).unwrap();
     let lit = a.pixels().filter(|p| p.0 != a.get_pixel(0, 0).0).count();
@@ -142,8 +139,8 @@ fn conventions_agree_within_one_level_on_a_fine_plane_under_a_directional_light(
     assert!(diff <= 1, "max difference {diff} levels");
 }
 
-#[test]
-fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
+on_each_driver!(conventions_diverge_on_a_coarse_plane_under_a_near_point_light);
+fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light(driver: Driver) {
     // The point of the program: per-vertex L, interpolated, is not the per-fragment L.
     let s = Scene::parse(
         bumpmap::scene::DEFAULT_SCENE_TOML,
@@ -151,20 +148,20 @@ fn conventions_diverge_on_a_coarse_plane_under_a_near_point_light() {
         &["mesh.subdivisions=2".into(), "width=128".into(), "height=128".into()],
     )
     .unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let a = r.render_variant(&s, Variant::Convention(Convention::SurfaceLocal)).unwrap();
     let b = r.render_variant(&s, Variant::Convention(Convention::Eye)).unwrap();
     let diff = max_channel_diff(&a, &b);
     assert!(diff >= 10, "max difference only {diff} levels");
 }
 
-#[test]
-fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
+on_each_driver!(row_zero_is_plus_y_and_column_zero_is_minus_x);
+fn row_zero_is_plus_y_and_column_zero_is_minus_x(driver: Driver) {
     // A plane over the top-left quarter of the view (x ∈ [0, ½], y ∈ [½, 1]) on a
     // black background.
     let text = UNIT_PLANE_VIEW.to_string() + "[light]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
     let s = Scene::parse(&text, "test scene", &["mesh.min=[0.0,0.5]".into(), "mesh.max=[0.5,1.0]".into()]).unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     for convention in Convention::ALL {
         let img = r.render_variant(&s, Variant::Convention(convention)).unwrap();
         let lit = |col: u32, row: u32| img.get_pixel(col, row).0[0] > 0;
@@ -173,9 +170,9 @@ fn row_zero_is_plus_y_and_column_zero_is_minus_x() {
     }
 }
 
-#[test]
-fn every_shipped_scene_renders_cleanly_in_both_conventions() {
-    let mut r = renderer();
+on_each_driver!(every_shipped_scene_renders_cleanly_in_both_conventions);
+fn every_shipped_scene_renders_cleanly_in_both_conventions(driver: Driver) {
+    let mut r = renderer(driver);
     let mut paths: Vec<_> = std::fs::read_dir("scenes").unwrap().map(|e| e.unwrap().path()).collect();
     paths.sort();
     assert!(paths.len() >= 5, "scenes/ ships at least five scenes");
@@ -194,22 +191,22 @@ fn every_shipped_scene_renders_cleanly_in_both_conventions() {
     }
 }
 
-#[test]
-fn sphere_silhouette_is_where_the_geometry_says() {
+on_each_driver!(sphere_silhouette_is_where_the_geometry_says);
+fn sphere_silhouette_is_where_the_geometry_says(driver: Driver) {
     // Unit sphere at z = -3, orthographic view of [-2, 2]²: a disc of radius 1
     // = 25 pixels on a 100-pixel image, centred.
     let s = Scene::parse(SPHERE_VIEW, "test scene", &["mesh.segments=[96, 48]".into()]).unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let img = r.render(&s).unwrap();
     let lit = |col: u32, row: u32| img.get_pixel(col, row).0[..3] != [0, 0, 0];
     assert!(lit(50, 50) && lit(50, 27) && lit(27, 50) && lit(72, 50) && lit(50, 72));
     assert!(!lit(50, 22) && !lit(22, 50) && !lit(77, 50) && !lit(50, 77) && !lit(0, 0));
 }
 
-#[test]
-fn animation_time_moves_the_ripple_and_one_period_brings_it_back() {
+on_each_driver!(animation_time_moves_the_ripple_and_one_period_brings_it_back);
+fn animation_time_moves_the_ripple_and_one_period_brings_it_back(driver: Driver) {
     let s = scene(&ripple());
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let base = r.render(&s).unwrap();
     let mut later = s.clone();
     later.bump = s.bump.at_time(0.025 + 0.5);
@@ -220,19 +217,19 @@ fn animation_time_moves_the_ripple_and_one_period_brings_it_back() {
     assert!(max_channel_diff(&base, &full) <= 1, "one period later the image is back");
 }
 
-#[test]
-fn an_image_beyond_the_device_limit_names_the_key_and_line() {
+on_each_driver!(an_image_beyond_the_device_limit_names_the_key_and_line);
+fn an_image_beyond_the_device_limit_names_the_key_and_line(driver: Driver) {
     let mut s = scene(&ripple());
     s.width = 20000;
     s.origins.insert("width".into(), "big.toml:2".into());
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let err = r.render(&s).unwrap_err().to_string();
     assert!(err.contains("big.toml:2") && err.contains("width = 20000") && err.contains("1..=16384"), "{err}");
 }
 
-#[test]
-fn renderer_reuses_its_device_across_sizes_and_meshes() {
-    let mut r = renderer();
+on_each_driver!(renderer_reuses_its_device_across_sizes_and_meshes);
+fn renderer_reuses_its_device_across_sizes_and_meshes(driver: Driver) {
+    let mut r = renderer(driver);
     let a = scene(&ripple());
     let mut b = a.clone();
     b.width = 37;
@@ -244,8 +241,8 @@ fn renderer_reuses_its_device_across_sizes_and_meshes() {
     assert_eq!(r.render(&a).unwrap(), first, "the same scene renders the same image again");
 }
 
-#[test]
-fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alone() {
+on_each_driver!(renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alone);
+fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alone(driver: Driver) {
     // Coarse plane, near point light: the interpolated LightDir/EyeDir are short of
     // unit length mid-triangle; renormalizing them removes that part of the gap.
     let mean_diff = |a: &image::RgbaImage, b: &image::RgbaImage| {
@@ -255,7 +252,7 @@ fn renormalizing_per_fragment_moves_surface_local_toward_eye_and_leaves_eye_alon
     let base = Scene::parse(bumpmap::scene::DEFAULT_SCENE_TOML, "default", &coarse).unwrap();
     let mut renorm = base.clone();
     renorm.shading.renormalize = true;
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let eye = r.render_variant(&base, Variant::Convention(Convention::Eye)).unwrap();
     let local = r.render_variant(&base, Variant::Convention(Convention::SurfaceLocal)).unwrap();
     let local_renorm = r.render_variant(&renorm, Variant::Convention(Convention::SurfaceLocal)).unwrap();
@@ -268,8 +265,8 @@ fn mirror_columns(img: &image::RgbaImage) -> image::RgbaImage {
     image::imageops::flip_horizontal(img)
 }
 
-#[test]
-fn a_mirroring_model_transform_renders_the_mirror_image() {
+on_each_driver!(a_mirroring_model_transform_renders_the_mirror_image);
+fn a_mirroring_model_transform_renders_the_mirror_image(driver: Driver) {
     // scale x by −1 and look at x ∈ [−1, 0]: the same surface, mirrored. The light
     // (0, 0.6, 0.8) and the viewer are symmetric about x = 0, so every pixel must
     // equal its mirror. A frame built as cross(N, B) without the transform's
@@ -288,7 +285,7 @@ fn a_mirroring_model_transform_renders_the_mirror_image() {
         ],
     )
     .unwrap();
-    let mut r = renderer();
+    let mut r = renderer(driver);
     for convention in Convention::ALL {
         let a = r.render_variant(&original, Variant::Convention(convention)).unwrap();
         let b = r.render_variant(&mirrored, Variant::Convention(convention)).unwrap();
@@ -297,11 +294,11 @@ fn a_mirroring_model_transform_renders_the_mirror_image() {
     }
 }
 
-#[test]
-fn tearing_the_renderer_down_reports_no_validation_failures() {
+on_each_driver!(tearing_the_renderer_down_reports_no_validation_failures);
+fn tearing_the_renderer_down_reports_no_validation_failures(driver: Driver) {
     // Leaked objects are reported by the layer at vkDestroyDevice, after the last
     // frame's check; the monitor outlives the renderer to see them.
-    let mut r = renderer();
+    let mut r = renderer(driver);
     r.render(&scene(&ripple())).unwrap();
     r.render(&load("scenes/torus.toml")).unwrap();
     r.render_variant(&load("scenes/sphere.toml"), Variant::FlatFloor).unwrap();
@@ -310,14 +307,16 @@ fn tearing_the_renderer_down_reports_no_validation_failures() {
     assert_eq!(monitor.failures(), 0);
 }
 
-#[test]
-fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
+on_each_driver!(every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel);
+fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel(driver: Driver) {
     // Eye is per fragment, so it must match the exact value to within UNORM
     // rounding (0.5 level) plus f32 arithmetic: 0.6 level at every pixel (measured
-    // worst: 0.500). Surface-local interpolates L and E from the vertices, one quad
-    // per pixel here, which adds a little: 1 level (measured worst: 0.677). Pixels whose f64 (s,t) lies within 1e-4 of an Orange
+    // worst: 0.500 on lavapipe, 0.533 on SwiftShader, whose sin and pow are less
+    // exact: see docs/drivers.md). Surface-local interpolates L and E from the
+    // vertices, one quad per pixel here, which adds a little: 1 level (measured
+    // worst: 0.677 on both). Pixels whose f64 (s,t) lies within 1e-4 of an Orange
     // Book cell edge or rim are skipped (f32 may classify them differently).
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let mut checked = 0;
     for (overrides, s) in every_pattern_model_and_light() {
         for (convention, tol) in [(Convention::Eye, 0.6), (Convention::SurfaceLocal, 1.0)] {
@@ -351,8 +350,8 @@ fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel() {
     assert!(checked > 450_000, "checked {checked} pixels");
 }
 
-#[test]
-fn a_plane_seen_from_behind_is_lit_as_its_back_side() {
+on_each_driver!(a_plane_seen_from_behind_is_lit_as_its_back_side);
+fn a_plane_seen_from_behind_is_lit_as_its_back_side(driver: Driver) {
     // Two-sided lighting: from behind, the frame is flipped, so the bumped normal is
     // the front one negated. A planar ripple along t seen from behind (the plane
     // turned 180° about y, so eye x is −s) is therefore the front view of the ripple
@@ -372,7 +371,7 @@ fn a_plane_seen_from_behind_is_lit_as_its_back_side() {
     )
     .unwrap();
     // The light stays on the viewer's side, where the back side faces.
-    let mut r = renderer();
+    let mut r = renderer(driver);
     for convention in Convention::ALL {
         let a = r.render_variant(&front, Variant::Convention(convention)).unwrap();
         let b = r.render_variant(&back, Variant::Convention(convention)).unwrap();
@@ -382,8 +381,8 @@ fn a_plane_seen_from_behind_is_lit_as_its_back_side() {
     }
 }
 
-#[test]
-fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it() {
+on_each_driver!(a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it);
+fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it(driver: Driver) {
     // The default scene's plane has a vertex at model (0, 0), eye (0, 0, −3.2), which
     // projects to the image centre. Before the zero-distance rule, normalize(0) at
     // that vertex made the six triangles around it a flat ambient hexagon in the
@@ -395,7 +394,7 @@ fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it() {
     )
     .unwrap();
     let ambient = [0.1 * 0.8 * 255.0, 0.1 * 0.55 * 255.0, 0.1 * 0.2 * 255.0];
-    let mut r = renderer();
+    let mut r = renderer(driver);
     let img = r.render_variant(&s, Variant::SURFACE_LOCAL).unwrap();
     // Pixels around the centre, inside the hexagon (one quad is 1/8 of the plane).
     for (col, row) in [(64, 64), (63, 63), (60, 66), (67, 61)] {
@@ -409,26 +408,24 @@ fn a_point_light_exactly_on_a_vertex_lights_the_triangles_around_it() {
     assert!(eye.pixels().all(|p| p.0[3] == 255 || p.0[3] == 0), "no NaN coverage artefacts");
 }
 
-#[test]
-fn a_plane_that_fills_the_view_writes_every_pixel_without_a_clear() {
+on_each_driver!(a_plane_that_fills_the_view_writes_every_pixel_without_a_clear);
+fn a_plane_that_fills_the_view_writes_every_pixel_without_a_clear(driver: Driver) {
     // UNIT_PLANE_VIEW's plane fills its view, so the frame is drawn without the colour
     // clear. Drawn into a slot that just held a sphere on a coloured background, and
     // into a fresh one, it must be the same image, covered everywhere.
     let plane = scene(&ripple());
     let sphere = Scene::parse(SPHERE_VIEW, "test scene", &["background=[1.0, 0.0, 1.0]".into()]).unwrap();
-    let mut stale =
-        Renderer::new(&RendererOptions { validation: Validation::Required, frames_in_flight: 1, ..Default::default() })
-            .unwrap();
+    let mut stale = renderer_with(&RendererOptions { frames_in_flight: 1, ..options(driver) });
     stale.render(&sphere).unwrap();
     let over_stale = stale.render(&plane).unwrap();
-    let fresh = renderer().render(&plane).unwrap();
+    let fresh = renderer(driver).render(&plane).unwrap();
     assert!(over_stale == fresh, "stale pixels show through: max diff {}", max_channel_diff(&over_stale, &fresh));
     assert!(fresh.pixels().all(|p| p.0[3] == 255), "every pixel covered");
     // A plane that leaves background around it is cleared: the same check.
     let tilted = Scene::parse(&ripple(), "test scene", &["model.rotate_deg=[0.0, 0.0, 20.0]".into()]).unwrap();
     stale.render(&sphere).unwrap();
     let over_stale = stale.render(&tilted).unwrap();
-    let fresh = renderer().render(&tilted).unwrap();
+    let fresh = renderer(driver).render(&tilted).unwrap();
     assert!(over_stale == fresh, "stale pixels show through: max diff {}", max_channel_diff(&over_stale, &fresh));
     assert!(fresh.pixels().any(|p| p.0[3] == 0), "the corners are background");
 }
