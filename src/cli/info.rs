@@ -33,7 +33,7 @@ pub fn run(options: &RendererOptions) -> Result<Outcome> {
         println!("device {}{mark}: {}", d.index, d.name);
         let max = d.max_image_dimension_2d;
         println!("  type: {}, Vulkan {}, max image {max}x{max}", d.device_type, d.api_version);
-        let (driver, key) = (bumpmap::png_io::record::driver_of(d), &d.driver_key);
+        let (driver, key) = (d.driver(), &d.driver_key);
         println!("  driver: {driver}; identity {key} (--device {key}, driver-specific goldens NAME.{key}.png)");
     }
     if let Err(why) = listing.chosen {

@@ -8,7 +8,7 @@
 
 use super::{interrupt, Outcome};
 use anyhow::{Context as _, Result};
-use bumpmap::regress::{self, report::HtmlReport, RunOptions, Status, Suite, UpdateMode};
+use bumpmap::regress::{self, report::HtmlReport, GoldenSource, RunOptions, Status, Suite, UpdateMode};
 use bumpmap::render::{Renderer, RendererOptions};
 use clap::ValueEnum;
 use std::io::IsTerminal as _;
@@ -145,11 +145,23 @@ fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
             "hint: if the changes are intended, `bumpmap regress {suite} --update changed` rewrites the failing goldens"
         );
     }
-    let stale = report.cases.iter().filter(|c| c.status == Status::Passed && c.scene_changed.is_some()).count();
-    if stale > 0 {
+    let stale = |elsewhere: bool| {
+        let stale = |c: &&regress::CaseResult| c.status == Status::Passed && c.scene_changed.is_some();
+        let made_elsewhere = |c: &&regress::CaseResult| c.golden_source == GoldenSource::SharedMadeElsewhere;
+        report.cases.iter().filter(stale).filter(|c| made_elsewhere(c) == elsewhere).count()
+    };
+    if stale(false) > 0 {
         println!(
-            "hint: {stale} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
-             rewrites them"
+            "hint: {} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
+             rewrites them",
+            stale(false)
+        );
+    }
+    if stale(true) > 0 {
+        println!(
+            "hint: {} shared golden(s) pass but were made from an earlier version of their scene on another driver, \
+             which they belong to: rewrite them there (`bumpmap --device DRIVER regress {suite} --update changed`)",
+            stale(true)
         );
     }
 }

@@ -119,9 +119,15 @@ pub struct DeviceInfo {
 }
 
 impl DeviceInfo {
-    /// `name (driver driver_info)`, for reports and golden-image metadata.
+    /// `name (driver)`, for reports and logs.
     pub fn describe(&self) -> String {
-        format!("{} ({} {})", self.name, self.driver_name, self.driver_info)
+        format!("{} ({})", self.name, self.driver())
+    }
+
+    /// The driver's name and version, as PNG records keep it: `llvmpipe Mesa
+    /// 22.3.6 (LLVM 15.0.6)`, `SwiftShader driver` (which reports no version).
+    pub fn driver(&self) -> String {
+        format!("{} {}", self.driver_name, self.driver_info).trim().to_owned()
     }
 }
 

@@ -44,7 +44,7 @@ pub struct Record {
     pub scene_sha256: Option<String>,
     /// The Vulkan device's name.
     pub device: Option<String>,
-    /// The driver's name and version ([`driver_of`]).
+    /// The driver's name and version ([`DeviceInfo::driver`]).
     pub driver: Option<String>,
     /// The resolved scene's TOML.
     pub scene: Option<String>,
@@ -58,7 +58,7 @@ impl Record {
     pub fn of_device(device: &DeviceInfo) -> Record {
         Record {
             device: Some(device.name.clone()),
-            driver: Some(driver_of(device)),
+            driver: Some(device.driver()),
             software: Some(format!("bumpmap {}", env!("CARGO_PKG_VERSION"))),
             ..Record::default()
         }
@@ -130,9 +130,15 @@ impl Record {
     }
 }
 
-/// The driver as records keep it: name and version string.
-pub fn driver_of(device: &DeviceInfo) -> String {
-    format!("{} {}", device.driver_name, device.driver_info).trim().to_owned()
+impl Record {
+    /// Whether the PNG was made by `device`'s driver, any version of it: its
+    /// recorded driver is [`DeviceInfo::driver`] of a device with the same driver name. A PNG
+    /// that records no driver (another tool's) counts as made by it.
+    pub fn made_by_driver_of(&self, device: &DeviceInfo) -> bool {
+        let Some(driver) = &self.driver else { return true };
+        let name = device.driver_name.trim();
+        driver == name || driver.strip_prefix(name).is_some_and(|rest| rest.starts_with(' '))
+    }
 }
 
 #[cfg(test)]
@@ -240,6 +246,27 @@ pub(crate) mod tests {
         let e = super::super::decode_png(&png_with_broken_ztxt(KEY_SCENE)).unwrap_err();
         assert!(e.starts_with("invalid PNG: its bumpmap:scene text chunk: "), "{e}");
         assert_eq!(record_of(&png_with_broken_ztxt("Comment")), Record::default());
+    }
+
+    #[test]
+    fn a_record_knows_its_driver_in_any_version_and_no_other() {
+        let lavapipe = device();
+        let swiftshader = DeviceInfo {
+            name: "SwiftShader Device (Subzero)".into(),
+            driver_name: "SwiftShader driver".into(),
+            driver_info: String::new(),
+            driver_key: "swiftshader".into(),
+            ..device()
+        };
+        let made = |driver: &str| Record { driver: Some(driver.into()), ..Record::default() };
+        assert!(made("llvmpipe Mesa 22.3.6 (LLVM 15.0.6)").made_by_driver_of(&lavapipe));
+        assert!(made("llvmpipe Mesa 24.2.8 (LLVM 19.1.4)").made_by_driver_of(&lavapipe), "another version");
+        assert!(!made("llvmpipe Mesa 22.3.6 (LLVM 15.0.6)").made_by_driver_of(&swiftshader));
+        assert!(made("SwiftShader driver").made_by_driver_of(&swiftshader));
+        assert!(!made("SwiftShader driver").made_by_driver_of(&lavapipe));
+        assert!(!made("llvmpipeX 1.0").made_by_driver_of(&lavapipe), "a longer name is another driver");
+        assert!(Record::default().made_by_driver_of(&swiftshader), "a PNG that records no driver");
+        assert!(made(&swiftshader.driver()).made_by_driver_of(&swiftshader));
     }
 
     #[test]

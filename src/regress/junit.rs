@@ -17,7 +17,7 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
     let mut suite = TestSuite::new(format!("bumpmap regress {}", report.suite.display()));
     suite.set_time(report.time);
     suite.add_property(Property::new("device", report.device.name.clone()));
-    suite.add_property(Property::new("driver", crate::png_io::record::driver_of(&report.device)));
+    suite.add_property(Property::new("driver", report.device.driver()));
     suite.add_property(Property::new("api_version", report.device.api_version.clone()));
     if let Some(mode) = report.update {
         suite.add_property(Property::new("update", mode.name()));
@@ -48,7 +48,7 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
 
 /// The scene's files, numbers, notes and artifacts, a line each.
 fn details(case: &CaseResult) -> String {
-    let mut s = format!("scene: {}\ngolden: {}\n", case.scene_path.display(), case.golden_path.display());
+    let mut s = format!("scene: {}\ngolden: {}\n", case.scene_path.display(), case.golden_used());
     let t = &case.tolerance;
     s += &format!(
         "tolerance: threshold {}, max_mismatched {}, max_abs {}{}\n",

@@ -7,6 +7,9 @@
 //! - a failure explains itself: which bound, by how much, whether the scene changed
 //!   since its golden was made (and which keys), whether the golden was made on
 //!   another device or driver ([`golden`] records both in the PNG);
+//! - goldens per driver ([`update`]'s notes): `NAME.png` is shared, and
+//!   `NAME.DRIVER.png` takes precedence on its driver; each result says which
+//!   golden it was held to ([`CaseResult::golden_used`]);
 //! - the comparison is pixelmatch 8.0.0's, to the pixel ([`crate::diff`]), with a
 //!   mismatch budget, a bound on the largest level difference and an ignore mask
 //!   ([`tolerance`]);
@@ -32,7 +35,7 @@ pub mod update;
 pub use golden::Golden;
 pub use suite::{Case, Suite};
 pub use tolerance::{MaxMismatched, Tolerance};
-pub use update::{UpdateMode, WriteReason};
+pub use update::{GoldenSource, UpdateMode, WriteReason};
 
 use crate::gpu::DeviceInfo;
 use crate::output::OutputError;
@@ -43,7 +46,7 @@ use golden::{read_golden, GoldenError};
 use image::RgbaImage;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use update::{GoldenState, SceneRecord};
+use update::{GoldenState, SceneRecord, Target};
 
 /// Why a suite could not be run (exit status 2): each names the file, and where it
 /// applies the key and line.
@@ -127,7 +130,11 @@ pub struct Comparison {
 pub struct CaseResult {
     pub name: String,
     pub scene_path: PathBuf,
+    /// The golden the render was held to (or written to): this driver's own if
+    /// there is one, else the shared one.
     pub golden_path: PathBuf,
+    /// Whose golden that is.
+    pub golden_source: GoldenSource,
     pub status: Status,
     /// The render's width and height.
     pub size: (u32, u32),
@@ -176,6 +183,7 @@ impl CaseResult {
             name: case.name.clone(),
             scene_path: case.scene_path.clone(),
             golden_path: case.golden_path.clone(),
+            golden_source: GoldenSource::SharedMadeHere,
             status: Status::Passed,
             size,
             comparison: None,
@@ -195,6 +203,10 @@ impl CaseResult {
     /// how), another device made it.
     pub fn notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
+        if self.golden_source == GoldenSource::Driver {
+            let file = self.golden_path.file_name().unwrap_or_default().to_string_lossy();
+            notes.push(format!("held to this driver's own golden {file}"));
+        }
         if self.records_no_scene {
             notes.push("the golden records no scene (it was not written by bumpmap)".to_owned());
         }
@@ -206,6 +218,12 @@ impl CaseResult {
             notes.push(format!("the golden was made on {golden}, this render on {render}"));
         }
         notes
+    }
+
+    /// Which golden the render was held to: `tests/golden/torus.swiftshader.png
+    /// (this driver's own)`, `tests/golden/torus.png (shared)`.
+    pub fn golden_used(&self) -> String {
+        format!("{} ({})", self.golden_path.display(), self.golden_source.says())
     }
 
     /// Whether it counts against the run (exit status 1): failed, or no golden.
@@ -228,7 +246,9 @@ impl CaseResult {
             Status::Missing => vec![format!("no golden ({} does not exist)", self.golden_path.display())],
             Status::Written(reason) => {
                 let why = match reason {
-                    WriteReason::Failed => format!("it failed: {}", self.failures.join("; ")),
+                    WriteReason::Failed | WriteReason::FailsOnThisDriver => {
+                        format!("{}: {}", reason.says(), self.failures.join("; "))
+                    }
                     other => other.says().to_owned(),
                 };
                 vec![format!("wrote {} ({why})", self.golden_path.display())]
@@ -350,6 +370,34 @@ enum Prior {
     Unreadable(String),
 }
 
+/// The golden a case is held to on this run's driver, before the run.
+struct InEffect {
+    prior: Prior,
+    source: GoldenSource,
+    /// Its file: this driver's own golden, or the shared one (which may not exist).
+    path: PathBuf,
+}
+
+/// This driver's own golden of `case` if there is one, else the shared one; an
+/// unreadable one is an error, but with `--update all`, which replaces it.
+fn golden_in_effect(case: &Case, device: &DeviceInfo, update: Option<UpdateMode>) -> Result<InEffect, RegressError> {
+    let read = |path: &Path| match read_golden(path) {
+        Ok(golden) => Ok(golden.map(Prior::Present)),
+        Err(e) if update == Some(UpdateMode::All) => Ok(Some(Prior::Unreadable(e.message))),
+        Err(e) => Err(RegressError::Golden(e)),
+    };
+    let own = case.driver_golden_path(&device.driver_key);
+    if let Some(prior) = read(&own)? {
+        return Ok(InEffect { prior, source: GoldenSource::Driver, path: own });
+    }
+    let prior = read(&case.golden_path)?.unwrap_or(Prior::Missing);
+    let source = match &prior {
+        Prior::Present(golden) if !golden.meta.made_by_driver_of(device) => GoldenSource::SharedMadeElsewhere,
+        _ => GoldenSource::SharedMadeHere,
+    };
+    Ok(InEffect { prior, source, path: case.golden_path.clone() })
+}
+
 /// Stops a stream: an error of the run, or the caller's.
 enum Stop<E> {
     Regress(RegressError),
@@ -373,17 +421,12 @@ pub fn run<E: From<RegressError>>(
 ) -> Result<RunReport, E> {
     let start = Instant::now();
     check_outside_suite(&suite.root, &options.out_dir, "--out")?;
+    let device = renderer.device_info().clone();
     let mut priors = Vec::with_capacity(suite.cases.len());
     for case in &suite.cases {
-        priors.push(match read_golden(&case.golden_path) {
-            Ok(Some(golden)) => Prior::Present(golden),
-            Ok(None) => Prior::Missing,
-            Err(e) if options.update == Some(UpdateMode::All) => Prior::Unreadable(e.message),
-            Err(e) => return Err(RegressError::Golden(e).into()),
-        });
+        priors.push(golden_in_effect(case, &device, options.update)?);
     }
     remove_old_artifacts(suite, &options.out_dir)?;
-    let device = renderer.device_info().clone();
     let mut results = Vec::with_capacity(suite.cases.len());
     let mut last = Instant::now();
     // Each frame carries its case and the case's golden, and comes back with them.
@@ -457,20 +500,27 @@ fn write_summary(report: &RunReport) -> Result<(), OutputError> {
 /// artifacts of a failure.
 fn check(
     case: &Case,
-    prior: Prior,
+    golden: InEffect,
     actual: RgbaImage,
     device: &DeviceInfo,
     options: &RunOptions,
 ) -> Result<(CaseResult, CaseImages), RegressError> {
     let now = Record::of_scene(&case.scene, device);
     let mut result = CaseResult::new(case, actual.dimensions());
+    result.golden_path = golden.path.clone();
+    result.golden_source = golden.source;
     let mut images = CaseImages { actual, expected: None, diff: None };
-    let state = compare(case, &prior, &now, &mut result, &mut images)?;
-    if let Some(reason) = update::decide(options.update, state) {
-        golden::write_golden(&case.golden_path, &images.actual, &now)?;
+    let state = compare(case, &golden.prior, &now, &mut result, &mut images)?;
+    if let Some((reason, target)) = update::decide(options.update, state, golden.source) {
+        let (path, source) = match target {
+            Target::Shared => (case.golden_path.clone(), GoldenSource::SharedMadeHere),
+            Target::Driver => (case.driver_golden_path(&device.driver_key), GoldenSource::Driver),
+        };
+        golden::write_golden(&path, &images.actual, &now)?;
+        (result.golden_path, result.golden_source) = (path, source);
         result.status = Status::Written(reason);
     } else if result.is_failure() {
-        result.artifacts = write_artifacts(case, &prior, &images, &now, &options.out_dir)?;
+        result.artifacts = write_artifacts(case, &golden, &images, &now, &options.out_dir)?;
     }
     Ok((result, images))
 }
@@ -532,7 +582,7 @@ fn compare(
 /// the golden as it is, and the diff image.
 fn write_artifacts(
     case: &Case,
-    prior: &Prior,
+    golden: &InEffect,
     images: &CaseImages,
     now: &Record,
     out_dir: &Path,
@@ -541,9 +591,9 @@ fn write_artifacts(
     // Exactly the golden `--update` would write: accepting it is copying it.
     golden::write_golden(&actual, &images.actual, now)?;
     let mut written = vec![actual];
-    if let Prior::Present(_) = prior {
-        let bytes = std::fs::read(&case.golden_path)
-            .map_err(|e| OutputError { path: case.golden_path.clone(), message: format!("cannot read: {e}") })?;
+    if let Prior::Present(_) = golden.prior {
+        let bytes = std::fs::read(&golden.path)
+            .map_err(|e| OutputError { path: golden.path.clone(), message: format!("cannot read: {e}") })?;
         crate::output::write_file(&expected, &bytes)?;
         written.push(expected);
     }

@@ -203,6 +203,7 @@ fn numbers(case: &CaseResult) -> String {
         "<tr><th>scene</th><td colspan=\"2\"><code>{}</code></td></tr>",
         escape(&case.scene_path.display().to_string())
     );
+    let _ = writeln!(s, "<tr><th>golden</th><td colspan=\"2\"><code>{}</code></td></tr>", escape(&case.golden_used()));
     if let Some(device) = &case.golden_device {
         let _ = writeln!(s, "<tr><th>golden by</th><td colspan=\"2\">{}</td></tr>", escape(device));
     }

@@ -1,8 +1,10 @@
 //! Suite discovery: a folder of scene files, each with its golden beside it.
 //!
 //! `SUITE/NAME.toml` is a scene (any scene file, with an optional `[regress]`
-//! table), `SUITE/NAME.png` its golden, and `SUITE/regress.toml` (optional) the suite
-//! file with `[defaults]` and `[scenes.NAME]` tolerances. Only the folder itself is
+//! table), `SUITE/NAME.png` its golden, shared by every driver, `SUITE/NAME.DRIVER.png`
+//! a driver's own golden (DRIVER its identity, [`crate::gpu::drivers::driver_key`]),
+//! and `SUITE/regress.toml` (optional) the suite file with `[defaults]` and
+//! `[scenes.NAME]` tolerances. Only the folder itself is
 //! searched (not its subfolders, where masks may live). Everything is read and
 //! checked before anything is rendered, so a bad scene, tolerance or mask is an
 //! error (naming the file, key and line) that costs no render.
@@ -10,6 +12,7 @@
 use super::tolerance::{read_scene_table, Layer, SuiteFile, Tolerance, SUITE_FILE};
 use super::RegressError;
 use crate::diff::IgnoreMask;
+use crate::gpu::drivers::is_driver_key;
 use crate::scene::{Scene, SceneError, SceneIdentity};
 use std::path::{Path, PathBuf};
 
@@ -19,14 +22,26 @@ pub struct Case {
     /// The file stem: `torus` for `torus.toml`.
     pub name: String,
     pub scene_path: PathBuf,
-    /// `NAME.png` beside the scene (it may not exist yet).
+    /// `NAME.png` beside the scene, the golden every driver shares (it may not
+    /// exist yet).
     pub golden_path: PathBuf,
+    /// The driver-specific goldens beside it, `NAME.DRIVER.png`, as (DRIVER, path),
+    /// sorted.
+    pub driver_goldens: Vec<(String, PathBuf)>,
     pub scene: Scene,
     /// The scene's identity, hex ([`SceneIdentity::hex`]).
     pub scene_hash: String,
     pub tolerance: Tolerance,
     /// The ignore mask, read and checked against the scene's size.
     pub mask: Option<IgnoreMask>,
+}
+
+impl Case {
+    /// Where the golden of `driver_key`'s own is, `NAME.DRIVER.png`, whether or not
+    /// it exists.
+    pub fn driver_golden_path(&self, driver_key: &str) -> PathBuf {
+        self.golden_path.with_file_name(format!("{}.{driver_key}.png", self.name))
+    }
 }
 
 /// A suite: its cases in name order.
@@ -93,6 +108,7 @@ impl Suite {
             }
             cases.push(Case {
                 golden_path: root.join(format!("{name}.png")),
+                driver_goldens: Vec::new(),
                 scene_hash: SceneIdentity::of(&scene).hex(),
                 name,
                 scene_path,
@@ -101,17 +117,47 @@ impl Suite {
                 mask,
             });
         }
-        let canonical = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
-        let known: Vec<PathBuf> = cases
-            .iter()
-            .flat_map(|c| [Some(&c.golden_path), c.tolerance.ignore_mask.as_ref()])
-            .flatten()
-            .map(|p| canonical(p))
-            .collect();
         pngs.sort();
-        let orphans = pngs.into_iter().filter(|p| !known.contains(&canonical(p))).collect();
+        let mut unclaimed = Vec::new();
+        for png in pngs {
+            let stem = png.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+            if cases.iter().any(|c| c.name == stem) {
+                continue;
+            }
+            let owner = stem.rsplit_once('.').filter(|(_, key)| is_driver_key(key));
+            match owner.and_then(|(name, key)| cases.iter_mut().find(|c| c.name == name).map(|c| (c, key))) {
+                Some((case, key)) => case.driver_goldens.push((key.to_owned(), png)),
+                None => unclaimed.push(png),
+            }
+        }
+        check_driver_names(&cases, root)?;
+        let canonical = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+        let masks: Vec<PathBuf> =
+            cases.iter().filter_map(|c| c.tolerance.ignore_mask.as_deref()).map(canonical).collect();
+        let orphans = unclaimed.into_iter().filter(|p| !masks.contains(&canonical(p))).collect();
         Ok(Suite { root: root.to_path_buf(), cases, orphans })
     }
+}
+
+/// A scene named like another scene's driver golden (`torus.swiftshader` beside
+/// `torus`) would make `torus.swiftshader.png` the golden of both: an error naming
+/// both.
+fn check_driver_names(cases: &[Case], root: &Path) -> Result<(), RegressError> {
+    for case in cases {
+        let Some((name, key)) = case.name.rsplit_once('.').filter(|(_, key)| is_driver_key(key)) else { continue };
+        if cases.iter().any(|c| c.name == name) {
+            return Err(RegressError::Suite {
+                path: case.scene_path.clone(),
+                message: format!(
+                    "its golden {0}.png would also be the {key} driver's own golden of the scene {name} \
+                     ({name}.toml in {1}): rename one of them",
+                    case.name,
+                    root.display()
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Reads an ignore mask and checks it has the scene's size; errors name where the
@@ -170,6 +216,34 @@ mod tests {
         let mask = case.mask.as_ref().expect("read");
         assert!(mask.is_ignored(2, 3) && !mask.is_ignored(0, 0));
         assert_eq!(suite.orphans, [dir.path().join("old.png")]);
+    }
+
+    #[test]
+    fn driver_goldens_beside_a_scene_are_its_own_and_a_scene_named_like_one_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.toml"), SCENE).unwrap();
+        std::fs::write(dir.path().join("a.b.toml"), SCENE).unwrap();
+        for png in ["a.png", "a.swiftshader.png", "a.llvmpipe.png", "a.Swift.png", "c.swiftshader.png", "a.b.png"] {
+            std::fs::write(dir.path().join(png), b"").unwrap();
+        }
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        let says = "a.b.toml: its golden a.b.png would also be the b driver's own golden of the scene a (a.toml in ";
+        assert!(e.contains(says) && e.ends_with("): rename one of them"), "{e}");
+        std::fs::remove_file(dir.path().join("a.b.toml")).unwrap();
+        let suite = Suite::load(dir.path()).unwrap();
+        let a = &suite.cases[0];
+        let own: Vec<(&str, PathBuf)> = a.driver_goldens.iter().map(|(k, p)| (k.as_str(), p.clone())).collect();
+        assert_eq!(
+            own,
+            [
+                ("b", dir.path().join("a.b.png")),
+                ("llvmpipe", dir.path().join("a.llvmpipe.png")),
+                ("swiftshader", dir.path().join("a.swiftshader.png"))
+            ]
+        );
+        assert_eq!(a.driver_golden_path("swiftshader"), dir.path().join("a.swiftshader.png"));
+        // Not a driver identity (capitals), or of no scene: orphans.
+        assert_eq!(suite.orphans, [dir.path().join("a.Swift.png"), dir.path().join("c.swiftshader.png")]);
     }
 
     #[test]

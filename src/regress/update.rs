@@ -1,6 +1,15 @@
-//! What `--update` writes: one pure decision, [`decide`], from the mode and what the
-//! run found out about the golden ([`GoldenState`]), so that the whole rule (each
-//! mode against each state) is one table, tested as one.
+//! What `--update` writes: one pure decision, [`decide`], from the mode, what the
+//! run found out about the golden ([`GoldenState`]) and whose golden it is
+//! ([`GoldenSource`]), so that the whole rule (each mode against each state, for
+//! each source) is one table, tested as one.
+//!
+//! Goldens per driver, as Playwright keeps snapshots per platform: `NAME.png` is
+//! shared by every driver, and `NAME.<driver>.png` (the driver's identity, e.g.
+//! `NAME.swiftshader.png`) takes precedence for its driver. The shared golden
+//! belongs to the driver that made it (its record says which): there `--update`
+//! rewrites it as usual. On another driver it is never rewritten; where it fails,
+//! `--update changed` (or `all`) writes that driver's own golden instead, so a
+//! driver-specific golden exists only where the shared one does not hold.
 
 /// What `--update` may write. The modes are cumulative, as Playwright's
 /// `--update-snapshots`: each writes what the one before it does, and more.
@@ -34,6 +43,9 @@ impl UpdateMode {
 pub enum WriteReason {
     Missing,
     Failed,
+    /// The shared golden, made on another driver, fails on this one: this
+    /// driver's own golden was written.
+    FailsOnThisDriver,
     SceneChanged,
     NoRecord,
     Unreadable,
@@ -46,6 +58,7 @@ impl WriteReason {
         match self {
             WriteReason::Missing => "there was none",
             WriteReason::Failed => "it failed",
+            WriteReason::FailsOnThisDriver => "the shared golden, made on another driver, fails on this one",
             WriteReason::SceneChanged => "its scene changed",
             WriteReason::NoRecord => "it recorded no scene",
             WriteReason::Unreadable => "it was unreadable",
@@ -82,9 +95,52 @@ pub enum GoldenState {
     },
 }
 
-/// Whether `--update mode` writes the golden in `state`, and why; `None` for a run
-/// without `--update`.
-pub fn decide(mode: Option<UpdateMode>, state: GoldenState) -> Option<WriteReason> {
+/// Whose golden a scene is held to, on this run's driver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoldenSource {
+    /// `NAME.<driver>.png`: this driver's own.
+    Driver,
+    /// `NAME.png`, made on this driver, or recording no driver (or there is none yet).
+    SharedMadeHere,
+    /// `NAME.png`, made on another driver.
+    SharedMadeElsewhere,
+}
+
+impl GoldenSource {
+    /// In words, after the golden's path: "NAME.png (shared)".
+    pub fn says(self) -> &'static str {
+        match self {
+            GoldenSource::Driver => "this driver's own",
+            GoldenSource::SharedMadeHere => "shared",
+            GoldenSource::SharedMadeElsewhere => "shared, made on another driver",
+        }
+    }
+}
+
+/// Which file `--update` writes: the shared `NAME.png` or this driver's `NAME.<driver>.png`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    Shared,
+    Driver,
+}
+
+/// Whether `--update mode` writes a golden for a scene whose golden, from
+/// `source`, is in `state`, which one, and why; `None` for a run without
+/// `--update`. See the module notes.
+pub fn decide(mode: Option<UpdateMode>, state: GoldenState, source: GoldenSource) -> Option<(WriteReason, Target)> {
+    match source {
+        GoldenSource::Driver => decide_own(mode, state).map(|reason| (reason, Target::Driver)),
+        GoldenSource::SharedMadeHere => decide_own(mode, state).map(|reason| (reason, Target::Shared)),
+        GoldenSource::SharedMadeElsewhere => match (mode?, state) {
+            (UpdateMode::Missing, _) => None,
+            (_, GoldenState::Present { passed: false, .. }) => Some((WriteReason::FailsOnThisDriver, Target::Driver)),
+            _ => None,
+        },
+    }
+}
+
+/// The rule for a golden this driver owns.
+fn decide_own(mode: Option<UpdateMode>, state: GoldenState) -> Option<WriteReason> {
     use UpdateMode::{All, Changed};
     let mode = mode?;
     match state {
@@ -129,9 +185,31 @@ mod tests {
             ("fails, no record",             fails(NoScene),       [None, None,             Some(W::Failed),       Some(W::Failed)]),
         ];
         let modes = [None, Some(UpdateMode::Missing), Some(UpdateMode::Changed), Some(UpdateMode::All)];
-        for (name, state, expected) in table {
+        // A golden this driver owns is written where it is, by the table.
+        for (source, target) in [(GoldenSource::Driver, Target::Driver), (GoldenSource::SharedMadeHere, Target::Shared)]
+        {
+            for (name, state, expected) in table {
+                for (mode, want) in modes.into_iter().zip(expected) {
+                    let got = decide(mode, state, source);
+                    assert_eq!(
+                        got,
+                        want.map(|w| (w, target)),
+                        "{name}, {source:?}, --update {:?}",
+                        mode.map(UpdateMode::name)
+                    );
+                }
+            }
+        }
+        // Another driver's shared golden is never rewritten here; where it fails,
+        // with changed or all, this driver's own golden is written.
+        // (A missing or unreadable shared golden records no driver: it is this one's.)
+        let own = Some((W::FailsOnThisDriver, Target::Driver));
+        for (name, state, _) in table.into_iter().filter(|(_, s, _)| matches!(s, Present { .. })) {
+            let fails = matches!(state, Present { passed: false, .. });
+            let expected = [None, None, if fails { own } else { None }, if fails { own } else { None }];
             for (mode, want) in modes.into_iter().zip(expected) {
-                assert_eq!(decide(mode, state), want, "{name}, --update {:?}", mode.map(UpdateMode::name));
+                let got = decide(mode, state, GoldenSource::SharedMadeElsewhere);
+                assert_eq!(got, want, "{name}, made elsewhere, --update {:?}", mode.map(UpdateMode::name));
             }
         }
     }

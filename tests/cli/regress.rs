@@ -673,6 +673,10 @@ fn the_report_opens_in_headless_chromium_with_every_image_loaded_and_a_row_per_s
     }
     // Failures come first.
     assert!(dom.find("id=\"scene-fail\"").unwrap() < dom.find("id=\"scene-pass\"").unwrap());
+    // Each row says which golden it was held to.
+    let golden =
+        format!("<tr><th>golden</th><td colspan=\"2\"><code>{} (shared)</code></td></tr>", f.golden("pass").display());
+    assert!(dom.contains(&golden), "{golden} not in the page");
 }
 
 #[test]
@@ -787,5 +791,130 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
         names(&files(&project.path().join("goldens"))).len(),
         files(Path::new("tests/golden")).len(),
         "nothing written into the suite"
+    );
+}
+
+/// `regress` on `device` (a driver's name), with more options.
+fn regress_on(f: &Fixture, device: &str, more: &[&str]) -> Output {
+    let (s, o) = (f.s(), f.o());
+    let mut args = vec!["--device", device, "regress", s.as_str(), "--out", o.as_str()];
+    args.extend_from_slice(more);
+    common::command(&args).output().expect("run bumpmap")
+}
+
+#[test]
+fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and_then_takes_precedence() {
+    // `ripple` differs between the drivers by 13 levels (beyond max_abs 2); `flat`,
+    // an unlit background-only view, is the same on both.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.3, 0.4]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
+    let o = regress_on(&f, "llvmpipe", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let shared = f.snapshot();
+    assert_eq!(names(&shared), ["flat.png", "flat.toml", "ripple.png", "ripple.toml"]);
+
+    // On SwiftShader the shared golden, made on lavapipe, fails; nothing is written without --update.
+    let o = regress_on(&f, "swiftshader", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(
+            "FAIL    ripple: max |Δ| 13 levels within the threshold, allowed 2; the golden was made on \"llvmpipe"
+        ),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(f.snapshot(), shared);
+    // `--update missing` does not write a driver's own golden (nothing is missing).
+    let o = regress_on(&f, "swiftshader", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert_eq!(f.snapshot(), shared);
+    // `--update changed` writes SwiftShader's own golden of the failing scene only;
+    // the shared goldens stay byte for byte.
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let own = f.suite().join("ripple.swiftshader.png");
+    assert!(
+        stdout(&o).contains(&format!(
+            "wrote   ripple: wrote {} (the shared golden, made on another driver, fails on this one: max |Δ| 13 levels",
+            own.display()
+        )),
+        "{}",
+        text(&o)
+    );
+    let after = f.snapshot();
+    assert_eq!(names(&after), ["flat.png", "flat.toml", "ripple.png", "ripple.swiftshader.png", "ripple.toml"]);
+    for (name, bytes) in &shared {
+        assert_eq!(&after[name], bytes, "{name} was not to be written");
+    }
+    let record = read_golden(&own).unwrap().unwrap().meta;
+    assert_eq!(record.device.as_deref(), Some("SwiftShader Device (Subzero)"));
+    assert_eq!(record.driver.as_deref(), Some("SwiftShader driver"));
+
+    // From now on each driver passes, SwiftShader held to its own golden, and says so.
+    let junit = f.dir.path().join("junit.xml");
+    let o = regress_on(&f, "swiftshader", &["--update", "all", "--junit", junit.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), after, "--update all on SwiftShader writes nothing more");
+    let out = stdout(&o);
+    assert!(out.contains("ok      ripple: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels within the threshold, allowed 2; held to this driver's own golden ripple.swiftshader.png\n"), "{out}");
+    assert!(out.contains("ok      flat: passed: 0 pixels mismatched"), "{out}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains(&format!("golden: {} (this driver&apos;s own)", own.display())), "{xml}");
+    assert!(xml.contains(&format!("golden: {} (shared, made on another driver)", f.golden("flat").display())), "{xml}");
+    let o = regress_on(&f, "lavapipe", &["--update", "all", "--junit", junit.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), after, "lavapipe keeps to the shared goldens and leaves SwiftShader's alone");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains(&format!("golden: {} (shared)", f.golden("ripple").display())), "{xml}");
+
+    // A real change, made where the shared golden belongs, rewrites it there; on
+    // SwiftShader its own golden is then stale, fails, and is rewritten in its place.
+    f.write_scene("ripple", &scene(0.02, 20.0, ""));
+    let o = regress_on(&f, "llvmpipe", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", f.golden("ripple").display())),
+        "{}",
+        text(&o)
+    );
+    let o = regress_on(&f, "swiftshader", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(stdout(&o).contains("held to this driver's own golden ripple.swiftshader.png; the scene changed since its golden was made: bump.amplitude 0.01 → 0.02"), "{}", text(&o));
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", own.display())), "{}", text(&o));
+    assert_eq!(names(&f.snapshot()), names(&after));
+}
+
+#[test]
+fn a_shared_golden_made_on_another_driver_is_never_rewritten_from_this_one() {
+    // Made on SwiftShader, the shared goldens belong to it. On lavapipe, `flat`
+    // (the same on both drivers) passes though its scene changed: it is left for
+    // SwiftShader to rewrite, and the hint says so; `ripple` fails: lavapipe's own.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.3, 0.4]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
+    let o = regress_on(&f, "swiftshader", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    f.write_scene("flat", &flat.replace("[model]", "[camera]\nfar = 30.0\n[model]"));
+    let before = f.snapshot();
+    let o = regress_on(&f, "llvmpipe", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let after = f.snapshot();
+    assert_eq!((&after["flat.png"], &after["ripple.png"]), (&before["flat.png"], &before["ripple.png"]));
+    assert!(after.contains_key("ripple.llvmpipe.png") && !after.contains_key("flat.llvmpipe.png"), "{}", text(&o));
+    assert!(
+        stdout(&o).contains("hint: 1 shared golden(s) pass but were made from an earlier version of their scene on \
+                             another driver, which they belong to: rewrite them there (`bumpmap --device DRIVER regress"),
+        "{}",
+        text(&o)
+    );
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(&format!("wrote   flat: wrote {} (its scene changed)", f.golden("flat").display())),
+        "{}",
+        text(&o)
     );
 }
