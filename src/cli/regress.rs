@@ -41,6 +41,10 @@ pub struct RegressArgs {
     /// Write JUnit XML (one testcase per scene) to FILE.
     #[arg(long, value_name = "FILE")]
     junit: Option<PathBuf>,
+    /// Render every scene on every driver available, print the cross-driver table and write a proposed
+    /// regress.toml into --out (the suite is left alone).
+    #[arg(long, conflicts_with_all = ["update", "report", "junit"])]
+    calibrate: bool,
 }
 
 pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
@@ -60,6 +64,9 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     }
     for orphan in &suite.orphans {
         log::warn!("{}: not the golden of any scene of the suite, nor a mask", orphan.display());
+    }
+    if args.calibrate {
+        return calibrate(&suite, &args, &options);
     }
     let mut renderer = Renderer::new(&options)?;
     println!(
@@ -118,6 +125,28 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     println!("{}; artifacts and summary.txt in {}", report.summary(), args.out.display());
     print_hints(&report, &args);
     Ok(if report.passed() { Outcome::Success } else { Outcome::Differs })
+}
+
+/// `--calibrate`: the cross-driver table, and the proposed suite file in `--out`.
+fn calibrate(suite: &Suite, args: &RegressArgs, options: &RendererOptions) -> Result<Outcome> {
+    let calibration = regress::calibrate::calibrate(suite, options)?;
+    let drivers: Vec<String> =
+        calibration.drivers.iter().map(|d| format!("{}: {}", d.driver_key, d.describe())).collect();
+    let mut text = format!(
+        "bumpmap regress {} --calibrate: {} scenes on {}\n",
+        suite.root.display(),
+        suite.cases.len(),
+        drivers.join(" and ")
+    );
+    if calibration.drivers.len() < 2 {
+        text += "only one driver is available: no cross-driver difference to measure (see `bumpmap info`)\n";
+    }
+    text += &regress::calibrate::table(&calibration);
+    let file = args.out.join(regress::tolerance::SUITE_FILE);
+    bumpmap::output::write_file(&file, regress::calibrate::proposed_suite_file(&calibration, suite).as_bytes())?;
+    text += &format!("proposed tolerances: {} (the suite's own is unchanged)\n", file.display());
+    super::print(&text);
+    Ok(Outcome::Success)
 }
 
 /// What to do next, when something needs doing.

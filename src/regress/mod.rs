@@ -25,6 +25,7 @@
 //! [`report`], progress lines) as typed facts, with [`CaseResult::notes`] their
 //! wording; [`junit`] turns the results into JUnit XML.
 
+pub mod calibrate;
 pub mod golden;
 pub mod junit;
 pub mod report;

@@ -32,6 +32,9 @@ pub struct Case {
     /// The scene's identity, hex ([`SceneIdentity::hex`]).
     pub scene_hash: String,
     pub tolerance: Tolerance,
+    /// The tolerance keys the scene file's own `[regress]` table sets (which the
+    /// suite file may then not set for it).
+    pub own_tolerance_keys: Vec<&'static str>,
     /// The ignore mask, read and checked against the scene's size.
     pub mask: Option<IgnoreMask>,
 }
@@ -49,6 +52,8 @@ impl Case {
 pub struct Suite {
     pub root: PathBuf,
     pub cases: Vec<Case>,
+    /// What the suite file's `[defaults]` make of the built-in defaults.
+    pub defaults: Tolerance,
     /// PNGs in the folder that are no scene's golden and no mask (a scene renamed or
     /// deleted, its golden left behind).
     pub orphans: Vec<PathBuf>,
@@ -114,6 +119,7 @@ impl Suite {
                 scene_path,
                 scene,
                 tolerance,
+                own_tolerance_keys: own.keys(),
                 mask,
             });
         }
@@ -135,7 +141,7 @@ impl Suite {
         let masks: Vec<PathBuf> =
             cases.iter().filter_map(|c| c.tolerance.ignore_mask.as_deref()).map(canonical).collect();
         let orphans = unclaimed.into_iter().filter(|p| !masks.contains(&canonical(p))).collect();
-        Ok(Suite { root: root.to_path_buf(), cases, orphans })
+        Ok(Suite { root: root.to_path_buf(), cases, defaults: file.defaults(root), orphans })
     }
 }
 

@@ -250,6 +250,11 @@ pub(crate) struct Layer {
 }
 
 impl Layer {
+    /// The keys it sets.
+    pub(crate) fn keys(&self) -> Vec<&'static str> {
+        self.places().into_iter().map(|(key, _)| key).collect()
+    }
+
     /// Where each key that is set was set: (key, `file:line`).
     fn places(&self) -> Vec<(&'static str, &str)> {
         let mut out = Vec::new();
@@ -352,6 +357,12 @@ impl SuiteFile {
             }
         }
         Ok(())
+    }
+
+    /// The tolerance `[defaults]` makes over the built-in defaults: what a scene
+    /// with no table of its own is held to.
+    pub(crate) fn defaults(&self, suite: &Path) -> Tolerance {
+        self.defaults.resolve(suite).0
     }
 
     /// The tolerance of scene `name`, whose own `[regress]` table (if any) is

@@ -806,7 +806,7 @@ fn regress_on(f: &Fixture, device: &str, more: &[&str]) -> Output {
 fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and_then_takes_precedence() {
     // `ripple` differs between the drivers by 13 levels (beyond max_abs 2); `flat`,
     // an unlit background-only view, is the same on both.
-    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.3, 0.4]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
                 [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
     let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
     let o = regress_on(&f, "llvmpipe", &["--update", "missing"]);
@@ -892,7 +892,7 @@ fn a_shared_golden_made_on_another_driver_is_never_rewritten_from_this_one() {
     // Made on SwiftShader, the shared goldens belong to it. On lavapipe, `flat`
     // (the same on both drivers) passes though its scene changed: it is left for
     // SwiftShader to rewrite, and the hint says so; `ripple` fails: lavapipe's own.
-    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.3, 0.4]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
                 [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
     let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
     let o = regress_on(&f, "swiftshader", &["--update", "missing"]);
@@ -917,4 +917,85 @@ fn a_shared_golden_made_on_another_driver_is_never_rewritten_from_this_one() {
         "{}",
         text(&o)
     );
+}
+
+#[test]
+fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that_regress_reads() {
+    // `ripple` differs between the drivers (13 levels within the threshold); `ob`
+    // (tests/golden/plane-orange-book-eye) by at most a level; `flat`, the
+    // background alone, not at all.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let ob = std::fs::read_to_string("tests/golden/plane-orange-book-eye.toml").unwrap();
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string()), ("ob", ob)]);
+    make_goldens(&f);
+    let before = f.snapshot();
+    let o = f.regress(&["--calibrate"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), before, "calibration writes nothing into the suite");
+    let out = stdout(&o);
+    assert!(out.contains(": 3 scenes on llvmpipe: llvmpipe (LLVM 15.0.6, 256 bits) (llvmpipe Mesa 22.3.6 (LLVM 15.0.6)) and swiftshader: SwiftShader Device (Subzero) (SwiftShader driver)\n"), "{out}");
+    let header = out.lines().find(|l| l.starts_with("scene ")).expect("a table");
+    for column in [
+        "driver",
+        "mismatched",
+        "max |Δ|",
+        "mean |Δ|",
+        "differ (coverage + precision)",
+        "proposed tolerance",
+        "light +0.05",
+        "ka +0.01",
+        "4x4 defect",
+    ] {
+        assert!(header.contains(column), "{column} in {header}");
+    }
+    let row = |name: &str| {
+        out.lines().find(|l| l.starts_with(&format!("{name} "))).unwrap_or_else(|| panic!("{name} in {out}"))
+    };
+    // Measured: 336 pixels differ, 1 of them on the plane's edge; the shared golden
+    // cannot both pass SwiftShader and fail the changes, so SwiftShader needs its own.
+    let ripple = row("ripple");
+    assert!(ripple.contains(" swiftshader ") && ripple.contains(" 336 (1 + 335) "), "{ripple}");
+    assert!(ripple.contains("own golden for swiftshader; threshold 0.1, max_mismatched 0, max_abs 2"), "{ripple}");
+    assert!(ripple.contains("caught: |Δ| 3 > 2 (llvmpipe)") && ripple.contains("caught: 16 > 0 px"), "{ripple}");
+    // A level off in 1133 pixels, none beyond the threshold: the shared golden
+    // holds with max_abs 1, and still fails every change.
+    let ob_row = row("ob");
+    assert!(ob_row.contains(" 0           1        0.048     1133 (0 + 1133) "), "{ob_row}");
+    assert!(ob_row.contains("threshold 0.1, max_mismatched 0, max_abs 1 (margin ×1.5)"), "{ob_row}");
+    assert!(!ob_row.contains("MISSED"), "{ob_row}");
+    // The background alone does not show a moved light or a raised ka: no tolerance catches them.
+    let flat_row = row("flat");
+    assert!(
+        flat_row.contains(" 0 (0 + 0) ") && flat_row.contains("threshold 0.1, max_mismatched 0, max_abs 0"),
+        "{flat_row}"
+    );
+    assert_eq!(flat_row.matches("MISSED: 0 ≤ 0 px, |Δ| 0 ≤ 0").count(), 2, "{flat_row}");
+    let proposed = f.out().join("regress.toml");
+    assert!(
+        out.contains(&format!("proposed tolerances: {} (the suite's own is unchanged)", proposed.display())),
+        "{out}"
+    );
+    let text_of = std::fs::read_to_string(&proposed).unwrap();
+    assert!(
+        text_of.contains(&format!(
+            "write the own golden of swiftshader (`bumpmap --device swiftshader regress {} --update changed`)",
+            f.s()
+        )),
+        "{text_of}"
+    );
+    // Adopted as it is, with SwiftShader's own golden written, the suite passes on both drivers.
+    std::fs::copy(&proposed, f.suite().join("regress.toml")).unwrap();
+    assert_eq!(regress_on(&f, "swiftshader", &["--update", "changed"]).status.code(), Some(0));
+    for device in ["llvmpipe", "swiftshader"] {
+        let o = regress_on(&f, device, &[]);
+        assert_eq!(o.status.code(), Some(0), "{device}: {}", text(&o));
+    }
+    let suite_files = f.snapshot();
+    let own: Vec<&str> = names(&suite_files).into_iter().filter(|n| n.contains(".swiftshader.")).collect();
+    assert_eq!(own, ["ripple.swiftshader.png"]);
+    // Calibration renders on every driver: it takes no --update, --report or --junit.
+    let o = f.regress(&["--calibrate", "--update", "missing"], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("cannot be used with"), "{}", text(&o));
 }
