@@ -176,6 +176,8 @@ pub struct Difference {
     pub mismatched: u64,
     /// The largest level difference of any colour channel.
     pub max_abs: u8,
+    /// The same over the precision pixels alone (the silhouette left out).
+    pub max_abs_precision: u8,
     /// The mean level difference per colour channel.
     pub mean_abs: f64,
     /// Pixels whose colour differs at all.
@@ -306,7 +308,7 @@ pub fn difference(
     let tolerance = Tolerance { threshold, ..Tolerance::default() };
     let measured = tolerance.compare(&opaque(reference), &opaque(other), mask)?;
     let (mut differing, mut coverage) = (0, 0);
-    let mut max_abs = 0u8;
+    let (mut max_abs, mut max_abs_precision) = (0u8, 0u8);
     let mut sum = 0u64;
     for (x, y, a) in reference.enumerate_pixels() {
         if mask.is_some_and(|m| m.is_ignored(x, y)) {
@@ -320,6 +322,8 @@ pub fn difference(
             differing += 1;
             if (a[3] == 0) != (b[3] == 0) {
                 coverage += 1;
+            } else {
+                max_abs_precision = max_abs_precision.max(d);
             }
         }
     }
@@ -328,6 +332,7 @@ pub fn difference(
         driver: driver.to_owned(),
         mismatched: measured.diff.mismatched,
         max_abs,
+        max_abs_precision,
         mean_abs: sum as f64 / (3 * compared) as f64,
         differing,
         coverage,
@@ -451,7 +456,7 @@ pub fn table(calibration: &Calibration) -> String {
         "scene".to_string(),
         "driver".into(),
         "mismatched".into(),
-        "max |Δ|".into(),
+        "max |Δ| (precision)".into(),
         "mean |Δ|".into(),
         "differ (coverage + precision)".into(),
         "proposed tolerance".into(),
@@ -488,6 +493,7 @@ pub fn table(calibration: &Calibration) -> String {
             driver: "(one driver)".into(),
             mismatched: 0,
             max_abs: 0,
+            max_abs_precision: 0,
             mean_abs: 0.0,
             differing: 0,
             coverage: 0,
@@ -500,7 +506,7 @@ pub fn table(calibration: &Calibration) -> String {
                 if first { scene.name.clone() } else { String::new() },
                 d.driver.clone(),
                 d.mismatched.to_string(),
-                d.max_abs.to_string(),
+                format!("{} ({})", d.max_abs, d.max_abs_precision),
                 format!("{:.3}", d.mean_abs),
                 format!("{} ({} + {})", d.differing, d.coverage, d.precision),
                 if first { proposal.clone() } else { String::new() },
@@ -571,13 +577,14 @@ pub fn proposed_suite_file(calibration: &Calibration, suite: &Suite) -> String {
         let mut notes = Vec::new();
         for diff in &scene.differences {
             notes.push(format!(
-                "{} vs {}: {} mismatched at threshold {}, max |Δ| {}, mean |Δ| {:.3}; {} pixels differ ({} coverage, {} \
-                 precision)",
+                "{} vs {}: {} mismatched at threshold {}, max |Δ| {} ({} in precision pixels), mean |Δ| {:.3}; {} \
+                 pixels differ ({} coverage, {} precision)",
                 diff.driver,
                 calibration.drivers[0].driver_key,
                 diff.mismatched,
                 case.tolerance.threshold,
                 diff.max_abs,
+                diff.max_abs_precision,
                 diff.mean_abs,
                 diff.differing,
                 diff.coverage,
@@ -727,11 +734,14 @@ mod tests {
         let d = difference("b", &a, &b, 0.1, None).unwrap();
         assert_eq!((d.differing, d.coverage, d.precision), (4, 1, 3));
         // pixelmatch excuses the edge pixel as anti-aliasing; the 90 levels are beyond the threshold.
-        assert_eq!((d.mismatched, d.max_abs), (1, 90));
+        assert_eq!((d.mismatched, d.max_abs, d.max_abs_precision), (1, 90, 90));
         assert!((d.mean_abs - (1.0 + 1.0 + 270.0 + 180.0) / (3.0 * 48.0)).abs() < 1e-12, "{}", d.mean_abs);
         let masked = IgnoreMask::from_fn(8, 6, |x, y| (x, y) == (0, 3));
         let d = difference("b", &a, &b, 0.1, Some(&masked)).unwrap();
         assert_eq!((d.differing, d.coverage), (3, 0), "a masked pixel is not counted");
+        let edge = with(a.clone(), &[(0, 3, [60, 60, 60, 255]), (1, 1, [101, 100, 100, 255])]);
+        let d = difference("b", &a, &edge, 0.1, None).unwrap();
+        assert_eq!((d.max_abs, d.max_abs_precision), (60, 1), "the silhouette's 60 levels are coverage");
     }
 
     #[test]
@@ -812,8 +822,8 @@ mod tests {
                 "# max_abs = 0   (set in a.toml's own [regress] table: change it there)\nthreshold = 0\nmax_mismatched = 1\n"
             };
             assert!(text.contains("\n[scenes.a]\n") && text.ends_with(listed), "{text}");
-            let says = "# swiftshader vs llvmpipe: 0 mismatched at threshold 0.1, max |Δ| 1, mean |Δ| 0.007; 1 pixels \
-                        differ (0 coverage, 1 precision)\n";
+            let says = "# swiftshader vs llvmpipe: 0 mismatched at threshold 0.1, max |Δ| 1 (1 in precision pixels), \
+                        mean |Δ| 0.007; 1 pixels differ (0 coverage, 1 precision)\n";
             assert!(text.contains(says), "{text}");
             assert!(text.contains("# tightest at threshold 0.1: max_mismatched 0, max_abs 1: light +0.05 caught: |Δ| 9 > 1 (llvmpipe); ka +0.01 caught: |Δ| 2 > 1 (llvmpipe); 4x4 defect caught: 16 > 0 px (llvmpipe)\n"), "{text}");
             // The strict reader takes it, and it makes the proposal (the scene's own key kept).

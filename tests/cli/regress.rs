@@ -6,7 +6,9 @@
 
 use crate::common;
 use bumpmap::png_io::Record;
+use bumpmap::regress::calibrate::{local_defect, RealChange};
 use bumpmap::regress::golden::{read_golden, write_golden};
+use bumpmap::scene::Scene;
 use common::{stderr, stdout};
 use image::{Rgba, RgbaImage};
 use std::collections::BTreeMap;
@@ -794,6 +796,11 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
     );
 }
 
+/// The cells of a row of a table printed with two spaces or more between columns.
+fn cells(row: &str) -> Vec<&str> {
+    row.split("  ").map(str::trim).filter(|c| !c.is_empty()).collect()
+}
+
 /// `regress` on `device` (a driver's name), with more options.
 fn regress_on(f: &Fixture, device: &str, more: &[&str]) -> Output {
     let (s, o) = (f.s(), f.o());
@@ -939,7 +946,7 @@ fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that
     for column in [
         "driver",
         "mismatched",
-        "max |Δ|",
+        "max |Δ| (precision)",
         "mean |Δ|",
         "differ (coverage + precision)",
         "proposed tolerance",
@@ -955,19 +962,20 @@ fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that
     // Measured: 336 pixels differ, 1 of them on the plane's edge; the shared golden
     // cannot both pass SwiftShader and fail the changes, so SwiftShader needs its own.
     let ripple = row("ripple");
-    assert!(ripple.contains(" swiftshader ") && ripple.contains(" 336 (1 + 335) "), "{ripple}");
+    assert_eq!(cells(ripple)[1..6], ["swiftshader", "0", "43 (13)", "0.277", "336 (1 + 335)"], "{ripple}");
     assert!(ripple.contains("own golden for swiftshader; threshold 0.1, max_mismatched 0, max_abs 2"), "{ripple}");
     assert!(ripple.contains("caught: |Δ| 3 > 2 (llvmpipe)") && ripple.contains("caught: 16 > 0 px"), "{ripple}");
     // A level off in 1133 pixels, none beyond the threshold: the shared golden
     // holds with max_abs 1, and still fails every change.
     let ob_row = row("ob");
-    assert!(ob_row.contains(" 0           1        0.048     1133 (0 + 1133) "), "{ob_row}");
+    assert_eq!(cells(ob_row)[1..6], ["swiftshader", "0", "1 (1)", "0.048", "1133 (0 + 1133)"], "{ob_row}");
     assert!(ob_row.contains("threshold 0.1, max_mismatched 0, max_abs 1 (margin ×1.5)"), "{ob_row}");
     assert!(!ob_row.contains("MISSED"), "{ob_row}");
     // The background alone does not show a moved light or a raised ka: no tolerance catches them.
     let flat_row = row("flat");
-    assert!(
-        flat_row.contains(" 0 (0 + 0) ") && flat_row.contains("threshold 0.1, max_mismatched 0, max_abs 0"),
+    assert_eq!(
+        cells(flat_row)[1..7],
+        ["swiftshader", "0", "0 (0)", "0.000", "0 (0 + 0)", "threshold 0.1, max_mismatched 0, max_abs 0 (margin ×0.0)"],
         "{flat_row}"
     );
     assert_eq!(flat_row.matches("MISSED: 0 ≤ 0 px, |Δ| 0 ≤ 0").count(), 2, "{flat_row}");
@@ -998,4 +1006,70 @@ fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that
     let o = f.regress(&["--calibrate", "--update", "missing"], &[]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("cannot be used with"), "{}", text(&o));
+}
+
+/// The project suite, `tests/golden`, copied into `dir` with `change` made to
+/// every scene (each keeps its own `[regress]` table) and, for the local defect,
+/// to every golden instead, shared and driver-specific.
+fn project_suite_with(dir: &Path, change: RealChange) -> PathBuf {
+    let suite = dir.join(change.name().replace([' ', '+'], "_"));
+    std::fs::create_dir(&suite).unwrap();
+    for entry in std::fs::read_dir("tests/golden").unwrap() {
+        let path = entry.unwrap().path();
+        let target = suite.join(path.file_name().unwrap());
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let is_scene = name.ends_with(".toml") && name != "regress.toml";
+        match (is_scene, change != RealChange::LocalDefect) {
+            (true, true) => {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let changed = change.apply(&Scene::load(&path, &[]).unwrap()).unwrap();
+                let own = text.find("\n[regress]").map_or("", |at| &text[at..]);
+                std::fs::write(&target, changed.to_toml() + own).unwrap();
+            }
+            _ if name.ends_with(".png") && change == RealChange::LocalDefect => {
+                let golden = read_golden(&path).unwrap().unwrap();
+                write_golden(&target, &local_defect(&golden.image), &golden.meta).unwrap();
+            }
+            _ if name.ends_with(".png") || name.ends_with(".toml") => {
+                std::fs::copy(&path, &target).unwrap();
+            }
+            _ => {}
+        }
+    }
+    suite
+}
+
+#[test]
+fn the_project_suite_passes_on_both_drivers_and_its_tolerances_fail_each_real_change_on_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let run = |device: &str, suite: &str| {
+        common::bumpmap(&["--device", device, "regress", suite, "--out", out.to_str().unwrap()])
+    };
+    let scenes = bumpmap::regress::Suite::load(Path::new("tests/golden")).unwrap().cases.len();
+    // The shipped tolerances pass on both; on SwiftShader 11 scenes are held to its own goldens.
+    for (device, own) in [("llvmpipe", 0), ("swiftshader", 11)] {
+        let o = run(device, "tests/golden");
+        assert_eq!(o.status.code(), Some(0), "{device}: {}", text(&o));
+        assert!(stdout(&o).contains(&format!("{scenes} scenes: {scenes} passed, 0 failed")), "{device}: {}", text(&o));
+        assert_eq!(stdout(&o).matches("held to this driver's own golden").count(), own, "{device}: {}", text(&o));
+    }
+    // And they fail every scene, on both drivers, when the light moves by 0.05, ka
+    // rises by 0.01, or a 4x4 block of the image is broken.
+    for change in RealChange::ALL {
+        let suite = project_suite_with(dir.path(), change);
+        for device in ["llvmpipe", "swiftshader"] {
+            let o = run(device, suite.to_str().unwrap());
+            assert_eq!(o.status.code(), Some(1), "{device}, {}: {}", change.name(), text(&o));
+            let printed = stdout(&o);
+            let passed: Vec<&str> = printed.lines().filter(|l| l.starts_with("ok ")).collect();
+            assert!(passed.is_empty(), "{device}, {}: these pass: {passed:#?}", change.name());
+            assert!(
+                stdout(&o).contains(&format!("{scenes} scenes: 0 passed, {scenes} failed")),
+                "{device}, {}: {}",
+                change.name(),
+                text(&o)
+            );
+        }
+    }
 }
