@@ -19,13 +19,23 @@ pub struct CompareArgs {
     /// Also render the error attribution's steps and say how much of the surface-local error each accounts for.
     #[arg(long)]
     ablate: bool,
+    /// Also render both conventions on this other device (e.g. swiftshader) and record how far each is from
+    /// this device's render: the drivers' own noise floor, beside the conventions' difference.
+    #[arg(long, value_name = "DEVICE", allow_hyphen_values = true)]
+    across_drivers: Option<String>,
 }
 
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let (scene, name) = args.input.load()?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
-    let comparison = compare::compare(&mut renderer, &scene, &CompareOptions { ablate: args.ablate })?;
+    let mut comparison = compare::compare(&mut renderer, &scene, &CompareOptions { ablate: args.ablate })?;
+    if let Some(other) = &args.across_drivers {
+        let device = bumpmap::render::DeviceChoice::parse(other);
+        let mut other = Renderer::new(&RendererOptions { device, ..options.clone() })
+            .with_context(|| format!("--across-drivers {other}"))?;
+        compare::add_across_drivers(&mut comparison, &mut other)?;
+    }
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
     bumpmap::report::compare::write(&comparison, &name, staged.path())
         .with_context(|| format!("nothing was written to {}", args.output.display()))?;

@@ -137,7 +137,11 @@ pub struct DeviceSummary {
     pub device_type: String,
     pub driver: String,
     pub driver_info: String,
+    /// The driver's identity ([`DeviceInfo::driver_key`]): `llvmpipe`, `swiftshader`, …
+    pub driver_key: String,
     pub api_version: String,
+    /// `name (driver driver_info)`, as [`DeviceInfo::describe`] says it.
+    pub describe: String,
 }
 
 impl DeviceSummary {
@@ -147,14 +151,56 @@ impl DeviceSummary {
             device_type: info.device_type.clone(),
             driver: info.driver_name.clone(),
             driver_info: info.driver_info.clone(),
+            driver_key: info.driver_key.clone(),
             api_version: info.api_version.clone(),
+            describe: info.describe(),
         }
     }
 
     /// `name (driver driver_info)`.
     pub fn describe(&self) -> String {
-        format!("{} ({} {})", self.name, self.driver, self.driver_info)
+        self.describe.clone()
     }
+}
+
+/// The same scene on another driver: how far each convention's render there is
+/// from this one's. It is the drivers' own difference, the noise floor beneath
+/// which a difference between the conventions says nothing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AcrossDrivers {
+    /// The other device.
+    pub device: DeviceSummary,
+    /// This device's surface-local render against the other's.
+    pub surface_local: PairMetrics,
+    /// This device's eye render against the other's.
+    pub eye: PairMetrics,
+}
+
+/// Renders the conventions of `c` on `other` (another driver's renderer) and
+/// records in `c.across_drivers` how far they are from `c`'s own renders.
+pub fn add_across_drivers(c: &mut Comparison, other: &mut Renderer) -> Result<(), CompareError> {
+    let mut images = Vec::with_capacity(2);
+    renderer_stream(other, &c.scene, &[Variant::SURFACE_LOCAL, Variant::EYE], &mut images)?;
+    let levels = |img: &image::RgbaImage| LevelImage::from_rgba(img);
+    c.across_drivers = Some(AcrossDrivers {
+        device: DeviceSummary::from_info(other.device_info()),
+        surface_local: metrics::compare(&levels(&c.surface_local), &levels(&images[0]))?.metrics,
+        eye: metrics::compare(&levels(&c.eye), &levels(&images[1]))?.metrics,
+    });
+    Ok(())
+}
+
+/// Every variant of `scene` on `renderer`, in order, into `images`.
+fn renderer_stream(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    variants: &[Variant],
+    images: &mut Vec<image::RgbaImage>,
+) -> Result<(), RenderError> {
+    renderer.stream(variants.iter().map(|&v| (scene, v, ())), |(), pixels| {
+        images.push(pixels.to_image());
+        Ok::<_, RenderError>(())
+    })
 }
 
 /// Where the time went, in milliseconds.
@@ -227,6 +273,8 @@ pub struct Comparison {
     pub pairs: Pairs,
     pub ablation: Option<Ablation>,
     pub device: DeviceSummary,
+    /// The conventions on another driver ([`add_across_drivers`]), if asked for.
+    pub across_drivers: Option<AcrossDrivers>,
     pub timings: Timings,
 }
 
@@ -239,10 +287,7 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     }
     let start = Instant::now();
     let mut images = Vec::with_capacity(variants.len());
-    renderer.stream(variants.iter().map(|&v| (scene, v, ())), |(), pixels| {
-        images.push(pixels.to_image());
-        Ok::<_, RenderError>(())
-    })?;
+    renderer_stream(renderer, scene, &variants, &mut images)?;
     let gpu_ms = start.elapsed().as_secs_f64() * 1e3;
 
     let start = Instant::now();
@@ -274,6 +319,7 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
         pairs,
         ablation,
         device: DeviceSummary::from_info(renderer.device_info()),
+        across_drivers: None,
         timings: Timings { gpu_ms, reference_ms, metrics_ms },
     })
 }

@@ -86,6 +86,11 @@ pub fn metrics_json(c: &Comparison, name: &str) -> serde_json::Value {
         "timings_ms": c.timings,
     });
     let obj = v.as_object_mut().expect("object");
+    if let Some(a) = &c.across_drivers {
+        let across =
+            json!({ "device": a.device, "surface_local": pair_json(&a.surface_local), "eye": pair_json(&a.eye) });
+        obj.insert("across_drivers".into(), across);
+    }
     for kind in PairKind::ALL {
         obj.insert(kind.key().to_string(), pair_json(c.pairs.metrics(kind)));
     }
@@ -388,12 +393,17 @@ pub fn table(c: &Comparison) -> String {
         "{:<28} {:>9} {:>8} {:>9} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>9}\n",
         "pair", "compared", "max_abs", "mean_abs", "rmse", "psnr", ">1", ">2", ">4", ">8", "coverage"
     );
-    for kind in PairKind::ALL {
-        let m = c.pairs.metrics(kind);
+    let mut rows: Vec<(String, &PairMetrics)> =
+        PairKind::ALL.map(|k| (k.key().to_owned(), c.pairs.metrics(k))).to_vec();
+    if let Some(a) = &c.across_drivers {
+        rows.push((format!("surface_local vs {}", a.device.driver_key), &a.surface_local));
+        rows.push((format!("eye vs {}", a.device.driver_key), &a.eye));
+    }
+    for (name, m) in rows {
         let over = |t: u32| pct(m.over(t).map_or(0.0, |o| o.fraction));
         out += &format!(
             "{:<28} {:>9} {:>8.2} {:>9.3} {:>8.3} {:>9} {:>7} {:>7} {:>7} {:>7} {:>9}\n",
-            kind.key(),
+            name,
             m.compared,
             m.max_abs,
             m.mean_abs,

@@ -80,7 +80,9 @@ fn csv_number(v: Option<f64>) -> String {
 
 /// `sweep.csv`: one row per point, the varied keys first, then `<pair>.<metric>`
 /// for every pair and metric, then (with `--ablate`) `ablation.<step>.error` and
-/// `ablation.<step>.share`. A PSNR of identical images is empty.
+/// `ablation.<step>.share`, and last the `device` and its `driver` identity (so
+/// the rows of sweeps on two drivers can go in one table). A PSNR of identical
+/// images is empty.
 pub fn csv(sweep: &Sweep) -> Result<String, ReportError> {
     let fail = |e: csv::Error| ReportError::Encode { what: "sweep.csv".into(), message: e.to_string() };
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -97,6 +99,7 @@ pub fn csv(sweep: &Sweep) -> Result<String, ReportError> {
         header.push(format!("ablation.{name}.error"));
         header.push(format!("ablation.{name}.share"));
     }
+    header.extend(["device".to_string(), "driver".to_string()]);
     w.write_record(&header).map_err(fail)?;
     for p in &sweep.points {
         let mut row = p.values.clone();
@@ -109,6 +112,7 @@ pub fn csv(sweep: &Sweep) -> Result<String, ReportError> {
                 row.push(csv_number(e.share));
             }
         }
+        row.extend([sweep.device.describe(), sweep.device.driver_key.clone()]);
         w.write_record(&row).map_err(fail)?;
     }
     let bytes = w.into_inner().map_err(|e| ReportError::Encode { what: "sweep.csv".into(), message: e.to_string() })?;

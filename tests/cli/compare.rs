@@ -255,16 +255,27 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
     let mut rows = csv.lines();
     let header: Vec<&str> = rows.next().unwrap().split(',').collect();
     assert_eq!(header[..2], ["mesh.subdivisions", "bump.period"]);
-    // 3 pairs × 14 metrics, then the attribution's 6 steps × error and share.
-    assert_eq!(header.len(), 2 + 3 * 14 + 6 * 2);
-    assert_eq!(header[header.len() - 2..], ["ablation.no-rounding.error", "ablation.no-rounding.share"]);
+    // 3 pairs × 14 metrics, then the attribution's 6 steps × error and share, then the device and driver.
+    assert_eq!(header.len(), 2 + 3 * 14 + 6 * 2 + 2);
+    assert_eq!(
+        header[header.len() - 4..],
+        ["ablation.no-rounding.error", "ablation.no-rounding.share", "device", "driver"]
+    );
     let column = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
     let (local, eye) = (column("surface_local_vs_reference.mean_abs"), column("eye_vs_reference.mean_abs"));
     column("surface_local_vs_eye.over_8_fraction");
-    let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
+    // The device's name holds commas: read the rows as CSV.
+    let rows: Vec<Vec<String>> = csv::Reader::from_reader(csv.as_bytes())
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
+        .collect();
     assert_eq!(rows.len(), 6);
     for row in &rows {
         assert_eq!(row.len(), header.len());
+        assert_eq!(
+            row[header.len() - 2..],
+            ["llvmpipe (LLVM 15.0.6, 256 bits) (llvmpipe Mesa 22.3.6 (LLVM 15.0.6))", "llvmpipe"]
+        );
         let shares: f64 = header
             .iter()
             .zip(row)
@@ -273,7 +284,8 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
             .sum();
         assert!((shares - 1.0).abs() < 1e-9, "the shares of a point sum to {shares}");
     }
-    assert_eq!((rows[0][0], rows[0][1], rows[5][0], rows[5][1]), ("2", "0.1", "8", "0.2"), "row-major order");
+    let at = |r: usize, c: usize| rows[r][c].as_str();
+    assert_eq!((at(0, 0), at(0, 1), at(5, 0), at(5, 1)), ("2", "0.1", "8", "0.2"), "row-major order");
     // Finer meshes bring surface-local toward the exact answer; eye is exact on a
     // plane at every subdivision (the rounding floor, ~0.25).
     for period in 0..2 {
@@ -351,4 +363,53 @@ fn an_interrupted_sweep_leaves_no_folder_and_no_staging_folder() {
     assert_eq!(status.code(), Some(143), "{rest}");
     assert!(rest.contains("interrupted by SIGTERM") && rest.contains("nothing was written to sw"), "{rest}");
     assert!(files_in(dir.path()).is_empty(), "left {:?}", files_in(dir.path()));
+}
+
+#[test]
+fn compare_runs_on_either_driver_records_it_and_measures_the_drivers_own_difference() {
+    // The default scene at 512×512. Measured: between the drivers, surface-local is
+    // at most 1 level and eye 2 levels apart (mean 0.036 and 0.041), and 2 pixels of
+    // the plane's edge are covered by lavapipe only; between the conventions,
+    // 107 levels (mean 1.311): thirty times the drivers' noise floor.
+    let dir = tempfile::tempdir().unwrap();
+    let metrics = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap()
+    };
+    let on_swiftshader = dir.path().join("swiftshader");
+    let o = bumpmap(&["--device", "swiftshader", "compare", "-o", on_swiftshader.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = metrics(&on_swiftshader);
+    assert_eq!(m["device"]["driver_key"], "swiftshader");
+    assert_eq!(m["device"]["describe"], "SwiftShader Device (Subzero) (SwiftShader driver)");
+    assert!(m.get("across_drivers").is_none(), "only when asked for");
+
+    let both = dir.path().join("both");
+    let o = bumpmap(&["compare", "--across-drivers", "swiftshader", "-o", both.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = metrics(&both);
+    assert_eq!(m["device"]["driver_key"], "llvmpipe");
+    let a = &m["across_drivers"];
+    assert_eq!(a["device"]["driver_key"], "swiftshader");
+    let number = |v: &serde_json::Value| v.as_f64().unwrap();
+    assert_eq!((number(&a["surface_local"]["max_abs"]), number(&a["eye"]["max_abs"])), (1.0, 2.0), "{a}");
+    assert!(number(&a["surface_local"]["mean_abs"]) < 0.05 && number(&a["eye"]["mean_abs"]) < 0.05, "{a}");
+    assert_eq!(
+        (a["eye"]["coverage_mismatch"]["first_only"].as_u64(), a["eye"]["coverage_mismatch"]["total"].as_u64()),
+        (Some(2), Some(2))
+    );
+    let conventions = number(&m["surface_local_vs_eye"]["mean_abs"]);
+    assert!(conventions > 25.0 * number(&a["eye"]["mean_abs"]), "the conventions' {conventions} against the drivers'");
+    // Both printed beside the conventions' pairs.
+    let table = stdout(&o);
+    for row in ["surface_local_vs_eye ", "surface_local vs swiftshader ", "eye vs swiftshader "] {
+        assert!(table.lines().any(|l| l.starts_with(row)), "{row} in\n{table}");
+    }
+    let o = bumpmap(&["compare", "--across-drivers", "no-such-gpu", "-o", dir.path().join("x").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--across-drivers no-such-gpu: no Vulkan device matches --device \"no-such-gpu\""),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("x").exists(), "nothing written");
 }
