@@ -114,10 +114,13 @@ fn on_a_fine_plane_under_a_directional_light_both_conventions_are_within_a_level
     // within 0.02 of the centre (2 pixels here). Measured worst elsewhere on
     // lavapipe: 0.51 (surface-local) and 0.50 (eye) levels, at both times; 0
     // coverage mismatch. On SwiftShader: 1.902 (time 0) and 2.085 (time 0.3) in
-    // both conventions, at the highlight (its pow(x, 32) is less exact, see
-    // docs/drivers.md), mean 0.2567 and 0.2571; 2 pixels at the plane's far edge
-    // covered by the render and not by the exact surface (its coarser sub-pixel
-    // grid puts their centres inside the edge).
+    // both conventions, at the highlight, mean 0.2567 and 0.2571: SwiftShader
+    // snaps the vertices to 1/16 pixel and interpolates from the snapped
+    // positions, so each fragment's attributes are those of a point up to 1/32
+    // pixel away, which a highlight of exponent 32 turns into levels
+    // (tests/gpu/drivers.rs, docs/drivers.md); and 2 pixels at the plane's far
+    // edge are covered by the render and not by the exact surface (the snapped
+    // edge has moved over their centres).
     let (bound, coverage) = per_driver(driver, (1.0, 0), (2.2, 2));
     let mut r = renderer(driver);
     for time in ["0", "0.3"] {
@@ -164,17 +167,18 @@ fn a_near_point_light_over_large_triangles_is_surface_locals_error_and_eye_is_ex
     // interpolates them, which loses the highlight under the light.
     // Measured on lavapipe: surface-local mean 8.346, max 140.8 levels, 91.0% of
     // the pixels above 1 level; eye mean 0.248, max 0.50 (rounding only). On
-    // SwiftShader eye is not quite exact: mean 0.289, max 3.05 levels, under the
-    // light, where its pow(x, 32) in the highlight is a few levels off (and its
-    // sin in the ripple up to 1.2: docs/drivers.md); surface-local is as on
-    // lavapipe (mean 8.348).
+    // SwiftShader eye is not quite exact: mean 0.289, max 3.05 levels, in the
+    // highlight under the light (1.2 without it, in the ripple), where the
+    // attributes it interpolates from vertices snapped to 1/16 pixel are those of
+    // a point up to 1/32 pixel away (tests/gpu/drivers.rs, docs/drivers.md);
+    // surface-local is as on lavapipe (mean 8.348).
     // Attribution (cumulative, shares of 8.346): renormalizing the shortened
     // interpolated vectors 8.3%, building them per fragment 88.7% (their direction:
     // interpolation turns L away from the light), the exact frame and the exact
     // geometry 0 (a plane's frame is constant and its triangles are the surface,
     // so these steps change no pixel), 8-bit rounding 3.0%. On SwiftShader "exact
     // geometry", the step from its GPU image to the rounded reference, also takes
-    // its pow's error: share 0.49%, change 0.124 levels (lavapipe 0.0001).
+    // that interpolation error: share 0.49%, change 0.124 levels (lavapipe 0.0001).
     let s = load("scenes/default.toml", &["width=192", "height=192", "mesh.subdivisions=2"]);
     let mut r = renderer(driver);
     let c = run(&mut r, &s, true);

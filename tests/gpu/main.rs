@@ -9,6 +9,7 @@ mod common;
 
 mod ablation;
 mod compare;
+mod drivers;
 mod frames_in_flight;
 mod jobs;
 mod render;

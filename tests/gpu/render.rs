@@ -311,8 +311,9 @@ on_each_driver!(every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_
 fn every_pattern_model_and_light_matches_the_f64_formulas_pixel_by_pixel(driver: Driver) {
     // Eye is per fragment, so it must match the exact value to within UNORM
     // rounding (0.5 level) plus f32 arithmetic: 0.6 level at every pixel (measured
-    // worst: 0.500 on lavapipe, 0.533 on SwiftShader, whose sin and pow are less
-    // exact: see docs/drivers.md). Surface-local interpolates L and E from the
+    // worst: 0.500 on lavapipe, 0.533 on SwiftShader, whose f32 arithmetic
+    // differs in the last bits; the vertices here lie on both drivers' sub-pixel
+    // grids, see tests/gpu/drivers.rs). Surface-local interpolates L and E from the
     // vertices, one quad per pixel here, which adds a little: 1 level (measured
     // worst: 0.677 on both). Pixels whose f64 (s,t) lies within 1e-4 of an Orange
     // Book cell edge or rim are skipped (f32 may classify them differently).
