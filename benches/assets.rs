@@ -1,6 +1,9 @@
 //! `cargo bench --bench assets`: the asset layer's speed on this machine.
 //! - the BVH over a 100k-triangle torus, built, then 512×512 primary rays (rayon, all
 //!   cores): the CPU reference of a mesh asset must do both in ≤ 1 s on 2 cores;
+//! - the CPU reference of that torus, normal-mapped (a 1024² map, trilinear), at
+//!   512×512: the BVH built, then every pixel traced, interpolated, sampled and lit
+//!   (`reference::render_mesh`);
 //! - MikkTSpace on those 100k triangles;
 //! - loading a 1M-triangle `.glb` (positions, normals, UVs, tangents).
 //!
@@ -75,6 +78,44 @@ fn main() {
         100.0 * hits as f64 / (size * size) as f64,
         rayon::current_num_threads(),
         (build + trace).as_secs_f64() * 1e3
+    );
+    // The reference: the same torus and view, a 1024² map of Orange Book bumps.
+    let scene = bumpmap::scene::Scene::parse(
+        &format!(
+            "width = {size}\nheight = {size}\n[camera]\nprojection = \"perspective\"\nfov_y_deg = 40.0\nnear = 0.1\n\
+             far = 10.0\n[model]\ntranslate = [0.0, 0.0, -4.0]\nrotate_deg = [60.0, 0.0, 0.0]\n[mesh]\n\
+             shape = \"torus\"\n[light]\nposition = [1.0, 2.0, 0.0]\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n"
+        ),
+        "the bench's torus",
+        &[],
+    )
+    .unwrap();
+    let bumps = bumpmap::scene::BumpPattern::OrangeBook { density: 8.0, size: 0.15 };
+    let encoding = bumpmap::asset::normal_map::NormalEncoding::default();
+    let map_side = if quick { 64 } else { 1024 };
+    let base = bumpmap::asset::texture::Texture::from_fn(map_side, map_side, |x, y| {
+        let st = glam::DVec2::new((x as f64 + 0.5) / map_side as f64, (y as f64 + 0.5) / map_side as f64);
+        let e = encoding.encode(bumpmap::math::bump::normal(&bumps, st.x, st.y)).as_vec3();
+        [e.x, e.y, e.z, 1.0]
+    });
+    let map = bumpmap::reference::NormalMap {
+        texture: bumpmap::reference::SampledTexture {
+            chain: bumpmap::asset::mipmap::MipChain::generate(base),
+            sampler: Default::default(),
+        },
+        encoding,
+    };
+    let (reference, image) = fastest(3, || {
+        let bvh = Bvh::build(&mesh).unwrap();
+        let asset = bumpmap::reference::MeshAsset { mesh: &mesh, bvh: &bvh, normal_map: Some(&map), color: None };
+        bumpmap::reference::render_mesh(&scene, asset, &Default::default()).unwrap()
+    });
+    println!(
+        "reference: {triangles} triangles, a {map_side}² map, {size}×{size} ({} pixels covered) in {:.1} ms (BVH included), \
+         {} threads",
+        image.covered_count,
+        reference.as_secs_f64() * 1e3,
+        rayon::current_num_threads(),
     );
     let corners = || {
         let mut c = Corners::from_mesh(&mesh);

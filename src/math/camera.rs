@@ -38,6 +38,13 @@ impl Ray {
     pub fn transformed(&self, m: &DMat4) -> Ray {
         Ray { origin: m.transform_point3(self.origin), direction: m.transform_vector3(self.direction) }
     }
+
+    /// A ray's derivative (see [`PixelCamera::ray_derivatives`]) carried by the affine
+    /// map `m`: both of its parts are differences of vectors, so only `m`'s linear
+    /// part applies.
+    pub fn transformed_derivative(&self, m: &DMat4) -> Ray {
+        Ray { origin: m.transform_vector3(self.origin), direction: m.transform_vector3(self.direction) }
+    }
 }
 
 /// The view volume in eye space, as OpenGL's `glFrustum`/`glOrtho` take it: the
@@ -93,6 +100,28 @@ impl PixelCamera {
         } else {
             // (ex, ey) lies on the near plane; scale to depth 1.
             Ray { origin: DVec3::ZERO, direction: DVec3::new(ex / f.near, ey / f.near, -1.0) }
+        }
+    }
+
+    /// How [`ray`](Self::ray) changes per pixel: `[∂/∂x, ∂/∂y]`, each a [`Ray`] whose
+    /// `origin` and `direction` are the derivatives of the ray's origin and direction
+    /// (the ray is affine in `(x, y)`, so these are the same everywhere). Ray
+    /// differentials (Igehy 1999) carry them to a surface: the CPU reference's
+    /// texture LOD.
+    pub fn ray_derivatives(&self) -> [Ray; 2] {
+        let f = &self.frustum;
+        let dx = (f.right - f.left) / self.width as f64;
+        let dy = -(f.top - f.bottom) / self.height as f64;
+        if f.orthographic {
+            [
+                Ray { origin: DVec3::new(dx, 0.0, 0.0), direction: DVec3::ZERO },
+                Ray { origin: DVec3::new(0.0, dy, 0.0), direction: DVec3::ZERO },
+            ]
+        } else {
+            [
+                Ray { origin: DVec3::ZERO, direction: DVec3::new(dx / f.near, 0.0, 0.0) },
+                Ray { origin: DVec3::ZERO, direction: DVec3::new(0.0, dy / f.near, 0.0) },
+            ]
         }
     }
 
@@ -180,6 +209,27 @@ mod tests {
         }
         // Scaled by 2, 3 and ½ after the turn: no longer unit speed along z.
         assert!((moved.direction.z - -0.5).abs() < 1e-15, "{moved:?}");
+    }
+
+    #[test]
+    fn ray_derivatives_are_one_pixel_of_ray_in_each_direction() {
+        for projection in [
+            Projection::Perspective { fov_y_deg: 37.0 },
+            Projection::Orthographic { left: -2.0, right: 1.0, bottom: -0.5, top: 3.0 },
+        ] {
+            let c = PixelCamera::new(&camera(projection), 64, 48);
+            let [dx, dy] = c.ray_derivatives();
+            let (a, right, down) = (c.ray(10.25, 7.5), c.ray(11.25, 7.5), c.ray(10.25, 8.5));
+            for (d, b) in [(dx, right), (dy, down)] {
+                assert!((a.origin + d.origin - b.origin).length() < 1e-12, "{d:?}");
+                assert!((a.direction + d.direction - b.direction).length() < 1e-12, "{d:?}");
+            }
+        }
+        // A 90° perspective 200 px high: the view is 2 units tall at depth 1, 1/100 per pixel, y down.
+        let c = PixelCamera::new(&camera(Projection::Perspective { fov_y_deg: 90.0 }), 200, 200);
+        let [dx, dy] = c.ray_derivatives();
+        assert!((dx.direction - DVec3::new(0.01, 0.0, 0.0)).length() < 1e-15);
+        assert!((dy.direction - DVec3::new(0.0, -0.01, 0.0)).length() < 1e-15);
     }
 
     #[test]

@@ -38,21 +38,25 @@ pub fn reflect(i: DVec3, n: DVec3) -> DVec3 {
 ///   specular_exponent)` added to every channel, with `Ê = −v` (the Orange Book's
 ///   `EyeDir`, eye → surface).
 pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
+    shade_with_color(shading, shading.color, n, l, v)
+}
+
+/// [`shade`] with the surface colour C given per point (`shading.color` times a base
+/// colour texture's texel).
+pub fn shade_with_color(shading: &Shading, color: DVec3, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
     let n_dot_l = n.dot(l);
-    let color = match shading.model {
+    let lit = match shading.model {
         ShadingModel::Ads => {
             let spec = if n_dot_l > 0.0 { v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess) } else { 0.0 };
-            shading.ka * shading.color
-                + shading.kd * n_dot_l.max(0.0) * shading.color
-                + shading.ks * spec * shading.specular_color
+            shading.ka * color + shading.kd * n_dot_l.max(0.0) * color + shading.ks * spec * shading.specular_color
         }
         ShadingModel::OrangeBook => {
             let eye_dir = -v;
             let spec = eye_dir.dot(reflect(l, n)).max(0.0).powf(shading.specular_exponent);
-            shading.color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
+            color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
         }
     };
-    color.clamp(DVec3::ZERO, DVec3::ONE)
+    lit.clamp(DVec3::ZERO, DVec3::ONE)
 }
 
 /// Below this distance (eye units) between a point light and the surface point, the

@@ -1,7 +1,15 @@
-//! The exact CPU reference: a [`Scene`] rendered in f64 on the analytic surface
-//! behind the mesh, with no tessellation and no interpolation.
+//! The exact CPU reference: a [`Scene`] rendered in f64, per sample, with no
+//! rasterization, no interpolation between pixels and no f32.
 //!
-//! Per sample position (by default one per pixel, at the pixel centre where the
+//! Two tracers share the pixel loop and the shading ([`shade`]):
+//! - a built-in plane, sphere or torus is traced on the **analytic surface** behind
+//!   the mesh ([`Tracer`], below): no tessellation either;
+//! - a mesh asset is traced on its **true triangles** ([`MeshTracer`], see
+//!   [`mesh`]): exact given the mesh, with the attributes interpolated in f64, the
+//!   MikkTSpace frame built per sample and the maps sampled as the GPU samples
+//!   them, at the level it would pick.
+//!
+//! On an analytic surface, per sample position (by default one per pixel, at the pixel centre where the
 //! rasterizer samples, [`PixelCamera::pixel_ray`]):
 //!
 //! 1. the eye-space ray of the scene's camera (perspective or orthographic) is
@@ -22,7 +30,9 @@
 //!    is shaded with [`Frame::flipped`];
 //! 5. the bump normal `bump::normal(s, t)` goes to eye space through the frame and
 //!    is lit there with the exact per-point light and view vectors:
-//!    `shade(normalize([B T N]·n), light_vector(P, N), view_vector(P))`.
+//!    `shade(normalize([B T N]·n), light_vector(P, N), view_vector(P))`; a sampled
+//!    map's LOD comes from the exact derivatives of (s, t) per pixel (ray
+//!    differentials, [`shade::st_derivatives`]).
 //!
 //! Front or back. The GPU's `gl_FrontFacing` is the winding of the projected
 //! triangle, that is the side of the surface the *ray* comes from; the reference
@@ -47,14 +57,17 @@
 //! `s = 0`, `+x`. On the seams (`s = 0` on the sphere and torus, `t = 0` on the
 //! torus) the wrapped parameter is 0, where the mesh also has vertices at 1.
 
-use crate::math::bump;
+pub mod analytic;
+pub mod mesh;
+pub mod shade;
+
+pub use self::analytic::Tracer;
+pub use self::mesh::{MeshAsset, MeshTracer};
+pub use self::shade::{Hit, NormalMap, SampledTexture};
+
 use crate::math::camera::{PixelCamera, Ray};
-use crate::math::frame::Frame;
-use crate::math::intersect;
-use crate::math::mesh::Surface;
-use crate::math::shading;
 use crate::scene::{Projection, Scene};
-use glam::{DMat3, DMat4, DVec2, DVec3};
+use glam::{DMat3, DMat4, DVec3};
 use rayon::prelude::*;
 
 /// The most sub-pixel positions per pixel side (`samples` = N gives N×N per pixel).
@@ -148,13 +161,40 @@ pub fn unorm8(c: f64) -> u8 {
     quantize_level(255.0 * c)
 }
 
-/// Renders `scene`'s exact reference, in parallel over rows.
+/// Renders `scene`'s exact reference on the analytic surface behind its mesh, in
+/// parallel over rows.
 pub fn render(scene: &Scene, options: &ReferenceOptions) -> Result<Reference, ReferenceError> {
-    let n = options.samples;
-    if n == 0 || n > MAX_SAMPLES {
-        return Err(ReferenceError::Samples { samples: n });
+    check_samples(options)?;
+    render_traced(&Tracer::new(scene)?, scene, options.samples)
+}
+
+/// Renders `scene` drawn with the mesh asset `asset` (instead of its `[mesh]`), exact
+/// given the mesh (see [`mesh`]), in parallel over rows.
+pub fn render_mesh(
+    scene: &Scene,
+    asset: MeshAsset<'_>,
+    options: &ReferenceOptions,
+) -> Result<Reference, ReferenceError> {
+    check_samples(options)?;
+    render_traced(&MeshTracer::new(scene, asset)?, scene, options.samples)
+}
+
+fn check_samples(options: &ReferenceOptions) -> Result<(), ReferenceError> {
+    match options.samples {
+        1..=MAX_SAMPLES => Ok(()),
+        samples => Err(ReferenceError::Samples { samples }),
     }
-    let tracer = Tracer::new(scene)?;
+}
+
+/// What the pixel loop asks of a prepared scene.
+pub trait Trace: Sync {
+    /// The colour seen at image position `(x, y)` (framebuffer pixels, y down), each
+    /// channel in `[0, 1]`; `None` where the ray misses.
+    fn color_at(&self, x: f64, y: f64) -> Option<DVec3>;
+}
+
+/// Every pixel of `scene`'s image traced by `tracer` with `n × n` samples.
+fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Reference, ReferenceError> {
     let (width, height) = (scene.width as usize, scene.height as usize);
     let mut levels = vec![[0.0; 3]; width * height];
     let mut coverage = vec![0.0; width * height];
@@ -162,7 +202,7 @@ pub fn render(scene: &Scene, options: &ReferenceOptions) -> Result<Reference, Re
         levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate().for_each(
             |(row, (levels, coverage))| {
                 for (col, (level, cov)) in levels.iter_mut().zip(coverage.iter_mut()).enumerate() {
-                    (*level, *cov) = tracer.pixel(col as u32, row as u32, n);
+                    (*level, *cov) = pixel(tracer, scene.background, col as u32, row as u32, n);
                 }
             },
         );
@@ -189,57 +229,50 @@ pub fn render(scene: &Scene, options: &ReferenceOptions) -> Result<Reference, Re
     })
 }
 
-/// Where an eye-space ray meets the exact surface, with everything shading needs.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    /// Eye depth of the hit (the ray parameter).
-    pub depth: f64,
-    /// The hit point in eye coordinates.
-    pub eye_point: DVec3,
-    /// The hit point in model coordinates.
-    pub model_point: DVec3,
-    /// The exact (s, t) of the hit point (periodic parameters in `[0, 1)`).
-    pub st: DVec2,
-    /// The front (outward) frame at the hit, in eye coordinates.
-    pub frame: Frame,
-    /// The ray meets the back of the surface (`N·direction > 0`).
-    pub back_facing: bool,
-}
-
-impl Hit {
-    /// The frame lighting uses: [`frame`](Self::frame), flipped on the back side.
-    pub fn shading_frame(&self) -> Frame {
-        if self.back_facing {
-            self.frame.flipped()
-        } else {
-            self.frame
+/// Pixel `(col, row)` with `n × n` samples: (colour in levels, coverage); a miss
+/// counts as the `background`.
+fn pixel(tracer: &impl Trace, background: DVec3, col: u32, row: u32, n: u32) -> ([f64; 3], f64) {
+    let step = 1.0 / n as f64;
+    let mut sum = DVec3::ZERO;
+    let mut hits = 0u32;
+    for j in 0..n {
+        let y = row as f64 + (j as f64 + 0.5) * step;
+        for i in 0..n {
+            let x = col as f64 + (i as f64 + 0.5) * step;
+            match tracer.color_at(x, y) {
+                Some(c) => {
+                    sum += c;
+                    hits += 1;
+                }
+                None => sum += background,
+            }
         }
     }
+    let count = (n * n) as f64;
+    ((255.0 * (sum / count)).to_array(), hits as f64 / count)
 }
 
-/// A scene prepared for tracing: its camera, exact surface and the model transform's
-/// inverse, normal matrix and handedness.
-#[derive(Clone, Debug)]
-pub struct Tracer<'a> {
-    scene: &'a Scene,
-    camera: PixelCamera,
-    surface: Surface,
+/// The camera and the model transform as both tracers use them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct View {
+    pub(crate) camera: PixelCamera,
+    /// The camera's per-pixel ray derivatives, in model coordinates.
+    pub(crate) ray_derivatives: [Ray; 2],
+    /// Eye → model.
     to_model: DMat4,
     /// `M₃`: carries tangents from model to eye coordinates.
-    linear: DMat3,
+    pub(crate) linear: DMat3,
     /// `M₃⁻ᵀ`: carries normals.
-    normal_matrix: DMat3,
+    pub(crate) normal_matrix: DMat3,
     /// `sign(det M₃)`: −1 for a mirroring transform.
-    handedness: f64,
-    /// The background colour.
-    background: DVec3,
+    pub(crate) handedness: f64,
 }
 
-impl<'a> Tracer<'a> {
-    /// Prepares `scene`; fails for a singular model transform and for surfaces or
-    /// cameras outside what the scene parser accepts (possible in scenes built in code).
-    pub fn new(scene: &'a Scene) -> Result<Tracer<'a>, ReferenceError> {
-        check_scene(scene)?;
+impl View {
+    /// Fails for a singular model transform and for cameras outside what the scene
+    /// parser accepts (possible in scenes built in code).
+    fn new(scene: &Scene) -> Result<View, ReferenceError> {
+        check_camera(scene)?;
         let model = scene.model.matrix();
         let linear = DMat3::from_mat4(model);
         let determinant = linear.determinant();
@@ -250,113 +283,26 @@ impl<'a> Tracer<'a> {
         if !to_model.is_finite() {
             return Err(ReferenceError::SingularModel { determinant });
         }
-        Ok(Tracer {
-            scene,
-            camera: PixelCamera::new(&scene.camera, scene.width, scene.height),
-            surface: Surface::from_spec(&scene.mesh),
+        let camera = PixelCamera::new(&scene.camera, scene.width, scene.height);
+        Ok(View {
+            camera,
+            ray_derivatives: camera.ray_derivatives().map(|d| d.transformed_derivative(&to_model)),
             to_model,
             linear,
             normal_matrix: linear.inverse().transpose(),
             handedness: determinant.signum(),
-            background: scene.background,
         })
-    }
-
-    /// The scene's camera at its image size.
-    pub fn camera(&self) -> &PixelCamera {
-        &self.camera
-    }
-
-    /// The exact surface, in model coordinates.
-    pub fn surface(&self) -> &Surface {
-        &self.surface
     }
 
     /// The eye-space `ray` in model coordinates, still parametrized by eye depth.
-    pub fn to_model(&self, ray: &Ray) -> Ray {
+    pub(crate) fn to_model(&self, ray: &Ray) -> Ray {
         ray.transformed(&self.to_model)
-    }
-
-    /// The nearest hit of the eye-space `ray` in the camera's depth range.
-    pub fn hit(&self, ray: &Ray) -> Option<Hit> {
-        let f = &self.camera.frustum;
-        let model_hit = intersect::nearest(&self.surface, &self.to_model(ray), f.near, f.far)?;
-        let st = intersect::surface_params(&self.surface, model_hit.point);
-        let local = self.surface.frame(st.x, st.y);
-        let frame = Frame::from_normal_tangent(
-            self.normal_matrix * local.normal,
-            self.linear * local.tangent_s,
-            self.handedness,
-        );
-        Some(Hit {
-            depth: model_hit.depth,
-            eye_point: ray.at(model_hit.depth),
-            model_point: model_hit.point,
-            st,
-            frame,
-            back_facing: frame.normal.dot(ray.direction) > 0.0,
-        })
-    }
-
-    /// The exact colour at `hit`, each channel in `[0, 1]`.
-    pub fn shade(&self, hit: &Hit) -> DVec3 {
-        let frame = hit.shading_frame();
-        let n = frame.to_eye(bump::normal(&self.scene.bump, hit.st.x, hit.st.y)).normalize();
-        let l = shading::light_vector(&self.scene.light, hit.eye_point, frame.normal);
-        let v = shading::view_vector(hit.eye_point);
-        shading::shade(&self.scene.shading, n, l, v)
-    }
-
-    /// The exact colour seen at image position `(x, y)` (framebuffer pixels, y down),
-    /// `None` where the ray misses.
-    pub fn color_at(&self, x: f64, y: f64) -> Option<DVec3> {
-        self.hit(&self.camera.ray(x, y)).map(|hit| self.shade(&hit))
-    }
-
-    /// Pixel `(col, row)` with `n × n` samples: (colour in levels, coverage).
-    fn pixel(&self, col: u32, row: u32, n: u32) -> ([f64; 3], f64) {
-        let step = 1.0 / n as f64;
-        let mut sum = DVec3::ZERO;
-        let mut hits = 0u32;
-        for j in 0..n {
-            let y = row as f64 + (j as f64 + 0.5) * step;
-            for i in 0..n {
-                let x = col as f64 + (i as f64 + 0.5) * step;
-                match self.color_at(x, y) {
-                    Some(c) => {
-                        sum += c;
-                        hits += 1;
-                    }
-                    None => sum += self.background,
-                }
-            }
-        }
-        let count = (n * n) as f64;
-        ((255.0 * (sum / count)).to_array(), hits as f64 / count)
     }
 }
 
-/// The scene parser's ranges for what the reference relies on, for scenes built in code.
-fn check_scene(scene: &Scene) -> Result<(), ReferenceError> {
+/// The scene parser's ranges for the camera, for scenes built in code.
+fn check_camera(scene: &Scene) -> Result<(), ReferenceError> {
     let unsupported = |what: String| Err(ReferenceError::Unsupported { what });
-    let surface = Surface::from_spec(&scene.mesh);
-    match surface {
-        Surface::Plane { min, max } if !(min.is_finite() && max.is_finite() && min.x < max.x && min.y < max.y) => {
-            return unsupported(format!("a plane from {min} to {max} (needs finite min < max in x and y)"));
-        }
-        Surface::Sphere { radius } if !(radius > 0.0 && radius.is_finite()) => {
-            return unsupported(format!("a sphere of radius {radius} (needs a finite radius > 0)"));
-        }
-        Surface::Torus { major_radius, minor_radius }
-            if !(minor_radius > 0.0 && minor_radius < major_radius && major_radius.is_finite()) =>
-        {
-            return unsupported(format!(
-                "a torus with major_radius {major_radius} and minor_radius {minor_radius} (needs a ring torus, \
-                 0 < minor_radius < major_radius: a horn or spindle torus has points with two (s, t))"
-            ));
-        }
-        _ => {}
-    }
     let c = &scene.camera;
     let near_ok = match c.projection {
         Projection::Perspective { fov_y_deg } => {

@@ -16,5 +16,6 @@ mod frame;
 mod jobs;
 mod mesh;
 mod reference;
+mod reference_mesh;
 mod scene;
 mod shading;
