@@ -7,7 +7,7 @@ use crate::math::camera::{PixelCamera, Ray};
 use crate::math::frame::Frame;
 use crate::math::intersect;
 use crate::math::mesh::Surface;
-use crate::scene::Scene;
+use crate::scene::{BumpPattern, Scene};
 use glam::{DVec2, DVec3};
 
 /// A scene prepared for tracing: its camera and model transform, and its exact surface.
@@ -22,7 +22,16 @@ impl<'a> Tracer<'a> {
     /// Prepares `scene`; fails for a singular model transform and for surfaces or
     /// cameras outside what the scene parser accepts (possible in scenes built in code).
     pub fn new(scene: &'a Scene) -> Result<Tracer<'a>, ReferenceError> {
-        let surface = Surface::from_spec(&scene.mesh);
+        let Some(surface) = Surface::from_spec(&scene.mesh) else {
+            return Err(ReferenceError::Unsupported {
+                what: format!("a {} mesh file (the reference traces analytic surfaces)", scene.mesh.shape()),
+            });
+        };
+        if let BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) = scene.bump {
+            return Err(ReferenceError::Unsupported {
+                what: format!("bump.pattern = {:?} (the reference evaluates procedural bumps)", scene.bump.name()),
+            });
+        }
         check_surface(&surface)?;
         Ok(Tracer { view: View::new(scene)?, surface, shader: Shader::procedural(scene) })
     }

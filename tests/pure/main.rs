@@ -18,4 +18,5 @@ mod mesh;
 mod reference;
 mod reference_mesh;
 mod scene;
+mod scene_assets;
 mod shading;

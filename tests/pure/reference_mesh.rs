@@ -259,7 +259,7 @@ fn the_default_plane_as_a_mesh_file_is_the_analytic_plane_up_to_f32() {
     // f32, so the two tracers agree up to f64 rounding.
     let s = scene(bumpmap::scene::DEFAULT_SCENE_TOML, &["width=128", "height=128"]);
     let exact = reference::render(&s, &ReferenceOptions::default()).unwrap();
-    let mesh = through_a_file(&Mesh::build(&s.mesh));
+    let mesh = through_a_file(&Mesh::build(&s.mesh).expect("a built-in plane"));
     let r = render_mesh(&s, &mesh, None);
     let (mean, max, compared) = difference(&r, &exact);
     assert_eq!(r.covered, exact.covered, "the same pixels");
@@ -279,7 +279,7 @@ fn a_sphere_mesh_file_converges_on_the_analytic_sphere() {
     let mut errors = vec![];
     for segments in [[32, 16], [128, 64], [512, 256]] {
         let spec = bumpmap::scene::MeshSpec::Sphere { radius: 1.0, segments };
-        let mesh = through_a_file(&Mesh::build(&spec));
+        let mesh = through_a_file(&Mesh::build(&spec).expect("a built-in sphere"));
         let r = render_mesh(&s, &mesh, None);
         errors.push(difference(&r, &exact));
     }
