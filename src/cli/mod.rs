@@ -10,6 +10,7 @@
 //!   written and removing temporary files.
 
 mod advice;
+mod bake;
 mod bench;
 mod compare;
 mod diff;
@@ -60,8 +61,10 @@ enum Command {
     Render(render::RenderArgs),
     /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
     Compare(compare::CompareArgs),
-    /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
+    /// Render a scene's exact answer on the CPU (f64, the analytic surface or the mesh's true triangles, no GPU) to an RGBA PNG.
     Reference(reference::ReferenceArgs),
+    /// Bake the scene's procedural bump into a tangent-space normal map (PNG) in its mesh's UV layout.
+    Bake(bake::BakeArgs),
     /// Run a render job file: an animation and/or a grid, pipelined, resumable, shardable.
     Job(job::JobArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
@@ -117,6 +120,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Render(args) => render::run(args, options),
         Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
+        Command::Bake(args) => bake::run(args),
         Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Sweep(args) => sweep::run(args, options),

@@ -58,6 +58,7 @@
 //! torus) the wrapped parameter is 0, where the mesh also has vertices at 1.
 
 pub mod analytic;
+pub mod bake;
 pub mod mesh;
 pub mod shade;
 

@@ -5,6 +5,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod bake;
 mod commands;
 mod compare;
 mod diff;

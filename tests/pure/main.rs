@@ -9,6 +9,7 @@
 mod common;
 
 mod assets;
+mod bake;
 mod bump;
 mod diff_fixtures;
 mod diff_known_answers;
