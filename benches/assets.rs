@@ -99,17 +99,22 @@ fn main() {
         let e = encoding.encode(bumpmap::math::bump::normal(&bumps, st.x, st.y)).as_vec3();
         [e.x, e.y, e.z, 1.0]
     });
-    let map = bumpmap::reference::NormalMap {
-        texture: bumpmap::reference::SampledTexture {
-            chain: bumpmap::asset::mipmap::MipChain::generate(base),
-            sampler: Default::default(),
-        },
-        encoding,
+    let assets = bumpmap::asset::cache::SceneAssets {
+        mesh: None,
+        normal_map: Some(bumpmap::asset::cache::NormalTexture {
+            texture: std::sync::Arc::new(bumpmap::asset::cache::SampledTexture {
+                origin: "the bench's map".into(),
+                chain: bumpmap::asset::mipmap::MipChain::generate(base),
+                sampling: Default::default(),
+            }),
+            encoding,
+        }),
+        base_color: None,
     };
     let (reference, image) = fastest(3, || {
         let bvh = Bvh::build(&mesh).unwrap();
-        let asset = bumpmap::reference::MeshAsset { mesh: &mesh, bvh: &bvh, normal_map: Some(&map), color: None };
-        bumpmap::reference::render_mesh(&scene, asset, &Default::default()).unwrap()
+        let tracer = bumpmap::reference::MeshTracer::new(&scene, &mesh, &bvh, &assets).unwrap();
+        bumpmap::reference::render_traced(&tracer, &scene, 1).unwrap()
     });
     println!(
         "reference: {triangles} triangles, a {map_side}² map, {size}×{size} ({} pixels covered) in {:.1} ms (BVH included), \

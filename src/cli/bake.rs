@@ -4,9 +4,9 @@
 
 use super::{Outcome, SceneInput};
 use anyhow::{bail, Context as _, Result};
-use bumpmap::asset::{load_mesh, Limits, MeshOptions};
+use bumpmap::asset::cache::AssetCache;
+use bumpmap::asset::Limits;
 use bumpmap::reference::bake::{self, BakeOptions, MAX_BAKE_SIZE};
-use bumpmap::scene::MeshSpec;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -46,21 +46,9 @@ pub fn run(args: BakeArgs) -> Result<Outcome> {
         bail!("-o {}: a normal map is one PNG; give a file name ending in .png", args.output.display());
     }
     let (scene, _) = args.input.load()?;
-    let mesh = match &scene.mesh {
-        MeshSpec::File(file) => {
-            let options = MeshOptions {
-                tangents: file.tangents,
-                texcoord: file.texcoord,
-                scene: file.scene.clone(),
-                node: file.node.clone(),
-                limits: Limits::default(),
-            };
-            Some(load_mesh(&file.path.resolved, &options)?)
-        }
-        _ => None,
-    };
+    let assets = AssetCache::new(Limits::default()).assets(&scene)?;
     let options = BakeOptions { size: args.size, bits: args.bits };
-    let png = bake::bake(&scene, mesh.as_ref(), &options)
+    let png = bake::bake(&scene, assets.mesh.as_deref(), &options)
         .with_context(|| format!("nothing was written to {}", args.output.display()))?;
     bumpmap::output::write_file(&args.output, &png)?;
     super::print(&format!("{}\n", args.output.display()));

@@ -19,18 +19,27 @@ pub struct CompareArgs {
     /// Also render the error attribution's steps and say how much of the surface-local error each accounts for.
     #[arg(long)]
     ablate: bool,
+    #[command(flatten)]
+    truth: super::TruthArg,
 }
 
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let (scene, name) = args.input.load()?;
+    let truth = args.truth.load(&args.input.overrides)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
-    let comparison = compare::compare(&mut renderer, &scene, &CompareOptions { ablate: args.ablate })?;
+    let options = CompareOptions { ablate: args.ablate, truth: truth.as_ref() };
+    let comparison = compare::compare(&mut renderer, &scene, &options)?;
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
     bumpmap::report::compare::write(&comparison, &name, staged.path())
         .with_context(|| format!("nothing was written to {}", args.output.display()))?;
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
     staged.commit()?;
-    super::print(&format!("{}wrote {}\n", bumpmap::report::compare::table(&comparison), args.output.display()));
+    let against = args.truth.describe();
+    super::print(&format!(
+        "{against}{}wrote {}\n",
+        bumpmap::report::compare::table(&comparison),
+        args.output.display()
+    ));
     Ok(Outcome::Success)
 }

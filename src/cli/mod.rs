@@ -179,6 +179,29 @@ fn frames_in_flight(text: &str) -> Result<usize, String> {
     }
 }
 
+/// `--truth SCENE`: what `compare` and `sweep` measure against instead of each
+/// scene's own exact reference.
+#[derive(clap::Args)]
+pub struct TruthArg {
+    /// Measure against this scene's exact reference (same size), e.g. the procedural surface a normal map was
+    /// baked from; the --set overrides apply to it too, except those of bump.* (it has its own bump).
+    #[arg(long, value_name = "SCENE")]
+    pub truth: Option<std::path::PathBuf>,
+}
+
+impl TruthArg {
+    /// The truth scene, read with the `overrides` that are not of its `[bump]`.
+    pub fn load(&self, overrides: &[String]) -> Result<Option<Scene>> {
+        let shared: Vec<String> = overrides.iter().filter(|o| !o.trim_start().starts_with("bump.")).cloned().collect();
+        self.truth.as_deref().map(|path| Ok(load_scene(Some(path), &shared)?.0)).transpose()
+    }
+
+    /// The line that says what was measured against, if not each scene's own reference.
+    pub fn describe(&self) -> String {
+        self.truth.as_ref().map_or(String::new(), |p| format!("reference: the exact reference of {}\n", p.display()))
+    }
+}
+
 /// The scene a subcommand works on: a scene file (or the built-in default) and the
 /// `--set` overrides applied to it.
 #[derive(clap::Args)]

@@ -25,6 +25,8 @@ pub struct SweepArgs {
     /// Also run the error attribution at every point (its errors and shares go into the CSV).
     #[arg(long)]
     ablate: bool,
+    #[command(flatten)]
+    truth: super::TruthArg,
 }
 
 pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
@@ -37,6 +39,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         None => (bumpmap::scene::DEFAULT_SCENE_TOML.to_string(), "built-in default scene".into(), "default".into()),
     };
     let base = bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
+    let truth = args.truth.load(&args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes).context("--vary")?;
     grid.validate(&text, &origin, &args.input.overrides)?;
@@ -52,7 +55,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         &origin,
         &args.input.overrides,
         &grid,
-        &CompareOptions { ablate: args.ablate },
+        &CompareOptions { ablate: args.ablate, truth: truth.as_ref() },
         |point, len| -> Result<()> {
             let line = bumpmap::report::sweep::point_line(len, &grid.axes, point);
             if terminal {
@@ -73,6 +76,6 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::report::sweep::write(&sweep, &name, &summary, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
-    super::print(&format!("{} points; wrote {}\n", sweep.points.len(), args.output.display()));
+    super::print(&format!("{}{} points; wrote {}\n", args.truth.describe(), sweep.points.len(), args.output.display()));
     Ok(Outcome::Success)
 }

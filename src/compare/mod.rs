@@ -31,6 +31,37 @@
 //! to 8 bits leaves in any 8-bit image (about 0.25 level, the mean of a uniform
 //! rounding error), not a fault of either convention.
 //!
+//! ### On a mesh file
+//!
+//! A mesh file has no analytic surface behind it: its triangles are the surface,
+//! and the reference is exact *given the mesh* (see [`crate::reference`]). What
+//! separates the surface-local convention from it is the vectors, the frame and
+//! the sampling, so steps 3 and 4 change meaning ([`Ablation::steps`] names them):
+//!
+//! | step | switched on | image |
+//! |---|---|---|
+//! | 0 to 2 | as above | GPU |
+//! | 3 | the per-fragment frame: the normal to eye space through the interpolated frame (a map's unnormalized, with T rebuilt: MikkTSpace's rule) and lit there | GPU, the eye convention |
+//! | 4 | exact sampling: the reference (MikkTSpace's frame in f64, a map filtered in f64 at the exact LOD), rounded to 8 bits | CPU |
+//! | 5 | no 8-bit rounding | CPU |
+//!
+//! Step 3 is the eye convention's own image: lit in eye space through the
+//! per-fragment frame, which on a mesh is not orthonormal, so its transpose (what
+//! step 2 converts L and E with) is not its inverse. What is left after it is the
+//! GPU's texture filtering (its sub-texel precision, the LOD from differences over
+//! 2×2 pixels) and f32 arithmetic.
+//!
+//! ### Against a truth
+//!
+//! With [`CompareOptions::truth`] everything is measured against another scene's
+//! exact reference: the procedural surface a normal map was baked from, say
+//! (`bake`), so that the map's own error counts. The attribution then has one step
+//! more before the last: after the compared scene's own reference (rounded),
+//! **truth**, the truth's reference rounded. Its share is what the map itself adds
+//! to the surface-local error: its quantization, and its filtering (a mipmapped
+//! map is the mean over a pixel's footprint, the truth the pattern at its centre).
+//! The last step is the truth's unrounded levels.
+//!
 //! The steps are nested, not independent (per-fragment vectors make the
 //! renormalization of interpolated ones moot; the exact frame only matters once
 //! L and E are built per fragment), so "one at a time from the base" variants would
@@ -45,7 +76,7 @@ use crate::gpu::DeviceInfo;
 use crate::metrics::{self, LevelImage, Pair, PairMetrics};
 use crate::reference::{self, Reference, ReferenceError, ReferenceOptions};
 use crate::render::{AblationStep, RenderError, Renderer, Variant};
-use crate::scene::Scene;
+use crate::scene::{MeshSpec, Scene};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -58,13 +89,22 @@ pub enum CompareError {
     Reference(#[from] ReferenceError),
     #[error(transparent)]
     Metrics(#[from] metrics::MetricsError),
+    #[error(
+        "the truth scene is {}×{} pixels and the compared scene {}×{}: they must be the same size",
+        truth[0], truth[1], scene[0], scene[1]
+    )]
+    TruthSize { truth: [u32; 2], scene: [u32; 2] },
 }
 
 /// What [`compare`] renders besides the two conventions and the reference.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct CompareOptions {
-    /// Render the error attribution's steps too (three more GPU frames).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CompareOptions<'a> {
+    /// Render the error attribution's steps too (two or three more GPU frames).
     pub ablate: bool,
+    /// Measure against this scene's exact reference instead of the compared
+    /// scene's own (the same size): the procedural surface a map was baked from,
+    /// say, so that the map's own error counts.
+    pub truth: Option<&'a Scene>,
 }
 
 /// The three pairs compared.
@@ -222,7 +262,11 @@ pub struct Comparison {
     pub surface_local: image::RgbaImage,
     /// The eye convention (alpha = coverage).
     pub eye: image::RgbaImage,
-    /// The exact reference, one sample per pixel centre.
+    /// The scene whose exact reference [`reference`](Self::reference) is, when it is
+    /// not the compared scene ([`CompareOptions::truth`]).
+    pub truth: Option<Scene>,
+    /// The exact reference everything is measured against, one sample per pixel
+    /// centre: the scene's own, or the truth's.
     pub reference: Reference,
     pub pairs: Pairs,
     pub ablation: Option<Ablation>,
@@ -231,11 +275,21 @@ pub struct Comparison {
 }
 
 /// Renders `scene` in both conventions (and with `options.ablate` the attribution's
-/// steps) on `renderer`, renders its exact reference, and compares them.
+/// steps) on `renderer`, renders the exact reference (its own, or `options.truth`'s)
+/// with the assets the renderer drew, and compares them.
 pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions) -> Result<Comparison, CompareError> {
+    if let Some(truth) = options.truth {
+        if (truth.width, truth.height) != (scene.width, scene.height) {
+            return Err(CompareError::TruthSize {
+                truth: [truth.width, truth.height],
+                scene: [scene.width, scene.height],
+            });
+        }
+    }
+    let steps = gpu_steps(scene);
     let mut variants = vec![Variant::SURFACE_LOCAL, Variant::EYE];
     if options.ablate {
-        variants.extend(AblationStep::ALL.map(Variant::Ablation));
+        variants.extend(steps.iter().map(|&step| Variant::Ablation(step)));
     }
     let start = Instant::now();
     let mut images = Vec::with_capacity(variants.len());
@@ -246,13 +300,24 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     let gpu_ms = start.elapsed().as_secs_f64() * 1e3;
 
     let start = Instant::now();
-    let reference = reference::render(scene, &ReferenceOptions::default())?;
+    let mut exact_of = |scene: &Scene| -> Result<Reference, CompareError> {
+        let assets = renderer.scene_assets(scene).map_err(RenderError::from)?;
+        Ok(reference::render_with(scene, &assets, &ReferenceOptions::default())?)
+    };
+    // The scene's own reference, unless only the truth's is needed.
+    let own = if options.truth.is_none() || options.ablate { Some(exact_of(scene)?) } else { None };
+    let truth = options.truth.map(&mut exact_of).transpose()?;
     let reference_ms = start.elapsed().as_secs_f64() * 1e3;
 
     let start = Instant::now();
     let mut images = images.into_iter();
     let (surface_local, eye) = (images.next().expect("rendered"), images.next().expect("rendered"));
     let (local_levels, eye_levels) = (LevelImage::from_rgba(&surface_local), LevelImage::from_rgba(&eye));
+    let reference = match (truth, &own) {
+        (Some(truth), _) => truth,
+        (None, Some(own)) => own.clone(),
+        (None, None) => unreachable!("the own reference is rendered without a truth"),
+    };
     let exact = LevelImage::from_reference(&reference);
     let pairs = Pairs {
         surface_local_vs_reference: metrics::compare(&local_levels, &exact)?,
@@ -260,14 +325,17 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
         surface_local_vs_eye: metrics::compare(&local_levels, &eye_levels)?,
     };
     let ablation = if options.ablate {
-        let steps: Vec<(AblationStep, image::RgbaImage)> = AblationStep::ALL.into_iter().zip(images).collect();
-        Some(attribute(scene, &local_levels, steps, &exact)?)
+        let steps: Vec<(AblationStep, image::RgbaImage)> = steps.iter().copied().zip(images).collect();
+        let own = LevelImage::from_reference(own.as_ref().expect("rendered with ablate"));
+        let chain = Chain { local: &local_levels, eye: &eye_levels, own: &own, truth: options.truth.map(|_| &exact) };
+        Some(attribute(scene, &chain, steps)?)
     } else {
         None
     };
     let metrics_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(Comparison {
         scene: scene.clone(),
+        truth: options.truth.cloned(),
         surface_local,
         eye,
         reference,
@@ -278,53 +346,92 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     })
 }
 
-/// The attribution over steps 0 (`local`), 1 to 3 (`steps`), 4 (the reference
-/// rounded) and 5 (`exact`); see the module notes.
+/// The attribution's GPU steps for `scene`: all three on an analytic surface; on a
+/// mesh file, which has no exact frame to draw, the first two (step 3 is the eye
+/// convention's image).
+fn gpu_steps(scene: &Scene) -> &'static [AblationStep] {
+    match scene.mesh {
+        MeshSpec::File(_) => &AblationStep::ALL[..2],
+        _ => &AblationStep::ALL,
+    }
+}
+
+/// The images the attribution runs through besides the GPU steps.
+struct Chain<'a> {
+    /// Step 0.
+    local: &'a LevelImage,
+    /// The eye convention: step 3 on a mesh file.
+    eye: &'a LevelImage,
+    /// The scene's own exact reference.
+    own: &'a LevelImage,
+    /// The truth's exact reference, if the scene is measured against one.
+    truth: Option<&'a LevelImage>,
+}
+
+/// The attribution over the steps of the module notes: 0, the GPU `steps`, on a mesh
+/// file step 3 (the eye convention), the own reference rounded, with a truth the
+/// truth rounded, and last what everything is measured against (error 0).
 fn attribute(
     scene: &Scene,
-    local: &LevelImage,
+    chain: &Chain,
     steps: Vec<(AblationStep, image::RgbaImage)>,
-    exact: &LevelImage,
 ) -> Result<Ablation, CompareError> {
     let step_levels: Vec<LevelImage> = steps.iter().map(|(_, img)| LevelImage::from_rgba(img)).collect();
-    let mut chain: Vec<&LevelImage> = vec![local];
-    chain.extend(&step_levels);
-    let rounded = exact.quantized();
-    chain.push(&rounded);
-    chain.push(exact);
-    let mask: Vec<bool> = (0..exact.covered.len())
-        .map(|i| exact.covered[i] && local.covered[i] && step_levels.iter().all(|s| s.covered[i]))
-        .collect();
-    let compared = mask.iter().filter(|&&m| m).count();
-    let mut names: Vec<(&'static str, &'static str)> = vec![(
-        "surface-local",
-        if scene.shading.renormalize {
-            "the surface-local convention as the scene renders it (shading.renormalize = true)"
-        } else {
-            "the Orange Book: L and E per vertex, normalized, interpolated, not renormalized"
-        },
-    )];
-    names.extend(steps.iter().map(|(step, _)| (step.name(), step.description())));
-    names.push(("exact-geometry", "the exact surface: the reference, rounded to 8 bits as the GPU writes"));
-    names.push(("no-rounding", "the reference's own unrounded levels (what is left is 8-bit rounding)"));
+    let local = if scene.shading.renormalize {
+        "the surface-local convention as the scene renders it (shading.renormalize = true)"
+    } else {
+        "the Orange Book: L and E per vertex, normalized, interpolated, not renormalized"
+    };
+    let mut named: Vec<(&'static str, &'static str, &LevelImage)> = vec![("surface-local", local, chain.local)];
+    named.extend(steps.iter().zip(&step_levels).map(|((step, _), levels)| (step.name(), step.description(), levels)));
+    let own_rounded = chain.own.quantized();
+    if matches!(scene.mesh, MeshSpec::File(_)) {
+        named.push((
+            "per-fragment-frame",
+            "the normal to eye space through the interpolated frame (a map's unnormalized, T rebuilt: \
+             MikkTSpace's rule), lit there: the eye convention",
+            chain.eye,
+        ));
+        named.push((
+            "exact-sampling",
+            "exact given the mesh (MikkTSpace's frame and the map's filtering in f64, at the exact LOD): the \
+             reference, rounded to 8 bits as the GPU writes",
+            &own_rounded,
+        ));
+    } else {
+        named.push((
+            "exact-geometry",
+            "the exact surface: the reference, rounded to 8 bits as the GPU writes",
+            &own_rounded,
+        ));
+    }
+    let truth_rounded = chain.truth.map(LevelImage::quantized);
+    let exact = match (chain.truth, &truth_rounded) {
+        (Some(truth), Some(rounded)) => {
+            named.push((
+                "truth",
+                "the truth scene's exact reference (the procedural pattern a map was baked from, say), rounded to \
+                 8 bits: it removes what the map itself adds, its quantization and filtering",
+                rounded,
+            ));
+            truth
+        }
+        _ => chain.own,
+    };
+    named.push(("no-rounding", "the exact reference's own unrounded levels (what is left is 8-bit rounding)", exact));
 
-    let mut entries = Vec::with_capacity(chain.len());
-    for (k, image) in chain.iter().enumerate() {
+    let mask: Vec<bool> =
+        (0..exact.covered.len()).map(|i| named.iter().all(|(_, _, image)| image.covered[i])).collect();
+    let compared = mask.iter().filter(|&&m| m).count();
+    let mut entries = Vec::with_capacity(named.len());
+    for (k, &(name, description, image)) in named.iter().enumerate() {
         let (error, _) = metrics::mean_abs_where(image, exact, &mask)?;
         let max_abs = (0..mask.len())
             .filter(|&i| mask[i])
             .flat_map(|i| (0..3).map(move |c| (i, c)))
             .fold(0.0f64, |m, (i, c)| m.max((image.levels[i][c] - exact.levels[i][c]).abs()));
-        let change = if k == 0 { None } else { Some(metrics::mean_abs_where(chain[k - 1], image, &mask)?.0) };
-        entries.push(AblationEntry {
-            step: k,
-            name: names[k].0,
-            description: names[k].1,
-            error,
-            max_abs,
-            share: None,
-            change,
-        });
+        let change = if k == 0 { None } else { Some(metrics::mean_abs_where(named[k - 1].2, image, &mask)?.0) };
+        entries.push(AblationEntry { step: k, name, description, error, max_abs, share: None, change });
     }
     let total = entries[0].error;
     if total > 0.0 {

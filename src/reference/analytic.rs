@@ -1,8 +1,9 @@
 //! The exact reference on the analytic plane, sphere or torus behind a built-in
 //! mesh (steps 1 to 3 of the module notes in [`crate::reference`]).
 
-use super::shade::{st_derivatives, Hit, Shader};
+use super::shade::{st_derivatives, Bump, Hit, Shader};
 use super::{ReferenceError, Trace, View};
+use crate::asset::cache::SceneAssets;
 use crate::math::camera::{PixelCamera, Ray};
 use crate::math::frame::Frame;
 use crate::math::intersect;
@@ -20,20 +21,31 @@ pub struct Tracer<'a> {
 
 impl<'a> Tracer<'a> {
     /// Prepares `scene`; fails for a singular model transform and for surfaces or
-    /// cameras outside what the scene parser accepts (possible in scenes built in code).
+    /// cameras outside what the scene parser accepts (possible in scenes built in
+    /// code), and for a mesh file or a map (see [`Tracer::with_assets`]).
     pub fn new(scene: &'a Scene) -> Result<Tracer<'a>, ReferenceError> {
-        let Some(surface) = Surface::from_spec(&scene.mesh) else {
-            return Err(ReferenceError::Unsupported {
-                what: format!("a {} mesh file (the reference traces analytic surfaces)", scene.mesh.shape()),
-            });
-        };
         if let BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_) = scene.bump {
             return Err(ReferenceError::Unsupported {
-                what: format!("bump.pattern = {:?} (the reference evaluates procedural bumps)", scene.bump.name()),
+                what: format!("bump.pattern = {:?} without its image loaded (Tracer::with_assets)", scene.bump.name()),
             });
         }
+        Tracer::prepare(scene, Shader { scene, bump: Bump::Pattern(&scene.bump), color: None })
+    }
+
+    /// Prepares `scene` with its loaded textures (`assets`, whose mesh it does not
+    /// use: the surface is the analytic one).
+    pub fn with_assets(scene: &'a Scene, assets: &'a SceneAssets) -> Result<Tracer<'a>, ReferenceError> {
+        Tracer::prepare(scene, Shader::new(scene, assets)?)
+    }
+
+    fn prepare(scene: &'a Scene, shader: Shader<'a>) -> Result<Tracer<'a>, ReferenceError> {
+        let Some(surface) = Surface::from_spec(&scene.mesh) else {
+            return Err(ReferenceError::Unsupported {
+                what: format!("a {} mesh file on the analytic tracer (MeshTracer traces it)", scene.mesh.shape()),
+            });
+        };
         check_surface(&surface)?;
-        Ok(Tracer { view: View::new(scene)?, surface, shader: Shader::procedural(scene) })
+        Ok(Tracer { view: View::new(scene)?, surface, shader })
     }
 
     /// The scene's camera at its image size.

@@ -26,28 +26,15 @@
 //! against that cross product in model coordinates. A file whose normals point away
 //! from its winding is lit from the side its winding says, as on the GPU.
 
-use super::shade::{st_derivatives, Bump, Hit, NormalMap, SampledTexture, Shader};
+use super::shade::{st_derivatives, Hit, Shader};
 use super::{ReferenceError, Trace, View};
 use crate::asset::bvh::Bvh;
+use crate::asset::cache::SceneAssets;
 use crate::math::camera::Ray;
 use crate::math::frame::Frame;
 use crate::math::mesh::Mesh;
 use crate::scene::Scene;
 use glam::{DVec2, DVec3};
-
-/// A loaded mesh and what is sampled on it, as the reference takes them: the mesh
-/// in model coordinates, its hierarchy, and the textures (already mip-mapped as the
-/// GPU samples them).
-#[derive(Clone, Copy, Debug)]
-pub struct MeshAsset<'a> {
-    pub mesh: &'a Mesh,
-    /// Built over `mesh` ([`Bvh::build`]).
-    pub bvh: &'a Bvh,
-    /// The normal map, instead of the scene's procedural pattern.
-    pub normal_map: Option<&'a NormalMap>,
-    /// The base colour texture, multiplying `shading.color`.
-    pub color: Option<&'a SampledTexture>,
-}
 
 /// One vertex as the fragment stage receives it, in f64.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,19 +61,24 @@ pub struct MeshTracer<'a> {
 }
 
 impl<'a> MeshTracer<'a> {
-    /// Prepares `scene` drawn with `asset` (its mesh, camera-independent, replaces
-    /// the scene's `[mesh]`). Fails for a singular model transform, a camera the
-    /// parser would refuse, and a hierarchy not built over this mesh.
-    pub fn new(scene: &'a Scene, asset: MeshAsset<'a>) -> Result<MeshTracer<'a>, ReferenceError> {
+    /// Prepares `scene` drawn with `mesh` (instead of its `[mesh]`: a loaded mesh
+    /// file), its hierarchy `bvh` and the textures of `assets`. Fails for a singular
+    /// model transform, a camera the parser would refuse, and a hierarchy not built
+    /// over this mesh.
+    pub fn new(
+        scene: &'a Scene,
+        mesh: &'a Mesh,
+        bvh: &'a Bvh,
+        assets: &'a SceneAssets,
+    ) -> Result<MeshTracer<'a>, ReferenceError> {
         let view = View::new(scene)?;
-        let triangles = asset.mesh.indices.len() / 3;
-        if asset.bvh.len() != triangles {
+        let triangles = mesh.indices.len() / 3;
+        if bvh.len() != triangles {
             return Err(ReferenceError::Unsupported {
-                what: format!("a hierarchy of {} triangles over a mesh of {triangles}", asset.bvh.len()),
+                what: format!("a hierarchy of {} triangles over a mesh of {triangles}", bvh.len()),
             });
         }
-        let vertices = asset
-            .mesh
+        let vertices = mesh
             .vertices
             .iter()
             .map(|v| {
@@ -100,17 +92,7 @@ impl<'a> MeshTracer<'a> {
                 }
             })
             .collect();
-        let bump = match asset.normal_map {
-            Some(map) => Bump::Map(map),
-            None => Bump::Pattern(&scene.bump),
-        };
-        Ok(MeshTracer {
-            view,
-            bvh: asset.bvh,
-            indices: &asset.mesh.indices,
-            vertices,
-            shader: Shader { scene, bump, color: asset.color },
-        })
+        Ok(MeshTracer { view, bvh, indices: &mesh.indices, vertices, shader: Shader::new(scene, assets)? })
     }
 
     /// The nearest hit of the eye-space `ray` in the camera's depth range.

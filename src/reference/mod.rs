@@ -63,11 +63,14 @@ pub mod mesh;
 pub mod shade;
 
 pub use self::analytic::Tracer;
-pub use self::mesh::{MeshAsset, MeshTracer};
-pub use self::shade::{Hit, NormalMap, SampledTexture};
+pub use self::mesh::MeshTracer;
+pub use self::shade::Hit;
 
+use crate::asset::bvh::Bvh;
+use crate::asset::cache::{AssetCache, SceneAssets};
+use crate::asset::{AssetError, Limits};
 use crate::math::camera::{PixelCamera, Ray};
-use crate::scene::{Projection, Scene};
+use crate::scene::{MeshSpec, Projection, Scene};
 use glam::{DMat3, DMat4, DVec3};
 use rayon::prelude::*;
 
@@ -75,7 +78,7 @@ use rayon::prelude::*;
 pub const MAX_SAMPLES: u32 = 16;
 
 /// Why a scene has no reference image.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ReferenceError {
     #[error(
         "samples = {samples} is out of range: the reference takes 1..={max} sub-pixel positions per pixel side \
@@ -90,6 +93,14 @@ pub enum ReferenceError {
     SingularModel { determinant: f64 },
     #[error("the exact reference cannot render this scene: {what}")]
     Unsupported { what: String },
+    #[error(transparent)]
+    Asset(#[from] AssetError),
+    #[error("{path}: {source}")]
+    Mesh {
+        path: String,
+        #[source]
+        source: crate::asset::bvh::BadIndex,
+    },
 }
 
 /// How to render the reference.
@@ -162,22 +173,33 @@ pub fn unorm8(c: f64) -> u8 {
     quantize_level(255.0 * c)
 }
 
-/// Renders `scene`'s exact reference on the analytic surface behind its mesh, in
-/// parallel over rows.
+/// Renders `scene`'s exact reference, in parallel over rows, loading the files it
+/// names (see [`render_with`]).
 pub fn render(scene: &Scene, options: &ReferenceOptions) -> Result<Reference, ReferenceError> {
     check_samples(options)?;
-    render_traced(&Tracer::new(scene)?, scene, options.samples)
+    let assets = AssetCache::new(Limits::default()).assets(scene)?;
+    render_with(scene, &assets, options)
 }
 
-/// Renders `scene` drawn with the mesh asset `asset` (instead of its `[mesh]`), exact
-/// given the mesh (see [`mesh`]), in parallel over rows.
-pub fn render_mesh(
+/// Renders `scene`'s exact reference with its loaded `assets` (those the renderer
+/// drew it with, say): on the analytic surface behind a built-in mesh, or on a mesh
+/// file's true triangles (see [`mesh`]), the maps sampled as the GPU samples them.
+pub fn render_with(
     scene: &Scene,
-    asset: MeshAsset<'_>,
+    assets: &SceneAssets,
     options: &ReferenceOptions,
 ) -> Result<Reference, ReferenceError> {
-    check_samples(options)?;
-    render_traced(&MeshTracer::new(scene, asset)?, scene, options.samples)
+    match (&scene.mesh, &assets.mesh) {
+        (MeshSpec::File(file), Some(loaded)) => {
+            let bvh = Bvh::build(&loaded.mesh)
+                .map_err(|source| ReferenceError::Mesh { path: file.path.resolved.display().to_string(), source })?;
+            render_traced(&MeshTracer::new(scene, &loaded.mesh, &bvh, assets)?, scene, options.samples)
+        }
+        (MeshSpec::File(file), None) => Err(ReferenceError::Unsupported {
+            what: format!("{} without its mesh loaded", file.path.resolved.display()),
+        }),
+        _ => render_traced(&Tracer::with_assets(scene, assets)?, scene, options.samples),
+    }
 }
 
 fn check_samples(options: &ReferenceOptions) -> Result<(), ReferenceError> {
@@ -194,8 +216,10 @@ pub trait Trace: Sync {
     fn color_at(&self, x: f64, y: f64) -> Option<DVec3>;
 }
 
-/// Every pixel of `scene`'s image traced by `tracer` with `n × n` samples.
-fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Reference, ReferenceError> {
+/// Every pixel of `scene`'s image (its size and background) traced by `tracer` with
+/// `n × n` samples, in parallel over rows.
+pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Reference, ReferenceError> {
+    check_samples(&ReferenceOptions { samples: n })?;
     let (width, height) = (scene.width as usize, scene.height as usize);
     let mut levels = vec![[0.0; 3]; width * height];
     let mut coverage = vec![0.0; width * height];

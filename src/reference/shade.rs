@@ -15,6 +15,8 @@
 //!
 //! [`PixelCamera::ray_derivatives`]: crate::math::camera::PixelCamera::ray_derivatives
 
+use super::ReferenceError;
+use crate::asset::cache::{SampledTexture, SceneAssets};
 use crate::asset::mipmap::MipChain;
 use crate::asset::normal_map::NormalEncoding;
 use crate::asset::sampler::Sampler;
@@ -92,33 +94,23 @@ pub fn st_derivatives(
     })
 }
 
-/// A texture as the GPU samples it: its mip chain and its sampler.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SampledTexture {
-    pub chain: MipChain,
+/// A loaded texture with the sampler that reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampled<'a> {
+    pub chain: &'a MipChain,
     pub sampler: Sampler,
 }
 
-impl SampledTexture {
+impl<'a> Sampled<'a> {
+    /// `texture` with the sampler its settings make (the GPU's).
+    pub fn of(texture: &'a SampledTexture) -> Sampled<'a> {
+        Sampled { chain: &texture.chain, sampler: texture.sampling.sampler() }
+    }
+
     /// The filtered texel at `hit`'s (s, t), at the LOD its derivatives give.
     pub fn sample(&self, hit: &Hit) -> DVec4 {
         let [dx, dy] = hit.st_derivatives;
-        self.sampler.sample(&self.chain, hit.st, dx, dy)
-    }
-}
-
-/// A tangent-space normal map: the encoded texels (filtered first, decoded after, as
-/// the GPU does) and how to decode them.
-#[derive(Clone, Debug, PartialEq)]
-pub struct NormalMap {
-    pub texture: SampledTexture,
-    pub encoding: NormalEncoding,
-}
-
-impl NormalMap {
-    /// The unit (s, t, h) normal the map gives at `hit`.
-    pub fn normal(&self, hit: &Hit) -> DVec3 {
-        self.encoding.decode(self.texture.sample(hit).truncate())
+        self.sampler.sample(self.chain, hit.st, dx, dy)
     }
 }
 
@@ -127,8 +119,9 @@ impl NormalMap {
 pub enum Bump<'a> {
     /// A procedural pattern at the hit's (s, t).
     Pattern(&'a BumpPattern),
-    /// A normal map sampled at the hit's (s, t).
-    Map(&'a NormalMap),
+    /// A normal map (or a height map made one) sampled at the hit's (s, t): the
+    /// encoded texels filtered first, decoded after, as the GPU does.
+    Map { texture: Sampled<'a>, encoding: NormalEncoding },
 }
 
 impl Bump<'_> {
@@ -136,7 +129,7 @@ impl Bump<'_> {
     pub fn normal(&self, hit: &Hit) -> DVec3 {
         match self {
             Bump::Pattern(pattern) => bump::normal(pattern, hit.st.x, hit.st.y),
-            Bump::Map(map) => map.normal(hit),
+            Bump::Map { texture, encoding } => encoding.decode(texture.sample(hit).truncate()),
         }
     }
 }
@@ -147,13 +140,24 @@ pub struct Shader<'a> {
     pub scene: &'a Scene,
     pub bump: Bump<'a>,
     /// A base colour texture (linear RGB), multiplying `shading.color`.
-    pub color: Option<&'a SampledTexture>,
+    pub color: Option<Sampled<'a>>,
 }
 
 impl<'a> Shader<'a> {
-    /// The scene's own procedural bump, no textures.
-    pub fn procedural(scene: &'a Scene) -> Shader<'a> {
-        Shader { scene, bump: Bump::Pattern(&scene.bump), color: None }
+    /// The scene's shading with its loaded `assets`: the normal map, if it has one,
+    /// instead of the procedural pattern, and the base colour texture.
+    /// Fails for a map pattern whose map `assets` lacks.
+    pub fn new(scene: &'a Scene, assets: &'a SceneAssets) -> Result<Shader<'a>, ReferenceError> {
+        let bump = match (&assets.normal_map, &scene.bump) {
+            (Some(map), _) => Bump::Map { texture: Sampled::of(&map.texture), encoding: map.encoding },
+            (None, BumpPattern::NormalMap(_) | BumpPattern::HeightMap(_)) => {
+                return Err(ReferenceError::Unsupported {
+                    what: format!("bump.pattern = {:?} without its map loaded", scene.bump.name()),
+                })
+            }
+            (None, pattern) => Bump::Pattern(pattern),
+        };
+        Ok(Shader { scene, bump, color: assets.base_color.as_deref().map(Sampled::of) })
     }
 
     /// The colour at `hit`, each channel in `[0, 1]`: the bump normal goes to eye

@@ -246,6 +246,12 @@ impl Renderer {
         &self.assets
     }
 
+    /// `scene`'s assets as this renderer draws them (loaded once, from its cache):
+    /// what the CPU reference of a compared scene samples.
+    pub fn scene_assets(&mut self, scene: &Scene) -> Result<SceneAssets, AssetError> {
+        self.assets.assets(scene)
+    }
+
     /// How many replaced meshes and materials still wait for frames in flight.
     pub fn retired_pending(&self) -> usize {
         self.gpu.ring.retired_pending()

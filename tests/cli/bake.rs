@@ -99,3 +99,63 @@ fn bad_input_to_bake_exits_2_names_the_problem_and_writes_nothing() {
     // Only the inputs this test wrote.
     assert_eq!(files_in(dir.path()), ["flat.obj", "flat.toml", "map.toml"]);
 }
+
+#[test]
+fn a_user_bakes_a_map_and_measures_it_against_the_procedural_surface() {
+    // The shipped plane's mesh with a procedural ripple, baked at two sizes; the
+    // baked scenes compared and swept against the procedural one (--truth). The
+    // --set overrides apply to the truth too, except bump.* (its own bump).
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string(repo("scenes/default.toml")).unwrap().replace(
+        "shape = \"plane\"\nmin = [-1.0, -1.0]\nmax = [1.0, 1.0]\nsubdivisions = 8",
+        &format!("shape = \"gltf\"\npath = {:?}", repo("assets/plane/plane.gltf")),
+    );
+    let procedural = scene.replace("center = [0.0, 0.0]", "center = [0.5, 0.5]");
+    std::fs::write(dir.path().join("procedural.toml"), &procedural).unwrap();
+    let baked = procedural.replace(
+        "pattern = \"ripple-radial\"\namplitude = 0.012\nperiod = 0.2\ncenter = [0.5, 0.5]",
+        "pattern = \"normal-map\"\nimage = \"maps/32.png\"\nwrap = \"clamp\"",
+    );
+    std::fs::write(dir.path().join("baked.toml"), baked).unwrap();
+    for size in ["32", "256"] {
+        let out = format!("maps/{size}.png");
+        let o = bumpmap_in(dir.path(), &["bake", "procedural.toml", "-o", &out, "--size", size]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let small = ["--set", "width=64", "--set", "height=64", "--set", "bump.mipmaps=false"];
+    let mut args = vec!["compare", "baked.toml", "--truth", "procedural.toml", "-o", "out", "--ablate"];
+    args.extend(small);
+    let o = bumpmap_in(dir.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.starts_with("reference: the exact reference of procedural.toml\n"), "{text}");
+    assert!(text.contains("truth "), "the attribution has the truth step: {text}");
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/metrics.json")).unwrap()).unwrap();
+    let names: Vec<&str> =
+        metrics["ablation"]["steps"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "surface-local",
+            "renormalize",
+            "per-fragment-vectors",
+            "per-fragment-frame",
+            "exact-sampling",
+            "truth",
+            "no-rounding"
+        ]
+    );
+
+    let mut args = vec!["sweep", "baked.toml", "--truth", "procedural.toml", "-o", "sweep"];
+    args.extend(["--vary", "bump.image=maps/32.png,maps/256.png"]);
+    args.extend(small);
+    let o = bumpmap_in(dir.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.path().join("sweep/sweep.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let column = rows[0].iter().position(|&h| h == "eye_vs_reference.mean_abs").unwrap();
+    let error = |row: usize| rows[row][column].parse::<f64>().unwrap();
+    assert_eq!(rows[1][0], "maps/32.png");
+    assert!(error(1) > 2.0 * error(2), "a finer map is closer to the pattern: {} → {}", error(1), error(2));
+}

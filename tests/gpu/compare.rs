@@ -28,7 +28,7 @@ fn load(path: &str, overrides: &[&str]) -> Scene {
 }
 
 fn run(r: &mut Renderer, scene: &Scene, ablate: bool) -> Comparison {
-    compare::compare(r, scene, &CompareOptions { ablate }).unwrap_or_else(|e| panic!("{e}"))
+    compare::compare(r, scene, &CompareOptions { ablate, truth: None }).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `lo ≤ v ≤ hi`, with the measured value in the message.

@@ -6,6 +6,7 @@
 mod common;
 
 mod ablation;
+mod assets_reference;
 mod compare;
 mod frames_in_flight;
 mod jobs;

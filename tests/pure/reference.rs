@@ -789,7 +789,7 @@ fn zero_samples_and_more_than_the_maximum_are_errors_that_say_what_is_allowed() 
     let s = scene(SPHERE_VIEW, &[]);
     for samples in [0, MAX_SAMPLES + 1, 1000] {
         let err = reference::render(&s, &ReferenceOptions { samples }).unwrap_err();
-        assert_eq!(err, ReferenceError::Samples { samples });
+        assert!(matches!(err, ReferenceError::Samples { samples: s } if s == samples), "{err:?}");
         let msg = err.to_string();
         assert!(msg.contains(&format!("samples = {samples}")) && msg.contains("1..=16"), "{msg}");
     }

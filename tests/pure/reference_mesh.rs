@@ -6,28 +6,60 @@
 
 use crate::common;
 use bumpmap::asset::bvh::Bvh;
+use bumpmap::asset::cache::{NormalTexture, SampledTexture, SceneAssets};
 use bumpmap::asset::mipmap::MipChain;
 use bumpmap::asset::normal_map::NormalEncoding;
-use bumpmap::asset::sampler::{Filter, MipmapMode, Sampler};
+use bumpmap::asset::sampler::{Filter, Wrap};
 use bumpmap::asset::texture::Texture;
 use bumpmap::asset::write::{gltf_files, write_files, GltfAsset, IndexType, Layout};
 use bumpmap::asset::{load_mesh, MeshOptions};
+use bumpmap::asset::{LoadedMesh, Primitive, Provenance};
 use bumpmap::math::mesh::{Mesh, Vertex};
 use bumpmap::math::shading;
 use bumpmap::metrics::{self, LevelImage};
-use bumpmap::reference::{self, MeshAsset, NormalMap, Reference, ReferenceError, ReferenceOptions, SampledTexture};
+use bumpmap::reference::{self, MeshTracer, Reference, ReferenceError, ReferenceOptions};
+use bumpmap::scene::Sampling;
 use bumpmap::scene::Scene;
 use glam::DVec3;
+use std::sync::Arc;
 
 fn scene(text: &str, overrides: &[&str]) -> Scene {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     Scene::parse(text, "test scene", &overrides).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn render_mesh(s: &Scene, mesh: &Mesh, map: Option<&NormalMap>) -> Reference {
-    let bvh = Bvh::build(mesh).unwrap();
-    let asset = MeshAsset { mesh, bvh: &bvh, normal_map: map, color: None };
-    reference::render_mesh(s, asset, &ReferenceOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+/// `mesh` as a loaded mesh file, one primitive with texture coordinates.
+fn loaded(mesh: Mesh) -> Arc<LoadedMesh> {
+    let primitive = Primitive {
+        name: "test mesh".into(),
+        triangles: 0..mesh.indices.len() / 3,
+        has_st: true,
+        normals: Provenance::File,
+        tangents: Provenance::File,
+        material: None,
+    };
+    Arc::new(LoadedMesh { mesh, primitives: vec![primitive] })
+}
+
+/// A normal map of `chain`, green up, sampled as `sampling` says.
+fn normal_map(chain: MipChain, sampling: Sampling) -> NormalTexture {
+    NormalTexture {
+        texture: Arc::new(SampledTexture { origin: "test map".into(), chain, sampling }),
+        encoding: NormalEncoding::default(),
+    }
+}
+
+/// The reference of `s` drawn with `mesh` (a mesh file's, whatever `s.mesh` says).
+fn render_mesh(s: &Scene, mesh: &Mesh, map: Option<NormalTexture>) -> Reference {
+    let mut s = s.clone();
+    // Any mesh file: only the mesh given here is traced.
+    let text = bumpmap::scene::DEFAULT_SCENE_TOML.replace(
+        "shape = \"plane\"\nmin = [-1.0, -1.0]\nmax = [1.0, 1.0]\nsubdivisions = 8",
+        "shape = \"obj\"\npath = \"assets/plane/plane.obj\"",
+    );
+    s.mesh = Scene::parse(&text, "Cargo.toml", &[]).unwrap_or_else(|e| panic!("{e}")).mesh;
+    let assets = SceneAssets { mesh: Some(loaded(mesh.clone())), normal_map: map, base_color: None };
+    reference::render_with(&s, &assets, &ReferenceOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn vertex(position: [f32; 3], normal: [f32; 3], st: [f32; 2]) -> Vertex {
@@ -84,19 +116,10 @@ fn tilted_triangle() -> Mesh {
 /// A 2×2 normal map (green up), nearest, one level: texel (0, 0) is (0.625, 0.5,
 /// 0.875) = (x, y, z) (0.25, 0, 0.75), texel (1, 0) is (0.5, 0.75, 0.875) = (0, 0.5,
 /// 0.75), which in (s, t, h) is (0, −0.5, 0.75).
-fn two_by_two_map() -> NormalMap {
+fn two_by_two_map() -> NormalTexture {
     let texels = [[0.625, 0.5, 0.875, 1.0], [0.5, 0.75, 0.875, 1.0], [0.5, 0.5, 1.0, 1.0], [0.5, 0.5, 1.0, 1.0]];
     let base = Texture::from_fn(2, 2, |x, y| texels[(2 * y + x) as usize]);
-    let sampler = Sampler {
-        mag_filter: Filter::Nearest,
-        min_filter: Filter::Nearest,
-        mipmap_mode: MipmapMode::Nearest,
-        ..Sampler::default()
-    };
-    NormalMap {
-        texture: SampledTexture { chain: MipChain::single(base), sampler },
-        encoding: NormalEncoding::default(),
-    }
+    normal_map(MipChain::single(base), Sampling { filter: Filter::Nearest, wrap: Wrap::Repeat, mipmaps: false })
 }
 
 /// The colour in levels for the eye-space normal `n` (any length) at eye point `p`
@@ -121,8 +144,7 @@ fn assert_levels(r: &Reference, col: u32, row: u32, expected: [f64; 3], tol: f64
 #[test]
 fn a_one_triangle_mesh_with_a_map_gives_the_hand_computed_colours() {
     let s = scene(TINY_VIEW, &[]);
-    let map = two_by_two_map();
-    let r = render_mesh(&s, &tilted_triangle(), Some(&map));
+    let r = render_mesh(&s, &tilted_triangle(), Some(two_by_two_map()));
     let h = std::f64::consts::FRAC_1_SQRT_2;
 
     // Pixel (0, 3): centre (−0.75, −0.75), weights (0.75, 0.125, 0.125), (s, t) =
@@ -167,8 +189,9 @@ fn the_winding_decides_the_side_not_the_normals() {
 }
 
 /// A 16×16 map whose five levels are made by hand, each one flat normal
-/// `(sin θ_l, 0, cos θ_l)` with θ_l = 12°·l, so the colour tells the level.
-fn leveled_map(sampler: Sampler) -> NormalMap {
+/// `(sin θ_l, 0, cos θ_l)` with θ_l = 12°·l, so the colour tells the level;
+/// trilinear.
+fn leveled_map() -> NormalTexture {
     let levels = (0..5)
         .map(|l| {
             let side = 16 >> l;
@@ -177,7 +200,7 @@ fn leveled_map(sampler: Sampler) -> NormalMap {
             Texture::from_fn(side, side, |_, _| [texel.x, texel.y, texel.z, 1.0])
         })
         .collect();
-    NormalMap { texture: SampledTexture { chain: MipChain { levels }, sampler }, encoding: NormalEncoding::default() }
+    normal_map(MipChain { levels }, Sampling::default())
 }
 
 /// A square of [−1, 1]² as two triangles, (s, t) = ((x + 1)/2, (1 − y)/2) (t down,
@@ -209,22 +232,33 @@ fn a_minified_map_is_read_at_log2_of_its_texels_per_pixel() {
                 &format!("height={width}"),
             ],
         );
-        let map = leveled_map(Sampler::default());
-        let r = render_mesh(&s, &square(), Some(&map));
+        let r = render_mesh(&s, &square(), Some(leveled_map()));
         let level = f64::max(lambda, 0.0);
         let theta = angle_of(&r);
         assert!((theta - 12.0 * level).abs() < 1e-4, "{width} px: θ = {theta}° for λ = {lambda}, level {level}");
     }
-    // Trilinear between levels: a bias of ½ at λ = 2 blends levels 2 and 3 half and
-    // half, before decoding: the normal of the mean texel.
-    let s = scene(TINY_VIEW, &["light.position=[0.0, 0.0, 1.0]", "shading.ks=0.0"]);
-    let map = leveled_map(Sampler { lod_bias: 0.5, ..Sampler::default() });
-    let r = render_mesh(&s, &square(), Some(&map));
+    // Trilinear between levels: a view √2 times wider (4 pixels over 2√2 units) puts
+    // 16·√2/4 texels in a pixel, λ = 2.5, which blends levels 2 and 3 half and half,
+    // before decoding: the normal of the mean texel.
+    let r2 = std::f64::consts::SQRT_2;
+    let s = scene(
+        TINY_VIEW,
+        &[
+            "light.position=[0.0, 0.0, 1.0]",
+            "shading.ks=0.0",
+            &format!("camera.left={}", -r2),
+            &format!("camera.right={r2}"),
+            &format!("camera.bottom={}", -r2),
+            &format!("camera.top={r2}"),
+        ],
+    );
+    let r = render_mesh(&s, &square(), Some(leveled_map()));
     let e = NormalEncoding::default();
     let (t2, t3) = (24f64.to_radians(), 36f64.to_radians());
     let mean = 0.5 * (e.encode(DVec3::new(t2.sin(), 0.0, t2.cos())) + e.encode(DVec3::new(t3.sin(), 0.0, t3.cos())));
     let n = e.decode(mean);
     let expected = 255.0 * (0.1 + 0.6 * n.z);
+    // The centre pixels straddle x = 0; pixel (1, 1) is at (−√2/4, √2/4), on the square.
     assert!((r.level(1, 1)[0] - expected).abs() < 1e-4, "{} against {expected}", r.level(1, 1)[0]);
 }
 
@@ -297,11 +331,10 @@ fn a_sphere_mesh_file_converges_on_the_analytic_sphere() {
 fn a_hierarchy_over_another_mesh_is_refused() {
     let s = scene(TINY_VIEW, &[]);
     let (bvh, mesh) = (Bvh::build(&square()).unwrap(), tilted_triangle());
-    let asset = MeshAsset { mesh: &mesh, bvh: &bvh, normal_map: None, color: None };
-    match reference::render_mesh(&s, asset, &ReferenceOptions::default()) {
+    match MeshTracer::new(&s, &mesh, &bvh, &SceneAssets::default()) {
         Err(ReferenceError::Unsupported { what }) => {
             assert_eq!(what, "a hierarchy of 2 triangles over a mesh of 1")
         }
-        other => panic!("{other:?}"),
+        other => panic!("{:?}", other.err()),
     }
 }
