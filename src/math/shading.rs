@@ -38,14 +38,15 @@ pub fn reflect(i: DVec3, n: DVec3) -> DVec3 {
 ///   specular_exponent)` added to every channel, with `Ê = −v` (the Orange Book's
 ///   `EyeDir`, eye → surface).
 pub fn shade(shading: &Shading, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
-    shade_with_color(shading, shading.color, n, l, v)
+    shade_colored(shading, shading.color, n, l, v)
 }
 
-/// [`shade`] with the surface colour C given per point (`shading.color` times a base
-/// colour texture's texel).
-pub fn shade_with_color(shading: &Shading, color: DVec3, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
+/// [`shade`] with the surface colour `color` in place of `shading.color`: what a
+/// base colour texture gives, `shading.color · texel.rgb` (`surfaceColor` in
+/// `glsl/uniforms.glsl`).
+pub fn shade_colored(shading: &Shading, color: DVec3, n: DVec3, l: DVec3, v: DVec3) -> DVec3 {
     let n_dot_l = n.dot(l);
-    let lit = match shading.model {
+    let color = match shading.model {
         ShadingModel::Ads => {
             let spec = if n_dot_l > 0.0 { v.dot(reflect(-l, n)).max(0.0).powf(shading.shininess) } else { 0.0 };
             shading.ka * color + shading.kd * n_dot_l.max(0.0) * color + shading.ks * spec * shading.specular_color
@@ -56,7 +57,7 @@ pub fn shade_with_color(shading: &Shading, color: DVec3, n: DVec3, l: DVec3, v: 
             color * n_dot_l.max(0.0) + DVec3::splat(shading.specular_factor * spec)
         }
     };
-    lit.clamp(DVec3::ZERO, DVec3::ONE)
+    color.clamp(DVec3::ZERO, DVec3::ONE)
 }
 
 /// Below this distance (eye units) between a point light and the surface point, the

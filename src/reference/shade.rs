@@ -173,7 +173,7 @@ impl<'a> Shader<'a> {
             Some(texture) => shading.color * texture.sample(hit).truncate(),
             None => shading.color,
         };
-        shading::shade_with_color(shading, color, n, l, v)
+        shading::shade_colored(shading, color, n, l, v)
     }
 }
 
