@@ -817,14 +817,7 @@ fn every_shipped_scene_has_a_reference_with_background_and_alpha_where_nothing_i
     assert!(paths.len() >= 5);
     for path in paths {
         let s = Scene::load(&path, &["width=64".into(), "height=64".into()]).unwrap();
-        // The shipped asset scenes (mesh files, maps): their exact reference is
-        // issue 12's phase 2b (src/reference/, on its own branch); until it lands the
-        // reference refuses them by name (checked below).
-        if s.files().next().is_some() {
-            let e = reference::render(&s, &ReferenceOptions { samples: 1 }).unwrap_err().to_string();
-            assert!(e.contains("mesh file") || e.contains("bump.pattern"), "{}: {e}", path.display());
-            continue;
-        }
+        // The asset scenes too (mesh files, maps: traced on the true triangles).
         let r = render(&s, 1);
         let bg = [s.background.x, s.background.y, s.background.z].map(reference::unorm8);
         assert!(r.covered_count > 64 * 64 / 20, "{}: {} pixels", path.display(), r.covered_count);
