@@ -42,6 +42,7 @@ use std::sync::Arc;
 pub struct Material {
     /// Its index in the file (`None` for glTF's default material).
     pub index: Option<usize>,
+    /// Its `name`, if the file gives one.
     pub name: Option<String>,
     /// `normalTexture`: a tangent-space normal map (sampled as UNORM).
     pub normal_texture: Option<TextureRef>,
@@ -51,15 +52,18 @@ pub struct Material {
     pub base_color_texture: Option<TextureRef>,
     /// `pbrMetallicRoughness.baseColorFactor`, linear RGBA.
     pub base_color_factor: [f64; 4],
+    /// `doubleSided`: lit from both sides, not culled.
     pub double_sided: bool,
 }
 
 /// A texture a material uses.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TextureRef {
+    /// Where the image's bytes are.
     pub image: ImageSource,
     /// The `TEXCOORD_n` set it is mapped with (it may differ from the one loaded).
     pub texcoord: u32,
+    /// How it is sampled.
     pub sampler: TextureSampler,
 }
 
@@ -67,8 +71,11 @@ pub struct TextureRef {
 /// the file leaves the choice to the viewer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TextureSampler {
+    /// `wrapS`: across s.
     pub wrap_s: Wrap,
+    /// `wrapT`: along t.
     pub wrap_t: Wrap,
+    /// `magFilter`, if the file sets it.
     pub mag_filter: Option<Filter>,
     /// The filter within a level and how levels are used: `(Linear, None)` is glTF's
     /// `LINEAR` (no mipmaps), `(Linear, Some(Linear))` its `LINEAR_MIPMAP_LINEAR`.
@@ -110,7 +117,9 @@ pub enum ImageSource {
     Path(PathBuf),
     /// Inside the file: a buffer view of a `.glb`, or a data URI.
     Bytes {
+        /// The encoded image.
         bytes: Arc<[u8]>,
+        /// `mimeType` (`image/png`), if the file gives one.
         mime_type: Option<String>,
         /// What it is, for messages: `image 1 of scene.glb`.
         origin: String,
@@ -339,8 +348,14 @@ impl File<'_> {
 
     /// The path of a relative URI (percent-decoded) against the glTF file's folder.
     fn resolve(&self, uri: &str, what: &str) -> Result<PathBuf, AssetError> {
-        let decoded = decode_uri(uri, what).map_err(|k| self.fail(k))?;
-        Ok(self.base.join(decoded))
+        if uri.split('/').next().is_some_and(|first| first.contains(':')) {
+            return Err(self.fail(ErrorKind::Unsupported(format!(
+                "{what}'s uri {uri:?} (only relative paths and data: URIs are read)"
+            ))));
+        }
+        let decoded = urlencoding::decode(uri)
+            .map_err(|_| self.fail(ErrorKind::Gltf(format!("{what}'s uri {uri:?} is not percent-encoded UTF-8"))))?;
+        Ok(self.base.join(decoded.as_ref()))
     }
 
     fn buffer(&mut self, buffer: ::gltf::Buffer) -> Result<Arc<[u8]>, AssetError> {
@@ -491,7 +506,8 @@ impl File<'_> {
     }
 
     /// One primitive's corners in its local space, or `None` for a primitive that is
-    /// not made of triangles (logged).
+    /// not made of triangles (logged): its vertex attributes, its triangles' indices,
+    /// then one corner per triangle corner.
     fn corners(
         &mut self,
         primitive: &::gltf::Primitive,
@@ -507,6 +523,20 @@ impl File<'_> {
         if primitive.morph_targets().len() > 0 {
             return Err(self.fail(ErrorKind::Unsupported(format!("{place} has morph targets (they are not read)"))));
         }
+        let vertices = self.vertex_attributes(primitive, place, options)?;
+        let indices = self.triangle_indices(primitive, place, vertices.positions.len(), corners_total)?;
+        Ok(Some(unroll(mode, &indices, &vertices)))
+    }
+
+    /// A primitive's vertex attributes, one element per vertex (a [`Corners`] whose
+    /// corner k is vertex k), in the project's conventions: unit normals, unit
+    /// tangents with the project's handedness.
+    fn vertex_attributes(
+        &mut self,
+        primitive: &::gltf::Primitive,
+        place: &str,
+        options: &MeshOptions,
+    ) -> Result<Corners, AssetError> {
         let float = [(DataType::F32, false)];
         let position = primitive
             .get(&Semantic::Positions)
@@ -562,7 +592,20 @@ impl File<'_> {
                 None
             }
         };
+        Ok(Corners { positions, normals, st, tangents })
+    }
 
+    /// A primitive's indices (`0..count` without an index accessor), checked: a whole
+    /// number of triangles, each index below `count`, and the corners of every
+    /// primitive so far (`corners_total`, updated) within the limits.
+    fn triangle_indices(
+        &mut self,
+        primitive: &::gltf::Primitive,
+        place: &str,
+        count: usize,
+        corners_total: &mut u64,
+    ) -> Result<Vec<u32>, AssetError> {
+        let mode = primitive.mode();
         let indices: Vec<u32> = match primitive.indices() {
             Some(a) => {
                 let allowed = [(DataType::U8, false), (DataType::U16, false), (DataType::U32, false)];
@@ -577,17 +620,13 @@ impl File<'_> {
             }
             None => (0..count as u32).collect(),
         };
-        let triangles = match mode {
-            Mode::Triangles => indices.len() / 3,
-            _ => indices.len().saturating_sub(2),
-        };
         if mode == Mode::Triangles && !indices.len().is_multiple_of(3) {
             return Err(self.fail(ErrorKind::Gltf(format!(
                 "{place}: {} indices is not a whole number of triangles",
                 indices.len()
             ))));
         }
-        *corners_total += 3 * triangles as u64;
+        *corners_total += 3 * triangle_count(mode, indices.len()) as u64;
         Limits::check("the number of corners", "max_vertices", self.limits.max_vertices, *corners_total)
             .map_err(|k| self.fail(k))?;
         Limits::check("the number of indices", "max_indices", self.limits.max_indices, *corners_total)
@@ -599,23 +638,7 @@ impl File<'_> {
                 count: count as u64,
             }));
         }
-        // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), fan (i+1, i+2, 0).
-        let corner_index = |k: usize| -> usize {
-            let (tri, corner) = (k / 3, k % 3);
-            indices[match mode {
-                Mode::TriangleStrip => [tri, tri + 1 + tri % 2, tri + 2 - tri % 2][corner],
-                Mode::TriangleFan => [tri + 1, tri + 2, 0][corner],
-                _ => k,
-            }] as usize
-        };
-        let n = 3 * triangles;
-        let pick = |k| corner_index(k);
-        Ok(Some(Corners {
-            positions: (0..n).map(|k| positions[pick(k)]).collect(),
-            normals: normals.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-            st: st.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-            tangents: tangents.map(|v| (0..n).map(|k| v[pick(k)]).collect()),
-        }))
+        Ok(indices)
     }
 
     fn material(&mut self, document: &::gltf::Document, index: Option<usize>) -> Result<Option<Material>, AssetError> {
@@ -667,48 +690,33 @@ impl File<'_> {
     }
 }
 
-/// A relative URI percent-decoded; any other scheme than `data:` (handled before) is
-/// refused by name.
-fn decode_uri(uri: &str, what: &str) -> Result<String, ErrorKind> {
-    if uri.split('/').next().is_some_and(|first| first.contains(':')) {
-        return Err(ErrorKind::Unsupported(format!(
-            "{what}'s uri {uri:?} (only relative paths and data: URIs are read)"
-        )));
+/// Triangles in a list (`Triangles`), strip or fan of `indices` indices.
+fn triangle_count(mode: Mode, indices: usize) -> usize {
+    match mode {
+        Mode::Triangles => indices / 3,
+        _ => indices.saturating_sub(2),
     }
-    urlencoding::decode(uri)
-        .map(|d| d.into_owned())
-        .map_err(|_| ErrorKind::Gltf(format!("{what}'s uri {uri:?} is not percent-encoded UTF-8")))
 }
 
-/// Whether `path` names a glTF file (`.gltf` or `.glb`, any case).
-pub fn is_gltf(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
-}
-
-/// The external files the glTF file `path` (whose bytes are `bytes`) names: each
-/// buffer and image given by a relative URI (not a data URI, not the GLB's BIN
-/// chunk), in the file's order, each once, as the URI percent-decoded and as the
-/// path it resolves to. What a scene's identity hashes beside the file itself.
-pub fn external_files(bytes: &[u8], path: &Path) -> Result<Vec<(String, PathBuf)>, AssetError> {
-    let fail = |kind| AssetError::new(path, kind);
-    let json = if bytes.starts_with(b"glTF") { split_glb(bytes).map_err(fail)?.0 } else { bytes };
-    let root: ::gltf::json::Root =
-        ::gltf::json::deserialize::from_slice(json).map_err(|e| fail(ErrorKind::Gltf(e.to_string())))?;
-    let base = path.parent().unwrap_or(Path::new(""));
-    let buffers = root.buffers.iter().enumerate().map(|(i, b)| (b.uri.as_deref(), format!("buffer {i}")));
-    let images = root.images.iter().enumerate().map(|(i, m)| (m.uri.as_deref(), format!("image {i}")));
-    let mut out: Vec<(String, PathBuf)> = Vec::new();
-    for (uri, what) in buffers.chain(images) {
-        let Some(uri) = uri.filter(|u| !u.starts_with("data:")) else { continue };
-        let decoded = decode_uri(uri, &what).map_err(fail)?;
-        if !out.iter().any(|(u, _)| *u == decoded) {
-            let resolved = base.join(&decoded);
-            out.push((decoded, resolved));
-        }
+/// The triangle list of `indices` in `mode`: each triangle's three corners, taking
+/// each attribute of `vertices` at the corner's vertex.
+fn unroll(mode: Mode, indices: &[u32], vertices: &Corners) -> Corners {
+    // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), fan (i+1, i+2, 0).
+    let pick = |k: usize| -> usize {
+        let (tri, corner) = (k / 3, k % 3);
+        indices[match mode {
+            Mode::TriangleStrip => [tri, tri + 1 + tri % 2, tri + 2 - tri % 2][corner],
+            Mode::TriangleFan => [tri + 1, tri + 2, 0][corner],
+            _ => k,
+        }] as usize
+    };
+    let n = 3 * triangle_count(mode, indices.len());
+    Corners {
+        positions: (0..n).map(|k| vertices.positions[pick(k)]).collect(),
+        normals: vertices.normals.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
+        st: vertices.st.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
+        tangents: vertices.tangents.as_ref().map(|v| (0..n).map(|k| v[pick(k)]).collect()),
     }
-    Ok(out)
 }
 
 /// A data URI's media type (if it names one) and its decoded bytes.
