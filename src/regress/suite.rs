@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 pub struct Case {
     /// The file stem: `torus` for `torus.toml`.
     pub name: String,
+    /// The scene file, `NAME.toml` in the suite folder.
     pub scene_path: PathBuf,
     /// `NAME.png` beside the scene, the golden every driver shares (it may not
     /// exist yet).
@@ -28,9 +29,11 @@ pub struct Case {
     /// The driver-specific goldens beside it, `NAME.DRIVER.png`, as (DRIVER, path),
     /// sorted.
     pub driver_goldens: Vec<(String, PathBuf)>,
+    /// The scene, resolved.
     pub scene: Scene,
     /// The scene's identity, hex ([`SceneIdentity::hex`]).
     pub scene_hash: String,
+    /// Its tolerance: the scene's `[regress]` over the suite file's, over the defaults.
     pub tolerance: Tolerance,
     /// The tolerance keys the scene file's own `[regress]` table sets (which the
     /// suite file may then not set for it).
@@ -50,7 +53,9 @@ impl Case {
 /// A suite: its cases in name order.
 #[derive(Clone, Debug)]
 pub struct Suite {
+    /// The suite folder.
     pub root: PathBuf,
+    /// Every `*.toml` scene but the suite file, in name order.
     pub cases: Vec<Case>,
     /// What the suite file's `[defaults]` make of the built-in defaults.
     pub defaults: Tolerance,

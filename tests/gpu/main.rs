@@ -8,6 +8,8 @@
 mod common;
 
 mod ablation;
+mod assets;
+mod assets_reference;
 mod compare;
 mod drivers;
 mod frames_in_flight;

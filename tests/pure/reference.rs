@@ -789,7 +789,7 @@ fn zero_samples_and_more_than_the_maximum_are_errors_that_say_what_is_allowed() 
     let s = scene(SPHERE_VIEW, &[]);
     for samples in [0, MAX_SAMPLES + 1, 1000] {
         let err = reference::render(&s, &ReferenceOptions { samples }).unwrap_err();
-        assert_eq!(err, ReferenceError::Samples { samples });
+        assert!(matches!(err, ReferenceError::Samples { samples: s } if s == samples), "{err:?}");
         let msg = err.to_string();
         assert!(msg.contains(&format!("samples = {samples}")) && msg.contains("1..=16"), "{msg}");
     }
@@ -817,6 +817,7 @@ fn every_shipped_scene_has_a_reference_with_background_and_alpha_where_nothing_i
     assert!(paths.len() >= 5);
     for path in paths {
         let s = Scene::load(&path, &["width=64".into(), "height=64".into()]).unwrap();
+        // The asset scenes too (mesh files, maps: traced on the true triangles).
         let r = render(&s, 1);
         let bg = [s.background.x, s.background.y, s.background.z].map(reference::unorm8);
         assert!(r.covered_count > 64 * 64 / 20, "{}: {} pixels", path.display(), r.covered_count);
