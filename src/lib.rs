@@ -47,7 +47,7 @@
 //!     "default",
 //!     &["width=64".into(), "height=64".into()],
 //! )?;
-//! let base = scene.bump;
+//! let base = scene.bump.clone();
 //! let frames: Vec<Scene> = (0..3)
 //!     .map(|n| {
 //!         scene.bump = base.at_time(n as f64 / 24.0);
@@ -63,6 +63,8 @@
 //! assert_eq!(sizes, [(0, 64, 64), (1, 64, 64), (2, 64, 64)]);
 //! # Ok(()) }
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod asset;
 pub mod bench;

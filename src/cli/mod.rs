@@ -11,12 +11,14 @@
 //!   exits 0 then: that is how it ends).
 
 mod advice;
+mod bake;
 mod bench;
 mod compare;
 mod diff;
 mod info;
 mod interrupt;
 mod job;
+mod ranges;
 mod reference;
 mod regress;
 mod render;
@@ -28,6 +30,7 @@ use anyhow::Result;
 use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
+use bumpmap::scene::schema::NumRange;
 use bumpmap::scene::Scene;
 use clap::{Parser, Subcommand};
 use std::path::Path;
@@ -50,7 +53,7 @@ struct Cli {
     validate: bool,
     /// Seconds to wait for one frame before giving up with an error naming it.
     #[arg(long, global = true, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
-          value_parser = positive_seconds)]
+          value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
     gpu_timeout: f64,
     #[command(subcommand)]
     command: Command,
@@ -62,8 +65,10 @@ enum Command {
     Render(render::RenderArgs),
     /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
     Compare(compare::CompareArgs),
-    /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
+    /// Render a scene's exact answer on the CPU (f64, the analytic surface or the mesh's true triangles, no GPU) to an RGBA PNG.
     Reference(reference::ReferenceArgs),
+    /// Bake the scene's procedural bump into a tangent-space normal map (PNG) in its mesh's UV layout.
+    Bake(bake::BakeArgs),
     /// Run a render job file: an animation and/or a grid, pipelined, resumable, shardable.
     Job(job::JobArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
@@ -121,6 +126,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Render(args) => render::run(args, options),
         Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
+        Command::Bake(args) => bake::run(args),
         Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Sweep(args) => sweep::run(args, options),
@@ -164,22 +170,28 @@ fn print(text: &str) {
     }
 }
 
-fn positive_seconds(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(v),
-        _ => Err(format!("{text}: expected a number of seconds in (0, 1e9]")),
-    }
+/// `--truth SCENE`: what `compare` and `sweep` measure against instead of each
+/// scene's own exact reference.
+#[derive(clap::Args)]
+pub struct TruthArg {
+    /// Measure against this scene's exact reference (same size), e.g. the procedural surface a normal map was
+    /// baked from; the --set overrides apply to it too, except those of bump.* (it has its own bump).
+    #[arg(long, value_name = "SCENE")]
+    pub truth: Option<std::path::PathBuf>,
 }
 
-/// `1..=MAX_FRAMES_IN_FLIGHT`, for `--in-flight`.
-fn frames_in_flight(text: &str) -> Result<usize, String> {
-    let max = bumpmap::gpu::MAX_FRAMES_IN_FLIGHT;
-    match text.parse::<usize>() {
-        Ok(v) if (1..=max).contains(&v) => Ok(v),
-        _ => Err(format!("{text}: expected a whole number in 1..={max}")),
+impl TruthArg {
+    /// The truth scene, read with the `overrides` that are not of its `[bump]`.
+    pub fn load(&self, overrides: &[String]) -> Result<Option<Scene>> {
+        let shared: Vec<String> = overrides.iter().filter(|o| !o.trim_start().starts_with("bump.")).cloned().collect();
+        self.truth.as_deref().map(|path| Ok(load_scene(Some(path), &shared)?.0)).transpose()
+    }
+
+    /// The line that says what was measured against, if not each scene's own reference.
+    pub fn describe(&self) -> String {
+        self.truth.as_ref().map_or(String::new(), |p| format!("reference: the exact reference of {}\n", p.display()))
     }
 }
-
 /// The scene a subcommand works on: a scene file (or the built-in default) and the
 /// `--set` overrides applied to it.
 #[derive(clap::Args)]

@@ -8,7 +8,7 @@
 
 use super::{interrupt, Outcome};
 use anyhow::{Context as _, Result};
-use bumpmap::regress::{self, report::HtmlReport, RunOptions, Status, Suite, UpdateMode};
+use bumpmap::regress::{self, report::HtmlReport, GoldenSource, RunOptions, Status, Suite, UpdateMode};
 use bumpmap::render::{Renderer, RendererOptions};
 use clap::ValueEnum;
 use std::io::IsTerminal as _;
@@ -41,6 +41,10 @@ pub struct RegressArgs {
     /// Write JUnit XML (one testcase per scene) to FILE.
     #[arg(long, value_name = "FILE")]
     junit: Option<PathBuf>,
+    /// Render every scene on every driver available, print the cross-driver table and write a proposed
+    /// regress.toml into --out (the suite is left alone).
+    #[arg(long, conflicts_with_all = ["update", "report", "junit"])]
+    calibrate: bool,
 }
 
 pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
@@ -60,6 +64,9 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     }
     for orphan in &suite.orphans {
         log::warn!("{}: not the golden of any scene of the suite, nor a mask", orphan.display());
+    }
+    if args.calibrate {
+        return calibrate(&suite, &args, &options);
     }
     let mut renderer = Renderer::new(&options)?;
     println!(
@@ -120,6 +127,28 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     Ok(if report.passed() { Outcome::Success } else { Outcome::Differs })
 }
 
+/// `--calibrate`: the cross-driver table, and the proposed suite file in `--out`.
+fn calibrate(suite: &Suite, args: &RegressArgs, options: &RendererOptions) -> Result<Outcome> {
+    let calibration = regress::calibrate::calibrate(suite, options)?;
+    let drivers: Vec<String> =
+        calibration.drivers.iter().map(|d| format!("{}: {}", d.driver_key, d.describe())).collect();
+    let mut text = format!(
+        "bumpmap regress {} --calibrate: {} scenes on {}\n",
+        suite.root.display(),
+        suite.cases.len(),
+        drivers.join(" and ")
+    );
+    if calibration.drivers.len() < 2 {
+        text += "only one driver is available: no cross-driver difference to measure (see `bumpmap info`)\n";
+    }
+    text += &regress::calibrate::table(&calibration);
+    let file = args.out.join(regress::tolerance::SUITE_FILE);
+    bumpmap::output::write_file(&file, regress::calibrate::proposed_suite_file(&calibration, suite).as_bytes())?;
+    text += &format!("proposed tolerances: {} (the suite's own is unchanged)\n", file.display());
+    super::print(&text);
+    Ok(Outcome::Success)
+}
+
 /// What to do next, when something needs doing.
 fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
     let suite = args.suite.display();
@@ -145,11 +174,23 @@ fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
             "hint: if the changes are intended, `bumpmap regress {suite} --update changed` rewrites the failing goldens"
         );
     }
-    let stale = report.cases.iter().filter(|c| c.status == Status::Passed && c.scene_changed.is_some()).count();
-    if stale > 0 {
+    let stale = |elsewhere: bool| {
+        let stale = |c: &&regress::CaseResult| c.status == Status::Passed && c.scene_changed.is_some();
+        let made_elsewhere = |c: &&regress::CaseResult| c.golden_source == GoldenSource::SharedMadeElsewhere;
+        report.cases.iter().filter(stale).filter(|c| made_elsewhere(c) == elsewhere).count()
+    };
+    if stale(false) > 0 {
         println!(
-            "hint: {stale} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
-             rewrites them"
+            "hint: {} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
+             rewrites them",
+            stale(false)
+        );
+    }
+    if stale(true) > 0 {
+        println!(
+            "hint: {} shared golden(s) pass but were made from an earlier version of their scene on another driver, \
+             which they belong to: rewrite them there (`bumpmap --device DRIVER regress {suite} --update changed`)",
+            stale(true)
         );
     }
 }

@@ -7,7 +7,7 @@ use super::queue::{ClientKey, Clients};
 use super::security::{Hosts, Token};
 use super::worker::{Exact, ExactDone, ExactWork, Gpu, GpuDone, GpuWork, WorkError};
 use super::{page, schema, ServerScene, Stats};
-use crate::compare::{self, CompareError, Comparison, DeviceSummary, PairKind, Rendered, Timings};
+use crate::compare::{self, CompareError, Comparison, DeviceSummary, PairKind, References, Rendered, Timings};
 use crate::gpu::DeviceInfo;
 use crate::png_io::{self, ColorType, Pixels, Record};
 use crate::reference::Reference;
@@ -682,7 +682,7 @@ impl App {
                 let timings = Timings { gpu_ms: times.work_ms, reference_ms, metrics_ms: 0.0 };
                 let (scene, exact, device) = (scene.clone(), reference.value.clone(), self.device.clone());
                 let measured =
-                    tokio::task::spawn_blocking(move || compare::measure(&scene, rendered, exact, device, timings))
+                    tokio::task::spawn_blocking(move || compare::measure(&scene, rendered, References { own: Some(exact), truth: None }, device, timings))
                         .await
                         .map_err(|e| ApiError::Internal(format!("measuring the comparison: {e}")))?;
                 Ok(Compared { comparison: measured?, reference_cached })

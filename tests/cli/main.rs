@@ -5,6 +5,8 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod assets;
+mod bake;
 mod commands;
 mod compare;
 mod diff;
