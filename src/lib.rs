@@ -30,7 +30,8 @@
 //! - [`compare`](mod@compare): renderer + reference + metrics + error attribution,
 //!   for one scene and over a grid (`compare::sweep`);
 //! - [`regress`](mod@regress): suites of scenes held to their golden images, for CI
-//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report).
+//!   (suite discovery, tolerances, the run, JUnit XML, the HTML report);
+//! - [`serve`]: the local web server of `bumpmap serve`, its page and its API.
 //!
 //! ## Example
 //! One renderer, many frames: the device, pipelines and frame slots are created
@@ -46,7 +47,7 @@
 //!     "default",
 //!     &["width=64".into(), "height=64".into()],
 //! )?;
-//! let base = scene.bump;
+//! let base = scene.bump.clone();
 //! let frames: Vec<Scene> = (0..3)
 //!     .map(|n| {
 //!         scene.bump = base.at_time(n as f64 / 24.0);
@@ -63,6 +64,8 @@
 //! # Ok(()) }
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod asset;
 pub mod bench;
 pub mod compare;
@@ -78,3 +81,4 @@ pub mod regress;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod serve;

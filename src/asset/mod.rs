@@ -40,13 +40,14 @@
 //! mirrored UV island (`w_gltf = −1`) has `w = +1`. The surface normal a map gives is
 //! the same either way: `x·B + (−y)·T + z·N = x·tangent + y·bitangent + z·N`.
 //!
-//! Modules: [`error`] (limits and errors), [`files`] (bounded reads, SHA-256),
+//! Modules: [`cache`] (a scene's assets, loaded once), [`error`] (limits and errors), [`files`] (bounded reads, SHA-256),
 //! [`geometry`] (corners, generated normals, transforms, welding), [`tangents`]
 //! (MikkTSpace), [`obj`], [`gltf`](mod@gltf), [`write`](mod@write) (glTF and OBJ out, for the
 //! shipped assets and the tests), [`texture`] (PNG → texels), [`normal_map`]
 //! (texel → (s,t,h) normal, height maps), [`mipmap`], [`sampler`], [`bvh`].
 
 pub mod bvh;
+pub mod cache;
 pub mod error;
 pub mod files;
 pub mod geometry;
@@ -74,7 +75,9 @@ use std::path::{Path, PathBuf};
 /// A glTF scene or node, by index or by name.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Pick {
+    /// The `n`th in the file's array, from 0.
     Index(usize),
+    /// The first one with this `name`.
     Name(String),
 }
 
@@ -89,6 +92,7 @@ pub struct MeshOptions {
     pub scene: Option<Pick>,
     /// A glTF node (with its children and its transform from the root) instead of a scene.
     pub node: Option<Pick>,
+    /// Bounds on what a file may make the loader read and allocate.
     pub limits: Limits,
 }
 
@@ -96,6 +100,7 @@ pub struct MeshOptions {
 /// it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoadedMesh {
+    /// The welded triangles, every vertex with a normal, a tangent and `(s, t)`.
     pub mesh: Mesh,
     /// In mesh order: each one's triangles follow the one before's.
     pub primitives: Vec<Primitive>,
@@ -111,7 +116,9 @@ pub struct Primitive {
     /// Whether the file gives it texture coordinates (without them every `(s, t)` is
     /// zero and its tangents are MikkTSpace's fallback: a normal map cannot be used).
     pub has_st: bool,
+    /// Whether its normals are the file's or generated (area- and angle-weighted).
     pub normals: Provenance,
+    /// Whether its tangents are the file's or generated (MikkTSpace).
     pub tangents: Provenance,
     /// glTF's material, if the primitive has one.
     pub material: Option<Material>,

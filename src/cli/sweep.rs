@@ -25,6 +25,8 @@ pub struct SweepArgs {
     /// Also run the error attribution at every point (its errors and shares go into the CSV).
     #[arg(long)]
     ablate: bool,
+    #[command(flatten)]
+    truth: super::TruthArg,
 }
 
 pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
@@ -38,9 +40,10 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     };
     // The base scene's own errors first, then the grid's.
     bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
+    let truth = args.truth.load(&args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes).context("--vary")?;
-    grid.validate(&text, &origin, &args.input.overrides)?;
+    grid.validate(&text, &origin, None, &args.input.overrides)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
 
@@ -53,7 +56,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         &origin,
         &args.input.overrides,
         &grid,
-        &CompareOptions { ablate: args.ablate },
+        &CompareOptions { ablate: args.ablate, truth: truth.as_ref() },
         |point, comparison, len| -> Result<()> {
             bumpmap::report::sweep::write_point(staged.path(), point.index, comparison, &name)
                 .with_context(|| format!("point {}: {}", point.index + 1, nothing()))?;
@@ -75,6 +78,6 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::report::sweep::write(&sweep, &name, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
-    super::print(&format!("{} points; wrote {}\n", sweep.points.len(), args.output.display()));
+    super::print(&format!("{}{} points; wrote {}\n", args.truth.describe(), sweep.points.len(), args.output.display()));
     Ok(Outcome::Success)
 }

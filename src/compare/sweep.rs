@@ -11,17 +11,25 @@ use std::time::Instant;
 /// Why a sweep stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// A point's overrides do not make a valid scene.
     #[error("grid point {point} ({overrides}): {source}")]
     Scene {
+        /// The point's index in the grid (row-major).
         point: usize,
+        /// Its overrides, `key=value` joined by spaces.
         overrides: String,
+        /// What is wrong with the scene.
         #[source]
         source: SceneError,
     },
+    /// A point's scene could not be compared.
     #[error("grid point {point} ({overrides}): {source}")]
     Compare {
+        /// The point's index in the grid (row-major).
         point: usize,
+        /// Its overrides, `key=value` joined by spaces.
         overrides: String,
+        /// Why the comparison failed.
         #[source]
         source: CompareError,
     },
@@ -54,11 +62,15 @@ impl SweepPoint {
 /// A finished sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
+    /// The axes swept.
     pub grid: Grid,
+    /// Every point, in grid order.
     pub points: Vec<SweepPoint>,
+    /// The device that drew the GPU images.
     pub device: DeviceSummary,
     /// The base scene's size (the first point's, unless the grid varies it).
     pub width: u32,
+    /// The base scene's height, as `width`.
     pub height: u32,
 }
 
@@ -84,7 +96,7 @@ where
     for n in 0..grid.len() {
         let start = Instant::now();
         let overrides = || grid.overrides(n).join(" ");
-        let scene = grid.scene(text, origin, base_overrides, n).map_err(|source| SweepError::Scene {
+        let scene = grid.scene(text, origin, None, base_overrides, n).map_err(|source| SweepError::Scene {
             point: n,
             overrides: overrides(),
             source,

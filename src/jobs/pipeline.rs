@@ -45,7 +45,9 @@ pub struct RunOptions {
     pub renderer: RendererOptions,
     /// PNG encoding threads (at least 1).
     pub encode_threads: usize,
+    /// PNG compression and whether each file is fsynced.
     pub png: PngOptions,
+    /// Which part of the job this process renders ([`Shard::WHOLE`]: all of it).
     pub shard: Shard,
     /// A resumable job: keep the manifest, skip the frames done, remove stale
     /// temporary files. Off for a one-off render, which writes every image over
@@ -73,6 +75,7 @@ pub struct BufferStats {
 pub struct JobReport {
     /// Images in the whole job.
     pub images: u64,
+    /// The shard this run rendered, when the job was split (`None`: the whole job).
     pub shard: Option<Shard>,
     /// Images of this shard.
     pub shard_images: u64,
@@ -93,6 +96,7 @@ pub struct JobReport {
     pub render_seconds: f64,
     /// Stopped early (a signal): only `present + written` frames are done.
     pub stopped: bool,
+    /// How the pixel buffers between rendering and encoding were used.
     pub buffers: BufferStats,
 }
 
@@ -330,7 +334,7 @@ fn outcome(
 }
 
 /// What a thread's panic said.
-fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
+pub(crate) fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
     match payload.downcast::<String>() {
         Ok(text) => *text,
         Err(payload) => payload.downcast_ref::<&str>().map_or("(no message)", |text| text).to_string(),
@@ -459,7 +463,7 @@ pub const ENCODER_NICENESS: i32 = 10;
 /// frames to encode runs dry, and then a core idles. The encoders have slack (their
 /// queue), so they take the cycles rendering leaves. Measured on 2 cores, this takes
 /// a 512x512 job from about 75% to about 90% of the CPU-bound limit.
-fn yield_to_rendering() {
+pub(crate) fn yield_to_rendering() {
     #[cfg(target_os = "linux")]
     // SAFETY: getpriority and setpriority take and return plain integers; on Linux,
     // `who = 0` with PRIO_PROCESS is the calling thread. Raising one's own nice

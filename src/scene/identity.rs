@@ -7,12 +7,14 @@
 //! and a suite scene's `[regress]` table do not change the identity, while a changed
 //! default does.
 //!
-//! **Extension point (assets).** A scene that names files (meshes, textures) depends
-//! on their bytes as well as on its keys. [`SceneIdentity::files`] is where they go:
-//! each named file with the SHA-256 of its contents, in the order the scene names
-//! them, and [`SceneIdentity::digest`] folds them in. No scene key names a file yet,
-//! so the list is empty and the identity is exactly the SHA-256 of the TOML, the value
-//! every frame and golden written so far records.
+//! **Files.** A scene that names files (`mesh.path`, `bump.image`,
+//! `shading.color_image`) depends on their bytes as well as on its keys.
+//! [`SceneIdentity::files`] holds each named file with the SHA-256 of its contents
+//! (hashed when the scene was read, see [`super::assets`]; a `.gltf`'s buffers and
+//! images included), in the order the scene names them, and
+//! [`SceneIdentity::digest`] folds them in. A scene that names no file has an empty
+//! list, and its identity is exactly the SHA-256 of the TOML, the value frames and
+//! goldens made before assets record.
 
 use super::Scene;
 use sha2::{Digest as _, Sha256};
@@ -60,7 +62,8 @@ pub struct NamedFile {
 pub struct SceneIdentity {
     /// The SHA-256 of the resolved scene's TOML.
     pub toml: Sha256Digest,
-    /// The files the scene names, in its order: none until scenes name assets.
+    /// The files the scene names, in its order ([`Scene::files`], each with its
+    /// [`contents`](super::AssetPath::contents)).
     pub files: Vec<NamedFile>,
 }
 
@@ -71,7 +74,8 @@ const FOLDED_PREFIX: &str = "bumpmap scene identity 1\n";
 impl SceneIdentity {
     /// The identity of `scene`.
     pub fn of(scene: &Scene) -> SceneIdentity {
-        SceneIdentity { toml: Sha256Digest::of(scene.to_toml().as_bytes()), files: Vec::new() }
+        let files = scene.files().flat_map(|f| f.contents.iter().cloned()).collect();
+        SceneIdentity { toml: Sha256Digest::of(scene.to_toml().as_bytes()), files }
     }
 
     /// The one digest that stands for the scene: the TOML's digest when the scene
@@ -95,6 +99,31 @@ impl SceneIdentity {
     pub fn hex(&self) -> String {
         self.digest().hex()
     }
+}
+
+/// What introduces a named file's line in [`recorded`] text.
+const FILE_LINE: &str = "# file ";
+
+/// The resolved scene as bumpmap prints and records it (`bumpmap scene`, a golden's
+/// `bumpmap:scene`): [`Scene::to_toml`], then a comment line
+/// `# file <path> sha256 <hex>` for each file it names (see [`SceneIdentity::files`]).
+/// It reads back as the same scene (the lines are comments), and it says what the
+/// identity is made of, so a changed file can be named ([`recorded_files`]).
+pub fn recorded(scene: &Scene) -> String {
+    let mut text = scene.to_toml();
+    for file in SceneIdentity::of(scene).files {
+        text += &format!("{FILE_LINE}{} sha256 {}\n", file.path, file.sha256);
+    }
+    text
+}
+
+/// The `(path, sha256 hex)` of each file line of [`recorded`] text, in order.
+pub fn recorded_files(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .filter_map(|l| l.strip_prefix(FILE_LINE))
+        .filter_map(|l| l.rsplit_once(" sha256 "))
+        .map(|(path, hex)| (path.to_owned(), hex.to_owned()))
+        .collect()
 }
 
 #[cfg(test)]

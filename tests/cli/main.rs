@@ -5,11 +5,14 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod assets;
+mod bake;
 mod commands;
 mod compare;
 mod diff;
 mod docs;
 mod jobs;
 mod regress;
+mod serve;
 mod slurm;
 mod viewer;

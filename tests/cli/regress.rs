@@ -6,7 +6,9 @@
 
 use crate::common;
 use bumpmap::png_io::Record;
+use bumpmap::regress::calibrate::{local_defect, RealChange};
 use bumpmap::regress::golden::{read_golden, write_golden};
+use bumpmap::scene::Scene;
 use common::{stderr, stdout};
 use image::{Rgba, RgbaImage};
 use std::collections::BTreeMap;
@@ -175,11 +177,7 @@ fn the_project_suite_covers_every_pattern_mesh_model_light_and_convention_and_an
     let mut seen = std::collections::BTreeSet::new();
     for case in &suite.cases {
         let s = &case.scene;
-        let mesh = match s.mesh {
-            bumpmap::scene::MeshSpec::Plane { .. } => "plane",
-            bumpmap::scene::MeshSpec::Sphere { .. } => "sphere",
-            bumpmap::scene::MeshSpec::Torus { .. } => "torus",
-        };
+        let mesh = s.mesh.shape();
         let light = match s.light {
             bumpmap::scene::Light::Point { .. } => "point",
             bumpmap::scene::Light::Directional { .. } => "directional",
@@ -678,6 +676,10 @@ fn the_report_opens_in_headless_chromium_with_every_image_loaded_and_a_row_per_s
     }
     // Failures come first.
     assert!(dom.find("id=\"scene-fail\"").unwrap() < dom.find("id=\"scene-pass\"").unwrap());
+    // Each row says which golden it was held to.
+    let golden =
+        format!("<tr><th>golden</th><td colspan=\"2\"><code>{} (shared)</code></td></tr>", f.golden("pass").display());
+    assert!(dom.contains(&golden), "{golden} not in the page");
 }
 
 #[test]
@@ -901,4 +903,280 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
     let d = drawn(&b, &pane("masked", "actual"));
     d.assert_shows(&actual, 0..d.canvas.width(), "masked, hatching off");
     b.screenshot(&shot("regress-report-masked.png"));
+/// The cells of a row of a table printed with two spaces or more between columns.
+fn cells(row: &str) -> Vec<&str> {
+    row.split("  ").map(str::trim).filter(|c| !c.is_empty()).collect()
+}
+
+/// `regress` on `device` (a driver's name), with more options.
+fn regress_on(f: &Fixture, device: &str, more: &[&str]) -> Output {
+    let (s, o) = (f.s(), f.o());
+    let mut args = vec!["--device", device, "regress", s.as_str(), "--out", o.as_str()];
+    args.extend_from_slice(more);
+    common::command(&args).output().expect("run bumpmap")
+}
+
+#[test]
+fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and_then_takes_precedence() {
+    // `ripple` differs between the drivers by 13 levels (beyond max_abs 2); `flat`,
+    // an unlit background-only view, is the same on both.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
+    let o = regress_on(&f, "llvmpipe", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let shared = f.snapshot();
+    assert_eq!(names(&shared), ["flat.png", "flat.toml", "ripple.png", "ripple.toml"]);
+
+    // On SwiftShader the shared golden, made on lavapipe, fails; nothing is written without --update.
+    let o = regress_on(&f, "swiftshader", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(
+            "FAIL    ripple: max |Δ| 13 levels within the threshold, allowed 2; the golden was made on \"llvmpipe"
+        ),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(f.snapshot(), shared);
+    // `--update missing` does not write a driver's own golden (nothing is missing).
+    let o = regress_on(&f, "swiftshader", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert_eq!(f.snapshot(), shared);
+    // `--update changed` writes SwiftShader's own golden of the failing scene only;
+    // the shared goldens stay byte for byte.
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let own = f.suite().join("ripple.swiftshader.png");
+    assert!(
+        stdout(&o).contains(&format!(
+            "wrote   ripple: wrote {} (the shared golden, made on another driver, fails on this one: max |Δ| 13 levels",
+            own.display()
+        )),
+        "{}",
+        text(&o)
+    );
+    let after = f.snapshot();
+    assert_eq!(names(&after), ["flat.png", "flat.toml", "ripple.png", "ripple.swiftshader.png", "ripple.toml"]);
+    for (name, bytes) in &shared {
+        assert_eq!(&after[name], bytes, "{name} was not to be written");
+    }
+    let record = read_golden(&own).unwrap().unwrap().meta;
+    assert_eq!(record.device.as_deref(), Some("SwiftShader Device (Subzero)"));
+    assert_eq!(record.driver.as_deref(), Some("SwiftShader driver"));
+
+    // From now on each driver passes, SwiftShader held to its own golden, and says so.
+    let junit = f.dir.path().join("junit.xml");
+    let o = regress_on(&f, "swiftshader", &["--update", "all", "--junit", junit.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), after, "--update all on SwiftShader writes nothing more");
+    let out = stdout(&o);
+    assert!(out.contains("ok      ripple: passed: 0 pixels mismatched, allowed 0; max |Δ| 0 levels within the threshold, allowed 2; held to this driver's own golden ripple.swiftshader.png\n"), "{out}");
+    assert!(out.contains("ok      flat: passed: 0 pixels mismatched"), "{out}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains(&format!("golden: {} (this driver&apos;s own)", own.display())), "{xml}");
+    assert!(xml.contains(&format!("golden: {} (shared, made on another driver)", f.golden("flat").display())), "{xml}");
+    let o = regress_on(&f, "lavapipe", &["--update", "all", "--junit", junit.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), after, "lavapipe keeps to the shared goldens and leaves SwiftShader's alone");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains(&format!("golden: {} (shared)", f.golden("ripple").display())), "{xml}");
+
+    // A real change, made where the shared golden belongs, rewrites it there; on
+    // SwiftShader its own golden is then stale, fails, and is rewritten in its place.
+    f.write_scene("ripple", &scene(0.02, 20.0, ""));
+    let o = regress_on(&f, "llvmpipe", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", f.golden("ripple").display())),
+        "{}",
+        text(&o)
+    );
+    let o = regress_on(&f, "swiftshader", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(stdout(&o).contains("held to this driver's own golden ripple.swiftshader.png; the scene changed since its golden was made: bump.amplitude 0.01 → 0.02"), "{}", text(&o));
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", own.display())), "{}", text(&o));
+    assert_eq!(names(&f.snapshot()), names(&after));
+}
+
+#[test]
+fn a_shared_golden_made_on_another_driver_is_never_rewritten_from_this_one() {
+    // Made on SwiftShader, the shared goldens belong to it. On lavapipe, `flat`
+    // (the same on both drivers) passes though its scene changed: it is left for
+    // SwiftShader to rewrite, and the hint says so; `ripple` fails: lavapipe's own.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string())]);
+    let o = regress_on(&f, "swiftshader", &["--update", "missing"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    f.write_scene("flat", &flat.replace("[model]", "[camera]\nfar = 30.0\n[model]"));
+    let before = f.snapshot();
+    let o = regress_on(&f, "llvmpipe", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let after = f.snapshot();
+    assert_eq!((&after["flat.png"], &after["ripple.png"]), (&before["flat.png"], &before["ripple.png"]));
+    assert!(after.contains_key("ripple.llvmpipe.png") && !after.contains_key("flat.llvmpipe.png"), "{}", text(&o));
+    assert!(
+        stdout(&o).contains("hint: 1 shared golden(s) pass but were made from an earlier version of their scene on \
+                             another driver, which they belong to: rewrite them there (`bumpmap --device DRIVER regress"),
+        "{}",
+        text(&o)
+    );
+    let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        stdout(&o).contains(&format!("wrote   flat: wrote {} (its scene changed)", f.golden("flat").display())),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that_regress_reads() {
+    // `ripple` differs between the drivers (13 levels within the threshold); `ob`
+    // (tests/golden/plane-orange-book-eye) by at most a level; `flat`, the
+    // background alone, not at all.
+    let flat = "width = 16\nheight = 16\nbackground = [0.2, 0.4, 0.6]\n[model]\ntranslate = [0.0, 0.0, 5.0]\n\
+                [mesh]\nshape = \"plane\"\n[bump]\npattern = \"none\"\n[shading]\nmodel = \"ads\"\n";
+    let ob = std::fs::read_to_string("tests/golden/plane-orange-book-eye.toml").unwrap();
+    let f = Fixture::new(&[("ripple", plain_scene()), ("flat", flat.to_string()), ("ob", ob)]);
+    make_goldens(&f);
+    let before = f.snapshot();
+    let o = f.regress(&["--calibrate"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(f.snapshot(), before, "calibration writes nothing into the suite");
+    let out = stdout(&o);
+    assert!(out.contains(": 3 scenes on llvmpipe: llvmpipe (LLVM 15.0.6, 256 bits) (llvmpipe Mesa 22.3.6 (LLVM 15.0.6)) and swiftshader: SwiftShader Device (Subzero) (SwiftShader driver)\n"), "{out}");
+    let header = out.lines().find(|l| l.starts_with("scene ")).expect("a table");
+    for column in [
+        "driver",
+        "mismatched",
+        "max |Δ| (precision)",
+        "mean |Δ|",
+        "differ (coverage + precision)",
+        "proposed tolerance",
+        "light +0.05",
+        "ka +0.01",
+        "4x4 defect",
+    ] {
+        assert!(header.contains(column), "{column} in {header}");
+    }
+    let row = |name: &str| {
+        out.lines().find(|l| l.starts_with(&format!("{name} "))).unwrap_or_else(|| panic!("{name} in {out}"))
+    };
+    // Measured: 336 pixels differ, 1 of them on the plane's edge; the shared golden
+    // cannot both pass SwiftShader and fail the changes, so SwiftShader needs its own.
+    let ripple = row("ripple");
+    assert_eq!(cells(ripple)[1..6], ["swiftshader", "0", "43 (13)", "0.277", "336 (1 + 335)"], "{ripple}");
+    assert!(ripple.contains("own golden for swiftshader; threshold 0.1, max_mismatched 0, max_abs 2"), "{ripple}");
+    assert!(ripple.contains("caught: |Δ| 3 > 2 (llvmpipe)") && ripple.contains("caught: 16 > 0 px"), "{ripple}");
+    // A level off in 1133 pixels, none beyond the threshold: the shared golden
+    // holds with max_abs 1, and still fails every change.
+    let ob_row = row("ob");
+    assert_eq!(cells(ob_row)[1..6], ["swiftshader", "0", "1 (1)", "0.048", "1133 (0 + 1133)"], "{ob_row}");
+    assert!(ob_row.contains("threshold 0.1, max_mismatched 0, max_abs 1 (margin ×1.5)"), "{ob_row}");
+    assert!(!ob_row.contains("MISSED"), "{ob_row}");
+    // The background alone does not show a moved light or a raised ka: no tolerance catches them.
+    let flat_row = row("flat");
+    assert_eq!(
+        cells(flat_row)[1..7],
+        ["swiftshader", "0", "0 (0)", "0.000", "0 (0 + 0)", "threshold 0.1, max_mismatched 0, max_abs 0 (margin ×0.0)"],
+        "{flat_row}"
+    );
+    assert_eq!(flat_row.matches("MISSED: 0 ≤ 0 px, |Δ| 0 ≤ 0").count(), 2, "{flat_row}");
+    let proposed = f.out().join("regress.toml");
+    assert!(
+        out.contains(&format!("proposed tolerances: {} (the suite's own is unchanged)", proposed.display())),
+        "{out}"
+    );
+    let text_of = std::fs::read_to_string(&proposed).unwrap();
+    assert!(
+        text_of.contains(&format!(
+            "write the own golden of swiftshader (`bumpmap --device swiftshader regress {} --update changed`)",
+            f.s()
+        )),
+        "{text_of}"
+    );
+    // Adopted as it is, with SwiftShader's own golden written, the suite passes on both drivers.
+    std::fs::copy(&proposed, f.suite().join("regress.toml")).unwrap();
+    assert_eq!(regress_on(&f, "swiftshader", &["--update", "changed"]).status.code(), Some(0));
+    for device in ["llvmpipe", "swiftshader"] {
+        let o = regress_on(&f, device, &[]);
+        assert_eq!(o.status.code(), Some(0), "{device}: {}", text(&o));
+    }
+    let suite_files = f.snapshot();
+    let own: Vec<&str> = names(&suite_files).into_iter().filter(|n| n.contains(".swiftshader.")).collect();
+    assert_eq!(own, ["ripple.swiftshader.png"]);
+    // Calibration renders on every driver: it takes no --update, --report or --junit.
+    let o = f.regress(&["--calibrate", "--update", "missing"], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("cannot be used with"), "{}", text(&o));
+}
+
+/// The project suite, `tests/golden`, copied into `dir` with `change` made to
+/// every scene (each keeps its own `[regress]` table) and, for the local defect,
+/// to every golden instead, shared and driver-specific.
+fn project_suite_with(dir: &Path, change: RealChange) -> PathBuf {
+    let suite = dir.join(change.name().replace([' ', '+'], "_"));
+    std::fs::create_dir(&suite).unwrap();
+    for entry in std::fs::read_dir("tests/golden").unwrap() {
+        let path = entry.unwrap().path();
+        let target = suite.join(path.file_name().unwrap());
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let is_scene = name.ends_with(".toml") && name != "regress.toml";
+        match (is_scene, change != RealChange::LocalDefect) {
+            (true, true) => {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let changed = change.apply(&Scene::load(&path, &[]).unwrap()).unwrap();
+                let own = text.find("\n[regress]").map_or("", |at| &text[at..]);
+                std::fs::write(&target, changed.to_toml() + own).unwrap();
+            }
+            _ if name.ends_with(".png") && change == RealChange::LocalDefect => {
+                let golden = read_golden(&path).unwrap().unwrap();
+                write_golden(&target, &local_defect(&golden.image), &golden.meta).unwrap();
+            }
+            _ if name.ends_with(".png") || name.ends_with(".toml") => {
+                std::fs::copy(&path, &target).unwrap();
+            }
+            _ => {}
+        }
+    }
+    suite
+}
+
+#[test]
+fn the_project_suite_passes_on_both_drivers_and_its_tolerances_fail_each_real_change_on_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let run = |device: &str, suite: &str| {
+        common::bumpmap(&["--device", device, "regress", suite, "--out", out.to_str().unwrap()])
+    };
+    let scenes = bumpmap::regress::Suite::load(Path::new("tests/golden")).unwrap().cases.len();
+    // The shipped tolerances pass on both; on SwiftShader 11 scenes are held to its own goldens.
+    for (device, own) in [("llvmpipe", 0), ("swiftshader", 11)] {
+        let o = run(device, "tests/golden");
+        assert_eq!(o.status.code(), Some(0), "{device}: {}", text(&o));
+        assert!(stdout(&o).contains(&format!("{scenes} scenes: {scenes} passed, 0 failed")), "{device}: {}", text(&o));
+        assert_eq!(stdout(&o).matches("held to this driver's own golden").count(), own, "{device}: {}", text(&o));
+    }
+    // And they fail every scene, on both drivers, when the light moves by 0.05, ka
+    // rises by 0.01, or a 4x4 block of the image is broken.
+    for change in RealChange::ALL {
+        let suite = project_suite_with(dir.path(), change);
+        for device in ["llvmpipe", "swiftshader"] {
+            let o = run(device, suite.to_str().unwrap());
+            assert_eq!(o.status.code(), Some(1), "{device}, {}: {}", change.name(), text(&o));
+            let printed = stdout(&o);
+            let passed: Vec<&str> = printed.lines().filter(|l| l.starts_with("ok ")).collect();
+            assert!(passed.is_empty(), "{device}, {}: these pass: {passed:#?}", change.name());
+            assert!(
+                stdout(&o).contains(&format!("{scenes} scenes: 0 passed, {scenes} failed")),
+                "{device}, {}: {}",
+                change.name(),
+                text(&o)
+            );
+        }
+    }
 }
