@@ -7,9 +7,11 @@
 //! - `2`: an error: bad arguments or input, no driver, a failed render. The message
 //!   says what and where, and nothing half-written is left behind;
 //! - `130` / `143`: interrupted by SIGINT / SIGTERM, after finishing the file being
-//!   written and removing temporary files.
+//!   written and removing temporary files (`serve` runs until a signal stops it, and
+//!   exits 0 then: that is how it ends).
 
 mod advice;
+mod bake;
 mod bench;
 mod compare;
 mod diff;
@@ -21,6 +23,7 @@ mod reference;
 mod regress;
 mod render;
 mod scene;
+mod serve;
 mod sweep;
 
 use anyhow::Result;
@@ -39,7 +42,7 @@ use std::process::ExitCode;
     version,
     about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions",
     after_help = "Exit status: 0 success, 1 images differ / regression (diff, regress), 2 error, \
-                  130/143 interrupted by SIGINT/SIGTERM."
+                  130/143 interrupted by SIGINT/SIGTERM (serve: 0)."
 )]
 struct Cli {
     /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).
@@ -62,8 +65,10 @@ enum Command {
     Render(render::RenderArgs),
     /// Compare both conventions with the exact reference: heatmaps, a sheet, metrics.json, index.html.
     Compare(compare::CompareArgs),
-    /// Render a scene's exact answer on the CPU (f64, the analytic surface, no GPU) to an RGBA PNG.
+    /// Render a scene's exact answer on the CPU (f64, the analytic surface or the mesh's true triangles, no GPU) to an RGBA PNG.
     Reference(reference::ReferenceArgs),
+    /// Bake the scene's procedural bump into a tangent-space normal map (PNG) in its mesh's UV layout.
+    Bake(bake::BakeArgs),
     /// Run a render job file: an animation and/or a grid, pipelined, resumable, shardable.
     Job(job::JobArgs),
     /// Print a scene with every key resolved (defaults and --set applied), as TOML.
@@ -78,6 +83,8 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Render a suite of scenes and compare each with its golden PNG (exit 0 all pass, 1 any fails or is missing).
     Regress(regress::RegressArgs),
+    /// Serve the live comparison page and its HTTP API on 127.0.0.1 (the URL with its token is the first line).
+    Serve(serve::ServeArgs),
 }
 
 /// What a successful command found.
@@ -119,6 +126,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Render(args) => render::run(args, options),
         Command::Compare(args) => compare::run(args, options),
         Command::Reference(args) => reference::run(args),
+        Command::Bake(args) => bake::run(args),
         Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Sweep(args) => sweep::run(args, options),
@@ -126,6 +134,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Bench(args) => bench::run(args, options),
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
         Command::Regress(args) => regress::run(args, options),
+        Command::Serve(args) => serve::run(args, options),
     }
 }
 
@@ -161,6 +170,28 @@ fn print(text: &str) {
     }
 }
 
+/// `--truth SCENE`: what `compare` and `sweep` measure against instead of each
+/// scene's own exact reference.
+#[derive(clap::Args)]
+pub struct TruthArg {
+    /// Measure against this scene's exact reference (same size), e.g. the procedural surface a normal map was
+    /// baked from; the --set overrides apply to it too, except those of bump.* (it has its own bump).
+    #[arg(long, value_name = "SCENE")]
+    pub truth: Option<std::path::PathBuf>,
+}
+
+impl TruthArg {
+    /// The truth scene, read with the `overrides` that are not of its `[bump]`.
+    pub fn load(&self, overrides: &[String]) -> Result<Option<Scene>> {
+        let shared: Vec<String> = overrides.iter().filter(|o| !o.trim_start().starts_with("bump.")).cloned().collect();
+        self.truth.as_deref().map(|path| Ok(load_scene(Some(path), &shared)?.0)).transpose()
+    }
+
+    /// The line that says what was measured against, if not each scene's own reference.
+    pub fn describe(&self) -> String {
+        self.truth.as_ref().map_or(String::new(), |p| format!("reference: the exact reference of {}\n", p.display()))
+    }
+}
 /// The scene a subcommand works on: a scene file (or the built-in default) and the
 /// `--set` overrides applied to it.
 #[derive(clap::Args)]

@@ -6,6 +6,8 @@
 //! hold Vulkan objects: they are crate-private.
 //!
 //! - `context`: instance, device choice, device, queue, allocator; the one owner.
+//! - [`drivers`]: the drivers known by name (lavapipe, SwiftShader), their ICD
+//!   manifests and identities, and what the loader is told of them.
 //! - `frames`: the ring of frames in flight, [`Ticket`]s, deferred destruction.
 //! - `pipeline`: the pipeline cache.
 //! - `buffer`, `image`, `target`, `geometry`, `texture` (sampled textures and the
@@ -25,6 +27,7 @@
 mod buffer;
 mod context;
 pub(crate) mod conv;
+pub mod drivers;
 mod error;
 #[doc(hidden)]
 pub mod fault;
@@ -36,7 +39,7 @@ mod target;
 mod texture;
 mod validation;
 
-pub use context::{list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT};
+pub use context::{device_label, list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT};
 pub use error::GpuError;
 pub use frames::{Ticket, DEFAULT_FRAMES_IN_FLIGHT, MAX_FRAMES_IN_FLIGHT};
 pub use target::Pixels;

@@ -6,10 +6,13 @@
 mod common;
 
 mod assets;
+mod bake;
 mod commands;
 mod compare;
 mod diff;
 mod docs;
 mod jobs;
 mod regress;
+mod serve;
 mod slurm;
+mod viewer;

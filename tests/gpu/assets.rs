@@ -1,4 +1,4 @@
-//! Mesh files, normal and height maps and base colour images on lavapipe, with the
+//! Mesh files, normal and height maps and base colour images on lavapipe and SwiftShader, with the
 //! validation layer required: the shipped assets against the f64 formulas at every
 //! pixel, the lighting checks every tangent-space tool must pass (turned and mirrored
 //! tiles, green up and down, supplied and generated tangents), the three glTF
@@ -8,21 +8,15 @@
 //! [`NormalTexture::normal`] (the sampler at the LOD of the exact (s, t)
 //! derivatives, then the decode), the frame's columns, and `math::shading`.
 
-use crate::common::{self, UNIT_PLANE_VIEW};
+use crate::on_each_driver;
+use crate::common::{self, Driver, UNIT_PLANE_VIEW};
 use bumpmap::asset::cache::{AssetCache, SceneAssets};
 use bumpmap::asset::Limits;
-use bumpmap::gpu::Validation;
 use bumpmap::math::shading;
-use bumpmap::render::{Renderer, RendererOptions, Variant};
+use bumpmap::render::Variant;
 use bumpmap::scene::{Convention, Scene};
 use glam::{DVec2, DVec3};
 use std::path::Path;
-
-fn renderer() -> Renderer {
-    Renderer::new(&RendererOptions { validation: Validation::Required, ..Default::default() }).expect(
-        "lavapipe with VK_LAYER_KHRONOS_validation (apt-get install mesa-vulkan-drivers vulkan-validationlayers)",
-    )
-}
 
 fn assets(scene: &Scene) -> SceneAssets {
     AssetCache::new(Limits::default()).assets(scene).unwrap_or_else(|e| panic!("{e}"))
@@ -140,9 +134,8 @@ fn asset_plane_pixel(col: u32, row: u32) -> Pixel {
     }
 }
 
-#[test]
-fn the_shipped_normal_mapped_plane_matches_the_f64_formulas_at_every_pixel() {
-    let mut r = renderer();
+fn the_shipped_normal_mapped_plane_matches_the_f64_formulas_at_every_pixel(driver: Driver) {
+    let mut r = common::renderer(driver);
     // (convention, lighting, bound in levels; measured worst in the comments).
     let cases =
         [(Convention::SurfaceLocal, DIFFUSE, 1.0), (Convention::Eye, DIFFUSE, 1.0), (Convention::Eye, SPECULAR, 1.0)];
@@ -156,6 +149,7 @@ fn the_shipped_normal_mapped_plane_matches_the_f64_formulas_at_every_pixel() {
         assert!(d <= bound, "{convention}: {d:.3} levels at {at:?}, over {bound}");
     }
 }
+on_each_driver!(the_shipped_normal_mapped_plane_matches_the_f64_formulas_at_every_pixel);
 
 /// The built-in unit plane (`UNIT_PLANE_VIEW`): (s, t) = (x, y), t up, so t's
 /// derivative per pixel down is −0.01; the frame is the eye axes.
@@ -170,9 +164,8 @@ fn unit_plane_pixel(s: &Scene, col: u32, row: u32) -> Pixel {
     }
 }
 
-#[test]
-fn maps_on_the_built_in_plane_match_the_f64_formulas_for_every_sampling_choice() {
-    let mut r = renderer();
+fn maps_on_the_built_in_plane_match_the_f64_formulas_for_every_sampling_choice(driver: Driver) {
+    let mut r = common::renderer(driver);
     let dir = tempfile::tempdir().unwrap();
     let height = dir.path().join("height.png");
     write_height_png(&height);
@@ -215,6 +208,7 @@ fn maps_on_the_built_in_plane_match_the_f64_formulas_for_every_sampling_choice()
         }
     }
 }
+on_each_driver!(maps_on_the_built_in_plane_match_the_f64_formulas_for_every_sampling_choice);
 
 /// A 64×64 16-bit grey height map: a radial bump.
 fn write_height_png(path: &Path) {
@@ -234,9 +228,8 @@ fn write_height_png(path: &Path) {
     std::fs::write(path, bytes).unwrap();
 }
 
-#[test]
-fn the_gltf_with_bin_the_glb_and_the_data_uri_gltf_render_the_same_bytes() {
-    let mut r = renderer();
+fn the_gltf_with_bin_the_glb_and_the_data_uri_gltf_render_the_same_bytes(driver: Driver) {
+    let mut r = common::renderer(driver);
     let base = format!("{ASSET_PLANE_VIEW}{SPECULAR}");
     for convention in Convention::ALL {
         let images: Vec<image::RgbaImage> = ["plane.gltf", "plane.glb", "plane-embedded.gltf"]
@@ -250,6 +243,7 @@ fn the_gltf_with_bin_the_glb_and_the_data_uri_gltf_render_the_same_bytes() {
         assert!(images[0] == images[2], "{convention}: the data-URI .gltf differs from .gltf + .bin");
     }
 }
+on_each_driver!(the_gltf_with_bin_the_glb_and_the_data_uri_gltf_render_the_same_bytes);
 
 /// An orthographic view of `rows` rows of the shipped 1×1 tiles (4 a row, 1.25
 /// apart), 80 pixels a unit: tile (k, j) covers the 80×80 block at column 100·k,
@@ -299,14 +293,13 @@ fn tile_difference(img: &image::RgbaImage, k: u32, j: u32) -> (u8, (u32, u32)) {
     worst
 }
 
-#[test]
-fn each_turned_or_mirrored_tile_lights_like_the_unturned_one() {
+fn each_turned_or_mirrored_tile_lights_like_the_unturned_one(driver: Driver) {
     // The tiles' UVs are turned by 0°, 90°, 180° and 270° (and, in mirrored.glb, the
     // row above mirrored in u, w = −1): the map is a radial ripple symmetric under
     // those turns and the mirror, so every tile shows the same surface. Bound: 1
     // level (the GPU's filtering weights are not exactly symmetric); measured 1
     // (turned) and 1 (mirrored) on lavapipe.
-    let mut r = renderer();
+    let mut r = common::renderer(driver);
     for convention in Convention::ALL {
         let set = [format!("convention={convention}")];
         let set: Vec<&str> = set.iter().map(String::as_str).collect();
@@ -324,9 +317,9 @@ fn each_turned_or_mirrored_tile_lights_like_the_unturned_one() {
         }
     }
 }
+on_each_driver!(each_turned_or_mirrored_tile_lights_like_the_unturned_one);
 
-#[test]
-fn green_down_on_a_green_flipped_map_lights_as_green_up_on_the_original() {
+fn green_down_on_a_green_flipped_map_lights_as_green_up_on_the_original(driver: Driver) {
     let dir = tempfile::tempdir().unwrap();
     let flipped = dir.path().join("flipped.png");
     let mut img = image::open("assets/plane/plane-normal.png").unwrap().to_rgb8();
@@ -334,7 +327,7 @@ fn green_down_on_a_green_flipped_map_lights_as_green_up_on_the_original() {
         p.0[1] = 255 - p.0[1];
     }
     img.save(&flipped).unwrap();
-    let mut r = renderer();
+    let mut r = common::renderer(driver);
     for convention in Convention::ALL {
         let c = format!("convention={convention}");
         let up = r.render(&scene(&format!("{ASSET_PLANE_VIEW}{SPECULAR}"), &[&c])).unwrap();
@@ -347,14 +340,14 @@ fn green_down_on_a_green_flipped_map_lights_as_green_up_on_the_original() {
         assert!(d <= 1, "{convention}: {d} levels");
     }
 }
+on_each_driver!(green_down_on_a_green_flipped_map_lights_as_green_up_on_the_original);
 
 fn max_channel_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
     a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
 }
 
-#[test]
-fn supplied_tangents_render_like_generated_ones() {
-    let mut r = renderer();
+fn supplied_tangents_render_like_generated_ones(driver: Driver) {
+    let mut r = common::renderer(driver);
     for convention in Convention::ALL {
         let c = format!("convention={convention}");
         let view = tiles_view("assets/tiles/tiles.gltf", 1);
@@ -374,10 +367,10 @@ fn supplied_tangents_render_like_generated_ones() {
         assert!(d <= 1, "{convention}: {d} levels");
     }
 }
+on_each_driver!(supplied_tangents_render_like_generated_ones);
 
-#[test]
-fn a_stream_of_frames_loads_each_file_once() {
-    let mut r = renderer();
+fn a_stream_of_frames_loads_each_file_once(driver: Driver) {
+    let mut r = common::renderer(driver);
     let base = scene(&format!("{ASSET_PLANE_VIEW}{SPECULAR}"), &[]);
     let frames: Vec<(Scene, Variant)> = (0..12)
         .map(|i| {
@@ -402,3 +395,4 @@ fn a_stream_of_frames_loads_each_file_once() {
     assert_eq!(r.assets().loads(), 4, "another file: its mesh and its embedded image");
     assert_eq!(r.retired_pending(), 0);
 }
+on_each_driver!(a_stream_of_frames_loads_each_file_once);

@@ -9,6 +9,7 @@
 mod common;
 
 mod assets;
+mod bake;
 mod bump;
 mod diff_fixtures;
 mod diff_known_answers;
@@ -16,6 +17,7 @@ mod frame;
 mod jobs;
 mod mesh;
 mod reference;
+mod reference_mesh;
 mod scene;
 mod scene_assets;
 mod shading;

@@ -789,7 +789,7 @@ fn zero_samples_and_more_than_the_maximum_are_errors_that_say_what_is_allowed() 
     let s = scene(SPHERE_VIEW, &[]);
     for samples in [0, MAX_SAMPLES + 1, 1000] {
         let err = reference::render(&s, &ReferenceOptions { samples }).unwrap_err();
-        assert_eq!(err, ReferenceError::Samples { samples });
+        assert!(matches!(err, ReferenceError::Samples { samples: s } if s == samples), "{err:?}");
         let msg = err.to_string();
         assert!(msg.contains(&format!("samples = {samples}")) && msg.contains("1..=16"), "{msg}");
     }
@@ -817,14 +817,7 @@ fn every_shipped_scene_has_a_reference_with_background_and_alpha_where_nothing_i
     assert!(paths.len() >= 5);
     for path in paths {
         let s = Scene::load(&path, &["width=64".into(), "height=64".into()]).unwrap();
-        // The shipped asset scenes (mesh files, maps): their exact reference is
-        // issue 12's phase 2b (src/reference/, on its own branch); until it lands the
-        // reference refuses them by name (checked below).
-        if s.files().next().is_some() {
-            let e = reference::render(&s, &ReferenceOptions { samples: 1 }).unwrap_err().to_string();
-            assert!(e.contains("mesh file") || e.contains("bump.pattern"), "{}: {e}", path.display());
-            continue;
-        }
+        // The asset scenes too (mesh files, maps: traced on the true triangles).
         let r = render(&s, 1);
         let bg = [s.background.x, s.background.y, s.background.z].map(reference::unorm8);
         assert!(r.covered_count > 64 * 64 / 20, "{}: {} pixels", path.display(), r.covered_count);
@@ -837,4 +830,23 @@ fn every_shipped_scene_has_a_reference_with_background_and_alpha_where_nothing_i
             assert!(r.levels[i].iter().all(|l| (0.0..=255.0).contains(l)), "{}: {:?}", path.display(), r.levels[i]);
         }
     }
+}
+
+#[test]
+fn surface_params_are_each_pixel_centres_exact_s_t_and_nan_off_the_surface() {
+    // On the unit plane seen orthographically, (s, t) is the pixel centre's (x, y).
+    let plane = Scene::parse(&(common::UNIT_PLANE_VIEW.to_string() + common::RIPPLE_TAIL), "test", &[]).unwrap();
+    let st = bumpmap::reference::surface_params(&plane).unwrap();
+    assert_eq!(st.len(), 100 * 100);
+    for (col, row) in [(0, 0), (99, 0), (37, 58), (99, 99)] {
+        let (s, t) = common::unit_plane_pixel_centre(&plane, col, row);
+        let got = st[(row * 100 + col) as usize];
+        assert!((got[0] as f64 - s).abs() < 1e-6 && (got[1] as f64 - t).abs() < 1e-6, "({col}, {row}): {got:?} vs ({s}, {t})");
+    }
+    // The sphere covers a disc of radius 25 pixels at the centre: the corners miss.
+    let sphere = Scene::parse(common::SPHERE_VIEW, "test", &[]).unwrap();
+    let st = bumpmap::reference::surface_params(&sphere).unwrap();
+    assert!(st[0][0].is_nan() && st[0][1].is_nan(), "corner {:?}", st[0]);
+    let centre = st[50 * 100 + 50];
+    assert!((0.0..1.0).contains(&centre[0]) && (0.0..1.0).contains(&centre[1]), "centre {centre:?}");
 }
