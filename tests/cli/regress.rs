@@ -1130,12 +1130,16 @@ fn calibrate_prints_the_cross_driver_table_and_writes_a_proposed_suite_file_that
     assert!(stderr(&o).contains("cannot be used with"), "{}", text(&o));
 }
 
-/// The project suite, `tests/golden`, copied into `dir` with `change` made to
+/// The project suite, `tests/golden`, copied under `dir` with `change` made to
 /// every scene (each keeps its own `[regress]` table) and, for the local defect,
 /// to every golden instead, shared and driver-specific.
 fn project_suite_with(dir: &Path, change: RealChange) -> PathBuf {
-    let suite = dir.join(change.name().replace([' ', '+'], "_"));
-    std::fs::create_dir(&suite).unwrap();
+    // As deep as tests/golden, beside a link to the assets, so that the asset
+    // scenes' `../../assets/…` paths resolve.
+    let root = dir.join(change.name().replace([' ', '+'], "_"));
+    let suite = root.join("tests").join("golden");
+    std::fs::create_dir_all(&suite).unwrap();
+    std::os::unix::fs::symlink(std::fs::canonicalize("assets").unwrap(), root.join("assets")).unwrap();
     for entry in std::fs::read_dir("tests/golden").unwrap() {
         let path = entry.unwrap().path();
         let target = suite.join(path.file_name().unwrap());
