@@ -233,6 +233,8 @@ struct RequestScene {
     scene: Scene,
     name: String,
     file: Option<String>,
+    /// Every `--set` applied to the base, in order: the server's own, then the request's.
+    sets: Vec<String>,
 }
 
 /// `Server-Timing`, entry by entry.
@@ -406,7 +408,7 @@ impl App {
             _ if body.is_some() => Err(ApiError::Method("GET")),
             "/api/schema" => Ok(json(&schema::json())),
             "/api/scenes" => Ok(json(&serde_json::json!({ "files": self.root.list("toml", 4, 1000) }))),
-            "/api/heatmap-scale" => Ok(json(&heatmap_scale())),
+            "/api/heatmap-scale" => Ok(json(&serde_json::to_value(heatmap::scale()).expect("a plain struct"))),
             "/api/stats" => Ok(json(&self.stats_json())),
             p => match p.strip_prefix("/page/").and_then(page::asset) {
                 Some(asset) => Ok(response(StatusCode::OK, asset.content_type, asset.bytes)),
@@ -438,18 +440,19 @@ impl App {
     fn scene_of(&self, query: &Query, body: Option<String>) -> Result<RequestScene> {
         let sets = query.all("set").map(str::to_string);
         let server = &self.scene;
-        let (scene, name, file) = if let Some(text) = body {
+        let (scene, name, file, overrides) = if let Some(text) = body {
             let overrides: Vec<String> = sets.collect();
-            (Scene::parse(&text, "the request body", &overrides), "request".to_string(), None)
+            (Scene::parse(&text, "the request body", &overrides), "request".to_string(), None, overrides)
         } else if let Some(file) = query.get("file") {
             let path = self.root.resolve(file)?;
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| ApiError::NotFound(format!("{file}: cannot read the scene file: {e}")))?;
             let overrides: Vec<String> = sets.collect();
-            (Scene::parse(&text, file, &overrides), stem(file), Some(file.to_string()))
+            (Scene::parse(&text, file, &overrides), stem(file), Some(file.to_string()), overrides)
         } else {
             let overrides: Vec<String> = server.overrides.iter().cloned().chain(sets).collect();
-            (Scene::parse(&server.text, &server.origin, &overrides), server.name.clone(), server.file.clone())
+            let scene = Scene::parse(&server.text, &server.origin, &overrides);
+            (scene, server.name.clone(), server.file.clone(), overrides)
         };
         let scene = scene.map_err(ApiError::Scene)?;
         let pixels = u64::from(scene.width) * u64::from(scene.height);
@@ -464,7 +467,7 @@ impl App {
                 ),
             }));
         }
-        Ok(RequestScene { scene, name, file })
+        Ok(RequestScene { scene, name, file, sets: overrides })
     }
 
     fn scene_json(&self, r: &RequestScene) -> serde_json::Value {
@@ -477,6 +480,7 @@ impl App {
             "summary": crate::report::compare::scene_summary(&r.scene),
             "warnings": r.scene.warnings().iter().map(ToString::to_string).collect::<Vec<_>>(),
             "max_pixels": self.max_pixels,
+            "sets": r.sets,
         })
     }
 
@@ -733,15 +737,3 @@ async fn read_body(request: Request<Incoming>) -> Result<String> {
         .map_err(|e| ApiError::BadRequest(format!("the request body is not UTF-8 text: {e}")))
 }
 
-/// `GET /api/heatmap-scale`.
-fn heatmap_scale() -> serde_json::Value {
-    // Position i / 255 on the scale is a difference of 2^(8·i/255) − 1 levels.
-    let colors: Vec<[u8; 3]> = (0..256).map(|i| heatmap::color((8.0 * i as f64 / 255.0).exp2() - 1.0)).collect();
-    serde_json::json!({
-        "formula": "log2(1 + d) / 8",
-        "ticks": heatmap::TICKS,
-        "colors": colors,
-        "outside": heatmap::OUTSIDE,
-        "mismatch": heatmap::MISMATCH,
-    })
-}

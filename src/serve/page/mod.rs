@@ -17,8 +17,10 @@ pub const INDEX: Asset =
     Asset { name: "index.html", content_type: "text/html; charset=utf-8", bytes: include_bytes!("index.html") };
 
 /// `GET /page/NAME`.
-pub const ASSETS: &[Asset] =
-    &[Asset { name: "page.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("page.js") }];
+pub const ASSETS: &[Asset] = &[
+    Asset { name: "page.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("page.js") },
+    Asset { name: "viewer.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("viewer.js") },
+];
 
 /// The asset called `name`.
 pub fn asset(name: &str) -> Option<&'static Asset> {

@@ -3,6 +3,7 @@
 //! test can send what a browser never would: a foreign Host, a lying body, no token.
 
 mod client;
+mod page;
 
 use crate::common;
 use client::{Reply, Request};
