@@ -177,7 +177,10 @@
   let editorStale = false; // the editor's text could not be edited in place; take the server's next TOML
   let playing = false;
   const controls = []; // {spec, table, row, show(values), set(value), msg}
-  const measure = { latencies: [], frames: [], pending: null }; // read by scripts/serve-latency
+  // Read by scripts/serve-latency: each pair's time from its change to the frame that drew it, and when.
+  const measure = { latencies: [], frames: [] };
+  const changedAt = new Map(); // seq → performance.now() of its change
+  let justShown = null; // the seq of the pair set on the viewer, until a frame draws it
   let viewer = null;
 
   const tables = () => schema.tables;
@@ -462,7 +465,8 @@
     const s = ++seq;
     const t0 = performance.now();
     const q = query(sets, { client, seq: s });
-    measure.pending = { seq: s, t0 };
+    changedAt.set(s, t0);
+    changedAt.delete(s - 16);
     if (playing) markReferencePending();
     if (resolved) accept(s, sets, resolved, fromEditor);
     else if (!playing) {
@@ -477,7 +481,13 @@
         if (r.status === 422 && resolved === undefined && playing) return showRefusal(r);
         if (!r.ok) return; // 409: superseded; 422: shown by /api/scene's answer
         const timing = r.headers.get("Server-Timing");
-        const img = await V.decodePng(new Uint8Array(await r.arrayBuffer()));
+        const bytes = new Uint8Array(await r.arrayBuffer());
+        // Playing, the next frame is asked for once this one's bytes are here: the server renders it
+        // while this one is decoded and drawn.
+        if (playing && s === seq && (fetched.get(s) || 0) + 1 === 2) setTimeout(playStep, 0);
+        fetched.set(s, (fetched.get(s) || 0) + 1);
+        const img = await V.decodePng(bytes);
+        fetched.delete(s - 4);
         pairArrived(s, convention, img, timing);
       }).catch(() => {});
     }
@@ -516,24 +526,24 @@
     shownPair = s;
     viewer.setImage("surface-local", got["surface-local"].img);
     viewer.setImage("eye", got.eye.img);
-    if (measure.pending && measure.pending.seq === s) measure.pending.drawn = true;
+    justShown = s;
     const ms = (t) => {
       const m = /render;dur=([\d.]+).*encode;dur=([\d.]+)/.exec(t || "");
       return m ? `render ${Math.round(m[1])} + encode ${Math.round(m[2])} ms` : "";
     };
     pairTiming = `server: ${ms(got["surface-local"].timing)}, ${ms(got.eye.timing)}`;
-    if (playing) requestAnimationFrame(playStep);
   }
+  const fetched = new Map(); // seq → how many of its pair's PNGs have arrived
   let pairTiming = "";
 
   /** Called by the viewer after each frame it draws: a pair that just went on screen is timed here. */
   function ondraw(pending) {
-    const p = measure.pending;
-    if (p && p.drawn) {
-      const ms = performance.now() - p.t0;
+    if (justShown && changedAt.has(justShown)) {
+      const now = performance.now();
+      const ms = now - changedAt.get(justShown);
       measure.latencies.push(ms);
-      measure.frames.push(performance.now());
-      measure.pending = null;
+      measure.frames.push(now);
+      justShown = null;
       setStatus(`new pair on screen ${ms.toFixed(0)} ms after the change (${pairTiming})` +
         (pending ? " · reference pending" : ""));
     }

@@ -113,31 +113,46 @@
     const raw = await inflate(idat);
     const stride = width * channels;
     if (raw.length < height * (stride + 1)) throw new Error("truncated PNG data");
+    // Unfiltered row by row, one tight loop per filter type (the renders are all Up: this is most of the
+    // decoding time of a 512² image).
     const px = new Uint8Array(height * stride);
+    const bpp = channels;
     for (let y = 0; y < height; y++) {
       const filter = raw[y * (stride + 1)];
       const src = y * (stride + 1) + 1, dst = y * stride, up = dst - stride;
-      for (let i = 0; i < stride; i++) {
-        const a = i >= channels ? px[dst + i - channels] : 0;
-        const b = y > 0 ? px[up + i] : 0;
-        let p;
-        switch (filter) {
-          case 0: p = 0; break;
-          case 1: p = a; break;
-          case 2: p = b; break;
-          case 3: p = (a + b) >> 1; break;
-          case 4: {
-            const c = i >= channels && y > 0 ? px[up + i - channels] : 0;
-            const pa = Math.abs(b - c), pb = Math.abs(a - c), pc = Math.abs(a + b - 2 * c);
-            p = pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
-            break;
+      const first = y === 0;
+      switch (filter) {
+        case 0:
+          px.set(raw.subarray(src, src + stride), dst);
+          break;
+        case 1:
+          for (let i = 0; i < bpp; i++) px[dst + i] = raw[src + i];
+          for (let i = bpp; i < stride; i++) px[dst + i] = (raw[src + i] + px[dst + i - bpp]) & 255;
+          break;
+        case 2:
+          if (first) px.set(raw.subarray(src, src + stride), dst);
+          else for (let i = 0; i < stride; i++) px[dst + i] = (raw[src + i] + px[up + i]) & 255;
+          break;
+        case 3:
+          for (let i = 0; i < stride; i++) {
+            const a = i >= bpp ? px[dst + i - bpp] : 0, b = first ? 0 : px[up + i];
+            px[dst + i] = (raw[src + i] + ((a + b) >> 1)) & 255;
           }
-          default: throw new Error(`bad PNG filter ${filter} on row ${y}`);
-        }
-        px[dst + i] = (raw[src + i] + p) & 255;
+          break;
+        case 4:
+          for (let i = 0; i < stride; i++) {
+            const a = i >= bpp ? px[dst + i - bpp] : 0;
+            const b = first ? 0 : px[up + i];
+            const c = i >= bpp && !first ? px[up + i - bpp] : 0;
+            const pa = Math.abs(b - c), pb = Math.abs(a - c), pc = Math.abs(a + b - 2 * c);
+            px[dst + i] = (raw[src + i] + (pa <= pb && pa <= pc ? a : pb <= pc ? b : c)) & 255;
+          }
+          break;
+        default: throw new Error(`bad PNG filter ${filter} on row ${y}`);
       }
     }
     const n = width * height;
+    if (channels === 3) return makeImage(width, height, px, null); // the samples are the RGB
     const rgb = new Uint8Array(n * 3);
     const alpha = type === 4 || type === 6 ? new Uint8Array(n) : null;
     for (let i = 0; i < n; i++) {
@@ -159,11 +174,13 @@
     canvas.height = height;
     const ctx = canvas.getContext("2d");
     const data = ctx.createImageData(width, height);
-    for (let i = 0, n = width * height; i < n; i++) {
-      data.data[4 * i] = rgb[3 * i];
-      data.data[4 * i + 1] = rgb[3 * i + 1];
-      data.data[4 * i + 2] = rgb[3 * i + 2];
-      data.data[4 * i + 3] = 255;
+    const d = data.data;
+    for (let i = 0, j = 0, n = width * height; i < n; i++, j += 3) {
+      const k = 4 * i;
+      d[k] = rgb[j];
+      d[k + 1] = rgb[j + 1];
+      d[k + 2] = rgb[j + 2];
+      d[k + 3] = 255;
     }
     ctx.putImageData(data, 0, 0);
     return { width, height, rgb, alpha, canvas };

@@ -71,7 +71,7 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     let before = b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap();
     let slider = b.find(".ctl[data-key='light.position'] .part:nth-of-type(3) input[type=range]");
     let r = b.rect(&slider);
-    b.click_at(&slider, r.2 * 0.3, r.3 / 2.0);
+    b.click_at(&slider, r.2 * 0.55, r.3 / 2.0);
     wait_settled(&b, "the pair after the slider");
     assert!(b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap() > before);
     let moved = sets(&b);
