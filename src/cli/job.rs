@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct JobArgs {
-    /// The job file (TOML; see the README's "Render jobs").
+    /// The job file (TOML; see docs/jobs.md).
     job: PathBuf,
     /// Where the images go, replacing the job file's output: a folder, a pattern
     /// (e.g. 'out/{convention}-{frame:04}.png') or one .png file.

@@ -1,6 +1,6 @@
 //! The scene: everything one frame needs, as plain data.
 //!
-//! A [`Scene`] is what a TOML scene file says (see `scenes/` and the README's key
+//! A [`Scene`] is what a TOML scene file says (see `scenes/` and docs/scenes.md's key
 //! table), after strict parsing and range checks ([`Scene::parse`]). It never touches
 //! Vulkan: the GPU layer reads it, the CPU reference reads it, tests build it by hand.
 //!
@@ -26,7 +26,7 @@ pub use parse::{ExtraTables, SceneError, DEFAULT_SCENE_TOML};
 
 /// The allowed ranges of scene values beyond their meaning (`period > 0`, …): every
 /// number is bounded so that it, and what the shaders compute from it in f32,
-/// keeps its precision. The README's key table quotes them.
+/// keeps its precision. The key table of docs/scenes.md quotes them.
 pub mod limits {
     /// Positions, translations, extents, centres: `|v| ≤ 1e6`.
     pub const MAX_COORD: f64 = 1e6;
