@@ -593,6 +593,56 @@ pub mod shading {
     };
 }
 
+/// The keys of `tables` as a markdown table (key, where it applies, default,
+/// allowed values), as the guide's key references print it: `docs/scenes.md` holds
+/// the one of [`SCENE`], and a test keeps it equal to this.
+pub fn markdown(tables: &[&Table]) -> String {
+    use super::reader::{fmt_arr, fmt_f64};
+    let mut out = String::from("| key | applies | default | allowed |\n|---|---|---|---|\n");
+    for table in tables {
+        for slot in table.keys {
+            let name = slot.key.name();
+            let key = if table.name.is_empty() { name.to_string() } else { format!("{}.{name}", table.name) };
+            let applies = match (slot.only, table.variant) {
+                (Some(only), Some(variant)) => {
+                    let names: Vec<String> = only.iter().map(|v| format!("`{variant_key} = \"{v}\"`", variant_key = variant.name)).collect();
+                    names.join(", ")
+                }
+                _ => "always".to_string(),
+            };
+            let quoted = |names: &[&str]| names.iter().map(|n| format!("`\"{n}\"`")).collect::<Vec<_>>().join(", ");
+            let (default, allowed) = match slot.key {
+                Key::Number(k) => (
+                    k.default.map_or("required".into(), |d| format!("`{}`", fmt_f64(d))),
+                    format!("a number {}", k.range.rule()),
+                ),
+                Key::Numbers(k) => (
+                    format!("`{}`", fmt_arr(k.default)),
+                    format!(
+                        "{} numbers{}, each {}",
+                        k.default.len(),
+                        if k.one_for_all { " (or one for all)" } else { "" },
+                        k.range.rule()
+                    ),
+                ),
+                Key::Integer(k) => (
+                    k.default.map_or("required".into(), |d| format!("`{d}`")),
+                    format!("a whole number in {}..={}", k.min, k.max),
+                ),
+                Key::Integers(k) => (
+                    format!("`{:?}`", k.default),
+                    k.parts.iter().map(|(n, lo, hi)| format!("{n} in {lo}..={hi}")).collect::<Vec<_>>().join(", "),
+                ),
+                Key::Choice(k) => (k.default.map_or("required".into(), |d| format!("`\"{d}\"`")), quoted(k.names)),
+                Key::Flag(k) => (format!("`{}`", k.default), "`true`, `false`".into()),
+                Key::Other(k) => ("see above".into(), k.expects.to_string()),
+            };
+            out.push_str(&format!("| `{key}` | {applies} | {default} | {allowed} |\n"));
+        }
+    }
+    out
+}
+
 /// The scene table called `name` (`""`: the top level).
 pub fn scene_table(name: &str) -> Option<&'static Table> {
     SCENE.into_iter().find(|t| t.name == name)
