@@ -178,9 +178,11 @@
   let playing = false;
   const controls = []; // {spec, table, row, show(values), set(value), msg}
   // Read by scripts/serve-latency: each pair's time from its change to the frame that drew it, and when.
-  const measure = { latencies: [], frames: [] };
+  // `parts`: for each pair drawn, when (after its change) its last PNG had arrived, was decoded, was drawn.
+  const measure = { latencies: [], frames: [], parts: [] };
   const changedAt = new Map(); // seq → performance.now() of its change
   let justShown = null; // the seq of the pair set on the viewer, until a frame draws it
+  let justShownParts = null;
   let viewer = null;
 
   const tables = () => schema.tables;
@@ -482,13 +484,14 @@
         if (!r.ok) return; // 409: superseded; 422: shown by /api/scene's answer
         const timing = r.headers.get("Server-Timing");
         const bytes = new Uint8Array(await r.arrayBuffer());
+        const tFetched = performance.now();
         // Playing, the next frame is asked for once this one's bytes are here: the server renders it
         // while this one is decoded and drawn.
         if (playing && s === seq && (fetched.get(s) || 0) + 1 === 2) setTimeout(playStep, 0);
         fetched.set(s, (fetched.get(s) || 0) + 1);
         const img = await V.decodePng(bytes);
         fetched.delete(s - 4);
-        pairArrived(s, convention, img, timing);
+        pairArrived(s, convention, img, timing, tFetched);
       }).catch(() => {});
     }
     clearTimeout(change.timer);
@@ -516,10 +519,10 @@
     showLinks();
   }
 
-  function pairArrived(s, convention, img, timing) {
+  function pairArrived(s, convention, img, timing, tFetched) {
     if (s <= shownPair) return;
     const got = arrived.get(s) || {};
-    got[convention] = { img, timing };
+    got[convention] = { img, timing, tFetched, tDecoded: performance.now() };
     arrived.set(s, got);
     if (!got["surface-local"] || !got.eye) return;
     for (const k of [...arrived.keys()]) if (k <= s) arrived.delete(k);
@@ -527,6 +530,11 @@
     viewer.setImage("surface-local", got["surface-local"].img);
     viewer.setImage("eye", got.eye.img);
     justShown = s;
+    const t0 = changedAt.get(s);
+    if (t0 !== undefined) {
+      const last = (k) => Math.max(got["surface-local"][k], got.eye[k]) - t0;
+      justShownParts = { fetched: last("tFetched"), decoded: last("tDecoded") };
+    }
     const ms = (t) => {
       const m = /render;dur=([\d.]+).*encode;dur=([\d.]+)/.exec(t || "");
       return m ? `render ${Math.round(m[1])} + encode ${Math.round(m[2])} ms` : "";
@@ -543,7 +551,9 @@
       const ms = now - changedAt.get(justShown);
       measure.latencies.push(ms);
       measure.frames.push(now);
+      if (justShownParts) measure.parts.push(Object.assign(justShownParts, { drawn: ms }));
       justShown = null;
+      justShownParts = null;
       setStatus(`new pair on screen ${ms.toFixed(0)} ms after the change (${pairTiming})` +
         (pending ? " · reference pending" : ""));
     }

@@ -71,12 +71,13 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     let before = b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap();
     let slider = b.find(".ctl[data-key='light.position'] .part:nth-of-type(3) input[type=range]");
     let r = b.rect(&slider);
-    b.click_at(&slider, r.2 * 0.55, r.3 / 2.0);
+    b.click_at(&slider, r.2 * 0.7, r.3 / 2.0);
     wait_settled(&b, "the pair after the slider");
     assert!(b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap() > before);
     let moved = sets(&b);
     assert_eq!(moved.len(), 1, "{moved:?}");
-    assert!(moved[0].starts_with("light.position=[0.2, 0.3, -"), "{moved:?}");
+    // The click put the thumb at 70% of the slider's span, −2.9 ± 4·2.9: z = 2.2.
+    assert_eq!(moved, ["light.position=[0.2, 0.3, 2.2]"]);
     // The editor follows the control.
     let z = moved[0].trim_start_matches("light.position=").to_string();
     let toml = b.run("return document.querySelector('#toml').value;", json!([])).as_str().unwrap().to_string();
@@ -198,6 +199,19 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     let box_value = b.run("return document.querySelector(\".ctl[data-key='bump.period'] input[type=text]\").value;", json!([]));
     assert_eq!(box_value, json!("0.35"));
     assert_eq!(sets(&b), vec![moved[0].clone(), "bump.period=0.35".to_string()]);
+
+    // Play animates the ripple's time, pair after pair; pause brings the reference of where it stopped.
+    let shown = b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap();
+    b.click(&b.find("#play"));
+    b.wait_for("three frames", 30.0, &format!("return window.bumpmapPage.shownPair >= {} && window.bumpmapPage.values()['bump.time'] > 0;", shown + 3));
+    b.click(&b.find("#play"));
+    wait_settled(&b, "the paused scene");
+    let paused = sets(&b);
+    assert!(paused.len() == 3 && paused[2].starts_with("bump.time="), "{paused:?}");
+    let time: f64 = paused[2].trim_start_matches("bump.time=").parse().unwrap();
+    assert!(time > 0.0 && time < 30.0, "{time}");
+    assert_eq!(text(&b, "[data-link='eye.png']"), "eye.png");
+
     b.type_into(&b.find("#toml"), &fixed.replace("[shading]", "[shading\n"));
     let message = b.wait_for("the editor's message", 20.0, "return document.querySelector('#toml-error').textContent || null;");
     assert!(message.as_str().unwrap().contains("the request body:"), "{message}");
