@@ -463,6 +463,15 @@
    * (the editor posted it).
    */
   function change({ resolved, fromEditor }) {
+    if (inFlight) {
+      // One pair in flight at a time: the latest state goes when it is back. (Sending each step of a drag
+      // would have the server drop the older pair's second image again and again, and show none.)
+      deferred = true;
+      clearTimeout(change.timer);
+      return;
+    }
+    deferred = false;
+    inFlight = true;
     const sets = setsOf(values);
     const s = ++seq;
     const t0 = performance.now();
@@ -478,21 +487,26 @@
         if (r.ok) accept(s, sets, await r.json(), false);
       }).catch(() => {});
     }
+    let answered = 0;
+    // Once both answers are here the next state may go: the server renders it while this pair is decoded
+    // and drawn (playing: the next frame; else a change made meanwhile).
+    const done = () => {
+      if (++answered !== 2) return;
+      inFlight = false;
+      if (playing) setTimeout(playStep, 0);
+      else if (deferred) change({});
+    };
     for (const convention of ["surface-local", "eye"]) {
       get("/render.png", `convention=${convention}&${q}`).then(async (r) => {
-        if (r.status === 422 && resolved === undefined && playing) return showRefusal(r);
-        if (!r.ok) return; // 409: superseded; 422: shown by /api/scene's answer
+        if (r.status === 422 && playing) await showRefusal(r.clone());
+        if (!r.ok) return done(); // 409: superseded; 422: shown by /api/scene's answer
         const timing = r.headers.get("Server-Timing");
         const bytes = new Uint8Array(await r.arrayBuffer());
         const tFetched = performance.now();
-        // Playing, the next frame is asked for once this one's bytes are here: the server renders it
-        // while this one is decoded and drawn.
-        if (playing && s === seq && (fetched.get(s) || 0) + 1 === 2) setTimeout(playStep, 0);
-        fetched.set(s, (fetched.get(s) || 0) + 1);
+        done();
         const img = await V.decodePng(bytes);
-        fetched.delete(s - 4);
         pairArrived(s, convention, img, timing, tFetched);
-      }).catch(() => {});
+      }).catch(done);
     }
     clearTimeout(change.timer);
     if (!playing) change.timer = setTimeout(() => fetchReference(s, q), REFERENCE_DELAY_MS);
@@ -505,9 +519,11 @@
     if (referenceOf !== scene.sha256) markReferencePending();
     good = { sets, scene };
     const vals = parseResolved(scene.toml);
-    // Raw text the server accepted becomes its value.
-    values = vals;
-    showValues(vals);
+    // The server's values (raw text it accepted becomes its value), unless the controls moved on since.
+    if (!deferred) {
+      values = vals;
+      showValues(vals);
+    }
     if (editorStale && !fromEditor) {
       $("#toml").value = scene.toml;
       editorStale = false;
@@ -541,7 +557,8 @@
     };
     pairTiming = `server: ${ms(got["surface-local"].timing)}, ${ms(got.eye.timing)}`;
   }
-  const fetched = new Map(); // seq → how many of its pair's PNGs have arrived
+  let inFlight = false; // a pair of renders is asked for and not yet answered
+  let deferred = false; // the scene changed meanwhile
   let pairTiming = "";
 
   /** Called by the viewer after each frame it draws: a pair that just went on screen is timed here. */
