@@ -129,6 +129,36 @@ pub fn write_atomically(
     persisted
 }
 
+/// Removes `path`, an output of an earlier run that this run would replace, so
+/// that it cannot pass for this run's; nothing there is fine.
+pub fn remove_stale(path: &Path) -> Result<(), OutputError> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(OutputError {
+            path: path.to_path_buf(),
+            message: format!("cannot remove the output of an earlier run: {e}"),
+        }),
+    }
+}
+
+/// Checks, before any work, that files can be written into `dir`: creates it
+/// (and its parents) if missing, and a temporary file in it, removed at once. A
+/// read-only folder or file system, a file in the way or no permission is an
+/// error naming `dir`.
+pub fn check_writable_dir(dir: &Path) -> Result<(), OutputError> {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let fail = |message: String| OutputError { path: dir.to_path_buf(), message };
+    std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create the folder: {e}")))?;
+    tempfile::Builder::new()
+        .prefix(&format!("{TEMPORARY_PREFIX}probe."))
+        .suffix(".tmp")
+        .rand_bytes(RANDOM_CHARS)
+        .tempfile_in(dir)
+        .map(drop)
+        .map_err(|e| fail(format!("cannot write into the folder: {e}")))
+}
+
 /// Writes `bytes` to `path` atomically (a temporary file beside it, renamed over it).
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     write_atomically(path, false, |writer| writer.write_all(bytes).map_err(|e| e.to_string()))

@@ -3,7 +3,11 @@
 //! and JUnit files, and the hints printed at the end.
 //!
 //! Exit codes: 0 every scene passed (or had its golden written by `--update`), 1 a
-//! scene failed or has no golden, 2 an error (the caller prints it), 130/143 when
+//! scene failed, has no golden or could not be run (an error of its own, named in
+//! the summary, the report and JUnit: every scene still gets its verdict and every
+//! output is written), 2 an error of the run itself (bad arguments, outputs that
+//! collide or cannot be written, the suite folder or its `regress.toml`
+//! unreadable, the rendering stopped: the caller prints it), 130/143 when
 //! interrupted after the scene being written.
 
 use super::{interrupt, Outcome};
@@ -53,36 +57,43 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
         UpdateArg::Changed => UpdateMode::Changed,
         UpdateArg::All => UpdateMode::All,
     });
-    let suite = Suite::load(&args.suite)?;
     let report_file = args.report.as_ref().map(|dir| dir.join("index.html"));
-    regress::check_outside_suite(&suite.root, &args.out, "--out")?;
+    regress::check_outside_suite(&args.suite, &args.out, "--out")?;
     if let Some(dir) = &args.report {
-        regress::check_outside_suite(&suite.root, dir, "--report")?;
+        regress::check_outside_suite(&args.suite, dir, "--report")?;
     }
     if let Some(file) = &args.junit {
-        regress::check_outside_suite(&suite.root, file, "--junit")?;
+        regress::check_outside_suite(&args.suite, file, "--junit")?;
     }
+    if !args.calibrate {
+        check_outputs(&args, report_file.as_deref())?;
+    }
+    let suite = Suite::load(&args.suite)?;
     for orphan in &suite.orphans {
         log::warn!("{}: not the golden of any scene of the suite, nor a mask", orphan.display());
     }
     if args.calibrate {
+        if !suite.broken.is_empty() {
+            let errors: Vec<String> = suite.broken.iter().flat_map(|b| b.errors.iter().cloned()).collect();
+            anyhow::bail!("{} (calibration renders every scene: fix them first)", errors.join("\n"));
+        }
         return calibrate(&suite, &args, &options);
     }
     let mut renderer = Renderer::new(&options)?;
-    println!(
-        "bumpmap regress {}: {} scenes on {}",
-        suite.root.display(),
-        suite.cases.len(),
-        renderer.device_info().describe()
-    );
+    let total = suite.cases.len() + suite.broken.len();
+    println!("bumpmap regress {}: {total} scenes on {}", suite.root.display(), renderer.device_info().describe());
 
     let terminal = std::io::stderr().is_terminal();
-    let bar = bumpmap::jobs::progress::bar(suite.cases.len() as u64, "scenes");
+    let bar = bumpmap::jobs::progress::bar(total as u64, "scenes");
     let mut html = args.report.as_ref().map(|_| HtmlReport::new());
     let mut done = 0;
+    let mut written = 0;
     let run_options = RunOptions { update, out_dir: args.out.clone() };
     let report = regress::run(&suite, &mut renderer, &run_options, |case, images| -> Result<()> {
         done += 1;
+        if matches!(case.status, Status::Written(_)) {
+            written += 1;
+        }
         if let Some(html) = &mut html {
             html.add(case, images);
         }
@@ -93,6 +104,7 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
                 Status::Failed => "FAIL   ",
                 Status::Missing => "MISSING",
                 Status::Written(_) => "wrote  ",
+                Status::Error => "ERROR  ",
             };
             bar.suspend(|| {
                 println!("{mark} {}", case.line());
@@ -104,27 +116,89 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
         }
         bar.set_message(case.name.clone());
         bar.inc(1);
-        interrupt::check(|| {
-            format!(
-                "{done} of {} scenes checked; every golden written so far is complete, the others untouched",
-                suite.cases.len()
-            )
+        interrupt::check(|| match update {
+            Some(_) => format!(
+                "{done} of {total} scenes checked, {written} golden{} written; each golden is whole, old or new",
+                if written == 1 { "" } else { "s" }
+            ),
+            None => format!("{done} of {total} scenes checked; no golden was written (no --update)"),
         })
     })?;
     bar.finish_and_clear();
 
+    // Every output is attempted, and every one that cannot be written named.
+    let mut unwritten = Vec::new();
+    match regress::write_summary(&report) {
+        Ok(_) => {}
+        Err(e) => unwritten.push(e.to_string()),
+    }
     if let (Some(html), Some(file)) = (&html, &report_file) {
-        bumpmap::output::write_file(file, html.finish(&report).as_bytes())?;
-        println!("report: {}", file.display());
+        match bumpmap::output::write_file(file, html.finish(&report).as_bytes()) {
+            Ok(()) => println!("report: {}", file.display()),
+            Err(e) => unwritten.push(e.to_string()),
+        }
     }
     if let Some(file) = &args.junit {
         let xml = regress::junit::junit_xml(&report).context("writing the JUnit XML")?;
-        bumpmap::output::write_file(file, xml.as_bytes())?;
-        println!("junit: {}", file.display());
+        match bumpmap::output::write_file(file, xml.as_bytes()) {
+            Ok(()) => println!("junit: {}", file.display()),
+            Err(e) => unwritten.push(e.to_string()),
+        }
     }
     println!("{}; artifacts and summary.txt in {}", report.summary(), args.out.display());
     print_hints(&report, &args);
+    if !unwritten.is_empty() {
+        anyhow::bail!("{}", unwritten.join("\n"));
+    }
+    if let Some(why) = &report.stopped {
+        anyhow::bail!("the rendering stopped, so the scenes after it have no verdict: {why}");
+    }
     Ok(if report.passed() { Outcome::Success } else { Outcome::Differs })
+}
+
+/// The run's outputs, checked before anything is read or rendered: no two of
+/// them the same file, each folder writable (created if missing); the outputs
+/// of an earlier run that this one replaces whole (summary, report, JUnit) are
+/// removed, so that none of them can pass for this run's.
+fn check_outputs(args: &RegressArgs, report_file: Option<&std::path::Path>) -> Result<()> {
+    let summary = args.out.join(regress::SUMMARY_FILE);
+    let mut outputs = vec![("--out", summary.clone())];
+    outputs.extend(report_file.map(|f| ("--report", f.to_path_buf())));
+    outputs.extend(args.junit.clone().map(|f| ("--junit", f)));
+    let same = |a: &std::path::Path, b: &std::path::Path| regress::resolve(a) == regress::resolve(b);
+    for (i, (what, path)) in outputs.iter().enumerate() {
+        for (other, other_path) in &outputs[..i] {
+            if same(path, other_path) {
+                anyhow::bail!(
+                    "{}: {what} would overwrite the {} that {other} writes there: give {what} another path",
+                    path.display(),
+                    if *other == "--out" {
+                        "summary"
+                    } else if *other == "--report" {
+                        "report page"
+                    } else {
+                        "JUnit file"
+                    },
+                );
+            }
+        }
+    }
+    for (what, path) in &outputs {
+        let dir = path.parent().unwrap_or(std::path::Path::new("."));
+        bumpmap::output::check_writable_dir(dir).with_context(|| format!("{what} {}", path.display()))?;
+    }
+    // After the folders are made: `--junit out` with `--out out` is a folder now.
+    if let Some(junit) = args.junit.as_ref().filter(|j| j.is_dir()) {
+        anyhow::bail!(
+            "{}: --junit is a folder; give a file path, e.g. {}",
+            junit.display(),
+            junit.join("junit.xml").display()
+        );
+    }
+    for (_, path) in &outputs {
+        bumpmap::output::remove_stale(path)?;
+    }
+    Ok(())
 }
 
 /// `--calibrate`: the cross-driver table, and the proposed suite file in `--out`.

@@ -1,7 +1,9 @@
 //! JUnit XML of a run, for the test views of CI systems (GitHub, GitLab, Jenkins,
 //! Azure): one `<testsuite>` for the suite, one `<testcase>` per scene, a
-//! `<failure>` for each scene that failed or has no golden, with its line as the
-//! message and the numbers, notes and artifacts as the text, and the device in
+//! `<failure>` for each scene that failed or has no golden, an `<error>` for each
+//! that could not be run (JUnit's own distinction: the test did not get to its
+//! assertion), with its line as the message and the numbers, notes and artifacts
+//! as the text, and the device in
 //! `<system-out>` and the suite's properties. Written with `quick-junit`, which
 //! escapes everything and keeps the counts consistent.
 
@@ -22,13 +24,21 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
     if let Some(mode) = report.update {
         suite.add_property(Property::new("update", mode.name()));
     }
-    suite.set_system_out(format!("device: {}\n{}\n", report.device.describe(), report.summary()));
+    let stopped = report.stopped.as_ref().map_or(String::new(), |why| format!("the rendering stopped: {why}\n"));
+    suite.set_system_out(format!("device: {}\n{}\n{stopped}", report.device.describe(), report.summary()));
     for case in &report.cases {
         let status = match case.status {
             Status::Failed | Status::Missing => {
                 let mut status = TestCaseStatus::non_success(NonSuccessKind::Failure);
                 status.set_message(case.line());
                 status.set_type(if case.status == Status::Missing { "missing golden" } else { "regression" });
+                status.set_description(details(case));
+                status
+            }
+            Status::Error => {
+                let mut status = TestCaseStatus::non_success(NonSuccessKind::Error);
+                status.set_message(case.line());
+                status.set_type("could not run");
                 status.set_description(details(case));
                 status
             }
@@ -49,6 +59,9 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
 /// The scene's files, numbers, notes and artifacts, a line each.
 fn details(case: &CaseResult) -> String {
     let mut s = format!("scene: {}\ngolden: {}\n", case.scene_path.display(), case.golden_used());
+    for error in &case.errors {
+        s += &format!("error: {error}\n");
+    }
     let t = &case.tolerance;
     s += &format!(
         "tolerance: threshold {}, max_mismatched {}, max_abs {}{}\n",

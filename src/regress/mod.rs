@@ -110,6 +110,10 @@ pub enum Status {
     Missing,
     /// `--update` wrote its golden, for this reason.
     Written(WriteReason),
+    /// The scene could not be run, or its outcome not recorded: its scene file,
+    /// tolerance, mask, asset or golden cannot be used, or an artifact or golden
+    /// could not be written ([`CaseResult::errors`] says which, naming the file).
+    Error,
 }
 
 /// The numbers of one comparison with the golden.
@@ -157,6 +161,9 @@ pub struct CaseResult {
     pub tolerance: Tolerance,
     /// Each bound the render broke, with the numbers; empty when it passed.
     pub failures: Vec<String>,
+    /// Why the scene could not be run or recorded (its status is then
+    /// [`Status::Error`]), each naming the file.
+    pub errors: Vec<String>,
     /// The golden records another scene than this one: the scene changed since it
     /// was made.
     pub scene_changed: Option<SceneChange>,
@@ -203,6 +210,7 @@ impl CaseResult {
             comparison: None,
             tolerance: case.tolerance.clone(),
             failures: Vec::new(),
+            errors: Vec::new(),
             scene_changed: None,
             records_no_scene: false,
             golden_device: None,
@@ -210,6 +218,34 @@ impl CaseResult {
             artifacts: Vec::new(),
             time: Duration::ZERO,
         }
+    }
+
+    /// The result of a scene that could not be run at all, for `errors`.
+    fn error(name: &str, scene_path: &Path, golden_path: &Path, tolerance: Tolerance, errors: Vec<String>) -> Self {
+        CaseResult {
+            name: name.to_owned(),
+            scene_path: scene_path.to_path_buf(),
+            golden_path: golden_path.to_path_buf(),
+            golden_source: GoldenSource::SharedMadeHere,
+            status: Status::Error,
+            size: (0, 0),
+            comparison: None,
+            tolerance,
+            failures: Vec::new(),
+            errors,
+            scene_changed: None,
+            records_no_scene: false,
+            golden_device: None,
+            device_changed: None,
+            artifacts: Vec::new(),
+            time: Duration::ZERO,
+        }
+    }
+
+    /// Marks the scene an error, for `message`.
+    fn fail_with(&mut self, message: String) {
+        self.status = Status::Error;
+        self.errors.push(message);
     }
 
     /// What may explain a failure, or should be known on a pass, in words: the
@@ -240,9 +276,15 @@ impl CaseResult {
         format!("{} ({})", self.golden_path.display(), self.golden_source.says())
     }
 
-    /// Whether it counts against the run (exit status 1): failed, or no golden.
+    /// Whether it failed, or has no golden (exit status 1).
     pub fn is_failure(&self) -> bool {
         matches!(self.status, Status::Failed | Status::Missing)
+    }
+
+    /// Whether it could not be run or recorded (exit status 1 too: see
+    /// [`RunReport::passed`]).
+    pub fn is_error(&self) -> bool {
+        self.status == Status::Error
     }
 
     /// One line saying what happened, e.g. `torus: 312 pixels mismatched (0.12%),
@@ -257,6 +299,11 @@ impl CaseResult {
                 None => "passed".into(),
             }],
             Status::Failed => self.failures.clone(),
+            Status::Error => {
+                let mut parts = vec![format!("could not run: {}", self.errors.join("; "))];
+                parts.extend(self.failures.iter().cloned());
+                parts
+            }
             Status::Missing => vec![format!("no golden ({} does not exist)", self.golden_path.display())],
             Status::Written(reason) => {
                 let why = match reason {
@@ -298,16 +345,24 @@ pub struct RunReport {
     pub update: Option<UpdateMode>,
     /// Where failure artifacts and reports went (`--out`).
     pub out_dir: PathBuf,
-    /// One result per case, in suite order.
+    /// One result per scene, broken ones included, in name order.
     pub cases: Vec<CaseResult>,
     /// The whole run.
     pub time: Duration,
+    /// What stopped the rendering before every scene was rendered (a lost
+    /// device): the scenes not rendered are errors saying so, and the run is an
+    /// error (exit status 2) once its outputs are written.
+    pub stopped: Option<String>,
 }
 
 impl RunReport {
-    /// Whether every scene passed or had its golden written (exit status 0).
+    /// Whether every scene passed or had its golden written (exit status 0): no
+    /// scene failed, lacks its golden or is an error. A scene that is an error
+    /// exits 1 as a failure does: the run itself worked and gave every scene its
+    /// verdict; exit status 2 is for a run that could not (bad arguments, the
+    /// suite unreadable, rendering stopped).
     pub fn passed(&self) -> bool {
-        !self.cases.iter().any(CaseResult::is_failure)
+        !self.cases.iter().any(|c| c.is_failure() || c.is_error())
     }
 
     /// How many scenes ended with a status like `status` (any reason for `Written`).
@@ -330,6 +385,11 @@ impl RunReport {
         );
         if self.update.is_some() {
             s += &format!(", {} written", self.count(Status::Written(WriteReason::All)));
+        }
+        match self.count(Status::Error) {
+            0 => {}
+            1 => s += ", 1 error (could not run)",
+            n => s += &format!(", {n} errors (could not run)"),
         }
         s
     }
@@ -354,26 +414,25 @@ pub fn check_outside_suite(suite: &Path, path: &Path, what: &str) -> Result<(), 
     Ok(())
 }
 
-/// `path` made absolute, through its longest existing ancestor's canonical path.
-fn resolve(path: &Path) -> PathBuf {
+/// `path` made absolute, through its longest existing ancestor's canonical path
+/// (so two spellings of one file, existing or not, resolve alike).
+pub fn resolve(path: &Path) -> PathBuf {
     let abs = std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf());
-    let mut existing = abs.as_path();
-    let mut rest = Vec::new();
-    while !existing.exists() {
-        match (existing.parent(), existing.file_name()) {
-            (Some(parent), Some(name)) => {
-                rest.push(name.to_owned());
-                existing = parent;
+    let mut out = PathBuf::new();
+    // Component by component, each existing prefix canonical (its links followed),
+    // so that a `..` after a link goes where the kernel would take it.
+    for component in abs.components() {
+        match component {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                out.pop();
             }
-            _ => break,
-        }
-    }
-    let mut out = existing.canonicalize().unwrap_or_else(|_| existing.to_path_buf());
-    for name in rest.iter().rev() {
-        if name == ".." {
-            out.pop();
-        } else if name != "." {
-            out.push(name);
+            other => {
+                out.push(other);
+                if let Ok(canonical) = out.canonicalize() {
+                    out = canonical;
+                }
+            }
         }
     }
     out
@@ -401,7 +460,8 @@ struct InEffect {
 }
 
 /// This driver's own golden of `case` if there is one, else the shared one; an
-/// unreadable one is an error, but with `--update all`, which replaces it.
+/// unreadable one is an error (of this scene), but with `--update all`, which
+/// replaces it.
 fn golden_in_effect(case: &Case, device: &DeviceInfo, update: Option<UpdateMode>) -> Result<InEffect, RegressError> {
     let read = |path: &Path| match read_golden(path) {
         Ok(golden) => Ok(golden.map(Prior::Present)),
@@ -420,86 +480,124 @@ fn golden_in_effect(case: &Case, device: &DeviceInfo, update: Option<UpdateMode>
     Ok(InEffect { prior, source, path: case.golden_path.clone() })
 }
 
-/// Stops a stream: an error of the run, or the caller's.
+/// Stops a stream: an error of the rendering, or the caller's.
 enum Stop<E> {
-    Regress(RegressError),
+    Render(RenderError),
     Caller(E),
 }
 
 impl<E> From<RenderError> for Stop<E> {
     fn from(e: RenderError) -> Self {
-        Stop::Regress(RegressError::Render(e))
+        Stop::Render(e)
     }
 }
 
-/// Runs `suite` on `renderer`: see the module notes. `each` receives every scene's
-/// result and images as soon as it is known, in suite order; an error from it
-/// stops the run (what was written stays written, each file whole).
+/// Runs `suite` on `renderer`: see the module notes. Every scene gets a verdict:
+/// one that cannot be run (broken in [`Suite::broken`], an asset or golden that
+/// cannot be used, an artifact or golden that cannot be written) is a
+/// [`Status::Error`] naming each problem, and the others run on. `each` receives
+/// every scene's result as soon as it is known (the errors found before any
+/// render first, then the rest in suite order), with its images when it was
+/// rendered; an error from it stops the run (what was written stays written, each
+/// file whole). The returned report lists every scene in name order; write it
+/// with [`write_summary`].
 pub fn run<E: From<RegressError>>(
     suite: &Suite,
     renderer: &mut Renderer,
     options: &RunOptions,
-    mut each: impl FnMut(&CaseResult, &CaseImages) -> Result<(), E>,
+    mut each: impl FnMut(&CaseResult, Option<&CaseImages>) -> Result<(), E>,
 ) -> Result<RunReport, E> {
     let start = Instant::now();
     check_outside_suite(&suite.root, &options.out_dir, "--out")?;
-    let device = renderer.device_info().clone();
-    let mut priors = Vec::with_capacity(suite.cases.len());
-    for case in &suite.cases {
-        priors.push(golden_in_effect(case, &device, options.update)?);
-    }
     remove_old_artifacts(suite, &options.out_dir)?;
-    let mut results = Vec::with_capacity(suite.cases.len());
+    let device = renderer.device_info().clone();
+    let mut results = Vec::with_capacity(suite.cases.len() + suite.broken.len());
+    for broken in &suite.broken {
+        let mut errors = broken.errors.clone();
+        // Every problem in one run: its golden too.
+        if let Err(e) = read_golden(&broken.golden_path) {
+            errors.push(e.to_string());
+        }
+        let result =
+            CaseResult::error(&broken.name, &broken.scene_path, &broken.golden_path, suite.defaults.clone(), errors);
+        each(&result, None)?;
+        results.push(result);
+    }
+    // Each scene that can run, with its golden; the others are errors now.
+    let mut runnable = Vec::with_capacity(suite.cases.len());
+    for case in &suite.cases {
+        let mut errors = Vec::new();
+        if let Err(e) = renderer.check(&case.scene, Variant::Convention(case.scene.convention)) {
+            errors.push(e.to_string());
+        }
+        let golden = golden_in_effect(case, &device, options.update).map_err(|e| errors.push(e.to_string())).ok();
+        match golden {
+            Some(golden) if errors.is_empty() => runnable.push((case, golden)),
+            _ => {
+                let result =
+                    CaseResult::error(&case.name, &case.scene_path, &case.golden_path, case.tolerance.clone(), errors);
+                each(&result, None)?;
+                results.push(result);
+            }
+        }
+    }
+    let mut rendered = vec![false; runnable.len()];
     let mut last = Instant::now();
     // Each frame carries its case and the case's golden, and comes back with them.
-    let frames = suite
-        .cases
+    let frames = runnable
         .iter()
-        .zip(priors)
-        .map(|(c, prior)| (&c.scene, Variant::Convention(c.scene.convention), (c, prior)));
-    let streamed = renderer.stream(frames, |(case, prior), pixels| -> Result<(), Stop<E>> {
+        .enumerate()
+        .map(|(i, (c, golden))| (&c.scene, Variant::Convention(c.scene.convention), (i, *c, golden)));
+    let streamed = renderer.stream(frames, |(i, case, golden), pixels| -> Result<(), Stop<E>> {
         let mut actual = pixels.to_image();
         // The golden is RGB (the alpha the GPU writes is the coverage): compare opaque.
         actual.pixels_mut().for_each(|p| p[3] = 255);
-        let (mut result, images) = check(case, prior, actual, &device, options).map_err(Stop::Regress)?;
+        let (mut result, images) = check(case, golden, actual, &device, options);
         result.time = last.elapsed();
         last = Instant::now();
-        each(&result, &images).map_err(Stop::Caller)?;
+        rendered[i] = true;
+        each(&result, Some(&images)).map_err(Stop::Caller)?;
         results.push(result);
         Ok(())
     });
-    match streamed {
-        Ok(()) => {}
-        Err(Stop::Regress(e)) => return Err(e.into()),
+    let stopped = match streamed {
+        Ok(()) => None,
         Err(Stop::Caller(e)) => return Err(e),
+        Err(Stop::Render(e)) => Some(e.to_string()),
+    };
+    if let Some(why) = &stopped {
+        for ((case, _), _) in runnable.iter().zip(&rendered).filter(|(_, done)| !**done) {
+            let message = format!("not rendered: the rendering stopped: {why}");
+            let result = CaseResult::error(
+                &case.name,
+                &case.scene_path,
+                &case.golden_path,
+                case.tolerance.clone(),
+                vec![message],
+            );
+            each(&result, None)?;
+            results.push(result);
+        }
     }
-    let report = RunReport {
+    results.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(RunReport {
         suite: suite.root.clone(),
         device,
         update: options.update,
         out_dir: options.out_dir.clone(),
         cases: results,
         time: start.elapsed(),
-    };
-    write_summary(&report).map_err(RegressError::Output)?;
-    Ok(report)
+        stopped,
+    })
 }
 
 /// Artifacts of an earlier run would pass for this run's: remove those of this
-/// suite's scenes (and nothing else) before writing any.
+/// suite's scenes (and nothing else) and its summary before writing any.
 fn remove_old_artifacts(suite: &Suite, out_dir: &Path) -> Result<(), RegressError> {
-    let stale = suite.cases.iter().flat_map(|c| artifact_paths(out_dir, &c.name)).chain([out_dir.join(SUMMARY_FILE)]);
+    let names = suite.cases.iter().map(|c| &c.name).chain(suite.broken.iter().map(|b| &b.name));
+    let stale = names.flat_map(|name| artifact_paths(out_dir, name)).chain([out_dir.join(SUMMARY_FILE)]);
     for path in stale {
-        match std::fs::remove_file(&path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => {
-                return Err(RegressError::Output(OutputError {
-                    path,
-                    message: format!("cannot remove the artifact of an earlier run: {e}"),
-                }))
-            }
-        }
+        crate::output::remove_stale(&path).map_err(RegressError::Output)?;
     }
     Ok(())
 }
@@ -507,7 +605,9 @@ fn remove_old_artifacts(suite: &Suite, out_dir: &Path) -> Result<(), RegressErro
 /// `OUT/summary.txt`: the device, one line per scene, the totals.
 pub const SUMMARY_FILE: &str = "summary.txt";
 
-fn write_summary(report: &RunReport) -> Result<(), OutputError> {
+/// Writes `OUT/summary.txt` (atomically): the device, one line per scene, the
+/// totals, and what stopped the rendering if something did.
+pub fn write_summary(report: &RunReport) -> Result<PathBuf, OutputError> {
     let mut text = format!("bumpmap regress {} on {}\n", report.suite.display(), report.device.describe());
     for case in &report.cases {
         text += &case.line();
@@ -515,36 +615,55 @@ fn write_summary(report: &RunReport) -> Result<(), OutputError> {
     }
     text += &report.summary();
     text.push('\n');
-    crate::output::write_file(&report.out_dir.join(SUMMARY_FILE), text.as_bytes())
+    if let Some(why) = &report.stopped {
+        text += &format!("the rendering stopped: {why}\n");
+    }
+    let path = report.out_dir.join(SUMMARY_FILE);
+    crate::output::write_file(&path, text.as_bytes())?;
+    Ok(path)
 }
 
 /// Compares one render with its golden, writes what `--update` asks for and the
-/// artifacts of a failure.
+/// artifacts of a failure. What cannot be done makes the scene an error naming it.
 fn check(
     case: &Case,
-    golden: InEffect,
+    golden: &InEffect,
     actual: RgbaImage,
     device: &DeviceInfo,
     options: &RunOptions,
-) -> Result<(CaseResult, CaseImages), RegressError> {
+) -> (CaseResult, CaseImages) {
     let now = Record::of_scene(&case.scene, device);
     let mut result = CaseResult::new(case, actual.dimensions());
     result.golden_path = golden.path.clone();
     result.golden_source = golden.source;
     let mut images = CaseImages { actual, expected: None, diff: None, ignored: case.mask.clone() };
-    let state = compare(case, &golden.prior, &now, &mut result, &mut images)?;
+    let state = match compare(case, &golden.prior, &now, &mut result, &mut images) {
+        Ok(state) => state,
+        Err(e) => {
+            result.fail_with(e.to_string());
+            return (result, images);
+        }
+    };
     if let Some((reason, target)) = update::decide(options.update, state, golden.source) {
         let (path, source) = match target {
             Target::Shared => (case.golden_path.clone(), GoldenSource::SharedMadeHere),
             Target::Driver => (case.driver_golden_path(&device.driver_key), GoldenSource::Driver),
         };
-        golden::write_golden(&path, &images.actual, &now)?;
-        (result.golden_path, result.golden_source) = (path, source);
-        result.status = Status::Written(reason);
+        match golden::write_golden(&path, &images.actual, &now) {
+            Ok(()) => {
+                (result.golden_path, result.golden_source) = (path, source);
+                result.status = Status::Written(reason);
+            }
+            Err(e) => result.fail_with(format!("{e} (the golden is unchanged)")),
+        }
     } else if result.is_failure() {
-        result.artifacts = write_artifacts(case, &golden, &images, &now, &options.out_dir)?;
+        let (written, error) = write_artifacts(case, golden, &images, &now, &options.out_dir);
+        result.artifacts = written;
+        if let Some(e) = error {
+            result.fail_with(e.to_string());
+        }
     }
-    Ok((result, images))
+    (result, images)
 }
 
 /// Holds the render to the golden as it was: fills in the result's status,
@@ -601,29 +720,34 @@ fn compare(
 }
 
 /// The artifacts of a failure: the render as the golden `--update` would write,
-/// the golden as it is, and the diff image.
+/// the golden as it is, and the diff image; those written, and the error that
+/// stopped the rest.
 fn write_artifacts(
     case: &Case,
     golden: &InEffect,
     images: &CaseImages,
     now: &Record,
     out_dir: &Path,
-) -> Result<Vec<PathBuf>, RegressError> {
+) -> (Vec<PathBuf>, Option<OutputError>) {
     let [actual, expected, diff] = artifact_paths(out_dir, &case.name);
-    // Exactly the golden `--update` would write: accepting it is copying it.
-    golden::write_golden(&actual, &images.actual, now)?;
-    let mut written = vec![actual];
-    if let Prior::Present(_) = golden.prior {
-        let bytes = std::fs::read(&golden.path)
-            .map_err(|e| OutputError { path: golden.path.clone(), message: format!("cannot read: {e}") })?;
-        crate::output::write_file(&expected, &bytes)?;
-        written.push(expected);
-    }
-    if let Some(image) = &images.diff {
-        crate::png_io::write_rgba(&diff, image)?;
-        written.push(diff);
-    }
-    Ok(written)
+    let mut written = Vec::new();
+    let result: Result<(), OutputError> = (|| {
+        // Exactly the golden `--update` would write: accepting it is copying it.
+        golden::write_golden(&actual, &images.actual, now)?;
+        written.push(actual);
+        if let Prior::Present(_) = golden.prior {
+            let bytes = std::fs::read(&golden.path)
+                .map_err(|e| OutputError { path: golden.path.clone(), message: format!("cannot read: {e}") })?;
+            crate::output::write_file(&expected, &bytes)?;
+            written.push(expected);
+        }
+        if let Some(image) = &images.diff {
+            crate::png_io::write_rgba(&diff, image)?;
+            written.push(diff);
+        }
+        Ok(())
+    })();
+    (written, result.err())
 }
 
 /// Records what the golden's record says against the scene and device now.

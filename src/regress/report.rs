@@ -20,6 +20,7 @@ use std::fmt::Write as _;
 /// Rows of the report so far, by section.
 #[derive(Default)]
 pub struct HtmlReport {
+    errors: Vec<String>,
     failed: Vec<String>,
     written: Vec<String>,
     passed: Vec<String>,
@@ -31,10 +32,14 @@ impl HtmlReport {
         HtmlReport::default()
     }
 
-    /// Adds one scene's row.
-    pub fn add(&mut self, case: &CaseResult, images: &CaseImages) {
-        let row = row(case, images);
+    /// Adds one scene's row: its images when it was rendered.
+    pub fn add(&mut self, case: &CaseResult, images: Option<&CaseImages>) {
+        let row = match images {
+            Some(images) => row(case, images),
+            None => error_row(case),
+        };
         match case.status {
+            Status::Error => self.errors.push(row),
             Status::Failed | Status::Missing => self.failed.push(row),
             Status::Written(_) => self.written.push(row),
             Status::Passed => self.passed.push(row),
@@ -65,11 +70,14 @@ impl HtmlReport {
         );
         let failed = report.count(Status::Failed);
         let missing = report.count(Status::Missing);
+        let errors = report.count(Status::Error);
         let written = self.written.len();
         html += "<p class=\"totals\">";
         let _ = write!(html, "<span class=\"chip\">{} scenes</span>", report.cases.len());
         let _ = write!(html, "<span class=\"chip passed\">{} passed</span>", self.passed.len());
-        for (n, class, label) in [(failed, "failed", "failed"), (missing, "missing", "missing golden")] {
+        for (n, class, label) in
+            [(errors, "error", "could not run"), (failed, "failed", "failed"), (missing, "missing", "missing golden")]
+        {
             if n > 0 {
                 let _ = write!(html, "<span class=\"chip {class}\">{n} {label}</span>");
             }
@@ -78,9 +86,15 @@ impl HtmlReport {
             let _ = write!(html, "<span class=\"chip written\">{written} written</span>");
         }
         html += "</p>\n</header>\n<main>\n";
-        for (rows, heading) in
-            [(&self.failed, "Failed or missing"), (&self.written, "Written by --update"), (&self.passed, "Passed")]
-        {
+        if let Some(why) = &report.stopped {
+            let _ = writeln!(html, "<p class=\"stopped\">The rendering stopped: {}</p>", escape(why));
+        }
+        for (rows, heading) in [
+            (&self.errors, "Could not run"),
+            (&self.failed, "Failed or missing"),
+            (&self.written, "Written by --update"),
+            (&self.passed, "Passed"),
+        ] {
             if rows.is_empty() {
                 continue;
             }
@@ -97,8 +111,28 @@ impl HtmlReport {
     }
 }
 
+/// The row of a scene that could not be rendered: what is wrong, and its files.
+fn error_row(case: &CaseResult) -> String {
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<article class=\"case error\" id=\"scene-{}\" data-status=\"error\">\n<h3><span class=\"badge\">error</span>\
+         <span class=\"name\">{}</span></h3>\n<ul class=\"errors\">\n",
+        escape(&case.name),
+        escape(&case.name)
+    );
+    for error in &case.errors {
+        let _ = writeln!(s, "<li><code>{}</code></li>", escape(error));
+    }
+    s += "</ul>\n<div class=\"body\">\n";
+    s += &numbers(case);
+    s += "</div>\n</article>\n";
+    s
+}
+
 fn row(case: &CaseResult, images: &CaseImages) -> String {
     let (class, badge) = match case.status {
+        Status::Error => ("error", "error"),
         Status::Passed => ("passed", "passed"),
         Status::Failed => ("failed", "failed"),
         Status::Missing => ("missing", "no golden"),
@@ -115,7 +149,7 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
         case.size.1,
         escape(case.line().split_once(": ").map_or("", |(_, rest)| rest))
     );
-    if case.is_failure() {
+    if case.is_failure() || case.is_error() {
         s += "<div class=\"viewer\">\n";
         s += &viewer::element(&format!("viewer-{}", escape(&case.name)), &viewer_data(case, images), "");
         s += "</div>\n";
@@ -137,9 +171,9 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
 /// Whether `case` failed on the largest level difference alone: pixelmatch counted
 /// no more mismatched pixels than allowed, so its diff image shows nothing.
 fn max_abs_alone(case: &CaseResult) -> bool {
-    case.comparison.as_ref().is_some_and(|c| {
-        c.mismatched <= c.allowed_mismatched && c.max_abs_matching > case.tolerance.max_abs
-    })
+    case.comparison
+        .as_ref()
+        .is_some_and(|c| c.mismatched <= c.allowed_mismatched && c.max_abs_matching > case.tolerance.max_abs)
 }
 
 /// A failure's viewer, with tabs as Playwright's report has them: diff, actual,
@@ -186,11 +220,24 @@ fn viewer_data(case: &CaseResult, images: &CaseImages) -> viewer::Data {
         });
     }
     let mut data = viewer::Data::new(slots, pairs, modes);
-    data.config.start = Some(if max_abs_alone(case) { "changes" } else if comparable { "diff" } else { "actual" }.into());
+    data.config.start = Some(
+        if max_abs_alone(case) {
+            "changes"
+        } else if comparable {
+            "diff"
+        } else {
+            "actual"
+        }
+        .into(),
+    );
     if let Some(mask) = &images.ignored {
         let (w, h) = mask.dimensions();
         let hatch = RgbaImage::from_fn(w, h, |x, y| {
-            if mask.is_ignored(x, y) { image::Rgba([255, 255, 255, 255]) } else { image::Rgba([0, 0, 0, 0]) }
+            if mask.is_ignored(x, y) {
+                image::Rgba([255, 255, 255, 255])
+            } else {
+                image::Rgba([0, 0, 0, 0])
+            }
         });
         embedded.push(Embedded { id: "mask".into(), png: viewer::rgba_base64(&hatch) });
         data.config.overlay = Some(Overlay { id: "mask".into(), label: "ignored by the mask".into() });
@@ -312,7 +359,7 @@ fn group(n: u64) -> String {
 }
 
 const STYLE: &str = r#"
-:root { --pass: #1a7f37; --fail: #cf222e; --missing: #bc4c00; --written: #0969da; --bg: #f6f8fa;
+:root { --pass: #1a7f37; --fail: #cf222e; --error: #8250df; --missing: #bc4c00; --written: #0969da; --bg: #f6f8fa;
         --text: #1f2328; --muted: #59636e; --line: #d1d9e0; }
 * { box-sizing: border-box; }
 body { margin: 0; background: var(--bg); color: var(--text);
@@ -325,6 +372,7 @@ h1 { font-size: 20px; margin: 0 0 2px; font-weight: 600; }
         background: #fff; }
 .chip.passed { color: var(--pass); border-color: var(--pass); }
 .chip.failed { color: #fff; background: var(--fail); border-color: var(--fail); }
+.chip.error { color: #fff; background: var(--error); border-color: var(--error); }
 .chip.missing { color: #fff; background: var(--missing); border-color: var(--missing); }
 .chip.written { color: var(--written); border-color: var(--written); }
 main { padding: 8px 32px 32px; max-width: 1500px; }
@@ -334,6 +382,9 @@ h2 .count { color: var(--muted); font-weight: normal; }
         padding: 14px 18px 16px; margin-bottom: 14px; }
 .case.failed { border-left-color: var(--fail); }
 .case.missing { border-left-color: var(--missing); }
+.case.error { border-left-color: var(--error); }
+.errors { margin: 6px 0 0; padding-left: 18px; color: var(--error); }
+.stopped { color: var(--error); font-weight: 600; }
 .case.written { border-left-color: var(--written); }
 .case h3 { margin: 0; font-size: 15px; display: flex; align-items: center; gap: 10px; }
 .case h3 .size { color: var(--muted); font-weight: normal; font-size: 13px; }
@@ -341,6 +392,7 @@ h2 .count { color: var(--muted); font-weight: normal; }
          color: #fff; background: var(--pass); }
 .failed .badge { background: var(--fail); }
 .missing .badge { background: var(--missing); }
+.error .badge { background: var(--error); }
 .written .badge { background: var(--written); }
 .line { margin: 6px 0 0; font: 12.5px/1.5 ui-monospace, SFMono-Regular, Menlo, Consolas, monospace; }
 .passed .line { color: var(--muted); }

@@ -50,13 +50,30 @@ impl Case {
     }
 }
 
+/// A scene of a suite that cannot be run: its file does not parse, its tolerance
+/// or its mask cannot be used. The run gives it a verdict of its own (an error),
+/// and runs the others.
+#[derive(Clone, Debug)]
+pub struct Broken {
+    /// The file stem.
+    pub name: String,
+    /// The scene file.
+    pub scene_path: PathBuf,
+    /// `NAME.png` beside it.
+    pub golden_path: PathBuf,
+    /// What is wrong, each naming the file (and where it applies the key and line).
+    pub errors: Vec<String>,
+}
+
 /// A suite: its cases in name order.
 #[derive(Clone, Debug)]
 pub struct Suite {
     /// The suite folder.
     pub root: PathBuf,
-    /// Every `*.toml` scene but the suite file, in name order.
+    /// Every `*.toml` scene but the suite file that could be read, in name order.
     pub cases: Vec<Case>,
+    /// The scenes that could not be read, in name order.
+    pub broken: Vec<Broken>,
     /// What the suite file's `[defaults]` make of the built-in defaults.
     pub defaults: Tolerance,
     /// PNGs in the folder that are no scene's golden and no mask (a scene renamed or
@@ -65,7 +82,9 @@ pub struct Suite {
 }
 
 impl Suite {
-    /// Reads the suite in `root`: every scene, its tolerances and its mask.
+    /// Reads the suite in `root`: every scene, its tolerances and its mask. The
+    /// folder, the suite file or the scene names being wrong is an error; a scene
+    /// that cannot be read is [`Broken`], the others still cases.
     pub fn load(root: &Path) -> Result<Suite, RegressError> {
         let fail = |message: String| RegressError::Suite { path: root.to_path_buf(), message };
         let entries = std::fs::read_dir(root).map_err(|e| fail(format!("cannot read the suite folder: {e}")))?;
@@ -99,45 +118,31 @@ impl Suite {
         file.check_names(names.iter().map(String::as_str))?;
 
         let mut cases = Vec::with_capacity(scenes.len());
+        let mut broken = Vec::new();
         for (scene_path, name) in scenes.into_iter().zip(names) {
-            let origin = scene_path.display().to_string();
-            let text = std::fs::read_to_string(&scene_path)
-                .map_err(|e| SceneError::Io { path: origin.clone(), message: e.to_string() })?;
-            let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
-            let own = match extra.get("regress") {
-                Some(item) => read_scene_table(item, &text, &origin)?,
-                None => Layer::default(),
-            };
-            let (tolerance, mask_at) = file.tolerance(&name, &own, root)?;
-            let mask = match (&tolerance.ignore_mask, mask_at) {
-                (Some(path), Some(at)) => Some(read_mask(path, &at, &scene)?),
-                _ => None,
-            };
-            for warning in scene.warnings() {
-                log::warn!("{}: {warning}", scene_path.display());
+            match load_case(&file, root, scene_path.clone(), name.clone()) {
+                Ok(case) => cases.push(case),
+                Err(e) => broken.push(Broken {
+                    golden_path: root.join(format!("{name}.png")),
+                    name,
+                    scene_path,
+                    errors: vec![e.to_string()],
+                }),
             }
-            cases.push(Case {
-                golden_path: root.join(format!("{name}.png")),
-                driver_goldens: Vec::new(),
-                scene_hash: SceneIdentity::of(&scene).hex(),
-                name,
-                scene_path,
-                scene,
-                tolerance,
-                own_tolerance_keys: own.keys(),
-                mask,
-            });
         }
         pngs.sort();
         let mut unclaimed = Vec::new();
         for png in pngs {
             let stem = png.file_stem().unwrap_or_default().to_string_lossy().into_owned();
-            if cases.iter().any(|c| c.name == stem) {
+            // A broken scene's goldens are still its own, not orphans.
+            let of_broken = |stem: &str| broken.iter().any(|b| b.name == stem);
+            if cases.iter().any(|c| c.name == stem) || of_broken(&stem) {
                 continue;
             }
             let owner = stem.rsplit_once('.').filter(|(_, key)| is_driver_key(key));
             match owner.and_then(|(name, key)| cases.iter_mut().find(|c| c.name == name).map(|c| (c, key))) {
                 Some((case, key)) => case.driver_goldens.push((key.to_owned(), png)),
+                None if owner.is_some_and(|(name, _)| of_broken(name)) => {}
                 None => unclaimed.push(png),
             }
         }
@@ -146,8 +151,39 @@ impl Suite {
         let masks: Vec<PathBuf> =
             cases.iter().filter_map(|c| c.tolerance.ignore_mask.as_deref()).map(canonical).collect();
         let orphans = unclaimed.into_iter().filter(|p| !masks.contains(&canonical(p))).collect();
-        Ok(Suite { root: root.to_path_buf(), cases, defaults: file.defaults(root), orphans })
+        Ok(Suite { root: root.to_path_buf(), cases, broken, defaults: file.defaults(root), orphans })
     }
+}
+
+/// Reads one scene of the suite: the scene, its tolerance and its mask.
+fn load_case(file: &SuiteFile, root: &Path, scene_path: PathBuf, name: String) -> Result<Case, RegressError> {
+    let origin = scene_path.display().to_string();
+    let text = std::fs::read_to_string(&scene_path)
+        .map_err(|e| SceneError::Io { path: origin.clone(), message: e.to_string() })?;
+    let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
+    let own = match extra.get("regress") {
+        Some(item) => read_scene_table(item, &text, &origin)?,
+        None => Layer::default(),
+    };
+    let (tolerance, mask_at) = file.tolerance(&name, &own, root)?;
+    let mask = match (&tolerance.ignore_mask, mask_at) {
+        (Some(path), Some(at)) => Some(read_mask(path, &at, &scene)?),
+        _ => None,
+    };
+    for warning in scene.warnings() {
+        log::warn!("{}: {warning}", scene_path.display());
+    }
+    Ok(Case {
+        golden_path: root.join(format!("{name}.png")),
+        driver_goldens: Vec::new(),
+        scene_hash: SceneIdentity::of(&scene).hex(),
+        name,
+        scene_path,
+        scene,
+        tolerance,
+        own_tolerance_keys: own.keys(),
+        mask,
+    })
 }
 
 /// A scene named like another scene's driver golden (`torus.swiftshader` beside
@@ -263,17 +299,31 @@ mod tests {
         let e = Suite::load(dir.path()).unwrap_err().to_string();
         assert!(e.contains("no scene files (NAME.toml) in the suite folder"), "{e}");
 
+        // A scene's own problem breaks that scene alone: the others are still cases.
+        std::fs::write(dir.path().join("b.toml"), SCENE).unwrap();
+        let broken = |dir: &Path| {
+            let suite = Suite::load(dir).unwrap();
+            assert_eq!(suite.cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["b"]);
+            let [b] = &suite.broken[..] else { panic!("{:?}", suite.broken) };
+            assert_eq!((b.name.as_str(), &b.golden_path), ("a", &dir.join("a.png")));
+            b.errors.join("\n")
+        };
         std::fs::write(dir.path().join("a.toml"), format!("{SCENE}[regres]\nmax_abs = 1\n")).unwrap();
-        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        let e = broken(dir.path());
         assert!(e.contains("a.toml:9: unknown key regres"), "{e}");
 
         std::fs::write(dir.path().join("a.toml"), format!("{SCENE}[regress]\nmax_abs = 1\nignore_mask = \"m.png\"\n"))
             .unwrap();
-        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        let e = broken(dir.path());
         assert!(e.contains("a.toml:11: ignore_mask ") && e.contains("m.png: cannot read"), "{e}");
 
         image::RgbaImage::new(4, 4).save(dir.path().join("m.png")).unwrap();
-        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        let e = broken(dir.path());
         assert!(e.ends_with("m.png: 4x4 but the scene is 8x6"), "{e}");
+
+        // The suite file's problems are the suite's.
+        std::fs::write(dir.path().join("regress.toml"), "[scenes.c]\nmax_abs = 1\n").unwrap();
+        let e = Suite::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("[scenes.c] names no scene of the suite"), "{e}");
     }
 }

@@ -261,6 +261,16 @@ impl Renderer {
         self.gpu.ring.retired_pending()
     }
 
+    /// Checks, without drawing, what [`submit`](Self::submit) would refuse in
+    /// `scene` before it touches the device: a size beyond the device's limit, an
+    /// asset that cannot be loaded or lacks what `variant` needs (assets are loaded
+    /// into the cache, as a render would).
+    pub fn check(&mut self, scene: &Scene, variant: Variant) -> Result<(), RenderError> {
+        self.check_size(scene)?;
+        let assets = self.assets.assets(scene)?;
+        check_assets(scene, &assets, variant)
+    }
+
     /// Records and submits one frame of `scene` drawn as `variant`, and returns at
     /// once. Fails with a usage error if all [`frames_in_flight`](Self::frames_in_flight)
     /// slots hold frames that were not waited for yet.

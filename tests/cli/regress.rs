@@ -333,9 +333,13 @@ fn update_all_rewrites_every_golden_that_would_change_even_an_unreadable_one() {
     std::fs::write(f.golden("missing"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
 
     let o = f.regress(&[], &[]);
-    assert_eq!(o.status.code(), Some(2), "an unreadable golden is an error without --update all\n{}", text(&o));
-    let o = f.regress(&["--update", "changed"], &[]);
-    assert_eq!(o.status.code(), Some(2), "and with --update changed\n{}", text(&o));
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "an unreadable golden is an error of its scene without --update all\n{}",
+        text(&o)
+    );
+    assert!(stdout(&o).contains("ERROR   missing: could not run: "), "{}", text(&o));
 
     let o = f.regress(&["--update", "all"], &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
@@ -351,6 +355,19 @@ fn update_all_rewrites_every_golden_that_would_change_even_an_unreadable_one() {
     let before = f.snapshot();
     let o = f.regress(&["--update", "all"], &[]);
     assert!(stdout(&o).contains("5 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
+    assert_eq!(f.snapshot(), before);
+
+    // Only --update all replaces an unreadable golden; --update changed leaves it
+    // (an error of its scene) and the others, which need nothing.
+    std::fs::write(f.golden("missing"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
+    let before = f.snapshot();
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(1), "and with --update changed\n{}", text(&o));
+    assert!(
+        stdout(&o).contains("4 passed, 0 failed, 0 missing golden, 0 written, 1 error (could not run)"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(f.snapshot(), before);
 }
 
@@ -474,57 +491,249 @@ fn a_failure_says_when_the_golden_was_made_on_another_device_or_from_another_sce
 }
 
 #[test]
-fn a_corrupt_golden_a_bad_scene_or_a_bad_tolerance_is_an_error_naming_the_file_and_nothing_is_rendered() {
-    let f = Fixture::new(&[("a", plain_scene())]);
+fn a_corrupt_golden_or_a_bad_scene_is_an_error_of_its_scene_and_a_bad_suite_file_an_error_of_the_run() {
+    let f = Fixture::new(&[("a", plain_scene()), ("ok", plain_scene())]);
+    make_goldens(&f);
     std::fs::write(f.golden("a"), b"\x89PNG\r\n\x1a\nnot much more").unwrap();
     let o = f.regress(&[], &[]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    let want = format!("bumpmap: error: {}: not a readable golden image: invalid PNG", f.golden("a").display());
-    assert!(stderr(&o).contains(&want), "{}", text(&o));
-    assert!(!f.out().join("summary.txt").exists(), "an error stops before the run");
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let want =
+        format!("ERROR   a: could not run: {}: not a readable golden image: invalid PNG", f.golden("a").display());
+    assert!(stdout(&o).contains(&want), "{}", text(&o));
+    assert!(stdout(&o).contains("ok      ok: passed"), "the other scene still gets its verdict\n{}", text(&o));
+    let summary = std::fs::read_to_string(f.out().join("summary.txt")).unwrap();
+    assert!(
+        summary.ends_with("2 scenes: 1 passed, 0 failed, 0 missing golden, 1 error (could not run)\n"),
+        "{summary}"
+    );
 
     std::fs::write(f.golden("a"), "version https://git-lfs.github.com/spec/v1\noid sha256:0\nsize 1\n").unwrap();
     let o = f.regress(&[], &[]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(1));
     assert!(
-        stderr(&o).contains("a.png: a Git LFS pointer, not a PNG: fetch the goldens with `git lfs pull`"),
+        stdout(&o).contains("a.png: a Git LFS pointer, not a PNG: fetch the goldens with `git lfs pull`"),
         "{}",
         text(&o)
     );
     std::fs::remove_file(f.golden("a")).unwrap();
 
+    // (scene file, suite file, message, exit status): a scene's own problem is its
+    // error (1); the suite file's is the run's (2).
     let cases = [
-        (plain_scene().replace("period = 0.15", "period = 0"), None, "a.toml:23: bump.period = 0 is out of range"),
+        (plain_scene().replace("period = 0.15", "period = 0"), None, "a.toml:23: bump.period = 0 is out of range", 1),
         (
             scene(0.01, 20.0, "\n[regress]\nthreshhold = 0.2\n"),
             None,
             "a.toml:30: unknown key regress.threshhold (did you mean regress.threshold?)",
+            1,
         ),
         (
             plain_scene(),
             Some("[defaults]\nmax_abs = 300\n"),
             "regress.toml:2: defaults.max_abs = 300 is out of range: must be in 0..=255",
+            2,
         ),
         (
             plain_scene(),
             Some("[scenes.b]\nmax_abs = 3\n"),
             "regress.toml:1: [scenes.b] names no scene of the suite (no b.toml)",
+            2,
         ),
     ];
-    for (scene_text, suite_file, want) in cases {
+    for (scene_text, suite_file, want, code) in cases {
         f.write_scene("a", &scene_text);
         match suite_file {
             Some(t) => std::fs::write(f.suite().join("regress.toml"), t).unwrap(),
             None => drop(std::fs::remove_file(f.suite().join("regress.toml"))),
         }
         let o = f.regress(&[], &[]);
-        assert_eq!(o.status.code(), Some(2), "{want}\n{}", text(&o));
-        assert!(stderr(&o).contains(want), "want {want}\n{}", text(&o));
+        assert_eq!(o.status.code(), Some(code), "{want}\n{}", text(&o));
+        let said = if code == 1 { stdout(&o) } else { stderr(&o) };
+        assert!(said.contains(want), "want {want}\n{}", text(&o));
+        if code == 1 {
+            assert!(stdout(&o).contains("ok      ok: passed"), "{}", text(&o));
+        }
     }
+    std::fs::remove_file(f.suite().join("regress.toml")).unwrap();
     std::fs::remove_file(f.suite().join("a.toml")).unwrap();
+    std::fs::remove_file(f.suite().join("ok.toml")).unwrap();
     let o = f.regress(&[], &[]);
     assert_eq!(o.status.code(), Some(2), "an empty suite is not a pass");
     assert!(stderr(&o).contains("no scene files (NAME.toml) in the suite folder"), "{}", text(&o));
+}
+
+/// A scene naming a mesh file that is not there.
+fn scene_with_missing_asset() -> String {
+    plain_scene().replace("shape = \"plane\"\nsubdivisions = 6", "shape = \"obj\"\npath = \"gone.obj\"")
+}
+
+#[test]
+fn one_run_names_every_broken_scene_in_the_summary_junit_and_report_and_removes_stale_outputs_first() {
+    // Before this, the first bad file stopped the run with exit 2, no verdicts and
+    // no outputs, and an earlier run's summary.txt stayed in --out.
+    let f = Fixture::new(&[("good", plain_scene()), ("corrupt", plain_scene()), ("fails", plain_scene())]);
+    make_goldens(&f);
+    std::fs::write(f.golden("corrupt"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
+    tamper(&f.golden("fails"), paint_block);
+    f.write_scene("badscene", &plain_scene().replace("width = 48", "width = -1"));
+    std::fs::write(f.golden("badscene"), b"not a png either").unwrap();
+    f.write_scene("badmask", &scene(0.01, 20.0, "\n[regress]\nignore_mask = \"mask.png\"\n"));
+    RgbaImage::new(4, 4).save(f.suite().join("mask.png")).unwrap();
+    f.write_scene("noasset", &scene_with_missing_asset());
+    let (junit, report) = (f.dir.path().join("ci/junit.xml"), f.dir.path().join("report"));
+    std::fs::create_dir_all(f.out()).unwrap();
+    std::fs::create_dir_all(&report).unwrap();
+    std::fs::create_dir_all(junit.parent().unwrap()).unwrap();
+    for stale in [f.out().join("summary.txt"), junit.clone(), report.join("index.html")] {
+        std::fs::write(stale, "stale, from an earlier run").unwrap();
+    }
+    let before = f.snapshot();
+    let o = f.regress(&["--junit", junit.to_str().unwrap(), "--report", report.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(1), "scene errors exit 1, as failures do\n{}", text(&o));
+    assert_eq!(f.snapshot(), before, "nothing written into the suite");
+    let out = stdout(&o);
+    let errors = [
+        ("badmask", "mask.png: 4x4 but the scene is 48x32".to_owned()),
+        ("badscene", "badscene.toml:1: width = -1".to_owned()),
+        ("badscene", format!("{}: not a readable golden image", f.golden("badscene").display())),
+        ("corrupt", format!("{}: not a readable golden image", f.golden("corrupt").display())),
+        ("noasset", "gone.obj: cannot read".to_owned()),
+    ];
+    for (name, want) in &errors {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("ERROR   {name}: could not run: ")))
+            .unwrap_or_else(|| panic!("{name}\n{out}"));
+        assert!(line.contains(want.as_str()), "{name}: want {want}\n{line}");
+    }
+    assert!(out.contains("ok      good: passed"), "{out}");
+    assert!(out.contains("FAIL    fails: 16 pixels mismatched"), "{out}");
+    let totals = "6 scenes: 1 passed, 1 failed, 0 missing golden, 4 errors (could not run)";
+    assert!(out.contains(totals), "{out}");
+
+    let summary = std::fs::read_to_string(f.out().join("summary.txt")).unwrap();
+    assert!(!summary.contains("stale"), "{summary}");
+    let names: Vec<&str> = summary.lines().skip(1).filter_map(|l| l.split_once(':')).map(|(n, _)| n).collect();
+    assert_eq!(
+        names,
+        ["badmask", "badscene", "corrupt", "fails", "good", "noasset", "6 scenes"],
+        "name order\n{summary}"
+    );
+    for (_, want) in &errors {
+        assert!(summary.contains(want.as_str()), "{want}\n{summary}");
+    }
+
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
+    let root = doc.root_element();
+    assert_eq!(
+        (root.attribute("tests"), root.attribute("failures"), root.attribute("errors")),
+        (Some("6"), Some("1"), Some("4"))
+    );
+    let mut kinds = BTreeMap::new();
+    for case in doc.descendants().filter(|n| n.has_tag_name("testcase")) {
+        let kind = case.children().find(|n| n.has_tag_name("error") || n.has_tag_name("failure"));
+        let kind =
+            kind.map_or("passed".to_owned(), |n| format!("{} {}", n.tag_name().name(), n.attribute("type").unwrap()));
+        kinds.insert(case.attribute("name").unwrap().to_owned(), kind);
+    }
+    let want: BTreeMap<String, String> = [
+        ("badmask", "error could not run"),
+        ("badscene", "error could not run"),
+        ("corrupt", "error could not run"),
+        ("fails", "failure regression"),
+        ("good", "passed"),
+        ("noasset", "error could not run"),
+    ]
+    .into_iter()
+    .map(|(a, b)| (a.to_owned(), b.to_owned()))
+    .collect();
+    assert_eq!(kinds, want);
+
+    let html = std::fs::read_to_string(report.join("index.html")).unwrap();
+    assert_eq!(html.matches("data-status=\"error\"").count(), 4, "a row per broken scene");
+    assert!(html.contains("<span class=\"chip error\">4 could not run</span>"), "a chip counting them");
+    assert!(html.contains("Could not run <span class=\"count\">4</span>"));
+    let dom = chromium_dom(&report.join("index.html"));
+    assert!(dom.contains("data-images=\"loaded "), "the page loads whole in Chromium");
+
+    // Fixed, the rerun passes and leaves no artifact of the errors behind.
+    std::fs::remove_file(f.golden("badscene")).unwrap();
+    for name in ["badscene", "badmask", "noasset"] {
+        std::fs::remove_file(f.suite().join(format!("{name}.toml"))).unwrap();
+    }
+    std::fs::remove_file(f.golden("corrupt")).unwrap();
+    std::fs::remove_file(f.suite().join("mask.png")).unwrap();
+    let o = f.regress(&["--update", "changed"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(common::files_in(&f.out()), ["summary.txt"], "the failures' artifacts of the last run are gone");
+}
+
+#[test]
+fn colliding_or_unwritable_outputs_are_refused_before_anything_is_rendered() {
+    let f = Fixture::new(&[("a", plain_scene())]);
+    let o = f.regress(&["--junit", f.out().join("summary.txt").to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let want = format!(
+        "{}: --junit would overwrite the summary that --out writes there",
+        f.out().join("summary.txt").display()
+    );
+    assert!(stderr(&o).contains(&want), "{}", text(&o));
+    assert!(!stdout(&o).contains("scenes on"), "refused before the device is opened\n{}", text(&o));
+    // Another spelling of the same file is the same file.
+    let report = f.dir.path().join("report");
+    let spelled = format!("{}/../report/./index.html", f.o());
+    let o = f.regress(&["--report", report.to_str().unwrap(), "--junit", &spelled], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("--junit would overwrite the report page that --report writes there"), "{}", text(&o));
+    let o = f.regress(&["--junit", f.o().as_str()], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("--junit is a folder; give a file path"), "{}", text(&o));
+
+    // A read-only file system (root ignores permission bits, so a read-only mount).
+    let ro = ReadOnlyMount::new(&f.dir.path().join("ro"));
+    for option in ["--out", "--report", "--junit"] {
+        let path = ro.path.join("x");
+        let (s, p) = (f.s(), path.display().to_string());
+        let o = if option == "--out" {
+            common::bumpmap(&["regress", s.as_str(), "--out", p.as_str()])
+        } else {
+            f.regress(&[option, p.as_str()], &[])
+        };
+        assert_eq!(o.status.code(), Some(2), "{option}\n{}", text(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains(&format!("bumpmap: error: {option} ")) && e.contains("Read-only file system"),
+            "{option}\n{e}"
+        );
+        assert!(!stdout(&o).contains("scenes on"), "{option}: refused before any render\n{}", text(&o));
+    }
+    // A path through a file.
+    std::fs::write(f.dir.path().join("file"), "").unwrap();
+    let o = f.regress(&["--report", f.dir.path().join("file/report").to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(stderr(&o).contains("cannot create the folder"), "{}", text(&o));
+}
+
+/// A read-only tmpfs mounted at `path` (the tests run as root, as the quick start
+/// does), unmounted when dropped.
+struct ReadOnlyMount {
+    path: PathBuf,
+}
+
+impl ReadOnlyMount {
+    fn new(path: &Path) -> ReadOnlyMount {
+        std::fs::create_dir_all(path).unwrap();
+        let o = Command::new("mount").args(["-t", "tmpfs", "-o", "size=1m,ro", "tmpfs"]).arg(path).output().unwrap();
+        assert!(o.status.success(), "mounting a tmpfs needs root (the quick start runs as root): {}", text(&o));
+        ReadOnlyMount { path: path.to_path_buf() }
+    }
+}
+
+impl Drop for ReadOnlyMount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.path).status();
+    }
 }
 
 #[test]
@@ -738,6 +947,7 @@ fn an_interrupted_update_leaves_every_golden_old_or_new_and_never_damaged() {
             _ => {
                 assert_eq!(output.status.code(), Some(143), "{}", text(&output));
                 assert!(stderr(&output).contains("interrupted by SIGTERM"), "{}", text(&output));
+                assert!(stderr(&output).contains("written; each golden is whole, old or new"), "{}", text(&output));
             }
         }
         let now = f.snapshot();
@@ -812,7 +1022,8 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
 
 /// The three artifacts of a failed scene, as RGBA.
 fn artifacts(f: &Fixture, name: &str) -> [RgbaImage; 3] {
-    ["actual", "expected", "diff"].map(|kind| image::open(f.out().join(format!("{name}-{kind}.png"))).unwrap().to_rgba8())
+    ["actual", "expected", "diff"]
+        .map(|kind| image::open(f.out().join(format!("{name}-{kind}.png"))).unwrap().to_rgba8())
 }
 
 #[test]
@@ -842,11 +1053,17 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
     let b = crate::common::webdriver::Browser::start(1400, 1000);
     b.goto(&format!("file://{}", report.join("index.html").display()));
     let ready = b.wait_for("three viewers", 30.0, "const v = [...document.querySelectorAll('.bmv')].map(e => e.dataset.viewer); return v.length === 3 && v.every(s => s && s.startsWith('ready')) ? v : null;");
-    assert_eq!(ready, json!(["ready 3", "ready 3", "ready 4"]), "block, faint: expected, actual, diff; masked: and its mask");
+    assert_eq!(
+        ready,
+        json!(["ready 3", "ready 3", "ready 4"]),
+        "block, faint: expected, actual, diff; masked: and its mask"
+    );
 
     // block: opens on pixelmatch's diff; each tab shows its file, pixel for pixel.
     let [actual, expected, diff] = artifacts(&f, "block");
-    let mode = |b: &crate::common::webdriver::Browser, v: &str| b.run(&format!("return document.querySelector('#viewer-{v}').dataset.mode;"), json!([]));
+    let mode = |b: &crate::common::webdriver::Browser, v: &str| {
+        b.run(&format!("return document.querySelector('#viewer-{v}').dataset.mode;"), json!([]))
+    };
     assert_eq!(mode(&b, "block"), "diff");
     let pane = |v: &str, id: &str| format!("#viewer-{v} .bmv-pane[data-image='{id}']");
     let d = drawn(&b, &pane("block", "diff"));
@@ -863,7 +1080,13 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
     }
     b.click(&b.find("#viewer-block [data-mode='slider']"));
     let s = drawn(&b, "#viewer-block .bmv-pane[data-swipe]");
-    let split = b.run("return Number(document.querySelector('#viewer-block .bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([])).as_u64().unwrap() as u32;
+    let split = b
+        .run(
+            "return Number(document.querySelector('#viewer-block .bmv-pane[data-swipe] .bmv-frame').dataset.split);",
+            json!([]),
+        )
+        .as_u64()
+        .unwrap() as u32;
     s.assert_shows(&expected, 0..split, "slider, left");
     s.assert_shows(&actual, split..s.canvas.width(), "slider, right");
 
@@ -884,7 +1107,11 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
             let is_grey = p[0] == p[1] && p[1] == p[2];
             assert_eq!(!is_grey, changed, "({x}, {y}) changed {changed} but drawn {p:?}");
             assert!(!changed || p[0] > 200, "a 3-level change is drawn bright: {p:?}");
-            if changed { coloured += 1 } else { grey += 1 }
+            if changed {
+                coloured += 1
+            } else {
+                grey += 1
+            }
         }
     }
     assert!(coloured as f64 >= 100.0 * d.zoom * d.zoom && grey > coloured, "{coloured} coloured, {grey} grey");
@@ -1198,4 +1425,38 @@ fn the_project_suite_passes_on_both_drivers_and_its_tolerances_fail_each_real_ch
             );
         }
     }
+}
+
+#[test]
+fn an_interrupted_run_without_update_says_no_golden_was_written() {
+    // Before: "every golden written so far is complete", on a run that writes none.
+    let scenes: Vec<(String, String)> =
+        (0..40).map(|i| (format!("s{i:02}"), sized_scene(256, 256, 0.01 + 0.001 * i as f64, 20.0, ""))).collect();
+    let scenes: Vec<(&str, String)> = scenes.iter().map(|(n, t)| (n.as_str(), t.clone())).collect();
+    let f = Fixture::new(&scenes);
+    let before = f.snapshot();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(["regress", f.s().as_str(), "--out", f.o().as_str()])
+        .env_remove("CI")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(child.stdout.take().unwrap()));
+    // The header, then the first scene's verdict.
+    for _ in 0..2 {
+        lines.next().expect("a line").unwrap();
+    }
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let output = child.wait_with_output().unwrap();
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(143), "{err}\n{rest:?}");
+    assert!(
+        err.contains("interrupted by SIGTERM: ")
+            && err.contains(" of 40 scenes checked; no golden was written (no --update)"),
+        "{err}"
+    );
+    assert!(!err.contains("every golden written"), "{err}");
+    assert_eq!(f.snapshot(), before);
 }
