@@ -140,12 +140,13 @@ fn run(cli: Cli) -> Result<Outcome> {
 
 /// Test support: the command's tests drive it into the paths of a failing device.
 /// `BUMPMAP_INJECT_DEVICE_LOST=N` loses the device at frame N, or
-/// `BUMPMAP_INJECT_HANG=N` hangs frame N (see `bumpmap::gpu::fault`), of the first
-/// device the command opens.
+/// `BUMPMAP_INJECT_HANG=N` hangs frame N, or `BUMPMAP_INJECT_ALLOCATION_FAILURE=N`
+/// fails memory allocation N (see `bumpmap::gpu::fault`), of the first device the
+/// command opens.
 fn inject_faults() -> Result<()> {
     let frame = |name: &str| match std::env::var(name) {
         Ok(value) => {
-            value.trim().parse().map(Some).map_err(|_| anyhow::anyhow!("{name}={value}: expected a frame number"))
+            value.trim().parse().map(Some).map_err(|_| anyhow::anyhow!("{name}={value}: expected a 0-based number"))
         }
         Err(_) => Ok(None),
     };
@@ -154,6 +155,9 @@ fn inject_faults() -> Result<()> {
     }
     if let Some(frame) = frame("BUMPMAP_INJECT_HANG")? {
         fault::inject(Fault::Hang { frame });
+    }
+    if let Some(allocation) = frame("BUMPMAP_INJECT_ALLOCATION_FAILURE")? {
+        fault::inject(Fault::AllocationFails { allocation });
     }
     Ok(())
 }

@@ -39,7 +39,7 @@ impl Buffer {
         ctx.set_name(handle, name);
         // SAFETY: `handle` was just created on `ctx.device`.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(handle) };
-        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocation = ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location,

@@ -231,6 +231,8 @@ pub(crate) struct Context {
     pub(crate) wait_timeout: Duration,
     /// A test's injected fault ([`fault`]); `None` in every real run.
     pub(crate) fault: Option<Fault>,
+    /// Memory allocations made so far (what [`Fault::AllocationFails`] counts).
+    allocations: u64,
     debug_names: Option<ash::ext::debug_utils::Device>,
     validation_active: bool,
     /// Declared last: dropped after `Drop for Context` has destroyed the device.
@@ -310,6 +312,7 @@ impl Context {
             direct_readback,
             wait_timeout: options.wait_timeout,
             fault,
+            allocations: 0,
             debug_names,
             validation_active: plan.layer,
             base,
@@ -378,6 +381,22 @@ impl Context {
 
     pub(crate) fn allocator(&mut self) -> &mut Allocator {
         self.allocator.as_mut().expect("allocator lives until Drop")
+    }
+
+    /// Allocates memory for an image or buffer: every allocation of the layer goes
+    /// through here, counted, so that a test can make one fail
+    /// ([`Fault::AllocationFails`]).
+    pub(crate) fn allocate(
+        &mut self,
+        desc: &gpu_allocator::vulkan::AllocationCreateDesc<'_>,
+    ) -> Result<gpu_allocator::vulkan::Allocation, gpu_allocator::AllocationError> {
+        let index = self.allocations;
+        self.allocations += 1;
+        log::debug!("allocation {index}: {} ({} bytes)", desc.name, desc.requirements.size);
+        if self.fault == Some(Fault::AllocationFails { allocation: index }) {
+            return Err(gpu_allocator::AllocationError::OutOfMemory);
+        }
+        self.allocator().allocate(desc)
     }
 
     /// The names of the allocations still live (empty when nothing leaked).

@@ -13,7 +13,8 @@
 
 use std::cell::Cell;
 
-/// What goes wrong, and at which frame (the 0-based submission index of the ring).
+/// What goes wrong, and at which frame (the 0-based submission index of the ring)
+/// or allocation.
 #[doc(hidden)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fault {
@@ -22,6 +23,11 @@ pub enum Fault {
     /// This frame is recorded but never reaches the queue, as if the device hung on
     /// it: its fence is never signalled, so the real wait runs into its bound.
     Hang { frame: u64 },
+    /// The allocation with this 0-based index, counting every memory allocation
+    /// the context makes (images, buffers) in order, fails as if device memory ran
+    /// out (gpu-allocator's `OutOfMemory`). Each allocation is logged at debug
+    /// level with its index, so a test can aim at one.
+    AllocationFails { allocation: u64 },
 }
 
 thread_local! {

@@ -79,7 +79,7 @@ impl Image {
         let mut image = Image { handle, view: vk::ImageView::null(), allocation: None, name: name.to_string() };
         // SAFETY: `handle` was just created on `ctx.device`.
         let requirements = unsafe { ctx.device.get_image_memory_requirements(handle) };
-        let allocated = ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocated = ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location,

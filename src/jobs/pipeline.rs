@@ -215,6 +215,19 @@ type WriteFrame = dyn Fn(&Plan, &PngOptions, &Task) -> Result<(), OutputError> +
 /// A frame's PNG, with its record, written atomically under its plan name.
 fn write_frame(plan: &Plan, png: &PngOptions, task: &Task) -> Result<(), OutputError> {
     let path = plan.path(&plan.image(task.index));
+    // Writing creates missing folders (patterns have subfolders), so an output
+    // folder removed while the job runs would come back without the frames and the
+    // manifest it held, and the job would end as if complete: stop instead.
+    let folder = plan.folder();
+    if !folder.as_os_str().is_empty() && !folder.is_dir() {
+        return Err(OutputError {
+            path,
+            message: format!(
+                "the output folder {} was removed while the job ran; rerun the command to render it again",
+                folder.display()
+            ),
+        });
+    }
     let pixels = Pixels { width: task.width, height: task.height, color: ColorType::Rgb, bytes: &task.pixels };
     png_io::write_png(&path, &pixels, png, &task.record)
 }

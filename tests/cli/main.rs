@@ -11,6 +11,7 @@ mod commands;
 mod compare;
 mod diff;
 mod docs;
+mod faults;
 mod jobs;
 mod regress;
 mod serve;

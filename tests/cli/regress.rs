@@ -691,7 +691,7 @@ fn colliding_or_unwritable_outputs_are_refused_before_anything_is_rendered() {
     assert!(stderr(&o).contains("--junit is a folder; give a file path"), "{}", text(&o));
 
     // A read-only file system (root ignores permission bits, so a read-only mount).
-    let ro = ReadOnlyMount::new(&f.dir.path().join("ro"));
+    let ro = common::Tmpfs::new(&f.dir.path().join("ro"), "size=1m,ro");
     for option in ["--out", "--report", "--junit"] {
         let path = ro.path.join("x");
         let (s, p) = (f.s(), path.display().to_string());
@@ -713,27 +713,6 @@ fn colliding_or_unwritable_outputs_are_refused_before_anything_is_rendered() {
     let o = f.regress(&["--report", f.dir.path().join("file/report").to_str().unwrap()], &[]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("cannot create the folder"), "{}", text(&o));
-}
-
-/// A read-only tmpfs mounted at `path` (the tests run as root, as the quick start
-/// does), unmounted when dropped.
-struct ReadOnlyMount {
-    path: PathBuf,
-}
-
-impl ReadOnlyMount {
-    fn new(path: &Path) -> ReadOnlyMount {
-        std::fs::create_dir_all(path).unwrap();
-        let o = Command::new("mount").args(["-t", "tmpfs", "-o", "size=1m,ro", "tmpfs"]).arg(path).output().unwrap();
-        assert!(o.status.success(), "mounting a tmpfs needs root (the quick start runs as root): {}", text(&o));
-        ReadOnlyMount { path: path.to_path_buf() }
-    }
-}
-
-impl Drop for ReadOnlyMount {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg(&self.path).status();
-    }
 }
 
 #[test]

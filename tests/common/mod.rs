@@ -323,3 +323,77 @@ pub fn files_in(dir: &std::path::Path) -> Vec<String> {
     names.sort();
     names
 }
+
+/// A small tmpfs mounted at a folder for the life of the value: a full disk or a
+/// read-only file system made on purpose. The tests run as root (as the quick
+/// start does), so mounting must work: it panics saying so if it does not.
+pub struct Tmpfs {
+    /// Where it is mounted.
+    pub path: std::path::PathBuf,
+}
+
+impl Tmpfs {
+    /// Mounts a tmpfs with `options` (e.g. `size=200k` or `size=1m,ro`) at `path`,
+    /// creating the folder.
+    pub fn new(path: &std::path::Path, options: &str) -> Tmpfs {
+        std::fs::create_dir_all(path).unwrap();
+        let o = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", options, "tmpfs"])
+            .arg(path)
+            .output()
+            .expect("run mount");
+        assert!(
+            o.status.success(),
+            "mounting a tmpfs at {} needs root (the tests run as root, as the quick start does): {}",
+            path.display(),
+            stderr(&o)
+        );
+        Tmpfs { path: path.to_path_buf() }
+    }
+
+    /// Remounts it with `options` (`size=8m`, `ro`, `rw`), retrying while it is
+    /// busy (a file open for writing keeps tmpfs from turning read-only).
+    pub fn remount(&self, options: &str) {
+        let start = std::time::Instant::now();
+        loop {
+            let o = std::process::Command::new("mount")
+                .args(["-o", &format!("remount,{options}")])
+                .arg(&self.path)
+                .output()
+                .expect("run mount");
+            if o.status.success() {
+                return;
+            }
+            assert!(start.elapsed().as_secs() < 20, "cannot remount {} {options}: {}", self.path.display(), stderr(&o));
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg("-l").arg(&self.path).status();
+    }
+}
+
+/// Every PNG under `dir` (recursively) decodes whole, and no temporary file
+/// (`*.tmp`) is left; returns the PNGs' names, sorted.
+pub fn whole_pngs(dir: &std::path::Path) -> Vec<String> {
+    let mut pngs = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(!name.ends_with(".tmp"), "a temporary file left: {}", path.display());
+            if path.is_dir() {
+                stack.push(path);
+            } else if name.ends_with(".png") {
+                image::open(&path).unwrap_or_else(|e| panic!("{}: not a whole PNG: {e}", path.display()));
+                pngs.push(name);
+            }
+        }
+    }
+    pngs.sort();
+    pngs
+}
