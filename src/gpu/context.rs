@@ -495,7 +495,10 @@ fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, 
     if sync_validation {
         extensions.push(ash::ext::validation_features::NAME.as_ptr());
     }
-    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    // Synchronization validation and the best-practices checks (whose driver-
+    // specific noise `validation::ignored` filters by message ID).
+    let enables =
+        [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION, vk::ValidationFeatureEnableEXT::BEST_PRACTICES];
     let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
     // The same messenger settings serve vkCreateInstance/vkDestroyInstance (chained
     // here) and everything in between (the messenger created below).

@@ -45,7 +45,7 @@ pub use context::{
 pub use error::GpuError;
 pub use frames::{Ticket, DEFAULT_FRAMES_IN_FLIGHT, MAX_FRAMES_IN_FLIGHT};
 pub use target::Pixels;
-pub use validation::{Validation, ValidationMonitor};
+pub use validation::{validation_failures_in_process, Validation, ValidationMonitor, IGNORED_MESSAGES};
 
 pub(crate) use context::{Context, ContextOptions};
 pub(crate) use conv::{VertexFormat, Winding};

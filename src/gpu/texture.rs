@@ -348,7 +348,11 @@ fn upload(ctx: &mut Context, name: &str, textures: &[Texture], descs: [&TextureD
         })
         .collect();
     // RAW: every later frame's fragment shader samples what the copies wrote (later
-    // submissions on this queue are in the barrier's second scope).
+    // submissions on this queue are in the barrier's second scope). SHADER_READ,
+    // which includes synchronization2's SHADER_SAMPLED_READ: the best-practices
+    // layer of 1.3.239 (Debian 12) knows only the Vulkan 1.0 access bits for
+    // SHADER_READ_ONLY_OPTIMAL and warns of the narrower one
+    // (BestPractices-ImageBarrierAccessLayout).
     let to_shader: Vec<_> = images
         .iter()
         .map(|&(i, n)| {
@@ -356,7 +360,7 @@ fn upload(ctx: &mut Context, name: &str, textures: &[Texture], descs: [&TextureD
                 i,
                 n,
                 (S::COPY, A::TRANSFER_WRITE, L::TRANSFER_DST_OPTIMAL),
-                (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ, L::SHADER_READ_ONLY_OPTIMAL),
+                (S::FRAGMENT_SHADER, A::SHADER_READ, L::SHADER_READ_ONLY_OPTIMAL),
             )
         })
         .collect();

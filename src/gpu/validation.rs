@@ -16,12 +16,53 @@ pub enum Validation {
     /// Load no layer (the library's default; fastest).
     #[default]
     Off,
-    /// Require the layer with synchronization validation, or fail to start; any
-    /// validation error fails the frame that produced it (`--validate`, tests).
+    /// Require the layer with synchronization validation and the best-practices
+    /// checks, or fail to start; any validation error or warning (but those
+    /// [`IGNORED_MESSAGES`] lists) fails the frame that produced it (`--validate`, tests).
     Required,
 }
 
 pub(crate) const LAYER_NAME: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Best-practices messages that are not counted, by message ID, each with why.
+/// Everything else the layer warns of counts as a failure.
+pub const IGNORED_MESSAGES: [(&str, &str); 4] = [
+    (
+        "UNASSIGNED-BestPractices-vkCreateInstance-specialuse-extension-debugging",
+        "VK_EXT_debug_utils and VK_EXT_validation_features are enabled only when validating, which is the \
+         debugging use they are meant for",
+    ),
+    (
+        "UNASSIGNED-BestPractices-vkAllocateMemory-small-allocation",
+        "every buffer is a dedicated allocation on purpose (src/gpu/buffer.rs: it starts at offset 0, so \
+         flushing and invalidating non-coherent memory is a whole-range call); there are a handful (a \
+         uniform buffer per frame slot, the mesh, the material upload), made once, not per frame",
+    ),
+    (
+        "UNASSIGNED-BestPractices-vkBindMemory-small-dedicated-allocation",
+        "the same dedicated buffers, seen at vkBindBufferMemory",
+    ),
+    (
+        "UNASSIGNED-BestPractices-vkCreateCommandPool-command-buffer-reset",
+        "each frame slot's command buffer is reset alone while the other slots' are in flight; a pool per \
+         slot reset whole would do the same work",
+    ),
+];
+
+/// Whether the message with this ID is one of [`IGNORED_MESSAGES`].
+fn ignored(id: &str) -> bool {
+    IGNORED_MESSAGES.iter().any(|(ignored, _)| *ignored == id)
+}
+
+/// Validation failures counted in this process, by every context together (what
+/// a test suite asserts to be zero at the end of each test); never reset.
+static REPORTED: AtomicUsize = AtomicUsize::new(0);
+
+/// The validation errors and warnings (and teardown leaks) counted so far in
+/// this process, by every context together.
+pub fn validation_failures_in_process() -> usize {
+    REPORTED.load(Ordering::SeqCst)
+}
 
 /// What the layer reported that fails a frame under `Validation::Required`.
 #[derive(Default)]
@@ -68,6 +109,7 @@ impl ValidationLog {
     }
 
     fn record_error(&self, message: String) {
+        REPORTED.fetch_add(1, Ordering::SeqCst);
         self.errors.fetch_add(1, Ordering::SeqCst);
         self.total.fetch_add(1, Ordering::SeqCst);
         for list in [&self.first_errors, &self.all_errors] {
@@ -92,19 +134,31 @@ pub(crate) unsafe extern "system" fn debug_callback(
     }
     // SAFETY: the layer passes a valid callback-data struct for the call's duration.
     let data = unsafe { &*data };
+    let id = if data.p_message_id_name.is_null() {
+        String::new()
+    } else {
+        // SAFETY: p_message_id_name is a NUL-terminated string owned by the layer.
+        unsafe { CStr::from_ptr(data.p_message_id_name) }.to_string_lossy().into_owned()
+    };
     let message = if data.p_message.is_null() {
         String::from("(no message)")
     } else {
         // SAFETY: p_message is a NUL-terminated string owned by the layer.
         unsafe { CStr::from_ptr(data.p_message) }.to_string_lossy().into_owned()
     };
-    // Errors, and warnings from the validation checks themselves (not the loader's
-    // general chatter), count as failures.
-    let counts = severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
-        || (severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING)
-            && types.contains(vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION));
-    if counts {
-        log::error!("vulkan {types:?}: {message}");
+    // Errors, and warnings from the validation and best-practices checks
+    // themselves (not the loader's general chatter), count as failures, but the
+    // best-practices messages IGNORED lists.
+    let counts = !ignored(&id)
+        && (severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
+            || (severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING)
+                && types.intersects(
+                    vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )));
+    if ignored(&id) {
+        log::debug!("vulkan {types:?} [{id}] (ignored, see validation::IGNORED_MESSAGES): {message}");
+    } else if counts {
+        log::error!("vulkan {types:?} [{id}]: {message}");
         if !user_data.is_null() {
             // SAFETY: user_data is the context's shared ValidationLog (see above).
             unsafe { &*(user_data as *const ValidationLog) }.record_error(message);

@@ -16,4 +16,5 @@ mod jobs;
 mod regress;
 mod serve;
 mod slurm;
+mod soak;
 mod viewer;

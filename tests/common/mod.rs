@@ -21,14 +21,33 @@ macro_rules! on_each_driver {
         mod $name {
             #[test]
             fn llvmpipe() {
-                super::$name(&bumpmap::gpu::drivers::LAVAPIPE)
+                super::$name(&bumpmap::gpu::drivers::LAVAPIPE);
+                $crate::common::no_validation_failures();
             }
             #[test]
             fn swiftshader() {
-                super::$name(&bumpmap::gpu::drivers::SWIFTSHADER)
+                super::$name(&bumpmap::gpu::drivers::SWIFTSHADER);
+                $crate::common::no_validation_failures();
             }
         }
     };
+}
+
+/// Asserts, after a GPU test, that the validation layer (with synchronization
+/// validation and best practices) and the allocator's leak check have counted
+/// nothing in this process so far, every renderer's teardown included, and
+/// prints the count (`--nocapture` shows it). Tests share the process, so a
+/// message fails the test that made it or one that ends after it: the suite
+/// passes only with none at all.
+pub fn no_validation_failures() {
+    let n = bumpmap::gpu::validation_failures_in_process();
+    println!("validation messages counted in this process: {n}");
+    assert_eq!(
+        n,
+        0,
+        "validation messages counted (see the log lines above); ignored by ID: {:?}",
+        bumpmap::gpu::IGNORED_MESSAGES.map(|(id, _)| id)
+    );
 }
 
 /// Renderer options on `driver` with the validation layer required.
