@@ -177,7 +177,17 @@ pub fn run(
     if todo.is_empty() {
         progress.start(report.shard_images, report.present);
     } else {
-        render(plan, options, &todo, progress, stop, &mut report, &write_frame)?;
+        // A resumable job's folder holds its manifest from the start: one removed
+        // while the job runs must stop it (write_frame would recreate it, without
+        // the frames before and the manifest, and the job would end as if whole).
+        let resume = options.resume;
+        let write = move |plan: &Plan, png: &PngOptions, task: &Task| {
+            if resume {
+                check_folder(plan, task)?;
+            }
+            write_frame(plan, png, task)
+        };
+        render(plan, options, &todo, progress, stop, &mut report, &write)?;
     }
     progress.finish();
     report.seconds = started.elapsed().as_secs_f64();
@@ -212,22 +222,26 @@ struct Task {
 /// pass one that fails or dies, to see the pipeline's error paths.
 type WriteFrame = dyn Fn(&Plan, &PngOptions, &Task) -> Result<(), OutputError> + Sync;
 
+/// Errors if the job's folder is gone: writing a frame creates missing folders
+/// (patterns have subfolders), so a folder removed while the job runs would come
+/// back without the frames and the manifest it held.
+fn check_folder(plan: &Plan, task: &Task) -> Result<(), OutputError> {
+    let folder = plan.folder();
+    if folder.as_os_str().is_empty() || folder.is_dir() {
+        return Ok(());
+    }
+    Err(OutputError {
+        path: plan.path(&plan.image(task.index)),
+        message: format!(
+            "the output folder {} was removed while the job ran; rerun the command to render it again",
+            folder.display()
+        ),
+    })
+}
+
 /// A frame's PNG, with its record, written atomically under its plan name.
 fn write_frame(plan: &Plan, png: &PngOptions, task: &Task) -> Result<(), OutputError> {
     let path = plan.path(&plan.image(task.index));
-    // Writing creates missing folders (patterns have subfolders), so an output
-    // folder removed while the job runs would come back without the frames and the
-    // manifest it held, and the job would end as if complete: stop instead.
-    let folder = plan.folder();
-    if !folder.as_os_str().is_empty() && !folder.is_dir() {
-        return Err(OutputError {
-            path,
-            message: format!(
-                "the output folder {} was removed while the job ran; rerun the command to render it again",
-                folder.display()
-            ),
-        });
-    }
     let pixels = Pixels { width: task.width, height: task.height, color: ColorType::Rgb, bytes: &task.pixels };
     png_io::write_png(&path, &pixels, png, &task.record)
 }

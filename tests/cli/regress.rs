@@ -1439,3 +1439,28 @@ fn an_interrupted_run_without_update_says_no_golden_was_written() {
     assert!(!err.contains("every golden written"), "{err}");
     assert_eq!(f.snapshot(), before);
 }
+
+#[test]
+fn a_device_lost_mid_suite_is_an_error_of_the_run_with_every_output_still_written() {
+    let scenes: Vec<(String, String)> =
+        (0..4).map(|i| (format!("s{i}"), scene(0.01 + 0.002 * i as f64, 20.0, ""))).collect();
+    let scenes: Vec<(&str, String)> = scenes.iter().map(|(n, t)| (n.as_str(), t.clone())).collect();
+    let f = Fixture::new(&scenes);
+    make_goldens(&f);
+    let junit = f.dir.path().join("junit.xml");
+    let o = f.regress(&["--junit", junit.to_str().unwrap()], &[("BUMPMAP_INJECT_DEVICE_LOST", "1")]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = stderr(&o);
+    assert!(e.contains("bumpmap: error: the rendering stopped, so the scenes after it have no verdict: "), "{e}");
+    assert!(e.contains("device was lost"), "{e}");
+    // Frame 0 checked; frame 1 lost with the one in flight behind it.
+    let summary = std::fs::read_to_string(f.out().join("summary.txt")).unwrap();
+    assert!(summary.contains("s0: passed"), "{summary}");
+    let not_rendered =
+        summary.lines().filter(|l| l.contains(": could not run: not rendered: the rendering stopped: ")).count();
+    assert_eq!(not_rendered, 3, "{summary}");
+    assert!(summary.contains("the rendering stopped: "), "{summary}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
+    assert_eq!(doc.root_element().attribute("errors"), Some("3"), "{xml}");
+}
