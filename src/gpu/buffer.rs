@@ -198,4 +198,24 @@ mod tests {
         assert_eq!(monitor.failures(), 1);
         assert_eq!(monitor.messages(), ["GPU memory leaked: leaked (64 bytes)"]);
     }
+
+    #[test]
+    fn an_injected_allocation_failure_fails_that_allocation_alone_and_leaks_nothing() {
+        crate::gpu::fault::inject(crate::gpu::fault::Fault::AllocationFails { allocation: 1 });
+        let mut ctx = context();
+        let monitor = ctx.validation_monitor();
+        let usage = vk::BufferUsageFlags::UNIFORM_BUFFER;
+        let first = Buffer::new(&mut ctx, "first", 64, usage, MemoryLocation::CpuToGpu).expect("allocation 0");
+        let e = Buffer::new(&mut ctx, "second", 64, usage, MemoryLocation::CpuToGpu).err().expect("allocation 1 fails");
+        assert_eq!(e.to_string(), "out of device memory in gpu-allocator allocate (second)");
+        let third = Buffer::new(&mut ctx, "third", 64, usage, MemoryLocation::CpuToGpu).expect("allocation 2");
+        assert_eq!(ctx.live_allocations(), ["first (64 bytes)", "third (64 bytes)"]);
+        // SAFETY: made on `ctx`, never used by a command.
+        unsafe {
+            first.destroy(&mut ctx);
+            third.destroy(&mut ctx);
+        }
+        drop(ctx);
+        assert_eq!(monitor.failures(), 0, "{:?}", monitor.messages());
+    }
 }
