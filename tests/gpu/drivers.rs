@@ -71,6 +71,7 @@ fn swiftshader_interpolates_from_vertices_snapped_to_a_sixteenth_of_a_pixel() {
             ),
         }
     }
+    common::no_validation_failures();
 }
 
 /// The largest |level − exact| of `UNIT_PLANE_VIEW` (vertices every 2 pixels, on
@@ -124,6 +125,7 @@ fn their_sin_and_pow_agree_within_rounding_where_the_attributes_are_exact() {
             assert!(e <= 0.5 + 1e-3, "{} {period}: {e:.3} levels from the exact sin", driver.title);
         }
     }
+    common::no_validation_failures();
 }
 
 #[test]
@@ -148,6 +150,7 @@ fn the_default_scenes_two_edge_pixels_that_only_lavapipe_covers_lie_a_thousandth
         let d = (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap();
         assert_eq!(d, levels, "({x}, {y}): {:?} against the background {:?}", a.0, b.0);
     }
+    common::no_validation_failures();
 }
 
 #[test]
@@ -176,4 +179,5 @@ fn a_clear_colour_half_way_between_levels_rounds_to_even_on_lavapipe_and_up_on_s
         let shaded = r.render(&flat).unwrap();
         assert_eq!(shaded.get_pixel(1, 1).0, [76, 128, 178, 255], "{}: the same colour shaded", driver.title);
     }
+    common::no_validation_failures();
 }
