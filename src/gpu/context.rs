@@ -231,6 +231,8 @@ pub(crate) struct Context {
     pub(crate) wait_timeout: Duration,
     /// A test's injected fault ([`fault`]); `None` in every real run.
     pub(crate) fault: Option<Fault>,
+    /// Memory allocations made so far (what [`Fault::AllocationFails`] counts).
+    allocations: u64,
     debug_names: Option<ash::ext::debug_utils::Device>,
     validation_active: bool,
     /// Declared last: dropped after `Drop for Context` has destroyed the device.
@@ -310,6 +312,7 @@ impl Context {
             direct_readback,
             wait_timeout: options.wait_timeout,
             fault,
+            allocations: 0,
             debug_names,
             validation_active: plan.layer,
             base,
@@ -378,6 +381,22 @@ impl Context {
 
     pub(crate) fn allocator(&mut self) -> &mut Allocator {
         self.allocator.as_mut().expect("allocator lives until Drop")
+    }
+
+    /// Allocates memory for an image or buffer: every allocation of the layer goes
+    /// through here, counted, so that a test can make one fail
+    /// ([`Fault::AllocationFails`]).
+    pub(crate) fn allocate(
+        &mut self,
+        desc: &gpu_allocator::vulkan::AllocationCreateDesc<'_>,
+    ) -> Result<gpu_allocator::vulkan::Allocation, gpu_allocator::AllocationError> {
+        let index = self.allocations;
+        self.allocations += 1;
+        log::debug!("allocation {index}: {} ({} bytes)", desc.name, desc.requirements.size);
+        if self.fault == Some(Fault::AllocationFails { allocation: index }) {
+            return Err(gpu_allocator::AllocationError::OutOfMemory);
+        }
+        self.allocator().allocate(desc)
     }
 
     /// The names of the allocations still live (empty when nothing leaked).
@@ -476,7 +495,10 @@ fn create_instance(entry: ash::Entry, plan: LayerPlan) -> Result<InstanceOwner, 
     if sync_validation {
         extensions.push(ash::ext::validation_features::NAME.as_ptr());
     }
-    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    // Synchronization validation and the best-practices checks (whose driver-
+    // specific noise `validation::ignored` filters by message ID).
+    let enables =
+        [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION, vk::ValidationFeatureEnableEXT::BEST_PRACTICES];
     let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
     // The same messenger settings serve vkCreateInstance/vkDestroyInstance (chained
     // here) and everything in between (the messenger created below).
@@ -684,13 +706,21 @@ mod tests {
     #[test]
     fn a_device_and_its_driver_are_named_once_each() {
         let cases = [
-            ("llvmpipe (LLVM 15.0.6, 256 bits)", "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)", "llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6"),
+            (
+                "llvmpipe (LLVM 15.0.6, 256 bits)",
+                "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)",
+                "llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6",
+            ),
             ("SwiftShader Device (Subzero)", "SwiftShader driver 5.0.0", "SwiftShader Device (Subzero) · driver 5.0.0"),
             // Chromium's SwiftShader reports no version: its driver is named whole.
             ("SwiftShader Device (Subzero)", "SwiftShader driver", "SwiftShader Device (Subzero) · SwiftShader driver"),
             ("NVIDIA GeForce RTX 3080", "NVIDIA 535.54.03", "NVIDIA GeForce RTX 3080 · 535.54.03"),
             ("Imaginary GPU 9000", "imaginary 1.2.3", "Imaginary GPU 9000 · imaginary 1.2.3"),
-            ("AMD Radeon (RADV NAVI21)", "radv Mesa 23.0 (RADV NAVI21) (LLVM 15)", "AMD Radeon (RADV NAVI21) · radv Mesa 23.0 (LLVM 15)"),
+            (
+                "AMD Radeon (RADV NAVI21)",
+                "radv Mesa 23.0 (RADV NAVI21) (LLVM 15)",
+                "AMD Radeon (RADV NAVI21) · radv Mesa 23.0 (LLVM 15)",
+            ),
             ("Some GPU", "  ", "Some GPU"),
         ];
         for (name, driver, want) in cases {
