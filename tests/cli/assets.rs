@@ -220,3 +220,201 @@ fn a_regress_suite_of_asset_scenes_reports_an_edited_texture_as_a_scene_change()
     assert_eq!(o.status.code(), Some(0));
     assert!(!stdout(&o).contains("changed since"), "{}", stdout(&o));
 }
+
+#[test]
+fn sweep_varies_a_normal_map_s_scale_and_the_mesh_file() {
+    let (_dir, root) = project();
+    let o = bumpmap_in(
+        &root,
+        &[
+            "sweep",
+            "scenes/normal-mapped-plane.toml",
+            SMALL[0],
+            SMALL[1],
+            SMALL[2],
+            SMALL[3],
+            "--vary",
+            "bump.scale=0.5,1,2",
+            "--vary",
+            "mesh.path=../assets/plane/plane.gltf,../assets/plane/plane.glb",
+            "-o",
+            "sweep/",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut csv = csv::Reader::from_path(root.join("sweep/sweep.csv")).unwrap();
+    let header = csv.headers().unwrap().clone();
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name} in {header:?}"));
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 6, "3 scales × 2 files");
+    let (scale, path) = (column("bump.scale"), column("mesh.path"));
+    let metrics: Vec<usize> = header.iter().enumerate().filter(|(_, h)| h.contains("_vs_")).map(|(i, _)| i).collect();
+    let mean = |row: &csv::StringRecord, pair: &str| row[column(&format!("{pair}.mean_abs"))].parse::<f64>().unwrap();
+    // Measured on lavapipe at 64×64: surface-local 3.688, 4.360, 3.960 levels from
+    // the reference at scales 0.5, 1, 2; eye 0.255, 0.262, 0.276 (the map's
+    // normals steeper, the 8-bit rounding floor a little further).
+    let expected = [("0.5", 3.688, 0.255), ("1", 4.360, 0.262), ("2", 3.960, 0.276)];
+    for (pair, (value, surface_local, eye)) in rows.chunks(2).zip(expected) {
+        let [gltf, glb] = [&pair[0], &pair[1]];
+        assert_eq!((&gltf[scale], &glb[scale]), (value, value));
+        assert_eq!((&gltf[path], &glb[path]), ("../assets/plane/plane.gltf", "../assets/plane/plane.glb"));
+        // The .gltf and the .glb are one mesh and one map: every metric the same.
+        for &m in &metrics {
+            assert_eq!(gltf[m], glb[m], "scale {value}: {}", &header[m]);
+        }
+        assert!((mean(gltf, "surface_local_vs_reference") - surface_local).abs() < 0.05, "{gltf:?}");
+        assert!((mean(gltf, "eye_vs_reference") - eye).abs() < 0.01, "{gltf:?}");
+    }
+}
+
+#[test]
+fn more_bad_files_are_exit_2_naming_the_file_and_what_is_wrong() {
+    let (_dir, root) = project();
+    let scene = "scenes/normal-mapped-plane.toml";
+    let plane = |name: &str| format!("scenes/../assets/plane/{name}");
+    let write = |name: &str, bytes: &[u8]| std::fs::write(root.join("assets/plane").join(name), bytes).unwrap();
+    let obj = |name: &str| ["mesh.shape=obj".to_string(), format!("mesh.path=../assets/plane/{name}")];
+    // A format bumpmap does not read, named by the key that asked for it.
+    write("model.fbx", b"Kaydara FBX Binary");
+    let set = obj("model.fbx");
+    let e = render_fails(&root, scene, &[&set[0], &set[1]]);
+    assert!(
+        e.contains("mesh.path = \"../assets/plane/model.fbx\": a mesh of shape = \"obj\" is a file ending in .obj"),
+        "{e}"
+    );
+    // OBJ: an index out of range, a position that is not a number, a cut last line.
+    let uvs = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n";
+    for (name, text, wrong) in [
+        (
+            "range.obj",
+            format!("{uvs}f 1/1 2/2 4/3\n"),
+            "line 7, position of face corner \"4/3\": index 4 is out of range (there are 3 vertices)",
+        ),
+        (
+            "nan.obj",
+            uvs.replace("v 1 0 0", "v 1 nan 0") + "f 1/1 2/2 3/3\n",
+            "line 2: position of vertex 2 is not finite: [1, NaN, 0]",
+        ),
+        (
+            "cut.obj",
+            format!("{uvs}f 1/1 2/2 3/"),
+            "invalid OBJ: line 7: some face corners have texture coordinates (vt) and others not (face corner \"3/\")",
+        ),
+    ] {
+        write(name, text.as_bytes());
+        let set = obj(name);
+        let e = render_fails(&root, scene, &[&set[0], &set[1]]);
+        assert!(e.contains(&format!("{}: {wrong}", plane(name))), "{e}");
+    }
+    // glTF: an accessor reading past its buffer view.
+    let mut gltf: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("assets/plane/plane.gltf")).unwrap()).unwrap();
+    let normal = gltf["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].as_u64().unwrap() as usize;
+    gltf["accessors"][normal]["byteOffset"] = serde_json::json!(12);
+    write("oob.gltf", gltf.to_string().as_bytes());
+    let e = render_fails(&root, scene, &["mesh.path=../assets/plane/oob.gltf"]);
+    assert!(
+        e.contains(&format!(
+            "{}: out of bounds: accessor {normal} (mesh 0 \"plane\" primitive 0 (node 0 \"plane\") NORMAL) reads bytes 12..312 of bufferView",
+            plane("oob.gltf")
+        )),
+        "{e}"
+    );
+    // A PNG cut in half.
+    let png = std::fs::read(root.join("assets/plane/plane-normal.png")).unwrap();
+    write("cut.png", &png[..png.len() / 2]);
+    let e = render_fails(&root, scene, &["bump.image=../assets/plane/cut.png"]);
+    assert!(e.contains(&format!("{}: invalid PNG: unexpected end of file", plane("cut.png"))), "{e}");
+}
+
+/// A 4×4 normal map of four colours, as RGB or as a palette PNG.
+fn four_colour_map(palette: bool) -> Vec<u8> {
+    let colours: [[u8; 3]; 4] = [[128, 128, 255], [200, 128, 230], [128, 60, 230], [90, 170, 240]];
+    let index = |x: usize, y: usize| (x / 2 + 2 * (y / 2)) as u8;
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, 4, 4);
+    if palette {
+        encoder.set_color(png::ColorType::Indexed);
+        encoder.set_palette(colours.concat());
+        let data: Vec<u8> = (0..16).map(|i| index(i % 4, i / 4)).collect();
+        encoder.write_header().unwrap().write_image_data(&data).unwrap();
+    } else {
+        encoder.set_color(png::ColorType::Rgb);
+        let data: Vec<u8> = (0..16).flat_map(|i| colours[index(i % 4, i / 4) as usize]).collect();
+        encoder.write_header().unwrap().write_image_data(&data).unwrap();
+    }
+    bytes
+}
+
+#[test]
+fn a_palette_map_renders_as_its_rgb_twin_and_missing_normals_are_generated_with_a_log_line() {
+    let (_dir, root) = project();
+    std::fs::write(root.join("assets/plane/rgb.png"), four_colour_map(false)).unwrap();
+    std::fs::write(root.join("assets/plane/palette.png"), four_colour_map(true)).unwrap();
+    let render = |image: &str, out: &str| {
+        let o = bumpmap_in(
+            &root,
+            &[
+                "render",
+                "scenes/normal-mapped-plane.toml",
+                SMALL[0],
+                SMALL[1],
+                SMALL[2],
+                SMALL[3],
+                "--set",
+                &format!("bump.image=../assets/plane/{image}"),
+                "-o",
+                out,
+            ],
+        );
+        assert!(o.status.success(), "{image}: {}", stderr(&o));
+        std::fs::read(root.join(out)).unwrap()
+    };
+    // The palette is expanded to the RGB it stands for: the same pixels, byte for byte.
+    let (rgb, palette) = (render("rgb.png", "rgb-out.png"), render("palette.png", "palette-out.png"));
+    let decode = |png: &[u8]| image::load_from_memory(png).unwrap().to_rgba8().into_raw();
+    assert_eq!(decode(&rgb), decode(&palette));
+    // An OBJ with texture coordinates and no normals: generated, and said so.
+    let quad = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 1\nvt 1 1\nvt 1 0\nvt 0 0\n";
+    std::fs::write(root.join("assets/plane/bare.obj"), format!("{quad}f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")).unwrap();
+    std::fs::write(
+        root.join("assets/plane/normals.obj"),
+        format!("{quad}vn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"),
+    )
+    .unwrap();
+    let render_obj = |name: &str| {
+        let o = common::command(&[
+            "render",
+            "scenes/normal-mapped-plane.toml",
+            SMALL[0],
+            SMALL[1],
+            SMALL[2],
+            SMALL[3],
+            "--set",
+            "mesh.shape=obj",
+            "--set",
+            &format!("mesh.path=../assets/plane/{name}.obj"),
+            "--set",
+            "bump.image=../assets/plane/plane-normal.png",
+            "-o",
+            &format!("{name}.png"),
+        ])
+        .current_dir(&root)
+        .env("RUST_LOG", "bumpmap::asset=info")
+        .output()
+        .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        (stderr(&o), std::fs::read(root.join(format!("{name}.png"))).unwrap())
+    };
+    let (log, generated) = render_obj("bare");
+    assert!(
+        log.contains(
+            "scenes/../assets/plane/bare.obj: object \"unnamed_object\" has no normals: generated area- and angle-weighted ones"
+        ),
+        "{log}"
+    );
+    // A flat quad's generated normals are the file's (0, 0, 1): the same pixels.
+    let (log, given) = render_obj("normals");
+    assert!(!log.contains("has no normals"), "{log}");
+    assert_eq!(decode(&generated), decode(&given));
+}
