@@ -17,6 +17,8 @@ fn main() {
     let frames = if quick { 1 } else { env_or("BUMPMAP_BENCH_FRAMES", 30) };
     let mut scene = Scene::default_scene();
     (scene.width, scene.height) = (size, size);
-    let report = bumpmap::bench::run(&RendererOptions::default(), &scene, frames).unwrap_or_else(|e| panic!("{e}"));
+    let report = bumpmap::bench::run(&RendererOptions::default(), &scene, frames, &|| false)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .expect("never stopped");
     print!("{report}");
 }

@@ -79,8 +79,14 @@ pub const THROUGHPUT_SIZE: u32 = 512;
 const WARM_UP: usize = 2;
 
 /// Times `frames` frames of each shader on `scene` (per frame), then the
-/// throughput with 1 and with `options.frames_in_flight` frames in flight.
-pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<BenchReport, RenderError> {
+/// throughput with 1 and with `options.frames_in_flight` frames in flight. `stop`
+/// is asked before each frame; once it says so, the run ends with `None`.
+pub fn run(
+    options: &RendererOptions,
+    scene: &Scene,
+    frames: usize,
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<BenchReport>, RenderError> {
     let mut renderer = Renderer::new(options)?;
     let mut pixels = Vec::new();
     let mut frame = |renderer: &mut Renderer, variant: Variant| -> Result<Duration, RenderError> {
@@ -91,12 +97,18 @@ pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<Be
     };
     for variant in VARIANTS {
         for _ in 0..WARM_UP {
+            if stop() {
+                return Ok(None);
+            }
             frame(&mut renderer, variant)?;
         }
     }
     let mut samples: Vec<Vec<Duration>> = vec![Vec::with_capacity(frames); VARIANTS.len()];
     for _ in 0..frames {
         for (i, variant) in VARIANTS.into_iter().enumerate() {
+            if stop() {
+                return Ok(None);
+            }
             samples[i].push(frame(&mut renderer, variant)?);
         }
     }
@@ -125,9 +137,12 @@ pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<Be
     let mut throughput = Vec::new();
     for frames_in_flight in depths {
         let mut renderer = Renderer::new(&RendererOptions { frames_in_flight, ..options.clone() })?;
-        throughput.push(time_throughput(&mut renderer, &small, THROUGHPUT_FRAMES, &mut pixels)?);
+        throughput.push(time_throughput(&mut renderer, &small, THROUGHPUT_FRAMES, &mut pixels, stop)?);
+        if stop() {
+            return Ok(None);
+        }
     }
-    Ok(BenchReport {
+    Ok(Some(BenchReport {
         width: scene.width,
         height: scene.height,
         device: report_device,
@@ -135,7 +150,7 @@ pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<Be
         reads_in_place,
         rows,
         throughput,
-    })
+    }))
 }
 
 /// Frames per second over `frames` frames streamed with the ring kept full.
@@ -144,10 +159,11 @@ fn time_throughput(
     scene: &Scene,
     frames: usize,
     pixels: &mut Vec<u8>,
+    stop: &dyn Fn() -> bool,
 ) -> Result<ThroughputRow, RenderError> {
     let variant = Variant::Convention(scene.convention);
     let run = |renderer: &mut Renderer, n: usize, pixels: &mut Vec<u8>| {
-        renderer.stream(std::iter::repeat_n((scene, variant, ()), n), |(), p| {
+        renderer.stream(std::iter::repeat_n((scene, variant, ()), n).take_while(|_| !stop()), |(), p| {
             p.copy_into(pixels);
             Ok::<(), RenderError>(())
         })
@@ -300,22 +316,22 @@ impl Spent {
 }
 
 /// Runs the job benchmark on `frames` frames of `scene`'s animation, writing into
-/// a temporary folder.
+/// a temporary folder (registered, so an interrupt removes it: see
+/// [`crate::output::ScratchDir`]). `stop` is asked before each frame; once it says
+/// so, the run ends with `None`.
 pub fn job(
     options: &RendererOptions,
     scene: &Scene,
     frames: u32,
     encode_threads: usize,
     png: crate::png_io::PngOptions,
-) -> Result<JobBench, crate::jobs::JobError> {
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<JobBench>, crate::jobs::JobError> {
     use crate::jobs::{Plan, RunOptions, Shard};
-    let dir = tempfile::Builder::new()
-        .prefix("bumpmap-bench-")
-        .tempdir()
-        .map_err(|e| crate::output::OutputError { path: std::env::temp_dir(), message: e.to_string() })?;
+    let dir = crate::output::ScratchDir::new("bumpmap-bench-")?;
     let spec = animation_job(scene, frames, dir.path().join("job"));
     let plan = Plan::new(&spec)?;
-    let scenes = |n: u64| (0..n).map(|i| plan.scene(&plan.image(i % plan.len())));
+    let scenes = |n: u64| (0..n).take_while(|_| !stop()).map(|i| plan.scene(&plan.image(i % plan.len())));
     let variant = Variant::Convention(scene.convention);
     let mut renderer = Renderer::new(&RendererOptions { frames_in_flight: 1, ..options.clone() })?;
     let device = renderer.device_info().name.clone();
@@ -340,18 +356,24 @@ pub fn job(
     let mut pixels = Vec::new();
     for round in 0..JOB_ROUNDS {
         render = render.quieter(time_rendering(&mut renderer, scenes(u64::from(frames)), variant, &mut pixels)?);
-        let (spent, bytes) = time_encoding(&kept, scene, &record, frames, &png, &dir.path().join("encode.png"))?;
-        (encode, png_bytes) = (encode.quieter(spent), bytes);
-        let (fps, seconds) = time_job(&spec, &run, dir.path().join(format!("job-{round}")))?;
+        let encoded = time_encoding(&kept, scene, &record, frames, &png, &dir.path().join("encode.png"), stop)?;
+        (encode, png_bytes) = (encode.quieter(encoded.0), encoded.1);
+        if stop() {
+            return Ok(None);
+        }
+        let (fps, seconds) = time_job(&spec, &run, dir.path().join(format!("job-{round}")), stop)?;
         if fps > job_fps {
             (job_fps, job_seconds) = (fps, seconds);
+        }
+        if stop() {
+            return Ok(None);
         }
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let ((render_wall_ms, render_cpu_ms), (encode_wall_ms, encode_cpu_ms)) =
         (render.per_frame_ms(frames), encode.per_frame_ms(frames));
     let limit_fps = cores as f64 * 1e3 / (render_cpu_ms + encode_cpu_ms);
-    Ok(JobBench {
+    Ok(Some(JobBench {
         frames: u64::from(frames),
         width: scene.width,
         height: scene.height,
@@ -369,7 +391,7 @@ pub fn job(
         job_fps,
         job_seconds,
         of_limit: job_fps / limit_fps,
-    })
+    }))
 }
 
 /// `frames` frames of `scene`'s animation, into `folder`.
@@ -414,10 +436,11 @@ fn time_encoding(
     frames: u32,
     png: &crate::png_io::PngOptions,
     path: &std::path::Path,
+    stop: &dyn Fn() -> bool,
 ) -> Result<(Spent, u64), crate::output::OutputError> {
     let mut buffer = Vec::new();
     let mut spent = Spent::ZERO;
-    for i in 0..frames as usize {
+    for i in (0..frames as usize).take_while(|_| !stop()) {
         let (w, c) = (Instant::now(), cpu_time(false));
         buffer.clear();
         crate::png_io::push_rgb(&kept[i % kept.len()], &mut buffer);
@@ -435,11 +458,12 @@ fn time_job(
     spec: &crate::jobs::JobSpec,
     run: &crate::jobs::RunOptions,
     folder: std::path::PathBuf,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<(f64, f64), crate::jobs::JobError> {
     use crate::jobs::{Destination, Plan, Progress};
     let mut spec = spec.clone();
     spec.destination = Destination::Folder { folder, pattern: None };
-    let report = crate::jobs::run(&Plan::new(&spec)?, run, &mut Progress::quiet(), &|| false)?;
+    let report = crate::jobs::run(&Plan::new(&spec)?, run, &mut Progress::quiet(), stop)?;
     Ok((report.written as f64 / report.render_seconds, report.seconds))
 }
 

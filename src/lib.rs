@@ -73,6 +73,7 @@ pub mod diff;
 pub mod gpu;
 pub mod jobs;
 pub mod math;
+pub mod memory;
 pub mod metrics;
 pub mod output;
 pub mod png_io;

@@ -134,14 +134,38 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     write_atomically(path, false, |writer| writer.write_all(bytes).map_err(|e| e.to_string()))
 }
 
+/// How old a temporary file must be for a later run to take it for a leftover of a
+/// killed one, where nothing else says whose it is (a job's manifest, a staging
+/// folder without its process id).
+pub const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// Whether the file of `metadata` was last changed more than [`STALE_AFTER`] ago.
+pub fn left_long_ago(metadata: &std::fs::Metadata) -> bool {
+    metadata.modified().is_ok_and(|t| t.elapsed().is_ok_and(|age| age > STALE_AFTER))
+}
+
+/// Whether process `pid` is alive (it exists, whoever owns it).
+pub fn process_alive(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+    if pid <= 0 {
+        return false;
+    }
+    // SAFETY: signal 0 sends nothing; it only checks that the process exists.
+    let found = unsafe { libc::kill(pid, 0) } == 0;
+    found || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}
+
 /// A folder written whole or not at all.
 ///
 /// Files go into a hidden staging folder beside the destination
-/// (`.bumpmap-<name>-XXXX.tmp`); [`commit`](Self::commit) moves them into place: a
+/// (`.bumpmap-<name>-p<pid>-XXXXXX.tmp`, with the process id of its writer);
+/// [`commit`](Self::commit) moves them into place: a
 /// destination that does not exist yet is the staging folder renamed, one that
 /// exists gets each file renamed into it (replacing a file of the same name, leaving
 /// other files alone). Dropped without a commit (an error, an interrupt), the
-/// staging folder is removed and the destination is as it was.
+/// staging folder is removed and the destination is as it was. A killed process
+/// cannot remove its own: the next [`StagedDir::new`] for the same destination
+/// removes those whose process is gone ([`StagedDir::remove_stale`]).
 pub struct StagedDir {
     target: PathBuf,
     staging: Option<tempfile::TempDir>,
@@ -165,14 +189,43 @@ impl StagedDir {
         };
         std::fs::create_dir_all(&parent)
             .map_err(|e| fail(format!("cannot create folder {}: {e}", parent.display())))?;
+        StagedDir::remove_stale(&parent, &name);
         let staging = tempfile::Builder::new()
-            .prefix(&format!(".bumpmap-{name}-"))
+            .prefix(&format!("{TEMPORARY_PREFIX}{name}-p{}-", std::process::id()))
             .suffix(".tmp")
+            .rand_bytes(RANDOM_CHARS)
             .tempdir_in(&parent)
             .map_err(|e| fail(format!("cannot create a staging folder in {}: {e}", parent.display())))?;
         let staging_path = staging.path().to_path_buf();
         temporaries().dirs.push(staging_path.clone());
         Ok(StagedDir { target: target.to_path_buf(), staging: Some(staging), staging_path })
+    }
+
+    /// Removes the staging folders for `parent/name` that killed runs left: those
+    /// whose process is gone, and those of unknown process (named without it)
+    /// changed more than [`STALE_AFTER`] ago. A live process's folder is its own.
+    /// Returns the folders removed.
+    pub fn remove_stale(parent: &Path, name: &str) -> Vec<PathBuf> {
+        let prefix = format!("{TEMPORARY_PREFIX}{name}-");
+        let Ok(entries) = std::fs::read_dir(parent) else { return Vec::new() };
+        let mut removed = Vec::new();
+        for entry in entries.flatten() {
+            let file_name = entry.file_name().to_string_lossy().into_owned();
+            let Some(middle) = file_name.strip_prefix(&prefix).and_then(|m| m.strip_suffix(".tmp")) else { continue };
+            let owner = middle.strip_prefix('p').and_then(|m| m.split_once('-')).and_then(|(pid, random)| {
+                (random.len() == RANDOM_CHARS && !random.contains('-')).then(|| pid.parse::<u32>().ok()).flatten()
+            });
+            let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+            let stale = match owner {
+                Some(pid) => !process_alive(pid),
+                None => middle.len() == RANDOM_CHARS && entry.metadata().is_ok_and(|m| left_long_ago(&m)),
+            };
+            if is_dir && stale && std::fs::remove_dir_all(entry.path()).is_ok() {
+                log::info!("removed {}, left by an earlier run", entry.path().display());
+                removed.push(entry.path());
+            }
+        }
+        removed
     }
 
     /// Where to write the files.
@@ -189,6 +242,12 @@ impl StagedDir {
     pub fn commit(mut self) -> Result<Vec<PathBuf>, OutputError> {
         let staging = self.staging.take().expect("committed once");
         let fail = |path: &Path, message: String| OutputError { path: path.to_path_buf(), message };
+        // Held while the files move, so an interrupt handler's [`remove_temporaries`]
+        // waits for the folder to be whole in its place rather than half moved.
+        let mut registry = temporaries();
+        if registry.closed {
+            return Err(fail(&self.target, "the process is exiting".into()));
+        }
         let mut names: Vec<std::ffi::OsString> = std::fs::read_dir(staging.path())
             .and_then(|entries| entries.map(|e| e.map(|e| e.file_name())).collect())
             .map_err(|e| fail(staging.path(), e.to_string()))?;
@@ -206,7 +265,8 @@ impl StagedDir {
                 fail(&self.target, e.to_string())
             })
         };
-        self.unregister();
+        registry.dirs.retain(|p| p != &self.staging_path);
+        drop(registry);
         moved?;
         Ok(names.iter().map(|n| self.target.join(n)).collect())
     }
@@ -222,6 +282,39 @@ impl Drop for StagedDir {
             drop(staging); // removes the folder
             self.unregister();
         }
+    }
+}
+
+/// A private folder under the system's temporary folder (`/tmp/<prefix>XXXXXX`),
+/// registered as the files being written are, so an interrupt removes it too;
+/// removed when dropped.
+pub struct ScratchDir {
+    dir: tempfile::TempDir,
+}
+
+impl ScratchDir {
+    /// A new folder named `<prefix>XXXXXX` in the temporary folder.
+    pub fn new(prefix: &str) -> Result<ScratchDir, OutputError> {
+        let mut registry = temporaries();
+        let fail = |message: String| OutputError { path: std::env::temp_dir(), message };
+        if registry.closed {
+            return Err(fail("the process is exiting".into()));
+        }
+        let dir = tempfile::Builder::new().prefix(prefix).tempdir().map_err(|e| fail(e.to_string()))?;
+        registry.dirs.push(dir.path().to_path_buf());
+        Ok(ScratchDir { dir })
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let path = self.dir.path().to_path_buf();
+        temporaries().dirs.retain(|p| p != &path);
     }
 }
 

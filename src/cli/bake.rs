@@ -46,6 +46,7 @@ pub fn run(args: BakeArgs) -> Result<Outcome> {
         bail!("-o {}: a normal map is one PNG; give a file name ending in .png", args.output.display());
     }
     let (scene, _) = args.input.load()?;
+    super::check_memory(&bumpmap::memory::bake(&scene, args.size))?;
     let assets = AssetCache::new(Limits::default()).assets(&scene)?;
     let options = BakeOptions { size: args.size, bits: args.bits };
     let png = bake::bake(&scene, assets.mesh.as_deref(), &options)

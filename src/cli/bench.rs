@@ -1,10 +1,10 @@
 //! `bumpmap bench`: per-frame times of each convention against the flat floor, and
 //! the throughput with 1 and N frames in flight (see `bumpmap::bench`).
 
-use super::{ranges, Outcome, SceneInput};
+use super::{interrupt, ranges, Outcome, SceneInput};
 use anyhow::Result;
-use bumpmap::png_io::PngOptions;
 use bumpmap::jobs::spec::MAX_JOB_IMAGES;
+use bumpmap::png_io::PngOptions;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 use bumpmap::scene::schema::top;
 
@@ -42,10 +42,16 @@ pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
     scene.origins.insert("width".into(), "--size".into());
     scene.origins.insert("height".into(), "--size".into());
     let options = RendererOptions { frames_in_flight: args.in_flight, ..options };
+    super::check_memory(&bumpmap::memory::render(&scene, args.in_flight))?;
     if args.job {
         let threads = ranges::encode_threads_or_cores(args.encode_threads);
         let png = PngOptions { level: args.png_level, fsync: false };
-        let report = bumpmap::bench::job(&options, &scene, args.frames, threads, png)?;
+        let stopped = || "the benchmark was stopped before it measured anything".to_string();
+        let Some(report) = bumpmap::bench::job(&options, &scene, args.frames, threads, png, &interrupt::stopping)?
+        else {
+            interrupt::check(stopped)?;
+            anyhow::bail!("{}", stopped());
+        };
         if args.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
@@ -53,7 +59,10 @@ pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {
         }
         return Ok(Outcome::Success);
     }
-    let report = bumpmap::bench::run(&options, &scene, args.frames as usize)?;
+    let Some(report) = bumpmap::bench::run(&options, &scene, args.frames as usize, &interrupt::stopping)? else {
+        interrupt::check(|| "the benchmark was stopped before it printed anything".into())?;
+        anyhow::bail!("the benchmark was stopped");
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

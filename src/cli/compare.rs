@@ -30,7 +30,9 @@ pub struct CompareArgs {
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let (scene, name) = args.input.load()?;
     let truth = args.truth.load(&args.input.overrides)?;
+    super::check_memory(&bumpmap::memory::compare(&scene, args.ablate))?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
+    interrupt::set_hint(format!("nothing was written to {}", args.output.display()));
     let mut renderer = Renderer::new(&options)?;
     let options_c = CompareOptions { ablate: args.ablate, truth: truth.as_ref() };
     let mut comparison = compare::compare(&mut renderer, &scene, &options_c)?;

@@ -93,6 +93,10 @@ impl DiffArgs {
 /// did (exit 0), Err for an error (exit 2).
 pub fn run(args: &DiffArgs) -> Result<bool> {
     let opts = args.options();
+    // A file that is no PNG is named by the read below, as it always was.
+    if let Ok([width, height]) = bumpmap::png_io::dimensions(&args.a) {
+        super::check_memory(&bumpmap::memory::diff(width, height))?;
+    }
     let a = bumpmap::png_io::read_rgba(&args.a)?;
     let b = bumpmap::png_io::read_rgba(&args.b)?;
     let size = |img: &image::RgbaImage| format!("{}x{}", img.width(), img.height());

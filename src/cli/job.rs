@@ -64,6 +64,13 @@ pub fn run(args: JobArgs, options: RendererOptions) -> Result<Outcome> {
 /// there and prints each path.
 pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: RendererOptions) -> Result<Outcome> {
     let plan = Plan::new(spec)?;
+    let heaviest = plan
+        .point_scenes()
+        .map(|scene| bumpmap::memory::render(scene, args.in_flight))
+        .max_by_key(bumpmap::memory::Estimate::bytes);
+    if let Some(estimate) = heaviest {
+        super::check_memory(&estimate)?;
+    }
     for warning in &plan.warnings {
         log::warn!("{warning}");
     }
@@ -100,7 +107,10 @@ pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: Rendere
         force: args.force,
     };
     let mut progress = if resume { Progress::to_stderr(args.quiet) } else { Progress::quiet() };
-    let report = jobs::run(&plan, &run, &mut progress, &|| interrupt::signal().is_some())?;
+    if resume {
+        interrupt::set_hint("rerun the command to resume: the frames done are skipped");
+    }
+    let report = jobs::run(&plan, &run, &mut progress, &interrupt::stopping)?;
     if report.stopped {
         interrupt::check(|| {
             format!(

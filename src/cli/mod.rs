@@ -6,9 +6,10 @@
 //! - `1`: the images differ / a regression or a missing golden (`diff`, `regress`);
 //! - `2`: an error: bad arguments or input, no driver, a failed render. The message
 //!   says what and where, and nothing half-written is left behind;
-//! - `130` / `143`: interrupted by SIGINT / SIGTERM, after finishing the file being
-//!   written and removing temporary files (`serve` runs until a signal stops it, and
-//!   exits 0 then: that is how it ends).
+//! - `130` / `143`: interrupted by SIGINT / SIGTERM, within 100 ms of the signal
+//!   (see [`interrupt`]), with the temporary files removed and every file written
+//!   before complete (`serve` runs until a signal stops it, and exits 0 then: that
+//!   is how it ends).
 
 mod advice;
 mod bake;
@@ -29,6 +30,7 @@ mod sweep;
 use anyhow::Result;
 use bumpmap::gpu::fault::{self, Fault};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
+use bumpmap::memory::Budget;
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::schema::NumRange;
 use bumpmap::scene::Scene;
@@ -55,6 +57,10 @@ struct Cli {
     #[arg(long, global = true, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
           value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
     gpu_timeout: f64,
+    /// The most memory the command may take, e.g. 4G or 512MiB (default: half the available memory); a command
+    /// estimated to need more is refused before it starts, naming the key to lower.
+    #[arg(long, global = true, value_name = "SIZE", env = "BUMPMAP_MAX_MEMORY", value_parser = bumpmap::memory::parse_size)]
+    max_memory: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -99,7 +105,9 @@ pub fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     interrupt::install();
     let cli = Cli::parse();
-    match run(cli) {
+    let result = run(cli);
+    interrupt::ending();
+    match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::Differs) => ExitCode::from(1),
         Err(e) => {
@@ -116,6 +124,11 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<Outcome> {
     inject_faults()?;
+    let budget = match cli.max_memory {
+        Some(bytes) => Budget { bytes, origin: format!("--max-memory {}", bumpmap::memory::human(bytes)) },
+        None => Budget::half_available(),
+    };
+    let _ = BUDGET.set(budget);
     let options = RendererOptions {
         device: cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default(),
         validation: if cli.validate { Validation::Required } else { Validation::Off },
@@ -136,6 +149,15 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Regress(args) => regress::run(args, options),
         Command::Serve(args) => serve::run(args, options),
     }
+}
+
+/// The memory budget of this run (`--max-memory`), set once before the command runs.
+static BUDGET: std::sync::OnceLock<Budget> = std::sync::OnceLock::new();
+
+/// Refuses a command whose `estimate` is over the memory budget (see `bumpmap::memory`).
+fn check_memory(estimate: &bumpmap::memory::Estimate) -> Result<()> {
+    BUDGET.get_or_init(Budget::half_available).check(estimate)?;
+    Ok(())
 }
 
 /// Test support: the command's tests drive it into the paths of a failing device.

@@ -1,9 +1,14 @@
 //! `bumpmap reference`: the exact CPU rendering of a scene, as an RGBA PNG whose
 //! alpha is the coverage. No Vulkan device is opened.
+//!
+//! The rows are rendered band by band ([`reference::render_bands`]) and streamed into
+//! the PNG encoder, so memory stays bounded at any size; each row checks for an
+//! interrupt, and a terminal shows a bar of the rows done (`jobs::progress`).
 
-use super::{ranges, Outcome, SceneInput};
+use super::{interrupt, ranges, Outcome, SceneInput};
 use anyhow::{bail, Result};
-use bumpmap::reference::{self, ReferenceOptions, MAX_SAMPLES};
+use bumpmap::png_io::{self, ColorType, PngOptions, Record};
+use bumpmap::reference::{self, ReferenceError, ReferenceOptions, RowHooks, MAX_SAMPLES};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -16,6 +21,9 @@ pub struct ReferenceArgs {
     /// N×N stratified sub-pixel positions per pixel, box-filtered (1 = the pixel centre, as the rasterizer samples).
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = ranges::whole(1, MAX_SAMPLES))]
     samples: u32,
+    /// No progress bar (there is none either when stderr is not a terminal).
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 pub fn run(args: ReferenceArgs) -> Result<Outcome> {
@@ -23,13 +31,56 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
         bail!("-o {}: the reference is one PNG; give a file name ending in .png", args.output.display());
     }
     let (scene, _) = args.input.load()?;
-    let reference = reference::render(&scene, &ReferenceOptions { samples: args.samples })?;
-    if reference.covered_count == 0 {
+    super::check_memory(&bumpmap::memory::reference(&scene))?;
+    let options = ReferenceOptions { samples: args.samples };
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        bumpmap::jobs::progress::bar(scene.height as u64, "rows")
+    };
+    let hooks = RowHooks { stop: &interrupt::stopping, row_done: &|| bar.inc(1) };
+    let mut failure = None;
+    let mut covered = 0usize;
+    let written = png_io::write_png_rows(
+        &args.output,
+        [scene.width, scene.height],
+        ColorType::Rgba,
+        &PngOptions::default(),
+        &Record::default(),
+        |out| {
+            let result = reference::render_bands(&scene, &options, &hooks, &mut |band| {
+                covered += band.coverage.iter().filter(|&&c| c > 0.0).count();
+                out.write_all(&band.rgba()).map_err(|e| {
+                    ReferenceError::Output(bumpmap::output::OutputError {
+                        path: args.output.clone(),
+                        message: e.to_string(),
+                    })
+                })
+            });
+            result.map_err(|e| {
+                let message = e.to_string();
+                failure = Some(e);
+                message
+            })
+        },
+    );
+    bar.finish_and_clear();
+    match failure {
+        Some(ReferenceError::Stopped { rows, height }) => {
+            interrupt::check(|| {
+                format!("after {rows} of {height} rows; nothing was written to {}", args.output.display())
+            })?;
+            bail!("stopped after {rows} of {height} rows");
+        }
+        Some(ReferenceError::Output(e)) => return Err(e.into()),
+        Some(e) => return Err(e.into()),
+        None => written?,
+    }
+    if covered == 0 {
         log::warn!(
             "the surface covers no pixel of the image: the reference is background only (check camera and model)"
         );
     }
-    bumpmap::png_io::write_rgba(&args.output, &reference.image)?;
     super::print(&format!("{}\n", args.output.display()));
     Ok(Outcome::Success)
 }

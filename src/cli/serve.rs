@@ -33,6 +33,7 @@ pub struct ServeArgs {
 }
 
 pub fn run(args: ServeArgs, options: RendererOptions) -> Result<Outcome> {
+    interrupt::stops_itself();
     let scene = server_scene(&args)?;
     let root = match (&args.root, &args.input.scene) {
         (Some(root), _) => root.clone(),

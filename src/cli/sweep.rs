@@ -44,12 +44,24 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes).context("--vary")?;
     grid.validate(&text, &origin, None, &args.input.overrides)?;
+    let mut heaviest: Option<bumpmap::memory::Estimate> = None;
+    for n in 0..grid.len() {
+        let scene = grid.scene(&text, &origin, None, &args.input.overrides, n)?;
+        let estimate = bumpmap::memory::compare(&scene, args.ablate);
+        if heaviest.as_ref().is_none_or(|h| estimate.bytes() > h.bytes()) {
+            heaviest = Some(estimate);
+        }
+    }
+    if let Some(estimate) = &heaviest {
+        super::check_memory(estimate)?;
+    }
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;
 
     let terminal = std::io::stderr().is_terminal();
     let bar = bumpmap::jobs::progress::bar(grid.len() as u64, "points");
     let nothing = || format!("nothing was written to {}", args.output.display());
+    interrupt::set_hint(nothing());
     let result = sweep::sweep(
         &mut renderer,
         &text,

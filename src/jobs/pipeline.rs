@@ -513,17 +513,16 @@ fn remove_stale_temporaries(plan: &Plan, shard: Shard) -> u64 {
 }
 
 /// A kill while the manifest was being written leaves its temporary file. Every
-/// shard writes the manifest at its start, so only one older than a few minutes is
-/// surely nobody's.
+/// shard writes the manifest at its start, so only one older than a few minutes
+/// ([`output::STALE_AFTER`]) is surely nobody's.
 fn remove_old_manifest_temporaries(plan: &Plan) -> u64 {
-    const OLD: std::time::Duration = std::time::Duration::from_secs(600);
     let folder = if plan.folder().as_os_str().is_empty() { std::path::Path::new(".") } else { plan.folder() };
     let Ok(entries) = std::fs::read_dir(folder) else { return 0 };
     let mut removed = 0;
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
         let ours = output::temporary_destination(&name).is_some_and(|d| d == manifest::MANIFEST_FILE);
-        let old = entry.metadata().and_then(|m| m.modified()).is_ok_and(|t| t.elapsed().is_ok_and(|age| age > OLD));
+        let old = entry.metadata().is_ok_and(|m| output::left_long_ago(&m));
         if ours && old && std::fs::remove_file(entry.path()).is_ok() {
             log::info!("removed {}, left by an earlier run", entry.path().display());
             removed += 1;

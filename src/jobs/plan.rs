@@ -117,6 +117,11 @@ impl Plan {
         self.points.len()
     }
 
+    /// Each grid point's scene (one without a grid), before its convention and time.
+    pub fn point_scenes(&self) -> impl Iterator<Item = &Scene> {
+        self.points.iter().map(|p| &p.scene)
+    }
+
     /// How many conventions each point is rendered in.
     pub fn conventions_per_point(&self) -> usize {
         self.conventions.as_ref().map_or(1, Vec::len)

@@ -22,7 +22,10 @@ mod write;
 
 pub use png::ColorType;
 pub use read::{
-    decode_png, decode_samples, read_png, read_rgba, Header, Png, ReadError, SampleLimits, Samples, SamplesError,
+    decode_png, decode_samples, dimensions, read_png, read_rgba, Header, Png, ReadError, SampleLimits, Samples,
+    SamplesError,
 };
 pub use record::Record;
-pub use write::{encode_png, encoder, push_rgb, write_png, write_rgba, Pixels, PngOptions, MAX_PNG_LEVEL};
+pub use write::{
+    encode_png, encoder, push_rgb, write_png, write_png_rows, write_rgba, Pixels, PngOptions, MAX_PNG_LEVEL,
+};

@@ -45,6 +45,18 @@ pub struct Png {
 
 const SIGNATURE: &[u8] = b"\x89PNG\r\n\x1a\n";
 
+/// The `[width, height]` a PNG file's header gives, read without decoding its
+/// pixels (to estimate the memory decoding takes).
+pub fn dimensions(path: &Path) -> Result<[u32; 2], ReadError> {
+    let fail = |message: String| ReadError { path: path.to_path_buf(), message };
+    let file = std::fs::File::open(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    let reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .map_err(|e| fail(format!("not a PNG file: {e}")))?;
+    let info = reader.info();
+    Ok([info.width, info.height])
+}
+
 /// Reads and decodes the PNG file at `path`.
 pub fn read_png(path: &Path) -> Result<Png, ReadError> {
     let fail = |message: String| ReadError { path: path.to_path_buf(), message };

@@ -88,6 +88,30 @@ pub fn write_png(path: &Path, pixels: &Pixels<'_>, options: &PngOptions, record:
     output::write_atomically(path, options.fsync, |out| encode_png(out, pixels, options.level, record))
 }
 
+/// Writes a `width × height` PNG of `color` with `record` to `path` atomically, its
+/// rows streamed: `rows` writes the packed rows, top first, into the encoder as they
+/// are made, so the whole image is never held (a reference of any size, band by
+/// band). The same pixels as [`write_png`]'s; an error from `rows`, or fewer bytes
+/// than the image has, leaves `path` untouched.
+pub fn write_png_rows(
+    path: &Path,
+    size: [u32; 2],
+    color: ColorType,
+    options: &PngOptions,
+    record: &Record,
+    rows: impl FnOnce(&mut dyn Write) -> Result<(), String>,
+) -> Result<(), OutputError> {
+    output::write_atomically(path, options.fsync, |out| {
+        let failed = |e: png::EncodingError| format!("PNG encoding: {e}");
+        let mut encoder = encoder(out, size[0], size[1], color, options.level);
+        record.add_to(&mut encoder).map_err(failed)?;
+        let mut writer = encoder.write_header().map_err(failed)?;
+        let mut stream = writer.stream_writer().map_err(failed)?;
+        rows(&mut stream)?;
+        stream.finish().map_err(failed)
+    })
+}
+
 /// Writes an RGBA image with the default options and no record (diff images, the
 /// reports' images).
 pub fn write_rgba(path: &Path, image: &RgbaImage) -> Result<(), OutputError> {

@@ -105,6 +105,17 @@ pub enum ReferenceError {
         /// What it cannot do, in words.
         what: String,
     },
+    /// [`RowHooks::stop`] said to stop.
+    #[error("stopped after {rows} of {height} rows")]
+    Stopped {
+        /// The rows rendered before the stop.
+        rows: u32,
+        /// The image's rows.
+        height: u32,
+    },
+    /// A band could not be written where [`render_bands`]' caller sends it.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// A file the scene names could not be read.
     #[error(transparent)]
     Asset(#[from] AssetError),
@@ -237,24 +248,16 @@ pub trait Trace: Sync {
 /// Every pixel of `scene`'s image (its size and background) traced by `tracer` with
 /// `n × n` samples, in parallel over rows.
 pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Reference, ReferenceError> {
-    check_samples(&ReferenceOptions { samples: n })?;
     let (width, height) = (scene.width as usize, scene.height as usize);
-    let mut levels = vec![[0.0; 3]; width * height];
-    let mut coverage = vec![0.0; width * height];
-    if width > 0 {
-        levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate().for_each(
-            |(row, (levels, coverage))| {
-                for (col, (level, cov)) in levels.iter_mut().zip(coverage.iter_mut()).enumerate() {
-                    (*level, *cov) = pixel(tracer, scene.background, col as u32, row as u32, n);
-                }
-            },
-        );
-    }
+    let mut levels = Vec::with_capacity(width * height);
+    let mut coverage = Vec::with_capacity(width * height);
+    bands_traced(tracer, scene, n, &RowHooks::NONE, usize::MAX, &mut |band| {
+        levels.extend_from_slice(band.levels);
+        coverage.extend_from_slice(band.coverage);
+        Ok(())
+    })?;
     let mut raw = Vec::with_capacity(width * height * 4);
-    for (level, &cov) in levels.iter().zip(&coverage) {
-        raw.extend(level.map(quantize_level));
-        raw.push(unorm8(cov));
-    }
+    push_rgba(&levels, &coverage, &mut raw);
     let image = image::RgbaImage::from_raw(scene.width, scene.height, raw).ok_or_else(|| {
         ReferenceError::Unsupported { what: format!("an image of {} × {} pixels", scene.width, scene.height) }
     })?;
@@ -270,6 +273,132 @@ pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Refer
         covered,
         covered_count,
     })
+}
+
+/// Appends the RGBA8 pixels of `levels` and `coverage` to `rgba`, as
+/// [`Reference::image`] has them.
+fn push_rgba(levels: &[[f64; 3]], coverage: &[f64], rgba: &mut Vec<u8>) {
+    for (level, &cov) in levels.iter().zip(coverage) {
+        rgba.extend(level.map(quantize_level));
+        rgba.push(unorm8(cov));
+    }
+}
+
+/// Pixels a band of [`render_bands`] holds at most (fewer rows on wider images;
+/// one row at least): 2²⁰, 32 MiB of f64 levels and coverage, so a reference of any
+/// size renders in bounded memory.
+pub const BAND_PIXELS: usize = 1 << 20;
+
+/// The bytes a [`Band`] holds a pixel (levels and coverage in f64).
+pub const BAND_BYTES_PER_PIXEL: usize = std::mem::size_of::<[f64; 3]>() + std::mem::size_of::<f64>();
+
+/// Consecutive whole rows of a reference, as [`render_bands`] hands them over.
+#[derive(Clone, Copy, Debug)]
+pub struct Band<'a> {
+    /// The first row (0: the top).
+    pub first_row: u32,
+    /// The rows' exact colours in levels, row by row (see [`Reference::levels`]).
+    pub levels: &'a [[f64; 3]],
+    /// The rows' coverage (see [`Reference::coverage`]).
+    pub coverage: &'a [f64],
+}
+
+impl Band<'_> {
+    /// The band's RGBA8 pixels, row by row, as [`Reference::image`] has them.
+    pub fn rgba(&self) -> Vec<u8> {
+        let mut rgba = Vec::with_capacity(self.levels.len() * 4);
+        push_rgba(self.levels, self.coverage, &mut rgba);
+        rgba
+    }
+}
+
+/// What the row loop asks and tells as it goes: whether to stop (asked before each
+/// row), and that a row is done (from the worker threads, for a progress bar).
+#[derive(Clone, Copy)]
+pub struct RowHooks<'a> {
+    /// True once the loop should stop: it then ends with [`ReferenceError::Stopped`]
+    /// after the rows under way (a row's time at most).
+    pub stop: &'a (dyn Fn() -> bool + Sync),
+    /// Called once per row rendered.
+    pub row_done: &'a (dyn Fn() + Sync),
+}
+
+impl RowHooks<'static> {
+    /// Never stop, tell nothing.
+    pub const NONE: RowHooks<'static> = RowHooks { stop: &|| false, row_done: &|| {} };
+}
+
+/// Renders `scene`'s exact reference band by band (at most [`BAND_PIXELS`] pixels
+/// each, top first), handing each to `on_band`, so that memory stays bounded
+/// whatever the size: the same pixels, bit for bit, as [`render`]'s. Stops with
+/// [`ReferenceError::Stopped`] once `hooks.stop` says so, and with `on_band`'s first
+/// error.
+pub fn render_bands(
+    scene: &Scene,
+    options: &ReferenceOptions,
+    hooks: &RowHooks<'_>,
+    on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
+) -> Result<(), ReferenceError> {
+    check_samples(options)?;
+    let assets = AssetCache::new(Limits::default()).assets(scene)?;
+    let n = options.samples;
+    match (&scene.mesh, &assets.mesh) {
+        (MeshSpec::File(file), Some(loaded)) => {
+            let bvh = Bvh::build(&loaded.mesh)
+                .map_err(|source| ReferenceError::Mesh { path: file.path.resolved.display().to_string(), source })?;
+            let tracer = MeshTracer::new(scene, &loaded.mesh, &bvh, &assets)?;
+            bands_traced(&tracer, scene, n, hooks, BAND_PIXELS, on_band)
+        }
+        (MeshSpec::File(file), None) => Err(ReferenceError::Unsupported {
+            what: format!("{} without its mesh loaded", file.path.resolved.display()),
+        }),
+        _ => bands_traced(&Tracer::with_assets(scene, &assets)?, scene, n, hooks, BAND_PIXELS, on_band),
+    }
+}
+
+/// The row loop: bands of at most `band_pixels` pixels (whole rows, one at least),
+/// each rendered in parallel over its rows.
+fn bands_traced(
+    tracer: &impl Trace,
+    scene: &Scene,
+    n: u32,
+    hooks: &RowHooks<'_>,
+    band_pixels: usize,
+    on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
+) -> Result<(), ReferenceError> {
+    check_samples(&ReferenceOptions { samples: n })?;
+    let (width, height) = (scene.width as usize, scene.height as usize);
+    if width == 0 || height == 0 {
+        return Ok(());
+    }
+    let band_rows = (band_pixels / width).clamp(1, height);
+    let mut levels = vec![[0.0; 3]; band_rows * width];
+    let mut coverage = vec![0.0; band_rows * width];
+    let done = std::sync::atomic::AtomicU32::new(0);
+    for first in (0..height).step_by(band_rows) {
+        let rows = band_rows.min(height - first);
+        let (levels, coverage) = (&mut levels[..rows * width], &mut coverage[..rows * width]);
+        let stopped = std::sync::atomic::AtomicBool::new(false);
+        levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate().for_each(
+            |(i, (levels, coverage))| {
+                if stopped.load(std::sync::atomic::Ordering::Relaxed) || (hooks.stop)() {
+                    stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+                    return;
+                }
+                let row = (first + i) as u32;
+                for (col, (level, cov)) in levels.iter_mut().zip(coverage.iter_mut()).enumerate() {
+                    (*level, *cov) = pixel(tracer, scene.background, col as u32, row, n);
+                }
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                (hooks.row_done)();
+            },
+        );
+        if stopped.into_inner() {
+            return Err(ReferenceError::Stopped { rows: done.into_inner(), height: height as u32 });
+        }
+        on_band(Band { first_row: first as u32, levels, coverage })?;
+    }
+    Ok(())
 }
 
 /// The exact `(s, t)` of the surface point each pixel centre sees, row 0 (the top)

@@ -277,10 +277,7 @@ fn sweep_writes_the_csv_plots_and_a_page_that_opens_in_a_browser() {
     assert_eq!(rows.len(), 6);
     for row in &rows {
         assert_eq!(row.len(), header.len());
-        assert_eq!(
-            row[header.len() - 2..],
-            ["llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6", "llvmpipe"]
-        );
+        assert_eq!(row[header.len() - 2..], ["llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6", "llvmpipe"]);
         let shares: f64 = header
             .iter()
             .zip(row)

@@ -14,5 +14,6 @@ mod docs;
 mod jobs;
 mod regress;
 mod serve;
+mod signals;
 mod slurm;
 mod viewer;
