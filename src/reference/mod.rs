@@ -532,3 +532,66 @@ fn check_camera(scene: &Scene) -> Result<(), ReferenceError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    fn scene(overrides: &[&str]) -> Scene {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &o).unwrap()
+    }
+
+    #[test]
+    fn bands_of_any_height_give_the_whole_images_numbers_bit_for_bit() {
+        let s = scene(&["width=37", "height=29"]);
+        let assets = SceneAssets::default();
+        let tracer = Tracer::with_assets(&s, &assets).unwrap();
+        let whole = render_traced(&tracer, &s, 2).unwrap();
+        assert!(whole.covered_count > 0 && whole.covered_count < 37 * 29, "edges in view");
+        // 1 row, 4 rows (the last band 1), 7 rows (the last 1), and a band under one row.
+        for band_pixels in [37, 4 * 37 + 5, 7 * 37, 3] {
+            let (mut levels, mut coverage, mut rgba, mut firsts) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            bands_traced(&tracer, &s, 2, &RowHooks::NONE, band_pixels, &mut |band| {
+                firsts.push(band.first_row);
+                levels.extend_from_slice(band.levels);
+                coverage.extend_from_slice(band.coverage);
+                rgba.extend(band.rgba());
+                Ok(())
+            })
+            .unwrap();
+            let rows = (band_pixels / 37).max(1) as u32;
+            assert_eq!(firsts, (0..29).step_by(rows as usize).collect::<Vec<u32>>(), "{band_pixels}");
+            assert_eq!(levels, whole.levels, "{band_pixels}");
+            assert_eq!(coverage, whole.coverage, "{band_pixels}");
+            assert_eq!(rgba, whole.image.as_raw().as_slice(), "{band_pixels}");
+        }
+    }
+
+    #[test]
+    fn the_row_loop_stops_when_asked_and_hands_over_no_band_after() {
+        let s = scene(&["width=16", "height=40"]);
+        let assets = SceneAssets::default();
+        let tracer = Tracer::with_assets(&s, &assets).unwrap();
+        let rows = AtomicU32::new(0);
+        let stop = || rows.load(Ordering::SeqCst) >= 12;
+        let row_done = || {
+            rows.fetch_add(1, Ordering::SeqCst);
+        };
+        let hooks = RowHooks { stop: &stop, row_done: &row_done };
+        let mut bands = 0u32;
+        let err = bands_traced(&tracer, &s, 1, &hooks, 16 * 5, &mut |_| {
+            bands += 1;
+            Ok(())
+        })
+        .unwrap_err();
+        // Bands of 5 rows: the two before the 12th row are handed over whole; the
+        // band under way when the stop comes is not (on 2 cores: 13 rows done, 2 bands;
+        // with a thread a row, the third band may finish before any row sees the stop).
+        let ReferenceError::Stopped { rows: done, height: 40 } = err else { panic!("{err}") };
+        assert!((2..=3).contains(&bands), "{bands} bands");
+        assert!(done >= 12 && done > bands * 5 - 1 && done <= bands * 5 + 5, "{done} rows, {bands} bands");
+        assert_eq!(ReferenceError::Stopped { rows: 12, height: 40 }.to_string(), "stopped after 12 of 40 rows");
+    }
+}
