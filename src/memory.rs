@@ -19,8 +19,8 @@ pub const FRAME_BYTES_PER_PIXEL: u64 = 28;
 
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
 /// levels, the difference maps of three pairs, their level images and heatmaps
-/// (measured: 2.95 GB at 4096², 176 B/px).
-pub const COMPARE_BYTES_PER_PIXEL: u64 = 176;
+/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px).
+pub const COMPARE_BYTES_PER_PIXEL: u64 = 227;
 
 /// More bytes a pixel for each GPU image `compare --ablate` adds (an image, its
 /// level image and its difference map).
@@ -34,8 +34,8 @@ pub const REFERENCE_BYTES_PER_PIXEL: u64 = 24 + 8 + 1 + 4;
 pub const DIFF_BYTES_PER_PIXEL: u64 = 16;
 
 /// Copies of a mesh held at once: the CPU mesh and its device buffers (the sphere
-/// with `segments = [4096, 4096]`, 16.8 M vertices, peaked at 2.43 GB: 2 × (48 B a
-/// vertex + 24 B a quad's indices)).
+/// with `segments = [4096, 4096]`, 16.8 M vertices, peaked at 2.49 GB: 2 × (48 B a
+/// vertex + 24 B a quad's indices) = 2.42 GB, and the frames).
 pub const MESH_COPIES: u64 = 2;
 
 /// One part of an estimate: how many bytes, for what, and the key that sizes it.
@@ -43,7 +43,7 @@ pub const MESH_COPIES: u64 = 2;
 pub struct Part {
     /// Bytes.
     pub bytes: u64,
-    /// What they hold, in words (`8192×8192 pixels at 176 B`).
+    /// What they hold, in words (`8192×8192 pixels at 227 B`).
     pub what: String,
     /// The key or flag to lower to make it smaller (`width/height`, `mesh.segments`).
     pub key: String,
@@ -323,11 +323,11 @@ mod tests {
     fn a_compare_at_8192_is_refused_naming_the_estimate_and_width_height() {
         let s = scene(&["width=8192", "height=8192"]);
         let e = compare(&s, false);
-        // 8192² × 176 B = 11.8 GB, and the default plane (8×8 quads): 2 × (81 × 48 + 64 × 24) B.
-        assert_eq!(e.bytes(), 8192 * 8192 * 176 + 2 * (81 * 48 + 64 * 24));
+        // 8192² × 227 B = 15.2 GB, and the default plane (8×8 quads): 2 × (81 × 48 + 64 × 24) B.
+        assert_eq!(e.bytes(), 8192 * 8192 * 227 + 2 * (81 * 48 + 64 * 24));
         let budget = Budget { bytes: 1 << 30, origin: "--max-memory 1GiB".into() };
         let err = budget.check(&e).unwrap_err().to_string();
-        assert!(err.starts_with("comparing a 8192×8192 scene needs about 11.8 GB ("), "{err}");
+        assert!(err.starts_with("comparing a 8192×8192 scene needs about 15.2 GB ("), "{err}");
         assert!(err.contains("over the memory budget of 1.1 GB (--max-memory 1GiB): lower width/height"), "{err}");
         assert!(Budget { bytes: e.bytes(), origin: String::new() }.check(&e).is_ok(), "the budget is inclusive");
     }
@@ -336,7 +336,7 @@ mod tests {
     fn a_dense_sphere_names_mesh_segments_and_bench_names_size() {
         let mut s = scene(&["width=256", "height=256", "mesh.shape=\"sphere\"", "mesh.segments=[4096,4096]"]);
         let e = render(&s, 1);
-        // 4097² vertices of 48 B and 4096² quads of 6 u32 indices, twice: 2.42 GB (measured: 2.43 GB peak).
+        // 4097² vertices of 48 B and 4096² quads of 6 u32 indices, twice: 2.42 GB (measured: 2.49 GB peak).
         assert_eq!(e.largest().unwrap().bytes, 2 * (4097 * 4097 * 48 + 4096 * 4096 * 24));
         let err = Budget { bytes: 1 << 30, origin: "x".into() }.check(&e).unwrap_err();
         assert_eq!(err.key, "mesh.segments");

@@ -74,20 +74,26 @@ fn stop_now(first: i32, again: Option<i32>) {
     }
     *ending = true;
     bumpmap::output::remove_temporaries();
+    let hint = HINT.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    eprintln!("bumpmap: {}", hard_stop_message(first, again, hint.as_deref()));
+    // `_exit`: no atexit handler (a driver's) may hold the exit up.
+    // SAFETY: `_exit` takes any status and does not return.
+    unsafe { libc::_exit(128 + first) }
+}
+
+/// What a hard stop says: the signals (the first, and a second if it came) and
+/// what to do next.
+fn hard_stop_message(first: i32, again: Option<i32>, hint: Option<&str>) -> String {
     let how = match again {
         Some(s) if s == first => format!("{} twice", name(first)),
         Some(s) => format!("{}, then {}", name(first), name(s)),
         None => name(first).to_string(),
     };
-    let hint = HINT.lock().unwrap_or_else(|e| e.into_inner()).clone();
     let hint = hint.map_or(String::new(), |h| format!("; {h}"));
-    eprintln!(
-        "bumpmap: interrupted by {how}: stopped at once; the files being written were removed, every file written \
-         before is complete{hint}"
-    );
-    // `_exit`: no atexit handler (a driver's) may hold the exit up.
-    // SAFETY: `_exit` takes any status and does not return.
-    unsafe { libc::_exit(128 + first) }
+    format!(
+        "interrupted by {how}: stopped at once; the files being written were removed, every file written before is \
+         complete{hint}"
+    )
 }
 
 /// Called by `main` as the command returns: from now on no hard stop happens (it
@@ -135,5 +141,24 @@ pub fn check(progress: impl FnOnce() -> String) -> anyhow::Result<()> {
     match signal() {
         None => Ok(()),
         Some(s) => anyhow::bail!("interrupted by {}: {}", name(s), progress()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_hard_stop_names_the_first_signal_then_the_second() {
+        let m = hard_stop_message(SIGTERM, Some(SIGINT), None);
+        assert!(m.starts_with("interrupted by SIGTERM, then SIGINT: stopped at once;"), "{m}");
+        let m = hard_stop_message(SIGINT, Some(SIGINT), Some("rerun the command to resume"));
+        assert!(m.starts_with("interrupted by SIGINT twice: ") && m.ends_with("; rerun the command to resume"), "{m}");
+        let m = hard_stop_message(SIGTERM, None, None);
+        assert_eq!(
+            m,
+            "interrupted by SIGTERM: stopped at once; the files being written were removed, every file written \
+             before is complete"
+        );
     }
 }

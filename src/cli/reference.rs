@@ -7,6 +7,8 @@
 
 use super::{interrupt, ranges, Outcome, SceneInput};
 use anyhow::{bail, Result};
+use bumpmap::asset::cache::AssetCache;
+use bumpmap::asset::Limits;
 use bumpmap::png_io::{self, ColorType, PngOptions, Record};
 use bumpmap::reference::{self, ReferenceError, ReferenceOptions, RowHooks, MAX_SAMPLES};
 use std::path::PathBuf;
@@ -33,6 +35,8 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
     let (scene, _) = args.input.load()?;
     super::check_memory(&bumpmap::memory::reference(&scene))?;
     let options = ReferenceOptions { samples: args.samples };
+    // The files the scene names are read before the PNG is opened: a bad one leaves nothing.
+    let assets = AssetCache::new(Limits::default()).assets(&scene)?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -41,29 +45,39 @@ pub fn run(args: ReferenceArgs) -> Result<Outcome> {
     let hooks = RowHooks { stop: &interrupt::stopping, row_done: &|| bar.inc(1) };
     let mut failure = None;
     let mut covered = 0usize;
-    let written = png_io::write_png_rows(
-        &args.output,
-        [scene.width, scene.height],
-        ColorType::Rgba,
-        &PngOptions::default(),
-        &Record::default(),
-        |out| {
-            let result = reference::render_bands(&scene, &options, &hooks, &mut |band| {
-                covered += band.coverage.iter().filter(|&&c| c > 0.0).count();
-                out.write_all(&band.rgba()).map_err(|e| {
-                    ReferenceError::Output(bumpmap::output::OutputError {
-                        path: args.output.clone(),
-                        message: e.to_string(),
-                    })
+    // The rows, band by band, into `out`.
+    let mut rows = |out: &mut dyn std::io::Write| {
+        let result = reference::render_bands(&scene, &assets, &options, &hooks, &mut |band| {
+            covered += band.coverage.iter().filter(|&&c| c > 0.0).count();
+            out.write_all(&band.rgba()).map_err(|e| {
+                ReferenceError::Output(bumpmap::output::OutputError {
+                    path: args.output.clone(),
+                    message: e.to_string(),
                 })
-            });
-            result.map_err(|e| {
-                let message = e.to_string();
-                failure = Some(e);
-                message
             })
-        },
-    );
+        });
+        result.map_err(|e| {
+            let message = e.to_string();
+            failure = Some(e);
+            message
+        })
+    };
+    let size = [scene.width, scene.height];
+    let (png, record) = (PngOptions::default(), Record::default());
+    let written = if scene.width as usize * scene.height as usize <= reference::BAND_PIXELS {
+        // One band: encoded whole, the same bytes as the reference `serve` sends;
+        // larger, streamed: the same pixels.
+        let mut bytes = Vec::new();
+        match rows(&mut bytes) {
+            Ok(()) => {
+                let pixels = png_io::Pixels { width: size[0], height: size[1], color: ColorType::Rgba, bytes: &bytes };
+                png_io::write_png(&args.output, &pixels, &png, &record)
+            }
+            Err(_) => Ok(()),
+        }
+    } else {
+        png_io::write_png_rows(&args.output, size, ColorType::Rgba, &png, &record, rows)
+    };
     bar.finish_and_clear();
     match failure {
         Some(ReferenceError::Stopped { rows, height }) => {

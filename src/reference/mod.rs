@@ -328,31 +328,31 @@ impl RowHooks<'static> {
     pub const NONE: RowHooks<'static> = RowHooks { stop: &|| false, row_done: &|| {} };
 }
 
-/// Renders `scene`'s exact reference band by band (at most [`BAND_PIXELS`] pixels
-/// each, top first), handing each to `on_band`, so that memory stays bounded
-/// whatever the size: the same pixels, bit for bit, as [`render`]'s. Stops with
-/// [`ReferenceError::Stopped`] once `hooks.stop` says so, and with `on_band`'s first
-/// error.
+/// Renders `scene`'s exact reference with its loaded `assets` band by band (at
+/// most [`BAND_PIXELS`] pixels each, top first), handing each to `on_band`, so that
+/// memory stays bounded whatever the size: the same pixels, bit for bit, as
+/// [`render_with`]'s. Stops with [`ReferenceError::Stopped`] once `hooks.stop` says
+/// so, and with `on_band`'s first error.
 pub fn render_bands(
     scene: &Scene,
+    assets: &SceneAssets,
     options: &ReferenceOptions,
     hooks: &RowHooks<'_>,
     on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
 ) -> Result<(), ReferenceError> {
     check_samples(options)?;
-    let assets = AssetCache::new(Limits::default()).assets(scene)?;
     let n = options.samples;
     match (&scene.mesh, &assets.mesh) {
         (MeshSpec::File(file), Some(loaded)) => {
             let bvh = Bvh::build(&loaded.mesh)
                 .map_err(|source| ReferenceError::Mesh { path: file.path.resolved.display().to_string(), source })?;
-            let tracer = MeshTracer::new(scene, &loaded.mesh, &bvh, &assets)?;
+            let tracer = MeshTracer::new(scene, &loaded.mesh, &bvh, assets)?;
             bands_traced(&tracer, scene, n, hooks, BAND_PIXELS, on_band)
         }
         (MeshSpec::File(file), None) => Err(ReferenceError::Unsupported {
             what: format!("{} without its mesh loaded", file.path.resolved.display()),
         }),
-        _ => bands_traced(&Tracer::with_assets(scene, &assets)?, scene, n, hooks, BAND_PIXELS, on_band),
+        _ => bands_traced(&Tracer::with_assets(scene, assets)?, scene, n, hooks, BAND_PIXELS, on_band),
     }
 }
 

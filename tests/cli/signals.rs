@@ -22,7 +22,8 @@ struct Interrupted {
 }
 
 /// Runs `bumpmap ARGS` in `dir` (with `TMPDIR` there too), waits `delay` (the
-/// command is then mid-run), sends each of `signals`, and waits for the exit.
+/// command is then mid-run), sends each of `signals` (or sleeps, for `sleep S`), and
+/// waits for the exit.
 fn interrupt(dir: &Path, args: &[&str], delay: Duration, signals: &[&str]) -> Interrupted {
     interrupt_when(dir, args, delay, &|_| true, signals)
 }
@@ -46,7 +47,10 @@ fn interrupt_when(
     assert!(child.try_wait().unwrap().is_none(), "{args:?} ended within {delay:?}: too short a run to interrupt");
     let sent = Instant::now();
     for signal in signals {
-        assert!(Command::new("kill").args([*signal, &child.id().to_string()]).status().unwrap().success());
+        match signal.strip_prefix("sleep ") {
+            Some(seconds) => std::thread::sleep(Duration::from_secs_f64(seconds.parse().unwrap())),
+            None => assert!(Command::new("kill").args([*signal, &child.id().to_string()]).status().unwrap().success()),
+        }
     }
     let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
@@ -104,9 +108,19 @@ fn a_second_signal_names_both_and_the_first_decides_the_code() {
     let dir = tempfile::tempdir().unwrap();
     let mut args = vec!["render", "--set", "height=64", "-o", "x.png"];
     args.extend(DENSE);
-    let run = interrupt(dir.path(), &args, Duration::from_millis(500), &["-TERM", "-INT"]);
-    assert_stopped(dir.path(), &run, 143, &[]);
-    assert!(run.stderr.contains("interrupted by SIGTERM, then SIGINT: stopped at once"), "{}", run.stderr);
+    // SIGTERM, then SIGINT 20 ms later, within the 80 ms before a hard stop. Two
+    // signals pending at once are taken in signal-number order (SIGINT first), and
+    // on a loaded machine the hard stop may begin before the second is taken: the
+    // first one taken decides, and the message names what was taken (the wording
+    // itself is the unit test of `cli::interrupt`).
+    let run = interrupt(dir.path(), &args, Duration::from_millis(500), &["-TERM", "sleep 0.02", "-INT"]);
+    let taken = [
+        ("interrupted by SIGTERM, then SIGINT: stopped at once", 143),
+        ("interrupted by SIGINT, then SIGTERM: stopped at once", 130),
+        ("interrupted by SIGTERM: stopped at once", 143),
+    ];
+    let Some((_, code)) = taken.iter().find(|(m, _)| run.stderr.contains(m)) else { panic!("{}", run.stderr) };
+    assert_stopped(dir.path(), &run, *code, &[]);
 }
 
 #[test]
@@ -214,8 +228,8 @@ fn over_the_memory_budget_a_command_is_refused_naming_the_estimate_and_the_key()
     let o = common::bumpmap_in(dir.path(), &[&["compare", "--max-memory", "1G", "-o", "c"][..], &big].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    // 8192² × 176 B a pixel (measured at 4096²).
-    assert!(e.contains("comparing a 8192×8192 scene needs about 11.8 GB"), "{e}");
+    // 8192² × 227 B a pixel (measured at 4096²).
+    assert!(e.contains("comparing a 8192×8192 scene needs about 15.2 GB"), "{e}");
     assert!(e.contains("over the memory budget of 1.0 GB (--max-memory 1.0 GB): lower width/height"), "{e}");
     let mut dense = vec!["render", "--max-memory", "300M", "-o", "s.png", "--set", "height=64"];
     dense.extend(DENSE);
@@ -295,7 +309,14 @@ fn the_reference_shows_progress_on_a_terminal_only_and_not_with_quiet() {
 #[test]
 fn the_streamed_reference_png_holds_the_library_references_pixels() {
     let dir = tempfile::tempdir().unwrap();
-    for (overrides, samples) in [(&["width=67", "height=45"][..], 1), (&["width=40", "height=31"][..], 3)] {
+    // One band, encoded whole; and 1030×1020 (1.05 M pixels): two bands of 1018 and 2
+    // rows, streamed.
+    let cases = [
+        (&["width=67", "height=45"][..], 1),
+        (&["width=40", "height=31"][..], 3),
+        (&["width=1030", "height=1020"][..], 1),
+    ];
+    for (overrides, samples) in cases {
         let mut args =
             vec!["reference".to_string(), "-o".into(), "r.png".into(), "--samples".into(), samples.to_string()];
         for o in overrides {
