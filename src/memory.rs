@@ -5,17 +5,20 @@
 //! allocates anything big, rather than running the machine out of memory.
 //!
 //! The estimates count the buffers each command holds at its peak, per pixel and
-//! per mesh vertex; the per-pixel figures are the peak resident sizes measured with
-//! `/usr/bin/time -v` (on lavapipe, whose device memory is host memory), divided
-//! by the pixels, so they include what is not listed here (the PNG encoder, the
-//! driver's own copies).
+//! per mesh vertex, checked against the peak resident sizes measured with
+//! `/usr/bin/time -v` (on lavapipe, whose device memory is host memory): each
+//! constant says what it was measured at. Where the count of buffers is larger
+//! than what was measured (pages allocated but never touched are not resident),
+//! the count is kept: an estimate errs on the safe side.
 
 use crate::scene::{MeshSpec, Scene};
 
 /// Bytes a GPU frame holds a pixel: the colour target and the depth buffer in
-/// device memory, the read-back buffer, the CPU copy and the PNG encoder's rows
-/// (render 4096² peaked at 0.43 GB, 26 B/px, before the mesh).
-pub const FRAME_BYTES_PER_PIXEL: u64 = 28;
+/// device memory, the read-back buffer and the CPU copy, 4 B each; each frame in
+/// flight past the first adds a read-back buffer. An upper bound: `render` at 4096²
+/// (2 frames in flight) peaked at 0.22 GB, 13 B/px, since only the pages touched
+/// are resident.
+pub const FRAME_BYTES_PER_PIXEL: u64 = 16;
 
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
 /// levels, the difference maps of three pairs, their level images and heatmaps
@@ -30,8 +33,13 @@ pub const ABLATION_BYTES_PER_PIXEL: u64 = 44;
 /// f64 levels and coverage, the covered flags, the RGBA8 image).
 pub const REFERENCE_BYTES_PER_PIXEL: u64 = 24 + 8 + 1 + 4;
 
-/// Bytes `diff` holds a pixel: both decoded images, the diff image and the encoder.
+/// Bytes `diff` holds a pixel: both decoded images, the diff image and the encoder,
+/// 4 B each (measured: 4096², 0.21 GB peak, 12.5 B/px).
 pub const DIFF_BYTES_PER_PIXEL: u64 = 16;
+
+/// Bytes `bake` holds a texel: the map's samples at 16 bits and its PNG (measured:
+/// the torus at 4096² and 8 bits, 59 MB peak, 3.5 B a texel).
+pub const BAKE_BYTES_PER_TEXEL: u64 = 8;
 
 /// Copies of a mesh held at once: the CPU mesh and its device buffers (the sphere
 /// with `segments = [4096, 4096]`, 16.8 M vertices, peaked at 2.49 GB: 2 × (48 B a
@@ -264,17 +272,14 @@ pub fn compare(scene: &Scene, ablate: bool) -> Estimate {
     estimate(format!("comparing a {}×{} scene", scene.width, scene.height), [pixels], scene)
 }
 
-/// `regress` on one scene: its frame, the golden and the diff.
-pub fn regress(scene: &Scene) -> Estimate {
-    let per_pixel = FRAME_BYTES_PER_PIXEL + DIFF_BYTES_PER_PIXEL;
-    let pixels = pixels_part(scene, image_pixels(scene), per_pixel, "the frame, golden and diff");
-    estimate(format!("checking a {}×{} scene", scene.width, scene.height), [pixels], scene)
-}
-
-/// `bake` at `size × size` texels: the f64 normals, the samples and the PNG.
+/// `bake` at `size × size` texels: the samples and the PNG.
 pub fn bake(scene: &Scene, size: u32) -> Estimate {
     let texels = size as u64 * size as u64;
-    let part = Part { bytes: texels * 40, what: format!("{size}×{size} texels at 40 B"), key: "--size".into() };
+    let part = Part {
+        bytes: texels * BAKE_BYTES_PER_TEXEL,
+        what: format!("{size}×{size} texels at {BAKE_BYTES_PER_TEXEL} B"),
+        key: "--size".into(),
+    };
     estimate(format!("baking a {size}×{size} map"), [part], scene)
 }
 
