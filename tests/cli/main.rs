@@ -15,6 +15,7 @@ mod faults;
 mod jobs;
 mod regress;
 mod serve;
+mod signals;
 mod slurm;
 mod soak;
 mod viewer;
