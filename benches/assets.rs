@@ -283,7 +283,11 @@ fn frame(quick: bool) {
     let procedural = sized(bumpmap::scene::Scene::load(&root.join("scenes/fullframe.toml"), &[]).unwrap());
     let mesh = sized(bumpmap::scene::Scene::load(&dir.path().join("mesh.toml"), &[]).unwrap());
     let options = bumpmap::render::RendererOptions::default();
-    let time = |scene| bumpmap::bench::run(&options, scene, frames).unwrap_or_else(|e| panic!("{e}"));
+    let time = |scene| {
+        bumpmap::bench::run(&options, scene, frames, &|| false)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .expect("never asked to stop")
+    };
     let (a, b) = (time(&procedural), time(&mesh));
     let median = |r: &bumpmap::bench::BenchReport, shader: &str| {
         r.rows.iter().find(|row| row.shader == shader).map_or(f64::NAN, |row| row.median_ms)
