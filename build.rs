@@ -32,7 +32,38 @@ fn interface_glsl() -> String {
     out
 }
 
+/// The commit being built, as `git rev-parse --short HEAD` says (`unknown` without
+/// git or outside a checkout, as in a crate tarball), for `bumpmap --version`. Reruns
+/// when HEAD moves: the HEAD file, the branch's ref and packed-refs, wherever git
+/// keeps them (a worktree has them outside `.git`, which is a file there).
+fn git_commit() -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .and_then(|o| String::from_utf8(o.stdout).ok())
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+    };
+    let Some(commit) = git(&["rev-parse", "--short", "HEAD"]) else {
+        println!("cargo:rerun-if-changed=.git/HEAD");
+        return "unknown".into();
+    };
+    let mut watched = vec!["HEAD".to_string(), "packed-refs".to_string()];
+    watched.extend(git(&["symbolic-ref", "-q", "HEAD"]));
+    for name in watched {
+        // Only files that exist: cargo reruns every build for a missing one.
+        if let Some(path) = git(&["rev-parse", "--git-path", &name]).filter(|p| Path::new(p).exists()) {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    }
+    commit
+}
+
 fn main() {
+    println!("cargo:rustc-env=BUMPMAP_GIT_COMMIT={}", git_commit());
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let glsl = Path::new("glsl");
     println!("cargo:rerun-if-changed=glsl");

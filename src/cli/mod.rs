@@ -14,10 +14,12 @@ mod advice;
 mod bake;
 mod bench;
 mod compare;
+mod completions;
 mod diff;
 mod info;
 mod interrupt;
 mod job;
+mod man;
 mod ranges;
 mod reference;
 mod regress;
@@ -32,14 +34,18 @@ use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::schema::NumRange;
 use bumpmap::scene::Scene;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use std::path::Path;
 use std::process::ExitCode;
+
+/// `bumpmap --version`: the crate's version and the commit it was built from
+/// (`unknown` when built outside a git checkout; see build.rs).
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("BUMPMAP_GIT_COMMIT"), ")");
 
 #[derive(Parser)]
 #[command(
     name = "bumpmap",
-    version,
+    version = VERSION,
     about = "Render procedurally bump-mapped surfaces offscreen with Vulkan, in both TBN conventions",
     after_help = "Exit status: 0 success, 1 images differ / regression (diff, regress), 2 error, \
                   130/143 interrupted by SIGINT/SIGTERM (serve: 0)."
@@ -85,6 +91,15 @@ enum Command {
     Regress(regress::RegressArgs),
     /// Serve the live comparison page and its HTTP API on 127.0.0.1 (the URL with its token is the first line).
     Serve(serve::ServeArgs),
+    /// Print the shell completion script for bash, zsh or fish (e.g. `bumpmap completions bash > /etc/bash_completion.d/bumpmap`).
+    Completions(completions::CompletionsArgs),
+    /// Write the manual pages (bumpmap.1 and bumpmap-SUBCOMMAND.1 for each subcommand) into a folder.
+    Man(man::ManArgs),
+}
+
+/// The whole command-line definition, as completions and manual pages are made from.
+fn command() -> clap::Command {
+    Cli::command()
 }
 
 /// What a successful command found.
@@ -135,6 +150,8 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
         Command::Regress(args) => regress::run(args, options),
         Command::Serve(args) => serve::run(args, options),
+        Command::Completions(args) => completions::run(args),
+        Command::Man(args) => man::run(args),
     }
 }
 

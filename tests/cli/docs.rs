@@ -134,3 +134,113 @@ fn the_scene_page_lists_every_key_the_scene_parser_accepts_with_its_default_and_
     assert!(missing.is_empty(), "docs/scenes.md's key table does not say what these mean: {missing:?}");
     generated_block("docs/scenes.md", "scene keys", &content);
 }
+
+/// `bumpmap ARGS` as a user's shell runs it, without the variables the tests set
+/// (`--help` shows an option's variable with its value).
+fn help_of(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bumpmap"))
+        .args(args)
+        .env_remove("BUMPMAP_DEVICE")
+        .env_remove("BUMPMAP_VALIDATE")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "bumpmap {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The subcommands `bumpmap -h` lists, in its order (not `help`).
+fn subcommands() -> Vec<String> {
+    let top = help_of(&["-h"]);
+    let list = &top[top.find("Commands:\n").unwrap() + 10..top.find("\nOptions:").unwrap()];
+    list.lines().filter_map(|l| l.split_whitespace().next()).filter(|&n| n != "help").map(str::to_string).collect()
+}
+
+/// The long options a `-h` text lists (`-o, --output` as `--output`), and its
+/// short-to-long pairs.
+fn options_in_help(help: &str) -> (std::collections::BTreeSet<String>, Vec<(String, String)>) {
+    let mut long = std::collections::BTreeSet::new();
+    let mut short = Vec::new();
+    for line in help[help.find("Options:").unwrap()..].lines().skip(1) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            [s, l, ..] if s.len() == 3 && s.starts_with('-') && s.ends_with(',') && l.starts_with("--") => {
+                short.push((s[..2].to_string(), l.to_string()));
+                long.insert(l.to_string());
+            }
+            [l, ..] if l.starts_with("--") => {
+                long.insert(l.to_string());
+            }
+            _ => {}
+        }
+    }
+    (long, short)
+}
+
+#[test]
+fn the_command_reference_synopsis_names_every_option_of_every_command_and_no_other() {
+    let page = std::fs::read_to_string("docs/commands.md").unwrap();
+    let block = page.split("```").nth(1).unwrap();
+    let flag = |text: &str| -> Vec<String> {
+        text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+            .filter(|w| w.starts_with('-') && w.len() > 1 && w.as_bytes()[1].is_ascii_alphabetic() || w.starts_with("--"))
+            .map(str::to_string)
+            .collect()
+    };
+    // The synopsis, per command; continuation lines belong to the command above them.
+    let mut synopsis: std::collections::BTreeMap<String, Vec<String>> = Default::default();
+    let (mut job_options, mut current) = (Vec::new(), String::new());
+    for line in block.lines() {
+        if let Some(rest) = line.strip_prefix("bumpmap ") {
+            current = rest.split_whitespace().next().unwrap().to_string();
+        } else if line.starts_with("JOB OPTIONS:") {
+            current = "JOB OPTIONS".into();
+        } else if line.trim().is_empty() || !line.starts_with(' ') {
+            continue;
+        }
+        let body = line.replace("[JOB OPTIONS]", "");
+        let flags = flag(body.strip_prefix("JOB OPTIONS:").unwrap_or(&body));
+        if current == "JOB OPTIONS" {
+            job_options.extend(flags);
+        } else {
+            let entry = synopsis.entry(current.clone()).or_default();
+            entry.extend(flags);
+            if line.contains("[JOB OPTIONS]") {
+                entry.push("JOB OPTIONS".into());
+            }
+        }
+    }
+    let globals = ["--device", "--validate", "--gpu-timeout"];
+    let global_text = &page[page.find("- Global options:").expect("a Global options list")..];
+    for global in globals {
+        assert!(global_text.contains(&format!("`{global}")), "docs/commands.md's global options lack {global}");
+    }
+    let commands = subcommands();
+    assert_eq!(synopsis.keys().cloned().collect::<std::collections::BTreeSet<_>>(), commands.iter().cloned().collect());
+    for command in &commands {
+        let (mut wanted, short) = options_in_help(&help_of(&[command, "-h"]));
+        wanted.remove("--help");
+        for global in globals {
+            wanted.remove(global);
+        }
+        let mut written = std::collections::BTreeSet::new();
+        for f in &synopsis[command] {
+            if f == "JOB OPTIONS" {
+                written.extend(job_options.iter().cloned());
+            } else if let Some((_, long)) = short.iter().find(|(s, _)| s == f) {
+                written.insert(long.clone());
+            } else {
+                written.insert(f.clone());
+            }
+        }
+        assert_eq!(written, wanted, "docs/commands.md's synopsis of `bumpmap {command}` (left) against its --help (right)");
+    }
+}
+
+#[test]
+fn the_command_reference_ends_with_the_help_of_every_command() {
+    let mut content = format!("### `bumpmap`\n\n```text\n{}```\n", help_of(&["-h"]));
+    for command in subcommands() {
+        content += &format!("\n### `bumpmap {command}`\n\n```text\n{}```\n", help_of(&[&command, "-h"]));
+    }
+    generated_block("docs/commands.md", "command help", &content);
+}

@@ -11,6 +11,7 @@ mod commands;
 mod compare;
 mod diff;
 mod docs;
+mod generated;
 mod jobs;
 mod regress;
 mod serve;
