@@ -1,53 +1,14 @@
-//! The documents a user reads stay true to the tree: every relative link in the
-//! README and in docs/ points at a file that exists, and nothing in the repository
-//! (documents, code, shaders, scripts) points at notes outside it.
+//! The documents a user reads stay true to the tree: every relative link and image
+//! in the README and in docs/ resolves (anchors included), every shell command and
+//! TOML example in them runs, the generated parts (the scene keys, every command's
+//! help) equal what generates them, and nothing in the repository (documents, code,
+//! shaders, scripts) points at notes outside it.
 
 use std::path::Path;
 
 /// Notes beside the repository that nothing in it may point at; spelled in two
 /// halves, so that this file does not match itself.
 const OUTSIDE: [&str; 2] = [concat!("../", "shared"), concat!("DESIGN", ".md")];
-
-/// The targets of `[text](target)` links in markdown, without `#fragments`.
-fn links(markdown: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut rest = markdown;
-    while let Some(i) = rest.find("](") {
-        rest = &rest[i + 2..];
-        if let Some(end) = rest.find(')') {
-            out.push(rest[..end].split('#').next().unwrap_or("").to_string());
-            rest = &rest[end..];
-        }
-    }
-    out
-}
-
-#[test]
-fn relative_links_in_the_readme_and_docs_point_at_files_in_the_repository() {
-    let mut files = vec![Path::new("README.md").to_path_buf()];
-    for entry in std::fs::read_dir("docs").unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "md") {
-            files.push(path);
-        }
-    }
-    let mut checked = 0;
-    for file in &files {
-        let text = std::fs::read_to_string(file).unwrap();
-        for name in OUTSIDE {
-            assert!(!text.contains(name), "{} points outside the repository ({name})", file.display());
-        }
-        for link in links(&text) {
-            if link.is_empty() || link.contains("://") || link.starts_with("mailto:") {
-                continue;
-            }
-            let target = file.parent().unwrap().join(&link);
-            assert!(target.exists(), "{}: link {link} -> {} does not exist", file.display(), target.display());
-            checked += 1;
-        }
-    }
-    assert!(checked >= 3, "checked {checked} links");
-}
 
 /// Every text file git tracks under `dir` (recursively), by extension.
 fn files_under(dir: &Path, extensions: &[&str], out: &mut Vec<std::path::PathBuf>) {
@@ -243,4 +204,259 @@ fn the_command_reference_ends_with_the_help_of_every_command() {
         content += &format!("\n### `bumpmap {command}`\n\n```text\n{}```\n", help_of(&[&command, "-h"]));
     }
     generated_block("docs/commands.md", "command help", &content);
+}
+
+/// The markdown files a user reads: the README and every page of the guide.
+fn documents() -> Vec<std::path::PathBuf> {
+    let mut files = vec![Path::new("README.md").to_path_buf()];
+    let mut pages: Vec<_> = std::fs::read_dir("docs")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    pages.sort();
+    files.extend(pages);
+    files
+}
+
+/// GitHub's anchor of a heading: lower case, spaces as `-`, punctuation dropped.
+fn anchor(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || *c == '-' || *c == '_' || *c == ' ')
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+/// The anchors of a markdown file's headings (outside code blocks).
+fn anchors(markdown: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for line in markdown.lines() {
+        if line.starts_with("```") {
+            fenced = !fenced;
+        } else if !fenced && line.starts_with('#') {
+            out.push(anchor(line.trim_start_matches('#')));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_link_and_image_in_the_docs_resolves_to_a_file_and_each_anchor_to_a_heading() {
+    let mut checked = 0;
+    for file in documents() {
+        let text = std::fs::read_to_string(&file).unwrap();
+        for name in OUTSIDE {
+            assert!(!text.contains(name), "{} points outside the repository ({name})", file.display());
+        }
+        let mut rest = text.as_str();
+        while let Some(i) = rest.find("](") {
+            rest = &rest[i + 2..];
+            let Some(end) = rest.find(')') else { break };
+            let link = &rest[..end];
+            rest = &rest[end..];
+            if link.contains("://") || link.starts_with("mailto:") {
+                continue;
+            }
+            let (path, fragment) = link.split_once('#').unwrap_or((link, ""));
+            let target = if path.is_empty() { file.clone() } else { file.parent().unwrap().join(path) };
+            assert!(target.exists(), "{}: {link} -> {} does not exist", file.display(), target.display());
+            if !fragment.is_empty() && target.extension().is_some_and(|e| e == "md") {
+                let headings = anchors(&std::fs::read_to_string(&target).unwrap());
+                assert!(headings.iter().any(|h| h == fragment), "{}: {link}: no heading #{fragment} in {}", file.display(), target.display());
+            }
+            checked += 1;
+        }
+    }
+    // 60 links and images in the README and docs/ as of this test.
+    assert!(checked >= 50, "checked {checked} links");
+}
+
+/// A fenced block of a document: its language, the line its first line is on, its text.
+fn fenced_blocks(markdown: &str) -> Vec<(String, usize, String)> {
+    let mut out = Vec::new();
+    let mut open: Option<(String, usize, String)> = None;
+    for (i, line) in markdown.lines().enumerate() {
+        match (&mut open, line.strip_prefix("```")) {
+            (None, Some(lang)) => open = Some((lang.trim().to_string(), i + 2, String::new())),
+            (Some(_), Some(_)) => out.push(open.take().unwrap()),
+            (Some((_, _, body)), None) => {
+                body.push_str(line);
+                body.push('\n');
+            }
+            (None, None) => {}
+        }
+    }
+    out
+}
+
+/// Shell lines of the docs that this test does not run, and what does.
+const RUN_ELSEWHERE: [(&str, &str); 4] = [
+    ("scripts/dev test", ".ci/run runs it: the whole suite, this test included"),
+    ("scripts/conventions", "a maintainer's script that regenerates docs/conventions/ (tests/gpu/compare.rs asserts its effects)"),
+    ("array=$(sbatch", "needs a Slurm cluster; tests/cli/slurm.rs submits the array script of docs/cluster.md"),
+    ("sbatch --dependency", "needs a Slurm cluster; tests/cli/slurm.rs runs the same job"),
+];
+
+/// A folder for one page's examples, with the repository's scenes, assets and tests
+/// beside them (links), and `bin/bumpmap`, the binary under test, alone on a PATH.
+fn example_folder() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let repo = std::env::current_dir().unwrap();
+    for name in ["scenes", "assets", "tests"] {
+        std::os::unix::fs::symlink(repo.join(name), dir.path().join(name)).unwrap();
+    }
+    std::fs::create_dir(dir.path().join("bin")).unwrap();
+    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_bumpmap"), dir.path().join("bin/bumpmap")).unwrap();
+    dir
+}
+
+/// `line` run by bash in `dir`, where `bumpmap` is the binary under test (and
+/// nothing else is on the PATH: `serve --open` finds no browser and says so).
+fn shell(dir: &Path, line: &str) -> std::process::Command {
+    let mut command = std::process::Command::new("/bin/bash");
+    command.args(["--norc", "-c", line]).current_dir(dir).env("PATH", dir.join("bin"));
+    for v in ["CI", "BUMPMAP_DEVICE", "SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "BUMPMAP_SHARDS"] {
+        command.env_remove(v);
+    }
+    command
+}
+
+/// Runs a `serve` example: its first line is the page's URL, the page answers 200,
+/// and SIGTERM ends it with exit 0. `--port 0` is added, so that it cannot collide
+/// with another server of the test run.
+fn run_serve_example(dir: &Path, line: &str, at: &str) {
+    use std::io::{BufRead, Read, Write};
+    let mut child = shell(dir, &format!("exec {line} --port 0"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut url = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut url).unwrap();
+    let url = url.trim().to_string();
+    let host_and_path = url.strip_prefix("http://").unwrap_or_else(|| panic!("{at}: first line {url:?}"));
+    let (host, path) = host_and_path.split_once('/').unwrap();
+    let mut stream = std::net::TcpStream::connect(host).unwrap();
+    write!(stream, "GET /{path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut answer = String::new();
+    stream.read_to_string(&mut answer).unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{at}: {}", answer.lines().next().unwrap_or(""));
+    assert!(answer.contains("<title>bumpmap serve</title>"), "{at}: not the page");
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{at}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Writes a page's TOML example where its first line (`# NAME…`) says it goes, and
+/// checks it as what it is: a scene (`bumpmap scene` reads it), a job file (one
+/// shard of it runs) or a regression suite's tolerances (the suite, its scenes
+/// copied from scenes/, is made with `--update missing`, which reads them strictly).
+fn place_toml_example(dir: &Path, body: &str, at: &str) {
+    let first = body.lines().next().unwrap_or("");
+    let name = first
+        .strip_prefix("# ")
+        .and_then(|rest| rest.split([':', ',', ' ']).next())
+        .filter(|n| n.ends_with(".toml"))
+        .unwrap_or_else(|| panic!("{at}: a TOML example starts with `# FILE.toml` saying where it goes"));
+    let path = dir.join(name);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let run = |line: &str| {
+        let out = shell(dir, line).output().unwrap();
+        assert!(out.status.success(), "{at}: `{line}`: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    if first.contains("after the scene's own tables") {
+        // A [regress] table at the end of a suite's copy of a shipped scene.
+        let stem = path.file_stem().unwrap().to_str().unwrap();
+        let scene = std::fs::read_to_string(format!("scenes/{stem}.toml")).unwrap();
+        std::fs::write(&path, format!("{scene}\n{body}")).unwrap();
+    } else {
+        std::fs::write(&path, body).unwrap();
+    }
+    let suite = path.parent().unwrap();
+    if body.contains("[defaults]") || body.contains("[scenes.") || body.contains("[regress]") {
+        // Each [scenes.NAME] a shipped scene, each ignore mask a black image of its size.
+        for line in body.lines() {
+            if let Some(scene) = line.strip_prefix("[scenes.").and_then(|r| r.strip_suffix(']')) {
+                std::fs::copy(format!("scenes/{scene}.toml"), suite.join(format!("{scene}.toml"))).unwrap();
+                if let Some(mask) = body.split("ignore_mask = \"").nth(1).and_then(|r| r.split('"').next()) {
+                    let s = bumpmap::scene::Scene::load(&suite.join(format!("{scene}.toml")), &[]).unwrap();
+                    let mask_path = suite.join(mask);
+                    std::fs::create_dir_all(mask_path.parent().unwrap()).unwrap();
+                    image::RgbImage::new(s.width, s.height).save(&mask_path).unwrap();
+                }
+            }
+        }
+        let folder = suite.strip_prefix(dir).unwrap().display().to_string();
+        run(&format!("bumpmap regress {folder} --update missing --out regress-setup"));
+    } else if body.contains("output =") || body.contains("frames =") {
+        run(&format!("bumpmap job {name} --shard 0/40 --quiet"));
+    } else if body.contains("[mesh]") {
+        run(&format!("bumpmap scene {name}"));
+    } else {
+        panic!("{at}: a TOML example that is neither a scene, a job file nor tolerances");
+    }
+}
+
+#[test]
+fn every_shell_command_and_toml_example_in_the_docs_runs() {
+    let mut ran = Vec::new();
+    for file in documents() {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let blocks = fenced_blocks(&text);
+        if !blocks.iter().any(|(lang, _, _)| ["sh", "bash", "console", "toml"].contains(&lang.as_str())) {
+            continue;
+        }
+        let dir = example_folder();
+        // TOML first: a page's commands may use the files its examples write.
+        for (lang, line, body) in &blocks {
+            if lang == "toml" {
+                let at = format!("{}:{line}", file.display());
+                place_toml_example(dir.path(), body, &at);
+                ran.push(at);
+            }
+        }
+        for (lang, first_line, body) in &blocks {
+            if lang == "bash" && body.starts_with("#!") {
+                assert_eq!(file, Path::new("docs/cluster.md"), "a script in {}: run it in a test", file.display());
+                continue; // tests/cli/slurm.rs runs docs/cluster.md's script on a real Slurm.
+            }
+            if !["sh", "bash", "console"].contains(&lang.as_str()) {
+                continue;
+            }
+            for (i, line) in body.lines().enumerate() {
+                let at = format!("{}:{}", file.display(), first_line + i);
+                let line = line.split(" # ").next().unwrap().trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                if RUN_ELSEWHERE.iter().any(|(prefix, _)| line.starts_with(prefix)) {
+                    continue;
+                }
+                let line = match line.strip_prefix("cargo run --release -- ") {
+                    Some(args) => format!("bumpmap {args}"),
+                    None if line == "scripts/dev render" => {
+                        // What scripts/dev runs for it, with the files the README names.
+                        let script = std::fs::read_to_string("scripts/dev").unwrap();
+                        assert!(script.contains("cargo run --release --locked -- render --convention both -o out/"));
+                        "bumpmap render --convention both -o out/ && test -s out/default-surface-local.png && test -s out/default-eye.png".to_string()
+                    }
+                    None => line.to_string(),
+                };
+                assert!(line.starts_with("bumpmap "), "{at}: `{line}` is neither run here nor listed in RUN_ELSEWHERE");
+                if line.starts_with("bumpmap serve") {
+                    run_serve_example(dir.path(), &line, &at);
+                } else {
+                    let out = shell(dir.path(), &line).output().unwrap();
+                    assert!(out.status.success(), "{at}: `{line}` exited {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
+                }
+                ran.push(at);
+            }
+        }
+    }
+    // 5 README commands and its quick start's render, 1 + 1 in the guide, 4 TOML examples (as of this test).
+    assert!(ran.len() >= 10, "ran only {ran:?}");
 }
