@@ -206,9 +206,9 @@ fn the_command_reference_ends_with_the_help_of_every_command() {
     generated_block("docs/commands.md", "command help", &content);
 }
 
-/// The markdown files a user reads: the README and every page of the guide.
+/// The markdown files a user reads: the README, the changelog and every page of the guide.
 fn documents() -> Vec<std::path::PathBuf> {
-    let mut files = vec![Path::new("README.md").to_path_buf()];
+    let mut files = vec![Path::new("README.md").to_path_buf(), Path::new("CHANGELOG.md").to_path_buf()];
     let mut pages: Vec<_> = std::fs::read_dir("docs")
         .unwrap()
         .map(|e| e.unwrap().path())
