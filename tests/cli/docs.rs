@@ -294,7 +294,8 @@ fn fenced_blocks(markdown: &str) -> Vec<(String, usize, String)> {
 }
 
 /// Shell lines of the docs that this test does not run, and what does.
-const RUN_ELSEWHERE: [(&str, &str); 4] = [
+const RUN_ELSEWHERE: [(&str, &str); 5] = [
+    ("cargo install --path .", "scripts/deb-test, the install test of a fresh machine (docs/testing.md)"),
     ("scripts/dev test", ".ci/run runs it: the whole suite, this test included"),
     ("scripts/conventions", "a maintainer's script that regenerates docs/conventions/ (tests/gpu/compare.rs asserts its effects)"),
     ("array=$(sbatch", "needs a Slurm cluster; tests/cli/slurm.rs submits the array script of docs/cluster.md"),
@@ -314,11 +315,12 @@ fn example_folder() -> tempfile::TempDir {
     dir
 }
 
-/// `line` run by bash in `dir`, where `bumpmap` is the binary under test (and
-/// nothing else is on the PATH: `serve --open` finds no browser and says so).
+/// `line` run by bash in `dir`, which is also its HOME, where `bumpmap` is the
+/// binary under test.
 fn shell(dir: &Path, line: &str) -> std::process::Command {
     let mut command = std::process::Command::new("/bin/bash");
-    command.args(["--norc", "-c", line]).current_dir(dir).env("PATH", dir.join("bin"));
+    let path = format!("{}:/usr/bin:/bin", dir.join("bin").display());
+    command.args(["--norc", "-c", line]).current_dir(dir).env("PATH", path).env("HOME", dir);
     for v in ["CI", "BUMPMAP_DEVICE", "SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "BUMPMAP_SHARDS"] {
         command.env_remove(v);
     }
@@ -330,7 +332,9 @@ fn shell(dir: &Path, line: &str) -> std::process::Command {
 /// with another server of the test run.
 fn run_serve_example(dir: &Path, line: &str, at: &str) {
     use std::io::{BufRead, Read, Write};
+    // Nothing but bumpmap on the PATH: `serve --open` finds no browser, and says so.
     let mut child = shell(dir, &format!("exec {line} --port 0"))
+        .env("PATH", dir.join("bin"))
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -446,7 +450,10 @@ fn every_shell_command_and_toml_example_in_the_docs_runs() {
                     }
                     None => line.to_string(),
                 };
-                assert!(line.starts_with("bumpmap "), "{at}: `{line}` is neither run here nor listed in RUN_ELSEWHERE");
+                assert!(
+                    line.starts_with("bumpmap ") || line.starts_with("mkdir "),
+                    "{at}: `{line}` is neither run here nor listed in RUN_ELSEWHERE"
+                );
                 if line.starts_with("bumpmap serve") {
                     run_serve_example(dir.path(), &line, &at);
                 } else {
@@ -457,6 +464,7 @@ fn every_shell_command_and_toml_example_in_the_docs_runs() {
             }
         }
     }
-    // 5 README commands and its quick start's render, 1 + 1 in the guide, 4 TOML examples (as of this test).
-    assert!(ran.len() >= 10, "ran only {ran:?}");
+    // The README's 4 commands and its quick start's render, 1 in concepts.md, 3 in
+    // install.md, 1 in regress.md, 4 TOML examples: 14 as of this test.
+    assert!(ran.len() >= 14, "ran only {ran:?}");
 }
