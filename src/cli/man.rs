@@ -50,4 +50,3 @@ fn render(command: &clap::Command) -> Result<Vec<u8>> {
     clap_mangen::Man::new(command.clone()).render(&mut page)?;
     Ok(page)
 }
-

@@ -26,7 +26,11 @@ fn files_under(dir: &Path, extensions: &[&str], out: &mut Vec<std::path::PathBuf
 fn no_code_shader_or_script_points_at_notes_outside_the_repository() {
     let mut files = vec![Path::new("build.rs").to_path_buf(), Path::new("scripts/dev").to_path_buf()];
     for dir in ["src", "tests", "glsl", "benches", "examples", "scripts"] {
-        files_under(Path::new(dir), &["rs", "glsl", "vert", "frag", "sh", "py", "toml", "md", "html", "js", "css"], &mut files);
+        files_under(
+            Path::new(dir),
+            &["rs", "glsl", "vert", "frag", "sh", "py", "toml", "md", "html", "js", "css"],
+            &mut files,
+        );
     }
     assert!(files.len() > 50, "read only {} files", files.len());
     for file in &files {
@@ -44,7 +48,8 @@ fn generated_block(page: &str, name: &str, content: &str) {
     let text = std::fs::read_to_string(page).unwrap();
     let start_marker = format!("<!-- generated: {name} -->\n");
     let end_marker = "<!-- end generated -->";
-    let start = text.find(&start_marker).unwrap_or_else(|| panic!("{page} has no `{start_marker}`")) + start_marker.len();
+    let start =
+        text.find(&start_marker).unwrap_or_else(|| panic!("{page} has no `{start_marker}`")) + start_marker.len();
     let end = start + text[start..].find(end_marker).unwrap_or_else(|| panic!("{page}: `{name}` block has no end"));
     if text[start..end] == *content {
         return;
@@ -143,7 +148,9 @@ fn the_command_reference_synopsis_names_every_option_of_every_command_and_no_oth
     let block = page.split("```").nth(1).unwrap();
     let flag = |text: &str| -> Vec<String> {
         text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
-            .filter(|w| w.starts_with('-') && w.len() > 1 && w.as_bytes()[1].is_ascii_alphabetic() || w.starts_with("--"))
+            .filter(|w| {
+                w.starts_with('-') && w.len() > 1 && w.as_bytes()[1].is_ascii_alphabetic() || w.starts_with("--")
+            })
             .map(str::to_string)
             .collect()
     };
@@ -193,7 +200,10 @@ fn the_command_reference_synopsis_names_every_option_of_every_command_and_no_oth
                 written.insert(f.clone());
             }
         }
-        assert_eq!(written, wanted, "docs/commands.md's synopsis of `bumpmap {command}` (left) against its --help (right)");
+        assert_eq!(
+            written, wanted,
+            "docs/commands.md's synopsis of `bumpmap {command}` (left) against its --help (right)"
+        );
     }
 }
 
@@ -266,7 +276,12 @@ fn every_link_and_image_in_the_docs_resolves_to_a_file_and_each_anchor_to_a_head
             assert!(target.exists(), "{}: {link} -> {} does not exist", file.display(), target.display());
             if !fragment.is_empty() && target.extension().is_some_and(|e| e == "md") {
                 let headings = anchors(&std::fs::read_to_string(&target).unwrap());
-                assert!(headings.iter().any(|h| h == fragment), "{}: {link}: no heading #{fragment} in {}", file.display(), target.display());
+                assert!(
+                    headings.iter().any(|h| h == fragment),
+                    "{}: {link}: no heading #{fragment} in {}",
+                    file.display(),
+                    target.display()
+                );
             }
             checked += 1;
         }
@@ -297,7 +312,10 @@ fn fenced_blocks(markdown: &str) -> Vec<(String, usize, String)> {
 const RUN_ELSEWHERE: [(&str, &str); 5] = [
     ("cargo install --path .", "scripts/deb-test, the install test of a fresh machine (docs/testing.md)"),
     ("scripts/dev test", ".ci/run runs it: the whole suite, this test included"),
-    ("scripts/conventions", "a maintainer's script that regenerates docs/conventions/ (tests/gpu/compare.rs asserts its effects)"),
+    (
+        "scripts/conventions",
+        "a maintainer's script that regenerates docs/conventions/ (tests/gpu/compare.rs asserts its effects)",
+    ),
     ("array=$(sbatch", "needs a Slurm cluster; tests/cli/slurm.rs submits the array script of docs/cluster.md"),
     ("sbatch --dependency", "needs a Slurm cluster; tests/cli/slurm.rs runs the same job"),
 ];
@@ -321,7 +339,14 @@ fn shell(dir: &Path, line: &str) -> std::process::Command {
     let mut command = std::process::Command::new("/bin/bash");
     let path = format!("{}:/usr/bin:/bin", dir.join("bin").display());
     command.args(["--norc", "-c", line]).current_dir(dir).env("PATH", path).env("HOME", dir);
-    for v in ["CI", "BUMPMAP_DEVICE", "SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "BUMPMAP_SHARDS"] {
+    for v in [
+        "CI",
+        "BUMPMAP_DEVICE",
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+        "BUMPMAP_SHARDS",
+    ] {
         command.env_remove(v);
     }
     command
@@ -458,7 +483,12 @@ fn every_shell_command_and_toml_example_in_the_docs_runs() {
                     run_serve_example(dir.path(), &line, &at);
                 } else {
                     let out = shell(dir.path(), &line).output().unwrap();
-                    assert!(out.status.success(), "{at}: `{line}` exited {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
+                    assert!(
+                        out.status.success(),
+                        "{at}: `{line}` exited {:?}: {}",
+                        out.status.code(),
+                        String::from_utf8_lossy(&out.stderr)
+                    );
                 }
                 ran.push(at);
             }

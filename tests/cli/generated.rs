@@ -65,8 +65,20 @@ fn man_writes_one_page_per_subcommand_that_man_reads() {
     let mut names = crate::common::files_in(&pages);
     names.sort();
     let commands = [
-        "bake", "bench", "compare", "completions", "diff", "info", "job", "man", "reference", "regress", "render",
-        "scene", "serve", "sweep",
+        "bake",
+        "bench",
+        "compare",
+        "completions",
+        "diff",
+        "info",
+        "job",
+        "man",
+        "reference",
+        "regress",
+        "render",
+        "scene",
+        "serve",
+        "sweep",
     ];
     let mut wanted: Vec<String> = commands.iter().map(|c| format!("bumpmap-{c}.1")).collect();
     wanted.push("bumpmap.1".into());
