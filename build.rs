@@ -36,7 +36,15 @@ fn interface_glsl() -> String {
 /// git or outside a checkout, as in a crate tarball), for `bumpmap --version`. Reruns
 /// when HEAD moves: the HEAD file, the branch's ref and packed-refs, wherever git
 /// keeps them (a worktree has them outside `.git`, which is a file there).
+///
+/// Release builds only (what `cargo install`, the `.deb` and `scripts/dev render`
+/// build): a rerun of this script rebuilds the whole library, and doing that on every
+/// commit would double the rebuilds of the edit-commit-test loop. A debug build says
+/// `debug build, commit not recorded` rather than a commit that may be stale.
 fn git_commit() -> String {
+    if std::env::var("PROFILE").as_deref() != Ok("release") {
+        return "debug build, commit not recorded".into();
+    }
     let git = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -49,7 +57,7 @@ fn git_commit() -> String {
     };
     let Some(commit) = git(&["rev-parse", "--short", "HEAD"]) else {
         println!("cargo:rerun-if-changed=.git/HEAD");
-        return "unknown".into();
+        return "commit unknown".into();
     };
     let mut watched = vec!["HEAD".to_string(), "packed-refs".to_string()];
     watched.extend(git(&["symbolic-ref", "-q", "HEAD"]));
@@ -59,11 +67,11 @@ fn git_commit() -> String {
             println!("cargo:rerun-if-changed={path}");
         }
     }
-    commit
+    format!("commit {commit}")
 }
 
 fn main() {
-    println!("cargo:rustc-env=BUMPMAP_GIT_COMMIT={}", git_commit());
+    println!("cargo:rustc-env=BUMPMAP_BUILD={}", git_commit());
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let glsl = Path::new("glsl");
     println!("cargo:rerun-if-changed=glsl");

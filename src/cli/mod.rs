@@ -38,9 +38,10 @@ use clap::{CommandFactory, Parser, Subcommand};
 use std::path::Path;
 use std::process::ExitCode;
 
-/// `bumpmap --version`: the crate's version and the commit it was built from
-/// (`unknown` when built outside a git checkout; see build.rs).
-const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("BUMPMAP_GIT_COMMIT"), ")");
+/// `bumpmap --version`: the crate's version and the commit a release build was made
+/// from (`commit unknown` outside a git checkout; a debug build records none: see
+/// build.rs).
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("BUMPMAP_BUILD"), ")");
 
 #[derive(Parser)]
 #[command(

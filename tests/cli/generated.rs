@@ -106,14 +106,10 @@ fn man_writes_one_page_per_subcommand_that_man_reads() {
 }
 
 #[test]
-fn version_names_the_crate_version_and_the_commit() {
+fn version_names_the_crate_version_and_says_a_debug_build_has_no_commit() {
+    // The tests run a debug build, whose build script does not follow HEAD (build.rs
+    // says why); scripts/deb-test checks that the release binary names HEAD's commit.
     let out = bumpmap(&["--version"]);
     assert!(out.status.success());
-    let line = stdout(&out);
-    let want = format!("bumpmap {} (commit ", env!("CARGO_PKG_VERSION"));
-    assert!(line.starts_with(&want), "{line}");
-    let commit = line[want.len()..].trim_end().trim_end_matches(')');
-    // The tests run in a checkout: the short hash of a commit git knows.
-    let known = std::process::Command::new("git").args(["cat-file", "-t", commit]).output().unwrap();
-    assert_eq!(String::from_utf8_lossy(&known.stdout).trim(), "commit", "{line}");
+    assert_eq!(stdout(&out), format!("bumpmap {} (debug build, commit not recorded)\n", env!("CARGO_PKG_VERSION")));
 }
