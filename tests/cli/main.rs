@@ -12,6 +12,7 @@ mod compare;
 mod diff;
 mod docs;
 mod faults;
+mod generated;
 mod jobs;
 mod regress;
 mod serve;
