@@ -2,6 +2,27 @@
 // all three in the same space (surface-local or eye); C: the surface colour
 // (surfaceColor(st)). The f64 mirror is src/math/shading.rs.
 
+// x^e for x >= 0. A whole-number exponent the scene fixes (IntegerExponent, a
+// specialization constant, so the loop unrolls and its tests fold away) is raised
+// by squaring: for 30, four squarings and three products, where llvmpipe's pow is
+// exp2(e * log2(x)), two polynomial approximations. The product is the closer of
+// the two to the exact power (src/math/shading.rs uses f64 powf).
+float specularPower(float x, float e)
+{
+    if (IntegerExponent <= 0)
+        return pow(x, e);
+    float result = 1.0, square = x;
+    for (int bit = 0; bit < 16; bit++)
+    {
+        if ((IntegerExponent >> bit) == 0)
+            break;
+        if (((IntegerExponent >> bit) & 1) != 0)
+            result *= square;
+        square *= square;
+    }
+    return result;
+}
+
 vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
 {
     vec3 litColor;
@@ -9,7 +30,7 @@ vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
     {
         // 3Dlabs: EyeDir is eye -> surface, so it is -V here.
         litColor = C * max(dot(n, L), 0.0);
-        float spec = pow(max(dot(-V, reflect(L, n)), 0.0), SpecularExponent);
+        float spec = specularPower(max(dot(-V, reflect(L, n)), 0.0), SpecularExponent);
         litColor += vec3(spec * SpecularFactor);
     }
     else
@@ -19,7 +40,7 @@ vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
         // V·reflect(−L, n) = 2(n·L)(n·V) − L·V, without building the reflected vector.
         float vDotR = 2.0 * nDotL * dot(n, V) - dot(L, V);
         if (nDotL > 0.0)
-            litColor += Ks * pow(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
+            litColor += Ks * specularPower(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
     }
     return clamp(litColor, 0.0, 1.0);
 }

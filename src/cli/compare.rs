@@ -22,7 +22,7 @@ pub struct CompareArgs {
     /// Also render both conventions on this other device (e.g. swiftshader) and record how far each is from
     /// this device's render: the drivers' own noise floor, beside the conventions' difference.
     #[arg(long, value_name = "DEVICE", allow_hyphen_values = true)]
-    across_drivers: Option<String>,
+    pub(super) across_drivers: Option<String>,
     #[command(flatten)]
     truth: super::TruthArg,
 }

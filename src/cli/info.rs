@@ -23,6 +23,10 @@ pub fn run(options: &RendererOptions) -> Result<Outcome> {
             let paths: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
             println!("drivers: the loader's own, and {} (added to VK_ADD_DRIVER_FILES)", paths.join(", "))
         }
+        LoaderSetup::Only(paths) => {
+            let paths: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+            println!("drivers: {} alone (VK_DRIVER_FILES)", paths.join(", "))
+        }
         LoaderSetup::NothingToAdd => println!("drivers: the loader's own"),
     }
     if listing.devices.is_empty() {

@@ -28,6 +28,7 @@ mod sweep;
 
 use anyhow::Result;
 use bumpmap::gpu::fault::{self, Fault};
+use bumpmap::gpu::drivers::{self, KnownDriver};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::schema::NumRange;
@@ -122,6 +123,9 @@ fn run(cli: Cli) -> Result<Outcome> {
         wait_timeout: std::time::Duration::from_secs_f64(cli.gpu_timeout),
         ..RendererOptions::default()
     };
+    if let Some(drivers) = drivers_needed(&cli.command, &options.device) {
+        drivers::open_only(&drivers);
+    }
     match cli.command {
         Command::Render(args) => render::run(args, options),
         Command::Compare(args) => compare::run(args, options),
@@ -136,6 +140,35 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Regress(args) => regress::run(args, options),
         Command::Serve(args) => serve::run(args, options),
     }
+}
+
+/// The known drivers `command` can open its devices on, when it needs no other:
+/// the loader then opens these alone (a faster start, see `gpu::drivers`). lavapipe,
+/// the default, and any driver `--device` (or `compare --across-drivers`) names by
+/// its key; `None` (every installed driver) for `info` and `regress --calibrate`,
+/// which show or use every device, and for a device named by index or name fragment,
+/// which may be any driver's.
+fn drivers_needed(command: &Command, device: &DeviceChoice) -> Option<Vec<&'static KnownDriver>> {
+    let mut wanted = vec![&drivers::LAVAPIPE];
+    let mut add = |choice: &DeviceChoice| match choice {
+        DeviceChoice::PreferLavapipe => true,
+        DeviceChoice::Driver(driver) => {
+            if !wanted.contains(driver) {
+                wanted.push(driver);
+            }
+            true
+        }
+        DeviceChoice::Index(_) | DeviceChoice::Name(_) => false,
+    };
+    let known = match command {
+        Command::Info => false,
+        Command::Regress(args) if args.calibrate => false,
+        Command::Compare(args) => {
+            add(device) && args.across_drivers.as_deref().map_or(true, |other| add(&DeviceChoice::parse(other)))
+        }
+        _ => add(device),
+    };
+    known.then_some(wanted)
 }
 
 /// Test support: the command's tests drive it into the paths of a failing device.

@@ -44,7 +44,7 @@ pub struct RegressArgs {
     /// Render every scene on every driver available, print the cross-driver table and write a proposed
     /// regress.toml into --out (the suite is left alone).
     #[arg(long, conflicts_with_all = ["update", "report", "junit"])]
-    calibrate: bool,
+    pub(super) calibrate: bool,
 }
 
 pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {

@@ -264,12 +264,17 @@ impl Context {
     pub(crate) fn headless(options: &ContextOptions) -> Result<Context, GpuError> {
         let fault = fault::take();
         let entry = load_entry()?;
-        let layer_present = validation_layer_present(&entry)?;
-        let has_features = layer_present && layer_has_validation_features(&entry)?;
+        // The layer's manifest is only read when validation is asked for: the loader
+        // parses it again on every query (no work before it is needed).
+        let (layer_present, has_features) = match options.validation {
+            Validation::Off => (false, false),
+            Validation::Required => {
+                let present = validation_layer_present(&entry)?;
+                (present, present && layer_has_validation_features(&entry)?)
+            }
+        };
         let plan = layer_plan(options.validation, layer_present, has_features)?;
-        let base = create_instance(entry, plan)?;
-
-        let devices = enumerate(&base.instance)?;
+        let (base, devices) = instance_with_devices(entry, plan)?;
         let chosen = choose_device(&devices, &options.device)?;
         if vk::api_version_major(chosen.api) == 1 && vk::api_version_minor(chosen.api) < 3 {
             return Err(GpuError::DeviceTooOld {
@@ -441,16 +446,40 @@ pub fn list_devices(choice: &DeviceChoice) -> Result<DeviceListing, GpuError> {
     let entry = load_entry()?;
     let validation_layer = validation_layer_present(&entry)?;
     let sync_validation = validation_layer && layer_has_validation_features(&entry)?;
-    let base = create_instance(entry, LayerPlan { layer: false, sync_validation: false })?;
-    let candidates = enumerate(&base.instance)?;
+    let (_base, candidates) = instance_with_devices(entry, LayerPlan { layer: false, sync_validation: false })?;
     let chosen = choose_device(&candidates, choice).map(|c| c.info.index);
     Ok(DeviceListing {
         devices: candidates.into_iter().map(|c| c.info).collect(),
         chosen,
         validation_layer,
         sync_validation,
-        loader: drivers::prepare_loader().clone(),
+        loader: drivers::prepare_loader(),
     })
+}
+
+/// The instance and its devices, created under the loader lock. When the loader
+/// was given a list of drivers alone ([`drivers::open_only`]) and that list gives
+/// no device (or no driver loads), the loader goes back to every installed driver
+/// ([`drivers::widen_loader`]) and the instance is made again.
+fn instance_with_devices(entry: ash::Entry, plan: LayerPlan) -> Result<(InstanceOwner, Vec<Candidate>), GpuError> {
+    let lock = drivers::loader_lock();
+    let narrowed = matches!(drivers::prepare_loader(), LoaderSetup::Only(_));
+    match create_instance(entry.clone(), plan) {
+        Ok(base) => {
+            let devices = enumerate(&base.instance)?;
+            if !devices.is_empty() || !narrowed {
+                return Ok((base, devices));
+            }
+            // Destroyed before the loader's environment changes.
+            drop(base);
+        }
+        Err(e) if !narrowed || !matches!(e, GpuError::NoDevice { .. }) => return Err(e),
+        Err(_) => {}
+    }
+    drivers::widen_loader(&lock);
+    let base = create_instance(entry, plan)?;
+    let devices = enumerate(&base.instance)?;
+    Ok((base, devices))
 }
 
 /// Loads the system's Vulkan loader, once it knows of every known driver.
@@ -625,7 +654,7 @@ fn choose_device<'a>(devices: &'a [Candidate], choice: &DeviceChoice) -> Result<
         DeviceChoice::Driver(driver) => {
             usable.into_iter().find(|d| d.driver_id == driver.id).ok_or_else(|| GpuError::DriverNotFound {
                 driver,
-                why: drivers::absence(driver, drivers::prepare_loader(), Path::is_file),
+                why: drivers::absence(driver, &drivers::prepare_loader(), Path::is_file),
                 available: listing(),
             })
         }

@@ -17,14 +17,20 @@
 //! name from its `VkDriverId` (`llvmpipe`, `swiftshader`, `nvidia`, …), the same
 //! for every version of the driver. A driver-specific golden is `NAME.<key>.png`.
 //!
-//! Each [`KnownDriver`] says which manifest files it lives in, so a device choice by
-//! driver could also have the loader open that manifest alone (a faster cold
-//! start); today every process sees every driver, since a test process opens
-//! devices on both at once and the environment is the process's.
+//! Each [`KnownDriver`] says which manifest files it lives in, so a process that
+//! wants known drivers only can have the loader open their manifests alone: the
+//! loader otherwise opens every installed driver (radv, anv, …: 10 ms of the cold
+//! start of a 256² render on the development machine, each a large library with
+//! its own LLVM). The CLI asks for that ([`open_only`]) when the device it will
+//! use is lavapipe's (the default) or another known driver's; `--device N`, a name
+//! fragment and `bumpmap info` keep every driver, and so does a library user (the
+//! test processes open devices on both drivers at once, and the environment is the
+//! process's). The narrowed list goes to `VK_DRIVER_FILES`; when it gives the
+//! loader no device at all, [`widen_loader`] puts the full list back.
 
 use ash::vk;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Mutex, MutexGuard, OnceLock};
 
 /// A Vulkan driver bumpmap knows by name.
 #[derive(Debug, PartialEq, Eq)]
@@ -158,20 +164,32 @@ pub enum LoaderSetup {
     },
     /// These manifests were appended to `VK_ADD_DRIVER_FILES`.
     Added(Vec<PathBuf>),
+    /// The process asked for these drivers alone ([`open_only`]): their manifests
+    /// are all of `VK_DRIVER_FILES`, so the loader opens no other driver.
+    Only(Vec<PathBuf>),
     /// Every known driver that is installed is found without help (or none is).
     NothingToAdd,
 }
 
 /// What to do with the loader's environment: `get` reads a variable, `exists`
-/// whether a manifest is installed. Returns the setup and, when something is to
-/// be added, the new value of `VK_ADD_DRIVER_FILES` (the user's entries first).
+/// whether a manifest is installed, `only` the drivers the process asked for alone
+/// ([`open_only`]; `None`: every installed driver). Returns the setup and the
+/// variable to set with its value: `VK_DRIVER_FILES` with the installed manifests
+/// of `only` (none installed: as if `only` were `None`), or `VK_ADD_DRIVER_FILES`
+/// with what the loader would not find (the user's entries first), or nothing.
 pub(crate) fn plan_loader(
     get: impl Fn(&str) -> Option<String>,
     exists: impl Fn(&Path) -> bool,
-) -> (LoaderSetup, Option<String>) {
+    only: Option<&[&KnownDriver]>,
+) -> (LoaderSetup, Option<(&'static str, String)>) {
     let set = |name: &str| get(name).filter(|v| !v.trim().is_empty());
     if let Some((variable, value)) = CHOOSING_VARIABLES.into_iter().find_map(|v| set(v).map(|value| (v, value))) {
         return (LoaderSetup::UserChose { variable, value }, None);
+    }
+    let manifests: Vec<PathBuf> = only.unwrap_or_default().iter().filter_map(|d| d.manifest(&exists)).collect();
+    if !manifests.is_empty() {
+        let value = manifests.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(":");
+        return (LoaderSetup::Only(manifests), Some((CHOOSING_VARIABLES[0], value)));
     }
     let existing = set(ADD_VARIABLE).unwrap_or_default();
     let listed: Vec<&str> = existing.split(':').filter(|e| !e.is_empty()).collect();
@@ -190,7 +208,7 @@ pub(crate) fn plan_loader(
         .chain(added.iter().map(|p| p.display().to_string()))
         .collect::<Vec<_>>()
         .join(":");
-    (LoaderSetup::Added(added), Some(value))
+    (LoaderSetup::Added(added), Some((ADD_VARIABLE, value)))
 }
 
 /// Why the loader offers no device of a known driver.
@@ -243,30 +261,100 @@ pub(crate) fn absence(driver: &KnownDriver, setup: &LoaderSetup, exists: impl Fn
     }
 }
 
-/// Tells the loader about every known driver it does not find by itself (see the
-/// module notes); the first call decides, later ones return what it did. Called
-/// before every loader use (`Entry::load`), so no loader call precedes it.
-pub(crate) fn prepare_loader() -> &'static LoaderSetup {
-    static SETUP: OnceLock<LoaderSetup> = OnceLock::new();
-    SETUP.get_or_init(|| {
-        let (setup, value) = plan_loader(|name| std::env::var(name).ok(), Path::is_file);
-        if let Some(value) = value {
-            // The environment is the process's. This runs once, inside the OnceLock,
-            // before any thread has called into the loader (every loader use goes
-            // through here first and waits for it); Rust's own readers take the
-            // same lock as `set_var`. The C code that reads these variables is the
-            // loader and the drivers it loads, none of which has run yet.
-            std::env::set_var(ADD_VARIABLE, &value);
+/// The drivers [`open_only`] asked for, if it was called in time.
+static ONLY: OnceLock<Vec<&'static KnownDriver>> = OnceLock::new();
+/// What the loader was told: `None` until [`prepare_loader`] first runs.
+static SETUP: Mutex<Option<LoaderSetup>> = Mutex::new(None);
+/// Held while the loader reads the environment (creating an instance and
+/// enumerating its devices), and while [`widen_loader`] changes it.
+static LOADER: Mutex<()> = Mutex::new(());
+
+/// Asks that the Vulkan loader open these known drivers alone (the installed ones
+/// among them), not every installed driver: a faster start for a process that
+/// knows which driver its device is on. The user's choice of drivers
+/// (`VK_DRIVER_FILES`, `VK_ICD_FILENAMES`) still wins, and a list that gives no
+/// device is widened to every driver again. Call it before anything uses the GPU:
+/// returns false, and changes nothing, once the loader has been prepared (or when
+/// it was asked before).
+pub fn open_only(drivers: &[&'static KnownDriver]) -> bool {
+    let setup = SETUP.lock().unwrap_or_else(|e| e.into_inner());
+    setup.is_none() && ONLY.set(drivers.to_vec()).is_ok()
+}
+
+/// Sets `variable=value` for the loader.
+///
+/// # Safety
+/// No other thread may be reading the environment through C (`getenv`): the
+/// caller holds [`loader_lock`], under which every loader use that reads it runs,
+/// or runs before any loader use at all. Rust's own readers take the lock
+/// `set_var` takes.
+unsafe fn set_loader_variable(variable: &str, value: Option<&str>) {
+    match value {
+        Some(value) => std::env::set_var(variable, value),
+        None => std::env::remove_var(variable),
+    }
+}
+
+/// Tells the loader about every known driver it does not find by itself, or, when
+/// the process asked for some alone ([`open_only`]), of those alone (see the module
+/// notes); the first call decides, later ones return what it (or [`widen_loader`])
+/// did. Called before every loader use (`Entry::load`), so no loader call precedes it.
+pub(crate) fn prepare_loader() -> LoaderSetup {
+    let mut setup = SETUP.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(done) = &*setup {
+        return done.clone();
+    }
+    let only = ONLY.get().map(Vec::as_slice);
+    let (plan, assignment) = plan_loader(|name| std::env::var(name).ok(), Path::is_file, only);
+    if let Some((variable, value)) = &assignment {
+        // SAFETY: this runs once, under SETUP, which every loader use takes first
+        // (through here) and waits for: no thread has called into the loader, or
+        // into the drivers it loads, the only C code that reads these variables.
+        unsafe { set_loader_variable(variable, Some(value)) };
+    }
+    log_setup(&plan);
+    *setup = Some(plan.clone());
+    plan
+}
+
+/// After a list of drivers alone ([`LoaderSetup::Only`]) gave no device: puts the
+/// loader back on every installed driver (and the known ones it does not find),
+/// and returns the new setup; `None` when the loader already had every driver.
+/// The caller holds [`loader_lock`] and has destroyed its instance, so that the
+/// next instance it creates sees the change.
+pub(crate) fn widen_loader(_lock: &MutexGuard<'static, ()>) -> Option<LoaderSetup> {
+    let mut setup = SETUP.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(LoaderSetup::Only(paths)) = &*setup else { return None };
+    log::info!("the Vulkan loader found no device in {paths:?} alone; trying every installed driver");
+    // SAFETY: the caller holds the loader lock (the `_lock` borrow says so), under
+    // which every instance creation and enumeration, the loader's reads of these
+    // variables, runs.
+    unsafe { set_loader_variable(CHOOSING_VARIABLES[0], None) };
+    let (plan, assignment) = plan_loader(|name| std::env::var(name).ok(), Path::is_file, None);
+    if let Some((variable, value)) = &assignment {
+        // SAFETY: as above.
+        unsafe { set_loader_variable(variable, Some(value)) };
+    }
+    log_setup(&plan);
+    *setup = Some(plan.clone());
+    Some(plan)
+}
+
+/// The lock every instance creation and device enumeration holds (see
+/// [`widen_loader`]).
+pub(crate) fn loader_lock() -> MutexGuard<'static, ()> {
+    LOADER.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn log_setup(setup: &LoaderSetup) {
+    match setup {
+        LoaderSetup::UserChose { variable, value } => {
+            log::info!("{variable}={value} chooses the Vulkan drivers; bumpmap adds none")
         }
-        match &setup {
-            LoaderSetup::UserChose { variable, value } => {
-                log::info!("{variable}={value} chooses the Vulkan drivers; bumpmap adds none")
-            }
-            LoaderSetup::Added(paths) => log::info!("{ADD_VARIABLE} += {paths:?}"),
-            LoaderSetup::NothingToAdd => {}
-        }
-        setup
-    })
+        LoaderSetup::Added(paths) => log::info!("{ADD_VARIABLE} += {paths:?}"),
+        LoaderSetup::Only(paths) => log::info!("{} = {paths:?} (the drivers asked for alone)", CHOOSING_VARIABLES[0]),
+        LoaderSetup::NothingToAdd => {}
+    }
 }
 
 #[cfg(test)]
@@ -274,12 +362,49 @@ mod tests {
     use super::*;
     use std::collections::HashMap;
 
-    fn plan(vars: &[(&str, &str)], installed: &[&str]) -> (LoaderSetup, Option<String>) {
+    fn plan_only(
+        vars: &[(&str, &str)],
+        installed: &[&str],
+        only: Option<&[&KnownDriver]>,
+    ) -> (LoaderSetup, Option<(&'static str, String)>) {
         let vars: HashMap<String, String> = vars.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-        plan_loader(|name| vars.get(name).cloned(), |p| installed.iter().any(|i| Path::new(i) == p))
+        plan_loader(|name| vars.get(name).cloned(), |p| installed.iter().any(|i| Path::new(i) == p), only)
+    }
+
+    /// The plan for every driver, with the value it gives `VK_ADD_DRIVER_FILES`.
+    fn plan(vars: &[(&str, &str)], installed: &[&str]) -> (LoaderSetup, Option<String>) {
+        let (setup, assignment) = plan_only(vars, installed, None);
+        if let Some((variable, _)) = &assignment {
+            assert_eq!(*variable, ADD_VARIABLE);
+        }
+        (setup, assignment.map(|(_, value)| value))
     }
 
     const CHROMIUM: &str = "/usr/lib/chromium/vk_swiftshader_icd.json";
+    const LVP: &str = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
+
+    #[test]
+    fn drivers_asked_for_alone_are_all_the_loader_opens_unless_the_user_chose_or_none_is_installed() {
+        let only_lvp: &[&KnownDriver] = &[&LAVAPIPE];
+        assert_eq!(
+            plan_only(&[], &[LVP, CHROMIUM], Some(only_lvp)),
+            (LoaderSetup::Only(vec![LVP.into()]), Some(("VK_DRIVER_FILES", LVP.to_string())))
+        );
+        // SwiftShader when it is asked for, after lavapipe; the user's added drivers do
+        // not matter then (the loader ignores VK_ADD_DRIVER_FILES under VK_DRIVER_FILES).
+        let both: &[&KnownDriver] = &[&LAVAPIPE, &SWIFTSHADER];
+        let (setup, assignment) = plan_only(&[("VK_ADD_DRIVER_FILES", "/opt/my.json")], &[LVP, CHROMIUM], Some(both));
+        assert_eq!(setup, LoaderSetup::Only(vec![LVP.into(), CHROMIUM.into()]));
+        assert_eq!(assignment, Some(("VK_DRIVER_FILES", format!("{LVP}:{CHROMIUM}"))));
+        // An asked-for driver that is not installed is left out; none installed: every
+        // driver, as without the request.
+        assert_eq!(plan_only(&[], &[LVP], Some(both)).0, LoaderSetup::Only(vec![LVP.into()]));
+        assert_eq!(plan_only(&[], &[CHROMIUM], Some(only_lvp)).0, LoaderSetup::Added(vec![CHROMIUM.into()]));
+        assert_eq!(plan_only(&[], &[], Some(only_lvp)), (LoaderSetup::NothingToAdd, None));
+        // The user's choice wins.
+        let chose = LoaderSetup::UserChose { variable: "VK_ICD_FILENAMES", value: "/x.json".into() };
+        assert_eq!(plan_only(&[("VK_ICD_FILENAMES", "/x.json")], &[LVP], Some(only_lvp)), (chose, None));
+    }
 
     #[test]
     fn swiftshader_is_added_to_the_loader_drivers_unless_the_user_chose_them() {

@@ -49,6 +49,14 @@ pub const SPEC_SURFACE_KIND: u32 = 6;
 pub const SPEC_MAP_TWO_CHANNEL: u32 = 7;
 /// A base colour texture multiplies the surface colour.
 pub const SPEC_COLOR_IMAGE: u32 = 8;
+/// The specular exponent of the shading model in use when it is a whole number from
+/// 1 to [`MAX_INTEGER_EXPONENT`]: the highlight is then that many multiplications by
+/// squaring instead of `pow` (0: `pow`, the exponent from the uniforms).
+pub const SPEC_INTEGER_EXPONENT: u32 = 9;
+
+/// The largest specular exponent raised by squaring (16 bits: at most 15 squarings
+/// and 15 products).
+pub const MAX_INTEGER_EXPONENT: u32 = 65535;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
 /// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
@@ -87,4 +95,5 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_SURFACE_KIND, "int", "SurfaceKind", "SURFACE_PLANE"),
     (SPEC_MAP_TWO_CHANNEL, "bool", "MapTwoChannel", "false"),
     (SPEC_COLOR_IMAGE, "bool", "ColorImage", "false"),
+    (SPEC_INTEGER_EXPONENT, "int", "IntegerExponent", "0"),
 ];

@@ -82,6 +82,18 @@ pub(crate) fn surface_kind(mesh: &MeshSpec) -> Option<u32> {
     }
 }
 
+/// `exponent` as the `IntegerExponent` specialization: itself when it is a whole
+/// number from 1 to [`MAX_INTEGER_EXPONENT`], else 0 (`pow`). Each such exponent is
+/// a pipeline of its own, compiled once per renderer (a sweep or a `serve` slider
+/// over the exponent compiles one per value).
+pub(crate) fn integer_exponent(exponent: f64) -> u32 {
+    if exponent.fract() == 0.0 && (1.0..=MAX_INTEGER_EXPONENT as f64).contains(&exponent) {
+        exponent as u32
+    } else {
+        0
+    }
+}
+
 /// A single plane never occludes itself: it is drawn without a depth attachment.
 /// Closed meshes, and mesh files (which may be anything), need the depth test.
 pub(crate) fn needs_depth(mesh: &MeshSpec) -> bool {
@@ -117,6 +129,11 @@ pub(crate) fn pipeline_key(scene: &Scene, assets: &SceneAssets, variant: Variant
             },
         );
         set(SPEC_DIRECTIONAL_LIGHT, matches!(scene.light, Light::Directional { .. }) as u32);
+        let exponent = match scene.shading.model {
+            ShadingModel::Ads => scene.shading.shininess,
+            ShadingModel::OrangeBook => scene.shading.specular_exponent,
+        };
+        set(SPEC_INTEGER_EXPONENT, integer_exponent(exponent));
     }
     if variant == Variant::SURFACE_LOCAL {
         set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
@@ -208,6 +225,29 @@ mod tests {
         expected[SPEC_SURFACE_KIND as usize] = SURFACE_TORUS;
         assert_eq!(exact.specialization, expected);
         assert!(exact.depth_test, "a torus needs the depth test in every step");
+    }
+
+    #[test]
+    fn a_whole_number_exponent_of_the_model_in_use_is_specialized_and_any_other_is_pow() {
+        assert_eq!([integer_exponent(30.0), integer_exponent(1.0), integer_exponent(65535.0)], [30, 1, 65535]);
+        for e in [30.5, 0.5, 0.0, -2.0, 65536.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(integer_exponent(e), 0, "{e}");
+        }
+        let mut scene = Scene::default_scene();
+        let key = |scene: &Scene, v| pipeline_key(scene, &SceneAssets::default(), v).specialization;
+        scene.shading.shininess = 30.0;
+        scene.shading.specular_exponent = 6.0;
+        for v in [Variant::SURFACE_LOCAL, Variant::EYE, Variant::Ablation(AblationStep::ExactFrame)] {
+            assert_eq!(key(&scene, v)[SPEC_INTEGER_EXPONENT as usize], 30, "{v}");
+        }
+        assert_eq!(key(&scene, Variant::FlatFloor)[SPEC_INTEGER_EXPONENT as usize], 0, "the floor has no highlight");
+        scene.shading.model = ShadingModel::OrangeBook;
+        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 6);
+        scene.shading.specular_exponent = 6.5;
+        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 0);
+        for program in [&SURFACE_LOCAL, &EYE, &SURFACE_LOCAL_PER_FRAGMENT] {
+            assert!(spec_ids(program.fragment_spirv).contains(&SPEC_INTEGER_EXPONENT), "{}", program.name);
+        }
     }
 
     #[test]
