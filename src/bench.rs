@@ -31,6 +31,9 @@ pub struct BenchRow {
     pub mean_ms: f64,
     /// Median over the flat floor's median.
     pub vs_floor: f64,
+    /// Median process CPU milliseconds per frame (lavapipe's threads included): on a
+    /// machine shared with other work, steadier than the wall time.
+    pub median_cpu_ms: f64,
 }
 
 /// Frames per second with `frames_in_flight` frames in flight.
@@ -83,11 +86,11 @@ const WARM_UP: usize = 2;
 pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<BenchReport, RenderError> {
     let mut renderer = Renderer::new(options)?;
     let mut pixels = Vec::new();
-    let mut frame = |renderer: &mut Renderer, variant: Variant| -> Result<Duration, RenderError> {
-        let start = Instant::now();
+    let mut frame = |renderer: &mut Renderer, variant: Variant| -> Result<(Duration, Duration), RenderError> {
+        let (start, cpu) = (Instant::now(), cpu_time(true));
         let ticket = renderer.submit(scene, variant)?;
         renderer.wait(ticket)?.copy_into(&mut pixels);
-        Ok(start.elapsed())
+        Ok((start.elapsed(), cpu_time(true).saturating_sub(cpu)))
     };
     for variant in VARIANTS {
         for _ in 0..WARM_UP {
@@ -95,23 +98,29 @@ pub fn run(options: &RendererOptions, scene: &Scene, frames: usize) -> Result<Be
         }
     }
     let mut samples: Vec<Vec<Duration>> = vec![Vec::with_capacity(frames); VARIANTS.len()];
+    let mut cpu: Vec<Vec<Duration>> = vec![Vec::with_capacity(frames); VARIANTS.len()];
     for _ in 0..frames {
         for (i, variant) in VARIANTS.into_iter().enumerate() {
-            samples[i].push(frame(&mut renderer, variant)?);
+            let (wall, used) = frame(&mut renderer, variant)?;
+            samples[i].push(wall);
+            cpu[i].push(used);
         }
     }
     let medians: Vec<f64> = samples.iter_mut().map(|s| median_ms(s)).collect();
+    let cpu_medians: Vec<f64> = cpu.iter_mut().map(|s| median_ms(s)).collect();
     let floor = medians[VARIANTS.iter().position(|v| *v == Variant::FlatFloor).expect("the floor is timed")];
     let rows = VARIANTS
         .into_iter()
         .zip(&samples)
         .zip(&medians)
-        .map(|((variant, s), &median)| BenchRow {
+        .zip(&cpu_medians)
+        .map(|(((variant, s), &median), &median_cpu_ms)| BenchRow {
             shader: variant.name().to_string(),
             frames: s.len(),
             median_ms: median,
             mean_ms: s.iter().map(|d| d.as_secs_f64() * 1e3).sum::<f64>() / s.len() as f64,
             vs_floor: median / floor,
+            median_cpu_ms,
         })
         .collect();
     let report_device = renderer.device_info().name.clone();
@@ -186,12 +195,13 @@ impl std::fmt::Display for BenchReport {
             "bench: {}x{} on \"{}\", validation {validation}, frames {readback}",
             self.width, self.height, self.device
         )?;
-        writeln!(f, "{:<14} {:>7} {:>11} {:>9} {:>10}", "shader", "frames", "median ms", "mean ms", "vs floor")?;
+        let head = ["shader", "frames", "median ms", "mean ms", "vs floor", "CPU ms"];
+        writeln!(f, "{:<14} {:>7} {:>11} {:>9} {:>10} {:>8}", head[0], head[1], head[2], head[3], head[4], head[5])?;
         for r in &self.rows {
             writeln!(
                 f,
-                "{:<14} {:>7} {:>11.3} {:>9.3} {:>9.2}x",
-                r.shader, r.frames, r.median_ms, r.mean_ms, r.vs_floor
+                "{:<14} {:>7} {:>11.3} {:>9.3} {:>9.2}x {:>8.3}",
+                r.shader, r.frames, r.median_ms, r.mean_ms, r.vs_floor, r.median_cpu_ms
             )?;
         }
         for t in &self.throughput {
