@@ -87,7 +87,10 @@ fn main() {
     let mut renderer = Renderer::new(&RendererOptions::default()).unwrap_or_else(|e| panic!("{e}"));
     for size in cut(vec![256, 512, 1024, 2048, 4096]) {
         let scene = sized(size as u32);
-        frame(&mut renderer, &scene); // the target of this size, first touch of its memory
+        // The targets of this size (one per frame in flight), first touch of their memory.
+        for _ in 0..renderer.frames_in_flight() {
+            frame(&mut renderer, &scene);
+        }
         record("render-pixels", size * size, median_seconds(5, || drop(frame(&mut renderer, &scene))));
     }
     for subdivisions in cut(vec![1, 8, 64, 256, 1024, 2048]) {
@@ -120,25 +123,28 @@ fn main() {
     let scene = format!("{}/scenes/default.toml", env!("CARGO_MANIFEST_DIR"));
     let small = ["--set", "width=64", "--set", "height=64"].map(String::from);
     for frames in cut(vec![10, 100, 1_000, 10_000, 100_000]).into_iter().filter(|&f| f <= max_frames) {
-        let dir = tempfile::tempdir().expect("a temporary folder");
-        let mut args = vec!["render".to_string(), scene.clone()];
-        args.extend(small.iter().cloned());
-        let out = format!("{}/{{frame:06}}.png", dir.path().display());
-        args.extend(["--frames".into(), frames.to_string(), "-o".into(), out]);
-        record("job-frames", frames, median_seconds(if frames >= 1000 { 1 } else { 3 }, || {
+        let seconds = median_seconds(if frames >= 1000 { 1 } else { 3 }, || {
+            // A fresh folder each run: a job skips the frames a folder already has.
+            let dir = tempfile::tempdir().expect("a temporary folder");
+            let mut args = vec!["render".to_string(), scene.clone()];
+            args.extend(small.iter().cloned());
+            let out = format!("{}/{{frame:06}}.png", dir.path().display());
+            args.extend(["--frames".into(), frames.to_string(), "-o".into(), out]);
             process(&args);
-        }));
+        });
+        record("job-frames", frames, seconds);
     }
     for points in cut(vec![1, 4, 16, 64, 256]) {
-        let dir = tempfile::tempdir().expect("a temporary folder");
         let values: Vec<String> = (0..points).map(|i| format!("{:.5}", 0.01 + 0.02 * i as f64 / points as f64)).collect();
-        let mut args = vec!["sweep".to_string(), scene.clone()];
-        args.extend(small.iter().cloned());
-        let vary = format!("bump.amplitude={}", values.join(","));
-        args.extend(["--vary".into(), vary, "-o".into(), dir.path().display().to_string()]);
-        record("sweep-points", points, median_seconds(if points >= 64 { 1 } else { 3 }, || {
+        let seconds = median_seconds(if points >= 64 { 1 } else { 3 }, || {
+            let dir = tempfile::tempdir().expect("a temporary folder");
+            let mut args = vec!["sweep".to_string(), scene.clone()];
+            args.extend(small.iter().cloned());
+            let vary = format!("bump.amplitude={}", values.join(","));
+            args.extend(["--vary".into(), vary, "-o".into(), dir.path().join("sweep").display().to_string()]);
             process(&args);
-        }));
+        });
+        record("sweep-points", points, seconds);
     }
 
     if full {
