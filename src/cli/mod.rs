@@ -164,7 +164,7 @@ fn drivers_needed(command: &Command, device: &DeviceChoice) -> Option<Vec<&'stat
         Command::Info => false,
         Command::Regress(args) if args.calibrate => false,
         Command::Compare(args) => {
-            add(device) && args.across_drivers.as_deref().map_or(true, |other| add(&DeviceChoice::parse(other)))
+            add(device) && args.across_drivers.as_deref().is_none_or(|other| add(&DeviceChoice::parse(other)))
         }
         _ => add(device),
     };
