@@ -2,21 +2,20 @@
 // all three in the same space (surface-local or eye); C: the surface colour
 // (surfaceColor(st)). The f64 mirror is src/math/shading.rs.
 
-// x^e for x >= 0. A whole-number exponent the scene fixes (IntegerExponent, a
-// specialization constant, so the loop unrolls and its tests fold away) is raised
-// by squaring: for 30, four squarings and three products, where llvmpipe's pow is
-// exp2(e * log2(x)), two polynomial approximations. The product is the closer of
-// the two to the exact power (src/math/shading.rs uses f64 powf).
+// x^e for x >= 0. A whole-number exponent up to 127 (IntegerExponent, a
+// specialization constant; the exponent itself in the uniform IntegerPower) is
+// raised by squaring: seven squarings and a product for each set bit (for 30, the
+// products of x^2, x^4, x^8 and x^16 in that order), where llvmpipe's pow is
+// exp2(e * log2(x)), two polynomial approximations.
 float specularPower(float x, float e)
 {
-    if (IntegerExponent <= 0)
+    if (!IntegerExponent)
         return pow(x, e);
+    int bits = int(IntegerPower);
     float result = 1.0, square = x;
-    for (int bit = 0; bit < 16; bit++)
+    for (int bit = 0; bit < 7; bit++)
     {
-        if ((IntegerExponent >> bit) == 0)
-            break;
-        if (((IntegerExponent >> bit) & 1) != 0)
+        if (((bits >> bit) & 1) != 0)
             result *= square;
         square *= square;
     }

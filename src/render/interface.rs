@@ -49,14 +49,15 @@ pub const SPEC_SURFACE_KIND: u32 = 6;
 pub const SPEC_MAP_TWO_CHANNEL: u32 = 7;
 /// A base colour texture multiplies the surface colour.
 pub const SPEC_COLOR_IMAGE: u32 = 8;
-/// The specular exponent of the shading model in use when it is a whole number from
-/// 1 to [`MAX_INTEGER_EXPONENT`]: the highlight is then that many multiplications by
-/// squaring instead of `pow` (0: `pow`, the exponent from the uniforms).
+/// Whether the specular exponent of the shading model in use is a whole number from
+/// 1 to [`MAX_INTEGER_EXPONENT`] (the uniform `IntegerPower` holds it): the highlight
+/// is then raised by squaring instead of `pow`. A switch, not the exponent itself,
+/// so scenes that differ in their exponent share one pipeline.
 pub const SPEC_INTEGER_EXPONENT: u32 = 9;
 
-/// The largest specular exponent raised by squaring (16 bits: at most 15 squarings
-/// and 15 products).
-pub const MAX_INTEGER_EXPONENT: u32 = 65535;
+/// The largest specular exponent raised by squaring: 7 bits, at most 7 squarings
+/// and 7 products, each a select on the uniform's bit.
+pub const MAX_INTEGER_EXPONENT: u32 = 127;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
 /// equals `math::bump::RADIAL_CENTER_EPSILON` (a test checks).
@@ -95,5 +96,5 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_SURFACE_KIND, "int", "SurfaceKind", "SURFACE_PLANE"),
     (SPEC_MAP_TWO_CHANNEL, "bool", "MapTwoChannel", "false"),
     (SPEC_COLOR_IMAGE, "bool", "ColorImage", "false"),
-    (SPEC_INTEGER_EXPONENT, "int", "IntegerExponent", "0"),
+    (SPEC_INTEGER_EXPONENT, "bool", "IntegerExponent", "false"),
 ];

@@ -50,7 +50,10 @@ pub struct Uniforms {
     /// A normal map's t is this times its y: −1 for a green-up map (its +y runs up
     /// the image, the project's t down it), +1 for green down.
     pub map_green: f32,
-    pub _pad_end: [f32; 2],
+    /// The `IntegerExponent` variant's specular exponent, a whole number
+    /// (`programs::integer_power`); 0 when the shader uses `pow`.
+    pub integer_power: f32,
+    pub _pad_end: f32,
 }
 
 fn mat(m: DMat4) -> [[f32; 4]; 4] {
@@ -122,6 +125,7 @@ impl Uniforms {
             specular_factor: s.specular_factor as f32,
             specular_exponent: s.specular_exponent as f32,
             model_view_handedness: if mv.determinant() < 0.0 { -1.0 } else { 1.0 },
+            integer_power: super::programs::integer_power(scene) as f32,
             ..Default::default()
         };
         if let Some(frame) = constant_frame(&scene.mesh) {
@@ -243,6 +247,7 @@ fn framebuffer_position(clip: DMat4, p: DVec3, width: u32, height: u32) -> (f64,
             offset_of!(Uniforms, frame_n),
             offset_of!(Uniforms, map_scale),
             offset_of!(Uniforms, map_green),
+            offset_of!(Uniforms, integer_power),
         ]
         .map(|o| o as u32)
         .to_vec()
