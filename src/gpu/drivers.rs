@@ -26,7 +26,7 @@
 //! fragment and `bumpmap info` keep every driver, and so does a library user (the
 //! test processes open devices on both drivers at once, and the environment is the
 //! process's). The narrowed list goes to `VK_DRIVER_FILES`; when it gives the
-//! loader no device at all, [`widen_loader`] puts the full list back.
+//! loader no device at all, `widen_loader` puts the full list back.
 
 use ash::vk;
 use std::path::{Path, PathBuf};

@@ -158,6 +158,41 @@ fn info_lists_swiftshader_found_in_chromium_and_lavapipe_stays_the_default() {
 }
 
 #[test]
+fn a_known_device_has_the_loader_open_its_drivers_alone_and_every_driver_when_that_finds_nothing() {
+    let lvp = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
+    let chromium = "/usr/lib/chromium/vk_swiftshader_icd.json";
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("a.png");
+    let out = out.to_str().unwrap();
+    // RUST_LOG=info: gpu::drivers says what the loader was told, the context which device it uses.
+    let render = |device: &[&str], env: &[(&str, &str)]| {
+        let mut args = device.to_vec();
+        args.extend(["render", "--set", "width=16", "--set", "height=16", "-o", out]);
+        let mut c = command(&args);
+        c.env("RUST_LOG", "info");
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{device:?} {env:?}: {}", stderr(&o));
+        stderr(&o)
+    };
+    let log = render(&[], &[]);
+    assert!(log.contains(&format!("VK_DRIVER_FILES = [\"{lvp}\"] (the drivers asked for alone)")), "{log}");
+    assert!(log.contains("using device 0 \"llvmpipe (LLVM"), "{log}");
+    let log = render(&["--device", "swiftshader"], &[]);
+    assert!(log.contains(&format!("VK_DRIVER_FILES = [\"{lvp}\", \"{chromium}\"]")), "{log}");
+    assert!(log.contains("\"SwiftShader Device (Subzero)\""), "{log}");
+    // An index is into the full enumeration: every driver, SwiftShader added.
+    let log = render(&["--device", "1"], &[]);
+    assert!(!log.contains("asked for alone") && log.contains(&format!("VK_ADD_DRIVER_FILES += [\"{chromium}\"]")), "{log}");
+    // lavapipe filtered out by the loader: nothing from its manifest alone, so every driver.
+    let log = render(&[], &[("VK_LOADER_DRIVERS_DISABLE", "*lvp*")]);
+    assert!(log.contains("alone; trying every installed driver"), "{log}");
+    assert!(log.contains("using device 0 \"SwiftShader Device (Subzero)\""), "{log}");
+}
+
+#[test]
 fn drivers_the_user_chose_are_left_alone_and_then_swiftshader_is_refused_saying_why() {
     let lvp = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
     let o = command(&["info"]).env("VK_DRIVER_FILES", lvp).output().unwrap();
