@@ -2,6 +2,26 @@
 // all three in the same space (surface-local or eye); C: the surface colour
 // (surfaceColor(st)). The f64 mirror is src/math/shading.rs.
 
+// x^e for x >= 0. A whole-number exponent up to 127 (IntegerExponent, a
+// specialization constant; the exponent itself in the uniform IntegerPower) is
+// raised by squaring: seven squarings and a product for each set bit (for 30, the
+// products of x^2, x^4, x^8 and x^16 in that order), where llvmpipe's pow is
+// exp2(e * log2(x)), two polynomial approximations.
+float specularPower(float x, float e)
+{
+    if (!IntegerExponent)
+        return pow(x, e);
+    int bits = int(IntegerPower);
+    float result = 1.0, square = x;
+    for (int bit = 0; bit < 7; bit++)
+    {
+        if (((bits >> bit) & 1) != 0)
+            result *= square;
+        square *= square;
+    }
+    return result;
+}
+
 vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
 {
     vec3 litColor;
@@ -9,7 +29,7 @@ vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
     {
         // 3Dlabs: EyeDir is eye -> surface, so it is -V here.
         litColor = C * max(dot(n, L), 0.0);
-        float spec = pow(max(dot(-V, reflect(L, n)), 0.0), SpecularExponent);
+        float spec = specularPower(max(dot(-V, reflect(L, n)), 0.0), SpecularExponent);
         litColor += vec3(spec * SpecularFactor);
     }
     else
@@ -19,7 +39,7 @@ vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
         // V·reflect(−L, n) = 2(n·L)(n·V) − L·V, without building the reflected vector.
         float vDotR = 2.0 * nDotL * dot(n, V) - dot(L, V);
         if (nDotL > 0.0)
-            litColor += Ks * pow(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
+            litColor += Ks * specularPower(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
     }
     return clamp(litColor, 0.0, 1.0);
 }

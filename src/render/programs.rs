@@ -82,6 +82,27 @@ pub(crate) fn surface_kind(mesh: &MeshSpec) -> Option<u32> {
     }
 }
 
+/// `exponent` as the `IntegerExponent` variant takes it (the uniform `IntegerPower`):
+/// itself when it is a whole number from 1 to [`MAX_INTEGER_EXPONENT`], else 0
+/// (`pow`). Only whether it is 0 is in the pipeline key, so every whole-number
+/// exponent shares one pipeline (a `regress` suite of scenes with seven exponents
+/// compiled seven when the exponent itself was the constant: +20% CPU).
+pub(crate) fn integer_exponent(exponent: f64) -> u32 {
+    if exponent.fract() == 0.0 && (1.0..=MAX_INTEGER_EXPONENT as f64).contains(&exponent) {
+        exponent as u32
+    } else {
+        0
+    }
+}
+
+/// The [`integer_exponent`] of the specular exponent of `scene`'s shading model.
+pub(crate) fn integer_power(scene: &Scene) -> u32 {
+    integer_exponent(match scene.shading.model {
+        ShadingModel::Ads => scene.shading.shininess,
+        ShadingModel::OrangeBook => scene.shading.specular_exponent,
+    })
+}
+
 /// A single plane never occludes itself: it is drawn without a depth attachment.
 /// Closed meshes, and mesh files (which may be anything), need the depth test.
 pub(crate) fn needs_depth(mesh: &MeshSpec) -> bool {
@@ -117,6 +138,7 @@ pub(crate) fn pipeline_key(scene: &Scene, assets: &SceneAssets, variant: Variant
             },
         );
         set(SPEC_DIRECTIONAL_LIGHT, matches!(scene.light, Light::Directional { .. }) as u32);
+        set(SPEC_INTEGER_EXPONENT, (integer_power(scene) != 0) as u32);
     }
     if variant == Variant::SURFACE_LOCAL {
         set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
@@ -208,6 +230,30 @@ mod tests {
         expected[SPEC_SURFACE_KIND as usize] = SURFACE_TORUS;
         assert_eq!(exact.specialization, expected);
         assert!(exact.depth_test, "a torus needs the depth test in every step");
+    }
+
+    #[test]
+    fn a_whole_number_exponent_of_the_model_in_use_is_specialized_and_any_other_is_pow() {
+        assert_eq!([integer_exponent(30.0), integer_exponent(1.0), integer_exponent(127.0)], [30, 1, 127]);
+        for e in [30.5, 0.5, 0.0, -2.0, 128.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(integer_exponent(e), 0, "{e}");
+        }
+        let mut scene = Scene::default_scene();
+        let key = |scene: &Scene, v| pipeline_key(scene, &SceneAssets::default(), v).specialization;
+        scene.shading.shininess = 30.0;
+        scene.shading.specular_exponent = 6.0;
+        for v in [Variant::SURFACE_LOCAL, Variant::EYE, Variant::Ablation(AblationStep::ExactFrame)] {
+            assert_eq!(key(&scene, v)[SPEC_INTEGER_EXPONENT as usize], 1, "{v}");
+        }
+        assert_eq!(key(&scene, Variant::FlatFloor)[SPEC_INTEGER_EXPONENT as usize], 0, "the floor has no highlight");
+        scene.shading.model = ShadingModel::OrangeBook;
+        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 1);
+        assert_eq!(super::super::uniforms::Uniforms::from_scene(&scene).integer_power, 6.0, "the exponent is a uniform");
+        scene.shading.specular_exponent = 6.5;
+        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 0);
+        for program in [&SURFACE_LOCAL, &EYE, &SURFACE_LOCAL_PER_FRAGMENT] {
+            assert!(spec_ids(program.fragment_spirv).contains(&SPEC_INTEGER_EXPONENT), "{}", program.name);
+        }
     }
 
     #[test]
