@@ -37,12 +37,8 @@ pub fn load_obj(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, AssetE
     Limits::check("the number of corners", "max_vertices", options.limits.max_vertices, corners).map_err(fail)?;
     Limits::check("the number of indices", "max_indices", options.limits.max_indices, corners).map_err(fail)?;
 
-    let load_options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
+    let load_options =
+        tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     let (models, _materials) =
         tobj::load_obj_buf(&mut std::io::Cursor::new(&bytes), &load_options, |_| Ok(Default::default()))
             .map_err(|e| fail(ErrorKind::Obj(e.to_string())))?;

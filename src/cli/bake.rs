@@ -3,7 +3,7 @@
 //! atomically. No Vulkan device is opened.
 
 use super::{Outcome, SceneInput};
-use anyhow::{bail, Context as _, Result};
+use anyhow::{Context as _, Result};
 use bumpmap::asset::cache::AssetCache;
 use bumpmap::asset::Limits;
 use bumpmap::reference::bake::{self, BakeOptions, MAX_BAKE_SIZE};
@@ -42,9 +42,7 @@ fn bits(text: &str) -> Result<u8, String> {
 }
 
 pub fn run(args: BakeArgs) -> Result<Outcome> {
-    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        bail!("-o {}: a normal map is one PNG; give a file name ending in .png", args.output.display());
-    }
+    bumpmap::png_io::check_png_name(&args.output, "-o", "a normal map").map_err(anyhow::Error::msg)?;
     let (scene, _) = args.input.load()?;
     let assets = AssetCache::new(Limits::default()).assets(&scene)?;
     let options = BakeOptions { size: args.size, bits: args.bits };

@@ -3,8 +3,8 @@
 
 use super::{ranges, Outcome, SceneInput};
 use anyhow::Result;
-use bumpmap::png_io::PngOptions;
 use bumpmap::jobs::spec::MAX_JOB_IMAGES;
+use bumpmap::png_io::PngOptions;
 use bumpmap::render::{RendererOptions, DEFAULT_FRAMES_IN_FLIGHT};
 use bumpmap::scene::schema::top;
 

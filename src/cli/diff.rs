@@ -93,6 +93,9 @@ impl DiffArgs {
 /// did (exit 0), Err for an error (exit 2).
 pub fn run(args: &DiffArgs) -> Result<bool> {
     let opts = args.options();
+    if let Some(out) = &args.output {
+        bumpmap::png_io::check_png_name(out, "-o", "the diff image").map_err(anyhow::Error::msg)?;
+    }
     let a = bumpmap::png_io::read_rgba(&args.a)?;
     let b = bumpmap::png_io::read_rgba(&args.b)?;
     let size = |img: &image::RgbaImage| format!("{}x{}", img.width(), img.height());
@@ -113,21 +116,24 @@ pub fn run(args: &DiffArgs) -> Result<bool> {
     if let (Some(path), Some(image)) = (&args.output, &result.diff_image) {
         bumpmap::png_io::write_rgba(path, image)?;
     }
-    let report = if args.json { json(args, &opts, &result, a.dimensions()) } else { line(args, &result) };
+    let report =
+        if args.json { json(args, &opts, &result, a.dimensions()) } else { line(args, &result, a.dimensions()) };
     println!("{report}");
     Ok(result.mismatched > 0)
 }
 
 /// The human line, e.g.
 /// `a.png vs b.png: 12 of 4096 pixels mismatched (0.29%), 3 anti-aliased excused, max abs 255, mean abs 1.25`.
-fn line(args: &DiffArgs, r: &DiffResult) -> String {
-    let percent = if r.total == 0 { 0.0 } else { 100.0 * r.mismatched as f64 / r.total as f64 };
+fn line(args: &DiffArgs, r: &DiffResult, dimensions: (u32, u32)) -> String {
+    // Of the pixels compared: those the mask ignores are in neither count.
+    let compared = r.compared();
+    let percent = if compared == 0 { 0.0 } else { 100.0 * r.mismatched as f64 / compared as f64 };
     let mut s = format!(
         "{} vs {}: {} of {} pixels mismatched ({percent:.2}%), {} anti-aliased excused, max abs {}, mean abs {:.4}",
         args.a.display(),
         args.b.display(),
         r.mismatched,
-        r.total,
+        compared,
         r.anti_aliased,
         r.max_abs,
         r.mean_abs
@@ -135,10 +141,15 @@ fn line(args: &DiffArgs, r: &DiffResult) -> String {
     if r.ignored > 0 {
         let _ = write!(s, ", {} ignored", r.ignored);
     }
-    if let (Some(n), Some(max)) = (args.window, r.window_max) {
+    if let (Some(n), Some(max)) = (window(args, dimensions), r.window_max) {
         let _ = write!(s, ", at most {max} in a {n}x{n} window");
     }
     s
+}
+
+/// The window measured: `--window N` clamped to the image, as pixelmatch does.
+fn window(args: &DiffArgs, (width, height): (u32, u32)) -> Option<u32> {
+    args.window.map(|n| n.min(width).min(height).max(1))
 }
 
 /// One JSON object: the counts, the image size, the files and the options used.
@@ -190,7 +201,8 @@ fn json(args: &DiffArgs, opts: &DiffOptions, r: &DiffResult, (width, height): (u
         anti_aliased: r.anti_aliased,
         max_abs: r.max_abs,
         mean_abs: r.mean_abs,
-        window: opts.window,
+        // The window measured: N clamped to the image, as pixelmatch does.
+        window: window(args, (width, height)),
         window_max: r.window_max,
         diff_image: args.output.as_deref().map(path),
         options: JsonOptions {

@@ -101,6 +101,14 @@ pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: Rendere
     };
     let mut progress = if resume { Progress::to_stderr(args.quiet) } else { Progress::quiet() };
     let report = jobs::run(&plan, &run, &mut progress, &|| interrupt::signal().is_some())?;
+    if report.stopped && !resume {
+        // A one-off render keeps no manifest: there is nothing to resume.
+        interrupt::check(|| match plan.len() {
+            1 if report.written == 1 => format!("{} was written, complete", plan.path(&plan.image(0)).display()),
+            1 => format!("{} was not written", plan.path(&plan.image(0)).display()),
+            n => format!("{} of the {n} images were written, each complete; the others were not", report.written),
+        })?;
+    }
     if report.stopped {
         interrupt::check(|| {
             format!(

@@ -2,7 +2,7 @@
 //! alpha is the coverage. No Vulkan device is opened.
 
 use super::{ranges, Outcome, SceneInput};
-use anyhow::{bail, Result};
+use anyhow::Result;
 use bumpmap::reference::{self, ReferenceOptions, MAX_SAMPLES};
 use std::path::PathBuf;
 
@@ -19,9 +19,7 @@ pub struct ReferenceArgs {
 }
 
 pub fn run(args: ReferenceArgs) -> Result<Outcome> {
-    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        bail!("-o {}: the reference is one PNG; give a file name ending in .png", args.output.display());
-    }
+    bumpmap::png_io::check_png_name(&args.output, "-o", "the reference").map_err(anyhow::Error::msg)?;
     let (scene, _) = args.input.load()?;
     let reference = reference::render(&scene, &ReferenceOptions { samples: args.samples })?;
     if reference.covered_count == 0 {

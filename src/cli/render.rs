@@ -58,6 +58,14 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
     {
         bail!("--time and --set bump.time both set the animation time; give one of them");
     }
+    let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
+    let varies = |key: &str| axes.iter().any(|a| a.key == key);
+    if args.time.is_some() && varies("bump.time") {
+        bail!("--time and --vary bump.time both set the animation time; give one of them");
+    }
+    if args.convention.is_some() && varies("convention") {
+        bail!("--convention and --vary convention both choose the convention; give one of them");
+    }
     let destination = Destination::parse(&args.output, "".as_ref(), "-o").map_err(anyhow::Error::msg)?;
     let (mut scene, stem) = args.input.load()?;
     if let Some(t) = args.time {
@@ -69,7 +77,6 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
         Some(ConventionArg::Eye) => Some(vec![Convention::Eye]),
         Some(ConventionArg::Both) => Some(Convention::ALL.to_vec()),
     };
-    let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let spec = JobSpec {
         scene,
         stem,

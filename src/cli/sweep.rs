@@ -42,7 +42,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
     let truth = args.truth.load(&args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
-    let grid = Grid::new(axes).context("--vary")?;
+    let grid = Grid::new(axes)?;
     grid.validate(&text, &origin, None, &args.input.overrides)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     let mut renderer = Renderer::new(&options)?;

@@ -401,11 +401,8 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 
     let mut images = images.into_iter();
     let (surface_local, eye) = (images.next().expect("rendered"), images.next().expect("rendered"));
-    let rendered = Rendered {
-        surface_local,
-        eye,
-        steps: options.ablate.then(|| steps.iter().copied().zip(images).collect()),
-    };
+    let rendered =
+        Rendered { surface_local, eye, steps: options.ablate.then(|| steps.iter().copied().zip(images).collect()) };
     let references = References { own, truth: options.truth.cloned().zip(truth) };
     let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
     measure(scene, rendered, references, DeviceSummary::from_info(renderer.device_info()), timings)
@@ -467,7 +464,8 @@ pub fn measure(
     };
     let ablation = match steps {
         Some(steps) => {
-            let own = LevelImage::from_reference(own.as_ref().expect("the attribution needs the scene's own reference"));
+            let own =
+                LevelImage::from_reference(own.as_ref().expect("the attribution needs the scene's own reference"));
             let truth = truth_scene.as_ref().map(|_| &exact);
             let chain = Chain { local: &local_levels, eye: &eye_levels, own: &own, truth };
             Some(attribute(scene, &chain, steps)?)

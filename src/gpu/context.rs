@@ -684,13 +684,21 @@ mod tests {
     #[test]
     fn a_device_and_its_driver_are_named_once_each() {
         let cases = [
-            ("llvmpipe (LLVM 15.0.6, 256 bits)", "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)", "llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6"),
+            (
+                "llvmpipe (LLVM 15.0.6, 256 bits)",
+                "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)",
+                "llvmpipe (LLVM 15.0.6, 256 bits) · Mesa 22.3.6",
+            ),
             ("SwiftShader Device (Subzero)", "SwiftShader driver 5.0.0", "SwiftShader Device (Subzero) · driver 5.0.0"),
             // Chromium's SwiftShader reports no version: its driver is named whole.
             ("SwiftShader Device (Subzero)", "SwiftShader driver", "SwiftShader Device (Subzero) · SwiftShader driver"),
             ("NVIDIA GeForce RTX 3080", "NVIDIA 535.54.03", "NVIDIA GeForce RTX 3080 · 535.54.03"),
             ("Imaginary GPU 9000", "imaginary 1.2.3", "Imaginary GPU 9000 · imaginary 1.2.3"),
-            ("AMD Radeon (RADV NAVI21)", "radv Mesa 23.0 (RADV NAVI21) (LLVM 15)", "AMD Radeon (RADV NAVI21) · radv Mesa 23.0 (LLVM 15)"),
+            (
+                "AMD Radeon (RADV NAVI21)",
+                "radv Mesa 23.0 (RADV NAVI21) (LLVM 15)",
+                "AMD Radeon (RADV NAVI21) · radv Mesa 23.0 (LLVM 15)",
+            ),
             ("Some GPU", "  ", "Some GPU"),
         ];
         for (name, driver, want) in cases {

@@ -39,7 +39,9 @@ mod target;
 mod texture;
 mod validation;
 
-pub use context::{device_label, list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT};
+pub use context::{
+    device_label, list_devices, DeviceChoice, DeviceInfo, DeviceListing, ReadbackPath, DEFAULT_WAIT_TIMEOUT,
+};
 pub use error::GpuError;
 pub use frames::{Ticket, DEFAULT_FRAMES_IN_FLIGHT, MAX_FRAMES_IN_FLIGHT};
 pub use target::Pixels;

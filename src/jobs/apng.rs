@@ -11,6 +11,7 @@ use std::path::Path;
 
 /// Whether `plan` can become one animated PNG when run as `shard`.
 pub fn check(plan: &Plan, shard: Shard, out: &Path) -> Result<(), JobError> {
+    png_io::check_png_name(out, "--apng", "the animation").map_err(JobError::Invalid)?;
     let why = if plan.is_single_file() {
         Some("the job writes one image file, not a sequence".to_string())
     } else if plan.points() > 1 || plan.conventions_per_point() > 1 {

@@ -104,12 +104,14 @@ impl Pattern {
         Pattern { text: name.replace('{', "{{").replace('}', "}}"), parts: vec![Part::Text(name.to_string())] }
     }
 
-    /// The default: `{scene}`, then `-{KEY}` for each varied key, `-{convention}`,
+    /// The default: `{scene}`, then `-{KEY}` for each varied key (but the
+    /// convention), `-{convention}`,
     /// and `-{frame:0N}` for an animation, N being 4 or the width of `last_frame`
     /// if wider, so that the names sort in frame order.
     pub fn default_for(keys: &[&str], animated: Option<u64>) -> Pattern {
         let mut text = String::from("{scene}");
-        for key in keys {
+        // A varied convention is named by `{convention}` already.
+        for key in keys.iter().filter(|k| **k != "convention") {
             text.push_str(&format!("-{{{key}}}"));
         }
         text.push_str("-{convention}");
@@ -238,6 +240,12 @@ impl Destination {
             let pattern = Pattern::parse(&text[split..]).map_err(|e| format!("{what} {text}: {e}"))?;
             return Ok(Destination::Folder { folder: join(&text[..split]), pattern: Some(pattern) });
         }
+        if text.is_empty() {
+            return Err(format!(
+                "{what} is empty: give a file ending in .png, a folder name ending in / (e.g. {what} out/), or a \
+                 pattern (e.g. {what} 'out/{{convention}}-{{frame:04}}.png')"
+            ));
+        }
         let path = join(text);
         if path.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
             return Ok(Destination::Folder { folder: path, pattern: None });
@@ -245,9 +253,14 @@ impl Destination {
         if Path::new(text).extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
             return Ok(Destination::File(path));
         }
+        if Path::new(text).extension().is_some() {
+            // `a.jpg`, `frames.png.bak`: a file name, of an image the program does not write.
+            crate::png_io::check_png_name(Path::new(text), what, "every image")?;
+        }
         Err(format!(
-            "{what} {text}: not a .png file name, a folder or a pattern; give a file ending in .png, an existing \
-             folder, a folder name ending in / (e.g. {what} {text}/), or a pattern (e.g. {what} '{text}/{{frame:04}}.png')"
+            "{what} {text}: not a .png file name, a folder or a pattern; give a file ending in .png (e.g. {what} \
+             {text}.png), a folder name ending in / (e.g. {what} {text}/), or a pattern (e.g. {what} \
+             '{text}/{{convention}}-{{frame:04}}.png')"
         ))
     }
 }
@@ -318,17 +331,23 @@ mod tests {
         assert_eq!(parse("a/b.png"), Ok(Destination::File(base.join("a/b.png"))));
         assert_eq!(parse("A.PNG"), Ok(Destination::File(base.join("A.PNG"))));
         assert_eq!(parse("out/"), Ok(Destination::Folder { folder: base.join("out/"), pattern: None }));
-        assert_eq!(parse(""), Ok(Destination::Folder { folder: base.to_path_buf(), pattern: None }));
         let Ok(Destination::Folder { folder, pattern: Some(p) }) = parse("out/{convention}/f-{frame:04}.png") else {
             panic!()
         };
         assert_eq!((folder, p.as_str()), (base.join("out/"), "{convention}/f-{frame:04}.png"));
         let Ok(Destination::Folder { folder, pattern: Some(p) }) = parse("run-{frame}.png") else { panic!() };
         assert_eq!((folder, p.as_str()), (base.to_path_buf(), "run-{frame}.png"));
-        for bad in ["a.jpg", "out", "frames.png.bak"] {
+        let e = parse("out").unwrap_err();
+        assert!(e.starts_with("-o out: not a .png file name, a folder or a pattern"), "{e}");
+        assert!(e.contains("-o out.png") && e.contains("-o out/") && e.contains("'out/{convention}-{frame:04}.png'"));
+        for (bad, png) in [("a.jpg", "a.png"), ("frames.png.bak", "frames.png.png")] {
             let e = parse(bad).unwrap_err();
-            assert!(e.starts_with(&format!("-o {bad}: not a .png file name, a folder or a pattern")), "{e}");
+            assert_eq!(
+                e,
+                format!("-o {bad}: every image is written as PNG; give a file name ending in .png, e.g. -o {png}")
+            );
         }
+        assert!(parse("").unwrap_err().starts_with("-o is empty: "), "{}", parse("").unwrap_err());
         assert!(parse("out/{frame:04}.jpg").unwrap_err().starts_with("-o out/{frame:04}.jpg: output pattern"));
     }
 }

@@ -103,8 +103,16 @@ pub struct JobReport {
 impl JobReport {
     /// The final line: frames, time, frames per second.
     pub fn summary(&self) -> String {
-        let rate = super::progress::rate(self.written, std::time::Duration::from_secs_f64(self.seconds));
-        let mut line = format!("{} frames in {:.2} s, {rate:.0} frames/s", self.written, self.seconds);
+        // The rate the progress lines give: frames over the time since the device was
+        // ready; the setup before is said apart.
+        let rate = super::progress::rate(self.written, std::time::Duration::from_secs_f64(self.render_seconds));
+        let setup = (self.seconds - self.render_seconds).max(0.0);
+        let mut line = format!(
+            "{} frames in {:.2} s, {} frames/s after {setup:.2} s of setup",
+            self.written,
+            self.seconds,
+            super::progress::rate_text(rate)
+        );
         let mut notes = Vec::new();
         if self.present > 0 {
             notes.push(format!("{} already done", self.present));

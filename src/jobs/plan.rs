@@ -280,10 +280,17 @@ fn destination(spec: &JobSpec, keys: &[String], images: u64) -> Result<(PathBuf,
         }
         Destination::File(path) => {
             if images > 1 {
+                // The folder the file's name proposes, and in it the default names, which
+                // tell every image apart.
+                let folder = format!("{}/", path.with_extension("").display());
+                let last = spec.animation.map(|a| a.start as u64 + a.frames as u64 - 1);
+                let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+                let pattern = Pattern::default_for(&keys, last);
                 return Err(JobError::Invalid(format!(
                     "{}: {images} images are written (both conventions, frames or a grid); give a folder, e.g. \
-                     out/, or a pattern, e.g. 'out/{{frame:04}}.png'",
-                    path.display()
+                     {folder}, or a pattern, e.g. '{folder}{}'",
+                    path.display(),
+                    pattern.as_str()
                 )));
             }
             let name = path.file_name().map_or("image.png".into(), |n| n.to_string_lossy().into_owned());

@@ -122,8 +122,13 @@ pub fn bar(len: u64, unit: &str) -> indicatif::ProgressBar {
 }
 
 fn bar_style(unit: &str) -> indicatif::ProgressStyle {
-    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}} {{wide_msg}}");
-    indicatif::ProgressStyle::with_template(&template).expect("a valid progress template")
+    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{rate}}/s, eta {{eta}} {{wide_msg}}");
+    indicatif::ProgressStyle::with_template(&template).expect("a valid progress template").with_key(
+        "rate",
+        |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = w.write_str(&rate_text(state.per_sec()));
+        },
+    )
 }
 
 /// `frame 120/900, 410 frames/s, eta 1.9 s`: `done` of `total`, `written` of them in
@@ -131,7 +136,17 @@ fn bar_style(unit: &str) -> indicatif::ProgressStyle {
 pub fn line(done: u64, total: u64, written: u64, elapsed: Duration) -> String {
     let rate = rate(written, elapsed);
     let eta = if rate > 0.0 { duration((total - done) as f64 / rate) } else { "unknown".into() };
-    format!("frame {done}/{total}, {rate:.0} frames/s, eta {eta}")
+    format!("frame {done}/{total}, {} frames/s, eta {eta}", rate_text(rate))
+}
+
+/// A rate in words with three significant digits (`1234`, `295`, `13.3`, `0.194`),
+/// so a slow job does not read as 0 per second; `0` only when nothing was done.
+pub fn rate_text(per_second: f64) -> String {
+    if !per_second.is_finite() || per_second <= 0.0 {
+        return "0".into();
+    }
+    let decimals = (2 - per_second.log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{per_second:.decimals$}")
 }
 
 /// Frames per second (0 before any time has passed).
@@ -178,6 +193,10 @@ mod tests {
     fn a_line_gives_count_rate_and_eta() {
         assert_eq!(line(120, 900, 120, Duration::from_millis(250)), "frame 120/900, 480 frames/s, eta 1.6 s");
         assert_eq!(line(0, 10, 0, Duration::ZERO), "frame 0/10, 0 frames/s, eta unknown");
+        // Measured: 3 frames of a 4096² scene in 15.49 s read "0 frames/s" before.
+        assert_eq!(line(1, 3, 1, Duration::from_secs_f64(5.16)), "frame 1/3, 0.194 frames/s, eta 10.3 s");
+        let rates = [1234.4, 295.2, 13.3133, 1.0, 0.194, 0.0];
+        assert_eq!(rates.map(rate_text), ["1234", "295", "13.3", "1.00", "0.194", "0"]);
         assert_eq!([duration(1.94), duration(245.0), duration(7800.0)], ["1.9 s", "4 min 05 s", "2 h 10 min"]);
     }
 
@@ -230,6 +249,9 @@ mod tests {
             let after_bar = line.trim_start_matches(|c: char| !c.is_ascii_digit());
             assert!(after_bar.starts_with(&format!("12/40 {unit}, ")), "{line:?}");
             assert!(line.contains("/s, eta ") && line.trim_end().ends_with("plane-flat"), "{line:?}");
+            // The rate has three significant digits, not indicatif's `13.3133/s`.
+            let rate = line.split(&format!("{unit}, ")).nth(1).unwrap().split("/s").next().unwrap();
+            assert_eq!(rate, rate_text(rate.parse().unwrap()), "{line:?}");
         }
     }
 

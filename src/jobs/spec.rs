@@ -115,12 +115,7 @@ impl JobSpec {
     /// Reads and parses a job file; `output`, given on the command line, replaces the
     /// file's `output`.
     pub fn load(path: &Path, output: Option<Destination>) -> Result<JobSpec, JobError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            JobError::File(SceneError::Io {
-                path: path.display().to_string(),
-                message: format!("cannot read the job file: {e}"),
-            })
-        })?;
+        let text = crate::scene::read_file(path, "job file")?;
         JobSpec::parse(&text, path, output)
     }
 

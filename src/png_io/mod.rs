@@ -25,4 +25,29 @@ pub use read::{
     decode_png, decode_samples, read_png, read_rgba, Header, Png, ReadError, SampleLimits, Samples, SamplesError,
 };
 pub use record::Record;
+
+use std::path::Path;
+
+/// Whether `path` names a PNG file (its extension is `png`, in any case).
+pub fn is_png_name(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
+}
+
+/// Checks that the output `path`, given as `what` (`-o`, `--apng`), ends in `.png`:
+/// every image the program writes is a PNG, and a name that says otherwise (`.jpg`,
+/// `.gif`) would mislead whoever opens it. The message proposes the `.png` name.
+pub fn check_png_name(path: &Path, what: &str, holds: &str) -> Result<(), String> {
+    if is_png_name(path) {
+        return Ok(());
+    }
+    let named = if path.as_os_str().is_empty() { "an empty name".to_string() } else { path.display().to_string() };
+    let proposal = match path.file_name() {
+        Some(_) => path.with_extension("png"),
+        None => Path::new("out.png").to_path_buf(),
+    };
+    Err(format!(
+        "{what} {named}: {holds} is written as PNG; give a file name ending in .png, e.g. {what} {}",
+        proposal.display()
+    ))
+}
 pub use write::{encode_png, encoder, push_rgb, write_png, write_rgba, Pixels, PngOptions, MAX_PNG_LEVEL};

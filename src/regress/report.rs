@@ -137,9 +137,9 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
 /// Whether `case` failed on the largest level difference alone: pixelmatch counted
 /// no more mismatched pixels than allowed, so its diff image shows nothing.
 fn max_abs_alone(case: &CaseResult) -> bool {
-    case.comparison.as_ref().is_some_and(|c| {
-        c.mismatched <= c.allowed_mismatched && c.max_abs_matching > case.tolerance.max_abs
-    })
+    case.comparison
+        .as_ref()
+        .is_some_and(|c| c.mismatched <= c.allowed_mismatched && c.max_abs_matching > case.tolerance.max_abs)
 }
 
 /// A failure's viewer, with tabs as Playwright's report has them: diff, actual,
@@ -186,11 +186,24 @@ fn viewer_data(case: &CaseResult, images: &CaseImages) -> viewer::Data {
         });
     }
     let mut data = viewer::Data::new(slots, pairs, modes);
-    data.config.start = Some(if max_abs_alone(case) { "changes" } else if comparable { "diff" } else { "actual" }.into());
+    data.config.start = Some(
+        if max_abs_alone(case) {
+            "changes"
+        } else if comparable {
+            "diff"
+        } else {
+            "actual"
+        }
+        .into(),
+    );
     if let Some(mask) = &images.ignored {
         let (w, h) = mask.dimensions();
         let hatch = RgbaImage::from_fn(w, h, |x, y| {
-            if mask.is_ignored(x, y) { image::Rgba([255, 255, 255, 255]) } else { image::Rgba([0, 0, 0, 0]) }
+            if mask.is_ignored(x, y) {
+                image::Rgba([255, 255, 255, 255])
+            } else {
+                image::Rgba([0, 0, 0, 0])
+            }
         });
         embedded.push(Embedded { id: "mask".into(), png: viewer::rgba_base64(&hatch) });
         data.config.overlay = Some(Overlay { id: "mask".into(), label: "ignored by the mask".into() });

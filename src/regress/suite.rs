@@ -101,8 +101,7 @@ impl Suite {
         let mut cases = Vec::with_capacity(scenes.len());
         for (scene_path, name) in scenes.into_iter().zip(names) {
             let origin = scene_path.display().to_string();
-            let text = std::fs::read_to_string(&scene_path)
-                .map_err(|e| SceneError::Io { path: origin.clone(), message: e.to_string() })?;
+            let text = crate::scene::read_file(&scene_path, "scene file")?;
             let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
             let own = match extra.get("regress") {
                 Some(item) => read_scene_table(item, &text, &origin)?,

@@ -169,13 +169,13 @@ mod tests {
     use glam::DVec4;
     use std::mem::offset_of;
 
-/// Where eye-space point `p` lands in the framebuffer through `clip`: `(x, y)` in
-/// pixels (y down) and the depth in `[0, 1]`.
-fn framebuffer_position(clip: DMat4, p: DVec3, width: u32, height: u32) -> (f64, f64, f64) {
-    let c: DVec4 = clip * p.extend(1.0);
-    let ndc = c.truncate() / c.w;
-    ((ndc.x + 1.0) / 2.0 * width as f64, (ndc.y + 1.0) / 2.0 * height as f64, ndc.z)
-}
+    /// Where eye-space point `p` lands in the framebuffer through `clip`: `(x, y)` in
+    /// pixels (y down) and the depth in `[0, 1]`.
+    fn framebuffer_position(clip: DMat4, p: DVec3, width: u32, height: u32) -> (f64, f64, f64) {
+        let c: DVec4 = clip * p.extend(1.0);
+        let ndc = c.truncate() / c.w;
+        ((ndc.x + 1.0) / 2.0 * width as f64, (ndc.y + 1.0) / 2.0 * height as f64, ndc.z)
+    }
 
     #[test]
     fn every_camera_ray_lands_on_its_pixel_through_the_clip_matrix() {

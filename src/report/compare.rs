@@ -358,7 +358,8 @@ impl SheetLayout {
 
 /// The words of `c`'s sheet.
 fn sheet_text(c: &Comparison, name: &str) -> SheetText {
-    let covers = [covered(&c.surface_local), covered(&c.eye), c.reference.covered_count].map(|n| format!("covers {n} px"));
+    let covers =
+        [covered(&c.surface_local), covered(&c.eye), c.reference.covered_count].map(|n| format!("covers {n} px"));
     let chart = c.ablation.as_ref().map(|a| {
         let steps = a
             .steps
@@ -398,7 +399,8 @@ fn sheet_text(c: &Comparison, name: &str) -> SheetText {
 }
 
 /// The three images' titles, in the order surface-local, eye, reference.
-const IMAGE_TITLES: [&str; 3] = ["surface-local (Orange Book)", "eye (per-fragment normal)", "exact reference (CPU, f64)"];
+const IMAGE_TITLES: [&str; 3] =
+    ["surface-local (Orange Book)", "eye (per-fragment normal)", "exact reference (CPU, f64)"];
 
 fn heatmap_title(kind: PairKind) -> &'static str {
     match kind {
@@ -536,13 +538,22 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
         Slot::new("eye", IMAGE_TITLES[1], "eye", true),
         Slot::new("reference", IMAGE_TITLES[2], "reference", true),
     ];
-    let mut images = vec![("surface-local".to_string(), &c.surface_local), ("eye".into(), &c.eye), ("reference".into(), &c.reference.image)];
+    let mut images = vec![
+        ("surface-local".to_string(), &c.surface_local),
+        ("eye".into(), &c.eye),
+        ("reference".into(), &c.reference.image),
+    ];
     let mut modes = Mode::comparison();
     if let Some(a) = &c.ablation {
         let mut steps = vec!["surface-local".to_string()];
         for (step, img) in &a.images {
             let id = format!("ablation-{}", step.number());
-            slots.push(Slot::new(&id, &format!("step {} {}", step.number(), step.name()), &format!("step {}", step.number()), false));
+            slots.push(Slot::new(
+                &id,
+                &format!("step {} {}", step.number(), step.name()),
+                &format!("step {}", step.number()),
+                false,
+            ));
             images.push((id.clone(), img));
             steps.push(id);
         }
@@ -561,7 +572,8 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
     data.heatmaps = PairKind::ALL
         .map(|k| Embedded { id: k.key().into(), png: viewer::rgb_base64(&heatmap::map_image(&c.pairs.get(k).map)) })
         .to_vec();
-    data.st = crate::reference::surface_params(&c.scene).ok().map(|st| viewer::embed_st(c.scene.width, c.scene.height, &st));
+    data.st =
+        crate::reference::surface_params(&c.scene).ok().map(|st| viewer::embed_st(c.scene.width, c.scene.height, &st));
     data.metrics = Some(metrics_json(c, name));
     data
 }
@@ -737,7 +749,12 @@ mod tests {
     /// The widest words a sheet can have: the largest numbers, a long scene line,
     /// the device string, and the six steps of an attribution.
     fn widest_text(ablation: bool) -> SheetText {
-        let stats = ["max 255.0 · mean 127.50 levels", "RMSE 127.50 · PSNR 6.0 dB", "> 1 level: 100.0% · > 8: 100.0%", "coverage mismatch: 16777216 px"];
+        let stats = [
+            "max 255.0 · mean 127.50 levels",
+            "RMSE 127.50 · PSNR 6.0 dB",
+            "> 1 level: 100.0% · > 8: 100.0%",
+            "coverage mismatch: 16777216 px",
+        ];
         SheetText {
             header: [
                 "bumpmap compare · a-scene-with-a-long-name".into(),
@@ -806,7 +823,12 @@ mod tests {
                 };
                 boxes.push(("scale".into(), scale));
                 for (i, (a, ra)) in boxes.iter().enumerate() {
-                    assert!(ra.x + ra.w <= l.width && ra.bottom() <= l.height, "{at}: {a} {ra:?} leaves the {}×{} sheet", l.width, l.height);
+                    assert!(
+                        ra.x + ra.w <= l.width && ra.bottom() <= l.height,
+                        "{at}: {a} {ra:?} leaves the {}×{} sheet",
+                        l.width,
+                        l.height
+                    );
                     for (b, rb) in &boxes[i + 1..] {
                         assert!(!ra.overlaps(rb), "{at}: {a} {ra:?} overprints {b} {rb:?}");
                     }

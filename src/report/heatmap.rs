@@ -256,7 +256,10 @@ mod tests {
         // 3×1: not enlarged either; the bar lies under it.
         let img = heatmap(&map(3, 1)).unwrap();
         assert_eq!(img.dimensions(), (SCALE_ACROSS_MIN_WIDTH + 8, 1 + 12 + SCALE_ACROSS_HEIGHT));
-        assert_eq!([img.get_pixel(0, 0).0, img.get_pixel(1, 0).0, img.get_pixel(2, 0).0], [expect(0, 0), expect(1, 0), expect(2, 0)]);
+        assert_eq!(
+            [img.get_pixel(0, 0).0, img.get_pixel(1, 0).0, img.get_pixel(2, 0).0],
+            [expect(0, 0), expect(1, 0), expect(2, 0)]
+        );
         assert_eq!(img.get_pixel(3, 0).0, PAPER, "nothing beside the map");
         // The labels drew something light under it.
         let ink = img.pixels().filter(|p| p.0.iter().all(|&c| c > 200)).count();
@@ -272,7 +275,10 @@ mod tests {
             assert_eq!(s.levels[d as usize], color(d as f64), "level {d}");
         }
         // Level 15 is half way along the bar.
-        assert_eq!(s.levels[15], { let c = colorous::MAGMA.eval_continuous(0.5); [c.r, c.g, c.b] });
+        assert_eq!(s.levels[15], {
+            let c = colorous::MAGMA.eval_continuous(0.5);
+            [c.r, c.g, c.b]
+        });
         assert_eq!(s.ticks, [0, 1, 2, 4, 8, 16, 32, 64, 128, 255]);
         assert_eq!((s.outside, s.mismatch), (OUTSIDE, MISMATCH));
     }

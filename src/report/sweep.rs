@@ -9,8 +9,8 @@
 //! with their text.
 
 use super::compare::{summary_parts, STYLE};
-use super::viewer::script_json;
 use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
+use super::viewer::script_json;
 use super::ReportError;
 use crate::compare::sweep::{Sweep, SweepPoint};
 use crate::compare::{Comparison, PairKind};
@@ -442,7 +442,9 @@ where
             let (px, py) = chart.backend_coord(&(x, y));
             Spot { point, x: px, y: py }
         }));
-        let swatch = EmptyElement::at((cx, cy)) + PathElement::new(vec![(0, 0), (26, 0)], style) + marker(pair, (13, 0), color, hollow);
+        let swatch = EmptyElement::at((cx, cy))
+            + PathElement::new(vec![(0, 0), (26, 0)], style)
+            + marker(pair, (13, 0), color, hollow);
         legend_area.draw(&swatch).map_err(err)?;
         if hollow {
             let mark = Text::new(note_mark(notes), (cx + 34, cy - 8), ("sans-serif", LEGEND_FONT));
@@ -620,7 +622,8 @@ const SWEEP_INIT: &str = r#"(function () {
 })();"#;
 
 /// The sweep page's own style, after [`STYLE`].
-const SWEEP_STYLE: &str = ".plots{display:grid;grid-template-columns:repeat(auto-fill,minmax(460px,1fr));gap:14px;max-width:1900px}\
+const SWEEP_STYLE: &str =
+    ".plots{display:grid;grid-template-columns:repeat(auto-fill,minmax(460px,1fr));gap:14px;max-width:1900px}\
 .plot{position:relative;margin:0}.plot img{display:block;width:100%;height:auto}\
 .spot{position:absolute;width:16px;height:16px;margin:-8px 0 0 -8px;border-radius:50%;cursor:pointer}\
 .spot:hover,.spot.shown{outline:2px solid #e0a000}\
@@ -633,8 +636,7 @@ tr[data-point]{cursor:pointer}tr[data-point]:hover td{background:#26262c}tr.show
 /// [`PLOT_METRICS`]`[i]`, in an image of `sizes[i]`.
 pub fn html(sweep: &Sweep, scene: &str, plots: &[(Vec<Spot>, (u32, u32))]) -> String {
     let keys: Vec<&str> = sweep.grid.axes.iter().map(|a| a.key.as_str()).collect();
-    let values: Vec<String> =
-        sweep.grid.axes.iter().map(|a| format!("{} = {}", a.key, a.values.join(", "))).collect();
+    let values: Vec<String> = sweep.grid.axes.iter().map(|a| format!("{} = {}", a.key, a.values.join(", "))).collect();
     let mut body = format!(
         "<h1>bumpmap sweep · {}</h1>\n<p>{} points: {} · {}×{}</p>\n<p>{}</p>\n<p class=\"dim\">GPU: {} · \
          <a href=\"sweep.csv\">sweep.csv</a></p>\n",
@@ -767,7 +769,8 @@ mod tests {
             .map(|n| SweepPoint {
                 index: n,
                 values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
-                scene: crate::scene::Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &grid.overrides(n)).unwrap(),
+                scene: crate::scene::Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &grid.overrides(n))
+                    .unwrap(),
                 metrics: each(n).to_vec(),
                 ablation: None,
                 ms: 1.0,
@@ -797,7 +800,12 @@ mod tests {
             .map(|t| {
                 let (tag, rest) = t.split_once('>').unwrap();
                 let text = rest.split("</text>").next().unwrap().trim().to_string();
-                (attr(tag, "text-anchor"), attr(tag, "x").parse().unwrap_or(f64::NAN), attr(tag, "y").parse().unwrap_or(f64::NAN), text)
+                (
+                    attr(tag, "text-anchor"),
+                    attr(tag, "x").parse().unwrap_or(f64::NAN),
+                    attr(tag, "y").parse().unwrap_or(f64::NAN),
+                    text,
+                )
             })
             .collect()
     }
@@ -901,9 +909,19 @@ mod tests {
         assert_eq!(joined.count(), 0, "no line through three or more points");
         assert_eq!(spots.len(), 9);
         // The numbers do join theirs.
-        let sweep = fake_sweep(&["mesh.subdivisions=1,2,3"], |_| [metrics(1.0, 0.0), metrics(2.0, 0.0), metrics(3.0, 0.0)]);
+        let sweep =
+            fake_sweep(&["mesh.subdivisions=1,2,3"], |_| [metrics(1.0, 0.0), metrics(2.0, 0.0), metrics(3.0, 0.0)]);
         let (_, svg, _) = plot(&sweep, "mean_abs", "test").unwrap();
-        assert!(svg.split("<polyline").skip(1).any(|p| p.split("points=\"").nth(1).unwrap().split('"').next().unwrap().split_whitespace().count() == 3));
+        assert!(svg.split("<polyline").skip(1).any(|p| p
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .count()
+            == 3));
     }
 
     #[test]

@@ -108,7 +108,12 @@ pub struct Mode {
 impl Mode {
     /// A view of `kind` showing `images` (`None`: the kind's default).
     pub fn new(id: &str, label: &str, kind: &'static str, images: Option<&[&str]>) -> Mode {
-        Mode { id: id.into(), label: label.into(), kind, images: images.map(|v| v.iter().map(|s| s.to_string()).collect()) }
+        Mode {
+            id: id.into(),
+            label: label.into(),
+            kind,
+            images: images.map(|v| v.iter().map(|s| s.to_string()).collect()),
+        }
     }
 
     /// Side by side, swipe, blink and the heatmaps: the views of a comparison.
@@ -283,7 +288,9 @@ mod tests {
 
     #[test]
     fn an_embedded_png_decodes_to_the_same_pixels() {
-        let img = image::RgbaImage::from_fn(5, 3, |x, y| image::Rgba([x as u8 * 40, y as u8 * 80, 7, if x == 2 { 0 } else { 255 }]));
+        let img = image::RgbaImage::from_fn(5, 3, |x, y| {
+            image::Rgba([x as u8 * 40, y as u8 * 80, 7, if x == 2 { 0 } else { 255 }])
+        });
         let bytes = base64::engine::general_purpose::STANDARD.decode(rgba_base64(&img)).unwrap();
         assert_eq!(crate::png_io::decode_png(&bytes).unwrap().image, img);
     }

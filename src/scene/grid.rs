@@ -55,14 +55,15 @@ pub enum GridError {
         /// The product of the axes' lengths.
         points: usize,
     },
-    /// A value the scene rejects (unknown key, wrong type, out of range).
-    #[error("{origin}: {source}")]
+    /// A value the scene rejects (unknown key, wrong type, out of range). Its message
+    /// holds the scene's (and it is not a `source`, so that a chain of causes
+    /// printed whole says it once).
+    #[error("{origin}: {cause}")]
     Value {
         /// The argument or job file line the axis came from.
         origin: String,
         /// Why the scene rejects the value.
-        #[source]
-        source: SceneError,
+        cause: SceneError,
     },
 }
 
@@ -82,6 +83,15 @@ impl Axis {
         }
         if let Some(i) = values.iter().position(|v| v.is_empty()) {
             return Err(syntax(format!("value {} of {key} is empty", i + 1)));
+        }
+        for (i, v) in values.iter().enumerate() {
+            if let Some(first) = values[..i].iter().position(|w| w == v) {
+                return Err(syntax(format!(
+                    "{key}={v} is given twice (values {} and {}); give each value once",
+                    first + 1,
+                    i + 1
+                )));
+            }
         }
         Ok(Axis { key: key.to_string(), values, origin: origin.to_string() })
     }
@@ -194,7 +204,7 @@ impl Grid {
                 let mut overrides = base_overrides.to_vec();
                 overrides.push(a.assignment(i));
                 parse(text, origin, base, &overrides)
-                    .map_err(|source| GridError::Value { origin: a.origin.clone(), source })?;
+                    .map_err(|cause| GridError::Value { origin: a.origin.clone(), cause })?;
             }
         }
         Ok(())

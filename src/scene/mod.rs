@@ -380,8 +380,7 @@ impl Scene {
     /// Reads and parses a scene file; `overrides` are `key=value` strings as given to
     /// `--set` (dotted key paths, TOML values; a bare word is taken as a string).
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SceneError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = read_file(path, "scene file")?;
         Scene::parse(&text, &path.display().to_string(), overrides)
     }
 
@@ -435,4 +434,14 @@ impl Scene {
     pub fn origin_of(&self, key: &str) -> Option<&str> {
         self.origins.get(key).map(String::as_str)
     }
+}
+
+/// The text of the `what` (`scene file`, `job file`) at `path`; the error says which
+/// file could not be read and why, a folder given for a file included.
+pub fn read_file(path: &std::path::Path, what: &str) -> Result<String, SceneError> {
+    let io = |message: String| SceneError::Io { path: path.display().to_string(), message };
+    if path.is_dir() {
+        return Err(io(format!("a folder, not a {what}; give the .toml file")));
+    }
+    std::fs::read_to_string(path).map_err(|e| io(format!("cannot read the {what}: {e}")))
 }

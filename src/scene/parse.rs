@@ -42,12 +42,12 @@ pub const DEFAULT_SCENE_TOML: &str = include_str!("../../scenes/default.toml");
 /// or `--set key=value`), what is wrong and what is allowed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SceneError {
-    /// The scene file could not be read.
-    #[error("{path}: cannot read the scene file: {message}")]
+    /// The file (a scene, a job file) could not be read ([`super::read_file`]).
+    #[error("{path}: {message}")]
     Io {
-        /// The scene file, as given.
+        /// The file, as given.
         path: String,
-        /// The OS error.
+        /// What could not be done and the OS error: `cannot read the scene file: …`.
         message: String,
     },
     /// The text is not valid TOML.

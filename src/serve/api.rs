@@ -681,10 +681,11 @@ impl App {
                 let reference_ms = if reference_cached { 0.0 } else { reference.ms };
                 let timings = Timings { gpu_ms: times.work_ms, reference_ms, metrics_ms: 0.0 };
                 let (scene, exact, device) = (scene.clone(), reference.value.clone(), self.device.clone());
-                let measured =
-                    tokio::task::spawn_blocking(move || compare::measure(&scene, rendered, References { own: Some(exact), truth: None }, device, timings))
-                        .await
-                        .map_err(|e| ApiError::Internal(format!("measuring the comparison: {e}")))?;
+                let measured = tokio::task::spawn_blocking(move || {
+                    compare::measure(&scene, rendered, References { own: Some(exact), truth: None }, device, timings)
+                })
+                .await
+                .map_err(|e| ApiError::Internal(format!("measuring the comparison: {e}")))?;
                 Ok(Compared { comparison: measured?, reference_cached })
             })
             .await

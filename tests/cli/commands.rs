@@ -211,14 +211,14 @@ const SMALL: [&str; 4] = ["--set", "width=16", "--set", "height=16"];
 #[test]
 fn dash_o_that_is_neither_a_png_file_nor_a_folder_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
-    for bad in ["a.jpg", "out", "picture.PNG.old"] {
+    for (bad, says) in [
+        ("a.jpg", "every image is written as PNG; give a file name ending in .png, e.g. -o a.png"),
+        ("out", "not a .png file name, a folder or a pattern"),
+        ("picture.PNG.old", "every image is written as PNG; give a file name ending in .png, e.g. -o picture.PNG.png"),
+    ] {
         let o = bumpmap_in(dir.path(), &["render", "-o", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
-        assert!(
-            stderr(&o).contains(&format!("-o {bad}: not a .png file name, a folder or a pattern")),
-            "{}",
-            stderr(&o)
-        );
+        assert!(stderr(&o).contains(&format!("-o {bad}: {says}")), "{}", stderr(&o));
     }
     assert!(files_in(dir.path()).is_empty(), "nothing was created: {:?}", files_in(dir.path()));
     // An existing folder without a trailing slash is a folder.

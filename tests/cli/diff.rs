@@ -186,7 +186,10 @@ fn bad_option_values_are_errors_naming_the_option() {
     usage_error(&run(&["--threshold", "1.5"]), "invalid value '1.5' for '--threshold <T>': 1.5 is not in [0, 1]");
     usage_error(&run(&["--threshold", "-0.1"]), "invalid value '-0.1' for '--threshold <T>': -0.1 is not in [0, 1]");
     usage_error(&run(&["--threshold", "NaN"]), "invalid value 'NaN' for '--threshold <T>': NaN is not in [0, 1]");
-    usage_error(&run(&["--threshold", "abc"]), "invalid value 'abc' for '--threshold <T>': expected a number in [0, 1]");
+    usage_error(
+        &run(&["--threshold", "abc"]),
+        "invalid value 'abc' for '--threshold <T>': expected a number in [0, 1]",
+    );
     usage_error(&run(&["--alpha", "2"]), "invalid value '2' for '--alpha <A>': 2 is not in [0, 1]");
     usage_error(&run(&["--window", "0"]), "invalid value '0' for '--window <N>': 0 is not in 1..=4294967295");
     // Values that do not parse are clap's usage errors too, naming the option.

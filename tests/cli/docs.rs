@@ -65,7 +65,11 @@ fn files_under(dir: &Path, extensions: &[&str], out: &mut Vec<std::path::PathBuf
 fn no_code_shader_or_script_points_at_notes_outside_the_repository() {
     let mut files = vec![Path::new("build.rs").to_path_buf(), Path::new("scripts/dev").to_path_buf()];
     for dir in ["src", "tests", "glsl", "benches", "examples", "scripts"] {
-        files_under(Path::new(dir), &["rs", "glsl", "vert", "frag", "sh", "py", "toml", "md", "html", "js", "css"], &mut files);
+        files_under(
+            Path::new(dir),
+            &["rs", "glsl", "vert", "frag", "sh", "py", "toml", "md", "html", "js", "css"],
+            &mut files,
+        );
     }
     assert!(files.len() > 50, "read only {} files", files.len());
     for file in &files {

@@ -421,7 +421,14 @@ fn progress_is_plain_lines_in_a_log_and_quiet_prints_nothing() {
     let (frames, rest) = last.trim_end().split_once(" frames in ").unwrap();
     let (seconds, rate) = rest.split_once(" s, ").unwrap();
     assert_eq!(frames, "40");
-    assert!(seconds.parse::<f64>().unwrap() > 0.0 && rate.ends_with(" frames/s"), "{last}");
+    assert!(seconds.parse::<f64>().unwrap() > 0.0, "{last}");
+    // The rate is the progress lines' (frames since the device was ready), the setup
+    // before it said apart: `40 frames in 0.52 s, 295 frames/s after 0.39 s of setup`.
+    let (rate, setup) = rate.trim_end_matches(" s of setup").split_once(" frames/s after ").unwrap();
+    assert!(rate.parse::<f64>().unwrap() > 0.0 && setup.parse::<f64>().unwrap() >= 0.0, "{last}");
+    let last_line_rate: f64 =
+        lines.last().unwrap().split(", ").nth(1).unwrap().trim_end_matches(" frames/s").parse().unwrap();
+    assert!(rate.parse::<f64>().unwrap() > last_line_rate * 0.6, "{last} vs {:?}", lines.last());
 
     let o = common::bumpmap_in(dir.path(), &["job", "job.toml", "-o", "again/", "--quiet"]);
     ok(&o);

@@ -12,6 +12,7 @@ mod compare;
 mod diff;
 mod docs;
 mod jobs;
+mod new_user;
 mod regress;
 mod serve;
 mod slurm;

@@ -812,7 +812,8 @@ fn the_ci_example_runs_its_regress_command_as_written_and_writes_what_it_uploads
 
 /// The three artifacts of a failed scene, as RGBA.
 fn artifacts(f: &Fixture, name: &str) -> [RgbaImage; 3] {
-    ["actual", "expected", "diff"].map(|kind| image::open(f.out().join(format!("{name}-{kind}.png"))).unwrap().to_rgba8())
+    ["actual", "expected", "diff"]
+        .map(|kind| image::open(f.out().join(format!("{name}-{kind}.png"))).unwrap().to_rgba8())
 }
 
 #[test]
@@ -842,11 +843,17 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
     let b = crate::common::webdriver::Browser::start(1400, 1000);
     b.goto(&format!("file://{}", report.join("index.html").display()));
     let ready = b.wait_for("three viewers", 30.0, "const v = [...document.querySelectorAll('.bmv')].map(e => e.dataset.viewer); return v.length === 3 && v.every(s => s && s.startsWith('ready')) ? v : null;");
-    assert_eq!(ready, json!(["ready 3", "ready 3", "ready 4"]), "block, faint: expected, actual, diff; masked: and its mask");
+    assert_eq!(
+        ready,
+        json!(["ready 3", "ready 3", "ready 4"]),
+        "block, faint: expected, actual, diff; masked: and its mask"
+    );
 
     // block: opens on pixelmatch's diff; each tab shows its file, pixel for pixel.
     let [actual, expected, diff] = artifacts(&f, "block");
-    let mode = |b: &crate::common::webdriver::Browser, v: &str| b.run(&format!("return document.querySelector('#viewer-{v}').dataset.mode;"), json!([]));
+    let mode = |b: &crate::common::webdriver::Browser, v: &str| {
+        b.run(&format!("return document.querySelector('#viewer-{v}').dataset.mode;"), json!([]))
+    };
     assert_eq!(mode(&b, "block"), "diff");
     let pane = |v: &str, id: &str| format!("#viewer-{v} .bmv-pane[data-image='{id}']");
     let d = drawn(&b, &pane("block", "diff"));
@@ -863,7 +870,13 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
     }
     b.click(&b.find("#viewer-block [data-mode='slider']"));
     let s = drawn(&b, "#viewer-block .bmv-pane[data-swipe]");
-    let split = b.run("return Number(document.querySelector('#viewer-block .bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([])).as_u64().unwrap() as u32;
+    let split = b
+        .run(
+            "return Number(document.querySelector('#viewer-block .bmv-pane[data-swipe] .bmv-frame').dataset.split);",
+            json!([]),
+        )
+        .as_u64()
+        .unwrap() as u32;
     s.assert_shows(&expected, 0..split, "slider, left");
     s.assert_shows(&actual, split..s.canvas.width(), "slider, right");
 
@@ -884,7 +897,11 @@ fn the_report_shows_each_failure_in_tabs_an_amplified_view_for_max_abs_alone_and
             let is_grey = p[0] == p[1] && p[1] == p[2];
             assert_eq!(!is_grey, changed, "({x}, {y}) changed {changed} but drawn {p:?}");
             assert!(!changed || p[0] > 200, "a 3-level change is drawn bright: {p:?}");
-            if changed { coloured += 1 } else { grey += 1 }
+            if changed {
+                coloured += 1
+            } else {
+                grey += 1
+            }
         }
     }
     assert!(coloured as f64 >= 100.0 * d.zoom * d.zoom && grey > coloured, "{coloured} coloured, {grey} grey");

@@ -35,7 +35,10 @@ pub fn drawn(browser: &Browser, css: &str) -> Drawn {
 impl Drawn {
     /// The image pixel under canvas pixel `(cx, cy)`.
     pub fn pixel_at(&self, cx: u32, cy: u32) -> (i64, i64) {
-        (((cx as i64 - self.ox) as f64 / self.zoom).floor() as i64, ((cy as i64 - self.oy) as f64 / self.zoom).floor() as i64)
+        (
+            ((cx as i64 - self.ox) as f64 / self.zoom).floor() as i64,
+            ((cy as i64 - self.oy) as f64 / self.zoom).floor() as i64,
+        )
     }
 
     /// Asserts that every canvas pixel in columns `columns` over the image shows
@@ -50,7 +53,11 @@ impl Drawn {
                 }
                 let want = expected.get_pixel(x as u32, y as u32).0;
                 let got = self.canvas.get_pixel(cx, cy).0;
-                assert_eq!(got[..3], want[..3], "{what}: canvas ({cx}, {cy}) shows image ({x}, {y}) as {got:?}, the file has {want:?}");
+                assert_eq!(
+                    got[..3],
+                    want[..3],
+                    "{what}: canvas ({cx}, {cy}) shows image ({x}, {y}) as {got:?}, the file has {want:?}"
+                );
                 assert_eq!(got[3], 255, "{what}: drawn opaque");
                 checked += 1;
             }
@@ -99,8 +106,18 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cmp");
     let o = bumpmap(&[
-        "compare", "--ablate", "--set", "width=96", "--set", "height=80", "--set", "mesh.subdivisions=2",
-        "--set", "background=[0.1,0.2,0.3]", "-o", out.to_str().unwrap(),
+        "compare",
+        "--ablate",
+        "--set",
+        "width=96",
+        "--set",
+        "height=80",
+        "--set",
+        "mesh.subdivisions=2",
+        "--set",
+        "background=[0.1,0.2,0.3]",
+        "-o",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     // 3 images, the 3 steps of the attribution, the 3 heatmaps.
@@ -174,7 +191,11 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     b.click(&button(&b, "[data-mode='swipe']"));
     b.click(&button(&b, "[data-zoom='fit']"));
     let handle = b.find("[data-handle]");
-    let split = |b: &Browser| b.run("return Number(document.querySelector('.bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([])).as_i64().unwrap();
+    let split = |b: &Browser| {
+        b.run("return Number(document.querySelector('.bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([]))
+            .as_i64()
+            .unwrap()
+    };
     let before = split(&b);
     let frame = b.rect(&b.find(".bmv-pane[data-swipe] .bmv-frame"));
     assert!((before as f64 - frame.2 / 2.0).abs() <= 2.0, "the divider starts half way: {before} of {}", frame.2);
@@ -185,10 +206,16 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     let line_x = b.rect(&b.find("[data-divider]")).0 - frame.0 - 1.0;
     assert!((line_x - after as f64).abs() <= 1.0, "the divider is at the split: {line_x} vs {after}");
     let handle = b.rect(&handle);
-    assert!(handle.0 < frame.0 + 1.0 + after as f64 && handle.0 + handle.2 > frame.0 + 1.0 + after as f64, "the handle straddles it");
+    assert!(
+        handle.0 < frame.0 + 1.0 + after as f64 && handle.0 + handle.2 > frame.0 + 1.0 + after as f64,
+        "the handle straddles it"
+    );
     b.hover(&b.find("h1"), 5.0, 5.0); // the pixel marker goes with the pointer
     let s = drawn(&b, ".bmv-pane[data-swipe]");
-    let (left, right) = (s.assert_shows(&local, 0..after as u32, "swipe left"), s.assert_shows(&eye, after as u32..s.canvas.width(), "swipe right"));
+    let (left, right) = (
+        s.assert_shows(&local, 0..after as u32, "swipe left"),
+        s.assert_shows(&eye, after as u32..s.canvas.width(), "swipe right"),
+    );
     assert!(left > 1000 && right > 1000, "{left} and {right} pixels checked each side");
     b.screenshot(&shot("viewer-compare-swipe.png"));
 
@@ -208,7 +235,10 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
         assert!(d.zoom >= 1.0, "never shrunk");
         d.assert_shows(&map, 0..d.canvas.width(), kind);
     }
-    assert!(b.run("return document.querySelector('[data-scale]').offsetHeight > 200;", json!([])).as_bool().unwrap(), "the colour bar shows, apart from the images");
+    assert!(
+        b.run("return document.querySelector('[data-scale]').offsetHeight > 200;", json!([])).as_bool().unwrap(),
+        "the colour bar shows, apart from the images"
+    );
     b.screenshot(&shot("viewer-compare-heatmaps.png"));
 
     // The attribution's buttons swipe between a step and the one before.
@@ -216,7 +246,11 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     let sel = b.run("return [document.querySelector('.bmv').dataset.mode, document.querySelector('[data-swipe=a]').value, document.querySelector('[data-swipe=b]').value];", json!([]));
     assert_eq!(sel, json!(["swipe", "ablation-1", "ablation-2"]));
     let s = drawn(&b, ".bmv-pane[data-swipe]");
-    s.assert_shows(&png(&out.join("ablation-2-per-fragment-vectors.png")), s.canvas.width() - 40..s.canvas.width(), "step 2");
+    s.assert_shows(
+        &png(&out.join("ablation-2-per-fragment-vectors.png")),
+        s.canvas.width() - 40..s.canvas.width(),
+        "step 2",
+    );
 
     // The metrics table has the numbers of metrics.json.
     let row = b.run("return [...document.querySelectorAll('#metrics tr[data-pair=surface_local_vs_reference] td')].map(t => t.textContent);", json!([]));
@@ -227,7 +261,8 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
 /// `bumpmap render` of the default scene with `sets` (each `KEY=VALUE`) in `convention`, as RGBA.
 fn render(dir: &Path, sets: &[String], convention: &str) -> image::RgbaImage {
     let out = dir.join(format!("render-{}-{convention}.png", sets.join("_").replace(['/', '[', ']', ','], "-")));
-    let mut args = vec!["render".to_string(), "--convention".into(), convention.into(), "-o".into(), out.display().to_string()];
+    let mut args =
+        vec!["render".to_string(), "--convention".into(), convention.into(), "-o".into(), out.display().to_string()];
     for s in sets {
         args.extend(["--set".to_string(), s.clone()]);
     }
@@ -242,7 +277,8 @@ fn the_sweep_page_from_disk_shows_the_images_of_the_point_clicked_in_the_table_o
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sw");
     let size = ["width=72".to_string(), "height=64".to_string()];
-    let mut args: Vec<String> = ["sweep", "--vary", "mesh.subdivisions=2,8", "--vary", "bump.period=0.1,0.25"].map(String::from).to_vec();
+    let mut args: Vec<String> =
+        ["sweep", "--vary", "mesh.subdivisions=2,8", "--vary", "bump.period=0.1,0.25"].map(String::from).to_vec();
     for s in &size {
         args.extend(["--set".to_string(), s.clone()]);
     }
@@ -252,7 +288,11 @@ fn the_sweep_page_from_disk_shows_the_images_of_the_point_clicked_in_the_table_o
     // Point 0 is shown at first: 3 images and 3 heatmaps.
     let b = open(&out.join("index.html"), 6);
     let point = |b: &Browser, n: usize| {
-        b.wait_for(&format!("point {n}"), 20.0, &format!("return document.getElementById('viewer').dataset.point === '{n}';"));
+        b.wait_for(
+            &format!("point {n}"),
+            20.0,
+            &format!("return document.getElementById('viewer').dataset.point === '{n}';"),
+        );
     };
     point(&b, 0);
     let check = |b: &Browser, sets: &[&str], what: &str| {
@@ -282,7 +322,10 @@ fn the_sweep_page_from_disk_shows_the_images_of_the_point_clicked_in_the_table_o
     check(&b, &["mesh.subdivisions=2", "bump.period=0.25"], "point 1, from the plot");
     // The spot sits on the plot.
     let img = b.rect(&b.find("[data-plot='mean_abs'] img"));
-    assert!(r.0 > img.0 && r.0 + r.2 < img.0 + img.2 && r.1 > img.1 && r.1 + r.3 < img.1 + img.3, "the spot is on the plot");
+    assert!(
+        r.0 > img.0 && r.0 + r.2 < img.0 + img.2 && r.1 > img.1 && r.1 + r.3 < img.1 + img.3,
+        "the spot is on the plot"
+    );
     b.screenshot(&shot("viewer-sweep.png"));
     // The plots fit the window two abreast.
     assert!(img.2 < 700.0, "a plot is {} px wide in a 1400 px window", img.2);

@@ -41,7 +41,9 @@ impl Browser {
             .stderr(Stdio::null())
             .spawn()
             .unwrap_or_else(|e| {
-                panic!("cannot run chromedriver ({e}): `scripts/dev test` installs it (apt-get install chromium-driver)")
+                panic!(
+                    "cannot run chromedriver ({e}): `scripts/dev test` installs it (apt-get install chromium-driver)"
+                )
             });
         let agent: ureq::Agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
@@ -190,7 +192,9 @@ impl Browser {
             (done_x, done_y) = (to_x, to_y);
         }
         moves.push(json!({"type": "pointerUp", "button": 0}));
-        self.actions(json!([{"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": moves}]));
+        self.actions(
+            json!([{"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": moves}]),
+        );
     }
 
     /// Turns the mouse wheel over `(x, y)` pixels from `element`'s top-left corner:

@@ -8,8 +8,8 @@
 //! [`NormalTexture::normal`] (the sampler at the LOD of the exact (s, t)
 //! derivatives, then the decode), the frame's columns, and `math::shading`.
 
-use crate::on_each_driver;
 use crate::common::{self, Driver, UNIT_PLANE_VIEW};
+use crate::on_each_driver;
 use bumpmap::asset::cache::{AssetCache, SceneAssets};
 use bumpmap::asset::Limits;
 use bumpmap::math::shading;

@@ -841,7 +841,10 @@ fn surface_params_are_each_pixel_centres_exact_s_t_and_nan_off_the_surface() {
     for (col, row) in [(0, 0), (99, 0), (37, 58), (99, 99)] {
         let (s, t) = common::unit_plane_pixel_centre(&plane, col, row);
         let got = st[(row * 100 + col) as usize];
-        assert!((got[0] as f64 - s).abs() < 1e-6 && (got[1] as f64 - t).abs() < 1e-6, "({col}, {row}): {got:?} vs ({s}, {t})");
+        assert!(
+            (got[0] as f64 - s).abs() < 1e-6 && (got[1] as f64 - t).abs() < 1e-6,
+            "({col}, {row}): {got:?} vs ({s}, {t})"
+        );
     }
     // The sphere covers a disc of radius 25 pixels at the centre: the corners miss.
     let sphere = Scene::parse(common::SPHERE_VIEW, "test", &[]).unwrap();
