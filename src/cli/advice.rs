@@ -17,6 +17,41 @@ pub const LAYER_PACKAGE: &str = "vulkan-validationlayers";
 /// The Debian package that ships SwiftShader (in Chromium's library folder).
 pub const SWIFTSHADER_PACKAGE: &str = "chromium-common";
 
+/// What chose the device: `--device`, or `BUMPMAP_DEVICE` when only it did.
+static DEVICE_NAMED_BY: std::sync::OnceLock<&'static str> = std::sync::OnceLock::new();
+
+/// Says what chose the device (`--device` or `BUMPMAP_DEVICE`), for the message of
+/// a device that is not there; the first call counts.
+pub fn device_named_by(origin: &'static str) {
+    let _ = DEVICE_NAMED_BY.set(origin);
+}
+
+/// The keys of a job file that no scene has.
+const JOB_ONLY_KEYS: [&str; 8] = ["scene", "set", "vary", "conventions", "frames", "fps", "start", "output"];
+
+/// What a file given to the wrong command is for, by its top-level keys: to a scene
+/// command (`for_job == false`) a job file, which has `scene`, `vary`, `frames`, …;
+/// to `job` (`for_job == true`) a scene file, which has `[mesh]`, `width`, … and no
+/// `scene`. `None` when it is neither, or unreadable.
+pub fn other_command(path: &std::path::Path, for_job: bool) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let doc = toml_edit::ImDocument::parse(text.as_str()).ok()?;
+    let keys: Vec<&str> = doc.as_table().iter().map(|(k, _)| k).collect();
+    let shown = path.display();
+    if for_job {
+        let scene_keys = bumpmap::scene::schema::SCENE;
+        let of_scene =
+            |k: &&&str| scene_keys.iter().any(|t| t.name == **k || (t.name.is_empty() && t.names().contains(*k)));
+        let key = keys.iter().find(of_scene).filter(|_| !keys.contains(&"scene"))?;
+        return Some(format!(
+            "{shown} looks like a scene file (it has {key}, and no scene key): render it with `bumpmap render {shown} -o \
+             OUT.png`, or give `job` a job file that names it (scene = \"{shown}\")"
+        ));
+    }
+    let key = keys.iter().find(|k| JOB_ONLY_KEYS.contains(k))?;
+    Some(format!("{shown} looks like a job file (it has {key}): run it with `bumpmap job {shown}`"))
+}
+
 /// The error and its causes joined by ": ", as `{:#}` prints them, with a GPU
 /// error worded for the command line.
 pub fn describe(error: &Error) -> String {
@@ -38,10 +73,16 @@ pub fn for_gpu(error: &GpuError) -> String {
             format!("{error}; for the CPU driver (lavapipe) run: apt-get install {DRIVER_PACKAGES}")
         }
         // The one wording for this everywhere (`info`, and every command that renders).
-        GpuError::DeviceNotFound { wanted, available } => format!(
-            "no Vulkan device matches --device {wanted:?}; available: {available}; use an index or part of a name \
-             (see `bumpmap info`)"
-        ),
+        GpuError::DeviceNotFound { wanted, available } => {
+            let named = match DEVICE_NAMED_BY.get().copied().unwrap_or("--device") {
+                "--device" => format!("--device {wanted:?}"),
+                variable => format!("{variable}={wanted:?}"),
+            };
+            format!(
+                "no Vulkan device matches {named}; available: {available}; use an index or part of a name (see \
+                 `bumpmap info`)"
+            )
+        }
         GpuError::DriverNotFound { driver, why, .. } => match why {
             Absence::NotInstalled { .. } => {
                 let package = if *driver == &drivers::SWIFTSHADER { SWIFTSHADER_PACKAGE } else { DRIVER_PACKAGES };

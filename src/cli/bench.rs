@@ -34,6 +34,8 @@ pub struct BenchArgs {
     /// PNG compression for --job.
     #[arg(long, value_name = "0-9", default_value_t = 1, requires = "job", value_parser = ranges::png_level())]
     png_level: u8,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: BenchArgs, options: RendererOptions) -> Result<Outcome> {

@@ -25,6 +25,8 @@ pub struct CompareArgs {
     across_drivers: Option<String>,
     #[command(flatten)]
     truth: super::TruthArg,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {

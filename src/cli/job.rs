@@ -18,6 +18,8 @@ pub struct JobArgs {
     output: Option<String>,
     #[command(flatten)]
     run: RunArgs,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 /// How a job runs; `job` and `render` take the same.
@@ -53,7 +55,13 @@ pub struct RunArgs {
 
 pub fn run(args: JobArgs, options: RendererOptions) -> Result<Outcome> {
     let output = args.output.as_deref().map(|o| Destination::parse(o, "".as_ref(), "-o")).transpose();
-    let spec = JobSpec::load(&args.job, output.map_err(anyhow::Error::msg)?)?;
+    let spec =
+        JobSpec::load(&args.job, output.map_err(anyhow::Error::msg)?).map_err(
+            |e| match super::advice::other_command(&args.job, true) {
+                Some(hint) => anyhow::anyhow!("{e}; {hint}"),
+                None => e.into(),
+            },
+        )?;
     for warning in spec.scene.warnings() {
         log::warn!("{warning}");
     }

@@ -32,7 +32,8 @@ use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::render::RendererOptions;
 use bumpmap::scene::schema::NumRange;
 use bumpmap::scene::Scene;
-use clap::{Parser, Subcommand};
+use clap::parser::ValueSource;
+use clap::{ArgMatches, CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -45,18 +46,78 @@ use std::process::ExitCode;
                   130/143 interrupted by SIGINT/SIGTERM (serve: 0)."
 )]
 struct Cli {
-    /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).
-    #[arg(long, global = true, env = "BUMPMAP_DEVICE", allow_hyphen_values = true)]
-    device: Option<String>,
-    /// Require the validation layer with synchronization validation; any validation error fails the command.
-    #[arg(long, global = true, env = "BUMPMAP_VALIDATE", value_parser = clap::builder::FalseyValueParser::new())]
-    validate: bool,
-    /// Seconds to wait for one frame before giving up with an error naming it.
-    #[arg(long, global = true, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
-          value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
-    gpu_timeout: f64,
+    #[command(flatten)]
+    before: DeviceBefore,
     #[command(subcommand)]
     command: Command,
+}
+
+/// The device options of the commands that use a device (`render`, `compare`, `job`,
+/// `sweep`, `info`, `bench`, `regress`, `serve`), shown under their own heading.
+#[derive(clap::Args)]
+#[command(next_help_heading = "Device")]
+pub struct DeviceArgs {
+    /// Vulkan device: an index or part of a name (see `bumpmap info`); default prefers the CPU (lavapipe).
+    #[arg(long, env = "BUMPMAP_DEVICE", allow_hyphen_values = true)]
+    device: Option<String>,
+    /// Require the validation layer with synchronization validation; any validation error fails the command.
+    #[arg(long, env = "BUMPMAP_VALIDATE", value_parser = clap::builder::FalseyValueParser::new())]
+    validate: bool,
+    /// Seconds to wait for one frame before giving up with an error naming it.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_WAIT_TIMEOUT.as_secs_f64(),
+          value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
+    gpu_timeout: f64,
+}
+
+/// The same options given before the subcommand (`bumpmap --device swiftshader
+/// regress …`), the form of earlier versions: hidden, and refused for a command that
+/// uses no device. Given on the subcommand too, the subcommand's win.
+#[derive(clap::Args)]
+struct DeviceBefore {
+    #[arg(long = "device", hide = true, allow_hyphen_values = true)]
+    device: Option<String>,
+    #[arg(long = "validate", hide = true)]
+    validate: bool,
+    #[arg(long = "gpu-timeout", hide = true, value_name = "SECONDS",
+          value_parser = ranges::number(NumRange::PositiveUpTo(1e9)))]
+    gpu_timeout: Option<f64>,
+}
+
+impl DeviceBefore {
+    /// The first of these options given, for the message that refuses it.
+    fn given(&self) -> Option<&'static str> {
+        [
+            ("--device", self.device.is_some()),
+            ("--validate", self.validate),
+            ("--gpu-timeout", self.gpu_timeout.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(name, given)| given.then_some(name))
+    }
+}
+
+impl Command {
+    /// The device options of a command that uses a device.
+    fn device(&self) -> Option<&DeviceArgs> {
+        match self {
+            Command::Render(a) => Some(&a.device),
+            Command::Compare(a) => Some(&a.device),
+            Command::Job(a) => Some(&a.device),
+            Command::Sweep(a) => Some(&a.device),
+            Command::Info(a) => Some(&a.device),
+            Command::Bench(a) => Some(&a.device),
+            Command::Regress(a) => Some(&a.device),
+            Command::Serve(a) => Some(&a.device),
+            Command::Reference(_) | Command::Bake(_) | Command::Scene(_) | Command::Diff(_) => None,
+        }
+    }
+}
+
+/// `bumpmap info`'s options: the device ones only.
+#[derive(clap::Args)]
+pub struct InfoArgs {
+    #[command(flatten)]
+    device: DeviceArgs,
 }
 
 #[derive(Subcommand)]
@@ -76,7 +137,7 @@ enum Command {
     /// Run compare over a grid of --vary overrides: sweep.csv, plots of each metric, index.html.
     Sweep(sweep::SweepArgs),
     /// Show the Vulkan devices, drivers and whether validation is available.
-    Info,
+    Info(InfoArgs),
     /// Time each convention against a flat-colour floor, and the throughput with frames in flight.
     Bench(bench::BenchArgs),
     /// Compare two PNGs pixel by pixel with pixelmatch 8.0.0's semantics (exit 0 same, 1 different).
@@ -96,10 +157,20 @@ pub enum Outcome {
 }
 
 pub fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).format(log_line).init();
     interrupt::install();
-    let cli = Cli::parse();
-    match run(cli) {
+    let matches = match Cli::command().try_get_matches() {
+        Ok(matches) => matches,
+        Err(e) => return usage_error(e),
+    };
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
+    let from_variable = device_from_variable(&matches);
+    let named_before = matches.value_source("device") == Some(ValueSource::CommandLine);
+    advice::device_named_by(if from_variable && !named_before { "BUMPMAP_DEVICE" } else { "--device" });
+    match run(cli, from_variable) {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::Differs) => ExitCode::from(1),
         Err(e) => {
@@ -114,13 +185,84 @@ pub fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<Outcome> {
+/// A log record as the program's other messages read: `bumpmap: warning: …`.
+fn log_line(out: &mut env_logger::fmt::Formatter, record: &log::Record<'_>) -> std::io::Result<()> {
+    use std::io::Write as _;
+    match record.level() {
+        log::Level::Error => writeln!(out, "bumpmap: error: {}", record.args()),
+        log::Level::Warn => writeln!(out, "bumpmap: warning: {}", record.args()),
+        level => writeln!(out, "bumpmap: {}: {}: {}", level.as_str().to_lowercase(), record.target(), record.args()),
+    }
+}
+
+/// A usage error from clap, with the one prefix of every error (`bumpmap: error:`)
+/// and without clap's tip to pass a value after `--`: that would make `-1` the scene
+/// file. Help and version print as clap prints them.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return ExitCode::from(e.exit_code() as u8);
+    }
+    eprint!("{}", usage_text(&e.to_string()));
+    ExitCode::from(2)
+}
+
+/// clap's rendering of a usage error, worded as the program's errors are.
+fn usage_text(clap_text: &str) -> String {
+    let text = clap_text.strip_prefix("error: ").unwrap_or(clap_text);
+    let mut out = String::from("bumpmap: error: ");
+    let mut lines = text.lines().peekable();
+    while let Some(line) = lines.next() {
+        if line.trim_start().starts_with("tip: to pass '") {
+            // The blank line that followed the tip goes with it.
+            if lines.peek().is_some_and(|l| l.trim().is_empty()) {
+                lines.next();
+            }
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
+/// Whether the subcommand's `--device` is `BUMPMAP_DEVICE`'s (not given on it).
+fn device_from_variable(matches: &ArgMatches) -> bool {
+    let on_subcommand = matches
+        .subcommand()
+        .filter(|(_, sub)| sub.ids().any(|id| id == "device"))
+        .and_then(|(_, sub)| sub.value_source("device"));
+    on_subcommand == Some(ValueSource::EnvVariable)
+}
+
+/// Runs the command; `device_from_variable`: its `--device` is `BUMPMAP_DEVICE`'s,
+/// which a `--device` before the subcommand overrides.
+fn run(cli: Cli, device_from_variable: bool) -> Result<Outcome> {
     inject_faults()?;
-    let options = RendererOptions {
-        device: cli.device.as_deref().map(DeviceChoice::parse).unwrap_or_default(),
-        validation: if cli.validate { Validation::Required } else { Validation::Off },
-        wait_timeout: std::time::Duration::from_secs_f64(cli.gpu_timeout),
-        ..RendererOptions::default()
+    let options = match cli.command.device() {
+        Some(device) => RendererOptions {
+            // The command line's, before the subcommand or on it, then the variable's.
+            device: match (device.device.as_deref(), cli.before.device.as_deref()) {
+                (Some(from_variable), before) if device_from_variable => before.or(Some(from_variable)),
+                (on_subcommand, before) => on_subcommand.or(before),
+            }
+            .map(DeviceChoice::parse)
+            .unwrap_or_default(),
+            validation: if cli.before.validate || device.validate { Validation::Required } else { Validation::Off },
+            wait_timeout: std::time::Duration::from_secs_f64(cli.before.gpu_timeout.unwrap_or(device.gpu_timeout)),
+            ..RendererOptions::default()
+        },
+        None => match cli.before.given() {
+            Some(option) => anyhow::bail!(
+                "{option} applies to the commands that use a device (render, compare, job, sweep, info, bench, \
+                 regress, serve)"
+            ),
+            None => RendererOptions::default(),
+        },
     };
     match cli.command {
         Command::Render(args) => render::run(args, options),
@@ -130,7 +272,7 @@ fn run(cli: Cli) -> Result<Outcome> {
         Command::Job(args) => job::run(args, options),
         Command::Scene(args) => scene::run(args),
         Command::Sweep(args) => sweep::run(args, options),
-        Command::Info => info::run(&options),
+        Command::Info(_) => info::run(&options),
         Command::Bench(args) => bench::run(args, options),
         Command::Diff(args) => Ok(if diff::run(&args)? { Outcome::Differs } else { Outcome::Success }),
         Command::Regress(args) => regress::run(args, options),
@@ -215,7 +357,10 @@ impl SceneInput {
 fn load_scene(path: Option<&Path>, overrides: &[String]) -> Result<(Scene, String)> {
     let (scene, stem) = match path {
         Some(p) => {
-            let scene = Scene::load(p, overrides)?;
+            let scene = Scene::load(p, overrides).map_err(|e| match advice::other_command(p, false) {
+                Some(hint) => anyhow::anyhow!("{e}; {hint}"),
+                None => e.into(),
+            })?;
             (scene, p.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()))
         }
         None => {

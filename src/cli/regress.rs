@@ -45,6 +45,8 @@ pub struct RegressArgs {
     /// regress.toml into --out (the suite is left alone).
     #[arg(long, conflicts_with_all = ["update", "report", "junit"])]
     calibrate: bool,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
@@ -70,9 +72,9 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     }
     let mut renderer = Renderer::new(&options)?;
     println!(
-        "bumpmap regress {}: {} scenes on {}",
+        "bumpmap regress {}: {} on {}",
         suite.root.display(),
-        suite.cases.len(),
+        bumpmap::report::count(suite.cases.len(), "scene"),
         renderer.device_info().describe()
     );
 
@@ -92,7 +94,8 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
                 Status::Passed => "ok     ",
                 Status::Failed => "FAIL   ",
                 Status::Missing => "MISSING",
-                Status::Written(_) => "wrote  ",
+                // The line says "wrote NAME.png (why)".
+                Status::Written(_) => "UPDATED",
             };
             bar.suspend(|| {
                 println!("{mark} {}", case.line());
@@ -106,8 +109,8 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
         bar.inc(1);
         interrupt::check(|| {
             format!(
-                "{done} of {} scenes checked; every golden written so far is complete, the others untouched",
-                suite.cases.len()
+                "{done} of {} checked; every golden written so far is complete, the others untouched",
+                bumpmap::report::count(suite.cases.len(), "scene")
             )
         })
     })?;
@@ -133,9 +136,9 @@ fn calibrate(suite: &Suite, args: &RegressArgs, options: &RendererOptions) -> Re
     let drivers: Vec<String> =
         calibration.drivers.iter().map(|d| format!("{}: {}", d.driver_key, d.describe())).collect();
     let mut text = format!(
-        "bumpmap regress {} --calibrate: {} scenes on {}\n",
+        "bumpmap regress {} --calibrate: {} on {}\n",
         suite.root.display(),
-        suite.cases.len(),
+        bumpmap::report::count(suite.cases.len(), "scene"),
         drivers.join(" and ")
     );
     if calibration.drivers.len() < 2 {
@@ -151,20 +154,27 @@ fn calibrate(suite: &Suite, args: &RegressArgs, options: &RendererOptions) -> Re
 
 /// What to do next, when something needs doing.
 fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
+    use bumpmap::report::count;
+    // `1 golden passes but was`, `2 goldens pass but were`.
+    let stale_goldens = |n: usize, noun: &str| {
+        format!("{} {}", count(n, noun), if n == 1 { "passes but was" } else { "pass but were" })
+    };
     let suite = args.suite.display();
     let missing = report.count(Status::Missing);
     if missing > 0 {
         if regress::ci_environment() {
             println!(
-                "hint: {missing} golden(s) missing. CI is set, and goldens are only written with an explicit --update: \
+                "hint: {} missing. CI is set, and goldens are only written with an explicit --update: \
                  accept a render by committing {}/NAME-actual.png as {suite}/NAME.png (it is the very golden --update \
                  missing writes), or run `bumpmap regress {suite} --update missing` where you develop",
+                count(missing, "golden"),
                 args.out.display()
             );
         } else {
             println!(
-                "hint: {missing} golden(s) missing; nothing is written without --update: review the renders in {} and \
+                "hint: {} missing; nothing is written without --update: review the renders in {} and \
                  write them with `bumpmap regress {suite} --update missing`",
+                count(missing, "golden"),
                 args.out.display()
             );
         }
@@ -181,16 +191,20 @@ fn print_hints(report: &regress::RunReport, args: &RegressArgs) {
     };
     if stale(false) > 0 {
         println!(
-            "hint: {} golden(s) pass but were made from an earlier version of their scene; `--update changed` \
-             rewrites them",
-            stale(false)
+            "hint: {} made from an earlier version of {}; `--update changed` rewrites {}",
+            stale_goldens(stale(false), "golden"),
+            if stale(false) == 1 { "its scene" } else { "their scenes" },
+            if stale(false) == 1 { "it" } else { "them" }
         );
     }
     if stale(true) > 0 {
         println!(
-            "hint: {} shared golden(s) pass but were made from an earlier version of their scene on another driver, \
-             which they belong to: rewrite them there (`bumpmap --device DRIVER regress {suite} --update changed`)",
-            stale(true)
+            "hint: {} made from an earlier version of {} on another driver, which {} to: rewrite {} there \
+             (`bumpmap --device DRIVER regress {suite} --update changed`)",
+            stale_goldens(stale(true), "shared golden"),
+            if stale(true) == 1 { "its scene" } else { "their scenes" },
+            if stale(true) == 1 { "it belongs" } else { "they belong" },
+            if stale(true) == 1 { "it" } else { "them" }
         );
     }
 }

@@ -50,6 +50,8 @@ pub struct RenderArgs {
     start: Option<u32>,
     #[command(flatten)]
     run: RunArgs,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {

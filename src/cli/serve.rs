@@ -30,6 +30,8 @@ pub struct ServeArgs {
     #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_PIXELS,
           value_parser = clap::value_parser!(u64).range(1..))]
     max_pixels: u64,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: ServeArgs, options: RendererOptions) -> Result<Outcome> {

@@ -27,6 +27,8 @@ pub struct SweepArgs {
     ablate: bool,
     #[command(flatten)]
     truth: super::TruthArg,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
@@ -78,6 +80,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::report::sweep::write(&sweep, &name, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
-    super::print(&format!("{}{} points; wrote {}\n", args.truth.describe(), sweep.points.len(), args.output.display()));
+    let points = bumpmap::report::count(sweep.points.len(), "point");
+    super::print(&format!("{}{points}; wrote {}\n", args.truth.describe(), args.output.display()));
     Ok(Outcome::Success)
 }

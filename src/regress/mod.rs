@@ -322,8 +322,8 @@ impl RunReport {
     /// `14 scenes: 12 passed, 1 failed, 1 missing golden, 0 written`.
     pub fn summary(&self) -> String {
         let mut s = format!(
-            "{} scenes: {} passed, {} failed, {} missing golden",
-            self.cases.len(),
+            "{}: {} passed, {} failed, {} missing golden",
+            crate::report::count(self.cases.len(), "scene"),
             self.count(Status::Passed),
             self.count(Status::Failed),
             self.count(Status::Missing)
@@ -346,7 +346,8 @@ pub fn check_outside_suite(suite: &Path, path: &Path, what: &str) -> Result<(), 
         return Err(RegressError::Suite {
             path: path.to_path_buf(),
             message: format!(
-                "{what} is inside the suite {}: nothing but scenes and goldens goes there; give a path outside it",
+                "{what} is inside the suite folder ({}): nothing but scenes and goldens goes there; give a path \
+                 outside it",
                 suite.display()
             ),
         });

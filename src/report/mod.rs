@@ -13,6 +13,16 @@ pub mod html;
 pub mod sweep;
 pub mod viewer;
 
+/// `n` and the noun, in the plural unless `n` is 1: `1 scene`, `0 scenes`,
+/// `14 goldens`. The nouns the program counts take an `s`.
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// DejaVu Sans 2.37, unmodified (`assets/fonts/LICENSE-DejaVu.txt`).
 pub static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 

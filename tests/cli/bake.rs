@@ -86,7 +86,10 @@ fn bad_input_to_bake_exits_2_names_the_problem_and_writes_nothing() {
         (vec!["bake", &map_scene, "-o", "n.png"], "bump.pattern = \"normal-map\" is already a map"),
         (vec!["bake", &no_uv_scene, "-o", "n.png"], "has no texture coordinates: there is no UV layout to bake into"),
         (vec!["bake", "missing.toml", "-o", "n.png"], "missing.toml"),
-        (vec!["bake", &default, "-o", "n.jpg"], "-o n.jpg: a normal map is written as PNG; give a file name ending in .png, e.g. -o n.png"),
+        (
+            vec!["bake", &default, "-o", "n.jpg"],
+            "-o n.jpg: a normal map is written as PNG; give a file name ending in .png, e.g. -o n.png",
+        ),
         (vec!["bake", &default, "-o", "n.png", "--bits", "12"], "12: expected 8 or 16"),
         (vec!["bake", &default, "-o", "n.png", "--size", "0"], "0: expected a whole number of texels in 1..=4096"),
         (vec!["bake", &default, "-o", "n.png", "--size", "5000"], "5000: expected a whole number of texels"),

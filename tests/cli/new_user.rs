@@ -208,3 +208,103 @@ fn defect_16_diff_counts_percent_of_the_compared_pixels_and_reports_the_window_i
     // Was: "window": 100.
     assert_eq!((v["window"].as_u64(), v["window_max"].as_u64(), v["compared"].as_u64()), (Some(4), Some(4), Some(20)));
 }
+
+#[test]
+fn defect_15_device_options_belong_to_the_commands_that_use_a_device() {
+    let dir = tempfile::tempdir().unwrap();
+    // Was: accepted, and did nothing (exit 0 / the diff's own error).
+    for args in [&["reference", "--device", "xyz", "-o", "r.png"][..], &["diff", "--validate", "a.png", "b.png"]] {
+        let o = bumpmap_in(dir.path(), args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let option = args[1];
+        assert!(
+            stderr(&o).starts_with(&format!("bumpmap: error: unexpected argument '{option}' found")),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // Given before the subcommand (the older form), the same.
+    let e = error(&bumpmap_in(dir.path(), &["--device", "xyz", "reference", "-o", "r.png"]));
+    assert!(e.starts_with("--device applies to the commands that use a device (render, "), "{e}");
+    assert!(files_in(dir.path()).is_empty());
+    // Under their own heading in the help of the commands that take them, and only there.
+    let help = |command: &str| stdout(&bumpmap_in(dir.path(), &[command, "--help"]));
+    for command in ["render", "compare", "job", "sweep", "info", "bench", "regress", "serve"] {
+        let help = help(command);
+        let device = help.split("\nDevice:\n").nth(1).unwrap_or_else(|| panic!("{command}: no Device heading: {help}"));
+        assert!(["--device", "--validate", "--gpu-timeout"].iter().all(|o| device.contains(o)), "{command}: {help}");
+    }
+    for command in ["reference", "bake", "scene", "diff"] {
+        assert!(!help(command).contains("--device") && !help(command).contains("Device:"), "{command}");
+    }
+    assert!(!stdout(&bumpmap_in(dir.path(), &["--help"])).contains("--device"));
+}
+
+#[test]
+fn defect_15_messages_have_one_prefix_right_plurals_and_name_what_chose_the_device() {
+    let dir = tempfile::tempdir().unwrap();
+    // Was: "error: unexpected argument '-1' found\n\n  tip: to pass '-1' as a value, use '-- -1'",
+    // which would pass -1 as the scene file.
+    let o = run_in(dir.path(), &["render", "-o", "q.png", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.starts_with("bumpmap: error: unexpected argument '-1' found"), "{err}");
+    assert!(!err.contains("tip: to pass") && !err.contains("'-- -1'"), "{err}");
+    assert!(err.lines().all(|l| !l.starts_with("error:")), "one prefix: {err}");
+    // Was: "[2026-…Z WARN  bumpmap::cli::reference] the surface covers no pixel …".
+    let o = run_in(dir.path(), &["reference", "-o", "r.png", "--set", "model.translate=[0,0,100]"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o),
+        "bumpmap: warning: the surface covers no pixel of the image: the reference is background only (check camera \
+         and model)\n"
+    );
+    // Was: "1 points; wrote s".
+    let o = run_in(dir.path(), &["sweep", "--vary", "mesh.subdivisions=4", "-o", "s"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).ends_with("1 point; wrote s\n"), "{}", stdout(&o));
+    // Was: no Vulkan device matches --device "xyz", with no --device given.
+    let o = common::command(&["render", "-o", "z.png"]).current_dir(dir.path()).env("BUMPMAP_DEVICE", "xyz").output();
+    let e = error(&o.unwrap());
+    assert!(e.starts_with("no Vulkan device matches BUMPMAP_DEVICE=\"xyz\"; available: "), "{e}");
+    let e = error(&bumpmap_in(dir.path(), &["render", "--device", "xyz", "-o", "z.png"]));
+    assert!(e.starts_with("no Vulkan device matches --device \"xyz\"; available: "), "{e}");
+}
+
+#[test]
+fn defect_15_a_job_file_given_to_render_and_a_scene_given_to_job_hint_at_the_other_command() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.toml"), dir.path().join("s.toml")).unwrap();
+    std::fs::write(dir.path().join("job.toml"), "scene = \"s.toml\"\nframes = 3\noutput = \"o/\"\n").unwrap();
+    // Was: "job.toml:1: unknown key scene; the top level takes width, …" and nothing more.
+    let e = error(&bumpmap_in(dir.path(), &["render", "job.toml", "-o", "a.png"]));
+    assert!(e.starts_with("job.toml:1: unknown key scene"), "{e}");
+    assert!(e.ends_with("; job.toml looks like a job file (it has scene): run it with `bumpmap job job.toml`"), "{e}");
+    // Was: "s.toml: missing key scene: a scene file path (relative to the job file) or a [scene] table".
+    let e = error(&bumpmap_in(dir.path(), &["job", "s.toml"]));
+    assert!(e.contains("s.toml looks like a scene file") && e.contains("`bumpmap render s.toml -o OUT.png`"), "{e}");
+    assert_eq!(files_in(dir.path()), ["job.toml", "s.toml"]);
+}
+
+#[test]
+fn defect_15_regress_says_each_thing_once_and_counts_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("suite");
+    std::fs::create_dir(&suite).unwrap();
+    let scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.toml")).unwrap();
+    let scene = scene.replace("width = 512\nheight = 512", "width = 16\nheight = 16");
+    std::fs::write(suite.join("one.toml"), scene).unwrap();
+    // Was: "--out is inside the suite suite: …".
+    let e = error(&bumpmap_in(dir.path(), &["regress", "suite", "--out", "suite/out"]));
+    assert!(e.contains("--out is inside the suite folder (suite): "), "{e}");
+    // Was: "1 scenes", "hint: 1 golden(s) missing" and "wrote   one: wrote suite/one.png".
+    let o = bumpmap_in(dir.path(), &["regress", "suite", "--out", "out"]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains(": 1 scene on ") && out.contains("1 scene: 0 passed, 0 failed, 1 missing golden"), "{out}");
+    assert!(out.contains("hint: 1 golden missing;") && !out.contains("(s)"), "{out}");
+    let o = bumpmap_in(dir.path(), &["regress", "suite", "--out", "out", "--update", "missing"]);
+    let out = stdout(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("UPDATED one: wrote ") && !out.contains("wrote   one"), "{out}");
+}

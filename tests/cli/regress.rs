@@ -290,7 +290,7 @@ fn update_missing_writes_only_the_missing_golden() {
     assert!(out.contains("FAIL    fail: 16 pixels mismatched"), "{out}");
     assert!(out.contains("5 scenes: 3 passed, 1 failed, 0 missing golden, 1 written"), "{out}");
     // `moved` passes but its golden records the earlier scene (`foreign` records none).
-    assert!(out.contains("hint: 1 golden(s) pass but were made from an earlier version of their scene"), "{out}");
+    assert!(out.contains("hint: 1 golden passes but was made from an earlier version of its scene"), "{out}");
 }
 
 #[test]
@@ -307,7 +307,7 @@ fn update_changed_rewrites_the_failing_changed_and_unrecorded_goldens_and_leaves
     assert!(after.contains_key("missing.png"));
     let out = stdout(&o);
     for line in [
-        "wrote   fail: wrote",
+        "UPDATED fail: wrote",
         "(it failed: 16 pixels mismatched (1.04%), allowed 0 (threshold 0.1))",
         "(its scene changed); the scene changed since its golden was made: camera.far 20.0 → 30.0",
         "(it recorded no scene); the golden records no scene",
@@ -341,7 +341,7 @@ fn update_all_rewrites_every_golden_that_would_change_even_an_unreadable_one() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = stdout(&o);
     assert!(out.contains("5 scenes: 0 passed, 0 failed, 0 missing golden, 5 written"), "{out}");
-    assert!(out.contains("wrote   pass: wrote") && out.contains("(--update all)"), "{out}");
+    assert!(out.contains("UPDATED pass: wrote") && out.contains("(--update all)"), "{out}");
     assert!(out.contains("(it was unreadable)"), "{out}");
     let pass = read_golden(&f.golden("pass")).unwrap().unwrap();
     assert_eq!(pass.image, golden.image, "same pixels, new record");
@@ -589,7 +589,7 @@ fn a_frame_of_render_copied_into_a_suite_is_a_golden_that_records_its_scene() {
     // Recognized: `--update changed` has nothing to rewrite.
     let before = f.snapshot();
     let o = f.regress(&["--update", "changed"], &[]);
-    assert!(stdout(&o).contains("1 scenes: 1 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
+    assert!(stdout(&o).contains("1 scene: 1 passed, 0 failed, 0 missing golden, 0 written"), "{}", text(&o));
     assert_eq!(f.snapshot(), before);
 }
 
@@ -982,7 +982,7 @@ fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and
     let own = f.suite().join("ripple.swiftshader.png");
     assert!(
         stdout(&o).contains(&format!(
-            "wrote   ripple: wrote {} (the shared golden, made on another driver, fails on this one: max |Δ| 13 levels",
+            "UPDATED ripple: wrote {} (the shared golden, made on another driver, fails on this one: max |Δ| 13 levels",
             own.display()
         )),
         "{}",
@@ -1020,7 +1020,7 @@ fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and
     let o = regress_on(&f, "llvmpipe", &["--update", "changed"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(
-        stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", f.golden("ripple").display())),
+        stdout(&o).contains(&format!("UPDATED ripple: wrote {} (it failed:", f.golden("ripple").display())),
         "{}",
         text(&o)
     );
@@ -1029,7 +1029,7 @@ fn a_driver_golden_is_written_only_where_the_shared_one_fails_on_that_driver_and
     assert!(stdout(&o).contains("held to this driver's own golden ripple.swiftshader.png; the scene changed since its golden was made: bump.amplitude 0.01 → 0.02"), "{}", text(&o));
     let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    assert!(stdout(&o).contains(&format!("wrote   ripple: wrote {} (it failed:", own.display())), "{}", text(&o));
+    assert!(stdout(&o).contains(&format!("UPDATED ripple: wrote {} (it failed:", own.display())), "{}", text(&o));
     assert_eq!(names(&f.snapshot()), names(&after));
 }
 
@@ -1051,15 +1051,17 @@ fn a_shared_golden_made_on_another_driver_is_never_rewritten_from_this_one() {
     assert_eq!((&after["flat.png"], &after["ripple.png"]), (&before["flat.png"], &before["ripple.png"]));
     assert!(after.contains_key("ripple.llvmpipe.png") && !after.contains_key("flat.llvmpipe.png"), "{}", text(&o));
     assert!(
-        stdout(&o).contains("hint: 1 shared golden(s) pass but were made from an earlier version of their scene on \
-                             another driver, which they belong to: rewrite them there (`bumpmap --device DRIVER regress"),
+        stdout(&o).contains(
+            "hint: 1 shared golden passes but was made from an earlier version of its scene on \
+                             another driver, which it belongs to: rewrite it there (`bumpmap --device DRIVER regress"
+        ),
         "{}",
         text(&o)
     );
     let o = regress_on(&f, "swiftshader", &["--update", "changed"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(
-        stdout(&o).contains(&format!("wrote   flat: wrote {} (its scene changed)", f.golden("flat").display())),
+        stdout(&o).contains(&format!("UPDATED flat: wrote {} (its scene changed)", f.golden("flat").display())),
         "{}",
         text(&o)
     );
