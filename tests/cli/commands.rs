@@ -293,7 +293,7 @@ fn numeric_flags_are_refused_while_parsing_with_their_range() {
     ] {
         let o = bumpmap_in(dir.path(), args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        assert!(stderr(&o).starts_with("error: invalid value '"), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).starts_with("bumpmap: error: invalid value '"), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
     }
     assert!(files_in(dir.path()).is_empty(), "{:?}", files_in(dir.path()));

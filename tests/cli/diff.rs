@@ -180,7 +180,7 @@ fn bad_option_values_are_errors_naming_the_option() {
     // option, the value and the range.
     let usage_error = |o: &Output, message: &str| {
         assert_eq!(o.status.code(), Some(2), "stdout {} stderr {}", stdout(o), stderr(o));
-        assert!(stderr(o).starts_with(&format!("error: {message}\n")), "{}", stderr(o));
+        assert!(stderr(o).starts_with(&format!("bumpmap: error: {message}\n")), "{}", stderr(o));
         assert_eq!(stdout(o), "");
     };
     usage_error(&run(&["--threshold", "1.5"]), "invalid value '1.5' for '--threshold <T>': 1.5 is not in [0, 1]");

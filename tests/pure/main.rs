@@ -16,6 +16,7 @@ mod diff_known_answers;
 mod frame;
 mod jobs;
 mod mesh;
+mod properties;
 mod reference;
 mod reference_mesh;
 mod scene;
