@@ -14,6 +14,7 @@ mod bump;
 mod diff_fixtures;
 mod diff_known_answers;
 mod frame;
+mod fuzz_corpora;
 mod jobs;
 mod mesh;
 mod properties;

@@ -1,0 +1,8 @@
+//! Fuzz target `serve`: see `entries::serve`.
+#![no_main]
+
+#[allow(dead_code)] // each target uses one entry point
+#[path = "../entries.rs"]
+mod entries;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| entries::serve(data));
