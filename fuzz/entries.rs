@@ -9,8 +9,11 @@ use bumpmap::asset::{self, texture, Limits, TangentMode};
 use bumpmap::scene::Scene;
 use std::path::{Path, PathBuf};
 
+/// An entry point: any bytes in, a panic only where an invariant breaks.
+pub type Entry = fn(&[u8]);
+
 /// The targets, by name (the folders of `fuzz/corpus/`).
-pub const TARGETS: [(&str, fn(&[u8])); 8] = [
+pub const TARGETS: [(&str, Entry); 8] = [
     ("scene", scene),
     ("job", job),
     ("suite_toml", suite_toml),
