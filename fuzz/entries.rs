@@ -186,8 +186,12 @@ pub fn texture(data: &[u8]) {
 pub fn serve(data: &[u8]) {
     let Some(text) = text(data) else { return };
     let mut lines = text.splitn(4, '\n');
-    let (host, origin, name, body) =
-        (lines.next().unwrap_or(""), lines.next().unwrap_or(""), lines.next().unwrap_or(""), lines.next().unwrap_or(""));
+    let (host, origin, name, body) = (
+        lines.next().unwrap_or(""),
+        lines.next().unwrap_or(""),
+        lines.next().unwrap_or(""),
+        lines.next().unwrap_or(""),
+    );
     use bumpmap::serve::security::Hosts;
     for bound in ["127.0.0.1:8080", "0.0.0.0:8080", "[::1]:8080"] {
         let hosts = Hosts::new(bound.parse().unwrap());
@@ -207,4 +211,3 @@ pub fn serve(data: &[u8]) {
     let sets: Vec<String> = sets.lines().map(str::to_owned).collect();
     let _ = Scene::parse(body, "request body", &sets);
 }
-

@@ -126,6 +126,27 @@ pub enum ImageSource {
     },
 }
 
+/// Every accessor a primitive names (its attributes, its indices, its morph
+/// targets') exists. gltf-json 1.4.1's validation reads a primitive's `POSITION`
+/// accessor before checking that it exists (`mesh.rs`, `primitive_validate_hook`)
+/// and panics on one out of range; found by fuzzing (`fuzz/corpus/gltf/`).
+fn check_primitive_accessors(root: &::gltf::json::Root) -> Result<(), ErrorKind> {
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let named = primitive.attributes.values().chain(primitive.indices.iter()).chain(
+                primitive.targets.iter().flatten().flat_map(|t| [&t.positions, &t.normals, &t.tangents]).flatten(),
+            );
+            if let Some(index) = named.map(|i| i.value()).find(|&i| i >= count) {
+                return Err(ErrorKind::Gltf(format!(
+                    "meshes[{m}].primitives[{p}] names accessor {index}, and the file has {count}"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads a `.gltf` or `.glb` file (told apart by the GLB magic, not the name).
 pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, AssetError> {
     let fail = |kind| AssetError::new(path, kind);
@@ -139,6 +160,7 @@ pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, Asset
     for ext in root.extensions_used.iter().filter(|e| e.as_str() == "KHR_texture_transform") {
         log::warn!("{}: uses {ext}, which is not applied (texture coordinates are read as they are)", path.display());
     }
+    check_primitive_accessors(&root).map_err(fail)?;
     let document = ::gltf::Document::from_json(root).map_err(|e| fail(ErrorKind::Gltf(validation_message(&e))))?;
     let mut file = File {
         path,

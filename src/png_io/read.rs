@@ -59,12 +59,20 @@ pub fn read_rgba(path: &Path) -> Result<RgbaImage, ReadError> {
 
 /// Decodes a PNG file's bytes; the error says why they are not a complete PNG.
 pub fn decode_png(bytes: &[u8]) -> Result<Png, String> {
-    let samples = decode_samples(bytes, &SampleLimits::default(), |_| Ok::<(), std::convert::Infallible>(())).map_err(
-        |e| match e {
-            SamplesError::Png(message) => message,
-            SamplesError::Refused(never) => match never {},
-        },
-    )?;
+    // No image the program makes is larger than its largest scene; a header that
+    // says more is refused before its pixels are allocated (fuzzing found one asking
+    // for 2 TB, which aborted the process).
+    let side = crate::scene::schema::top::WIDTH.max.max(crate::scene::schema::top::HEIGHT.max);
+    let check = |h: &Header| match u64::from(h.width) * u64::from(h.height) <= u64::from(side) * u64::from(side) {
+        true => Ok(()),
+        false => Err(format!(
+            "the image is {}x{}, more pixels than the largest image bumpmap makes ({side}x{side})",
+            h.width, h.height
+        )),
+    };
+    let samples = decode_samples(bytes, &SampleLimits::default(), check).map_err(|e| match e {
+        SamplesError::Png(message) | SamplesError::Refused(message) => message,
+    })?;
     let (color, bit_depth) = (samples.stored, samples.bit_depth);
     let record = samples.record.clone();
     Ok(Png { image: to_rgba(&samples), color, bit_depth, record })
@@ -187,8 +195,13 @@ pub fn decode_samples<E>(
         Header { width: info.width, height: info.height, color: info.color_type, bit_depth: info.bit_depth as u8 };
     check(&header).map_err(SamplesError::Refused)?;
     let colour_key = info.trns.is_some() && matches!(header.color, png::ColorType::Grayscale | png::ColorType::Rgb);
-    let size = reader.output_buffer_size().ok_or(SamplesError::Png("invalid PNG: the image is too large".into()))?;
-    let mut data = vec![0; size];
+    let too_large = || SamplesError::Png("invalid PNG: the image is too large".into());
+    let size = reader.output_buffer_size().ok_or_else(too_large)?;
+    // An allocation that fails is an error, not an abort.
+    let mut data = Vec::new();
+    data.try_reserve_exact(size)
+        .map_err(|_| SamplesError::Png(format!("cannot allocate {size} bytes for the image")))?;
+    data.resize(size, 0);
     let frame = reader.next_frame(&mut data).map_err(invalid)?;
     // To the end chunk: a file cut after its image data is not complete, and text
     // chunks may follow the image data.

@@ -605,7 +605,8 @@ pub fn markdown(tables: &[&Table]) -> String {
             let key = if table.name.is_empty() { name.to_string() } else { format!("{}.{name}", table.name) };
             let applies = match (slot.only, table.variant) {
                 (Some(only), Some(variant)) => {
-                    let names: Vec<String> = only.iter().map(|v| format!("`{variant_key} = \"{v}\"`", variant_key = variant.name)).collect();
+                    let names: Vec<String> =
+                        only.iter().map(|v| format!("`{variant_key} = \"{v}\"`", variant_key = variant.name)).collect();
                     names.join(", ")
                 }
                 _ => "always".to_string(),

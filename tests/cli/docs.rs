@@ -87,7 +87,8 @@ fn generated_block(page: &str, name: &str, content: &str) {
     let text = std::fs::read_to_string(page).unwrap();
     let start_marker = format!("<!-- generated: {name} -->\n");
     let end_marker = "<!-- end generated -->";
-    let start = text.find(&start_marker).unwrap_or_else(|| panic!("{page} has no `{start_marker}`")) + start_marker.len();
+    let start =
+        text.find(&start_marker).unwrap_or_else(|| panic!("{page} has no `{start_marker}`")) + start_marker.len();
     let end = start + text[start..].find(end_marker).unwrap_or_else(|| panic!("{page}: `{name}` block has no end"));
     if text[start..end] == *content {
         return;

@@ -49,3 +49,31 @@ fn every_target_has_a_corpus_and_a_test() {
     targets.sort();
     assert_eq!(on_disk, targets);
 }
+
+/// The findings, each kept in its corpus and named here with the error it now gets.
+#[test]
+fn a_png_header_asking_for_2_tb_is_refused_before_its_pixels_are_allocated() {
+    // Was: "memory allocation of 2061584180160 bytes failed", an abort (160 × 4294967042).
+    // The fuzzer's input (crash-2tb-header) has a wrong CRC, which a fuzzing build of
+    // the png crate does not check; this is it with the CRCs right.
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/png/crash-2tb-header-valid-crc");
+    let e = bumpmap::png_io::decode_png(&std::fs::read(&corpus).unwrap()).unwrap_err();
+    assert_eq!(e, "the image is 160x4294967042, more pixels than the largest image bumpmap makes (16384x16384)");
+    let golden = bumpmap::regress::golden::read_golden(&corpus).unwrap_err().to_string();
+    assert!(golden.contains("more pixels than the largest image bumpmap makes"), "{golden}");
+}
+
+#[test]
+fn a_gltf_primitive_naming_a_missing_position_accessor_is_an_error_not_a_panic() {
+    // Was: a panic in gltf-json 1.4.1 ("index out of bounds: the len is 0 but the index is 1").
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/gltf/crash-position-accessor-out-of-range");
+    let options = bumpmap::asset::MeshOptions {
+        tangents: bumpmap::asset::TangentMode::Auto,
+        texcoord: 0,
+        scene: None,
+        node: None,
+        limits: Default::default(),
+    };
+    let e = bumpmap::asset::load_gltf(&corpus, &options).unwrap_err().to_string();
+    assert!(e.contains("meshes[0].primitives[0] names accessor 1, and the file has 0"), "{e}");
+}
