@@ -196,8 +196,10 @@ pub fn serve(data: &[u8]) {
     for bound in ["127.0.0.1:8080", "0.0.0.0:8080", "[::1]:8080"] {
         let hosts = Hosts::new(bound.parse().unwrap());
         if hosts.accepts(host) {
-            // Only a literal address or localhost, with the port.
-            assert!(host.ends_with(":8080"), "{bound} accepted {host:?}");
+            // Only with the port (`08080` is 8080: the fuzzer's first finding was
+            // this check's, when it compared text).
+            let port = host.rsplit_once(':').and_then(|(_, p)| p.parse::<u16>().ok());
+            assert_eq!(port, Some(8080), "{bound} accepted {host:?}");
         }
         let _ = hosts.accepts_origin(origin);
     }
