@@ -126,11 +126,22 @@ pub enum ImageSource {
     },
 }
 
-/// Every accessor a primitive names (its attributes, its indices, its morph
-/// targets') exists. gltf-json 1.4.1's validation reads a primitive's `POSITION`
-/// accessor before checking that it exists (`mesh.rs`, `primitive_validate_hook`)
-/// and panics on one out of range; found by fuzzing (`fuzz/corpus/gltf/`).
+/// What the gltf crate (1.4.1) takes for granted and panics on, found by fuzzing
+/// (`fuzz/corpus/gltf/`): every accessor a primitive names (its attributes, its
+/// indices, its morph targets') exists, which its validation reads before checking
+/// (`mesh.rs`, `primitive_validate_hook`); and every image has a `uri`, or a
+/// `bufferView` with its `mimeType`, which `Image::source` unwraps.
 fn check_primitive_accessors(root: &::gltf::json::Root) -> Result<(), ErrorKind> {
+    for (i, image) in root.images.iter().enumerate() {
+        let missing = match (&image.uri, &image.buffer_view, &image.mime_type) {
+            (None, None, _) => Some("neither a uri nor a bufferView"),
+            (_, Some(_), None) => Some("a bufferView without a mimeType"),
+            _ => None,
+        };
+        if let Some(missing) = missing {
+            return Err(ErrorKind::Gltf(format!("images[{i}] has {missing}")));
+        }
+    }
     let count = root.accessors.len();
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
