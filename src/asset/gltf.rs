@@ -126,6 +126,38 @@ pub enum ImageSource {
     },
 }
 
+/// What the gltf crate (1.4.1) takes for granted and panics on, found by fuzzing
+/// (`fuzz/corpus/gltf/`): every accessor a primitive names (its attributes, its
+/// indices, its morph targets') exists, which its validation reads before checking
+/// (`mesh.rs`, `primitive_validate_hook`); and every image has a `uri`, or a
+/// `bufferView` with its `mimeType`, which `Image::source` unwraps.
+fn check_primitive_accessors(root: &::gltf::json::Root) -> Result<(), ErrorKind> {
+    for (i, image) in root.images.iter().enumerate() {
+        let missing = match (&image.uri, &image.buffer_view, &image.mime_type) {
+            (None, None, _) => Some("neither a uri nor a bufferView"),
+            (_, Some(_), None) => Some("a bufferView without a mimeType"),
+            _ => None,
+        };
+        if let Some(missing) = missing {
+            return Err(ErrorKind::Gltf(format!("images[{i}] has {missing}")));
+        }
+    }
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let named = primitive.attributes.values().chain(primitive.indices.iter()).chain(
+                primitive.targets.iter().flatten().flat_map(|t| [&t.positions, &t.normals, &t.tangents]).flatten(),
+            );
+            if let Some(index) = named.map(|i| i.value()).find(|&i| i >= count) {
+                return Err(ErrorKind::Gltf(format!(
+                    "meshes[{m}].primitives[{p}] names accessor {index}, and the file has {count}"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads a `.gltf` or `.glb` file (told apart by the GLB magic, not the name).
 pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, AssetError> {
     let fail = |kind| AssetError::new(path, kind);
@@ -139,6 +171,7 @@ pub fn load_gltf(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, Asset
     for ext in root.extensions_used.iter().filter(|e| e.as_str() == "KHR_texture_transform") {
         log::warn!("{}: uses {ext}, which is not applied (texture coordinates are read as they are)", path.display());
     }
+    check_primitive_accessors(&root).map_err(fail)?;
     let document = ::gltf::Document::from_json(root).map_err(|e| fail(ErrorKind::Gltf(validation_message(&e))))?;
     let mut file = File {
         path,

@@ -18,6 +18,8 @@ pub struct JobArgs {
     output: Option<String>,
     #[command(flatten)]
     run: RunArgs,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 /// How a job runs; `job` and `render` take the same.
@@ -53,7 +55,13 @@ pub struct RunArgs {
 
 pub fn run(args: JobArgs, options: RendererOptions) -> Result<Outcome> {
     let output = args.output.as_deref().map(|o| Destination::parse(o, "".as_ref(), "-o")).transpose();
-    let spec = JobSpec::load(&args.job, output.map_err(anyhow::Error::msg)?)?;
+    let spec =
+        JobSpec::load(&args.job, output.map_err(anyhow::Error::msg)?).map_err(
+            |e| match super::advice::other_command(&args.job, true) {
+                Some(hint) => anyhow::anyhow!("{e}; {hint}"),
+                None => e.into(),
+            },
+        )?;
     for warning in spec.scene.warnings() {
         log::warn!("{warning}");
     }
@@ -111,6 +119,14 @@ pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: Rendere
         interrupt::set_hint("rerun the command to resume: the frames done are skipped");
     }
     let report = jobs::run(&plan, &run, &mut progress, &interrupt::stopping)?;
+    if report.stopped && !resume {
+        // A one-off render keeps no manifest: there is nothing to resume.
+        interrupt::check(|| match plan.len() {
+            1 if report.written == 1 => format!("{} was written, complete", plan.path(&plan.image(0)).display()),
+            1 => format!("{} was not written", plan.path(&plan.image(0)).display()),
+            n => format!("{} of the {n} images were written, each complete; the others were not", report.written),
+        })?;
+    }
     if report.stopped {
         interrupt::check(|| {
             format!(

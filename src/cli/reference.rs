@@ -29,9 +29,7 @@ pub struct ReferenceArgs {
 }
 
 pub fn run(args: ReferenceArgs) -> Result<Outcome> {
-    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        bail!("-o {}: the reference is one PNG; give a file name ending in .png", args.output.display());
-    }
+    bumpmap::png_io::check_png_name(&args.output, "-o", "the reference").map_err(anyhow::Error::msg)?;
     let (scene, _) = args.input.load()?;
     super::check_memory(&bumpmap::memory::reference(&scene))?;
     let options = ReferenceOptions { samples: args.samples };

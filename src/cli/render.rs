@@ -50,6 +50,8 @@ pub struct RenderArgs {
     start: Option<u32>,
     #[command(flatten)]
     run: RunArgs,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
@@ -57,6 +59,14 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
         && args.input.overrides.iter().any(|o| o.split('=').next().map(str::trim) == Some("bump.time"))
     {
         bail!("--time and --set bump.time both set the animation time; give one of them");
+    }
+    let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
+    let varies = |key: &str| axes.iter().any(|a| a.key == key);
+    if args.time.is_some() && varies("bump.time") {
+        bail!("--time and --vary bump.time both set the animation time; give one of them");
+    }
+    if args.convention.is_some() && varies("convention") {
+        bail!("--convention and --vary convention both choose the convention; give one of them");
     }
     let destination = Destination::parse(&args.output, "".as_ref(), "-o").map_err(anyhow::Error::msg)?;
     let (mut scene, stem) = args.input.load()?;
@@ -69,7 +79,6 @@ pub fn run(args: RenderArgs, options: RendererOptions) -> Result<Outcome> {
         Some(ConventionArg::Eye) => Some(vec![Convention::Eye]),
         Some(ConventionArg::Both) => Some(Convention::ALL.to_vec()),
     };
-    let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let spec = JobSpec {
         scene,
         stem,

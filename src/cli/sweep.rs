@@ -27,6 +27,8 @@ pub struct SweepArgs {
     ablate: bool,
     #[command(flatten)]
     truth: super::TruthArg,
+    #[command(flatten)]
+    pub(super) device: super::DeviceArgs,
 }
 
 pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
@@ -42,7 +44,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::scene::Scene::parse(&text, &origin, &args.input.overrides)?;
     let truth = args.truth.load(&args.input.overrides)?;
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
-    let grid = Grid::new(axes).context("--vary")?;
+    let grid = Grid::new(axes)?;
     grid.validate(&text, &origin, None, &args.input.overrides)?;
     let mut heaviest: Option<bumpmap::memory::Estimate> = None;
     for n in 0..grid.len() {
@@ -90,6 +92,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     bumpmap::report::sweep::write(&sweep, &name, staged.path()).with_context(nothing)?;
     interrupt::check(nothing)?;
     staged.commit()?;
-    super::print(&format!("{}{} points; wrote {}\n", args.truth.describe(), sweep.points.len(), args.output.display()));
+    let points = bumpmap::report::count(sweep.points.len(), "point");
+    super::print(&format!("{}{points}; wrote {}\n", args.truth.describe(), args.output.display()));
     Ok(Outcome::Success)
 }

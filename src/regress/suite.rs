@@ -158,8 +158,7 @@ impl Suite {
 /// Reads one scene of the suite: the scene, its tolerance and its mask.
 fn load_case(file: &SuiteFile, root: &Path, scene_path: PathBuf, name: String) -> Result<Case, RegressError> {
     let origin = scene_path.display().to_string();
-    let text = std::fs::read_to_string(&scene_path)
-        .map_err(|e| SceneError::Io { path: origin.clone(), message: e.to_string() })?;
+    let text = crate::scene::read_file(&scene_path, "scene file")?;
     let (scene, extra) = Scene::parse_with_extra(&text, &origin, &[], &["regress"])?;
     let own = match extra.get("regress") {
         Some(item) => read_scene_table(item, &text, &origin)?,

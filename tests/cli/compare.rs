@@ -332,7 +332,7 @@ fn bad_vary_arguments_name_the_argument_exit_2_and_write_nothing() {
     let o =
         bumpmap(&["sweep", "--vary", &many("width", 101), "--vary", &many("height", 100), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--vary: the grid has 10100 points, more than the 10000 allowed"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("error: the grid has 10100 points, more than the 10000 allowed"), "{}", stderr(&o));
     let o = bumpmap(&["sweep", "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "--vary is required");
     assert!(stderr(&o).contains("--vary"), "{}", stderr(&o));

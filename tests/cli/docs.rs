@@ -177,11 +177,15 @@ fn the_command_reference_synopsis_names_every_option_of_every_command_and_no_oth
             }
         }
     }
-    let globals = ["--device", "--validate", "--gpu-timeout"];
-    let global_text = &page[page.find("- Global options:").expect("a Global options list")..];
-    for global in globals {
-        assert!(global_text.contains(&format!("`{global}")), "docs/commands.md's global options lack {global}");
+    // The device options are listed once, apart, as each command's --help groups
+    // them; --max-memory is global.
+    let device_text = &page[page.find("- Device options").expect("a Device options list")..];
+    for option in ["--device", "--validate", "--gpu-timeout"] {
+        assert!(device_text.contains(&format!("`{option}")), "docs/commands.md's device options lack {option}");
     }
+    let globals = ["--device", "--validate", "--gpu-timeout", "--max-memory"];
+    let global_text = &page[page.find("- Global options").expect("a Global options list")..];
+    assert!(global_text.contains("`--max-memory"), "docs/commands.md's global options lack --max-memory");
     let commands = subcommands();
     assert_eq!(synopsis.keys().cloned().collect::<std::collections::BTreeSet<_>>(), commands.iter().cloned().collect());
     for command in &commands {

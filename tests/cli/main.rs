@@ -14,6 +14,7 @@ mod docs;
 mod faults;
 mod generated;
 mod jobs;
+mod new_user;
 mod regress;
 mod serve;
 mod signals;
