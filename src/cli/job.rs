@@ -117,6 +117,12 @@ pub fn execute(spec: &JobSpec, args: &RunArgs, resumable: bool, options: Rendere
     let mut progress = if resume { Progress::to_stderr(args.quiet) } else { Progress::quiet() };
     if resume {
         interrupt::set_hint("rerun the command to resume: the frames done are skipped");
+    } else {
+        // A one-off render: what a hard stop in the middle of its image says.
+        interrupt::set_hint(match plan.len() {
+            1 => format!("{} was not written", plan.path(&plan.image(0)).display()),
+            n => format!("of the {n} images, those written are complete; the others were not written"),
+        });
     }
     let report = jobs::run(&plan, &run, &mut progress, &interrupt::stopping)?;
     if report.stopped && !resume {

@@ -225,7 +225,7 @@ fn a_read_only_output_is_an_error_naming_it_from_the_start_or_mid_job_and_the_re
 fn allocations(args: &[&str], dir: &Path) -> Vec<String> {
     let o = common::command(args).current_dir(dir).env("RUST_LOG", "bumpmap::gpu::context=debug").output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    stderr(&o).lines().filter_map(|l| l.split_once("] allocation ").map(|(_, a)| a.to_owned())).collect()
+    stderr(&o).lines().filter_map(|l| l.split_once("gpu::context: allocation ").map(|(_, a)| a.to_owned())).collect()
 }
 
 fn with_failed_allocation(args: &[&str], dir: &Path, n: usize) -> Output {

@@ -156,7 +156,9 @@ fn defect_13_an_interrupted_one_off_render_does_not_speak_of_resuming() {
     assert!(!err.contains("resume") && !err.contains("frames of this run"), "{err}");
     let written = dir.path().join("big.png").exists();
     let want = if written { "big.png was written, complete" } else { "big.png was not written" };
-    assert!(err.contains(&format!("interrupted by SIGINT: {want}")), "{err}");
+    // Stopped between steps it says so itself; in the middle of the frame (a hard
+    // stop) it says it stopped at once, and the same.
+    assert!(err.contains("interrupted by SIGINT: ") && err.contains(want), "{err}");
     assert!(files_in(dir.path()).iter().all(|f| f == "big.png"), "no temporary file: {:?}", files_in(dir.path()));
 }
 
