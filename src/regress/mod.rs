@@ -201,22 +201,9 @@ impl CaseResult {
     /// A result that has passed until the comparison says otherwise.
     fn new(case: &Case, size: (u32, u32)) -> CaseResult {
         CaseResult {
-            name: case.name.clone(),
-            scene_path: case.scene_path.clone(),
-            golden_path: case.golden_path.clone(),
-            golden_source: GoldenSource::SharedMadeHere,
             status: Status::Passed,
             size,
-            comparison: None,
-            tolerance: case.tolerance.clone(),
-            failures: Vec::new(),
-            errors: Vec::new(),
-            scene_changed: None,
-            records_no_scene: false,
-            golden_device: None,
-            device_changed: None,
-            artifacts: Vec::new(),
-            time: Duration::ZERO,
+            ..CaseResult::error(&case.name, &case.scene_path, &case.golden_path, case.tolerance.clone(), Vec::new())
         }
     }
 

@@ -29,17 +29,7 @@
   // The token is the URL's query (the server reads it); the page's state is its fragment (the server never sees it).
   const params = new URLSearchParams(location.hash.slice(1));
 
-  function el(tag, attrs, ...children) {
-    const e = document.createElement(tag);
-    for (const [k, v] of Object.entries(attrs || {})) {
-      if (k === "class") e.className = v;
-      else if (k === "text") e.textContent = v;
-      else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
-      else if (v !== null && v !== undefined) e.setAttribute(k, v);
-    }
-    for (const c of children) e.append(c);
-    return e;
-  }
+  const el = V.el;
 
   // ------------------------------------------------------------ TOML, the little the page needs
 

@@ -265,7 +265,7 @@
       if (k === "class") e.className = v;
       else if (k === "text") e.textContent = v;
       else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
-      else e.setAttribute(k, v);
+      else if (v !== null && v !== undefined) e.setAttribute(k, v);
     }
     for (const c of children) e.append(c);
     return e;
@@ -891,5 +891,5 @@
     });
   }
 
-  window.BumpmapViewer = { Viewer, decodePng, base64Bytes, inflate, heatmapOf, metricsTable, fromData, load, deliver, fetchScript };
+  window.BumpmapViewer = { Viewer, el, decodePng, base64Bytes, inflate, heatmapOf, metricsTable, fromData, load, deliver, fetchScript };
 })();
