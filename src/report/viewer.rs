@@ -228,10 +228,11 @@ pub fn rgb_base64(image: &image::RgbImage) -> String {
 /// The `(s, t)` map of a `width × height` image ([`crate::reference::surface_params`]),
 /// as a page embeds it.
 pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
-    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
-    for p in st {
-        z.write_all(&p[0].to_le_bytes()).and_then(|()| z.write_all(&p[1].to_le_bytes())).expect("into memory");
-    }
+    // One write of the whole map: flate2 zero-fills its output's spare capacity on
+    // every write, so 4-byte writes cost far more than the compression (0.4 s at 512²).
+    let raw: Vec<u8> = st.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+    let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::fast());
+    z.write_all(&raw).expect("into memory");
     EmbeddedSt { width, height, zlib_f32: base64(&z.finish().expect("into memory")) }
 }
 
