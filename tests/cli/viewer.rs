@@ -153,19 +153,7 @@ fn the_compare_page_from_disk_shows_the_files_pixels_and_swipes_blinks_zooms_pan
     assert_eq!(i.as_str().unwrap(), x.to_string());
     let i = inspector(&b);
     assert_eq!(i["y"], y.to_string());
-    let rgb = |img: &image::RgbaImage| {
-        let p = img.get_pixel(x as u32, y as u32).0;
-        format!("{},{},{}", p[0], p[1], p[2])
-    };
-    assert_eq!(i["rgb"]["surface-local"], rgb(&local));
-    assert_eq!(i["rgb"]["eye"], rgb(&eye));
-    assert_eq!(i["rgb"]["reference"], rgb(&reference));
-    let delta = |a: &image::RgbaImage, b: &image::RgbaImage| {
-        let (p, q) = (a.get_pixel(x as u32, y as u32).0, b.get_pixel(x as u32, y as u32).0);
-        (0..3).map(|c| (p[c] as i32 - q[c] as i32).abs()).max().unwrap().to_string()
-    };
-    assert_eq!(i["delta"]["surface_local_vs_eye"], delta(&local, &eye));
-    assert_eq!(i["delta"]["eye_vs_reference"], delta(&eye, &reference));
+    assert_inspector_values(&i, (x, y), [&local, &eye, &reference]);
     // (s, t): the reference tracer's, at that pixel centre.
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
     let scene = bumpmap::scene::Scene::parse(json["scene"]["toml"].as_str().unwrap(), "metrics.json", &[]).unwrap();
@@ -329,4 +317,25 @@ fn the_sweep_page_from_disk_shows_the_images_of_the_point_clicked_in_the_table_o
     b.screenshot(&shot("viewer-sweep.png"));
     // The plots fit the window two abreast.
     assert!(img.2 < 700.0, "a plot is {} px wide in a 1400 px window", img.2);
+}
+
+/// What the pixel inspector `shown` (its dataset, as read back) must say at pixel
+/// `(x, y)` of the three PNGs `[surface-local, eye, reference]`: each RGB, and the
+/// largest channel |Δ| of two pairs.
+pub(crate) fn assert_inspector_values(shown: &serde_json::Value, (x, y): (i64, i64), images: [&image::RgbaImage; 3]) {
+    let at = |img: &image::RgbaImage| img.get_pixel(x as u32, y as u32).0;
+    let rgb = |img: &image::RgbaImage| {
+        let p = at(img);
+        format!("{},{},{}", p[0], p[1], p[2])
+    };
+    let [local, eye, reference] = images;
+    assert_eq!(shown["rgb"]["surface-local"], rgb(local));
+    assert_eq!(shown["rgb"]["eye"], rgb(eye));
+    assert_eq!(shown["rgb"]["reference"], rgb(reference));
+    let delta = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        let (p, q) = (at(a), at(b));
+        (0..3).map(|c| (p[c] as i32 - q[c] as i32).abs()).max().unwrap().to_string()
+    };
+    assert_eq!(shown["delta"]["surface_local_vs_eye"], delta(local, eye));
+    assert_eq!(shown["delta"]["eye_vs_reference"], delta(eye, reference));
 }

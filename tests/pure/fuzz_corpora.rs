@@ -67,14 +67,7 @@ fn a_png_header_asking_for_2_tb_is_refused_before_its_pixels_are_allocated() {
 fn a_gltf_primitive_naming_a_missing_position_accessor_is_an_error_not_a_panic() {
     // Was: a panic in gltf-json 1.4.1 ("index out of bounds: the len is 0 but the index is 1").
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/gltf/crash-position-accessor-out-of-range");
-    let options = bumpmap::asset::MeshOptions {
-        tangents: bumpmap::asset::TangentMode::Auto,
-        texcoord: 0,
-        scene: None,
-        node: None,
-        limits: Default::default(),
-    };
-    let e = bumpmap::asset::load_gltf(&corpus, &options).unwrap_err().to_string();
+    let e = bumpmap::asset::load_gltf(&corpus, &Default::default()).unwrap_err().to_string();
     assert!(e.contains("meshes[0].primitives[0] names accessor 1, and the file has 0"), "{e}");
 }
 
@@ -82,14 +75,7 @@ fn a_gltf_primitive_naming_a_missing_position_accessor_is_an_error_not_a_panic()
 fn a_gltf_image_in_a_buffer_view_without_a_mime_type_is_an_error_not_a_panic() {
     // Was: a panic in gltf 1.4.1, `Image::source` ("called `Option::unwrap()` on a `None` value").
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/gltf/crash-image-view-without-mime-type");
-    let options = bumpmap::asset::MeshOptions {
-        tangents: bumpmap::asset::TangentMode::Auto,
-        texcoord: 0,
-        scene: None,
-        node: None,
-        limits: Default::default(),
-    };
-    let e = bumpmap::asset::load_gltf(&corpus, &options).unwrap_err().to_string();
+    let e = bumpmap::asset::load_gltf(&corpus, &Default::default()).unwrap_err().to_string();
     assert!(
         e.contains("has a bufferView without a mimeType") || e.contains("has neither a uri nor a bufferView"),
         "{e}"

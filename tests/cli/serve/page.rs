@@ -126,19 +126,7 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
         json!([]),
     );
     assert_eq!((i["x"].clone(), i["y"].clone()), (json!(x.to_string()), json!(y.to_string())));
-    let rgb = |img: &image::RgbaImage| {
-        let p = img.get_pixel(x as u32, y as u32).0;
-        format!("{},{},{}", p[0], p[1], p[2])
-    };
-    assert_eq!(i["rgb"]["surface-local"], rgb(&local));
-    assert_eq!(i["rgb"]["eye"], rgb(&eye));
-    assert_eq!(i["rgb"]["reference"], rgb(&reference));
-    let delta = |a: &image::RgbaImage, c: &image::RgbaImage| {
-        let (p, q) = (a.get_pixel(x as u32, y as u32).0, c.get_pixel(x as u32, y as u32).0);
-        (0..3).map(|k| (p[k] as i32 - q[k] as i32).abs()).max().unwrap().to_string()
-    };
-    assert_eq!(i["delta"]["surface_local_vs_eye"], delta(&local, &eye));
-    assert_eq!(i["delta"]["eye_vs_reference"], delta(&eye, &reference));
+    crate::viewer::assert_inspector_values(&i, (x, y), [&local, &eye, &reference]);
     let st = served.get(&format!("/st.bin?{}", all_query(&moved)));
     let f = |k: usize| f32::from_le_bytes(st.body[4 * k..4 * k + 4].try_into().unwrap());
     let at = 2 * (y as usize * 120 + x as usize);
