@@ -5,7 +5,7 @@ use super::cache::Cache;
 use super::files::{FileError, Root};
 use super::queue::{ClientKey, Clients};
 use super::security::{Hosts, Token};
-use super::worker::{Exact, ExactDone, ExactWork, Gpu, GpuDone, GpuWork, WorkError};
+use super::worker::{Exact, ExactDone, ExactWork, Gpu, GpuDone, GpuWork, Started, WorkError};
 use super::{page, schema, ServerScene, Stats};
 use crate::compare::{self, CompareError, Comparison, DeviceSummary, PairKind, References, Rendered, Timings};
 use crate::gpu::DeviceInfo;
@@ -205,7 +205,7 @@ impl Query {
     /// Refuses a parameter that `path` does not take (a typo is not ignored).
     fn check(&self, path: &str) -> Result<()> {
         let takes: &[&str] = match path {
-            "/render.png" => &["token", "file", "set", "client", "seq", "convention"],
+            "/render.png" | "/render.rgba" => &["token", "file", "set", "client", "seq", "convention"],
             "/heatmap.png" => &["token", "file", "set", "client", "seq", "pair"],
             "/reference.png" | "/metrics.json" | "/st.bin" => &["token", "file", "set", "client", "seq"],
             "/api/scene" => &["token", "file", "set"],
@@ -266,6 +266,7 @@ impl ServerTiming {
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Endpoint {
     Render,
+    Raw,
     Reference,
     Metrics,
     Heatmap,
@@ -387,6 +388,7 @@ impl App {
         query.check(&path)?;
         let endpoint = match path.as_str() {
             "/render.png" => Some(Endpoint::Render),
+            "/render.rgba" => Some(Endpoint::Raw),
             "/reference.png" => Some(Endpoint::Reference),
             "/metrics.json" => Some(Endpoint::Metrics),
             "/heatmap.png" => Some(Endpoint::Heatmap),
@@ -532,12 +534,24 @@ impl App {
             }
             None => (ClientKey::Anonymous(self.anonymous.fetch_add(1, Ordering::Relaxed)), None),
         };
-        let answer = self.compute(endpoint, query, scene, client, start);
+        // A render the GPU thread has begun is answered even when superseded (its cost
+        // is spent; the page shows the newest pair it has); one still queued is dropped.
+        let started = Started::default();
+        let answer = self.compute(endpoint, query, scene, client, &started, start);
         match subscription {
-            Some(mut subscription) => tokio::select! {
-                answer = answer => answer,
-                latest = subscription.superseded() => Err(ApiError::Superseded(latest)),
-            },
+            Some(mut subscription) => {
+                let mut answer = std::pin::pin!(answer);
+                tokio::select! {
+                    answer = &mut answer => answer,
+                    latest = subscription.superseded() => {
+                        if started.load(Ordering::Acquire) {
+                            answer.await
+                        } else {
+                            Err(ApiError::Superseded(latest))
+                        }
+                    }
+                }
+            }
             None => answer.await,
         }
     }
@@ -548,6 +562,7 @@ impl App {
         query: &Query,
         request: RequestScene,
         client: ClientKey,
+        started: &Started,
         start: Instant,
     ) -> Result<Response<Body>> {
         let mut timing = ServerTiming::default();
@@ -560,7 +575,7 @@ impl App {
                     })?;
                 }
                 let work = GpuWork::Frame { scene: scene.clone(), variant: Variant::Convention(scene.convention) };
-                let (done, times) = self.gpu.run(client, work).await?;
+                let (done, times) = self.gpu.run_noting(client, work, Some(started.clone())).await?;
                 let GpuDone::Frame { width, height, rgb } = done else { unreachable!("a frame job") };
                 timing.add("queue", times.queue_ms).add("render", times.work_ms);
                 let record = Record { scene_sha256: Some(SceneIdentity::of(&scene).hex()), ..self.record.clone() };
@@ -568,6 +583,27 @@ impl App {
                 let png = encode_png(width, height, ColorType::Rgb, rgb, record).await?;
                 timing.add("encode", encode.elapsed().as_secs_f64() * 1e3);
                 response(StatusCode::OK, "image/png", png)
+            }
+            Endpoint::Raw => {
+                let conventions = match query.get("convention") {
+                    None => vec![scene.convention],
+                    Some("both") => Convention::ALL.to_vec(),
+                    Some(c) => vec![Convention::from_name(c).ok_or_else(|| {
+                        ApiError::BadRequest(format!("convention={c}: expected surface-local, eye or both"))
+                    })?],
+                };
+                let names = conventions.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ");
+                let variants = conventions.into_iter().map(Variant::Convention).collect();
+                let work = GpuWork::Raw { scene, variants };
+                let (done, times) = self.gpu.run_noting(client, work, Some(started.clone())).await?;
+                let GpuDone::Raw { width, height, rgba } = done else { unreachable!("a raw job") };
+                timing.add("queue", times.queue_ms).add("render", times.work_ms);
+                let mut r = response(StatusCode::OK, "application/octet-stream", rgba);
+                let h = r.headers_mut();
+                h.insert(HeaderName::from_static("x-width"), width.into());
+                h.insert(HeaderName::from_static("x-height"), height.into());
+                h.insert(HeaderName::from_static("x-images"), HeaderValue::from_str(&names).expect("ASCII names"));
+                r
             }
             Endpoint::Reference => {
                 let (reference, cached) = self.reference(client, &scene).await?;

@@ -14,7 +14,7 @@ use crate::gpu::DeviceInfo;
 use crate::reference::{self, Reference, ReferenceError, ReferenceOptions};
 use crate::render::{RenderError, Renderer, RendererOptions, Variant};
 use crate::scene::Scene;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -26,12 +26,16 @@ pub enum GpuWork {
     Frame { scene: Scene, variant: Variant },
     /// Both conventions, RGBA with coverage, as `compare` keeps them.
     Pair { scene: Scene },
+    /// Frames of `variants` (both in flight at once), as `render` writes them but
+    /// unencoded: RGBA with alpha 255, the frames one after the other.
+    Raw { scene: Scene, variants: Vec<Variant> },
 }
 
 /// GPU work done.
 pub enum GpuDone {
     Frame { width: u32, height: u32, rgb: Vec<u8> },
     Pair { surface_local: image::RgbaImage, eye: image::RgbaImage },
+    Raw { width: u32, height: u32, rgba: Vec<u8> },
 }
 
 /// What a finished job took, in milliseconds.
@@ -57,10 +61,15 @@ pub enum WorkError {
 
 type Answer<T> = oneshot::Sender<Result<(T, JobTimes), WorkError>>;
 
+/// Set by the worker when it starts a job: from then on its work is done whether
+/// or not anyone waits, so a superseded requester may as well take the answer.
+pub type Started = Arc<AtomicBool>;
+
 struct Job<W, T> {
     work: W,
     queued: Instant,
     answer: Answer<T>,
+    started: Option<Started>,
 }
 
 /// A thread that does one kind of work, fed by a [`JobQueue`].
@@ -88,8 +97,18 @@ impl<W: Send + 'static, T: Send + 'static> Worker<W, T> {
     /// Queues `work` for `client` (one job of each client at a time) and waits for
     /// its answer.
     pub async fn run(&self, client: ClientKey, work: W) -> Result<(T, JobTimes), WorkError> {
+        self.run_noting(client, work, None).await
+    }
+
+    /// [`run`](Self::run), setting `started` when the thread begins the job.
+    pub async fn run_noting(
+        &self,
+        client: ClientKey,
+        work: W,
+        started: Option<Started>,
+    ) -> Result<(T, JobTimes), WorkError> {
         let (answer, done) = oneshot::channel();
-        let job = Job { work, queued: Instant::now(), answer };
+        let job = Job { work, queued: Instant::now(), answer, started };
         self.queue.push(client, job).map_err(|_| WorkError::ShuttingDown)?;
         // A dropped sender: the queue was closed before the job ran.
         done.await.unwrap_or(Err(WorkError::ShuttingDown))
@@ -124,7 +143,10 @@ impl<W, T> Drop for Worker<W, T> {
 /// Takes jobs from `queue` until it is closed, answering each with `work`'s result.
 fn serve_queue<W, T>(queue: &JobQueue<Job<W, T>>, mut work: impl FnMut(W) -> Result<T, WorkError>) {
     while let Some(popped) = queue.pop(|job| job.answer.is_closed()) {
-        let Job { work: w, queued, answer } = popped.job;
+        let Job { work: w, queued, answer, started } = popped.job;
+        if let Some(started) = started {
+            started.store(true, Ordering::Release);
+        }
         let start = Instant::now();
         let result = work(w);
         let times = JobTimes { queue_ms: ms(start - queued), work_ms: ms(start.elapsed()) };
@@ -191,6 +213,18 @@ fn render(renderer: &mut Renderer, work: GpuWork) -> Result<GpuDone, WorkError> 
             let eye = images.pop().expect("two frames");
             let surface_local = images.pop().expect("two frames");
             Ok(GpuDone::Pair { surface_local, eye })
+        }
+        GpuWork::Raw { scene, variants } => {
+            let (mut width, mut height) = (scene.width, scene.height);
+            let mut rgba = Vec::with_capacity(4 * width as usize * height as usize * variants.len());
+            renderer.stream(variants.into_iter().map(|v| (&scene, v, ())), |(), pixels| {
+                (width, height) = (pixels.width, pixels.height);
+                (0..height).for_each(|y| rgba.extend_from_slice(pixels.row(y)));
+                Ok::<_, RenderError>(())
+            })?;
+            // `render` writes RGB: the coverage in alpha is not in its file.
+            rgba.iter_mut().skip(3).step_by(4).for_each(|a| *a = 255);
+            Ok(GpuDone::Raw { width, height, rgba })
         }
     }
 }

@@ -10,13 +10,14 @@
  * Controls are made from `/api/schema`; the TOML editor beside them is edited in
  * place when a control moves, and posted to `/api/scene` when typed in; the
  * server's answer (its resolved TOML, or a 422 with the parser's message and key)
- * updates the controls. Images come as PNG bytes, decoded by viewer.js, so what is
- * drawn is what `bumpmap render` writes. Every change is a new `seq` of this
- * page's `client`: the server drops what a later change superseded, and the page
- * shows a pair of conventions only when both images of one state are there and
- * no later pair is on screen. The reference, metrics, heatmaps and (s, t) are
- * asked for once the scene has been still for REFERENCE_DELAY_MS (they take the
- * CPU that lavapipe renders with) and marked pending until they arrive.
+ * updates the controls. The two conventions come in one answer as raw RGBA bytes
+ * (/render.rgba: `bumpmap render`'s pixels, unencoded), the reference and heatmaps as
+ * PNG bytes decoded by viewer.js, so what is drawn is what the files hold. Every
+ * change is a new `seq` of this page's `client`: the server drops what a later
+ * change superseded, and the page shows a pair only when no later pair is on screen.
+ * The reference, metrics, heatmaps and (s, t) are asked for once the scene has been
+ * still for REFERENCE_DELAY_MS (they take the CPU that lavapipe renders with) and
+ * marked pending until they arrive.
  */
 (function () {
   "use strict";
@@ -163,12 +164,11 @@
   let good = null; // the last scene the server accepted: {sets, scene}
   let seq = 0;
   let shownPair = 0; // the seq of the pair of conventions on screen
-  const arrived = new Map(); // seq → {id → image}, until the pair is complete
   let editorStale = false; // the editor's text could not be edited in place; take the server's next TOML
   let playing = false;
   const controls = []; // {spec, table, row, show(values), set(value), msg}
   // Read by scripts/serve-latency: each pair's time from its change to the frame that drew it, and when.
-  // `parts`: for each pair drawn, when (after its change) its last PNG had arrived, was decoded, was drawn.
+  // `parts`: for each pair drawn, when (after its change) its pixels had arrived, were on their canvases, were drawn.
   const measure = { latencies: [], frames: [], parts: [] };
   const changedAt = new Map(); // seq → performance.now() of its change
   let justShown = null; // the seq of the pair set on the viewer, until a frame draws it
@@ -453,15 +453,16 @@
    * (the editor posted it).
    */
   function change({ resolved, fromEditor }) {
-    if (inFlight) {
-      // One pair in flight at a time: the latest state goes when it is back. (Sending each step of a drag
-      // would have the server drop the older pair's second image again and again, and show none.)
+    if (inFlight >= (playing ? PLAY_AHEAD : 1)) {
+      // One pair in flight at a time: the latest state goes when it is back (the GPU renders one frame at a
+      // time anyway). Playing, the next time step is asked for while this one is rendered (PLAY_AHEAD), so
+      // the server starts it as soon as the GPU is free, not a round trip and a draw later.
       deferred = true;
       clearTimeout(change.timer);
       return;
     }
     deferred = false;
-    inFlight = true;
+    inFlight++;
     const sets = setsOf(values);
     const s = ++seq;
     const t0 = performance.now();
@@ -477,27 +478,34 @@
         if (r.ok) accept(s, sets, await r.json(), false);
       }).catch(() => {});
     }
-    let answered = 0;
-    // Once both answers are here the next state may go: the server renders it while this pair is decoded
-    // and drawn (playing: the next frame; else a change made meanwhile).
+    // Once the pair is here the next state may go: the server renders it while this pair is drawn
+    // (playing: the next frame; else a change made meanwhile).
+    let answered = false;
     const done = () => {
-      if (++answered !== 2) return;
-      inFlight = false;
+      if (answered) return;
+      answered = true;
+      inFlight--;
       if (playing) setTimeout(playStep, 0);
       else if (deferred) change({});
     };
-    for (const convention of ["surface-local", "eye"]) {
-      get("/render.png", `convention=${convention}&${q}`).then(async (r) => {
-        if (r.status === 422 && playing) await showRefusal(r.clone());
-        if (!r.ok) return done(); // 409: superseded; 422: shown by /api/scene's answer
-        const timing = r.headers.get("Server-Timing");
-        const bytes = new Uint8Array(await r.arrayBuffer());
-        const tFetched = performance.now();
-        done();
-        const img = await V.decodePng(bytes);
-        pairArrived(s, convention, img, timing, tFetched);
-      }).catch(done);
-    }
+    // Both conventions in one answer, as raw RGBA (what `bumpmap render` writes, unencoded): no PNG to
+    // decode on the page's thread, one request, both frames in flight on the GPU at once.
+    get("/render.rgba", `convention=both&${q}`).then(async (r) => {
+      if (r.status === 422 && playing) await showRefusal(r.clone());
+      if (!r.ok) return done(); // 409: superseded; 422: shown by /api/scene's answer
+      const timing = r.headers.get("Server-Timing");
+      const [w, h] = [Number(r.headers.get("X-Width")), Number(r.headers.get("X-Height"))];
+      const bytes = new Uint8Array(await r.arrayBuffer());
+      const tFetched = performance.now();
+      done();
+      const n = w * h * 4;
+      if (bytes.length !== 2 * n) throw new Error(`/render.rgba: ${bytes.length} bytes for two ${w} × ${h} images`);
+      pairArrived(s, V.imageOfRgba(w, h, bytes.subarray(0, n)), V.imageOfRgba(w, h, bytes.subarray(n)), timing, tFetched);
+    }).catch((e) => {
+      done();
+      setStatus(`the pair of change ${s}: ${e.message}`);
+    });
+    if (playing && inFlight < PLAY_AHEAD) setTimeout(playStep, 0);
     clearTimeout(change.timer);
     if (!playing) change.timer = setTimeout(() => fetchReference(s, q), REFERENCE_DELAY_MS);
   }
@@ -525,29 +533,20 @@
     showLinks();
   }
 
-  function pairArrived(s, convention, img, timing, tFetched) {
+  /** The pair of seq `s` arrived (both images), `tFetched` when its bytes were in: on screen unless a later one is. */
+  function pairArrived(s, local, eye, timing, tFetched) {
     if (s <= shownPair) return;
-    const got = arrived.get(s) || {};
-    got[convention] = { img, timing, tFetched, tDecoded: performance.now() };
-    arrived.set(s, got);
-    if (!got["surface-local"] || !got.eye) return;
-    for (const k of [...arrived.keys()]) if (k <= s) arrived.delete(k);
     shownPair = s;
-    viewer.setImage("surface-local", got["surface-local"].img);
-    viewer.setImage("eye", got.eye.img);
+    viewer.setImage("surface-local", local);
+    viewer.setImage("eye", eye);
     justShown = s;
     const t0 = changedAt.get(s);
-    if (t0 !== undefined) {
-      const last = (k) => Math.max(got["surface-local"][k], got.eye[k]) - t0;
-      justShownParts = { fetched: last("tFetched"), decoded: last("tDecoded") };
-    }
-    const ms = (t) => {
-      const m = /render;dur=([\d.]+).*encode;dur=([\d.]+)/.exec(t || "");
-      return m ? `render ${Math.round(m[1])} + encode ${Math.round(m[2])} ms` : "";
-    };
-    pairTiming = `server: ${ms(got["surface-local"].timing)}, ${ms(got.eye.timing)}`;
+    if (t0 !== undefined) justShownParts = { fetched: tFetched - t0, decoded: performance.now() - t0 };
+    const m = /render;dur=([\d.]+)/.exec(timing || "");
+    pairTiming = m ? `server: both rendered in ${Math.round(m[1])} ms` : "";
   }
-  let inFlight = false; // a pair of renders is asked for and not yet answered
+  const PLAY_AHEAD = 2; // pairs asked for at once while playing: the one drawn next, and the one after it
+  let inFlight = 0; // pairs asked for and not yet answered
   let deferred = false; // the scene changed meanwhile
   let pairTiming = "";
 

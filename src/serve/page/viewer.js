@@ -6,7 +6,8 @@
  * Exact pixels: images arrive as PNG bytes (fetched from the server, or base64 in a
  * page opened from file://, where a canvas that drew an <img> could not be read
  * back) and are decoded here, by `decodePng` (inflate is the browser's
- * DecompressionStream), so no colour management, premultiplied alpha or
+ * DecompressionStream), or as raw RGBA bytes (`imageOfRgba`: `bumpmap serve`'s
+ * /render.rgba, put on a canvas as they are), so no colour management, premultiplied alpha or
  * resampling stands between the file and the screen. A pixel is shown with its RGB
  * as stored, opaque (an RGBA image's alpha is its coverage: where it is 0 the RGB
  * is the scene's background). Drawn with no smoothing at or past 1:1, so each image
@@ -184,6 +185,32 @@
     }
     ctx.putImageData(data, 0, 0);
     return { width, height, rgb, alpha, canvas };
+  }
+
+  /**
+   * An opaque image from raw RGBA8 bytes (`bumpmap serve`'s /render.rgba, alpha 255): drawn from the bytes
+   * as they are (no copy into the canvas but the browser's own), its RGB taken from them when first asked
+   * for (the inspector, a computed heatmap).
+   */
+  function imageOfRgba(width, height, rgba) {
+    const canvas = document.createElement("canvas");
+    canvas.width = width;
+    canvas.height = height;
+    const pixels = new Uint8ClampedArray(rgba.buffer, rgba.byteOffset, width * height * 4);
+    canvas.getContext("2d").putImageData(new ImageData(pixels, width, height), 0, 0);
+    let rgb = null;
+    return {
+      width, height, alpha: null, canvas,
+      get rgb() {
+        if (!rgb) {
+          rgb = new Uint8Array(width * height * 3);
+          for (let i = 0, j = 0, n = width * height * 4; i < n; i += 4, j += 3) {
+            rgb[j] = rgba[i]; rgb[j + 1] = rgba[i + 1]; rgb[j + 2] = rgba[i + 2];
+          }
+        }
+        return rgb;
+      },
+    };
   }
 
   /** Whether pixel `i` of `image` shows the surface (alpha > 0, or an opaque image). */
@@ -891,5 +918,5 @@
     });
   }
 
-  window.BumpmapViewer = { Viewer, el, decodePng, base64Bytes, inflate, heatmapOf, metricsTable, fromData, load, deliver, fetchScript };
+  window.BumpmapViewer = { Viewer, el, decodePng, imageOfRgba, base64Bytes, inflate, heatmapOf, metricsTable, fromData, load, deliver, fetchScript };
 })();

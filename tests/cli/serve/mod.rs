@@ -587,3 +587,76 @@ fn fifty_clients_over_a_thousand_requests_are_all_answered_with_the_memory_flat(
     let (warm, peak) = (rss[0], *rss.iter().max().unwrap());
     assert!(peak <= warm + 8 * 1024, "RSS grew from {warm} kB to {peak} kB over 1000 requests: {rss:?}");
 }
+
+/// `bumpmap render`'s PNG of the server's scene with `sets`, as RGBA8 (alpha 255: the file is RGB).
+fn rendered_rgba(dir: &std::path::Path, sets: &[&str], convention: &str) -> Vec<u8> {
+    let out = dir.join(format!("{convention}.png"));
+    let mut args = vec!["render", "--convention", convention, "-o", out.to_str().unwrap()];
+    args.extend(sets.iter().flat_map(|s| ["--set", *s]));
+    let o = common::bumpmap(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let decoded = image::open(&out).unwrap();
+    assert_eq!(decoded.color(), image::ColorType::Rgb8, "render writes RGB");
+    decoded.to_rgba8().into_raw()
+}
+
+#[test]
+fn render_rgba_is_the_pixels_render_writes_unencoded_one_or_both_conventions_in_one_body_and_needs_the_token() {
+    let dir = tempfile::tempdir().unwrap();
+    // Not the default scene: another pattern, size, time and light.
+    let sets =
+        ["width=80", "height=56", "bump.pattern=ripple-radial", "bump.time=0.4", "light.position=[0.4, -0.2, -2.5]"];
+    let query: String = sets.iter().map(|s| format!("&set={}", urlencoding::encode(s))).collect();
+    let served = Served::start(&[]);
+    let local = rendered_rgba(dir.path(), &sets, "surface-local");
+    let eye = rendered_rgba(dir.path(), &sets, "eye");
+    assert_ne!(local, eye, "the two conventions differ on this scene");
+    assert_eq!(local.len(), 80 * 56 * 4);
+
+    for (convention, expected, images) in [
+        ("eye", eye.clone(), "eye"),
+        ("surface-local", local.clone(), "surface-local"),
+        ("both", [local.clone(), eye.clone()].concat(), "surface-local, eye"),
+    ] {
+        let reply = served.get(&format!("/render.rgba?convention={convention}{query}"));
+        assert_eq!(reply.status, 200, "{convention}: {}", reply.text());
+        assert_eq!(reply.header("content-type"), Some("application/octet-stream"));
+        let head = ["x-width", "x-height", "x-images"].map(|h| reply.header(h));
+        assert_eq!(head, [Some("80"), Some("56"), Some(images)], "{convention}");
+        assert!(reply.body == expected, "{convention}: byte for byte render's pixels, {} bytes", reply.body.len());
+        assert!(reply.header("server-timing").unwrap().starts_with("queue;dur="), "{convention}");
+    }
+    // Without convention=, the scene's own (the default scene's: surface-local).
+    assert!(served.get(&format!("/render.rgba?{}", &query[1..])).body == local);
+
+    // Like every route: the token, or nothing.
+    let path = format!("/render.rgba?convention=both{query}");
+    let without = Request::new("GET", path.clone()).send(served.addr);
+    let wrong = Request::new("GET", format!("{path}&token={}", "0".repeat(64))).send(served.addr);
+    for reply in [without, wrong] {
+        assert_eq!(reply.status, 403, "{}", reply.text());
+        assert!(reply.text().contains("the token is missing or wrong"), "{}", reply.text());
+        assert!(reply.body.len() < 200, "no pixels");
+    }
+    let bad = served.get(&format!("/render.rgba?convention=all{query}"));
+    assert_eq!((bad.status, bad.text().trim()), (400, "convention=all: expected surface-local, eye or both"));
+    assert_eq!(served.get("/render.rgba?set=bump.period=0").status, 422, "a bad scene, as /render.png");
+}
+
+#[test]
+fn a_superseded_render_already_on_the_gpu_is_still_answered_and_one_still_queued_is_dropped() {
+    let served = Served::start(&[]);
+    // 4096² (the default budget): long enough on lavapipe for the next requests to queue behind it.
+    let big = "set=width=4096&set=height=4096";
+    let first = served.get_in_background(&format!("/render.rgba?client=page-1&seq=1&{big}"));
+    served.wait_for("the first render to be at work", |s| s["in_flight"] == 1);
+    let second = served.get_in_background(&format!("/render.rgba?client=page-1&seq=2&{big}"));
+    served.wait_for("the second to wait behind it", |s| s["queued"] == 1);
+    let third = served.get(&format!("/render.rgba?client=page-1&seq=3&{SMALL}"));
+    assert_eq!((third.status, third.header("x-width")), (200, Some("96")));
+    let (first, second) = (first.join().unwrap(), second.join().unwrap());
+    assert_eq!((first.status, first.body.len()), (200, 4096 * 4096 * 4), "begun: its answer is sent");
+    assert_eq!((second.status, second.text().trim()), (409, "superseded by seq 3"), "never started");
+    let stats = served.wait_for("the queue to drain", |s| s["queued"] == 0 && s["in_flight"] == 0);
+    assert_eq!((&stats["rendered"], &stats["superseded"]), (&2.into(), &1.into()), "{stats}");
+}

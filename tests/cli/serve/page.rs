@@ -217,3 +217,81 @@ fn urlencode(s: &str) -> String {
 fn all_query(sets: &[String]) -> String {
     sets.iter().map(|s| format!("set={}", urlencode(s))).collect::<Vec<_>>().join("&")
 }
+
+/// The words of a shell line as `showCommand` quotes them: plain words, or `'…'` with `'\''` inside.
+fn shell_words(line: &str) -> Vec<String> {
+    let (mut words, mut word, mut quoted, mut any) = (Vec::new(), String::new(), false, false);
+    let mut chars = line.chars();
+    while let Some(c) = chars.next() {
+        match c {
+            '\'' => (quoted, any) = (!quoted, true),
+            '\\' if !quoted => (word, any) = (word + &chars.next().map(String::from).unwrap_or_default(), true),
+            ' ' if !quoted => {
+                if any {
+                    words.push(std::mem::take(&mut word));
+                }
+                any = false;
+            }
+            c => (word, any) = (word + &c.to_string(), true),
+        }
+    }
+    if any {
+        words.push(word);
+    }
+    words
+}
+
+#[test]
+fn download_scene_toml_is_the_scene_shown_and_copy_gives_its_compare_line() {
+    let served = Served::start(&["--set", "width=64", "--set", "height=48"]);
+    let b = Browser::start(1800, 1100);
+    b.goto(&format!("http://{}/?token={}", served.addr, served.token));
+    wait_settled(&b, "the first pair and its reference");
+    // Two changes: a value typed, and a vector that needs quoting on the command line.
+    b.type_into(&b.find(".ctl[data-key='bump.period'] input[type=text]"), "0.35");
+    b.wait_for("the typed period", 20.0, "return window.bumpmapPage.setsOf().includes('bump.period=0.35');");
+    b.type_into(&b.find(".ctl[data-key='light.position'] .part:nth-of-type(1) input[type=text]"), "-0.5");
+    b.wait_for("the light", 20.0, "return window.bumpmapPage.setsOf().some(s => s.startsWith('light.position=[-0.5'));");
+    wait_settled(&b, "the pair of both changes");
+    let page_sets = sets(&b);
+    assert_eq!(page_sets, ["light.position=[-0.5, 0.3, -2.9]", "bump.period=0.35"]);
+
+    // What the buttons hand over is caught where it leaves the page: the Blob the download link is made
+    // of (the browser's own download is not made), and the text given to the clipboard.
+    b.run(
+        "window.caught = {};
+         const create = URL.createObjectURL;
+         URL.createObjectURL = (blob) => { blob.text().then((t) => { window.caught.downloaded = t; }); return create(blob); };
+         HTMLAnchorElement.prototype.click = function () { window.caught.name = this.download; };
+         navigator.clipboard.writeText = (t) => { window.caught.copied = t; return Promise.resolve(); };",
+        json!([]),
+    );
+    b.click(&b.find("#download"));
+    let downloaded =
+        b.wait_for("the download", 20.0, "return window.caught.downloaded || null;").as_str().unwrap().to_string();
+    assert_eq!(b.run("return window.caught.name;", json!([])), json!("scene.toml"));
+    b.click(&b.find("#copy"));
+    let copied = b.wait_for("the copy", 5.0, "return window.caught.copied || null;").as_str().unwrap().to_string();
+    assert_eq!(
+        copied,
+        "bumpmap compare --set width=64 --set height=48 --set 'light.position=[-0.5, 0.3, -2.9]' \
+         --set bump.period=0.35 -o compare-out/"
+    );
+    assert_eq!(copied, text(&b, "#command"), "the line shown is the line copied");
+
+    // The downloaded file parses to the scene on screen: the server's, with the page's two changes.
+    let scene = bumpmap::scene::Scene::parse(&downloaded, "scene.toml", &[]).unwrap();
+    assert_eq!((scene.width, scene.height), (64, 48));
+    let shown = served.get(&format!("/api/scene?{}", all_query(&page_sets))).json();
+    assert_eq!(json!(bumpmap::scene::SceneIdentity::of(&scene).hex()), shown["sha256"], "{downloaded}");
+    assert_eq!(downloaded, shown["toml"].as_str().unwrap());
+    // And the copied line's scene is that file: `bumpmap scene` of its arguments prints it.
+    let words = shell_words(&copied);
+    assert_eq!(&words[..2], ["bumpmap", "compare"]);
+    let mut args = vec!["scene"];
+    args.extend(words[2..words.len() - 2].iter().map(String::as_str));
+    assert_eq!(&words[words.len() - 2..], ["-o", "compare-out/"]);
+    let o = bumpmap(&args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), downloaded, "bumpmap {args:?}");
+}
