@@ -20,6 +20,7 @@ pub const INDEX: Asset =
 pub const ASSETS: &[Asset] = &[
     Asset { name: "page.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("page.js") },
     Asset { name: "viewer.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("viewer.js") },
+    Asset { name: "fetch.js", content_type: "text/javascript; charset=utf-8", bytes: include_bytes!("fetch.js") },
 ];
 
 /// The asset called `name`.

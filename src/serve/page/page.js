@@ -168,8 +168,10 @@
   let playing = false;
   const controls = []; // {spec, table, row, show(values), set(value), msg}
   // Read by scripts/serve-latency: each pair's time from its change to the frame that drew it, and when.
-  // `parts`: for each pair drawn, when (after its change) its pixels had arrived, were on their canvases, were drawn.
-  const measure = { latencies: [], frames: [], parts: [] };
+  // `parts`: for each pair drawn, when (after its change) its request left, its first byte and all its pixels had
+  // arrived, they were on their canvases, and drawn.
+  // `requests`: each pair's answer: its Server-Timing entries, and the fetch's (first_byte, body, fetch).
+  const measure = { latencies: [], frames: [], parts: [], requests: [] };
   const changedAt = new Map(); // seq → performance.now() of its change
   let justShown = null; // the seq of the pair set on the viewer, until a frame draws it
   let justShownParts = null;
@@ -448,6 +450,34 @@
     return fetch(`${path}?${q}`, { cache: "no-store" });
   }
 
+  // The pairs come through a Worker (fetch.js): their bodies are read off this thread.
+  const fetcher = new Worker("/page/fetch.js");
+  const fetching = new Map(); // id → resolve
+  let fetchId = 0;
+  fetcher.onmessage = (event) => {
+    const resolve = fetching.get(event.data.id);
+    fetching.delete(event.data.id);
+    if (resolve) resolve(event.data);
+  };
+
+  /** `get` through the fetcher: {status, headers, bytes (a Uint8Array) or text, sent, firstByte, lastByte}. */
+  function getInWorker(path, q) {
+    const id = ++fetchId;
+    return new Promise((resolve, reject) => {
+      fetching.set(id, (answer) => {
+        if (answer.error) return reject(new Error(answer.error));
+        if (answer.bytes) answer.bytes = new Uint8Array(answer.bytes);
+        resolve(answer);
+      });
+      fetcher.postMessage({ id, url: `${path}?${q}`, timeOrigin: performance.timeOrigin });
+    });
+  }
+
+  /** A refusal the fetcher brought, as the Response `showRefusal` reads. */
+  function refusal(answer) {
+    return new Response(answer.text, { status: answer.status, headers: answer.headers });
+  }
+
   /**
    * The page's scene changed (`values`): a new seq. `resolved`: the server's answer for it is already here
    * (the editor posted it).
@@ -471,13 +501,16 @@
     changedAt.delete(s - 16);
     if (playing) markReferencePending();
     if (resolved) accept(s, sets, resolved, fromEditor);
-    else if (!playing) {
+    // The resolved scene (the controls, links and command line it updates; a refusal's message) is asked for
+    // once the pair is in: its answer and the page's work on it then keep off the pair's way to the screen.
+    const resolveScene = () => {
+      if (resolved || playing) return;
       get("/api/scene", query(sets)).then(async (r) => {
         if (s !== seq) return;
         if (r.status === 422) return showRefusal(r);
         if (r.ok) accept(s, sets, await r.json(), false);
       }).catch(() => {});
-    }
+    };
     // Once the pair is here the next state may go: the server renders it while this pair is drawn
     // (playing: the next frame; else a change made meanwhile).
     let answered = false;
@@ -490,17 +523,27 @@
     };
     // Both conventions in one answer, as raw RGBA (what `bumpmap render` writes, unencoded): no PNG to
     // decode on the page's thread, one request, both frames in flight on the GPU at once.
-    get("/render.rgba", `convention=both&${q}`).then(async (r) => {
-      if (r.status === 422 && playing) await showRefusal(r.clone());
-      if (!r.ok) return done(); // 409: superseded; 422: shown by /api/scene's answer
-      const timing = r.headers.get("Server-Timing");
-      const [w, h] = [Number(r.headers.get("X-Width")), Number(r.headers.get("X-Height"))];
-      const bytes = new Uint8Array(await r.arrayBuffer());
+    getInWorker("/render.rgba", `convention=both&${q}`).then(async (r) => {
+      if (r.status === 422 && playing) await showRefusal(refusal(r));
+      if (!r.bytes) {
+        // 409: superseded (the newer change asks); 422: shown by /api/scene's answer.
+        done();
+        if (r.status !== 409) resolveScene();
+        return;
+      }
+      const timing = r.headers["server-timing"];
+      const [w, h] = [Number(r.headers["x-width"]), Number(r.headers["x-height"])];
+      const bytes = r.bytes;
       const tFetched = performance.now();
       done();
+      measure.requests.push(Object.assign(serverTiming(timing), {
+        endpoint: "/render.rgba", fetch: r.lastByte - r.sent, first_byte: r.firstByte - r.sent, body: r.lastByte - r.firstByte,
+      }));
+      if (measure.requests.length > 1000) measure.requests.shift();
       const n = w * h * 4;
       if (bytes.length !== 2 * n) throw new Error(`/render.rgba: ${bytes.length} bytes for two ${w} × ${h} images`);
-      pairArrived(s, V.imageOfRgba(w, h, bytes.subarray(0, n)), V.imageOfRgba(w, h, bytes.subarray(n)), timing, tFetched);
+      pairArrived(s, V.imageOfRgba(w, h, bytes.subarray(0, n)), V.imageOfRgba(w, h, bytes.subarray(n)), timing, tFetched, r);
+      resolveScene();
     }).catch((e) => {
       done();
       setStatus(`the pair of change ${s}: ${e.message}`);
@@ -533,17 +576,27 @@
     showLinks();
   }
 
+  /** `Server-Timing` as {name: ms}. */
+  function serverTiming(header) {
+    const out = {};
+    for (const m of (header || "").matchAll(/([a-z]+);dur=([\d.]+)/g)) out[m[1]] = Number(m[2]);
+    return out;
+  }
+
   /** The pair of seq `s` arrived (both images), `tFetched` when its bytes were in: on screen unless a later one is. */
-  function pairArrived(s, local, eye, timing, tFetched) {
+  function pairArrived(s, local, eye, timing, tFetched, net) {
     if (s <= shownPair) return;
     shownPair = s;
     viewer.setImage("surface-local", local);
     viewer.setImage("eye", eye);
     justShown = s;
     const t0 = changedAt.get(s);
-    if (t0 !== undefined) justShownParts = { fetched: tFetched - t0, decoded: performance.now() - t0 };
-    const m = /render;dur=([\d.]+)/.exec(timing || "");
-    pairTiming = m ? `server: both rendered in ${Math.round(m[1])} ms` : "";
+    if (t0 !== undefined) {
+      justShownParts = { fetched: tFetched - t0, decoded: performance.now() - t0 };
+      if (net.sent) Object.assign(justShownParts, { requested: net.sent - t0, first_byte: net.firstByte - t0 });
+    }
+    const t = serverTiming(timing);
+    pairTiming = t.render !== undefined ? `server: both rendered in ${Math.round(t.render)} ms` : "";
   }
   const PLAY_AHEAD = 2; // pairs asked for at once while playing: the one drawn next, and the one after it
   let inFlight = 0; // pairs asked for and not yet answered
