@@ -3,7 +3,8 @@
 // columns are B, T, N, per fragment, and is lit in eye space. B and N are the
 // interpolated vertex frame, normalized, and T = h·cross(N, B) (as MikkTSpace
 // rebuilds its bitangent per pixel); a mesh whose frame is the same at every vertex
-// (a plane) passes it as a uniform instead (ConstantFrame). A normal map's normal
+// (a plane) passes it as a uniform instead (ConstantFrame), and when that frame is
+// the identity (IdentityFrame) there is nothing to convert. A normal map's normal
 // goes through the interpolated frame as it is, B and N unnormalized, T rebuilt
 // from them: MikkTSpace's rule, which is how the baker made the map (the vertex
 // shader normalized them per vertex). Lighting is two-sided: seen from behind, the
@@ -26,7 +27,9 @@ void main()
     vec3 N = ConstantFrame ? FrameN.xyz : (mikk ? ECNormal : normalize(ECNormal));
     vec3 B = ConstantFrame ? FrameS.xyz : (mikk ? SDirection.xyz : normalize(SDirection.xyz));
     float handedness = ConstantFrame ? FrameS.w : SDirection.w;
-    vec3 n = mat3(B, handedness * cross(N, B), N) * bumpNormal(TexCoord);
+    vec3 bump = bumpNormal(TexCoord);
+    // IdentityFrame (a ConstantFrame of x, y, z): the product would be bump itself.
+    vec3 n = IdentityFrame ? bump : mat3(B, handedness * cross(N, B), N) * bump;
     if (!ConstantFrame)      // an exact frame is orthonormal: it keeps n unit length
         n = normalize(n);
     if (mikk && !ConstantFrame)

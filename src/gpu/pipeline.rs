@@ -18,7 +18,7 @@ use std::collections::HashMap;
 
 /// How many specialization constants a key carries: constant_id `i` is
 /// `specialization[i]`, a 32-bit value (a `bool` is a VkBool32).
-pub(crate) const MAX_SPECIALIZATION: usize = 10;
+pub(crate) const MAX_SPECIALIZATION: usize = 11;
 
 /// A vertex attribute: shader location, format, byte offset in the vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

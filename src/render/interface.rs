@@ -55,6 +55,13 @@ pub const SPEC_COLOR_IMAGE: u32 = 8;
 /// so scenes that differ in their exponent share one pipeline.
 pub const SPEC_INTEGER_EXPONENT: u32 = 9;
 
+/// Whether the eye convention's constant frame (`ConstantFrame`) is exactly the
+/// identity in eye space (B = x, T = y, N = z: a plane under a model-view without
+/// rotation): the bump normal then is the eye-space normal as it is, and the
+/// fragment shader skips the 3×3 conversion, whose result would be the same
+/// (x·1 + y·0 + z·0 = x; only the sign of a zero can differ).
+pub const SPEC_IDENTITY_FRAME: u32 = 10;
+
 /// The largest specular exponent raised by squaring: 7 bits, at most 7 squarings
 /// and 7 products, each a select on the uniform's bit.
 pub const MAX_INTEGER_EXPONENT: u32 = 127;
@@ -97,4 +104,5 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_MAP_TWO_CHANNEL, "bool", "MapTwoChannel", "false"),
     (SPEC_COLOR_IMAGE, "bool", "ColorImage", "false"),
     (SPEC_INTEGER_EXPONENT, "bool", "IntegerExponent", "false"),
+    (SPEC_IDENTITY_FRAME, "bool", "IdentityFrame", "false"),
 ];

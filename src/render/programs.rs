@@ -154,6 +154,8 @@ pub(crate) fn pipeline_key(scene: &Scene, assets: &SceneAssets, variant: Variant
         // A frame that is the same at every vertex is a uniform, not three varyings
         // normalized per fragment (the surface-local convention uses it per vertex only).
         set(SPEC_CONSTANT_FRAME, super::uniforms::constant_frame(&scene.mesh).is_some() as u32);
+        // And when that frame is the identity, there is nothing to convert.
+        set(SPEC_IDENTITY_FRAME, super::uniforms::identity_eye_frame(scene) as u32);
     }
     PipelineKey { program: program(variant), specialization: spec, depth_test: needs_depth(&scene.mesh) }
 }
@@ -283,5 +285,24 @@ mod tests {
         let eye = pipeline_key(&scene, &SceneAssets::default(), Variant::EYE);
         assert!(eye.depth_test);
         assert_eq!(eye.specialization[SPEC_CONSTANT_FRAME as usize], 0);
+        assert_eq!(eye.specialization[SPEC_IDENTITY_FRAME as usize], 0);
+    }
+
+    #[test]
+    fn only_a_plane_without_rotation_or_mirroring_has_the_identity_frame() {
+        let identity = |rotate_deg: [f64; 3], scale: [f64; 3], variant| {
+            let mut scene = Scene::default_scene();
+            scene.mesh = MeshSpec::Plane { min: [-1.0; 2], max: [1.0; 2], subdivisions: 1 };
+            scene.model.translate = glam::DVec3::new(0.3, -0.2, -3.0);
+            scene.model.rotate_deg = rotate_deg.into();
+            scene.model.scale = scale.into();
+            pipeline_key(&scene, &SceneAssets::default(), variant).specialization[SPEC_IDENTITY_FRAME as usize]
+        };
+        assert_eq!(identity([0.0; 3], [1.0; 3], Variant::EYE), 1, "scenes/fullframe.toml's kind of plane");
+        assert_eq!(identity([0.0; 3], [2.0, 0.5, 1.0], Variant::EYE), 1, "a positive scale keeps the axes");
+        assert_eq!(identity([0.0; 3], [1.0; 3], Variant::SURFACE_LOCAL), 0, "surface-local has no eye frame");
+        assert_eq!(identity([0.0, 0.0, 90.0], [1.0; 3], Variant::EYE), 0, "B = (cos 90°, 1, 0) in f32");
+        assert_eq!(identity([1e-3, 0.0, 0.0], [1.0; 3], Variant::EYE), 0, "N tilted by 1e-3 degrees");
+        assert_eq!(identity([0.0; 3], [-1.0, 1.0, 1.0], Variant::EYE), 0, "mirrored: B = -x, handedness -1");
     }
 }

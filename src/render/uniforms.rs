@@ -128,12 +128,8 @@ impl Uniforms {
             integer_power: super::programs::integer_power(scene) as f32,
             ..Default::default()
         };
-        if let Some(frame) = constant_frame(&scene.mesh) {
-            // As vertex_frame.glsl computes it at each vertex.
-            let b = (DMat3::from_mat4(mv) * frame.tangent_s).normalize();
-            let n = (normal * frame.normal).normalize();
-            u.frame_s = vec4(b, u.model_view_handedness as f64);
-            u.frame_n = vec4(n, 0.0);
+        if let Some((frame_s, frame_n)) = eye_frame(scene) {
+            (u.frame_s, u.frame_n) = (frame_s, frame_n);
         }
         let time = |t: f64| t.rem_euclid(1.0) as f32;
         match scene.bump {
@@ -153,6 +149,26 @@ impl Uniforms {
         }
         u
     }
+}
+
+/// The uniforms `FrameS` and `FrameN` of a mesh with a [`constant_frame`]: its B
+/// (w: the handedness of (B, T, N)) and N in eye coordinates, as
+/// vertex_frame.glsl computes them at each vertex. `None` for curved meshes.
+fn eye_frame(scene: &Scene) -> Option<([f32; 4], [f32; 4])> {
+    let frame = constant_frame(&scene.mesh)?;
+    let mv = scene.model.matrix();
+    let normal = DMat3::from_mat4(mv).inverse().transpose();
+    let b = (DMat3::from_mat4(mv) * frame.tangent_s).normalize();
+    let n = (normal * frame.normal).normalize();
+    let handedness = if mv.determinant() < 0.0 { -1.0 } else { 1.0 };
+    Some((vec4(b, handedness), vec4(n, 0.0)))
+}
+
+/// Whether `scene`'s mesh has a constant frame that is, in the f32 uniforms the
+/// shaders read, exactly the identity in eye space: B = (1, 0, 0) with handedness
+/// +1 and N = (0, 0, 1), so T = h·N × B = (0, 1, 0) (the `IdentityFrame` variant).
+pub(crate) fn identity_eye_frame(scene: &Scene) -> bool {
+    eye_frame(scene) == Some(([1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 0.0]))
 }
 
 /// The model-space frame of a mesh whose frame is the same at every vertex: the
