@@ -8,8 +8,10 @@
 //! - loading a 1M-triangle `.glb` (positions, normals, UVs, tangents);
 //! - per frame at 1024², a 100k-triangle normal-mapped glTF plane (224×224 quads,
 //!   the shipped 128² normal map) against the procedural plane of
-//!   `scenes/fullframe.toml` (2 triangles), in the same full-frame view: each
-//!   `bumpmap::bench::run` (as `bumpmap bench`), one after the other in one run.
+//!   `scenes/fullframe.toml` (2 triangles) and the same ripple on a plane of as
+//!   many triangles, in the same full-frame view, each shader and the flat-colour
+//!   floor in wall and CPU time: each `bumpmap::bench::run` (as `bumpmap bench`),
+//!   one after the other in one run.
 //!
 //! Each figure is the fastest of 3 runs, in wall time and in the CPU time of the
 //! thread that ran it (what a single-threaded step costs, whatever else the machine
@@ -288,17 +290,28 @@ fn frame(quick: bool) {
             .unwrap_or_else(|e| panic!("{e}"))
             .expect("never asked to stop")
     };
-    let (a, b) = (time(&procedural), time(&mesh));
-    let median = |r: &bumpmap::bench::BenchReport, shader: &str| {
-        r.rows.iter().find(|row| row.shader == shader).map_or(f64::NAN, |row| row.median_ms)
+    // The same ripple on a plane of as many triangles as the mesh: what the
+    // triangles cost apart from the map.
+    let grid = sized(
+        bumpmap::scene::Scene::load(&root.join("scenes/fullframe.toml"), &[format!("mesh.subdivisions={cells}")])
+            .unwrap(),
+    );
+    let (a, b, c) = (time(&procedural), time(&mesh), time(&grid));
+    let row = |r: &bumpmap::bench::BenchReport, shader: &str| {
+        r.rows
+            .iter()
+            .find(|row| row.shader == shader)
+            .map_or((f64::NAN, f64::NAN), |row| (row.median_ms, row.median_cpu_ms))
     };
-    println!("per frame at {size}×{size} on {}, median ms:", a.device);
-    for shader in ["surface-local", "eye"] {
-        let (p, m) = (median(&a, shader), median(&b, shader));
+    let triangles = plane.indices.len() / 3;
+    println!("per frame at {size}×{size} on {}, median ms, wall / CPU (lavapipe's threads included):", a.device);
+    for shader in ["surface-local", "eye", "flat (floor)"] {
+        let ((pw, pc), (mw, mc), (gw, gc)) = (row(&a, shader), row(&b, shader), row(&c, shader));
         println!(
-            "  {shader}: procedural plane (2 triangles) {p:.2}, normal-mapped glTF plane ({} triangles) {m:.2}: {:.2}×",
-            plane.indices.len() / 3,
-            m / p
+            "  {shader}: procedural plane (2 triangles) {pw:.2} / {pc:.2}, normal-mapped glTF plane ({triangles} \
+             triangles) {mw:.2} / {mc:.2}: {:.2}× / {:.2}×; procedural plane of {triangles} triangles {gw:.2} / {gc:.2}",
+            mw / pw,
+            mc / pc
         );
     }
 }
