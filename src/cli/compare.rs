@@ -35,9 +35,8 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     super::check_memory(&bumpmap::memory::compare(&scene, args.ablate))?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     interrupt::set_hint(format!("nothing was written to {}", args.output.display()));
-    let mut renderer = Renderer::new(&options)?;
     let options_c = CompareOptions { ablate: args.ablate, truth: truth.as_ref() };
-    let mut comparison = compare::compare(&mut renderer, &scene, &options_c)?;
+    let (_renderer, mut comparison) = compare::compare_opening(|| Renderer::new(&options), &scene, &options_c)?;
     if let Some(other) = &args.across_drivers {
         let device = bumpmap::render::DeviceChoice::parse(other);
         let mut other = Renderer::new(&RendererOptions { device, ..options.clone() })

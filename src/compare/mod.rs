@@ -72,6 +72,8 @@
 
 pub mod sweep;
 
+use crate::asset::cache::{AssetCache, SceneAssets};
+use crate::asset::Limits;
 use crate::gpu::DeviceInfo;
 use crate::metrics::{self, LevelImage, Pair, PairMetrics};
 use crate::reference::{self, Reference, ReferenceError, ReferenceOptions};
@@ -369,16 +371,66 @@ pub struct Comparison {
 
 /// Renders `scene` in both conventions (and with `options.ablate` the attribution's
 /// steps) on `renderer`, renders the exact reference (its own, or `options.truth`'s)
-/// with the assets the renderer drew, and compares them.
+/// with the assets the renderer drew, and compares them. The reference is computed
+/// on another thread while the GPU frames render (pipeline creation and the frames'
+/// waits leave a core free on a CPU device).
 pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions) -> Result<Comparison, CompareError> {
-    if let Some(truth) = options.truth {
-        if (truth.width, truth.height) != (scene.width, scene.height) {
-            return Err(CompareError::TruthSize {
-                truth: [truth.width, truth.height],
-                scene: [scene.width, scene.height],
-            });
+    check_truth(scene, options)?;
+    let own = renderer.scene_assets(scene).map_err(RenderError::from)?;
+    let truth = options.truth.map(|t| renderer.scene_assets(t)).transpose().map_err(RenderError::from)?;
+    let (rendered, references) = std::thread::scope(|s| {
+        let exact = s.spawn(|| references(scene, &own, truth.as_ref(), options));
+        let rendered = render(renderer, scene, options);
+        (rendered, exact.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+    });
+    let ((rendered, gpu_ms), (references, reference_ms)) = (rendered?, references?);
+    let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
+    measure(scene, rendered, references, DeviceSummary::from_info(renderer.device_info()), timings)
+}
+
+/// [`compare`] on the renderer that `open` makes, opened while the reference is
+/// computed: opening a device (loading its driver) and the reference then share the
+/// cores instead of taking turns. The assets are loaded first, once, for both: the
+/// renderer gets their cache ([`Renderer::adopt_assets`]). Returns the renderer too.
+pub fn compare_opening(
+    open: impl FnOnce() -> Result<Renderer, RenderError>,
+    scene: &Scene,
+    options: &CompareOptions,
+) -> Result<(Renderer, Comparison), CompareError> {
+    check_truth(scene, options)?;
+    let mut cache = AssetCache::new(Limits::default());
+    let own = cache.assets(scene).map_err(RenderError::from)?;
+    let truth = options.truth.map(|t| cache.assets(t)).transpose().map_err(RenderError::from)?;
+    let (rendered, references) = std::thread::scope(|s| {
+        let exact = s.spawn(|| references(scene, &own, truth.as_ref(), options));
+        let rendered = open().map(|mut renderer| {
+            renderer.adopt_assets(cache);
+            let rendered = render(&mut renderer, scene, options);
+            (renderer, rendered)
+        });
+        (rendered, exact.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+    });
+    let (renderer, rendered) = rendered?;
+    let ((rendered, gpu_ms), (references, reference_ms)) = (rendered?, references?);
+    let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
+    let device = DeviceSummary::from_info(renderer.device_info());
+    let comparison = measure(scene, rendered, references, device, timings)?;
+    Ok((renderer, comparison))
+}
+
+/// Refuses a truth of another size than the scene's.
+fn check_truth(scene: &Scene, options: &CompareOptions) -> Result<(), CompareError> {
+    match options.truth {
+        Some(truth) if (truth.width, truth.height) != (scene.width, scene.height) => {
+            Err(CompareError::TruthSize { truth: [truth.width, truth.height], scene: [scene.width, scene.height] })
         }
+        _ => Ok(()),
     }
+}
+
+/// The GPU frames [`compare`] needs (both conventions; with `options.ablate` the
+/// attribution's steps too), and the milliseconds they took.
+fn render(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions) -> Result<(Rendered, f64), CompareError> {
     let steps = gpu_steps(scene);
     let mut variants = vec![Variant::SURFACE_LOCAL, Variant::EYE];
     if options.ablate {
@@ -388,24 +440,30 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
     let mut images = Vec::with_capacity(variants.len());
     renderer_stream(renderer, scene, &variants, &mut images)?;
     let gpu_ms = start.elapsed().as_secs_f64() * 1e3;
-
-    let start = Instant::now();
-    let mut exact_of = |scene: &Scene| -> Result<Reference, CompareError> {
-        let assets = renderer.scene_assets(scene).map_err(RenderError::from)?;
-        Ok(reference::render_with(scene, &assets, &ReferenceOptions::default())?)
-    };
-    // The scene's own reference, unless only the truth's is needed.
-    let own = if options.truth.is_none() || options.ablate { Some(exact_of(scene)?) } else { None };
-    let truth = options.truth.map(&mut exact_of).transpose()?;
-    let reference_ms = start.elapsed().as_secs_f64() * 1e3;
-
     let mut images = images.into_iter();
     let (surface_local, eye) = (images.next().expect("rendered"), images.next().expect("rendered"));
-    let rendered =
-        Rendered { surface_local, eye, steps: options.ablate.then(|| steps.iter().copied().zip(images).collect()) };
-    let references = References { own, truth: options.truth.cloned().zip(truth) };
-    let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
-    measure(scene, rendered, references, DeviceSummary::from_info(renderer.device_info()), timings)
+    let steps = options.ablate.then(|| steps.iter().copied().zip(images).collect());
+    Ok((Rendered { surface_local, eye, steps }, gpu_ms))
+}
+
+/// The exact references [`compare`] measures against, from the scene's assets (and
+/// the truth's), and the milliseconds they took.
+fn references(
+    scene: &Scene,
+    own: &SceneAssets,
+    truth_assets: Option<&SceneAssets>,
+    options: &CompareOptions,
+) -> Result<(References, f64), CompareError> {
+    let start = Instant::now();
+    let exact =
+        |scene: &Scene, assets: &SceneAssets| reference::render_with(scene, assets, &ReferenceOptions::default());
+    // The scene's own reference, unless only the truth's is needed.
+    let own = if options.truth.is_none() || options.ablate { Some(exact(scene, own)?) } else { None };
+    let truth = match (options.truth, truth_assets) {
+        (Some(truth), Some(assets)) => Some((truth.clone(), exact(truth, assets)?)),
+        _ => None,
+    };
+    Ok((References { own, truth }, start.elapsed().as_secs_f64() * 1e3))
 }
 
 /// The GPU images of a scene, rendered by the caller, for [`measure`].
@@ -450,24 +508,38 @@ pub fn measure(
     let start = Instant::now();
     let Rendered { surface_local, eye, steps } = rendered;
     let References { own, truth } = references;
-    let (local_levels, eye_levels) = (LevelImage::from_rgba(&surface_local), LevelImage::from_rgba(&eye));
-    let (truth_scene, reference) = match (truth, &own) {
-        (Some((truth_scene, reference)), _) => (Some(truth_scene), reference),
-        (None, Some(own)) => (None, own.clone()),
+    // Without a truth the scene's own reference is what everything is measured
+    // against: moved, not copied (`own` stays for the attribution only with a truth).
+    let (truth_scene, reference, own) = match (truth, own) {
+        (Some((truth_scene, reference)), own) => (Some(truth_scene), reference, own),
+        (None, Some(own)) => (None, own, None),
         (None, None) => panic!("measure: neither the scene's own reference nor a truth"),
     };
-    let exact = LevelImage::from_reference(&reference);
+    // The three images' levels, then the three pairs, each set in parallel (the
+    // same sums in the same order as one after the other).
+    let ((local_levels, eye_levels), exact) = rayon::join(
+        || rayon::join(|| LevelImage::from_rgba(&surface_local), || LevelImage::from_rgba(&eye)),
+        || LevelImage::from_reference(&reference),
+    );
+    let (local_vs_exact, (eye_vs_exact, local_vs_eye)) = rayon::join(
+        || metrics::compare(&local_levels, &exact),
+        || rayon::join(|| metrics::compare(&eye_levels, &exact), || metrics::compare(&local_levels, &eye_levels)),
+    );
     let pairs = Pairs {
-        surface_local_vs_reference: metrics::compare(&local_levels, &exact)?,
-        eye_vs_reference: metrics::compare(&eye_levels, &exact)?,
-        surface_local_vs_eye: metrics::compare(&local_levels, &eye_levels)?,
+        surface_local_vs_reference: local_vs_exact?,
+        eye_vs_reference: eye_vs_exact?,
+        surface_local_vs_eye: local_vs_eye?,
     };
     let ablation = match steps {
         Some(steps) => {
-            let own =
-                LevelImage::from_reference(own.as_ref().expect("the attribution needs the scene's own reference"));
+            let own_levels = match (&own, &truth_scene) {
+                (Some(own), _) => Some(LevelImage::from_reference(own)),
+                (None, None) => None,
+                (None, Some(_)) => panic!("the attribution needs the scene's own reference"),
+            };
+            let own = own_levels.as_ref().unwrap_or(&exact);
             let truth = truth_scene.as_ref().map(|_| &exact);
-            let chain = Chain { local: &local_levels, eye: &eye_levels, own: &own, truth };
+            let chain = Chain { local: &local_levels, eye: &eye_levels, own, truth };
             Some(attribute(scene, &chain, steps)?)
         }
         None => None,

@@ -250,6 +250,13 @@ impl Renderer {
         &self.assets
     }
 
+    /// Takes `cache` as this renderer's asset cache (in place of its own): assets
+    /// loaded before the device was opened ([`crate::compare::compare_opening`]'s
+    /// reference) are then not loaded again.
+    pub fn adopt_assets(&mut self, cache: AssetCache) {
+        self.assets = cache;
+    }
+
     /// `scene`'s assets as this renderer draws them (loaded once, from its cache):
     /// what the CPU reference of a compared scene samples.
     pub fn scene_assets(&mut self, scene: &Scene) -> Result<SceneAssets, AssetError> {

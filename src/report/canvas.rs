@@ -33,7 +33,9 @@ impl Canvas {
     /// A canvas filled with `background`.
     pub fn new(width: u32, height: u32, background: Rgb) -> Canvas {
         super::register_font();
-        let rgb = background.iter().copied().cycle().take(width as usize * height as usize * 3).collect();
+        // slice::repeat copies by doubling: a 1800×1340 sheet's 7 MB in about a
+        // millisecond, where a cycled iterator took tens.
+        let rgb = background.repeat(width as usize * height as usize);
         Canvas { width, height, rgb }
     }
 

@@ -414,6 +414,17 @@ fn heatmap_title(kind: PairKind) -> &'static str {
 /// shared scale, the scene and the device; with an attribution, its bar chart.
 /// Laid out by [`SheetLayout`].
 pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError> {
+    sheet_with(c, name, &color_maps(c))
+}
+
+/// Each pair's difference map in colour ([`heatmap::map_image`]), in
+/// [`PairKind::ALL`] order: what the heatmap files, the sheet and the page show.
+fn color_maps(c: &Comparison) -> [image::RgbImage; 3] {
+    PairKind::ALL.map(|k| heatmap::map_image(&c.pairs.get(k).map))
+}
+
+/// [`sheet`] with the pairs' coloured maps made already.
+fn sheet_with(c: &Comparison, name: &str, maps: &[image::RgbImage; 3]) -> Result<image::RgbImage, ReportError> {
     let text = sheet_text(c, name);
     let probe = Canvas::new(1, 1, PAPER);
     let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));
@@ -428,9 +439,9 @@ pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError>
     for (i, img) in images.iter().enumerate() {
         canvas.blit(&heatmap::fit(img, layout.shown, true), layout.images[i].x, layout.images[i].y);
     }
-    for (i, kind) in PairKind::ALL.into_iter().enumerate() {
+    for (i, map) in maps.iter().enumerate() {
         let r = layout.images[3 + i];
-        canvas.blit(&heatmap::fit(&heatmap::map_image(&c.pairs.get(kind).map), layout.shown, false), r.x, r.y);
+        canvas.blit(&heatmap::fit(map, layout.shown, false), r.x, r.y);
     }
     match layout.scale {
         ScalePlace::Beside(r) => heatmap::draw_scale(&mut canvas, r.x, r.y, r.h)?,
@@ -533,20 +544,67 @@ pub fn ablation_html(a: &Ablation) -> String {
 /// steps), bumpmap's three heatmaps at the render's own size, each pixel's exact
 /// `(s, t)`, and `metrics.json` for the table.
 pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
+    let pngs = images(c).iter().map(|(_, img)| encode_rgba(img)).collect::<Vec<_>>();
+    let maps = color_maps(c).map(|map| encode_rgb(&map, 1));
+    viewer_data_with(c, name, &pngs, &maps, st_map(c))
+}
+
+/// The images a comparison writes and shows, with their files' names, in order:
+/// the surface-local, eye and reference images, then the attribution's steps.
+fn images(c: &Comparison) -> Vec<(String, &image::RgbaImage)> {
+    let mut images = vec![
+        ("surface-local.png".to_string(), &c.surface_local),
+        ("eye.png".to_string(), &c.eye),
+        ("reference.png".to_string(), &c.reference.image),
+    ];
+    if let Some(a) = &c.ablation {
+        images.extend(a.images.iter().map(|(step, img)| (ablation_file(*step), img)));
+    }
+    images
+}
+
+/// An RGBA image as its file holds it ([`crate::png_io::write_rgba`]'s encoding),
+/// which is also what the page embeds ([`viewer::png_base64`]).
+fn encode_rgba(img: &image::RgbaImage) -> Vec<u8> {
+    encode(&crate::png_io::Pixels::rgba(img), crate::png_io::PngOptions::default().level)
+}
+
+/// An RGB image as a PNG at compression `level`, no record.
+fn encode_rgb(img: &image::RgbImage, level: u8) -> Vec<u8> {
+    encode(&crate::png_io::Pixels::rgb(img), level)
+}
+
+fn encode(pixels: &crate::png_io::Pixels<'_>, level: u8) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    crate::png_io::encode_png(&mut bytes, pixels, level, &Default::default()).expect("encoding an image into memory");
+    bytes
+}
+
+/// The page's `(s, t)` map, when the scene has one.
+fn st_map(c: &Comparison) -> Option<viewer::EmbeddedSt> {
+    let st = crate::reference::surface_params(&c.scene).ok()?;
+    Some(viewer::embed_st(c.scene.width, c.scene.height, &st))
+}
+
+/// [`viewer_data`] from the images' PNGs (in [`images`] order), the coloured maps'
+/// PNGs (in [`PairKind::ALL`] order) and the `(s, t)` map, made already.
+fn viewer_data_with(
+    c: &Comparison,
+    name: &str,
+    pngs: &[Vec<u8>],
+    maps: &[Vec<u8>; 3],
+    st: Option<viewer::EmbeddedSt>,
+) -> viewer::Data {
     let mut slots = vec![
         Slot::new("surface-local", IMAGE_TITLES[0], "surface-local", true),
         Slot::new("eye", IMAGE_TITLES[1], "eye", true),
         Slot::new("reference", IMAGE_TITLES[2], "reference", true),
     ];
-    let mut images = vec![
-        ("surface-local".to_string(), &c.surface_local),
-        ("eye".into(), &c.eye),
-        ("reference".into(), &c.reference.image),
-    ];
+    let mut ids = vec!["surface-local".to_string(), "eye".into(), "reference".into()];
     let mut modes = Mode::comparison();
     if let Some(a) = &c.ablation {
         let mut steps = vec!["surface-local".to_string()];
-        for (step, img) in &a.images {
+        for (step, _) in &a.images {
             let id = format!("ablation-{}", step.number());
             slots.push(Slot::new(
                 &id,
@@ -554,7 +612,7 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
                 &format!("step {}", step.number()),
                 false,
             ));
-            images.push((id.clone(), img));
+            ids.push(id.clone());
             steps.push(id);
         }
         steps.push("reference".into());
@@ -568,12 +626,13 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
         })
         .to_vec();
     let mut data = viewer::Data::new(slots, pairs, modes);
-    data.images = images.into_iter().map(|(id, img)| Embedded { id, png: viewer::rgba_base64(img) }).collect();
+    data.images = ids.into_iter().zip(pngs).map(|(id, png)| Embedded { id, png: viewer::base64(png) }).collect();
     data.heatmaps = PairKind::ALL
-        .map(|k| Embedded { id: k.key().into(), png: viewer::rgb_base64(&heatmap::map_image(&c.pairs.get(k).map)) })
-        .to_vec();
-    data.st =
-        crate::reference::surface_params(&c.scene).ok().map(|st| viewer::embed_st(c.scene.width, c.scene.height, &st));
+        .iter()
+        .zip(maps)
+        .map(|(k, png)| Embedded { id: k.key().into(), png: viewer::base64(png) })
+        .collect();
+    data.st = st;
     data.metrics = Some(metrics_json(c, name));
     data
 }
@@ -594,6 +653,11 @@ const COMPARE_INIT: &str = r#"  document.getElementById("metrics-table").append(
 /// the files beside it and the scene. It opens from disk: the viewer's images are
 /// in the page.
 pub fn html(c: &Comparison, name: &str) -> String {
+    html_with(c, name, &viewer_data(c, name))
+}
+
+/// [`html`] around the viewer's data, made already.
+fn html_with(c: &Comparison, name: &str, data: &viewer::Data) -> String {
     let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
     let mut body = format!(
         "<h1>bumpmap compare · {}</h1>\n<p>{}×{} · {}</p>\n<p class=\"dim\">GPU: {} · scene sha256 {hash}</p>\n",
@@ -603,7 +667,7 @@ pub fn html(c: &Comparison, name: &str) -> String {
         escape(&scene_summary(&c.scene)),
         escape(&c.device.describe()),
     );
-    body += &viewer::element("viewer", &viewer_data(c, name), COMPARE_INIT);
+    body += &viewer::element("viewer", data, COMPARE_INIT);
     body += &viewer::script_element();
     body += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
     body += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
@@ -703,42 +767,48 @@ pub fn ablation_table(a: &Ablation) -> String {
 
 /// Writes every file of a comparison into `dir` (a staging folder: see
 /// [`crate::output::StagedDir`]); returns their paths.
+///
+/// Each piece is made once and the independent ones in parallel: an image's PNG is
+/// its file's bytes and the page's embedded copy, each pair's coloured map serves
+/// its heatmap file, the sheet and the page, and the sheet (the longest piece: a
+/// zlib level-6 PNG of about 1800×1340) is drawn and encoded while the rest is made.
 pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    let mut written = Vec::new();
-    let mut png = |file: &str, img: &image::RgbaImage| -> Result<(), ReportError> {
-        let path = dir.join(file);
-        crate::png_io::write_rgba(&path, img)?;
-        written.push(path);
-        Ok(())
-    };
-    png("surface-local.png", &c.surface_local)?;
-    png("eye.png", &c.eye)?;
-    png("reference.png", &c.reference.image)?;
-    if let Some(a) = &c.ablation {
-        for (step, img) in &a.images {
-            png(&ablation_file(*step), img)?;
-        }
-    }
+    let images = images(c);
+    let maps = color_maps(c);
     // The sheet is the file people keep (docs/): zlib's default level (6) makes it
-    // about half the size of the fast setting (1) the other images use.
-    let rgb_png = |file: &str, img: &image::RgbImage, level: u8| -> Result<PathBuf, ReportError> {
+    // about 60% of the size of the fast setting (1) the other images use.
+    let (sheet_png, rest) = rayon::join(
+        || sheet_with(c, name, &maps).map(|img| encode_rgb(&img, 6)),
+        || -> Result<_, ReportError> {
+            let (pngs, (map_pngs, heatmaps)) = rayon::join(
+                || images.iter().map(|(_, img)| encode_rgba(img)).collect::<Vec<_>>(),
+                || {
+                    let map_pngs = [0, 1, 2].map(|i| encode_rgb(&maps[i], 1));
+                    let heatmaps = maps.iter().map(|m| heatmap::framed(m).map(|h| encode_rgb(&h, 1)));
+                    (map_pngs, heatmaps.collect::<Result<Vec<_>, _>>())
+                },
+            );
+            let heatmaps = heatmaps?;
+            let json = serde_json::to_string_pretty(&metrics_json(c, name))
+                .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
+            let page = html_with(c, name, &viewer_data_with(c, name, &pngs, &map_pngs, st_map(c)));
+            Ok((pngs, heatmaps, json, page))
+        },
+    );
+    let (sheet_png, (pngs, heatmaps, json, page)) = (sheet_png?, rest?);
+    let mut files: Vec<(String, &[u8])> =
+        images.iter().map(|(file, _)| file.clone()).zip(pngs.iter().map(Vec::as_slice)).collect();
+    files.extend(PairKind::ALL.iter().map(|k| k.heatmap_file().to_string()).zip(heatmaps.iter().map(Vec::as_slice)));
+    files.push(("compare.png".into(), &sheet_png));
+    let json = json + "\n";
+    files.push(("metrics.json".into(), json.as_bytes()));
+    files.push(("index.html".into(), page.as_bytes()));
+    let mut written = Vec::with_capacity(files.len());
+    for (file, bytes) in files {
         let path = dir.join(file);
-        let options = crate::png_io::PngOptions { level, ..Default::default() };
-        crate::png_io::write_png(&path, &crate::png_io::Pixels::rgb(img), &options, &Default::default())?;
-        Ok(path)
-    };
-    for kind in PairKind::ALL {
-        written.push(rgb_png(kind.heatmap_file(), &heatmap::heatmap(&c.pairs.get(kind).map)?, 1)?);
+        crate::output::write_file(&path, bytes)?;
+        written.push(path);
     }
-    written.push(rgb_png("compare.png", &sheet(c, name)?, 6)?);
-    let json = serde_json::to_string_pretty(&metrics_json(c, name))
-        .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
-    let path = dir.join("metrics.json");
-    crate::output::write_file(&path, (json + "\n").as_bytes())?;
-    written.push(path);
-    let path = dir.join("index.html");
-    crate::output::write_file(&path, html(c, name).as_bytes())?;
-    written.push(path);
     Ok(written)
 }
 

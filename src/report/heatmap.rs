@@ -39,15 +39,22 @@ pub fn color(levels: f64) -> Rgb {
     [c.r, c.g, c.b]
 }
 
-/// The map as an image.
+/// The map as an image, its rows coloured in parallel (each pixel's colour is a
+/// spline evaluation: 20 ms a 512² map on one core).
 pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
-    image::RgbImage::from_fn(map.width, map.height, |x, y| {
-        image::Rgb(match map.pixels[(y * map.width + x) as usize] {
-            PixelDifference::Outside => OUTSIDE,
-            PixelDifference::Mismatch => MISMATCH,
-            PixelDifference::Value(v) => color(v),
-        })
-    })
+    use rayon::prelude::*;
+    let width = map.width as usize;
+    let mut rgb = vec![0u8; width * map.height as usize * 3];
+    rgb.par_chunks_mut((width * 3).max(1)).zip(map.pixels.par_chunks(width.max(1))).for_each(|(line, pixels)| {
+        for (out, pixel) in line.chunks_exact_mut(3).zip(pixels) {
+            out.copy_from_slice(&match *pixel {
+                PixelDifference::Outside => OUTSIDE,
+                PixelDifference::Mismatch => MISMATCH,
+                PixelDifference::Value(v) => color(v),
+            });
+        }
+    });
+    image::RgbImage::from_raw(map.width, map.height, rgb).expect("width × height × 3 bytes")
 }
 
 /// The labelled ticks of the scale bar, in levels.
@@ -185,7 +192,13 @@ pub fn fit(img: &image::RgbImage, size: (u32, u32), smooth: bool) -> image::RgbI
 /// (never resampled, so a single-pixel error is a pixel of the file), with the scale
 /// bar to its right, or under it when the map is shorter than the upright bar.
 pub fn heatmap(map: &DifferenceMap) -> Result<image::RgbImage, ReportError> {
-    let (w, h) = (map.width, map.height);
+    framed(&map_image(map))
+}
+
+/// [`heatmap`] of a map already coloured by [`map_image`] (for callers that show
+/// the coloured map elsewhere too).
+pub fn framed(map: &image::RgbImage) -> Result<image::RgbImage, ReportError> {
+    let (w, h) = map.dimensions();
     let mut canvas;
     if h >= SCALE_MIN_HEIGHT {
         canvas = Canvas::new(w + SCALE_WIDTH + 8, h, PAPER);
@@ -195,7 +208,7 @@ pub fn heatmap(map: &DifferenceMap) -> Result<image::RgbImage, ReportError> {
         canvas = Canvas::new(width, h + 12 + SCALE_ACROSS_HEIGHT, PAPER);
         draw_scale_across(&mut canvas, 4, h + 12, width - 8)?;
     }
-    canvas.blit(&map_image(map), 0, 0);
+    canvas.blit(map, 0, 0);
     Ok(canvas.into_image())
 }
 

@@ -230,8 +230,10 @@ pub fn rgb_base64(image: &image::RgbImage) -> String {
 pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
     // One write of the whole map: flate2 zero-fills its output's spare capacity on
     // every write, so 4-byte writes cost far more than the compression (0.4 s at 512²).
+    // Level 2: zlib-rs's level 1 (its quick strategy) leaves the default scene's map at
+    // 602 KB, level 2 at 469 KB in 22 ms instead of 14, level 6 at 469 KB in 58 ms.
     let raw: Vec<u8> = st.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
-    let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::fast());
+    let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::new(2));
     z.write_all(&raw).expect("into memory");
     EmbeddedSt { width, height, zlib_f32: base64(&z.finish().expect("into memory")) }
 }
