@@ -771,14 +771,15 @@ pub fn ablation_table(a: &Ablation) -> String {
 /// Each piece is made once and the independent ones in parallel: an image's PNG is
 /// its file's bytes and the page's embedded copy, each pair's coloured map serves
 /// its heatmap file, the sheet and the page, and the sheet (the longest piece: a
-/// zlib level-6 PNG of about 1800×1340) is drawn and encoded while the rest is made.
+/// zlib level-3 PNG of about 1800×1340) is drawn and encoded while the rest is made.
 pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let images = images(c);
     let maps = color_maps(c);
-    // The sheet is the file people keep (docs/): zlib's default level (6) makes it
-    // about 60% of the size of the fast setting (1) the other images use.
+    // The sheet is the file people keep (docs/): zlib level 3 (zlib-rs, adaptive
+    // filters) makes the default scene's 751 KB where the fast setting (1) the
+    // other images use makes 1227 KB, and level 6 707 KB in 2.5 times the CPU.
     let (sheet_png, rest) = rayon::join(
-        || sheet_with(c, name, &maps).map(|img| encode_rgb(&img, 6)),
+        || sheet_with(c, name, &maps).map(|img| encode_rgb(&img, 3)),
         || -> Result<_, ReportError> {
             let (pngs, (map_pngs, heatmaps)) = rayon::join(
                 || images.iter().map(|(_, img)| encode_rgba(img)).collect::<Vec<_>>(),
