@@ -271,3 +271,33 @@ fn on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_an
     assert_within(share(a, "exact-frame"), 0.02, 0.045, "share of the exact frame");
     assert_within(share(a, "exact-geometry"), 0.70, 0.77, "share of the exact geometry");
 }
+
+on_each_driver!(compare_opening_measures_what_compare_does_and_the_renderer_keeps_the_assets_it_was_handed);
+fn compare_opening_measures_what_compare_does_and_the_renderer_keeps_the_assets_it_was_handed(driver: Driver) {
+    use bumpmap::asset::cache::AssetCache;
+    use std::sync::Arc;
+    // scenes/tiles-obj.toml (an OBJ mesh and a normal map: two files), 96², with the
+    // attribution: the device opened while the reference is computed gives the same
+    // images and numbers as an open renderer.
+    let s = load("scenes/tiles-obj.toml", &["width=96", "height=96"]);
+    let options = CompareOptions { ablate: true, truth: None };
+    let (mut opened, c) =
+        compare::compare_opening(|| Ok(renderer(driver)), &s, &options).unwrap_or_else(|e| panic!("{e}"));
+    let again = run(&mut renderer(driver), &s, true);
+    assert_eq!((&c.surface_local, &c.eye), (&again.surface_local, &again.eye));
+    assert_eq!(c.reference.levels, again.reference.levels);
+    for kind in PairKind::ALL {
+        assert_eq!(c.pairs.metrics(kind), again.pairs.metrics(kind), "{kind:?}");
+    }
+    assert_eq!(c.ablation.as_ref().map(|a| &a.steps), again.ablation.as_ref().map(|a| &a.steps));
+    // The renderer's cache holds the scene's two files, each decoded once.
+    assert_eq!(opened.assets().loads(), 2);
+    // A cache handed over is the one the renderer draws from: the same mesh, not a
+    // second load of the file.
+    let mut cache = AssetCache::new(Default::default());
+    let mesh = cache.assets(&s).unwrap().mesh.expect("a mesh file");
+    opened.adopt_assets(cache);
+    opened.render(&s).unwrap_or_else(|e| panic!("{e}"));
+    assert!(Arc::ptr_eq(&opened.scene_assets(&s).unwrap().mesh.expect("a mesh file"), &mesh));
+    assert_eq!(opened.assets().loads(), 2);
+}
