@@ -8,7 +8,8 @@
 //! output is written), 2 an error of the run itself (bad arguments, outputs that
 //! collide or cannot be written, the suite folder or its `regress.toml`
 //! unreadable, the rendering stopped: the caller prints it), 130/143 when
-//! interrupted after the scene being written.
+//! interrupted after the scene being written (the summary, report and JUnit still
+//! written, the scenes without a verdict marked not run).
 
 use super::{interrupt, Outcome};
 use anyhow::{Context as _, Result};
@@ -95,7 +96,8 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     let mut html = args.report.as_ref().map(|_| HtmlReport::new());
     let mut done = 0;
     let mut written = 0;
-    let run_options = RunOptions { update, out_dir: args.out.clone() };
+    let mut last_progress = String::new();
+    let run_options = RunOptions { stop: interrupt::stopping, ..RunOptions::new(update, args.out.clone()) };
     if update.is_none() {
         interrupt::set_hint("no golden was written (no --update)");
     }
@@ -116,6 +118,7 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
                 // The line says "wrote NAME.png (why)".
                 Status::Written(_) => "UPDATED",
                 Status::Error => "ERROR  ",
+                Status::NotRun => "NOT RUN",
             };
             bar.suspend(|| {
                 println!("{mark} {}", case.line());
@@ -135,9 +138,11 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
             ),
             None => format!("{done} of {scenes} checked; no golden was written (no --update)"),
         };
-        // What a hard stop in the middle of the next scene says, too.
+        // What a hard stop in the middle of the next scene says. A signal between
+        // scenes stops the run through `stop`: the outputs are still written.
         interrupt::set_hint(progress.clone());
-        interrupt::check(|| progress)
+        last_progress = progress;
+        Ok(())
     })?;
     bar.finish_and_clear();
 
@@ -164,6 +169,12 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     print_hints(&report, &args);
     if !unwritten.is_empty() {
         anyhow::bail!("{}", unwritten.join("\n"));
+    }
+    if report.interrupted {
+        let not_run = bumpmap::report::count(report.count(Status::NotRun), "scene");
+        interrupt::check(|| {
+            format!("{last_progress}; {not_run} not run, marked so in the summary (and the report and JUnit, if asked for)")
+        })?;
     }
     if let Some(why) = &report.stopped {
         anyhow::bail!("the rendering stopped, so the scenes after it have no verdict: {why}");

@@ -42,6 +42,12 @@ pub fn junit_xml(report: &RunReport) -> Result<String, quick_junit::SerializeErr
                 status.set_description(details(case));
                 status
             }
+            Status::NotRun => {
+                let mut status = TestCaseStatus::skipped();
+                status.set_message(case.line());
+                status.set_type("interrupted");
+                status
+            }
             Status::Passed | Status::Written(_) => TestCaseStatus::success(),
         };
         let mut test = TestCase::new(case.name.clone(), status);

@@ -97,6 +97,17 @@ pub struct RunOptions {
     pub update: Option<UpdateMode>,
     /// Where the failures' artifacts and `summary.txt` go; never inside the suite.
     pub out_dir: PathBuf,
+    /// Asked after each scene's verdict: true once the run should stop (an
+    /// interrupt). The scenes without a verdict are then [`Status::NotRun`] and the
+    /// report is [`RunReport::interrupted`].
+    pub stop: fn() -> bool,
+}
+
+impl RunOptions {
+    /// `update` into `out_dir`, never stopping early.
+    pub fn new(update: Option<UpdateMode>, out_dir: PathBuf) -> RunOptions {
+        RunOptions { update, out_dir, stop: || false }
+    }
 }
 
 /// What became of one scene.
@@ -114,6 +125,8 @@ pub enum Status {
     /// tolerance, mask, asset or golden cannot be used, or an artifact or golden
     /// could not be written ([`CaseResult::errors`] says which, naming the file).
     Error,
+    /// The run was interrupted before the scene got its verdict (JUnit `<skipped>`).
+    NotRun,
 }
 
 /// The numbers of one comparison with the golden.
@@ -292,6 +305,7 @@ impl CaseResult {
                 parts
             }
             Status::Missing => vec![format!("no golden ({} does not exist)", self.golden_path.display())],
+            Status::NotRun => vec![NOT_RUN.to_string()],
             Status::Written(reason) => {
                 let why = match reason {
                     WriteReason::Failed | WriteReason::FailsOnThisDriver => {
@@ -340,6 +354,9 @@ pub struct RunReport {
     /// device): the scenes not rendered are errors saying so, and the run is an
     /// error (exit status 2) once its outputs are written.
     pub stopped: Option<String>,
+    /// Whether [`RunOptions::stop`] stopped the run: the scenes without a verdict
+    /// are [`Status::NotRun`].
+    pub interrupted: bool,
 }
 
 impl RunReport {
@@ -377,6 +394,9 @@ impl RunReport {
             0 => {}
             1 => s += ", 1 error (could not run)",
             n => s += &format!(", {n} errors (could not run)"),
+        }
+        if self.interrupted {
+            s += &format!(", {} not run (interrupted)", self.count(Status::NotRun));
         }
         s
     }
@@ -468,10 +488,14 @@ fn golden_in_effect(case: &Case, device: &DeviceInfo, update: Option<UpdateMode>
     Ok(InEffect { prior, source, path: case.golden_path.clone() })
 }
 
-/// Stops a stream: an error of the rendering, or the caller's.
+/// What [`CaseResult::line`] says of a scene the run did not get to.
+pub const NOT_RUN: &str = "not run: the run was interrupted before this scene's verdict";
+
+/// Stops a stream: an error of the rendering, the caller's, or [`RunOptions::stop`].
 enum Stop<E> {
     Render(RenderError),
     Caller(E),
+    Interrupted,
 }
 
 impl<E> From<RenderError> for Stop<E> {
@@ -546,13 +570,26 @@ pub fn run<E: From<RegressError>>(
         rendered[i] = true;
         each(&result, Some(&images)).map_err(Stop::Caller)?;
         results.push(result);
+        if (options.stop)() {
+            return Err(Stop::Interrupted);
+        }
         Ok(())
     });
-    let stopped = match streamed {
-        Ok(()) => None,
+    let (stopped, interrupted) = match streamed {
+        Ok(()) => (None, false),
         Err(Stop::Caller(e)) => return Err(e),
-        Err(Stop::Render(e)) => Some(e.to_string()),
+        Err(Stop::Render(e)) => (Some(e.to_string()), false),
+        Err(Stop::Interrupted) => (None, true),
     };
+    if interrupted {
+        for ((case, _), _) in runnable.iter().zip(&rendered).filter(|(_, done)| !**done) {
+            let mut result =
+                CaseResult::error(&case.name, &case.scene_path, &case.golden_path, case.tolerance.clone(), Vec::new());
+            result.status = Status::NotRun;
+            each(&result, None)?;
+            results.push(result);
+        }
+    }
     if let Some(why) = &stopped {
         for ((case, _), _) in runnable.iter().zip(&rendered).filter(|(_, done)| !**done) {
             let message = format!("not rendered: the rendering stopped: {why}");
@@ -576,6 +613,7 @@ pub fn run<E: From<RegressError>>(
         cases: results,
         time: start.elapsed(),
         stopped,
+        interrupted,
     })
 }
 

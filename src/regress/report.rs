@@ -24,6 +24,7 @@ pub struct HtmlReport {
     failed: Vec<String>,
     written: Vec<String>,
     passed: Vec<String>,
+    not_run: Vec<String>,
 }
 
 impl HtmlReport {
@@ -40,6 +41,7 @@ impl HtmlReport {
         };
         match case.status {
             Status::Error => self.errors.push(row),
+            Status::NotRun => self.not_run.push(row),
             Status::Failed | Status::Missing => self.failed.push(row),
             Status::Written(_) => self.written.push(row),
             Status::Passed => self.passed.push(row),
@@ -85,15 +87,26 @@ impl HtmlReport {
         if written > 0 {
             let _ = write!(html, "<span class=\"chip written\">{written} written</span>");
         }
+        if !self.not_run.is_empty() {
+            let _ = write!(html, "<span class=\"chip error\">{} not run</span>", self.not_run.len());
+        }
         html += "</p>\n</header>\n<main>\n";
         if let Some(why) = &report.stopped {
             let _ = writeln!(html, "<p class=\"stopped\">The rendering stopped: {}</p>", escape(why));
+        }
+        if report.interrupted {
+            let _ = writeln!(
+                html,
+                "<p class=\"stopped\">The run was interrupted: {} without a verdict, listed last as not run.</p>",
+                crate::report::count(self.not_run.len(), "scene")
+            );
         }
         for (rows, heading) in [
             (&self.errors, "Could not run"),
             (&self.failed, "Failed or missing"),
             (&self.written, "Written by --update"),
             (&self.passed, "Passed"),
+            (&self.not_run, "Not run: the run was interrupted"),
         ] {
             if rows.is_empty() {
                 continue;
@@ -114,13 +127,17 @@ impl HtmlReport {
 /// The row of a scene that could not be rendered: what is wrong, and its files.
 fn error_row(case: &CaseResult) -> String {
     let mut s = String::new();
+    let (status, badge) = if case.status == Status::NotRun { ("not-run", "not run") } else { ("error", "error") };
     let _ = write!(
         s,
-        "<article class=\"case error\" id=\"scene-{}\" data-status=\"error\">\n<h3><span class=\"badge\">error</span>\
+        "<article class=\"case error\" id=\"scene-{}\" data-status=\"{status}\">\n<h3><span class=\"badge\">{badge}</span>\
          <span class=\"name\">{}</span></h3>\n<ul class=\"errors\">\n",
         escape(&case.name),
         escape(&case.name)
     );
+    if case.status == Status::NotRun {
+        let _ = writeln!(s, "<li><code>{}</code></li>", escape(super::NOT_RUN));
+    }
     for error in &case.errors {
         let _ = writeln!(s, "<li><code>{}</code></li>", escape(error));
     }
@@ -137,6 +154,7 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
         Status::Failed => ("failed", "failed"),
         Status::Missing => ("missing", "no golden"),
         Status::Written(_) => ("written", "written"),
+        Status::NotRun => ("error", "not run"),
     };
     let mut s = String::new();
     let _ = write!(

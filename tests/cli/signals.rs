@@ -202,6 +202,41 @@ fn bake_diff_and_regress_stop_on_sigint() {
 }
 
 #[test]
+fn an_interrupted_regress_writes_its_summary_junit_and_report_with_the_rest_not_run() {
+    // 120 small scenes (48² each, a few ms apiece): the signal comes after the first
+    // verdicts are written, between scenes, where the run stops by itself.
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("suite");
+    std::fs::create_dir(&suite).unwrap();
+    let sphere = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sphere.toml")).unwrap();
+    let small = sphere.replace("width = 512", "width = 48").replace("height = 512", "height = 48");
+    for i in 0..120 {
+        std::fs::write(suite.join(format!("s{i:03}.toml")), &small).unwrap();
+    }
+    let args = ["regress", "suite", "--out", "o", "--junit", "j/junit.xml", "--report", "r"];
+    let started = |dir: &Path| dir.join("o/s002-actual.png").exists();
+    let run = interrupt_when(dir.path(), &args, Duration::ZERO, &started, &["-INT"]);
+    assert_eq!(run.code, Some(130), "{}", run.stderr);
+    assert!(run.stderr.contains("interrupted by SIGINT: "), "{}", run.stderr);
+    let summary = std::fs::read_to_string(dir.path().join("o/summary.txt")).expect("the summary is written");
+    let not_run = summary.lines().filter(|l| l.ends_with(": not run: the run was interrupted before this scene's verdict")).count();
+    let missing = summary.lines().filter(|l| l.contains(": no golden (")).count();
+    assert!(missing >= 3 && not_run > 0 && missing + not_run == 120, "{missing} missing, {not_run} not run:\n{summary}");
+    assert!(summary.contains(&format!("{missing} missing golden, {not_run} not run (interrupted)")), "{summary}");
+    assert!(run.stderr.contains(&format!("{not_run} scenes not run")), "{}", run.stderr);
+    let junit = std::fs::read_to_string(dir.path().join("j/junit.xml")).expect("the JUnit file is written");
+    assert_eq!(junit.matches("<skipped ").count(), not_run, "{junit}");
+    let skipped = "<skipped message=\"s119: not run: the run was interrupted before this scene&apos;s verdict\" \
+                   type=\"interrupted\"/>";
+    assert!(junit.contains(skipped), "{junit}");
+    assert_eq!(junit.matches("<failure ").count(), missing, "{junit}");
+    let page = std::fs::read_to_string(dir.path().join("r/index.html")).expect("the report is written");
+    assert_eq!(page.matches("data-status=\"not-run\"").count(), not_run);
+    assert!(page.contains(&format!("The run was interrupted: {not_run} scenes without a verdict")), "the page says so");
+    assert_eq!(files_in(&suite).len(), 120, "no golden written");
+}
+
+#[test]
 fn bench_and_bench_job_stop_on_sigint_and_leave_no_scratch_folder() {
     for args in [
         &["bench", "--size", "64", "--frames", "1000000"][..],
