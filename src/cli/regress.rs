@@ -173,7 +173,9 @@ pub fn run(args: RegressArgs, options: RendererOptions) -> Result<Outcome> {
     if report.interrupted {
         let not_run = bumpmap::report::count(report.count(Status::NotRun), "scene");
         interrupt::check(|| {
-            format!("{last_progress}; {not_run} not run, marked so in the summary (and the report and JUnit, if asked for)")
+            format!(
+                "{last_progress}; {not_run} not run, marked so in the summary (and the report and JUnit, if asked for)"
+            )
         })?;
     }
     if let Some(why) = &report.stopped {

@@ -63,7 +63,11 @@ pub(crate) struct Draw<'a> {
     /// The uniform block's bytes (std140), at most the ring's uniform size.
     pub(crate) uniforms: &'a [u8],
     pub(crate) width: u32,
+    /// The whole frame's height.
     pub(crate) height: u32,
+    /// The frame's rows drawn (the target holds these alone): `0..height` for the
+    /// whole frame, a band of it otherwise.
+    pub(crate) rows: std::ops::Range<u32>,
     /// The colour to clear to, or `None` when the draw writes every pixel (the old
     /// contents are then don't-care, and the clear's cost is saved).
     pub(crate) clear: Option<[f32; 4]>,
@@ -169,6 +173,12 @@ impl FrameRing {
                     self.slots.len()
                 ))
             })?;
+        if draw.rows.is_empty() || draw.rows.end > draw.height {
+            return Err(GpuError::Usage(format!(
+                "{}: rows {:?} of a frame {} rows high",
+                draw.label, draw.rows, draw.height
+            )));
+        }
         if draw.uniforms.len() as u64 > self.uniform_size {
             return Err(GpuError::Usage(format!(
                 "{} bytes of uniforms for a {}-byte uniform buffer",
@@ -192,7 +202,7 @@ impl FrameRing {
         // SAFETY: the fence is this slot's, on `ctx.device`, and signalled (just
         // waited for), so no queue operation is pending on it.
         unsafe { ctx.device.reset_fences(&[slot.fence]) }.vk("vkResetFences")?;
-        slot.prepare_target(ctx, draw.width, draw.height, draw.pipeline.depth_test)?;
+        slot.prepare_target(ctx, draw.width, draw.rows.len() as u32, draw.pipeline.depth_test)?;
         // SAFETY: the slot's previous frame finished (its fence was signalled), so
         // nothing reads its uniform buffer.
         unsafe { slot.uniforms.write(ctx, draw.uniforms) }?;
@@ -439,7 +449,8 @@ impl Slot {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             d.begin_command_buffer(cmd, &begin).vk("vkBeginCommandBuffer")?;
-            target.begin(ctx, cmd, draw.clear, p.depth_test);
+            let whole = draw.rows == (0..draw.height);
+            target.begin(ctx, cmd, draw.clear, p.depth_test, (!whole).then_some((draw.rows.start, draw.height)));
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.handle);
             d.cmd_set_front_face(cmd, conv::front_face(draw.front_face));
             d.cmd_bind_descriptor_sets(

@@ -139,12 +139,21 @@ impl Target {
 
     /// Records the attachments' transitions and the start of rendering, cleared to
     /// `clear` (or not cleared, when the draw writes every pixel), with the depth
-    /// attachment when `depth` (see [`Target::ensure_depth`]).
+    /// attachment when `depth` (see [`Target::ensure_depth`]). `band` places the
+    /// target in a taller frame: `(first_row, frame_height)`, the target's rows being
+    /// the frame's rows from `first_row` on; `None`: the target is the whole frame.
     ///
     /// # Safety
     /// `cmd` is a command buffer of `ctx.device` in the recording state, outside any
     /// rendering, and not used by another thread meanwhile.
-    pub(crate) unsafe fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, clear: Option<[f32; 4]>, depth: bool) {
+    pub(crate) unsafe fn begin(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        clear: Option<[f32; 4]>,
+        depth: bool,
+        band: Option<(u32, u32)>,
+    ) {
         let mut barriers = vec![
             // Colour, WAR and WAW against this slot's previous frame: its copy out of
             // this image (COPY, copy path) and its attachment writes must be done
@@ -199,14 +208,12 @@ impl Target {
         if let Some(d) = &depth_attachment {
             rendering = rendering.depth_attachment(d);
         }
-        let viewport = vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: self.extent.width as f32,
-            height: self.extent.height as f32,
-            min_depth: 0.0,
-            max_depth: 1.0,
-        };
+        // A band: the whole frame's viewport moved up by the band's first row, so
+        // that each framebuffer row is the frame's row `first_row` below it (the
+        // scissor, the render area, keeps the draw inside the band's target).
+        let (y, height) = band.map_or((0.0, self.extent.height as f32), |(first, h)| (-(first as f32), h as f32));
+        let viewport =
+            vk::Viewport { x: 0.0, y, width: self.extent.width as f32, height, min_depth: 0.0, max_depth: 1.0 };
         // SAFETY: `cmd` is recording, outside rendering (this function's contract);
         // the barriers, attachments and rendering info are locals that live across
         // the calls, and name this target's own images and views. Viewport and

@@ -275,6 +275,20 @@ impl Renderer {
     /// once. Fails with a usage error if all [`frames_in_flight`](Self::frames_in_flight)
     /// slots hold frames that were not waited for yet.
     pub fn submit(&mut self, scene: &Scene, variant: Variant) -> Result<Ticket, RenderError> {
+        self.submit_rows(scene, variant, 0..scene.height)
+    }
+
+    /// [`submit`](Self::submit) for the frame's `rows` alone (a band, top row
+    /// first): the frame's viewport moved up by `rows.start` over a target
+    /// `rows.len()` rows high, so the band's pixels are the whole frame's, and a
+    /// frame of any height renders in the memory of a band. Fails with a usage error
+    /// for an empty band or one past the frame's last row.
+    pub fn submit_rows(
+        &mut self,
+        scene: &Scene,
+        variant: Variant,
+        rows: std::ops::Range<u32>,
+    ) -> Result<Ticket, RenderError> {
         self.check_size(scene)?;
         let assets = self.assets.assets(scene)?;
         check_assets(scene, &assets, variant)?;
@@ -296,6 +310,7 @@ impl Renderer {
             uniforms: bytemuck::bytes_of(&uniforms),
             width: scene.width,
             height: scene.height,
+            rows,
             // Alpha 0: pixels the surface does not cover (the shaders write alpha 1).
             // No clear at all when the plane provably writes every pixel.
             clear: (!coverage::covers_every_pixel(scene)).then_some([bg.x as f32, bg.y as f32, bg.z as f32, 0.0]),
@@ -329,9 +344,24 @@ impl Renderer {
     /// says which frame the pixels are (an index, a file to write, a test case).
     /// On an error the frames still in flight are waited for and dropped, with
     /// their tags, so the renderer stays usable.
-    pub fn stream<S, T, E, F>(
+    pub fn stream<S, T, E, F>(&mut self, frames: impl IntoIterator<Item = (S, Variant, T)>, each: F) -> Result<(), E>
+    where
+        S: Borrow<Scene>,
+        E: From<RenderError>,
+        F: FnMut(T, Pixels<'_>) -> Result<(), E>,
+    {
+        let frames = frames.into_iter().map(|(scene, variant, tag)| {
+            let rows = 0..scene.borrow().height;
+            (scene, variant, rows, tag)
+        });
+        self.stream_rows(frames, each)
+    }
+
+    /// [`stream`](Self::stream) of bands: each frame is the given rows of its scene's
+    /// image ([`submit_rows`](Self::submit_rows)), its pixels those rows alone.
+    pub fn stream_rows<S, T, E, F>(
         &mut self,
-        frames: impl IntoIterator<Item = (S, Variant, T)>,
+        frames: impl IntoIterator<Item = (S, Variant, std::ops::Range<u32>, T)>,
         mut each: F,
     ) -> Result<(), E>
     where
@@ -341,13 +371,13 @@ impl Renderer {
     {
         let mut queue: VecDeque<(Ticket, T)> = VecDeque::new();
         let result = (|| {
-            for (scene, variant, tag) in frames {
+            for (scene, variant, rows, tag) in frames {
                 if queue.len() == self.frames_in_flight() {
                     if let Some((ticket, tag)) = queue.pop_front() {
                         each(tag, self.wait(ticket)?)?;
                     }
                 }
-                queue.push_back((self.submit(scene.borrow(), variant)?, tag));
+                queue.push_back((self.submit_rows(scene.borrow(), variant, rows)?, tag));
             }
             while let Some((ticket, tag)) = queue.pop_front() {
                 each(tag, self.wait(ticket)?)?;

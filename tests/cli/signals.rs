@@ -219,9 +219,15 @@ fn an_interrupted_regress_writes_its_summary_junit_and_report_with_the_rest_not_
     assert_eq!(run.code, Some(130), "{}", run.stderr);
     assert!(run.stderr.contains("interrupted by SIGINT: "), "{}", run.stderr);
     let summary = std::fs::read_to_string(dir.path().join("o/summary.txt")).expect("the summary is written");
-    let not_run = summary.lines().filter(|l| l.ends_with(": not run: the run was interrupted before this scene's verdict")).count();
+    let not_run = summary
+        .lines()
+        .filter(|l| l.ends_with(": not run: the run was interrupted before this scene's verdict"))
+        .count();
     let missing = summary.lines().filter(|l| l.contains(": no golden (")).count();
-    assert!(missing >= 3 && not_run > 0 && missing + not_run == 120, "{missing} missing, {not_run} not run:\n{summary}");
+    assert!(
+        missing >= 3 && not_run > 0 && missing + not_run == 120,
+        "{missing} missing, {not_run} not run:\n{summary}"
+    );
     assert!(summary.contains(&format!("{missing} missing golden, {not_run} not run (interrupted)")), "{summary}");
     assert!(run.stderr.contains(&format!("{not_run} scenes not run")), "{}", run.stderr);
     let junit = std::fs::read_to_string(dir.path().join("j/junit.xml")).expect("the JUnit file is written");

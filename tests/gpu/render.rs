@@ -13,8 +13,8 @@ use crate::on_each_driver;
 use bumpmap::render::{RendererOptions, Variant};
 use bumpmap::scene::{Convention, Scene};
 use common::{
-    every_pattern_model_and_light, exact_unit_plane_pixel, near_orange_book_edge, options, renderer, renderer_with,
-    Driver, RIPPLE_TAIL, SPHERE_VIEW, UNIT_PLANE_VIEW,
+    every_pattern_model_and_light, exact_unit_plane_pixel, near_orange_book_edge, options, per_driver, renderer,
+    renderer_with, Driver, RIPPLE_TAIL, SPHERE_VIEW, UNIT_PLANE_VIEW,
 };
 
 fn scene(text: &str) -> Scene {
@@ -430,3 +430,46 @@ fn a_plane_that_fills_the_view_writes_every_pixel_without_a_clear(driver: Driver
     assert!(over_stale == fresh, "stale pixels show through: max diff {}", max_channel_diff(&over_stale, &fresh));
     assert!(fresh.pixels().any(|p| p.0[3] == 0), "the corners are background");
 }
+
+/// A band of a frame (`Renderer::submit_rows`: the viewport moved up by the band's
+/// first row) holds the whole frame's pixels, for bands of 64 rows (512 = 8 × 64)
+/// and of 37 (13 bands and a last one of 31 rows), in both conventions, on the
+/// sphere (edges, two-sided, depth) and the torus (the silhouette crossing band
+/// edges, self-occlusion). On SwiftShader byte for byte. On lavapipe the coverage is
+/// the same pixel for pixel, but a few colours are 1 level off (measured: 16 to 28
+/// of the 262144 pixels, max 1 level): llvmpipe evaluates the attributes' plane
+/// equations from the framebuffer's origin, which a band moves, so an f32 rounding
+/// lands a channel on the other side of .5 now and then.
+fn bands_of_a_frame_are_the_whole_frames_pixels(driver: Driver) {
+    use bumpmap::render::Variant;
+    let mut r = renderer(driver);
+    for file in ["scenes/sphere.toml", "scenes/torus.toml"] {
+        let overrides = ["width=512".to_string(), "height=512".to_string()];
+        let scene = Scene::load(std::path::Path::new(file), &overrides).unwrap();
+        for variant in [Variant::SURFACE_LOCAL, Variant::EYE] {
+            let whole = r.render_variant(&scene, variant).unwrap();
+            for band in [64u32, 37] {
+                let bands = (0..512).step_by(band as usize).map(|y| (&scene, variant, y..(y + band).min(512), y));
+                let mut rows: Vec<u8> = Vec::with_capacity(whole.as_raw().len());
+                let mut firsts = Vec::new();
+                r.stream_rows(bands, |first, pixels| {
+                    firsts.push((first, pixels.height));
+                    (0..pixels.height).for_each(|y| rows.extend_from_slice(pixels.row(y)));
+                    Ok::<_, bumpmap::render::RenderError>(())
+                })
+                .unwrap();
+                assert_eq!(firsts.len(), 512usize.div_ceil(band as usize), "{file} {variant} {band}");
+                assert_eq!(firsts.last().unwrap().1, if band == 64 { 64 } else { 512 - 13 * 37 });
+                let differing = rows.chunks(4).zip(whole.as_raw().chunks(4)).filter(|(a, b)| a != b).count();
+                let max = rows.iter().zip(whole.as_raw()).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+                let alpha = rows.chunks(4).zip(whole.as_raw().chunks(4)).filter(|(a, b)| a[3] != b[3]).count();
+                let at = format!("{file} {variant}, bands of {band}: {differing} pixels differ, by up to {max} levels");
+                assert_eq!(alpha, 0, "{at}: the coverage differs");
+                assert!(differing <= per_driver(driver, 40, 0) && max <= per_driver(driver, 1, 0), "{at}");
+            }
+        }
+        let err = r.submit_rows(&scene, Variant::EYE, 500..513).unwrap_err().to_string();
+        assert!(err.contains("rows 500..513 of a frame 512 rows high"), "{err}");
+    }
+}
+on_each_driver!(bands_of_a_frame_are_the_whole_frames_pixels);
