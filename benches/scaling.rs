@@ -77,8 +77,7 @@ fn process(args: &[String]) -> f64 {
 fn main() {
     let full = std::env::args().any(|a| a == "--bench");
     let cut = |points: Vec<u64>| if full { points } else { points.into_iter().take(2).collect() };
-    let max_frames: u64 =
-        std::env::var("BUMPMAP_SCALING_MAX_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
+    let max_frames: u64 = std::env::var("BUMPMAP_SCALING_MAX_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
     let mut rows: Vec<(&str, u64, f64)> = Vec::new();
     let mut record = |series: &'static str, work: u64, seconds: f64| {
         println!("{series:18} {work:>10} {:>10.3} ms", seconds * 1e3);
@@ -136,8 +135,7 @@ fn main() {
         record("job-frames", frames, seconds);
     }
     for points in cut(vec![1, 4, 16, 64, 256]) {
-        let values: Vec<String> =
-            (0..points).map(|i| format!("{:.5}", 0.01 + 0.02 * i as f64 / points as f64)).collect();
+        let values: Vec<String> = (0..points).map(|i| format!("{:.5}", 0.01 + 0.02 * i as f64 / points as f64)).collect();
         let seconds = median_seconds(if points >= 64 { 1 } else { 3 }, || {
             let dir = tempfile::tempdir().expect("a temporary folder");
             let mut args = vec!["sweep".to_string(), scene.clone()];

@@ -63,8 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = env!("CARGO_MANIFEST_DIR");
     let csv = args.first().cloned().unwrap_or_else(|| format!("{root}/target/scaling.csv"));
     let png = args.get(1).cloned().unwrap_or_else(|| format!("{root}/docs/scaling.png"));
-    let text =
-        std::fs::read_to_string(&csv).map_err(|e| format!("{csv}: {e} (run `cargo bench --bench scaling` first)"))?;
+    let text = std::fs::read_to_string(&csv).map_err(|e| format!("{csv}: {e} (run `cargo bench --bench scaling` first)"))?;
     let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let cols: Vec<&str> = line.split(',').collect();

@@ -30,8 +30,8 @@ mod serve;
 mod sweep;
 
 use anyhow::Result;
-use bumpmap::gpu::drivers::{self, KnownDriver};
 use bumpmap::gpu::fault::{self, Fault};
+use bumpmap::gpu::drivers::{self, KnownDriver};
 use bumpmap::gpu::{DeviceChoice, Validation, DEFAULT_WAIT_TIMEOUT};
 use bumpmap::memory::Budget;
 use bumpmap::render::RendererOptions;

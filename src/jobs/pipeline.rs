@@ -195,8 +195,7 @@ pub fn run(
             }
             // Removed between the check and the write: the write fails, and the
             // folder's absence is what to say.
-            write_frame(plan, png, task)
-                .map_err(|e| if resume { check_folder(plan, task).err().unwrap_or(e) } else { e })
+            write_frame(plan, png, task).map_err(|e| if resume { check_folder(plan, task).err().unwrap_or(e) } else { e })
         };
         render(plan, options, &todo, progress, stop, &mut report, &write)?;
     }

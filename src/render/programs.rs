@@ -248,11 +248,7 @@ mod tests {
         assert_eq!(key(&scene, Variant::FlatFloor)[SPEC_INTEGER_EXPONENT as usize], 0, "the floor has no highlight");
         scene.shading.model = ShadingModel::OrangeBook;
         assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 1);
-        assert_eq!(
-            super::super::uniforms::Uniforms::from_scene(&scene).integer_power,
-            6.0,
-            "the exponent is a uniform"
-        );
+        assert_eq!(super::super::uniforms::Uniforms::from_scene(&scene).integer_power, 6.0, "the exponent is a uniform");
         scene.shading.specular_exponent = 6.5;
         assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 0);
         for program in [&SURFACE_LOCAL, &EYE, &SURFACE_LOCAL_PER_FRAGMENT] {

@@ -737,3 +737,4 @@ async fn read_body(request: Request<Incoming>) -> Result<String> {
     String::from_utf8(bytes.to_bytes().to_vec())
         .map_err(|e| ApiError::BadRequest(format!("the request body is not UTF-8 text: {e}")))
 }
+

@@ -185,10 +185,7 @@ fn a_known_device_has_the_loader_open_its_drivers_alone_and_every_driver_when_th
     assert!(log.contains("\"SwiftShader Device (Subzero)\""), "{log}");
     // An index is into the full enumeration: every driver, SwiftShader added.
     let log = render(&["--device", "1"], &[]);
-    assert!(
-        !log.contains("asked for alone") && log.contains(&format!("VK_ADD_DRIVER_FILES += [\"{chromium}\"]")),
-        "{log}"
-    );
+    assert!(!log.contains("asked for alone") && log.contains(&format!("VK_ADD_DRIVER_FILES += [\"{chromium}\"]")), "{log}");
     // lavapipe filtered out by the loader: nothing from its manifest alone, so every driver.
     let log = render(&[], &[("VK_LOADER_DRIVERS_DISABLE", "*lvp*")]);
     assert!(log.contains("alone; trying every installed driver"), "{log}");

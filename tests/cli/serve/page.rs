@@ -32,8 +32,7 @@ fn wait_settled(b: &Browser, what: &str) {
 /// `bumpmap render` of the server's scene with `sets`, in `convention`.
 fn render(dir: &Path, sets: &[String], convention: &str) -> image::RgbaImage {
     let out = dir.join(format!("render-{convention}-{}.png", sets.len()));
-    let mut args =
-        vec!["render".to_string(), "--convention".into(), convention.into(), "-o".into(), out.display().to_string()];
+    let mut args = vec!["render".to_string(), "--convention".into(), convention.into(), "-o".into(), out.display().to_string()];
     for s in sets {
         args.extend(["--set".to_string(), s.clone()]);
     }
@@ -137,9 +136,7 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     b.click(&b.find("[data-mode='swipe']"));
     b.click(&b.find("[data-zoom='fit']"));
     let split = |b: &Browser| {
-        b.run("return Number(document.querySelector('.bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([]))
-            .as_i64()
-            .unwrap()
+        b.run("return Number(document.querySelector('.bmv-pane[data-swipe] .bmv-frame').dataset.split);", json!([])).as_i64().unwrap()
     };
     let start = split(&b);
     b.drag(&b.find("[data-handle]"), (11.0, 22.0), (-120.0, 0.0), 6);
@@ -151,11 +148,7 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     s.assert_shows(&eye, after as u32..s.canvas.width(), "swipe right");
 
     // The URL keeps the scene and the view: a reload restores both.
-    b.wait_for(
-        "the URL",
-        5.0,
-        "return location.hash.includes('view=swipe') && location.hash.includes('set=light.position');",
-    );
+    b.wait_for("the URL", 5.0, "return location.hash.includes('view=swipe') && location.hash.includes('set=light.position');");
     let url = b.url();
     let swipe_at = b.run("return window.location.hash;", json!([]));
     b.goto("about:blank");
@@ -191,22 +184,14 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     b.wait_for("the edited TOML", 20.0, "return window.bumpmapPage.setsOf().includes('bump.period=0.35');");
     wait_settled(&b, "the pair of the edited TOML");
     assert_eq!(text(&b, "[data-error-for='bump.period']"), "");
-    let box_value =
-        b.run("return document.querySelector(\".ctl[data-key='bump.period'] input[type=text]\").value;", json!([]));
+    let box_value = b.run("return document.querySelector(\".ctl[data-key='bump.period'] input[type=text]\").value;", json!([]));
     assert_eq!(box_value, json!("0.35"));
     assert_eq!(sets(&b), vec![moved[0].clone(), "bump.period=0.35".to_string()]);
 
     // Play animates the ripple's time, pair after pair; pause brings the reference of where it stopped.
     let shown = b.run("return window.bumpmapPage.shownPair;", json!([])).as_i64().unwrap();
     b.click(&b.find("#play"));
-    b.wait_for(
-        "three frames",
-        30.0,
-        &format!(
-            "return window.bumpmapPage.shownPair >= {} && window.bumpmapPage.values()['bump.time'] > 0;",
-            shown + 3
-        ),
-    );
+    b.wait_for("three frames", 30.0, &format!("return window.bumpmapPage.shownPair >= {} && window.bumpmapPage.values()['bump.time'] > 0;", shown + 3));
     b.click(&b.find("#play"));
     wait_settled(&b, "the paused scene");
     let paused = sets(&b);
@@ -216,8 +201,7 @@ fn the_serve_page_renders_what_render_writes_and_syncs_controls_editor_url_error
     assert_eq!(text(&b, "[data-link='eye.png']"), "eye.png");
 
     b.type_into(&b.find("#toml"), &fixed.replace("[shading]", "[shading\n"));
-    let message =
-        b.wait_for("the editor's message", 20.0, "return document.querySelector('#toml-error').textContent || null;");
+    let message = b.wait_for("the editor's message", 20.0, "return document.querySelector('#toml-error').textContent || null;");
     assert!(message.as_str().unwrap().contains("the request body:"), "{message}");
 }
 
