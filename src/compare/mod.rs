@@ -70,6 +70,7 @@
 //! changes sum to at least `e_0`; how much more tells how much the steps' effects
 //! cancel pixel by pixel.
 
+pub mod banded;
 pub mod sweep;
 
 use crate::gpu::DeviceInfo;

@@ -191,65 +191,90 @@ fn check_size(a: &LevelImage, b: &LevelImage) -> Result<(), MetricsError> {
 /// covers).
 pub fn compare(a: &LevelImage, b: &LevelImage) -> Result<Pair, MetricsError> {
     check_size(a, b)?;
-    let mut pixels = Vec::with_capacity(a.levels.len());
-    let mut mismatch = CoverageMismatch::default();
-    let (mut compared, mut max_abs, mut sum, mut sum_sq) = (0usize, 0.0f64, 0.0f64, 0.0f64);
-    let mut over = [0usize; THRESHOLDS.len()];
-    let mut histogram = [0usize; HISTOGRAM_EDGES.len() - 1];
-    for i in 0..a.levels.len() {
-        let pixel = match (a.covered[i], b.covered[i]) {
+    let mut sums = PairSums::default();
+    let pixels = (0..a.levels.len()).map(|i| sums.add(a.levels[i], a.covered[i], b.levels[i], b.covered[i])).collect();
+    Ok(Pair { metrics: sums.finish(), map: DifferenceMap { width: a.width, height: a.height, pixels } })
+}
+
+/// A pair's metrics accumulated pixel by pixel, so that an image too large to hold
+/// whole is measured band by band: pixels added in the same order (row by row, top
+/// first) give the same metrics as [`compare`], to the last bit (the sums are
+/// accumulated in that order either way).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairSums {
+    compared: usize,
+    max_abs: f64,
+    sum: f64,
+    sum_sq: f64,
+    over: [usize; THRESHOLDS.len()],
+    histogram: [usize; HISTOGRAM_EDGES.len() - 1],
+    mismatch: CoverageMismatch,
+}
+
+impl PairSums {
+    /// Adds one pixel of each image (its levels and coverage) and returns its
+    /// difference, as the difference map holds it.
+    #[inline]
+    pub fn add(&mut self, a: [f64; 3], a_covered: bool, b: [f64; 3], b_covered: bool) -> PixelDifference {
+        match (a_covered, b_covered) {
             (false, false) => PixelDifference::Outside,
             (true, false) => {
-                mismatch.first_only += 1;
+                self.mismatch.first_only += 1;
                 PixelDifference::Mismatch
             }
             (false, true) => {
-                mismatch.second_only += 1;
+                self.mismatch.second_only += 1;
                 PixelDifference::Mismatch
             }
             (true, true) => {
-                compared += 1;
+                self.compared += 1;
                 let mut largest = 0.0f64;
                 for c in 0..3 {
-                    let d = (a.levels[i][c] - b.levels[i][c]).abs();
+                    let d = (a[c] - b[c]).abs();
                     largest = largest.max(d);
-                    sum += d;
-                    sum_sq += d * d;
+                    self.sum += d;
+                    self.sum_sq += d * d;
                 }
-                max_abs = max_abs.max(largest);
-                for (count, &t) in over.iter_mut().zip(&THRESHOLDS) {
+                self.max_abs = self.max_abs.max(largest);
+                for (count, &t) in self.over.iter_mut().zip(&THRESHOLDS) {
                     *count += (largest > t as f64) as usize;
                 }
-                let bin = HISTOGRAM_EDGES[1..].iter().position(|&edge| largest < edge).unwrap_or(histogram.len() - 1);
-                histogram[bin] += 1;
+                let last = self.histogram.len() - 1;
+                let bin = HISTOGRAM_EDGES[1..].iter().position(|&edge| largest < edge).unwrap_or(last);
+                self.histogram[bin] += 1;
                 PixelDifference::Value(largest)
             }
-        };
-        pixels.push(pixel);
+        }
     }
-    mismatch.total = mismatch.first_only + mismatch.second_only;
-    let samples = 3.0 * compared as f64;
-    let (mean_abs, rmse) = if compared == 0 { (0.0, 0.0) } else { (sum / samples, (sum_sq / samples).sqrt()) };
-    let fraction = |count: usize| if compared == 0 { 0.0 } else { count as f64 / compared as f64 };
-    let metrics = PairMetrics {
-        compared,
-        max_abs,
-        mean_abs,
-        rmse,
-        psnr: (rmse > 0.0).then(|| 20.0 * (255.0 / rmse).log10()),
-        over: THRESHOLDS
-            .iter()
-            .zip(over)
-            .map(|(&levels, count)| Over { levels, count, fraction: fraction(count) })
-            .collect(),
-        coverage_mismatch: mismatch,
-        histogram: HISTOGRAM_EDGES
-            .windows(2)
-            .zip(histogram)
-            .map(|(edges, count)| Bin { from: edges[0], to: edges[1], count })
-            .collect(),
-    };
-    Ok(Pair { metrics, map: DifferenceMap { width: a.width, height: a.height, pixels } })
+
+    /// The metrics of the pixels added.
+    pub fn finish(&self) -> PairMetrics {
+        let compared = self.compared;
+        let mut mismatch = self.mismatch.clone();
+        mismatch.total = mismatch.first_only + mismatch.second_only;
+        let samples = 3.0 * compared as f64;
+        let (mean_abs, rmse) =
+            if compared == 0 { (0.0, 0.0) } else { (self.sum / samples, (self.sum_sq / samples).sqrt()) };
+        let fraction = |count: usize| if compared == 0 { 0.0 } else { count as f64 / compared as f64 };
+        PairMetrics {
+            compared,
+            max_abs: self.max_abs,
+            mean_abs,
+            rmse,
+            psnr: (rmse > 0.0).then(|| 20.0 * (255.0 / rmse).log10()),
+            over: THRESHOLDS
+                .iter()
+                .zip(self.over)
+                .map(|(&levels, count)| Over { levels, count, fraction: fraction(count) })
+                .collect(),
+            coverage_mismatch: mismatch,
+            histogram: HISTOGRAM_EDGES
+                .windows(2)
+                .zip(self.histogram)
+                .map(|(edges, count)| Bin { from: edges[0], to: edges[1], count })
+                .collect(),
+        }
+    }
 }
 
 /// The mean absolute channel difference of `a` and `b` over the pixels where

@@ -340,19 +340,34 @@ pub fn render_bands(
     hooks: &RowHooks<'_>,
     on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
 ) -> Result<(), ReferenceError> {
+    let rows = (BAND_PIXELS / (scene.width as usize).max(1)).max(1);
+    render_row_bands(scene, assets, options, hooks, rows.min(u32::MAX as usize) as u32, on_band)
+}
+
+/// [`render_bands`] in bands of `band_rows` rows (the last one shorter; one row at
+/// least): the same pixels, bit for bit, whatever the bands.
+pub fn render_row_bands(
+    scene: &Scene,
+    assets: &SceneAssets,
+    options: &ReferenceOptions,
+    hooks: &RowHooks<'_>,
+    band_rows: u32,
+    on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
+) -> Result<(), ReferenceError> {
     check_samples(options)?;
     let n = options.samples;
+    let band_pixels = (band_rows.max(1) as usize).saturating_mul(scene.width as usize);
     match (&scene.mesh, &assets.mesh) {
         (MeshSpec::File(file), Some(loaded)) => {
             let bvh = Bvh::build(&loaded.mesh)
                 .map_err(|source| ReferenceError::Mesh { path: file.path.resolved.display().to_string(), source })?;
             let tracer = MeshTracer::new(scene, &loaded.mesh, &bvh, assets)?;
-            bands_traced(&tracer, scene, n, hooks, BAND_PIXELS, on_band)
+            bands_traced(&tracer, scene, n, hooks, band_pixels, on_band)
         }
         (MeshSpec::File(file), None) => Err(ReferenceError::Unsupported {
             what: format!("{} without its mesh loaded", file.path.resolved.display()),
         }),
-        _ => bands_traced(&Tracer::with_assets(scene, assets)?, scene, n, hooks, BAND_PIXELS, on_band),
+        _ => bands_traced(&Tracer::with_assets(scene, assets)?, scene, n, hooks, band_pixels, on_band),
     }
 }
 

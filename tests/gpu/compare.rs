@@ -271,3 +271,70 @@ fn on_a_coarse_torus_both_conventions_diverge_and_every_step_toward_the_exact_an
     assert_within(share(a, "exact-frame"), 0.02, 0.045, "share of the exact frame");
     assert_within(share(a, "exact-geometry"), 0.70, 0.77, "share of the exact geometry");
 }
+
+/// `compare_banded` in bands of 64 and of 37 rows gives `compare`'s numbers and
+/// pixels: on SwiftShader every metric to the last bit and every pixel (its bands
+/// are byte-identical to the whole frame); on lavapipe the reference's pixels and
+/// the coverage exactly, the GPU pixels within 1 level in a few (the band's
+/// attribute origin, see `bands_of_a_frame_are_the_whole_frames_pixels`), so the
+/// means within 1e-3 level (measured on the 256² sphere: at most 2.3e-5).
+fn banded_compare_gives_the_whole_frames_numbers(driver: Driver) {
+    use bumpmap::compare::banded::compare_banded;
+    use bumpmap::metrics::PixelDifference;
+    use bumpmap::reference::RowHooks;
+    let mut r = renderer(driver);
+    let scene = load("scenes/sphere.toml", &["width=256", "height=256"]);
+    let whole = run(&mut r, &scene, false);
+    for band in [64u32, 37] {
+        let (mut local, mut eye, mut exact, mut maps) = (Vec::new(), Vec::new(), Vec::new(), [vec![], vec![], vec![]]);
+        let mut firsts = Vec::new();
+        let banded = compare_banded(&mut r, &scene, band, &RowHooks::NONE, &mut |b| {
+            firsts.push(b.first_row);
+            local.extend_from_slice(b.surface_local);
+            eye.extend_from_slice(b.eye);
+            exact.extend_from_slice(b.reference);
+            for (map, band_map) in maps.iter_mut().zip(b.maps) {
+                map.extend_from_slice(band_map);
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(firsts, (0..256).step_by(band as usize).collect::<Vec<u32>>());
+        assert_eq!(exact, whole.reference.image.as_raw().as_slice(), "the reference, bit for bit");
+        assert_eq!(
+            banded.covered,
+            [0, 1, 2].map(|i| [&whole.surface_local, &whole.eye, &whole.reference.image][i]
+                .pixels()
+                .filter(|p| p[3] != 0)
+                .count())
+        );
+        for (i, kind) in PairKind::ALL.into_iter().enumerate() {
+            let (b, w) = (banded.metrics(kind), whole.pairs.metrics(kind));
+            let at = format!("{kind:?}, bands of {band}");
+            assert_eq!((b.compared, &b.coverage_mismatch), (w.compared, &w.coverage_mismatch), "{at}");
+            let outside =
+                |m: &[PixelDifference]| m.iter().map(|p| matches!(p, PixelDifference::Value(_))).collect::<Vec<_>>();
+            assert_eq!(outside(&maps[i]), outside(&whole.pairs.get(kind).map.pixels), "{at}");
+            match driver.key {
+                "swiftshader" => {
+                    assert_eq!(b, w, "{at}: every number to the last bit");
+                    assert_eq!(maps[i], whole.pairs.get(kind).map.pixels, "{at}");
+                }
+                _ => {
+                    assert!(
+                        (b.mean_abs - w.mean_abs).abs() < 1e-3 && (b.rmse - w.rmse).abs() < 1e-3,
+                        "{at}: {b:?} {w:?}"
+                    );
+                    assert!((b.max_abs - w.max_abs).abs() <= 1.0, "{at}");
+                }
+            }
+        }
+        if driver.key == "swiftshader" {
+            assert_eq!(
+                (local.as_slice(), eye.as_slice()),
+                (whole.surface_local.as_raw().as_slice(), whole.eye.as_raw().as_slice())
+            );
+        }
+    }
+}
+on_each_driver!(banded_compare_gives_the_whole_frames_numbers);
