@@ -272,6 +272,43 @@ pub fn compare(scene: &Scene, ablate: bool) -> Estimate {
     estimate(format!("comparing a {}×{} scene", scene.width, scene.height), [pixels], scene)
 }
 
+/// Bytes `compare` in bands ([`crate::compare::banded`]) holds a pixel of a band:
+/// the reference's band (f64 levels and coverage, 32 B, and its RGBA8, 4 B), the two
+/// GPU frames' targets (colour and depth, 16 B), their copies (8 B) and the three
+/// pairs' difference maps (3 × 16 B).
+pub const BANDED_COMPARE_BYTES_PER_PIXEL: u64 = 32 + 4 + 16 + 8 + 3 * 16;
+
+/// `compare` in bands of whole rows, and the rows of a band: as many as fit in
+/// `budget` bytes beside what the bands do not scale (the six pictures of the sheet
+/// and the page, the heatmaps' scale strip, the mesh), at most
+/// [`crate::reference::BAND_PIXELS`] pixels, one row at least.
+pub fn compare_banded(scene: &Scene, budget: u64) -> (Estimate, u32) {
+    let (w, h) = (scene.width as u64, scene.height as u64);
+    let (tw, th) = crate::report::heatmap::display_size(scene.width, scene.height);
+    let shown = tw as u64 * th as u64;
+    // Whole pictures up to 512 a side (RGB); beyond, the box filter's sums for the
+    // three images (16 B) and a picked RGB pixel for the three maps.
+    let pictures = if tw as u64 >= w { 6 * w * h * 3 } else { 3 * shown * 16 + 3 * shown * 3 };
+    let strip = (crate::report::heatmap::SCALE_WIDTH as u64 + 8) * h * 3;
+    let fixed = Part {
+        bytes: pictures + strip,
+        what: format!("the sheet's six {tw}×{th} pictures and the heatmaps' scale"),
+        key: size_key(scene),
+    };
+    let mesh_bytes = mesh(scene).map_or(0, |p| p.bytes);
+    let row_bytes = w.max(1) * BANDED_COMPARE_BYTES_PER_PIXEL;
+    let most = (crate::reference::BAND_PIXELS as u64 / w.max(1)).clamp(1, h.max(1));
+    let room = budget.saturating_sub(fixed.bytes + mesh_bytes) / row_bytes;
+    let rows = room.clamp(1, most);
+    let band = Part {
+        bytes: rows * row_bytes,
+        what: format!("a band of {rows} rows of {w} pixels at {BANDED_COMPARE_BYTES_PER_PIXEL} B"),
+        key: size_key(scene),
+    };
+    let what = format!("comparing a {}×{} scene in bands", scene.width, scene.height);
+    (estimate(what, [band, fixed], scene), rows as u32)
+}
+
 /// `bake` at `size × size` texels: the samples and the PNG.
 pub fn bake(scene: &Scene, size: u32) -> Estimate {
     let texels = size as u64 * size as u64;

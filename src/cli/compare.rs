@@ -32,7 +32,16 @@ pub struct CompareArgs {
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let (scene, name) = args.input.load()?;
     let truth = args.truth.load(&args.input.overrides)?;
-    super::check_memory(&bumpmap::memory::compare(&scene, args.ablate))?;
+    let whole = bumpmap::memory::compare(&scene, args.ablate);
+    // Whole images when they fit the budget; in bands when they do not (what holds
+    // whole images, the attribution, a truth and another driver, is refused then).
+    let plain = !args.ablate && truth.is_none() && args.across_drivers.is_none();
+    if plain && super::budget().check(&whole).is_err() {
+        let (banded, band_rows) = bumpmap::memory::compare_banded(&scene, super::budget().bytes);
+        super::check_memory(&banded)?;
+        return run_banded(&args, options, &scene, &name, band_rows);
+    }
+    super::check_memory(&whole)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     interrupt::set_hint(format!("nothing was written to {}", args.output.display()));
     let mut renderer = Renderer::new(&options)?;
@@ -53,6 +62,39 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     super::print(&format!(
         "{against}{}wrote {}\n",
         bumpmap::report::compare::table(&comparison),
+        args.output.display()
+    ));
+    Ok(Outcome::Success)
+}
+
+/// `compare` in bands of `band_rows` rows ([`bumpmap::compare::banded`]): the files
+/// streamed into the staging folder as the bands come.
+fn run_banded(
+    args: &CompareArgs,
+    options: RendererOptions,
+    scene: &bumpmap::scene::Scene,
+    name: &str,
+    band_rows: u32,
+) -> Result<Outcome> {
+    let nothing = || format!("nothing was written to {}", args.output.display());
+    let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
+    interrupt::set_hint(nothing());
+    let mut renderer = Renderer::new(&options)?;
+    let mut writer = bumpmap::report::banded::BandedWriter::create(staged.path(), scene.width, scene.height)
+        .with_context(nothing)?;
+    let hooks = bumpmap::reference::RowHooks { stop: &interrupt::stopping, row_done: &|| {} };
+    let compared = compare::banded::compare_banded(&mut renderer, scene, band_rows, &hooks, &mut |band| {
+        writer.band(&band).map_err(|e| compare::CompareError::Output(e.to_string()))
+    });
+    interrupt::check(nothing)?;
+    let compared = compared?;
+    writer.finish(&compared, name).with_context(nothing)?;
+    interrupt::check(nothing)?;
+    staged.commit()?;
+    let summary = bumpmap::report::compare::Summary::of_banded(&compared);
+    super::print(&format!(
+        "{}(compared in bands of {band_rows} rows: the whole images would not fit the memory budget)\nwrote {}\n",
+        bumpmap::report::compare::summary_table(&summary),
         args.output.display()
     ));
     Ok(Outcome::Success)

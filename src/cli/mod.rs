@@ -325,8 +325,13 @@ static BUDGET: std::sync::OnceLock<Budget> = std::sync::OnceLock::new();
 
 /// Refuses a command whose `estimate` is over the memory budget (see `bumpmap::memory`).
 fn check_memory(estimate: &bumpmap::memory::Estimate) -> Result<()> {
-    BUDGET.get_or_init(Budget::half_available).check(estimate)?;
+    budget().check(estimate)?;
     Ok(())
+}
+
+/// The memory budget: `--max-memory`, or half the available memory.
+fn budget() -> &'static Budget {
+    BUDGET.get_or_init(Budget::half_available)
 }
 
 /// The known drivers `command` can open its devices on, when it needs no other:

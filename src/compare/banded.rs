@@ -87,13 +87,8 @@ pub fn compare_banded(
     // only, so the first one is kept here and the loop told to stop.
     let mut failure: Option<CompareError> = None;
     let start = Instant::now();
-    let traced = reference::render_row_bands(
-        scene,
-        &assets,
-        &ReferenceOptions::default(),
-        hooks,
-        band_rows,
-        &mut |band| {
+    let traced =
+        reference::render_row_bands(scene, &assets, &ReferenceOptions::default(), hooks, band_rows, &mut |band| {
             let rows = (band.levels.len() / width.max(1)) as u32;
             let range = band.first_row..band.first_row + rows;
             let t = Instant::now();
@@ -141,8 +136,7 @@ pub fn compare_banded(
                 failure = Some(e);
                 ReferenceError::Unsupported { what: "a band that could not be compared".into() }
             })
-        },
-    );
+        });
     if let Some(e) = failure {
         return Err(e);
     }

@@ -93,6 +93,9 @@ pub enum CompareError {
     /// The images could not be compared (their sizes differ).
     #[error(transparent)]
     Metrics(#[from] metrics::MetricsError),
+    /// A band's files could not be written (a banded comparison's caller).
+    #[error("{0}")]
+    Output(String),
     /// [`CompareOptions::truth`] is not the compared scene's size.
     #[error(
         "the truth scene is {}×{} pixels and the compared scene {}×{}: they must be the same size",

@@ -112,6 +112,42 @@ pub fn write_png_rows(
     })
 }
 
+/// A PNG written row by row as its rows are made, for a caller that writes several
+/// at once (`compare` in bands: each image's band, then the next band): the rows go
+/// through the encoder into the file, so the image is never held whole. For files
+/// inside a [`crate::output::StagedDir`], which makes the whole folder appear at once
+/// (a file left unfinished goes with the staging folder). The same pixels as
+/// [`write_png`]'s.
+pub struct RowWriter {
+    path: std::path::PathBuf,
+    /// Straight into the file: the stream writer gathers whole chunks itself.
+    stream: png::StreamWriter<'static, std::fs::File>,
+}
+
+impl RowWriter {
+    /// Creates `path` for a `width × height` image of `color` at compression `level`.
+    pub fn create(path: &Path, size: [u32; 2], color: ColorType, level: u8) -> Result<RowWriter, OutputError> {
+        let fail = |message: String| OutputError { path: path.to_path_buf(), message };
+        let file = std::fs::File::create(path).map_err(|e| fail(e.to_string()))?;
+        let writer = encoder(file, size[0], size[1], color, level).write_header().map_err(|e| fail(e.to_string()))?;
+        let stream = writer.into_stream_writer().map_err(|e| fail(e.to_string()))?;
+        Ok(RowWriter { path: path.to_path_buf(), stream })
+    }
+
+    /// Writes the next packed rows.
+    pub fn write(&mut self, rows: &[u8]) -> Result<(), OutputError> {
+        self.stream.write_all(rows).map_err(|e| OutputError { path: self.path.clone(), message: e.to_string() })
+    }
+
+    /// Ends the image (every row must have been written) and flushes the file.
+    pub fn finish(self) -> Result<std::path::PathBuf, OutputError> {
+        let path = self.path;
+        let fail = |message: String| OutputError { path: path.clone(), message };
+        self.stream.finish().map_err(|e| fail(e.to_string()))?;
+        Ok(path)
+    }
+}
+
 /// Writes an RGBA image with the default options and no record (diff images, the
 /// reports' images).
 pub fn write_rgba(path: &Path, image: &RgbaImage) -> Result<(), OutputError> {

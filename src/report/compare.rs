@@ -17,7 +17,8 @@ use super::heatmap::{self, INK, PAPER};
 use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use super::viewer::{self, Embedded, Mode, PairSlot, Slot};
 use super::ReportError;
-use crate::compare::{Ablation, Comparison, PairKind};
+use crate::compare::banded::BandedComparison;
+use crate::compare::{Ablation, AcrossDrivers, Comparison, DeviceSummary, PairKind, Timings};
 use crate::metrics::PairMetrics;
 use crate::scene::{BumpPattern, Light, MeshSpec, Scene, SceneIdentity};
 use serde_json::json;
@@ -69,21 +70,81 @@ fn pair_json(m: &PairMetrics) -> serde_json::Value {
     v
 }
 
+/// The numbers of a comparison, whole ([`Comparison`]) or banded
+/// ([`BandedComparison`]): what `metrics.json`, the sheet's words and the page say.
+#[derive(Clone, Copy, Debug)]
+pub struct Summary<'a> {
+    /// The scene compared.
+    pub scene: &'a Scene,
+    /// The device that drew the GPU images.
+    pub device: &'a DeviceSummary,
+    /// The reference's samples per pixel side.
+    pub samples: u32,
+    /// Pixels covered by the surface-local image, the eye image and the reference.
+    pub covered: [usize; 3],
+    /// The three pairs' metrics, in [`PairKind::ALL`]'s order.
+    pub pairs: [&'a PairMetrics; 3],
+    /// Where the time went.
+    pub timings: Timings,
+    /// The conventions on another driver, if asked for.
+    pub across_drivers: Option<&'a AcrossDrivers>,
+    /// The error attribution, if asked for.
+    pub ablation: Option<&'a Ablation>,
+}
+
+impl<'a> Summary<'a> {
+    /// A whole comparison's numbers.
+    pub fn of(c: &'a Comparison) -> Summary<'a> {
+        Summary {
+            scene: &c.scene,
+            device: &c.device,
+            samples: c.reference.samples,
+            covered: [covered(&c.surface_local), covered(&c.eye), c.reference.covered_count],
+            pairs: PairKind::ALL.map(|k| c.pairs.metrics(k)),
+            timings: c.timings,
+            across_drivers: c.across_drivers.as_ref(),
+            ablation: c.ablation.as_ref(),
+        }
+    }
+
+    /// A banded comparison's numbers.
+    pub fn of_banded(b: &'a BandedComparison) -> Summary<'a> {
+        Summary {
+            scene: &b.scene,
+            device: &b.device,
+            samples: b.samples,
+            covered: b.covered,
+            pairs: PairKind::ALL.map(|k| b.metrics(k)),
+            timings: b.timings,
+            across_drivers: None,
+            ablation: None,
+        }
+    }
+
+    fn metrics(&self, kind: PairKind) -> &'a PairMetrics {
+        self.pairs[PairKind::ALL.iter().position(|&k| k == kind).expect("one of ALL")]
+    }
+}
+
 /// `metrics.json`.
 pub fn metrics_json(c: &Comparison, name: &str) -> serde_json::Value {
-    let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
-    let covered = |img: &image::RgbaImage| img.pixels().filter(|p| p[3] != 0).count();
+    summary_json(&Summary::of(c), name)
+}
+
+/// `metrics.json` of `s`.
+pub fn summary_json(s: &Summary, name: &str) -> serde_json::Value {
+    let (toml, hash) = (s.scene.to_toml(), SceneIdentity::of(s.scene).hex());
     let mut v = json!({
         "bumpmap": env!("CARGO_PKG_VERSION"),
-        "scene": { "name": name, "sha256": hash, "toml": toml, "summary": scene_summary(&c.scene) },
-        "width": c.scene.width,
-        "height": c.scene.height,
-        "device": c.device,
-        "reference": { "samples": c.reference.samples, "covered": c.reference.covered_count },
+        "scene": { "name": name, "sha256": hash, "toml": toml, "summary": scene_summary(s.scene) },
+        "width": s.scene.width,
+        "height": s.scene.height,
+        "device": s.device,
+        "reference": { "samples": s.samples, "covered": s.covered[2] },
         "coverage": {
-            "surface_local": covered(&c.surface_local),
-            "eye": covered(&c.eye),
-            "reference": c.reference.covered_count,
+            "surface_local": s.covered[0],
+            "eye": s.covered[1],
+            "reference": s.covered[2],
         },
         "definitions": {
             "levels": "8-bit levels (1 level = 1/255); against the reference, its unquantized f64 levels",
@@ -95,18 +156,18 @@ pub fn metrics_json(c: &Comparison, name: &str) -> serde_json::Value {
             "over": "compared pixels whose largest channel |difference| is above 1, 2, 4, 8 levels",
             "coverage_mismatch": "pixels covered in one image of the pair only (first_only: the first named), not in the errors",
         },
-        "timings_ms": c.timings,
+        "timings_ms": s.timings,
     });
     let obj = v.as_object_mut().expect("object");
-    if let Some(a) = &c.across_drivers {
+    if let Some(a) = s.across_drivers {
         let across =
             json!({ "device": a.device, "surface_local": pair_json(&a.surface_local), "eye": pair_json(&a.eye) });
         obj.insert("across_drivers".into(), across);
     }
     for kind in PairKind::ALL {
-        obj.insert(kind.key().to_string(), pair_json(c.pairs.metrics(kind)));
+        obj.insert(kind.key().to_string(), pair_json(s.metrics(kind)));
     }
-    if let Some(a) = &c.ablation {
+    if let Some(a) = s.ablation {
         obj.insert("ablation".into(), serde_json::to_value(a).expect("plain data"));
     }
     v
@@ -357,10 +418,9 @@ impl SheetLayout {
 }
 
 /// The words of `c`'s sheet.
-fn sheet_text(c: &Comparison, name: &str) -> SheetText {
-    let covers =
-        [covered(&c.surface_local), covered(&c.eye), c.reference.covered_count].map(|n| format!("covers {n} px"));
-    let chart = c.ablation.as_ref().map(|a| {
+fn sheet_text(c: &Summary, name: &str) -> SheetText {
+    let covers = c.covered.map(|n| format!("covers {n} px"));
+    let chart = c.ablation.map(|a| {
         let steps = a
             .steps
             .iter()
@@ -393,7 +453,7 @@ fn sheet_text(c: &Comparison, name: &str) -> SheetText {
         image_titles: IMAGE_TITLES.map(String::from),
         covers,
         heatmap_titles: PairKind::ALL.map(|k| heatmap_title(k).to_string()),
-        stats: PairKind::ALL.map(|k| stat_lines(c.pairs.metrics(k))),
+        stats: PairKind::ALL.map(|k| stat_lines(c.metrics(k))),
         chart,
     }
 }
@@ -414,6 +474,17 @@ fn heatmap_title(kind: PairKind) -> &'static str {
 /// shared scale, the scene and the device; with an attribution, its bar chart.
 /// Laid out by [`SheetLayout`].
 pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError> {
+    let shown = heatmap::display_size(c.scene.width, c.scene.height);
+    let images = [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)].map(|img| heatmap::fit(&img, shown, true));
+    let maps = PairKind::ALL.map(|k| heatmap::fit(&heatmap::map_image(&c.pairs.get(k).map), shown, false));
+    let [a, b, r] = images;
+    let [m0, m1, m2] = maps;
+    draw_sheet(&Summary::of(c), name, &[a, b, r, m0, m1, m2])
+}
+
+/// The sheet of `c` with its six pictures already at the size they are shown
+/// ([`heatmap::display_size`]): the three images, then the three maps.
+pub(super) fn draw_sheet(c: &Summary, name: &str, shown: &[image::RgbImage; 6]) -> Result<image::RgbImage, ReportError> {
     let text = sheet_text(c, name);
     let probe = Canvas::new(1, 1, PAPER);
     let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));
@@ -424,19 +495,14 @@ pub fn sheet(c: &Comparison, name: &str) -> Result<image::RgbImage, ReportError>
     for t in &layout.texts {
         write(&mut canvas, t)?;
     }
-    let images = [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)];
-    for (i, img) in images.iter().enumerate() {
-        canvas.blit(&heatmap::fit(img, layout.shown, true), layout.images[i].x, layout.images[i].y);
-    }
-    for (i, kind) in PairKind::ALL.into_iter().enumerate() {
-        let r = layout.images[3 + i];
-        canvas.blit(&heatmap::fit(&heatmap::map_image(&c.pairs.get(kind).map), layout.shown, false), r.x, r.y);
+    for (img, r) in shown.iter().zip(&layout.images) {
+        canvas.blit(img, r.x, r.y);
     }
     match layout.scale {
         ScalePlace::Beside(r) => heatmap::draw_scale(&mut canvas, r.x, r.y, r.h)?,
         ScalePlace::Under(r) => heatmap::draw_scale_across(&mut canvas, r.x, r.y, r.w)?,
     }
-    if let Some(a) = &c.ablation {
+    if let Some(a) = c.ablation {
         for (row, e) in layout.chart.iter().zip(&a.steps) {
             write(&mut canvas, &row.name)?;
             write(&mut canvas, &row.description)?;
@@ -533,40 +599,16 @@ pub fn ablation_html(a: &Ablation) -> String {
 /// steps), bumpmap's three heatmaps at the render's own size, each pixel's exact
 /// `(s, t)`, and `metrics.json` for the table.
 pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
-    let mut slots = vec![
-        Slot::new("surface-local", IMAGE_TITLES[0], "surface-local", true),
-        Slot::new("eye", IMAGE_TITLES[1], "eye", true),
-        Slot::new("reference", IMAGE_TITLES[2], "reference", true),
-    ];
+    let summary = Summary::of(c);
+    let (slots, pairs, modes) = viewer_config(&summary);
     let mut images = vec![
         ("surface-local".to_string(), &c.surface_local),
         ("eye".into(), &c.eye),
         ("reference".into(), &c.reference.image),
     ];
-    let mut modes = Mode::comparison();
     if let Some(a) = &c.ablation {
-        let mut steps = vec!["surface-local".to_string()];
-        for (step, img) in &a.images {
-            let id = format!("ablation-{}", step.number());
-            slots.push(Slot::new(
-                &id,
-                &format!("step {} {}", step.number(), step.name()),
-                &format!("step {}", step.number()),
-                false,
-            ));
-            images.push((id.clone(), img));
-            steps.push(id);
-        }
-        steps.push("reference".into());
-        let steps: Vec<&str> = steps.iter().map(String::as_str).collect();
-        modes.push(Mode::new("steps", "attribution steps", "side", Some(&steps)));
+        images.extend(a.images.iter().map(|(step, img)| (format!("ablation-{}", step.number()), img)));
     }
-    let pairs = PairKind::ALL
-        .map(|k| {
-            let m = c.pairs.metrics(k);
-            PairSlot::compare(k, Some(format!("max {:.1} · mean {:.2}", m.max_abs, m.mean_abs)))
-        })
-        .to_vec();
     let mut data = viewer::Data::new(slots, pairs, modes);
     data.images = images.into_iter().map(|(id, img)| Embedded { id, png: viewer::rgba_base64(img) }).collect();
     data.heatmaps = PairKind::ALL
@@ -576,6 +618,39 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
         crate::reference::surface_params(&c.scene).ok().map(|st| viewer::embed_st(c.scene.width, c.scene.height, &st));
     data.metrics = Some(metrics_json(c, name));
     data
+}
+
+/// The viewer's images (the three, and the attribution's steps), pairs and modes.
+pub(super) fn viewer_config(c: &Summary) -> (Vec<Slot>, Vec<PairSlot>, Vec<Mode>) {
+    let mut slots = vec![
+        Slot::new("surface-local", IMAGE_TITLES[0], "surface-local", true),
+        Slot::new("eye", IMAGE_TITLES[1], "eye", true),
+        Slot::new("reference", IMAGE_TITLES[2], "reference", true),
+    ];
+    let mut modes = Mode::comparison();
+    if let Some(a) = c.ablation {
+        let mut steps = vec!["surface-local".to_string()];
+        for (step, _) in &a.images {
+            let id = format!("ablation-{}", step.number());
+            slots.push(Slot::new(
+                &id,
+                &format!("step {} {}", step.number(), step.name()),
+                &format!("step {}", step.number()),
+                false,
+            ));
+            steps.push(id);
+        }
+        steps.push("reference".into());
+        let steps: Vec<&str> = steps.iter().map(String::as_str).collect();
+        modes.push(Mode::new("steps", "attribution steps", "side", Some(&steps)));
+    }
+    let pairs = PairKind::ALL
+        .map(|k| {
+            let m = c.metrics(k);
+            PairSlot::compare(k, Some(format!("max {:.1} · mean {:.2}", m.max_abs, m.mean_abs)))
+        })
+        .to_vec();
+    (slots, pairs, modes)
 }
 
 /// The page's own script: the metrics table, and the attribution's buttons.
@@ -594,30 +669,38 @@ const COMPARE_INIT: &str = r#"  document.getElementById("metrics-table").append(
 /// the files beside it and the scene. It opens from disk: the viewer's images are
 /// in the page.
 pub fn html(c: &Comparison, name: &str) -> String {
-    let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(&c.scene).hex());
+    page(&Summary::of(c), name, &viewer_data(c, name), None)
+}
+
+/// The page of `c` with the viewer of `data`, and `note` (HTML) under the title.
+pub(super) fn page(c: &Summary, name: &str, data: &viewer::Data, note: Option<&str>) -> String {
+    let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(c.scene).hex());
     let mut body = format!(
         "<h1>bumpmap compare · {}</h1>\n<p>{}×{} · {}</p>\n<p class=\"dim\">GPU: {} · scene sha256 {hash}</p>\n",
         escape(name),
         c.scene.width,
         c.scene.height,
-        escape(&scene_summary(&c.scene)),
+        escape(&scene_summary(c.scene)),
         escape(&c.device.describe()),
     );
-    body += &viewer::element("viewer", &viewer_data(c, name), COMPARE_INIT);
+    if let Some(note) = note {
+        body += &format!("<p class=\"note\">{note}</p>\n");
+    }
+    body += &viewer::element("viewer", data, COMPARE_INIT);
     body += &viewer::script_element();
     body += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
     body += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
              largest channel difference is above N levels; coverage mismatch (first only + second only) is not \
              part of the errors. The heatmaps compare with the reference's unrounded levels; the inspector's |Δ| \
              is between the two 8-bit images.</p>\n";
-    if let Some(a) = &c.ablation {
+    if let Some(a) = c.ablation {
         body += "<h2>Error attribution</h2>\n";
         body += &ablation_html(a);
     }
     body += "<h2>Files</h2>\n<ul class=\"files\">\n";
     let mut files: Vec<String> = ["surface-local.png", "eye.png", "reference.png"].map(String::from).to_vec();
     files.extend(PairKind::ALL.map(|k| k.heatmap_file().to_string()));
-    if let Some(a) = &c.ablation {
+    if let Some(a) = c.ablation {
         files.extend(a.images.iter().map(|(step, _)| ablation_file(*step)));
     }
     files.extend(["compare.png".to_string(), "metrics.json".to_string()]);
@@ -636,13 +719,17 @@ pub fn html(c: &Comparison, name: &str) -> String {
 
 /// The metric table for the terminal.
 pub fn table(c: &Comparison) -> String {
+    summary_table(&Summary::of(c))
+}
+
+/// The metric table of `c` for the terminal.
+pub fn summary_table(c: &Summary) -> String {
     let mut out = format!(
         "{:<28} {:>9} {:>8} {:>9} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>9}\n",
         "pair", "compared", "max_abs", "mean_abs", "rmse", "psnr", ">1", ">2", ">4", ">8", "coverage"
     );
-    let mut rows: Vec<(String, &PairMetrics)> =
-        PairKind::ALL.map(|k| (k.key().to_owned(), c.pairs.metrics(k))).to_vec();
-    if let Some(a) = &c.across_drivers {
+    let mut rows: Vec<(String, &PairMetrics)> = PairKind::ALL.map(|k| (k.key().to_owned(), c.metrics(k))).to_vec();
+    if let Some(a) = c.across_drivers {
         rows.push((format!("surface_local vs {}", a.device.driver_key), &a.surface_local));
         rows.push((format!("eye vs {}", a.device.driver_key), &a.eye));
     }
@@ -664,7 +751,7 @@ pub fn table(c: &Comparison) -> String {
         );
     }
     out += "(8-bit levels over the pixels covered in both; >N: pixels above N levels; coverage: pixels covered in one only)\n";
-    if let Some(a) = &c.ablation {
+    if let Some(a) = c.ablation {
         out += &ablation_table(a);
     }
     out

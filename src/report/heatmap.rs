@@ -39,15 +39,18 @@ pub fn color(levels: f64) -> Rgb {
     [c.r, c.g, c.b]
 }
 
+/// The colour of a pixel of a difference map.
+pub fn pixel_color(p: PixelDifference) -> Rgb {
+    match p {
+        PixelDifference::Outside => OUTSIDE,
+        PixelDifference::Mismatch => MISMATCH,
+        PixelDifference::Value(v) => color(v),
+    }
+}
+
 /// The map as an image.
 pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
-    image::RgbImage::from_fn(map.width, map.height, |x, y| {
-        image::Rgb(match map.pixels[(y * map.width + x) as usize] {
-            PixelDifference::Outside => OUTSIDE,
-            PixelDifference::Mismatch => MISMATCH,
-            PixelDifference::Value(v) => color(v),
-        })
-    })
+    image::RgbImage::from_fn(map.width, map.height, |x, y| image::Rgb(pixel_color(map.pixels[(y * map.width + x) as usize])))
 }
 
 /// The labelled ticks of the scale bar, in levels.

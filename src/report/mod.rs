@@ -6,6 +6,7 @@
 //! (`assets/fonts/`, Bitstream Vera licence), so nothing depends on the fonts of
 //! the machine and nothing is downloaded.
 
+pub mod banded;
 pub mod canvas;
 pub mod compare;
 pub mod heatmap;

@@ -415,3 +415,57 @@ fn compare_runs_on_either_driver_records_it_and_measures_the_drivers_own_differe
     );
     assert!(!dir.path().join("x").exists(), "nothing written");
 }
+
+#[test]
+fn over_the_budget_compare_runs_in_bands_and_writes_the_whole_runs_pixels_and_numbers() {
+    // The 512² sphere: whole images need 59.5 MB (227 B a pixel); under --max-memory
+    // 10M the bands get what the sheet's pictures (4.7 MB) leave: 89 rows of 512
+    // pixels at 108 B, 6 bands. On SwiftShader a band's pixels are the whole frame's
+    // byte for byte, so every file holds the same pixels and metrics.json the same
+    // numbers (on lavapipe a few pixels in 10⁴ are 1 level off: tests/gpu).
+    let dir = tempfile::tempdir().unwrap();
+    let out = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let run = |extra: &[&str], name: &str| {
+        let o = out(name);
+        let mut args = vec!["--device", "swiftshader"];
+        args.extend_from_slice(extra);
+        args.extend(["compare", "scenes/sphere.toml", "-o", o.as_str()]);
+        let output = bumpmap(&args);
+        assert!(output.status.success(), "{}", stderr(&output));
+        stdout(&output)
+    };
+    let banded = run(&["--max-memory", "10M"], "banded");
+    assert!(
+        banded.contains("(compared in bands of 89 rows: the whole images would not fit the memory budget)"),
+        "{banded}"
+    );
+    let whole = run(&[], "whole");
+    assert!(!whole.contains("compared in bands"), "{whole}");
+    let table = |s: &str| s.lines().take(4).collect::<Vec<_>>().join("\n");
+    assert_eq!(table(&banded), table(&whole));
+    assert_eq!(files_in(&dir.path().join("banded")), files_in(&dir.path().join("whole")));
+    for file in [
+        "surface-local.png",
+        "eye.png",
+        "reference.png",
+        "heatmap-surface-local-vs-reference.png",
+        "heatmap-eye-vs-reference.png",
+        "heatmap-surface-local-vs-eye.png",
+        "compare.png",
+    ] {
+        let read = |name: &str| bumpmap::png_io::read_rgba(&dir.path().join(name).join(file)).unwrap();
+        let (b, w) = (read("banded"), read("whole"));
+        assert_eq!(b.dimensions(), w.dimensions(), "{file}");
+        assert!(b.as_raw() == w.as_raw(), "{file}: the banded run's pixels differ");
+    }
+    let json = |name: &str| {
+        let text = std::fs::read_to_string(dir.path().join(name).join("metrics.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v.as_object_mut().unwrap().remove("timings_ms");
+        v
+    };
+    assert_eq!(json("banded"), json("whole"));
+    let page = std::fs::read_to_string(dir.path().join("banded/index.html")).unwrap();
+    assert!(page.contains("Compared in bands of 89 rows (the full images would not fit the memory budget)"));
+    assert!(page.contains("<a href=\"surface-local.png\">surface-local.png</a>"), "the full images are linked");
+}

@@ -266,11 +266,12 @@ fn serve_still_ends_with_0_on_sigint() {
 fn over_the_memory_budget_a_command_is_refused_naming_the_estimate_and_the_key() {
     let dir = tempfile::tempdir().unwrap();
     let big = ["--set", "width=8192", "--set", "height=8192"];
-    let o = common::bumpmap_in(dir.path(), &[&["compare", "--max-memory", "1G", "-o", "c"][..], &big].concat());
+    // The attribution holds whole images (a plain compare this size runs in bands).
+    let o = common::bumpmap_in(dir.path(), &[&["compare", "--ablate", "--max-memory", "1G", "-o", "c"][..], &big].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    // 8192² × 227 B a pixel (measured at 4096²).
-    assert!(e.contains("comparing a 8192×8192 scene needs about 15.2 GB"), "{e}");
+    // 8192² × (227 + 3 × 44) B a pixel (measured at 4096²).
+    assert!(e.contains("comparing a 8192×8192 scene needs about 24.1 GB"), "{e}");
     assert!(e.contains("over the memory budget of 1.0 GB (--max-memory 1.0 GB): lower width/height"), "{e}");
     let mut dense = vec!["render", "--max-memory", "300M", "-o", "s.png", "--set", "height=64"];
     dense.extend(DENSE);
