@@ -302,7 +302,7 @@ pub fn compare_banded(scene: &Scene, budget: u64) -> (Estimate, u32) {
     let rows = room.clamp(1, most);
     let band = Part {
         bytes: rows * row_bytes,
-        what: format!("a band of {rows} rows of {w} pixels at {BANDED_COMPARE_BYTES_PER_PIXEL} B"),
+        what: format!("a band of {} of {w} pixels at {BANDED_COMPARE_BYTES_PER_PIXEL} B", crate::report::count(rows as usize, "row")),
         key: size_key(scene),
     };
     let what = format!("comparing a {}×{} scene in bands", scene.width, scene.height);
@@ -394,5 +394,27 @@ mod tests {
         let large = reference(&scene(&["width=16384", "height=16384"])).bytes();
         assert_eq!(small, large);
         assert!(small < 64 << 20, "{small}");
+    }
+
+    #[test]
+    fn a_banded_compare_at_8192_fits_1_gb_and_its_bands_shrink_to_the_budget() {
+        let big = scene(&["width=8192", "height=8192"]);
+        let (e, rows) = compare_banded(&big, 1_000_000_000);
+        // Bands of 2²⁰ pixels (128 rows of 8192) at 108 B, the box filter's sums and
+        // the picked maps at 512², the 158-pixel scale strip, the default plane.
+        assert_eq!(rows, 128);
+        let fixed = 3 * 512 * 512 * 16 + 3 * 512 * 512 * 3 + 158 * 8192 * 3;
+        assert_eq!(e.bytes(), 128 * 8192 * 108 + fixed + 2 * (81 * 48 + 64 * 24));
+        assert!(e.bytes() < 150_000_000, "{}", human(e.bytes()));
+        assert!(Budget { bytes: 1_000_000_000, origin: "--max-memory 1G".into() }.check(&e).is_ok());
+        // At 512² under 10 MB: the six whole pictures (4.7 MB) and the strip (0.2 MB) leave
+        // room for 90 rows (89 beside the sphere's mesh: tests/cli/compare.rs); under 4 MB
+        // not even one row fits, and the estimate says so.
+        let small = scene(&["width=512", "height=512"]);
+        assert_eq!(compare_banded(&small, 10_000_000).1, 90);
+        let (e, rows) = compare_banded(&small, 4_000_000);
+        assert_eq!(rows, 1);
+        let err = Budget { bytes: 4_000_000, origin: "x".into() }.check(&e).unwrap_err().to_string();
+        assert!(err.starts_with("comparing a 512×512 scene in bands needs about 5.0 MB (a band of 1 row of 512"), "{err}");
     }
 }

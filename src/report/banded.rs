@@ -27,12 +27,10 @@ const IMAGE_FILES: [&str; 3] = ["surface-local.png", "eye.png", "reference.png"]
 pub struct BandedWriter {
     dir: PathBuf,
     width: u32,
-    height: u32,
     images: Vec<RowWriter>,
     heatmaps: Vec<RowWriter>,
     layout: HeatmapLayout,
-    /// The three images, then the three maps, at the size they are shown.
-    shown: Vec<Shrunk>,
+    pictures: Pictures,
     row: Vec<u8>,
 }
 
@@ -69,8 +67,8 @@ impl BandedWriter {
             .iter()
             .map(|k| RowWriter::create(&dir.join(k.heatmap_file()), size, ColorType::Rgb, 1))
             .collect::<Result<Vec<_>, _>>()?;
-        let shown = (0..6).map(|i| Shrunk::new(width, height, i < 3)).collect();
-        Ok(BandedWriter { dir: dir.to_path_buf(), width, height, images, heatmaps, layout, shown, row: Vec::new() })
+        let pictures = Pictures::new(width, height);
+        Ok(BandedWriter { dir: dir.to_path_buf(), width, images, heatmaps, layout, pictures, row: Vec::new() })
     }
 
     /// Writes the next band (bands come top first, every row once).
@@ -78,18 +76,13 @@ impl BandedWriter {
         let w = self.width as usize;
         for (i, rgba) in [band.surface_local, band.eye, band.reference].into_iter().enumerate() {
             self.images[i].write(rgba)?;
-            for (y, row) in rgba.chunks_exact(4 * w).enumerate() {
-                self.row.clear();
-                crate::png_io::push_rgb(row, &mut self.row);
-                self.shown[i].add_row(band.first_row + y as u32, &self.row);
-            }
         }
+        self.pictures.add(band);
         for (i, map) in band.maps.iter().enumerate() {
             for (y, pixels) in map.chunks_exact(w).enumerate() {
                 let row = band.first_row as usize + y;
                 self.row.clear();
                 self.row.extend(pixels.iter().flat_map(|&p| heatmap::pixel_color(p)));
-                self.shown[3 + i].add_row(row as u32, &self.row);
                 match &self.layout {
                     HeatmapLayout::Beside(strip) => {
                         let s = 3 * strip.width() as usize;
@@ -120,8 +113,7 @@ impl BandedWriter {
             }
             written.push(file.finish()?);
         }
-        let shown: Vec<image::RgbImage> = self.shown.into_iter().map(Shrunk::finish).collect();
-        let shown: [image::RgbImage; 6] = shown.try_into().expect("six");
+        let shown = self.pictures.finish();
         let summary = Summary::of_banded(c);
         let dir = &self.dir;
         let sheet = draw_sheet(&summary, name, &shown)?;
@@ -134,35 +126,89 @@ impl BandedWriter {
         let path = dir.join("metrics.json");
         crate::output::write_file(&path, (json + "\n").as_bytes())?;
         written.push(path);
-        let (slots, pairs, modes) = viewer_config(&summary);
-        let mut data = viewer::Data::new(slots, pairs, modes);
-        let ids = ["surface-local", "eye", "reference"];
-        data.images = ids
-            .iter()
-            .zip(&shown[..3])
-            .map(|(id, img)| Embedded { id: id.to_string(), png: viewer::rgb_base64(img) })
-            .collect();
-        data.heatmaps = PairKind::ALL
-            .iter()
-            .zip(&shown[3..])
-            .map(|(k, img)| Embedded { id: k.key().into(), png: viewer::rgb_base64(img) })
-            .collect();
-        data.metrics = Some(summary_json(&summary, name));
-        let (tw, th) = (shown[0].width(), shown[0].height());
-        let note = format!(
-            "Compared in bands of {} rows (the full images would not fit the memory budget). The viewer shows the \
-             images and heatmaps at {tw}×{th}{}; the files below are the full {}×{} images. The inspector reads the \
-             pictures shown and has no (s, t) here.",
-            c.band_rows,
-            if (tw, th) == (self.width, self.height) { "" } else { ", shrunk" },
-            self.width,
-            self.height
-        );
+        let data = viewer_data(c, &shown, name);
+        let note = note(c, shown[0].dimensions());
         let path = dir.join("index.html");
         crate::output::write_file(&path, page(&summary, name, &data, Some(&note)).as_bytes())?;
         written.push(path);
         Ok(written)
     }
+}
+
+/// The six pictures of a banded comparison's sheet and page (the three images, then
+/// the three maps) at the size they are shown, made from the bands as they pass.
+pub struct Pictures {
+    width: u32,
+    shown: Vec<Shrunk>,
+    row: Vec<u8>,
+}
+
+impl Pictures {
+    /// The pictures of a `width × height` comparison, none of its rows added yet.
+    pub fn new(width: u32, height: u32) -> Pictures {
+        Pictures { width, shown: (0..6).map(|i| Shrunk::new(width, height, i < 3)).collect(), row: Vec::new() }
+    }
+
+    /// Adds the next band (bands come top first, every row once).
+    pub fn add(&mut self, band: &ComparedBand<'_>) {
+        let w = self.width as usize;
+        for (i, rgba) in [band.surface_local, band.eye, band.reference].into_iter().enumerate() {
+            for (y, row) in rgba.chunks_exact(4 * w).enumerate() {
+                self.row.clear();
+                crate::png_io::push_rgb(row, &mut self.row);
+                self.shown[i].add_row(band.first_row + y as u32, &self.row);
+            }
+        }
+        for (i, map) in band.maps.iter().enumerate() {
+            for (y, pixels) in map.chunks_exact(w).enumerate() {
+                self.row.clear();
+                self.row.extend(pixels.iter().flat_map(|&p| heatmap::pixel_color(p)));
+                self.shown[3 + i].add_row(band.first_row + y as u32, &self.row);
+            }
+        }
+    }
+
+    /// The six pictures.
+    pub fn finish(self) -> [image::RgbImage; 6] {
+        let shown: Vec<image::RgbImage> = self.shown.into_iter().map(Shrunk::finish).collect();
+        shown.try_into().expect("six")
+    }
+}
+
+/// The viewer of a banded comparison: its six `shown` pictures ([`Pictures`]) and
+/// its metrics, no (s, t).
+pub fn viewer_data(c: &BandedComparison, shown: &[image::RgbImage; 6], name: &str) -> viewer::Data {
+    let summary = Summary::of_banded(c);
+    let (slots, pairs, modes) = viewer_config(&summary);
+    let mut data = viewer::Data::new(slots, pairs, modes);
+    let ids = ["surface-local", "eye", "reference"];
+    data.images = ids
+        .iter()
+        .zip(&shown[..3])
+        .map(|(id, img)| Embedded { id: id.to_string(), png: viewer::rgb_base64(img) })
+        .collect();
+    data.heatmaps = PairKind::ALL
+        .iter()
+        .zip(&shown[3..])
+        .map(|(k, img)| Embedded { id: k.key().into(), png: viewer::rgb_base64(img) })
+        .collect();
+    data.metrics = Some(summary_json(&summary, name));
+    data
+}
+
+/// What a banded comparison's page says of it, above the viewer: the pictures
+/// `shown` at that size.
+pub fn note(c: &BandedComparison, shown: (u32, u32)) -> String {
+    let (tw, th) = shown;
+    format!(
+        "Compared in bands of {} rows (the full images would not fit the memory budget). The viewer shows the \
+         images and heatmaps at {tw}×{th}{}; the files are the full {}×{} images. The inspector reads the \
+         pictures shown and has no (s, t) here.",
+        c.band_rows,
+        if (tw, th) == (c.scene.width, c.scene.height) { "" } else { ", shrunk" },
+        c.scene.width,
+        c.scene.height
+    )
 }
 
 /// One picture of the sheet and the page, made from the rows as they pass: whole
