@@ -7,6 +7,7 @@ use bumpmap::compare::sweep::{self, SweepError};
 use bumpmap::compare::CompareOptions;
 use bumpmap::output::StagedDir;
 use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::report::banded::Pictures;
 use bumpmap::scene::grid::{Axis, Grid};
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
@@ -46,10 +47,21 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     let axes = args.vary.iter().map(|v| Axis::parse(v, &format!("--vary {v}"))).collect::<Result<Vec<_>, _>>()?;
     let grid = Grid::new(axes)?;
     grid.validate(&text, &origin, None, &args.input.overrides)?;
+    // A point whose whole images would not fit the budget is compared in bands
+    // (as `compare` is), unless the attribution or a truth needs its whole images.
+    let plain = !args.ablate && truth.is_none();
+    let band_rows = |scene: &bumpmap::scene::Scene| {
+        let whole = bumpmap::memory::compare(scene, args.ablate);
+        (plain && super::budget().check(&whole).is_err())
+            .then(|| bumpmap::memory::compare_banded(scene, super::budget().bytes).1)
+    };
     let mut heaviest: Option<bumpmap::memory::Estimate> = None;
     for n in 0..grid.len() {
         let scene = grid.scene(&text, &origin, None, &args.input.overrides, n)?;
-        let estimate = bumpmap::memory::compare(&scene, args.ablate);
+        let estimate = match band_rows(&scene) {
+            Some(_) => bumpmap::memory::compare_banded(&scene, super::budget().bytes).0,
+            None => bumpmap::memory::compare(&scene, args.ablate),
+        };
         if heaviest.as_ref().is_none_or(|h| estimate.bytes() > h.bytes()) {
             heaviest = Some(estimate);
         }
@@ -64,6 +76,16 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     let bar = bumpmap::jobs::progress::bar(grid.len() as u64, "points");
     let nothing = || format!("nothing was written to {}", args.output.display());
     interrupt::set_hint(nothing());
+    // A banded point's pictures, made from its bands as they pass.
+    let pictures = std::cell::RefCell::new(None::<Pictures>);
+    let mut on_band = |scene: &bumpmap::scene::Scene, band: bumpmap::compare::banded::ComparedBand<'_>| {
+        let mut pictures = pictures.borrow_mut();
+        if band.first_row == 0 {
+            *pictures = Some(Pictures::new(scene.width, scene.height));
+        }
+        pictures.as_mut().expect("made at the first band").add(&band);
+        Ok(())
+    };
     let result = sweep::sweep(
         &mut renderer,
         &text,
@@ -71,9 +93,18 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         &args.input.overrides,
         &grid,
         &CompareOptions { ablate: args.ablate, truth: truth.as_ref() },
+        sweep::PointBands { rows: &band_rows, on_band: &mut on_band },
         |point, comparison, len| -> Result<()> {
-            bumpmap::report::sweep::write_point(staged.path(), point.index, comparison, &name)
-                .with_context(|| format!("point {}: {}", point.index + 1, nothing()))?;
+            let written = match comparison {
+                sweep::PointComparison::Whole(c) => {
+                    bumpmap::report::sweep::write_point(staged.path(), point.index, c, &name)
+                }
+                sweep::PointComparison::Banded(b) => {
+                    let shown = pictures.take().expect("a banded point's bands made its pictures").finish();
+                    bumpmap::report::sweep::write_banded_point(staged.path(), point.index, b, &shown, &name)
+                }
+            };
+            written.with_context(|| format!("point {}: {}", point.index + 1, nothing()))?;
             let line = bumpmap::report::sweep::point_line(len, &grid.axes, point);
             if terminal {
                 bar.inc(1);

@@ -1,8 +1,10 @@
 //! `sweep`: [`compare`](super::compare) over a [`Grid`] of `--set`-style overrides
 //! with one renderer, keeping each point's metrics (not its images).
 
+use super::banded::{BandedComparison, ComparedBand};
 use super::{Ablation, CompareError, CompareOptions, Comparison, DeviceSummary, PairKind};
 use crate::metrics::PairMetrics;
+use crate::reference::RowHooks;
 use crate::render::Renderer;
 use crate::scene::grid::Grid;
 use crate::scene::{Scene, SceneError};
@@ -74,10 +76,30 @@ pub struct Sweep {
     pub height: u32,
 }
 
+/// A point's comparison, as [`sweep`] hands it over.
+#[derive(Clone, Copy, Debug)]
+pub enum PointComparison<'a> {
+    /// With its whole images.
+    Whole(&'a Comparison),
+    /// Compared in bands ([`super::banded`]): its bands went to the sweep's `on_band`.
+    Banded(&'a BandedComparison),
+}
+
+/// How [`sweep`] compares each point, and where a banded point's bands go.
+pub struct PointBands<'a> {
+    /// The rows of a band for a point to compare in bands (its whole images would
+    /// not fit), `None` for one to compare whole.
+    pub rows: &'a dyn Fn(&Scene) -> Option<u32>,
+    /// Each band of a banded point, top first.
+    pub on_band: &'a mut dyn FnMut(&Scene, ComparedBand<'_>) -> Result<(), CompareError>,
+}
+
 /// Compares every point of `grid` (the scene `text` from `origin` with
 /// `base_overrides`, then the point's), in order, handing each to `each` as it
-/// finishes, with its whole comparison (for progress and the point's images; an
-/// error from it stops the sweep). The sweep keeps the metrics, not the images.
+/// finishes, with its comparison (for progress and the point's images; an error
+/// from it stops the sweep): whole, or in bands where `bands.rows` says so. The
+/// sweep keeps the metrics, not the images.
+#[allow(clippy::too_many_arguments)]
 pub fn sweep<E, F>(
     renderer: &mut Renderer,
     text: &str,
@@ -85,12 +107,14 @@ pub fn sweep<E, F>(
     base_overrides: &[String],
     grid: &Grid,
     options: &CompareOptions,
+    bands: PointBands<'_>,
     mut each: F,
 ) -> Result<Sweep, E>
 where
     E: From<SweepError>,
-    F: FnMut(&SweepPoint, &Comparison, usize) -> Result<(), E>,
+    F: FnMut(&SweepPoint, PointComparison<'_>, usize) -> Result<(), E>,
 {
+    let PointBands { rows: band_rows, on_band } = bands;
     let mut points = Vec::with_capacity(grid.len());
     let (mut width, mut height) = (0, 0);
     for n in 0..grid.len() {
@@ -104,21 +128,34 @@ where
         if n == 0 {
             (width, height) = (scene.width, scene.height);
         }
-        let c = super::compare(renderer, &scene, options).map_err(|source| SweepError::Compare {
-            point: n,
-            overrides: overrides(),
-            source,
-        })?;
-        let ablation = c.ablation.as_ref().map(Ablation::without_images);
+        let failed = |source| SweepError::Compare { point: n, overrides: overrides(), source };
+        let (whole, banded) = match band_rows(&scene) {
+            Some(rows) => {
+                let b = super::banded::compare_banded(renderer, &scene, rows, &RowHooks::NONE, &mut |band| {
+                    on_band(&scene, band)
+                });
+                (None, Some(b.map_err(failed)?))
+            }
+            None => (Some(super::compare(renderer, &scene, options).map_err(failed)?), None),
+        };
+        let (metrics, ablation, compared) = match (&whole, &banded) {
+            (Some(c), _) => (
+                PairKind::ALL.iter().map(|&k| c.pairs.metrics(k).clone()).collect(),
+                c.ablation.as_ref().map(Ablation::without_images),
+                PointComparison::Whole(c),
+            ),
+            (None, Some(b)) => (b.pairs.to_vec(), None, PointComparison::Banded(b)),
+            (None, None) => unreachable!("one of the two"),
+        };
         let point = SweepPoint {
             index: n,
             values: grid.coordinates(n).iter().zip(&grid.axes).map(|(&i, a)| a.values[i].clone()).collect(),
             scene,
-            metrics: PairKind::ALL.iter().map(|&k| c.pairs.metrics(k).clone()).collect(),
+            metrics,
             ablation,
             ms: start.elapsed().as_secs_f64() * 1e3,
         };
-        each(&point, &c, grid.len())?;
+        each(&point, compared, grid.len())?;
         points.push(point);
     }
     Ok(Sweep { grid: grid.clone(), points, device: DeviceSummary::from_info(renderer.device_info()), width, height })

@@ -13,6 +13,7 @@ use super::html::{escape, BODY, IMAGE_CHECK_SCRIPT};
 use super::viewer::script_json;
 use super::ReportError;
 use crate::compare::sweep::{Sweep, SweepPoint};
+use crate::compare::banded::BandedComparison;
 use crate::compare::{Comparison, PairKind};
 use crate::metrics::PairMetrics;
 use plotters::coord::combinators::BindKeyPoints;
@@ -589,8 +590,23 @@ pub fn point_file(index: usize) -> String {
 /// (`report::compare::viewer_data`: its images, heatmaps, `(s, t)` and metrics), so
 /// that the page, opened from disk, loads one point's images when it is asked for.
 pub fn write_point(dir: &Path, index: usize, c: &Comparison, name: &str) -> Result<PathBuf, ReportError> {
-    let data = super::compare::viewer_data(c, name);
-    let script = format!("BumpmapViewer.deliver(\"{index}\", {});\n", script_json(&data));
+    write_point_data(dir, index, &super::compare::viewer_data(c, name))
+}
+
+/// [`write_point`] of a point compared in bands: the viewer gets the pictures
+/// `shown` ([`super::banded::Pictures`]), not the full images.
+pub fn write_banded_point(
+    dir: &Path,
+    index: usize,
+    c: &BandedComparison,
+    shown: &[image::RgbImage; 6],
+    name: &str,
+) -> Result<PathBuf, ReportError> {
+    write_point_data(dir, index, &super::banded::viewer_data(c, shown, name))
+}
+
+fn write_point_data(dir: &Path, index: usize, data: &super::viewer::Data) -> Result<PathBuf, ReportError> {
+    let script = format!("BumpmapViewer.deliver(\"{index}\", {});\n", script_json(data));
     let path = dir.join(point_file(index));
     crate::output::write_file(&path, script.as_bytes())?;
     Ok(path)

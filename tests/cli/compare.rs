@@ -469,3 +469,29 @@ fn over_the_budget_compare_runs_in_bands_and_writes_the_whole_runs_pixels_and_nu
     assert!(page.contains("Compared in bands of 89 rows (the full images would not fit the memory budget)"));
     assert!(page.contains("<a href=\"surface-local.png\">surface-local.png</a>"), "the full images are linked");
 }
+
+#[test]
+fn a_sweep_over_the_budget_compares_its_points_in_bands_with_the_same_numbers() {
+    // The sphere 128 and 256 wide, 256 high: whole, 7.4 and 14.9 MB (227 B a pixel),
+    // both over --max-memory 5M, so both points run in bands. On SwiftShader the
+    // bands' pixels are the whole frames', so sweep.csv is the whole run's, byte for
+    // byte; the points' viewer files embed the sheet's pictures, no (s, t).
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut args = vec!["--device", "swiftshader"];
+        args.extend_from_slice(extra);
+        args.extend(["sweep", "scenes/sphere.toml", "--vary", "width=128,256", "--set", "height=256", "-o"]);
+        args.push(out.to_str().unwrap());
+        let o = bumpmap(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
+    };
+    let (banded, whole) = (run(&["--max-memory", "5M"], "banded"), run(&[], "whole"));
+    let csv = |dir: &Path| std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv(&banded), csv(&whole));
+    assert_eq!(files_in(&banded.join("points")), ["0000.js", "0001.js"]);
+    let point = |dir: &Path| std::fs::read_to_string(dir.join("points/0001.js")).unwrap();
+    assert!(point(&whole).contains("\"st\":{"), "the whole run's point has its (s, t)");
+    assert!(point(&banded).contains("\"st\":null"), "the banded point has none");
+}
