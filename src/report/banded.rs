@@ -1,7 +1,7 @@
 //! The files of a banded `compare` ([`crate::compare::banded`]), the same files as
 //! [`super::compare::write`]'s, written as the bands come: each full-size PNG (the
 //! three images and the three heatmaps) streamed row by row ([`RowWriter`]), the
-//! six pictures of the sheet and the page shrunk as they pass ([`Shrunk`]), so that
+//! six pictures of the sheet and the page shrunk as they pass ([`Pictures`]), so that
 //! nothing of the image's size is held. Up to 512 pixels a side the files have
 //! [`super::compare::write`]'s pixels (the pictures are resized from the same
 //! images); beyond, the sheet's images are box-filtered (the mean of the pixels

@@ -447,7 +447,7 @@ fn sheet_text(c: &Summary, name: &str) -> SheetText {
     SheetText {
         header: [
             format!("bumpmap compare · {name}"),
-            format!("{}×{} · {}", c.scene.width, c.scene.height, scene_summary(&c.scene)),
+            format!("{}×{} · {}", c.scene.width, c.scene.height, scene_summary(c.scene)),
             format!("GPU: {} · reference: exact, CPU f64, one ray per pixel centre", c.device.describe()),
         ],
         image_titles: IMAGE_TITLES.map(String::from),
