@@ -173,6 +173,16 @@ fn compare_and_sweep_stop_and_write_no_folder() {
 }
 
 #[test]
+fn a_banded_compare_stops_at_the_next_row_and_writes_no_folder() {
+    // 8192² under 1 GB: in bands of 128 rows, minutes in debug.
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--max-memory", "1G", "compare", "--set", "width=8192", "--set", "height=8192", "-o", "c"];
+    let run = interrupt(dir.path(), &args, start(), &["-INT"]);
+    assert_stopped(dir.path(), &run, 130, &[]);
+    assert!(run.stderr.contains("nothing was written to c"), "{}", run.stderr);
+}
+
+#[test]
 fn bake_diff_and_regress_stop_on_sigint() {
     let dir = tempfile::tempdir().unwrap();
     scene_in(dir.path(), "torus");
