@@ -36,12 +36,17 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     // Whole images when they fit the budget; in bands when they do not (what holds
     // whole images, the attribution, a truth and another driver, is refused then).
     let plain = !args.ablate && truth.is_none() && args.across_drivers.is_none();
-    if plain && super::budget().check(&whole).is_err() {
+    if let Err(over) = super::budget().check(&whole) {
+        if !plain {
+            anyhow::bail!(
+                "{over}; or drop --ablate, --truth and --across-drivers, which hold whole images: without them \
+                 compare runs in bands, in bounded memory"
+            );
+        }
         let (banded, band_rows) = bumpmap::memory::compare_banded(&scene, super::budget().bytes);
         super::check_memory(&banded)?;
         return run_banded(&args, options, &scene, &name, band_rows);
     }
-    super::check_memory(&whole)?;
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     interrupt::set_hint(format!("nothing was written to {}", args.output.display()));
     let mut renderer = Renderer::new(&options)?;
