@@ -87,10 +87,13 @@ fn run_banded(
     let mut renderer = Renderer::new(&options)?;
     let mut writer = bumpmap::report::banded::BandedWriter::create(staged.path(), scene.width, scene.height)
         .with_context(nothing)?;
-    let hooks = bumpmap::reference::RowHooks { stop: &interrupt::stopping, row_done: &|| {} };
+    // A terminal shows a bar of the rows done, as `reference` does.
+    let bar = bumpmap::jobs::progress::bar(scene.height as u64, "rows");
+    let hooks = bumpmap::reference::RowHooks { stop: &interrupt::stopping, row_done: &|| bar.inc(1) };
     let compared = compare::banded::compare_banded(&mut renderer, scene, band_rows, &hooks, &mut |band| {
         writer.band(&band).map_err(|e| compare::CompareError::Output(e.to_string()))
     });
+    bar.finish_and_clear();
     interrupt::check(nothing)?;
     let compared = compared?;
     writer.finish(&compared, name).with_context(nothing)?;
