@@ -91,6 +91,10 @@ fn run_banded(
     let bar = bumpmap::jobs::progress::bar(scene.height as u64, "rows");
     let hooks = bumpmap::reference::RowHooks { stop: &interrupt::stopping, row_done: &|| bar.inc(1) };
     let compared = compare::banded::compare_banded(&mut renderer, scene, band_rows, &hooks, &mut |band| {
+        // A signal during the band's GPU frames stops here, before its files.
+        if interrupt::stopping() {
+            return Err(compare::CompareError::Output("interrupted".into()));
+        }
         writer.band(&band).map_err(|e| compare::CompareError::Output(e.to_string()))
     });
     bar.finish_and_clear();
