@@ -176,7 +176,7 @@ fn compare_and_sweep_stop_and_write_no_folder() {
 fn a_banded_compare_stops_at_the_next_row_and_writes_no_folder() {
     // 8192² under 1 GB: in bands of 128 rows, minutes in debug. Measured: 117 to 139 ms
     // from the signal to the exit (once 2.3 s, a hard stop inside a band's files while
-    // the other signal tests loaded the 2 cores: the row and band checks now catch it).
+    // the other signal tests loaded the 2 cores).
     let dir = tempfile::tempdir().unwrap();
     let args = ["--max-memory", "1G", "compare", "--set", "width=8192", "--set", "height=8192", "-o", "c"];
     let run = interrupt(dir.path(), &args, start(), &["-INT"]);
