@@ -39,6 +39,15 @@ pub fn color(levels: f64) -> Rgb {
     [c.r, c.g, c.b]
 }
 
+/// The colour of a pixel of a difference map.
+pub fn pixel_color(p: PixelDifference) -> Rgb {
+    match p {
+        PixelDifference::Outside => OUTSIDE,
+        PixelDifference::Mismatch => MISMATCH,
+        PixelDifference::Value(v) => color(v),
+    }
+}
+
 /// The map as an image, its rows coloured in parallel (each pixel's colour is a
 /// spline evaluation: 20 ms a 512² map on one core).
 pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
@@ -47,11 +56,7 @@ pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
     let mut rgb = vec![0u8; width * map.height as usize * 3];
     rgb.par_chunks_mut((width * 3).max(1)).zip(map.pixels.par_chunks(width.max(1))).for_each(|(line, pixels)| {
         for (out, pixel) in line.chunks_exact_mut(3).zip(pixels) {
-            out.copy_from_slice(&match *pixel {
-                PixelDifference::Outside => OUTSIDE,
-                PixelDifference::Mismatch => MISMATCH,
-                PixelDifference::Value(v) => color(v),
-            });
+            out.copy_from_slice(&pixel_color(*pixel));
         }
     });
     image::RgbImage::from_raw(map.width, map.height, rgb).expect("width × height × 3 bytes")

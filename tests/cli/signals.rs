@@ -173,6 +173,18 @@ fn compare_and_sweep_stop_and_write_no_folder() {
 }
 
 #[test]
+fn a_banded_compare_stops_at_the_next_row_and_writes_no_folder() {
+    // 8192² under 1 GB: in bands of 128 rows, minutes in debug. Measured: 117 to 139 ms
+    // from the signal to the exit (once 2.3 s, a hard stop inside a band's files while
+    // the other signal tests loaded the 2 cores).
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--max-memory", "1G", "compare", "--set", "width=8192", "--set", "height=8192", "-o", "c"];
+    let run = interrupt(dir.path(), &args, start(), &["-INT"]);
+    assert_stopped(dir.path(), &run, 130, &[]);
+    assert!(run.stderr.contains("nothing was written to c"), "{}", run.stderr);
+}
+
+#[test]
 fn bake_diff_and_regress_stop_on_sigint() {
     let dir = tempfile::tempdir().unwrap();
     scene_in(dir.path(), "torus");
@@ -202,6 +214,47 @@ fn bake_diff_and_regress_stop_on_sigint() {
 }
 
 #[test]
+fn an_interrupted_regress_writes_its_summary_junit_and_report_with_the_rest_not_run() {
+    // 120 small scenes (48² each, a few ms apiece): the signal comes after the first
+    // verdicts are written, between scenes, where the run stops by itself.
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("suite");
+    std::fs::create_dir(&suite).unwrap();
+    let sphere = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sphere.toml")).unwrap();
+    let small = sphere.replace("width = 512", "width = 48").replace("height = 512", "height = 48");
+    for i in 0..120 {
+        std::fs::write(suite.join(format!("s{i:03}.toml")), &small).unwrap();
+    }
+    let args = ["regress", "suite", "--out", "o", "--junit", "j/junit.xml", "--report", "r"];
+    let started = |dir: &Path| dir.join("o/s002-actual.png").exists();
+    let run = interrupt_when(dir.path(), &args, Duration::ZERO, &started, &["-INT"]);
+    assert_eq!(run.code, Some(130), "{}", run.stderr);
+    assert!(run.stderr.contains("interrupted by SIGINT: "), "{}", run.stderr);
+    let summary = std::fs::read_to_string(dir.path().join("o/summary.txt")).expect("the summary is written");
+    let not_run = summary
+        .lines()
+        .filter(|l| l.ends_with(": not run: the run was interrupted before this scene's verdict"))
+        .count();
+    let missing = summary.lines().filter(|l| l.contains(": no golden (")).count();
+    assert!(
+        missing >= 3 && not_run > 0 && missing + not_run == 120,
+        "{missing} missing, {not_run} not run:\n{summary}"
+    );
+    assert!(summary.contains(&format!("{missing} missing golden, {not_run} not run (interrupted)")), "{summary}");
+    assert!(run.stderr.contains(&format!("{not_run} scenes not run")), "{}", run.stderr);
+    let junit = std::fs::read_to_string(dir.path().join("j/junit.xml")).expect("the JUnit file is written");
+    assert_eq!(junit.matches("<skipped ").count(), not_run, "{junit}");
+    let skipped = "<skipped message=\"s119: not run: the run was interrupted before this scene&apos;s verdict\" \
+                   type=\"interrupted\"/>";
+    assert!(junit.contains(skipped), "{junit}");
+    assert_eq!(junit.matches("<failure ").count(), missing, "{junit}");
+    let page = std::fs::read_to_string(dir.path().join("r/index.html")).expect("the report is written");
+    assert_eq!(page.matches("data-status=\"not-run\"").count(), not_run);
+    assert!(page.contains(&format!("The run was interrupted: {not_run} scenes without a verdict")), "the page says so");
+    assert_eq!(files_in(&suite).len(), 120, "no golden written");
+}
+
+#[test]
 fn bench_and_bench_job_stop_on_sigint_and_leave_no_scratch_folder() {
     for args in [
         &["bench", "--size", "64", "--frames", "1000000"][..],
@@ -225,11 +278,13 @@ fn serve_still_ends_with_0_on_sigint() {
 fn over_the_memory_budget_a_command_is_refused_naming_the_estimate_and_the_key() {
     let dir = tempfile::tempdir().unwrap();
     let big = ["--set", "width=8192", "--set", "height=8192"];
-    let o = common::bumpmap_in(dir.path(), &[&["compare", "--max-memory", "1G", "-o", "c"][..], &big].concat());
+    // The attribution holds whole images (a plain compare this size runs in bands).
+    let o = common::bumpmap_in(dir.path(), &[&["compare", "--ablate", "--max-memory", "1G", "-o", "c"][..], &big].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    // 8192² × 227 B a pixel (measured at 4096²).
-    assert!(e.contains("comparing a 8192×8192 scene needs about 15.2 GB"), "{e}");
+    // 8192² × (227 + 3 × 44) B a pixel (measured at 4096²).
+    assert!(e.contains("comparing a 8192×8192 scene needs about 24.1 GB"), "{e}");
+    assert!(e.contains("; or drop --ablate, --truth and --across-drivers, which hold whole images"), "{e}");
     assert!(e.contains("over the memory budget of 1.0 GB (--max-memory 1.0 GB): lower width/height"), "{e}");
     let mut dense = vec!["render", "--max-memory", "300M", "-o", "s.png", "--set", "height=64"];
     dense.extend(DENSE);
