@@ -3,19 +3,19 @@
 // (surfaceColor(st)). The f64 mirror is src/math/shading.rs.
 
 // x^e for x >= 0. A whole-number exponent up to 127 (IntegerExponent, a
-// specialization constant; the exponent itself in the uniform IntegerPower) is
-// raised by squaring: seven squarings and a product for each set bit (for 30, the
-// products of x^2, x^4, x^8 and x^16 in that order), where llvmpipe's pow is
-// exp2(e * log2(x)), two polynomial approximations.
+// specialization constant: the exponent itself, 0 for pow) is raised by squaring:
+// the loop runs on the constant's bits, so the compiler unrolls it to the squarings
+// and products that exponent needs (for 30, the products of x^2, x^4, x^8 and x^16
+// in that order: four squarings and three products after 1 * x^2), where llvmpipe's
+// pow is exp2(e * log2(x)), two polynomial approximations.
 float specularPower(float x, float e)
 {
-    if (!IntegerExponent)
+    if (IntegerExponent == 0)
         return pow(x, e);
-    int bits = int(IntegerPower);
     float result = 1.0, square = x;
     for (int bit = 0; bit < 7; bit++)
     {
-        if (((bits >> bit) & 1) != 0)
+        if (((IntegerExponent >> bit) & 1) != 0)
             result *= square;
         square *= square;
     }

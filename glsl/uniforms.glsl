@@ -19,7 +19,6 @@ layout(std140, set = 0, binding = 0) uniform Uniforms {
     vec4  FrameN;                           // ConstantFrame: eye-space N
     float MapScale;                         // normal map: x and y times this
     float MapGreen;                         // normal map: t = MapGreen * y (-1: green up, +1: down)
-    float IntegerPower;                     // IntegerExponent: the specular exponent, a whole number
 };
 
 

@@ -49,10 +49,10 @@ pub const SPEC_SURFACE_KIND: u32 = 6;
 pub const SPEC_MAP_TWO_CHANNEL: u32 = 7;
 /// A base colour texture multiplies the surface colour.
 pub const SPEC_COLOR_IMAGE: u32 = 8;
-/// Whether the specular exponent of the shading model in use is a whole number from
-/// 1 to [`MAX_INTEGER_EXPONENT`] (the uniform `IntegerPower` holds it): the highlight
-/// is then raised by squaring instead of `pow`. A switch, not the exponent itself,
-/// so scenes that differ in their exponent share one pipeline.
+/// The specular exponent of the shading model in use when it is a whole number from
+/// 1 to [`MAX_INTEGER_EXPONENT`], else 0 (`pow`): the highlight is then raised by
+/// squaring, the loop unrolled on the constant's bits (for 30, four squarings and
+/// three products). One pipeline per exponent a run draws.
 pub const SPEC_INTEGER_EXPONENT: u32 = 9;
 
 /// Whether the eye convention's constant frame (`ConstantFrame`) is exactly the
@@ -62,8 +62,8 @@ pub const SPEC_INTEGER_EXPONENT: u32 = 9;
 /// (x·1 + y·0 + z·0 = x; only the sign of a zero can differ).
 pub const SPEC_IDENTITY_FRAME: u32 = 10;
 
-/// The largest specular exponent raised by squaring: 7 bits, at most 7 squarings
-/// and 7 products, each a select on the uniform's bit.
+/// The largest specular exponent raised by squaring: 7 bits, at most 6 squarings
+/// and 7 products.
 pub const MAX_INTEGER_EXPONENT: u32 = 127;
 
 /// Below this (s,t) distance from the radial ripple's centre the normal is (0,0,1);
@@ -103,6 +103,6 @@ pub const SPECIALIZATION: &[(u32, &str, &str, &str)] = &[
     (SPEC_SURFACE_KIND, "int", "SurfaceKind", "SURFACE_PLANE"),
     (SPEC_MAP_TWO_CHANNEL, "bool", "MapTwoChannel", "false"),
     (SPEC_COLOR_IMAGE, "bool", "ColorImage", "false"),
-    (SPEC_INTEGER_EXPONENT, "bool", "IntegerExponent", "false"),
+    (SPEC_INTEGER_EXPONENT, "int", "IntegerExponent", "0"),
     (SPEC_IDENTITY_FRAME, "bool", "IdentityFrame", "false"),
 ];

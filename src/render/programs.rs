@@ -82,11 +82,10 @@ pub(crate) fn surface_kind(mesh: &MeshSpec) -> Option<u32> {
     }
 }
 
-/// `exponent` as the `IntegerExponent` variant takes it (the uniform `IntegerPower`):
-/// itself when it is a whole number from 1 to [`MAX_INTEGER_EXPONENT`], else 0
-/// (`pow`). Only whether it is 0 is in the pipeline key, so every whole-number
-/// exponent shares one pipeline (a `regress` suite of scenes with seven exponents
-/// compiled seven when the exponent itself was the constant: +20% CPU).
+/// `exponent` as the `IntegerExponent` specialization constant takes it: itself
+/// when it is a whole number from 1 to [`MAX_INTEGER_EXPONENT`], else 0 (`pow`).
+/// It is in the pipeline key, so each distinct exponent a run draws compiles a
+/// pipeline of its own (lazily, on first use), and the squaring loop unrolls on it.
 pub(crate) fn integer_exponent(exponent: f64) -> u32 {
     if exponent.fract() == 0.0 && (1.0..=MAX_INTEGER_EXPONENT as f64).contains(&exponent) {
         exponent as u32
@@ -138,7 +137,7 @@ pub(crate) fn pipeline_key(scene: &Scene, assets: &SceneAssets, variant: Variant
             },
         );
         set(SPEC_DIRECTIONAL_LIGHT, matches!(scene.light, Light::Directional { .. }) as u32);
-        set(SPEC_INTEGER_EXPONENT, (integer_power(scene) != 0) as u32);
+        set(SPEC_INTEGER_EXPONENT, integer_power(scene));
     }
     if variant == Variant::SURFACE_LOCAL {
         set(SPEC_RENORMALIZE, scene.shading.renormalize as u32);
@@ -235,7 +234,7 @@ mod tests {
     }
 
     #[test]
-    fn a_whole_number_exponent_of_the_model_in_use_is_specialized_and_any_other_is_pow() {
+    fn a_whole_number_exponent_of_the_model_in_use_is_the_constant_and_any_other_is_pow() {
         assert_eq!([integer_exponent(30.0), integer_exponent(1.0), integer_exponent(127.0)], [30, 1, 127]);
         for e in [30.5, 0.5, 0.0, -2.0, 128.0, f64::NAN, f64::INFINITY] {
             assert_eq!(integer_exponent(e), 0, "{e}");
@@ -245,12 +244,14 @@ mod tests {
         scene.shading.shininess = 30.0;
         scene.shading.specular_exponent = 6.0;
         for v in [Variant::SURFACE_LOCAL, Variant::EYE, Variant::Ablation(AblationStep::ExactFrame)] {
-            assert_eq!(key(&scene, v)[SPEC_INTEGER_EXPONENT as usize], 1, "{v}");
+            assert_eq!(key(&scene, v)[SPEC_INTEGER_EXPONENT as usize], 30, "{v}: ads uses the shininess");
         }
         assert_eq!(key(&scene, Variant::FlatFloor)[SPEC_INTEGER_EXPONENT as usize], 0, "the floor has no highlight");
         scene.shading.model = ShadingModel::OrangeBook;
-        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 1);
-        assert_eq!(super::super::uniforms::Uniforms::from_scene(&scene).integer_power, 6.0, "the exponent is a uniform");
+        assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 6, "the orange book's exponent");
+        let six = pipeline_key(&scene, &SceneAssets::default(), Variant::EYE);
+        scene.shading.specular_exponent = 7.0;
+        assert_ne!(pipeline_key(&scene, &SceneAssets::default(), Variant::EYE), six, "one pipeline per exponent");
         scene.shading.specular_exponent = 6.5;
         assert_eq!(key(&scene, Variant::EYE)[SPEC_INTEGER_EXPONENT as usize], 0);
         for program in [&SURFACE_LOCAL, &EYE, &SURFACE_LOCAL_PER_FRAGMENT] {

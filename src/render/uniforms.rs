@@ -50,10 +50,7 @@ pub struct Uniforms {
     /// A normal map's t is this times its y: −1 for a green-up map (its +y runs up
     /// the image, the project's t down it), +1 for green down.
     pub map_green: f32,
-    /// The `IntegerExponent` variant's specular exponent, a whole number
-    /// (`programs::integer_power`); 0 when the shader uses `pow`.
-    pub integer_power: f32,
-    pub _pad_end: f32,
+    pub _pad_end: [f32; 2],
 }
 
 fn mat(m: DMat4) -> [[f32; 4]; 4] {
@@ -125,7 +122,6 @@ impl Uniforms {
             specular_factor: s.specular_factor as f32,
             specular_exponent: s.specular_exponent as f32,
             model_view_handedness: if mv.determinant() < 0.0 { -1.0 } else { 1.0 },
-            integer_power: super::programs::integer_power(scene) as f32,
             ..Default::default()
         };
         if let Some((frame_s, frame_n)) = eye_frame(scene) {
@@ -263,7 +259,6 @@ mod tests {
             offset_of!(Uniforms, frame_n),
             offset_of!(Uniforms, map_scale),
             offset_of!(Uniforms, map_green),
-            offset_of!(Uniforms, integer_power),
         ]
         .map(|o| o as u32)
         .to_vec()
