@@ -302,7 +302,10 @@ pub fn compare_banded(scene: &Scene, budget: u64) -> (Estimate, u32) {
     let rows = room.clamp(1, most);
     let band = Part {
         bytes: rows * row_bytes,
-        what: format!("a band of {} of {w} pixels at {BANDED_COMPARE_BYTES_PER_PIXEL} B", crate::report::count(rows as usize, "row")),
+        what: format!(
+            "a band of {} of {w} pixels at {BANDED_COMPARE_BYTES_PER_PIXEL} B",
+            crate::report::count(rows as usize, "row")
+        ),
         key: size_key(scene),
     };
     let what = format!("comparing a {}×{} scene in bands", scene.width, scene.height);
@@ -415,6 +418,9 @@ mod tests {
         let (e, rows) = compare_banded(&small, 4_000_000);
         assert_eq!(rows, 1);
         let err = Budget { bytes: 4_000_000, origin: "x".into() }.check(&e).unwrap_err().to_string();
-        assert!(err.starts_with("comparing a 512×512 scene in bands needs about 5.0 MB (a band of 1 row of 512"), "{err}");
+        assert!(
+            err.starts_with("comparing a 512×512 scene in bands needs about 5.0 MB (a band of 1 row of 512"),
+            "{err}"
+        );
     }
 }

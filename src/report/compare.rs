@@ -486,14 +486,19 @@ fn color_maps(c: &Comparison) -> [image::RgbImage; 3] {
 /// [`sheet`] with the pairs' coloured maps made already.
 fn sheet_with(c: &Comparison, name: &str, maps: &[image::RgbImage; 3]) -> Result<image::RgbImage, ReportError> {
     let shown = heatmap::display_size(c.scene.width, c.scene.height);
-    let [a, b, r] = [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)].map(|img| heatmap::fit(&img, shown, true));
+    let [a, b, r] =
+        [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)].map(|img| heatmap::fit(&img, shown, true));
     let [m0, m1, m2] = [0, 1, 2].map(|i| heatmap::fit(&maps[i], shown, false));
     draw_sheet(&Summary::of(c), name, &[a, b, r, m0, m1, m2])
 }
 
 /// The sheet of `c` with its six pictures already at the size they are shown
 /// ([`heatmap::display_size`]): the three images, then the three maps.
-pub(super) fn draw_sheet(c: &Summary, name: &str, shown: &[image::RgbImage; 6]) -> Result<image::RgbImage, ReportError> {
+pub(super) fn draw_sheet(
+    c: &Summary,
+    name: &str,
+    shown: &[image::RgbImage; 6],
+) -> Result<image::RgbImage, ReportError> {
     let text = sheet_text(c, name);
     let probe = Canvas::new(1, 1, PAPER);
     let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));

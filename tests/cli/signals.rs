@@ -279,7 +279,8 @@ fn over_the_memory_budget_a_command_is_refused_naming_the_estimate_and_the_key()
     let dir = tempfile::tempdir().unwrap();
     let big = ["--set", "width=8192", "--set", "height=8192"];
     // The attribution holds whole images (a plain compare this size runs in bands).
-    let o = common::bumpmap_in(dir.path(), &[&["compare", "--ablate", "--max-memory", "1G", "-o", "c"][..], &big].concat());
+    let o =
+        common::bumpmap_in(dir.path(), &[&["compare", "--ablate", "--max-memory", "1G", "-o", "c"][..], &big].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     // 8192² × (227 + 3 × 44) B a pixel (measured at 4096²).

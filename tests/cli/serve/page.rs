@@ -267,7 +267,11 @@ fn download_scene_toml_is_the_scene_shown_and_copy_gives_its_compare_line() {
     b.type_into(&b.find(".ctl[data-key='bump.period'] input[type=text]"), "0.35");
     b.wait_for("the typed period", 20.0, "return window.bumpmapPage.setsOf().includes('bump.period=0.35');");
     b.type_into(&b.find(".ctl[data-key='light.position'] .part:nth-of-type(1) input[type=text]"), "-0.5");
-    b.wait_for("the light", 20.0, "return window.bumpmapPage.setsOf().some(s => s.startsWith('light.position=[-0.5'));");
+    b.wait_for(
+        "the light",
+        20.0,
+        "return window.bumpmapPage.setsOf().some(s => s.startsWith('light.position=[-0.5'));",
+    );
     wait_settled(&b, "the pair of both changes");
     let page_sets = sets(&b);
     assert_eq!(page_sets, ["light.position=[-0.5, 0.3, -2.9]", "bump.period=0.35"]);
