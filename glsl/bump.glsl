@@ -21,12 +21,11 @@ vec3 rippleRadial(vec2 st)
 {
     vec2 d = st - Center;
     float r = length(d);
-    if (r < RADIAL_CENTER_EPSILON)
-        return vec3(0.0, 0.0, 1.0);
     float k = 2.0 * PI / Period;
     float nx = -Amplitude * k * sin(k * r - 2.0 * PI * Time);  // unrotated (nx, 0, 1)
     vec2 dir = d / r;                                          // (cos, sin)
-    return normalize(vec3(nx * dir.x, nx * dir.y, 1.0));
+    vec3 n = normalize(vec3(nx * dir.x, nx * dir.y, 1.0));
+    return r < RADIAL_CENTER_EPSILON ? vec3(0.0, 0.0, 1.0) : n;
 }
 
 // 3Dlabs' procedural bumps (Rost, OpenGL Shading Language, ch. 11).

@@ -38,8 +38,10 @@ vec3 shade(vec3 n, vec3 L, vec3 V, vec3 C)
         litColor = Ka * C + Kd * max(nDotL, 0.0) * C;
         // V·reflect(−L, n) = 2(n·L)(n·V) − L·V, without building the reflected vector.
         float vDotR = 2.0 * nDotL * dot(n, V) - dot(L, V);
-        if (nDotL > 0.0)
-            litColor += Ks * specularPower(max(vDotR, 0.0), Shininess) * SpecularColor.rgb;
+        // A select, not a branch: llvmpipe shades 8 pixels at once and would run
+        // the branch under a mask anyway; adding +0 leaves the colour as it was.
+        float spec = nDotL > 0.0 ? Ks * specularPower(max(vDotR, 0.0), Shininess) : 0.0;
+        litColor += spec * SpecularColor.rgb;
     }
     return clamp(litColor, 0.0, 1.0);
 }
