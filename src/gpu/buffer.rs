@@ -1,8 +1,11 @@
 //! A `VkBuffer` with its gpu-allocator memory, host-mapped.
 //!
 //! Every buffer here is small or read back (uniforms, mesh, readback), so all are
-//! host-visible and dedicated: a dedicated allocation starts at offset 0, which
-//! makes flushing and invalidating non-coherent memory a whole-range call.
+//! host-visible. They are sub-allocated from gpu-allocator's blocks of
+//! [`HOST_BLOCK`] bytes (one larger than a block gets a block of its own), as the
+//! validation layer's best practices ask: no `vkAllocateMemory` per small buffer. A
+//! flush or an invalidate of non-coherent memory then covers the allocation's own
+//! bytes, widened to the device's `nonCoherentAtomSize`.
 //!
 //! A buffer must be given back with [`Buffer::destroy`], which consumes it and is
 //! `unsafe`: only the caller knows that no submitted frame still reads it. One that
@@ -14,6 +17,10 @@ use super::Context;
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
+
+/// The size of gpu-allocator's host-visible memory blocks: a multiple of 4 MiB, as
+/// it requires, and of every `nonCoherentAtomSize` (a power of two up to 256 bytes).
+pub(crate) const HOST_BLOCK: u64 = 16 << 20;
 
 pub(crate) struct Buffer {
     pub(crate) handle: vk::Buffer,
@@ -44,7 +51,7 @@ impl Buffer {
             requirements,
             location,
             linear: true,
-            allocation_scheme: AllocationScheme::DedicatedBuffer(handle),
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
         });
         let allocation = match allocation {
             Ok(a) => a,
@@ -55,9 +62,9 @@ impl Buffer {
                 return Err(GpuError::allocation(name, source));
             }
         };
-        // SAFETY: `handle` has no memory bound yet; the allocation is a dedicated one
-        // from this device's allocator, made for `requirements` (size, alignment and
-        // memory type), at its offset.
+        // SAFETY: `handle` has no memory bound yet; the allocation is from this
+        // device's allocator, made for `requirements` (size, alignment and memory
+        // type), and is bound at its offset in its block.
         let bound = unsafe { ctx.device.bind_buffer_memory(handle, allocation.memory(), allocation.offset()) };
         let buffer = Buffer { handle, allocation: Some(allocation), name: name.to_string() };
         if let Err(result) = bound {
@@ -98,9 +105,9 @@ impl Buffer {
         let mapped = allocation.mapped_slice_mut().expect("host-visible buffers are mapped");
         mapped[..bytes.len()].copy_from_slice(bytes);
         if !self.coherent() {
-            let range = self.whole_range();
-            // SAFETY: the range is the whole of a dedicated allocation of this
-            // device, which is mapped (gpu-allocator maps host-visible memory).
+            let range = self.range(ctx);
+            // SAFETY: the range lies in mapped memory of this device (gpu-allocator
+            // maps host-visible blocks whole) and is aligned as `range` says.
             unsafe { ctx.device.flush_mapped_memory_ranges(&[range]) }.vk("vkFlushMappedMemoryRanges")?;
         }
         Ok(())
@@ -113,9 +120,10 @@ impl Buffer {
     /// `HOST_READ` barrier) and have finished (the frame's fence was waited for).
     pub(crate) unsafe fn read(&self, ctx: &Context, len: usize) -> Result<&[u8], GpuError> {
         if !self.coherent() {
-            let range = self.whole_range();
-            // SAFETY: as in `write`: the whole of a mapped, dedicated allocation.
-            // The caller waited for the frame's fence, so no device write is pending.
+            let range = self.range(ctx);
+            // SAFETY: as in `write`. The caller waited for the frame's fence, so no
+            // device write is pending; host writes to the block's other buffers are
+            // flushed as they are made (`write`), so widening to the atom loses none.
             unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }.vk("vkInvalidateMappedMemoryRanges")?;
         }
         Ok(&self.allocation().mapped_slice().expect("host-visible buffers are mapped")[..len])
@@ -125,11 +133,17 @@ impl Buffer {
         self.allocation().memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)
     }
 
-    fn whole_range(&self) -> vk::MappedMemoryRange<'static> {
+    /// The buffer's bytes as a flush or an invalidate takes them: the offset
+    /// rounded down and the end up to `nonCoherentAtomSize` (within the block, whose
+    /// size is a multiple of it), or the whole memory when the buffer has a block of
+    /// its own (its size need not be a multiple of the atom).
+    fn range(&self, ctx: &Context) -> vk::MappedMemoryRange<'static> {
+        let a = self.allocation();
+        let (offset, size) = mapped_range(a.offset(), a.size(), ctx.non_coherent_atom_size);
         // SAFETY: the memory handle is only put into a range for a flush or an
         // invalidate while the allocation (borrowed through `self`) is alive; it is not
         // freed or bound through it.
-        vk::MappedMemoryRange::default().memory(unsafe { self.allocation().memory() }).offset(0).size(vk::WHOLE_SIZE)
+        vk::MappedMemoryRange::default().memory(unsafe { a.memory() }).offset(offset).size(size)
     }
 
     /// Destroys the buffer and frees its memory.
@@ -149,6 +163,18 @@ impl Buffer {
             }
         }
     }
+}
+
+/// `(offset, size)` of the flush or invalidate range for `size` bytes at `offset`
+/// in a block: aligned to `atom`, or `(0, WHOLE_SIZE)` for a block of its own (one
+/// larger than [`HOST_BLOCK`], which gpu-allocator starts at offset 0).
+pub(crate) fn mapped_range(offset: u64, size: u64, atom: u64) -> (u64, u64) {
+    if size > HOST_BLOCK {
+        return (0, vk::WHOLE_SIZE);
+    }
+    let start = offset / atom * atom;
+    let end = (offset + size).div_ceil(atom) * atom;
+    (start, end - start)
 }
 
 impl Drop for Buffer {
@@ -180,6 +206,33 @@ mod tests {
         let buffer =
             Buffer::new(&mut ctx, "forgotten", 64, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu);
         drop(buffer.unwrap());
+    }
+
+    #[test]
+    fn a_flush_range_covers_the_buffer_widened_to_the_atom_and_a_block_of_its_own_whole() {
+        assert_eq!(mapped_range(0, 64, 64), (0, 64));
+        assert_eq!(mapped_range(320, 100, 64), (320, 128), "420 rounds up to 448");
+        assert_eq!(mapped_range(1000, 24, 256), (768, 256), "768..1024 holds 1000..1024");
+        assert_eq!(mapped_range(100, 1, 1), (100, 1), "an atom of 1: the bytes themselves");
+        assert_eq!(mapped_range(0, HOST_BLOCK + 1, 256), (0, vk::WHOLE_SIZE));
+        // The end never passes the block's: its size is a multiple of every atom.
+        assert_eq!(mapped_range(HOST_BLOCK - 10, 10, 256), (HOST_BLOCK - 256, 256));
+    }
+
+    #[test]
+    fn small_buffers_share_a_block() {
+        let mut ctx = context();
+        let usage = vk::BufferUsageFlags::UNIFORM_BUFFER;
+        let a = Buffer::new(&mut ctx, "a", 64, usage, MemoryLocation::CpuToGpu).unwrap();
+        let b = Buffer::new(&mut ctx, "b", 64, usage, MemoryLocation::CpuToGpu).unwrap();
+        // SAFETY: both allocations are alive; their memory handles are only compared.
+        let same = unsafe { a.allocation().memory() == b.allocation().memory() };
+        assert!(same && a.allocation().offset() != b.allocation().offset());
+        // SAFETY: made on `ctx`, never used by a command.
+        unsafe {
+            a.destroy(&mut ctx);
+            b.destroy(&mut ctx);
+        }
     }
 
     #[test]

@@ -220,6 +220,8 @@ impl Drop for InstanceOwner {
 pub(crate) struct Context {
     pub(crate) device: ash::Device,
     pub(crate) queue: vk::Queue,
+    /// The family `queue` is of (what command pools are made for).
+    pub(crate) queue_family: u32,
     pub(crate) command_pool: vk::CommandPool,
     /// `Option` only so that Drop can drop it before `vkDestroyDevice`.
     allocator: Option<Allocator>,
@@ -228,6 +230,9 @@ pub(crate) struct Context {
     pub(crate) depth_format: vk::Format,
     /// Whether colour targets can be rendered linear into host memory and read in place.
     pub(crate) direct_readback: bool,
+    /// `VkPhysicalDeviceLimits::nonCoherentAtomSize`: the granularity of a flush or
+    /// an invalidate of non-coherent host memory (`Buffer`'s ranges).
+    pub(crate) non_coherent_atom_size: u64,
     pub(crate) wait_timeout: Duration,
     /// A test's injected fault ([`fault`]); `None` in every real run.
     pub(crate) fault: Option<Fault>,
@@ -301,20 +306,26 @@ impl Context {
         let device = unsafe { base.instance.create_device(chosen.handle, &device_info, None) }.vk("vkCreateDevice")?;
         // SAFETY: `family` with one queue (index 0) is what `device_info` requested.
         let queue = unsafe { device.get_device_queue(family, 0) };
+        // One-shot command buffers (texture uploads), freed after their wait; each
+        // frame slot has a pool of its own, reset whole (`frames::Slot`).
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
+        // SAFETY: `chosen.handle` was enumerated from `base.instance`, which is alive.
+        let limits = unsafe { base.instance.get_physical_device_properties(chosen.handle) }.limits;
         let debug_names = plan.layer.then(|| ash::ext::debug_utils::Device::new(&base.instance, &device));
         // From here on Context's Drop cleans up whatever a failure leaves behind.
         let mut context = Context {
             device,
             queue,
+            queue_family: family,
             command_pool: vk::CommandPool::null(),
             allocator: None,
             info: chosen.info.clone(),
             physical: chosen.handle,
             depth_format,
             direct_readback,
+            non_coherent_atom_size: limits.non_coherent_atom_size.max(1),
             wait_timeout: options.wait_timeout,
             fault,
             allocations: 0,
@@ -337,7 +348,9 @@ impl Context {
                 settings
             },
             buffer_device_address: false,
-            allocation_sizes: Default::default(),
+            // Buffers are sub-allocated from blocks of this size (`buffer::HOST_BLOCK`);
+            // one larger than a block gets a block of its own.
+            allocation_sizes: gpu_allocator::AllocationSizes::new(256 << 20, super::buffer::HOST_BLOCK),
         })
         .map_err(|source| GpuError::allocation("the allocator", source))?;
         context.allocator = Some(allocator);
@@ -404,11 +417,14 @@ impl Context {
         self.allocator().allocate(desc)
     }
 
-    /// The names of the allocations still live (empty when nothing leaked).
+    /// The names of the allocations still live (empty when nothing leaked), sorted
+    /// (the allocator reports a block's allocations in its own order).
     pub(crate) fn live_allocations(&self) -> Vec<String> {
-        self.allocator.as_ref().map_or_else(Vec::new, |a| {
+        let mut live = self.allocator.as_ref().map_or_else(Vec::new, |a| {
             a.generate_report().allocations.into_iter().map(|r| format!("{} ({} bytes)", r.name, r.size)).collect()
-        })
+        });
+        live.sort();
+        live
     }
 
     /// Gives a Vulkan object a debug name, so validation messages name it. A no-op

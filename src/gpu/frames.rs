@@ -77,6 +77,10 @@ pub(crate) struct Draw<'a> {
 }
 
 struct Slot {
+    /// The slot's own command pool, reset whole before each frame is recorded (a
+    /// pool per slot, as the validation layer's best practices prefer to resetting
+    /// one buffer of a shared pool), and its one command buffer.
+    pool: vk::CommandPool,
     cmd: vk::CommandBuffer,
     fence: vk::Fence,
     uniforms: Buffer,
@@ -351,6 +355,7 @@ impl Slot {
             MemoryLocation::CpuToGpu,
         )?;
         let mut slot = Slot {
+            pool: vk::CommandPool::null(),
             cmd: vk::CommandBuffer::null(),
             fence: vk::Fence::null(),
             uniforms,
@@ -378,17 +383,22 @@ impl Slot {
         uniform_size: u64,
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let alloc = vk::CommandBufferAllocateInfo::default()
-            .command_pool(ctx.command_pool)
-            .level(vk::CommandBufferLevel::PRIMARY)
-            .command_buffer_count(1);
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(ctx.queue_family)
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         let set_layouts = [set_layout];
-        // SAFETY: `ctx.device`, its command pool, `pool` and `set_layout` are alive;
-        // the pool has room for one set per slot (`FrameRing::new`); every create and
-        // allocate info, and the arrays it points to, are locals that live across its
-        // call; the descriptor write names the uniform buffer of this slot, of
-        // `uniform_size` bytes, for the uniform-buffer binding 0 of `set_layout`.
+        // SAFETY: `ctx.device`, `pool` and `set_layout` are alive; the command pool is
+        // made for the family of the context's queue; the descriptor pool has room for
+        // one set per slot (`FrameRing::new`); every create and allocate info, and the
+        // arrays it points to, are locals that live across its call; the descriptor
+        // write names the uniform buffer of this slot, of `uniform_size` bytes, for the
+        // uniform-buffer binding 0 of `set_layout`.
         unsafe {
+            self.pool = d.create_command_pool(&pool_info, None).vk("vkCreateCommandPool")?;
+            let alloc = vk::CommandBufferAllocateInfo::default()
+                .command_pool(self.pool)
+                .level(vk::CommandBufferLevel::PRIMARY)
+                .command_buffer_count(1);
             self.cmd = d.allocate_command_buffers(&alloc).vk("vkAllocateCommandBuffers")?[0];
             // Created signalled, so the first submit's wait-before-reuse passes at once.
             let fence_info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
@@ -434,9 +444,9 @@ impl Slot {
         let target = self.target.as_ref().expect("prepare_target made one");
         let g = draw.geometry;
         let p = draw.pipeline;
-        // SAFETY: the command buffer is not pending (this function's contract) and
-        // its pool allows resetting one buffer; only this thread records into it (the
-        // ring is borrowed mutably). Between begin and end: rendering begins and ends
+        // SAFETY: the command buffer is not pending (this function's contract), and it
+        // is the only one of the slot's pool, so resetting the pool resets nothing
+        // else; only this thread records into it (the ring is borrowed mutably). Between begin and end: rendering begins and ends
         // around the draw (`Target::begin`/`end`); the pipeline, its layout, the
         // slot's descriptor set and the geometry's buffers are live objects of this
         // device; the set matches set 0 of the layout every pipeline shares; the
@@ -446,7 +456,7 @@ impl Slot {
         // (`submit` checked `fits_stride`). The material's set matches set 1 of the
         // layout, and its images were uploaded (and waited for) when it was made.
         unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
+            d.reset_command_pool(self.pool, vk::CommandPoolResetFlags::empty()).vk("vkResetCommandPool")?;
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             d.begin_command_buffer(cmd, &begin).vk("vkBeginCommandBuffer")?;
             let whole = draw.rows == (0..draw.height);
@@ -474,11 +484,13 @@ impl Slot {
     /// No frame submitted in this slot is pending.
     unsafe fn destroy(self, ctx: &mut Context) {
         // SAFETY: no frame of the slot is pending (this function's contract), so no
-        // queue operation uses the fence, the target or the uniforms; a fence not yet
-        // made is null, which vkDestroyFence ignores. The command buffer is freed
-        // with the context's pool, the descriptor set with the ring's.
+        // queue operation uses the fence, the command buffer, the target or the
+        // uniforms; a fence or pool not yet made is null, which vkDestroyFence and
+        // vkDestroyCommandPool ignore. Destroying the pool frees the command buffer;
+        // the descriptor set goes with the ring's pool.
         unsafe {
             ctx.device.destroy_fence(self.fence, None);
+            ctx.device.destroy_command_pool(self.pool, None);
             if let Some(target) = self.target {
                 target.destroy(ctx);
             }

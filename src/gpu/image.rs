@@ -84,11 +84,9 @@ impl Image {
             requirements,
             location,
             linear: placement == Placement::HostLinear,
-            allocation_scheme: match placement {
-                // Dedicated, so the mapped slice starts at the image's first byte.
-                Placement::HostLinear => AllocationScheme::DedicatedImage(handle),
-                Placement::Device => AllocationScheme::GpuAllocatorManaged,
-            },
+            // Sub-allocated either way: a host-linear image's mapped slice starts at
+            // its allocation, which is where the image is bound (its first byte).
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
         });
         match allocated {
             Ok(a) => image.allocation = Some(a),
@@ -130,12 +128,16 @@ impl Image {
         self.allocation.as_ref()?.mapped_slice()
     }
 
-    /// Whether the mapped memory needs an explicit invalidate before the host reads it.
-    pub(crate) fn mapped_memory(&self) -> Option<(vk::DeviceMemory, bool)> {
+    /// The range an invalidate of the image's mapped memory takes (its own bytes,
+    /// widened to `atom`, the device's `nonCoherentAtomSize`), and whether the memory
+    /// is coherent (needs none).
+    pub(crate) fn mapped_memory(&self, atom: u64) -> Option<(vk::MappedMemoryRange<'static>, bool)> {
         let a = self.allocation.as_ref()?;
+        let (offset, size) = super::buffer::mapped_range(a.offset(), a.size(), atom);
         // SAFETY: the memory handle is only used for an invalidate while the
         // allocation (borrowed through `self`) is alive; it is not freed through it.
-        Some((unsafe { a.memory() }, a.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)))
+        let range = vk::MappedMemoryRange::default().memory(unsafe { a.memory() }).offset(offset).size(size);
+        Some((range, a.memory_properties().contains(vk::MemoryPropertyFlags::HOST_COHERENT)))
     }
 
     /// Destroys view, image and memory.

@@ -323,11 +323,13 @@ impl Target {
                 Ok(Pixels { bytes, width, height, row_pitch: packed_row })
             }
             Readback::InPlace { offset, row_pitch } => {
-                let (memory, coherent) = self.color.mapped_memory().expect("a live image has memory");
+                let (range, coherent) =
+                    self.color.mapped_memory(ctx.non_coherent_atom_size).expect("a live image has memory");
                 if !coherent {
-                    let range = vk::MappedMemoryRange::default().memory(memory).offset(0).size(vk::WHOLE_SIZE);
-                    // SAFETY: the whole of a dedicated, mapped allocation of this
-                    // device, whose frame finished (this function's contract).
+                    // SAFETY: the image's bytes in mapped memory of this device, aligned
+                    // as `buffer::mapped_range` says, whose frame finished (this
+                    // function's contract); host writes to the block's buffers are
+                    // flushed as they are made, so widening to the atom loses none.
                     unsafe { ctx.device.invalidate_mapped_memory_ranges(&[range]) }
                         .vk("vkInvalidateMappedMemoryRanges")?;
                 }

@@ -26,28 +26,11 @@ pub(crate) const LAYER_NAME: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 /// Best-practices messages that are not counted, by message ID, each with why.
 /// Everything else the layer warns of counts as a failure.
-pub const IGNORED_MESSAGES: [(&str, &str); 4] = [
-    (
-        "UNASSIGNED-BestPractices-vkCreateInstance-specialuse-extension-debugging",
-        "VK_EXT_debug_utils and VK_EXT_validation_features are enabled only when validating, which is the \
-         debugging use they are meant for",
-    ),
-    (
-        "UNASSIGNED-BestPractices-vkAllocateMemory-small-allocation",
-        "every buffer is a dedicated allocation on purpose (src/gpu/buffer.rs: it starts at offset 0, so \
-         flushing and invalidating non-coherent memory is a whole-range call); there are a handful (a \
-         uniform buffer per frame slot, the mesh, the material upload), made once, not per frame",
-    ),
-    (
-        "UNASSIGNED-BestPractices-vkBindMemory-small-dedicated-allocation",
-        "the same dedicated buffers, seen at vkBindBufferMemory",
-    ),
-    (
-        "UNASSIGNED-BestPractices-vkCreateCommandPool-command-buffer-reset",
-        "each frame slot's command buffer is reset alone while the other slots' are in flight; a pool per \
-         slot reset whole would do the same work",
-    ),
-];
+pub const IGNORED_MESSAGES: [(&str, &str); 1] = [(
+    "UNASSIGNED-BestPractices-vkCreateInstance-specialuse-extension-debugging",
+    "VK_EXT_debug_utils and VK_EXT_validation_features are enabled only when validating, which is the \
+     debugging use they are meant for",
+)];
 
 /// Whether the message with this ID is one of [`IGNORED_MESSAGES`].
 fn ignored(id: &str) -> bool {
