@@ -1,11 +1,14 @@
 //! A `VkBuffer` with its gpu-allocator memory, host-mapped.
 //!
 //! Every buffer here is small or read back (uniforms, mesh, readback), so all are
-//! host-visible. They are sub-allocated from gpu-allocator's blocks of
-//! [`HOST_BLOCK`] bytes (one larger than a block gets a block of its own), as the
-//! validation layer's best practices ask: no `vkAllocateMemory` per small buffer. A
-//! flush or an invalidate of non-coherent memory then covers the allocation's own
-//! bytes, widened to the device's `nonCoherentAtomSize`.
+//! host-visible. The small ones are sub-allocated from gpu-allocator's blocks of
+//! [`HOST_BLOCK`] bytes, as the validation layer's best practices ask (no
+//! `vkAllocateMemory` per small buffer); from [`DEDICATED_FROM`] bytes up a buffer
+//! or a host-linear image has memory of its own (lavapipe renders a frame into a
+//! sub-allocated linear image about 20% slower: 5.3 against 6.4 ms CPU for the
+//! flat floor at 1024²). A flush or an invalidate of non-coherent memory covers
+//! a sub-allocation's own bytes, widened to the device's `nonCoherentAtomSize`,
+//! and the whole of memory of its own.
 //!
 //! A buffer must be given back with [`Buffer::destroy`], which consumes it and is
 //! `unsafe`: only the caller knows that no submitted frame still reads it. One that
@@ -21,6 +24,10 @@ use gpu_allocator::MemoryLocation;
 /// The size of gpu-allocator's host-visible memory blocks: a multiple of 4 MiB, as
 /// it requires, and of every `nonCoherentAtomSize` (a power of two up to 256 bytes).
 pub(crate) const HOST_BLOCK: u64 = 16 << 20;
+
+/// From this size up an allocation is dedicated: the best practices call a
+/// dedicated allocation under 1 MiB small.
+pub(crate) const DEDICATED_FROM: u64 = 1 << 20;
 
 pub(crate) struct Buffer {
     pub(crate) handle: vk::Buffer,
@@ -51,7 +58,11 @@ impl Buffer {
             requirements,
             location,
             linear: true,
-            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            allocation_scheme: if requirements.size >= DEDICATED_FROM {
+                AllocationScheme::DedicatedBuffer(handle)
+            } else {
+                AllocationScheme::GpuAllocatorManaged
+            },
         });
         let allocation = match allocation {
             Ok(a) => a,
@@ -139,7 +150,7 @@ impl Buffer {
     /// its own (its size need not be a multiple of the atom).
     fn range(&self, ctx: &Context) -> vk::MappedMemoryRange<'static> {
         let a = self.allocation();
-        let (offset, size) = mapped_range(a.offset(), a.size(), ctx.non_coherent_atom_size);
+        let (offset, size) = mapped_range(a, ctx.non_coherent_atom_size);
         // SAFETY: the memory handle is only put into a range for a flush or an
         // invalidate while the allocation (borrowed through `self`) is alive; it is not
         // freed or bound through it.
@@ -165,11 +176,18 @@ impl Buffer {
     }
 }
 
-/// `(offset, size)` of the flush or invalidate range for `size` bytes at `offset`
-/// in a block: aligned to `atom`, or `(0, WHOLE_SIZE)` for a block of its own (one
-/// larger than [`HOST_BLOCK`], which gpu-allocator starts at offset 0).
-pub(crate) fn mapped_range(offset: u64, size: u64, atom: u64) -> (u64, u64) {
-    if size > HOST_BLOCK {
+/// `(offset, size)` of the flush or invalidate range of `allocation`: its bytes
+/// widened to `atom`, or the whole memory when it has memory of its own.
+pub(crate) fn mapped_range(allocation: &Allocation, atom: u64) -> (u64, u64) {
+    // gpu-allocator gives an allocation larger than a block a block of its own.
+    let own = allocation.is_dedicated() || allocation.size() > HOST_BLOCK;
+    aligned_range(allocation.offset(), allocation.size(), own, atom)
+}
+
+/// `size` bytes at `offset` in a block, aligned to `atom`; `(0, WHOLE_SIZE)` for
+/// memory of its own (which starts at offset 0 and need not be a multiple of it).
+fn aligned_range(offset: u64, size: u64, own: bool, atom: u64) -> (u64, u64) {
+    if own {
         return (0, vk::WHOLE_SIZE);
     }
     let start = offset / atom * atom;
@@ -210,28 +228,32 @@ mod tests {
 
     #[test]
     fn a_flush_range_covers_the_buffer_widened_to_the_atom_and_a_block_of_its_own_whole() {
-        assert_eq!(mapped_range(0, 64, 64), (0, 64));
-        assert_eq!(mapped_range(320, 100, 64), (320, 128), "420 rounds up to 448");
-        assert_eq!(mapped_range(1000, 24, 256), (768, 256), "768..1024 holds 1000..1024");
-        assert_eq!(mapped_range(100, 1, 1), (100, 1), "an atom of 1: the bytes themselves");
-        assert_eq!(mapped_range(0, HOST_BLOCK + 1, 256), (0, vk::WHOLE_SIZE));
+        assert_eq!(aligned_range(0, 64, false, 64), (0, 64));
+        assert_eq!(aligned_range(320, 100, false, 64), (320, 128), "420 rounds up to 448");
+        assert_eq!(aligned_range(1000, 24, false, 256), (768, 256), "768..1024 holds 1000..1024");
+        assert_eq!(aligned_range(100, 1, false, 1), (100, 1), "an atom of 1: the bytes themselves");
+        assert_eq!(aligned_range(0, 3 << 20, true, 256), (0, vk::WHOLE_SIZE));
         // The end never passes the block's: its size is a multiple of every atom.
-        assert_eq!(mapped_range(HOST_BLOCK - 10, 10, 256), (HOST_BLOCK - 256, 256));
+        assert_eq!(aligned_range(HOST_BLOCK - 10, 10, false, 256), (HOST_BLOCK - 256, 256));
     }
 
     #[test]
-    fn small_buffers_share_a_block() {
+    fn small_buffers_share_a_block_and_a_large_one_has_its_own() {
         let mut ctx = context();
-        let usage = vk::BufferUsageFlags::UNIFORM_BUFFER;
-        let a = Buffer::new(&mut ctx, "a", 64, usage, MemoryLocation::CpuToGpu).unwrap();
-        let b = Buffer::new(&mut ctx, "b", 64, usage, MemoryLocation::CpuToGpu).unwrap();
-        // SAFETY: both allocations are alive; their memory handles are only compared.
+        let usage = vk::BufferUsageFlags::TRANSFER_DST;
+        let a = Buffer::new(&mut ctx, "a", 64, usage, MemoryLocation::GpuToCpu).unwrap();
+        let b = Buffer::new(&mut ctx, "b", DEDICATED_FROM - 4096, usage, MemoryLocation::GpuToCpu).unwrap();
+        let c = Buffer::new(&mut ctx, "c", DEDICATED_FROM, usage, MemoryLocation::GpuToCpu).unwrap();
+        // SAFETY: the allocations are alive; their memory handles are only compared.
         let same = unsafe { a.allocation().memory() == b.allocation().memory() };
         assert!(same && a.allocation().offset() != b.allocation().offset());
+        assert!(!a.allocation().is_dedicated() && !b.allocation().is_dedicated() && c.allocation().is_dedicated());
+        assert_eq!(mapped_range(c.allocation(), 64), (0, vk::WHOLE_SIZE));
         // SAFETY: made on `ctx`, never used by a command.
         unsafe {
             a.destroy(&mut ctx);
             b.destroy(&mut ctx);
+            c.destroy(&mut ctx);
         }
     }
 

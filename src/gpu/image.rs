@@ -84,9 +84,15 @@ impl Image {
             requirements,
             location,
             linear: placement == Placement::HostLinear,
-            // Sub-allocated either way: a host-linear image's mapped slice starts at
-            // its allocation, which is where the image is bound (its first byte).
-            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            // A host-linear image's mapped slice starts at its allocation, where the
+            // image is bound (its first byte), sub-allocated or not; one of
+            // `DEDICATED_FROM` bytes or more has memory of its own, as buffers do.
+            allocation_scheme: match placement {
+                Placement::HostLinear if requirements.size >= super::buffer::DEDICATED_FROM => {
+                    AllocationScheme::DedicatedImage(handle)
+                }
+                _ => AllocationScheme::GpuAllocatorManaged,
+            },
         });
         match allocated {
             Ok(a) => image.allocation = Some(a),
@@ -133,7 +139,7 @@ impl Image {
     /// is coherent (needs none).
     pub(crate) fn mapped_memory(&self, atom: u64) -> Option<(vk::MappedMemoryRange<'static>, bool)> {
         let a = self.allocation.as_ref()?;
-        let (offset, size) = super::buffer::mapped_range(a.offset(), a.size(), atom);
+        let (offset, size) = super::buffer::mapped_range(a, atom);
         // SAFETY: the memory handle is only used for an invalidate while the
         // allocation (borrowed through `self`) is alive; it is not freed through it.
         let range = vk::MappedMemoryRange::default().memory(unsafe { a.memory() }).offset(offset).size(size);
