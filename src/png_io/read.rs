@@ -206,6 +206,7 @@ pub fn decode_samples<E>(
     let header =
         Header { width: info.width, height: info.height, color: info.color_type, bit_depth: info.bit_depth as u8 };
     check(&header).map_err(SamplesError::Refused)?;
+    plausible_size(bytes, &header).map_err(SamplesError::Png)?;
     let colour_key = info.trns.is_some() && matches!(header.color, png::ColorType::Grayscale | png::ColorType::Rgb);
     let too_large = || SamplesError::Png("invalid PNG: the image is too large".into());
     let size = reader.output_buffer_size().ok_or_else(too_large)?;
@@ -230,6 +231,53 @@ pub fn decode_samples<E>(
         data,
         record,
     })
+}
+
+/// The most a deflate stream expands: 1032 to 1 (zlib's technical notes, "Maximum
+/// compression factor": a 258-byte match per 2 bits, after the stream's headers).
+const DEFLATE_MAX_RATIO: u64 = 1032;
+
+/// Refuses a header whose pixels the file's image data could not hold, before they
+/// are allocated: fuzzing found 154 bytes declaring 30 × 4 194 334 pixels, which
+/// allocated 500 MB and took seconds to find the stream short.
+fn plausible_size(bytes: &[u8], header: &Header) -> Result<(), String> {
+    let channels: u64 = match header.color {
+        png::ColorType::Grayscale | png::ColorType::Indexed => 1,
+        png::ColorType::GrayscaleAlpha => 2,
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+    };
+    // The filtered rows hold at least the packed pixels (more with interlacing).
+    let row = (u64::from(header.width) * channels * u64::from(header.bit_depth)).div_ceil(8);
+    let pixels = row * u64::from(header.height);
+    let compressed = image_data_bytes(bytes);
+    match pixels <= DEFLATE_MAX_RATIO * (compressed + 1) {
+        true => Ok(()),
+        false => Err(format!(
+            "invalid PNG: its image data is {compressed} bytes, which no deflate stream expands to the {} bytes \
+             of a {}x{} image (at most {DEFLATE_MAX_RATIO} to 1)",
+            pixels, header.width, header.height
+        )),
+    }
+}
+
+/// The bytes of the IDAT chunks, walking the chunk structure (a malformed one ends
+/// the walk: the decoder reports it).
+fn image_data_bytes(bytes: &[u8]) -> u64 {
+    let mut at = SIGNATURE.len();
+    let mut total = 0u64;
+    while let Some(head) = bytes.get(at..at + 8) {
+        let length = u64::from(u32::from_be_bytes([head[0], head[1], head[2], head[3]]));
+        if &head[4..8] == b"IDAT" {
+            total += length;
+        }
+        // Length, type, data and CRC.
+        match usize::try_from(length).ok().and_then(|n| at.checked_add(12 + n)) {
+            Some(next) => at = next,
+            None => break,
+        }
+    }
+    total
 }
 
 /// Samples as pngjs' RGBA8.
@@ -273,6 +321,48 @@ fn to_rgba(samples: &Samples) -> RgbaImage {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_image_compressed_as_far_as_deflate_goes_is_read_and_one_beyond_it_is_refused_unallocated() {
+        // A solid 4096² RGBA image at the highest compression: 64 MiB of pixels in about
+        // 65 KB, near deflate's 1032:1; it must still be read.
+        let (w, h) = (4096u32, 4096u32);
+        let mut file = Vec::new();
+        let mut encoder = png::Encoder::new(&mut file, w, h);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_compression(png::Compression::High);
+        let mut writer = encoder.write_header().unwrap();
+        writer.write_image_data(&vec![0u8; (w * h * 4) as usize]).unwrap();
+        writer.finish().unwrap();
+        let ratio = (w * h * 4) as f64 / image_data_bytes(&file) as f64;
+        assert!(ratio > 500.0, "compressed {ratio:.0} to 1");
+        let png = decode_png(&file).unwrap();
+        assert_eq!(png.image.dimensions(), (w, h));
+        // The same data under a header of 4097 times as many rows cannot be it.
+        let header = Header { width: w, height: h * 4097, color: png::ColorType::Rgba, bit_depth: 8 };
+        let e = plausible_size(&file, &header).unwrap_err();
+        assert!(e.starts_with("invalid PNG: its image data is "), "{e}");
+        assert!(e.ends_with(&format!("bytes of a 4096x{} image (at most 1032 to 1)", h * 4097)), "{e}");
+    }
+
+    #[test]
+    fn the_image_data_is_the_sum_of_the_idat_chunks_and_a_cut_chunk_ends_the_walk() {
+        let chunk = |kind: &[u8], n: usize| {
+            let mut c = (n as u32).to_be_bytes().to_vec();
+            c.extend_from_slice(kind);
+            c.extend(std::iter::repeat_n(0u8, n + 4));
+            c
+        };
+        let mut file = SIGNATURE.to_vec();
+        for (kind, n) in [(&b"IHDR"[..], 13), (b"IDAT", 100), (b"tEXt", 7), (b"IDAT", 28), (b"IEND", 0)] {
+            file.extend(chunk(kind, n));
+        }
+        assert_eq!(image_data_bytes(&file), 128);
+        file.extend_from_slice(&u32::MAX.to_be_bytes());
+        file.extend_from_slice(b"IDAT");
+        assert_eq!(image_data_bytes(&file), 128 + u64::from(u32::MAX), "a length past the end counts, then stops");
+        assert_eq!(image_data_bytes(&SIGNATURE[..4]), 0);
+    }
 
     #[test]
     fn sixteen_bit_rounding_is_pngjs_rounding() {

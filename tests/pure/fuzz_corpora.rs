@@ -64,6 +64,23 @@ fn a_png_header_asking_for_2_tb_is_refused_before_its_pixels_are_allocated() {
 }
 
 #[test]
+fn a_png_header_its_image_data_cannot_fill_is_refused_before_its_pixels_are_allocated() {
+    // Was: 500 MB allocated and zeroed for 30 × 4 194 334 pixels, then "Corrupt deflate
+    // stream" (a libFuzzer timeout at 14 s on a loaded core; 1.4 s, 520 MB on its own).
+    // As crash-2tb-header: the fuzzer's input with its CRCs made right.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/png");
+    let e =
+        bumpmap::png_io::decode_png(&std::fs::read(dir.join("timeout-126-megapixels-in-154-bytes-valid-crc")).unwrap())
+            .unwrap_err();
+    assert!(e.starts_with("invalid PNG: its image data is 82 bytes, which no deflate stream expands"), "{e}");
+    assert!(e.ends_with("to the 503320080 bytes of a 30x4194334 image (at most 1032 to 1)"), "{e}");
+    // Its twin, 51 Mpx in 99 bytes (a slow unit of the same run).
+    let e = bumpmap::png_io::decode_png(&std::fs::read(dir.join("slow-51-megapixels-in-99-bytes-valid-crc")).unwrap())
+        .unwrap_err();
+    assert!(e.contains("bytes of a 1835008x28 image"), "{e}");
+}
+
+#[test]
 fn a_gltf_primitive_naming_a_missing_position_accessor_is_an_error_not_a_panic() {
     // Was: a panic in gltf-json 1.4.1 ("index out of bounds: the len is 0 but the index is 1").
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/gltf/crash-position-accessor-out-of-range");
