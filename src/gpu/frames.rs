@@ -446,8 +446,8 @@ impl Slot {
         let p = draw.pipeline;
         // SAFETY: the command buffer is not pending (this function's contract), and it
         // is the only one of the slot's pool, so resetting the pool resets nothing
-        // else; only this thread records into it (the ring is borrowed mutably). Between begin and end: rendering begins and ends
-        // around the draw (`Target::begin`/`end`); the pipeline, its layout, the
+        // else; only this thread records into it (the ring is borrowed mutably).
+        // Between begin and end: rendering begins and ends around the draw (`Target::begin`/`end`); the pipeline, its layout, the
         // slot's descriptor set and the geometry's buffers are live objects of this
         // device; the set matches set 0 of the layout every pipeline shares; the
         // target has a depth attachment exactly when the pipeline tests depth
