@@ -5,7 +5,7 @@
 //! [`HOST_BLOCK`] bytes, as the validation layer's best practices ask (no
 //! `vkAllocateMemory` per small buffer); from [`DEDICATED_FROM`] bytes up a buffer
 //! or a host-linear image has memory of its own (lavapipe renders a frame into a
-//! sub-allocated linear image about 20% slower: 5.3 against 6.4 ms CPU for the
+//! sub-allocated linear image about 20% slower: 6.4 against 5.3 ms CPU for the
 //! flat floor at 1024²). A flush or an invalidate of non-coherent memory covers
 //! a sub-allocation's own bytes, widened to the device's `nonCoherentAtomSize`,
 //! and the whole of memory of its own.
