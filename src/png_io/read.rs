@@ -261,15 +261,17 @@ fn plausible_size(bytes: &[u8], header: &Header) -> Result<(), String> {
     }
 }
 
-/// The bytes of the IDAT chunks, walking the chunk structure (a malformed one ends
-/// the walk: the decoder reports it).
+/// The bytes of the IDAT chunks the file holds, walking the chunk structure: a
+/// chunk cut short counts with what is there (fuzzing's second find declared 11 MB
+/// of image data in a 44-byte file), and ends the walk, as a malformed one does
+/// (the decoder reports them).
 fn image_data_bytes(bytes: &[u8]) -> u64 {
     let mut at = SIGNATURE.len();
     let mut total = 0u64;
     while let Some(head) = bytes.get(at..at + 8) {
         let length = u64::from(u32::from_be_bytes([head[0], head[1], head[2], head[3]]));
         if &head[4..8] == b"IDAT" {
-            total += length;
+            total += length.min((bytes.len() - (at + 8)) as u64);
         }
         // Length, type, data and CRC.
         match usize::try_from(length).ok().and_then(|n| at.checked_add(12 + n)) {
@@ -346,7 +348,7 @@ mod tests {
     }
 
     #[test]
-    fn the_image_data_is_the_sum_of_the_idat_chunks_and_a_cut_chunk_ends_the_walk() {
+    fn the_image_data_is_the_sum_of_the_idat_bytes_present_and_a_cut_chunk_ends_the_walk() {
         let chunk = |kind: &[u8], n: usize| {
             let mut c = (n as u32).to_be_bytes().to_vec();
             c.extend_from_slice(kind);
@@ -360,7 +362,8 @@ mod tests {
         assert_eq!(image_data_bytes(&file), 128);
         file.extend_from_slice(&u32::MAX.to_be_bytes());
         file.extend_from_slice(b"IDAT");
-        assert_eq!(image_data_bytes(&file), 128 + u64::from(u32::MAX), "a length past the end counts, then stops");
+        file.extend_from_slice(&[0; 10]);
+        assert_eq!(image_data_bytes(&file), 128 + 10, "a chunk cut short counts what is there");
         assert_eq!(image_data_bytes(&SIGNATURE[..4]), 0);
     }
 

@@ -78,6 +78,16 @@ fn a_png_header_its_image_data_cannot_fill_is_refused_before_its_pixels_are_allo
     let e = bumpmap::png_io::decode_png(&std::fs::read(dir.join("slow-51-megapixels-in-99-bytes-valid-crc")).unwrap())
         .unwrap_err();
     assert!(e.contains("bytes of a 1835008x28 image"), "{e}");
+    // The second find: 5 × 50 331 654 palette pixels in 44 bytes whose one IDAT chunk
+    // declares 11 MB and holds 3 (was: 755 MB of RGB allocated, 0.86 s, 743 MB).
+    let e =
+        bumpmap::png_io::decode_png(&std::fs::read(dir.join("timeout-252-megapixels-in-44-bytes-valid-crc")).unwrap())
+            .unwrap_err();
+    assert_eq!(
+        e,
+        "invalid PNG: its image data is 3 bytes, which no deflate stream expands to the 251658270 bytes of a \
+         5x50331654 image (at most 1032 to 1)"
+    );
 }
 
 #[test]
