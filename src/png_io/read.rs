@@ -241,12 +241,7 @@ const DEFLATE_MAX_RATIO: u64 = 1032;
 /// are allocated: fuzzing found 154 bytes declaring 30 × 4 194 334 pixels, which
 /// allocated 500 MB and took seconds to find the stream short.
 fn plausible_size(bytes: &[u8], header: &Header) -> Result<(), String> {
-    let channels: u64 = match header.color {
-        png::ColorType::Grayscale | png::ColorType::Indexed => 1,
-        png::ColorType::GrayscaleAlpha => 2,
-        png::ColorType::Rgb => 3,
-        png::ColorType::Rgba => 4,
-    };
+    let channels = header.color.samples() as u64;
     // The filtered rows hold at least the packed pixels (more with interlacing).
     let row = (u64::from(header.width) * channels * u64::from(header.bit_depth)).div_ceil(8);
     let pixels = row * u64::from(header.height);
