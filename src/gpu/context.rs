@@ -311,8 +311,6 @@ impl Context {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
-        // SAFETY: `chosen.handle` was enumerated from `base.instance`, which is alive.
-        let limits = unsafe { base.instance.get_physical_device_properties(chosen.handle) }.limits;
         let debug_names = plan.layer.then(|| ash::ext::debug_utils::Device::new(&base.instance, &device));
         // From here on Context's Drop cleans up whatever a failure leaves behind.
         let mut context = Context {
@@ -325,7 +323,7 @@ impl Context {
             physical: chosen.handle,
             depth_format,
             direct_readback,
-            non_coherent_atom_size: limits.non_coherent_atom_size.max(1),
+            non_coherent_atom_size: chosen.non_coherent_atom_size,
             wait_timeout: options.wait_timeout,
             fault,
             allocations: 0,
@@ -614,6 +612,8 @@ struct Candidate {
     device_type: vk::PhysicalDeviceType,
     driver_id: vk::DriverId,
     graphics_family: Option<u32>,
+    /// `VkPhysicalDeviceLimits::nonCoherentAtomSize`, read with the rest.
+    non_coherent_atom_size: u64,
 }
 
 fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
@@ -655,6 +655,7 @@ fn enumerate(instance: &ash::Instance) -> Result<Vec<Candidate>, GpuError> {
             device_type: props.device_type,
             driver_id: driver.driver_id,
             graphics_family,
+            non_coherent_atom_size: props.limits.non_coherent_atom_size.max(1),
         });
     }
     Ok(out)
@@ -803,6 +804,7 @@ mod tests {
             device_type,
             driver_id: driver.id,
             graphics_family: Some(0),
+            non_coherent_atom_size: 64,
         }
     }
 
