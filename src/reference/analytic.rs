@@ -102,13 +102,13 @@ impl<'a> Tracer<'a> {
     /// The exact colour seen at image position `(x, y)` (framebuffer pixels, y down),
     /// `None` where the ray misses.
     pub fn color_at(&self, x: f64, y: f64) -> Option<DVec3> {
-        self.hit(&self.view.camera.ray(x, y)).map(|hit| self.shade(&hit))
+        Trace::sample(self, x, y).map(|(color, _)| color)
     }
 }
 
 impl Trace for Tracer<'_> {
-    fn color_at(&self, x: f64, y: f64) -> Option<DVec3> {
-        Tracer::color_at(self, x, y)
+    fn sample(&self, x: f64, y: f64) -> Option<(DVec3, DVec2)> {
+        self.hit(&self.view.camera.ray(x, y)).map(|hit| (self.shade(&hit), hit.st))
     }
 }
 

@@ -136,7 +136,7 @@ impl<'a> MeshTracer<'a> {
 }
 
 impl Trace for MeshTracer<'_> {
-    fn color_at(&self, x: f64, y: f64) -> Option<DVec3> {
-        self.hit(&self.view.camera.ray(x, y)).map(|hit| self.shade(&hit))
+    fn sample(&self, x: f64, y: f64) -> Option<(DVec3, DVec2)> {
+        self.hit(&self.view.camera.ray(x, y)).map(|hit| (self.shade(&hit), hit.st))
     }
 }

@@ -71,7 +71,7 @@ use crate::asset::cache::{AssetCache, SceneAssets};
 use crate::asset::{AssetError, Limits};
 use crate::math::camera::{PixelCamera, Ray};
 use crate::scene::{MeshSpec, Projection, Scene};
-use glam::{DMat3, DMat4, DVec3};
+use glam::{DMat3, DMat4, DVec2, DVec3};
 use rayon::prelude::*;
 
 /// The most sub-pixel positions per pixel side (`samples` = N gives N×N per pixel).
@@ -145,7 +145,7 @@ impl Default for ReferenceOptions {
 }
 
 /// A reference rendering. Pixel `(col, row)` is entry `row·width + col` of each vector.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Reference {
     /// Width in pixels.
     pub width: u32,
@@ -165,6 +165,24 @@ pub struct Reference {
     pub covered: Vec<bool>,
     /// How many pixels are `covered`.
     pub covered_count: usize,
+    /// With one sample per pixel, the `(s, t)` its centre's ray hit (`[NaN, NaN]`
+    /// where it missed): the same values as [`surface_params`], kept from the trace
+    /// so that a report's pixel inspector need not trace the image again. `None` with
+    /// more samples (no sample lies on the pixel centre).
+    pub st: Option<Vec<[f32; 2]>>,
+}
+
+/// Field by field, the `(s, t)` bit for bit (a miss is NaN in both).
+impl PartialEq for Reference {
+    fn eq(&self, other: &Reference) -> bool {
+        let Reference { width, height, samples, image, levels, coverage, covered, covered_count, st } = self;
+        let bits = |st: &Option<Vec<[f32; 2]>>| {
+            st.as_ref().map(|st| st.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>())
+        };
+        (*width, *height, *samples, *covered_count) == (other.width, other.height, other.samples, other.covered_count)
+            && (image, levels, coverage, covered) == (&other.image, &other.levels, &other.coverage, &other.covered)
+            && bits(st) == bits(&other.st)
+    }
 }
 
 impl Reference {
@@ -240,9 +258,10 @@ fn check_samples(options: &ReferenceOptions) -> Result<(), ReferenceError> {
 
 /// What the pixel loop asks of a prepared scene.
 pub trait Trace: Sync {
-    /// The colour seen at image position `(x, y)` (framebuffer pixels, y down), each
-    /// channel in `[0, 1]`; `None` where the ray misses.
-    fn color_at(&self, x: f64, y: f64) -> Option<DVec3>;
+    /// What the ray through image position `(x, y)` (framebuffer pixels, y down) sees:
+    /// the colour, each channel in `[0, 1]`, and the surface's `(s, t)` there; `None`
+    /// where the ray misses.
+    fn sample(&self, x: f64, y: f64) -> Option<(DVec3, DVec2)>;
 }
 
 /// Every pixel of `scene`'s image (its size and background) traced by `tracer` with
@@ -251,9 +270,11 @@ pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Refer
     let (width, height) = (scene.width as usize, scene.height as usize);
     let mut levels = Vec::with_capacity(width * height);
     let mut coverage = Vec::with_capacity(width * height);
-    bands_traced(tracer, scene, n, &RowHooks::NONE, usize::MAX, &mut |band| {
+    let mut st = Vec::with_capacity(if n == 1 { width * height } else { 0 });
+    bands_traced(tracer, scene, n, true, &RowHooks::NONE, usize::MAX, &mut |band| {
         levels.extend_from_slice(band.levels);
         coverage.extend_from_slice(band.coverage);
+        st.extend_from_slice(band.st);
         Ok(())
     })?;
     let mut raw = Vec::with_capacity(width * height * 4);
@@ -272,6 +293,7 @@ pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Refer
         coverage,
         covered,
         covered_count,
+        st: (n == 1).then_some(st),
     })
 }
 
@@ -301,6 +323,9 @@ pub struct Band<'a> {
     pub levels: &'a [[f64; 3]],
     /// The rows' coverage (see [`Reference::coverage`]).
     pub coverage: &'a [f64],
+    /// The rows' `(s, t)` at the pixel centres (see [`Reference::st`]) when the whole
+    /// reference keeps them; empty in the bands of [`render_bands`].
+    pub st: &'a [[f32; 2]],
 }
 
 impl Band<'_> {
@@ -362,56 +387,69 @@ pub fn render_row_bands(
             let bvh = Bvh::build(&loaded.mesh)
                 .map_err(|source| ReferenceError::Mesh { path: file.path.resolved.display().to_string(), source })?;
             let tracer = MeshTracer::new(scene, &loaded.mesh, &bvh, assets)?;
-            bands_traced(&tracer, scene, n, hooks, band_pixels, on_band)
+            bands_traced(&tracer, scene, n, false, hooks, band_pixels, on_band)
         }
         (MeshSpec::File(file), None) => Err(ReferenceError::Unsupported {
             what: format!("{} without its mesh loaded", file.path.resolved.display()),
         }),
-        _ => bands_traced(&Tracer::with_assets(scene, assets)?, scene, n, hooks, band_pixels, on_band),
+        _ => bands_traced(&Tracer::with_assets(scene, assets)?, scene, n, false, hooks, band_pixels, on_band),
     }
 }
 
 /// The row loop: bands of at most `band_pixels` pixels (whole rows, one at least),
-/// each rendered in parallel over its rows.
+/// each rendered in parallel over its rows; with one sample and `keep_st`, each
+/// pixel centre's `(s, t)` kept too ([`Band::st`]).
 fn bands_traced(
     tracer: &impl Trace,
     scene: &Scene,
     n: u32,
+    keep_st: bool,
     hooks: &RowHooks<'_>,
     band_pixels: usize,
     on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
 ) -> Result<(), ReferenceError> {
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering::Relaxed};
     check_samples(&ReferenceOptions { samples: n })?;
     let (width, height) = (scene.width as usize, scene.height as usize);
     if width == 0 || height == 0 {
         return Ok(());
     }
+    let keep_st = keep_st && n == 1;
     let band_rows = (band_pixels / width).clamp(1, height);
     let mut levels = vec![[0.0; 3]; band_rows * width];
     let mut coverage = vec![0.0; band_rows * width];
-    let done = std::sync::atomic::AtomicU32::new(0);
+    let mut st = vec![[f32::NAN; 2]; if keep_st { band_rows * width } else { 0 }];
+    let done = AtomicU32::new(0);
     for first in (0..height).step_by(band_rows) {
         let rows = band_rows.min(height - first);
         let (levels, coverage) = (&mut levels[..rows * width], &mut coverage[..rows * width]);
-        let stopped = std::sync::atomic::AtomicBool::new(false);
-        levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate().for_each(
-            |(i, (levels, coverage))| {
-                if stopped.load(std::sync::atomic::Ordering::Relaxed) || (hooks.stop)() {
-                    stopped.store(true, std::sync::atomic::Ordering::Relaxed);
-                    return;
+        let st = if keep_st { &mut st[..rows * width] } else { &mut [] };
+        let stopped = AtomicBool::new(false);
+        let row = |i: usize, levels: &mut [[f64; 3]], coverage: &mut [f64], mut st: Option<&mut [[f32; 2]]>| {
+            if stopped.load(Relaxed) || (hooks.stop)() {
+                stopped.store(true, Relaxed);
+                return;
+            }
+            for col in 0..width {
+                let (level, cov, at) = pixel(tracer, scene.background, col as u32, (first + i) as u32, n);
+                (levels[col], coverage[col]) = (level, cov);
+                if let Some(st) = st.as_deref_mut() {
+                    st[col] = at;
                 }
-                let row = (first + i) as u32;
-                for (col, (level, cov)) in levels.iter_mut().zip(coverage.iter_mut()).enumerate() {
-                    (*level, *cov) = pixel(tracer, scene.background, col as u32, row, n);
-                }
-                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                (hooks.row_done)();
-            },
-        );
+            }
+            done.fetch_add(1, Relaxed);
+            (hooks.row_done)();
+        };
+        let rows = levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate();
+        if keep_st {
+            rows.zip(st.par_chunks_mut(width)).for_each(|((i, (l, c)), st)| row(i, l, c, Some(st)));
+        } else {
+            rows.for_each(|(i, (l, c))| row(i, l, c, None));
+        }
         if stopped.into_inner() {
             return Err(ReferenceError::Stopped { rows: done.into_inner(), height: height as u32 });
         }
-        on_band(Band { first_row: first as u32, levels, coverage })?;
+        on_band(Band { first_row: first as u32, levels, coverage, st })?;
     }
     Ok(())
 }
@@ -454,27 +492,30 @@ fn params_of(scene: &Scene, camera: &PixelCamera, hit: impl Fn(&Ray) -> Option<H
     st
 }
 
-/// Pixel `(col, row)` with `n × n` samples: (colour in levels, coverage); a miss
-/// counts as the `background`.
-fn pixel(tracer: &impl Trace, background: DVec3, col: u32, row: u32, n: u32) -> ([f64; 3], f64) {
+/// Pixel `(col, row)` with `n × n` samples: (colour in levels, coverage, the `(s, t)`
+/// of the last sample that hit, `[NaN, NaN]` if none did: with one sample, the pixel
+/// centre's); a miss counts as the `background`.
+fn pixel(tracer: &impl Trace, background: DVec3, col: u32, row: u32, n: u32) -> ([f64; 3], f64, [f32; 2]) {
     let step = 1.0 / n as f64;
     let mut sum = DVec3::ZERO;
     let mut hits = 0u32;
+    let mut st = [f32::NAN; 2];
     for j in 0..n {
         let y = row as f64 + (j as f64 + 0.5) * step;
         for i in 0..n {
             let x = col as f64 + (i as f64 + 0.5) * step;
-            match tracer.color_at(x, y) {
-                Some(c) => {
+            match tracer.sample(x, y) {
+                Some((c, at)) => {
                     sum += c;
                     hits += 1;
+                    st = [at.x as f32, at.y as f32];
                 }
                 None => sum += background,
             }
         }
     }
     let count = (n * n) as f64;
-    ((255.0 * (sum / count)).to_array(), hits as f64 / count)
+    ((255.0 * (sum / count)).to_array(), hits as f64 / count, st)
 }
 
 /// The camera and the model transform as both tracers use them.
@@ -568,7 +609,7 @@ mod tests {
         // 1 row, 4 rows (the last band 1), 7 rows (the last 1), and a band under one row.
         for band_pixels in [37, 4 * 37 + 5, 7 * 37, 3] {
             let (mut levels, mut coverage, mut rgba, mut firsts) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            bands_traced(&tracer, &s, 2, &RowHooks::NONE, band_pixels, &mut |band| {
+            bands_traced(&tracer, &s, 2, false, &RowHooks::NONE, band_pixels, &mut |band| {
                 firsts.push(band.first_row);
                 levels.extend_from_slice(band.levels);
                 coverage.extend_from_slice(band.coverage);
@@ -596,7 +637,7 @@ mod tests {
         };
         let hooks = RowHooks { stop: &stop, row_done: &row_done };
         let mut bands = 0u32;
-        let err = bands_traced(&tracer, &s, 1, &hooks, 16 * 5, &mut |_| {
+        let err = bands_traced(&tracer, &s, 1, false, &hooks, 16 * 5, &mut |_| {
             bands += 1;
             Ok(())
         })

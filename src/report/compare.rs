@@ -649,10 +649,14 @@ fn encode(pixels: &crate::png_io::Pixels<'_>, level: u8) -> Vec<u8> {
     bytes
 }
 
-/// The page's `(s, t)` map, when the scene has one.
+/// The page's `(s, t)` map, when the scene has one: the reference's, kept from its
+/// trace, unless it is a truth's (another scene's surface) or had more samples.
 fn st_map(c: &Comparison) -> Option<viewer::EmbeddedSt> {
-    let st = crate::reference::surface_params(&c.scene).ok()?;
-    Some(viewer::embed_st(c.scene.width, c.scene.height, &st))
+    let embed = |st: &[[f32; 2]]| viewer::embed_st(c.scene.width, c.scene.height, st);
+    match (&c.truth, &c.reference.st) {
+        (None, Some(st)) => Some(embed(st)),
+        _ => crate::reference::surface_params(&c.scene).ok().map(|st| embed(&st)),
+    }
 }
 
 /// [`viewer_data`] from the images' PNGs (in [`images`] order), the coloured maps'

@@ -853,3 +853,25 @@ fn surface_params_are_each_pixel_centres_exact_s_t_and_nan_off_the_surface() {
     let centre = st[50 * 100 + 50];
     assert!((0.0..1.0).contains(&centre[0]) && (0.0..1.0).contains(&centre[1]), "centre {centre:?}");
 }
+
+#[test]
+fn a_one_sample_reference_keeps_the_surface_params_bit_for_bit_and_more_samples_none() {
+    // What a compare page's inspector shows comes from the reference's own trace: the
+    // same (s, t) as tracing the pixel centres again, hits and misses alike.
+    let bits = |st: &[[f32; 2]]| st.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+    for (path, sets) in [
+        ("scenes/torus.toml", &["width=64", "height=48"][..]),
+        ("scenes/sphere.toml", &["width=40", "height=40"][..]),
+        ("scenes/tiles-obj.toml", &["width=48", "height=48"][..]),
+    ] {
+        let s = load(path, sets);
+        let traced = bumpmap::reference::surface_params(&s).unwrap();
+        let r = render(&s, 1);
+        let kept = r.st.as_deref().unwrap_or_else(|| panic!("{path}: one sample keeps its (s, t)"));
+        assert_eq!(bits(kept), bits(&traced), "{path}");
+        let misses = kept.iter().filter(|p| p[0].is_nan()).count();
+        assert!(misses > 0 && misses < kept.len(), "{path}: {misses} misses of {}", kept.len());
+        assert_eq!(misses, r.covered.iter().filter(|&&c| !c).count(), "{path}: a miss is an uncovered pixel");
+        assert!(render(&s, 2).st.is_none(), "{path}: no sample lies on a pixel centre with 2×2");
+    }
+}
