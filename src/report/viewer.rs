@@ -231,11 +231,24 @@ pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
     // One write of the whole map: flate2 zero-fills its output's spare capacity on
     // every write, so 4-byte writes cost far more than the compression (0.4 s at 512²).
     // Level 2: zlib-rs's level 1 (its quick strategy) leaves the default scene's map at
-    // 602 KB, level 2 at 469 KB in 22 ms instead of 14, level 6 at 469 KB in 58 ms.
-    let raw: Vec<u8> = st.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+    // 602 KB in 6 ms, level 2 at 469 KB in 10 ms, level 6 at 469 KB in 30 ms.
+    let raw = st_bytes(st);
     let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::new(2));
     z.write_all(&raw).expect("into memory");
     EmbeddedSt { width, height, zlib_f32: base64(&z.finish().expect("into memory")) }
+}
+
+/// An `(s, t)` map as the pages read it (the embedded map inflated, `serve`'s
+/// `/st.bin`): each pixel's `s` then `t` as little-endian f32, row 0 first. Copied
+/// pair by pair into a buffer of the final size (a chain of byte iterators took
+/// 10 ms at 512², as long as the compression).
+pub fn st_bytes(st: &[[f32; 2]]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(st.len() * 8);
+    for [s, t] in st {
+        bytes.extend_from_slice(&s.to_le_bytes());
+        bytes.extend_from_slice(&t.to_le_bytes());
+    }
+    bytes
 }
 
 /// `value` as JSON that may stand inside a `<script>` element: every `<` is
@@ -287,6 +300,15 @@ mod tests {
         assert_eq!((floats[0], floats[1], floats[4], floats[5]), (0.25, 0.5, 1.0, -2.0));
         assert!(floats[2].is_nan() && floats[3].is_nan());
         assert_eq!((e.width, e.height), (3, 1));
+    }
+
+    #[test]
+    fn st_bytes_are_s_then_t_as_little_endian_f32_pixel_by_pixel() {
+        // 1.0 is 0x3f800000, -2.0 is 0xc0000000; a miss keeps its NaN bits.
+        let bytes = st_bytes(&[[1.0, -2.0], [f32::NAN, 0.0]]);
+        assert_eq!(bytes[..8], [0, 0, 0x80, 0x3f, 0, 0, 0, 0xc0]);
+        assert_eq!(bytes[8..12], f32::NAN.to_le_bytes());
+        assert_eq!(bytes.len(), 16);
     }
 
     #[test]

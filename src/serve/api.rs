@@ -681,7 +681,7 @@ impl App {
                 if cached {
                     timing.cached("st");
                 }
-                let bytes: Vec<u8> = st.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+                let bytes = crate::report::viewer::st_bytes(&st);
                 let mut r = response(StatusCode::OK, "application/octet-stream", bytes);
                 r.headers_mut().insert(HeaderName::from_static("x-width"), scene.width.into());
                 r.headers_mut().insert(HeaderName::from_static("x-height"), scene.height.into());
