@@ -30,8 +30,9 @@ pub const COMPARE_BYTES_PER_PIXEL: u64 = 227;
 pub const ABLATION_BYTES_PER_PIXEL: u64 = 44;
 
 /// Bytes the full in-memory reference holds a pixel ([`crate::reference::Reference`]:
-/// f64 levels and coverage, the covered flags, the RGBA8 image).
-pub const REFERENCE_BYTES_PER_PIXEL: u64 = 24 + 8 + 1 + 4;
+/// f64 levels and coverage, the covered flags, the RGBA8 image and, with one sample,
+/// the f32 (s, t)).
+pub const REFERENCE_BYTES_PER_PIXEL: u64 = 24 + 8 + 1 + 4 + 8;
 
 /// Bytes `diff` holds a pixel: both decoded images, the diff image and the encoder,
 /// 4 B each (measured: 4096², 0.21 GB peak, 12.5 B/px).

@@ -463,8 +463,9 @@ fn references(
         |scene: &Scene, assets: &SceneAssets| reference::render_with(scene, assets, &ReferenceOptions::default());
     // The scene's own reference, unless only the truth's is needed.
     let own = if options.truth.is_none() || options.ablate { Some(exact(scene, own)?) } else { None };
+    // A truth's (s, t) are another scene's surface, which no page shows: not kept.
     let truth = match (options.truth, truth_assets) {
-        (Some(truth), Some(assets)) => Some((truth.clone(), exact(truth, assets)?)),
+        (Some(truth), Some(assets)) => Some((truth.clone(), Reference { st: None, ..exact(truth, assets)? })),
         _ => None,
     };
     Ok((References { own, truth }, start.elapsed().as_secs_f64() * 1e3))

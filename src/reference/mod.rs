@@ -49,6 +49,8 @@
 //! (`255·c`), and the coverage. With `samples = N` the pixel is sampled at the N×N
 //! positions `((i + ½)/N, (j + ½)/N)` and box-filtered: the mean colour, a miss
 //! counting as the background, and coverage = the fraction of samples that hit.
+//! With one sample, the reference also keeps the (s, t) each pixel centre's ray hit
+//! ([`Reference::st`]), the map a report's pixel inspector shows.
 //!
 //! Edges and depth. The plane patch includes its edges (`min ≤ (x, y) ≤ max`), where
 //! the rasterizer applies its top-left rule; the depth range includes both ends, as
@@ -440,11 +442,11 @@ fn bands_traced(
             done.fetch_add(1, Relaxed);
             (hooks.row_done)();
         };
-        let rows = levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate();
+        let lines = levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate();
         if keep_st {
-            rows.zip(st.par_chunks_mut(width)).for_each(|((i, (l, c)), st)| row(i, l, c, Some(st)));
+            lines.zip(st.par_chunks_mut(width)).for_each(|((i, (l, c)), st)| row(i, l, c, Some(st)));
         } else {
-            rows.for_each(|(i, (l, c))| row(i, l, c, None));
+            lines.for_each(|(i, (l, c))| row(i, l, c, None));
         }
         if stopped.into_inner() {
             return Err(ReferenceError::Stopped { rows: done.into_inner(), height: height as u32 });

@@ -995,4 +995,49 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn the_page_shows_the_compared_scenes_s_t_never_a_truths() {
+        // Against a truth (here the plane moved), the reference is the truth's: its
+        // (s, t) are of another surface, so the page's map is the compared scene's own,
+        // traced again, and a reference of the compared scene keeps that same map.
+        use crate::compare::{DeviceSummary, References, Rendered, Timings};
+        let parse = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            crate::scene::Scene::parse(crate::scene::DEFAULT_SCENE_TOML, "default", &sets).unwrap()
+        };
+        let scene = parse(&["width=40", "height=30"]);
+        let truth = parse(&["width=40", "height=30", "model.translate=[0.3, 0.1, -3.2]"]);
+        let exact = |s: &crate::scene::Scene| crate::reference::render(s, &Default::default()).unwrap();
+        let bits = |st: &[[f32; 2]]| viewer::st_bytes(st);
+        let decoded = |e: viewer::EmbeddedSt| {
+            use base64::Engine as _;
+            let z = base64::engine::general_purpose::STANDARD.decode(e.zlib_f32).unwrap();
+            let mut raw = Vec::new();
+            std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&z[..]), &mut raw).unwrap();
+            raw
+        };
+        let own = crate::reference::surface_params(&scene).unwrap();
+        let truths = exact(&truth).st.unwrap();
+        assert_ne!(bits(&own), bits(&truths), "the moved plane has other (s, t)");
+        let black = image::RgbaImage::new(40, 30);
+        let device = DeviceSummary {
+            name: "test".into(),
+            device_type: "cpu".into(),
+            driver: "none".into(),
+            driver_info: String::new(),
+            driver_key: "none".into(),
+            api_version: "1.3".into(),
+            describe: "test".into(),
+        };
+        let measure = |references| {
+            let rendered = Rendered { surface_local: black.clone(), eye: black.clone(), steps: None };
+            crate::compare::measure(&scene, rendered, references, device.clone(), Timings::default()).unwrap()
+        };
+        let against_truth = measure(References { own: None, truth: Some((truth.clone(), exact(&truth))) });
+        assert!(against_truth.reference.st.is_some(), "the guard, not a missing map, is what is tested");
+        assert_eq!(decoded(st_map(&against_truth).unwrap()), bits(&own));
+        let against_own = measure(References { own: Some(exact(&scene)), truth: None });
+        assert_eq!(decoded(st_map(&against_own).unwrap()), bits(&own));
+    }
 }

@@ -225,13 +225,15 @@ pub fn rgb_base64(image: &image::RgbImage) -> String {
     png_base64(&Pixels::rgb(image))
 }
 
-/// The `(s, t)` map of a `width × height` image ([`crate::reference::surface_params`]),
+/// The `(s, t)` map of a `width × height` image (a one-sample reference's
+/// [`st`](crate::reference::Reference::st), or [`crate::reference::surface_params`]),
 /// as a page embeds it.
 pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
     // One write of the whole map: flate2 zero-fills its output's spare capacity on
     // every write, so 4-byte writes cost far more than the compression (0.4 s at 512²).
     // Level 2: zlib-rs's level 1 (its quick strategy) leaves the default scene's map at
-    // 602 KB in 6 ms, level 2 at 469 KB in 10 ms, level 6 at 469 KB in 30 ms.
+    // 602 KB in 6 ms, level 2 at 469 KB in 10 ms, level 6 at 469 KB in 30 ms (the
+    // compression alone, measured 2026-12-24 on an idle core).
     let raw = st_bytes(st);
     let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::new(2));
     z.write_all(&raw).expect("into memory");

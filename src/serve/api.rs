@@ -45,7 +45,6 @@ pub(crate) struct App {
     pub record: Record,
     pub device: DeviceSummary,
     pub references: Cache<Timed<Reference>>,
-    pub surface_params: Cache<Vec<[f32; 2]>>,
     pub comparisons: Cache<Compared>,
     pub clients: Clients,
     pub permits: Arc<Semaphore>,
@@ -301,7 +300,6 @@ impl App {
             record,
             device,
             references: Cache::new(4, pixels),
-            surface_params: Cache::new(4, pixels),
             comparisons: Cache::new(4, pixels),
             clients: Clients::default(),
             permits: Arc::new(Semaphore::new(MAX_WAITING)),
@@ -667,21 +665,17 @@ impl App {
                 }
             }
             Endpoint::SurfaceParams => {
-                let key = exact_key(&scene);
-                let pixels = u64::from(scene.width) * u64::from(scene.height);
-                let (st, cached) = self
-                    .surface_params
-                    .get(key, pixels, || async {
-                        match self.exact.run(client, ExactWork::SurfaceParams(scene.clone())).await? {
-                            (ExactDone::SurfaceParams(st), _) => Ok::<_, ApiError>(st),
-                            _ => unreachable!("a surface-parameter job"),
-                        }
-                    })
-                    .await?;
+                // The reference keeps each pixel centre's (s, t) from its own trace: one
+                // trace for /reference.png, /metrics.json, the heatmaps and this, which a
+                // page asks for together.
+                let (reference, cached) = self.reference(client, &scene).await?;
                 if cached {
-                    timing.cached("st");
+                    timing.cached("reference");
+                } else {
+                    timing.add("reference", reference.ms);
                 }
-                let bytes = crate::report::viewer::st_bytes(&st);
+                let st = reference.value.st.as_deref().expect("a reference of one sample a pixel keeps its (s, t)");
+                let bytes = crate::report::viewer::st_bytes(st);
                 let mut r = response(StatusCode::OK, "application/octet-stream", bytes);
                 r.headers_mut().insert(HeaderName::from_static("x-width"), scene.width.into());
                 r.headers_mut().insert(HeaderName::from_static("x-height"), scene.height.into());
@@ -696,10 +690,9 @@ impl App {
         let pixels = u64::from(scene.width) * u64::from(scene.height);
         self.references
             .get(exact_key(scene), pixels, || async {
-                match self.exact.run(client, ExactWork::Reference(scene.clone())).await? {
-                    (ExactDone::Reference(value), times) => Ok(Timed { value, ms: times.work_ms }),
-                    _ => unreachable!("a reference job"),
-                }
+                let (ExactDone::Reference(value), times) =
+                    self.exact.run(client, ExactWork::Reference(scene.clone())).await?;
+                Ok(Timed { value, ms: times.work_ms })
             })
             .await
     }
@@ -720,7 +713,10 @@ impl App {
                 let rendered = Rendered { surface_local, eye, steps: None };
                 let reference_ms = if reference_cached { 0.0 } else { reference.ms };
                 let timings = Timings { gpu_ms: times.work_ms, reference_ms, metrics_ms: 0.0 };
-                let (scene, exact, device) = (scene.clone(), reference.value.clone(), self.device.clone());
+                // The comparison's copy of the reference without the (s, t): /st.bin
+                // reads the references' cache.
+                let exact = Reference { st: None, ..reference.value.clone() };
+                let (scene, device) = (scene.clone(), self.device.clone());
                 let measured = tokio::task::spawn_blocking(move || {
                     compare::measure(&scene, rendered, References { own: Some(exact), truth: None }, device, timings)
                 })

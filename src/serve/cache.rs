@@ -1,11 +1,11 @@
 //! Results shared by every request for the same scene, computed once: the exact
-//! reference, its (s, t) map, the comparison. A value being computed is awaited by
+//! reference (with its (s, t) map), the comparison. A value being computed is awaited by
 //! each request that wants it (`tokio::sync::OnceCell`); if the request computing it
 //! goes away (superseded, disconnected), its future is dropped and the next waiter
 //! computes it instead, so no one waits on work that no one does.
 //!
 //! The last few values are kept, and at most a budget of pixels in all (a 4096²
-//! reference holds about 600 MB), the newest always.
+//! reference holds about 750 MB with its (s, t) map), the newest always.
 
 use crate::scene::Sha256Digest;
 use std::collections::VecDeque;

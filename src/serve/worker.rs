@@ -232,14 +232,11 @@ fn render(renderer: &mut Renderer, work: GpuWork) -> Result<GpuDone, WorkError> 
 /// Work for the exact thread.
 pub enum ExactWork {
     Reference(Scene),
-    SurfaceParams(Scene),
 }
 
 /// Exact work done.
 pub enum ExactDone {
     Reference(Reference),
-    /// `width × height` pairs `(s, t)`, row 0 first; NaN where the pixel centre misses.
-    SurfaceParams(Vec<[f32; 2]>),
 }
 
 /// The exact thread.
@@ -257,9 +254,7 @@ pub fn start_exact(threads: usize, stats: Arc<Stats>) -> Exact {
             .expect("a thread pool");
         serve_queue(queue, |work| {
             let done = pool.install(|| exact(work))?;
-            if matches!(done, ExactDone::Reference(_)) {
-                stats.references.fetch_add(1, Ordering::Relaxed);
-            }
+            stats.references.fetch_add(1, Ordering::Relaxed);
             Ok(done)
         });
     })
@@ -270,6 +265,5 @@ fn exact(work: ExactWork) -> Result<ExactDone, WorkError> {
         ExactWork::Reference(scene) => {
             Ok(ExactDone::Reference(reference::render(&scene, &ReferenceOptions::default())?))
         }
-        ExactWork::SurfaceParams(scene) => Ok(ExactDone::SurfaceParams(reference::surface_params(&scene)?)),
     }
 }
