@@ -5,7 +5,7 @@ use super::cache::Cache;
 use super::files::{FileError, Root};
 use super::queue::{ClientKey, Clients};
 use super::security::{Hosts, Token};
-use super::worker::{Exact, ExactDone, ExactWork, Gpu, GpuDone, GpuWork, Started, WorkError};
+use super::worker::{Exact, Gpu, GpuDone, GpuWork, Started, WorkError};
 use super::{page, schema, ServerScene, Stats};
 use crate::compare::{self, CompareError, Comparison, DeviceSummary, PairKind, References, Rendered, Timings};
 use crate::gpu::DeviceInfo;
@@ -690,8 +690,7 @@ impl App {
         let pixels = u64::from(scene.width) * u64::from(scene.height);
         self.references
             .get(exact_key(scene), pixels, || async {
-                let (ExactDone::Reference(value), times) =
-                    self.exact.run(client, ExactWork::Reference(scene.clone())).await?;
+                let (value, times) = self.exact.run(client, scene.clone()).await?;
                 Ok(Timed { value, ms: times.work_ms })
             })
             .await

@@ -229,18 +229,9 @@ fn render(renderer: &mut Renderer, work: GpuWork) -> Result<GpuDone, WorkError> 
     }
 }
 
-/// Work for the exact thread.
-pub enum ExactWork {
-    Reference(Scene),
-}
-
-/// Exact work done.
-pub enum ExactDone {
-    Reference(Reference),
-}
-
-/// The exact thread.
-pub type Exact = Worker<ExactWork, ExactDone>;
+/// The exact thread: a scene's reference, one sample a pixel (its (s, t) kept for
+/// `/st.bin`).
+pub type Exact = Worker<Scene, Reference>;
 
 /// Starts the exact thread, with a pool of `threads` below the render thread's
 /// priority for the per-pixel work.
@@ -252,18 +243,10 @@ pub fn start_exact(threads: usize, stats: Arc<Stats>) -> Exact {
             .start_handler(|_| crate::jobs::pipeline::yield_to_rendering())
             .build()
             .expect("a thread pool");
-        serve_queue(queue, |work| {
-            let done = pool.install(|| exact(work))?;
+        serve_queue(queue, |scene: Scene| {
+            let done = pool.install(|| reference::render(&scene, &ReferenceOptions::default()))?;
             stats.references.fetch_add(1, Ordering::Relaxed);
             Ok(done)
         });
     })
-}
-
-fn exact(work: ExactWork) -> Result<ExactDone, WorkError> {
-    match work {
-        ExactWork::Reference(scene) => {
-            Ok(ExactDone::Reference(reference::render(&scene, &ReferenceOptions::default())?))
-        }
-    }
 }
