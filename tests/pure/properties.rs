@@ -200,8 +200,9 @@ proptest! {
     /// counts it), and opposite saturated colours are further apart (pure blue vs
     /// pure yellow: 1.03). Proptest found such a pair in a 13×19 image. What holds,
     /// checked here against the formula written out plainly (f64 `powf` and `cbrt`,
-    /// no tables): at threshold 1 the mismatched pixels are exactly those further
-    /// apart than 1, so pixels that differ less are never counted.
+    /// no tables): at threshold 1 the mismatched pixels are those further apart than
+    /// 1, up to the pairs within [`CBRT_TABLE_ERROR`] of it, which pixelmatch's
+    /// interpolated cube root may put on either side (CI found one: the next test).
     #[test]
     fn a_diff_with_threshold_1_counts_only_the_pixels_further_apart_than_1(
         (w, h, a, b) in (1u32..24, 1u32..24).prop_flat_map(|(w, h)| {
@@ -215,14 +216,42 @@ proptest! {
         };
         let (a, b) = (opaque(&a), opaque(&b));
         let distances: Vec<f64> = a.pixels().zip(b.pixels()).map(|(p, q)| hyab(p.0, q.0)).collect();
-        // A pair within a rounding error of 1 may go either way (tables vs powf).
-        prop_assume!(distances.iter().all(|d| (d - 1.0).abs() > 1e-6));
-        let further = distances.iter().filter(|&&d| d > 1.0).count() as u64;
+        let count = |keep: &dyn Fn(f64) -> bool| distances.iter().filter(|&&d| keep(d)).count() as u64;
+        let further = count(&|d| d > 1.0 + CBRT_TABLE_ERROR);
+        let either_way = count(&|d| (d - 1.0).abs() <= CBRT_TABLE_ERROR);
         let options = DiffOptions { threshold: 1.0, include_aa: true, checkerboard, ..DiffOptions::default() };
         let result = diff::diff(&a, &b, &options, None).unwrap();
-        prop_assert_eq!(result.mismatched, further);
+        prop_assert!(
+            (further..=further + either_way).contains(&result.mismatched),
+            "{} mismatched; {further} further apart than 1, {either_way} within the table's error of it",
+            result.mismatched
+        );
         prop_assert_eq!(result.total, u64::from(w * h));
     }
+}
+
+/// Pixelmatch takes cube roots from a 4096-step table, interpolated linearly above
+/// its 8th step (below, exactly). Cube roots are concave, so the table errs low, by at
+/// most h²/8 · |f''| at the 8th step: (1/4096)² / 8 · (2/9)(8/4096)^(−5/3) = 5.43e-5 in
+/// each of l, m and s. Through OKLab's second matrix (row sums of magnitudes 1.008 for
+/// L, 4.857 for a, 1.617 for b) and the toe (dLr/dL ≤ 1.2) that moves a HyAB distance by
+/// at most 1.2 · 1.008 · 5.43e-5 + √(4.857² + 1.617²) · 5.43e-5 = 3.4e-4; only the darker
+/// colour of a pair whose distance is near 1 can be that close to black, so this bounds
+/// the pair. Rounded up.
+const CBRT_TABLE_ERROR: f64 = 4e-4;
+
+/// The pair CI's proptest run found (2026-12-24): 0.9999978 apart by the formula, yet
+/// counted at threshold 1, by `diff` and by pixelmatch 8.0.0 itself (node, the same
+/// two pixels, `includeAA: true`: 1 mismatched). Dark [13, 8, 4] falls where the cube
+/// root table errs most.
+#[test]
+fn a_pair_just_within_1_by_the_formula_is_counted_as_pixelmatch_counts_it() {
+    let (p, q) = ([13, 8, 4, 255], [180, 245, 114, 255]);
+    let d = hyab(p, q);
+    assert!(d < 1.0 && 1.0 - d < CBRT_TABLE_ERROR, "{d}");
+    let one = |c: [u8; 4]| image::RgbaImage::from_raw(1, 1, c.to_vec()).unwrap();
+    let options = DiffOptions { threshold: 1.0, include_aa: true, ..DiffOptions::default() };
+    assert_eq!(diff::diff(&one(p), &one(q), &options, None).unwrap().mismatched, 1);
 }
 
 /// OKLab HyAB distance of two opaque sRGB colours, |ΔLr| + √(Δa² + Δb²), from the
