@@ -396,6 +396,14 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 /// computed: opening a device (loading its driver) and the reference then share the
 /// cores instead of taking turns. The assets are loaded first, once, for both: the
 /// renderer gets their cache ([`Renderer::adopt_assets`]). Returns the renderer too.
+///
+/// Every thread the reference needs is running before the device is opened. Opening
+/// it `dlopen`s the driver (lavapipe: 117 MB of libLLVM to map and relocate) under
+/// glibc's loader lock, and a thread that starts meanwhile waits for that lock too
+/// (`pthread_create` allocates its TLS under it, and its first thread-local with a
+/// destructor registers under it): a scheduler trace of `compare` on the default
+/// scene showed rayon's pool, started by the reference's first parallel loop, held
+/// up for 33 ms of the open, one core idle.
 pub fn compare_opening(
     open: impl FnOnce() -> Result<Renderer, RenderError>,
     scene: &Scene,
@@ -405,8 +413,17 @@ pub fn compare_opening(
     let mut cache = AssetCache::new(Limits::default());
     let own = cache.assets(scene).map_err(RenderError::from)?;
     let truth = options.truth.map(|t| cache.assets(t)).transpose().map_err(RenderError::from)?;
+    // Rayon's threads, each through its first job.
+    rayon::broadcast(|_| ());
     let (rendered, references) = std::thread::scope(|s| {
-        let exact = s.spawn(|| references(scene, &own, truth.as_ref(), options));
+        // The reference's own thread, once it runs its closure (started: its TLS
+        // made, its thread-locals registered).
+        let (started, running) = std::sync::mpsc::channel();
+        let exact = s.spawn(move || {
+            let _ = started.send(());
+            references(scene, &own, truth.as_ref(), options)
+        });
+        let _ = running.recv();
         let rendered = open().map(|mut renderer| {
             renderer.adopt_assets(cache);
             let rendered = render(&mut renderer, scene, options);
