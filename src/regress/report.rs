@@ -169,7 +169,7 @@ fn row(case: &CaseResult, images: &CaseImages) -> String {
     );
     if case.is_failure() || case.is_error() {
         s += "<div class=\"viewer\">\n";
-        s += &viewer::element(&format!("viewer-{}", escape(&case.name)), &viewer_data(case, images), "");
+        viewer::push_element(&mut s, &format!("viewer-{}", escape(&case.name)), &viewer_data(case, images), "");
         s += "</div>\n";
     } else {
         s += "<div class=\"images\">\n";

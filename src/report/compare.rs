@@ -740,7 +740,14 @@ pub fn html(c: &Comparison, name: &str) -> String {
 /// The page of `c` with the viewer of `data`, and `note` (HTML) under the title.
 pub(super) fn page(c: &Summary, name: &str, data: &viewer::Data, note: Option<&str>) -> String {
     let (toml, hash) = (c.scene.to_toml(), SceneIdentity::of(c.scene).hex());
-    let mut body = format!(
+    // One string, the viewer's data written straight into it (megabytes of images),
+    // not a body copied into a page.
+    let mut page = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap compare · {}</title>\
+         <style>{STYLE}</style></head>\n{BODY}\n",
+        escape(name)
+    );
+    page += &format!(
         "<h1>bumpmap compare · {}</h1>\n<p>{}×{} · {}</p>\n<p class=\"dim\">GPU: {} · scene sha256 {hash}</p>\n",
         escape(name),
         c.scene.width,
@@ -749,20 +756,20 @@ pub(super) fn page(c: &Summary, name: &str, data: &viewer::Data, note: Option<&s
         escape(&c.device.describe()),
     );
     if let Some(note) = note {
-        body += &format!("<p class=\"note\">{note}</p>\n");
+        page += &format!("<p class=\"note\">{note}</p>\n");
     }
-    body += &viewer::element("viewer", data, COMPARE_INIT);
-    body += &viewer::script_element();
-    body += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
-    body += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
+    viewer::push_element(&mut page, "viewer", data, COMPARE_INIT);
+    page += &viewer::script_element();
+    page += "<h2>Metrics (8-bit levels)</h2>\n<div id=\"metrics-table\"></div>\n";
+    page += "<p class=\"dim\">mean_abs, rmse over every channel of the pixels covered in both; &gt; N: pixels whose \
              largest channel difference is above N levels; coverage mismatch (first only + second only) is not \
              part of the errors. The heatmaps compare with the reference's unrounded levels; the inspector's |Δ| \
              is between the two 8-bit images.</p>\n";
     if let Some(a) = c.ablation {
-        body += "<h2>Error attribution</h2>\n";
-        body += &ablation_html(a);
+        page += "<h2>Error attribution</h2>\n";
+        page += &ablation_html(a);
     }
-    body += "<h2>Files</h2>\n<ul class=\"files\">\n";
+    page += "<h2>Files</h2>\n<ul class=\"files\">\n";
     let mut files: Vec<String> = ["surface-local.png", "eye.png", "reference.png"].map(String::from).to_vec();
     files.extend(PairKind::ALL.map(|k| k.heatmap_file().to_string()));
     if let Some(a) = c.ablation {
@@ -771,15 +778,11 @@ pub(super) fn page(c: &Summary, name: &str, data: &viewer::Data, note: Option<&s
     files.extend(["compare.png".to_string(), "metrics.json".to_string()]);
     for f in files {
         let what = if f == "compare.png" { " (the sheet)" } else { "" };
-        body += &format!("<li><a href=\"{f}\">{f}</a>{what}</li>\n");
+        page += &format!("<li><a href=\"{f}\">{f}</a>{what}</li>\n");
     }
-    body += "</ul>\n";
-    body += &format!("<h2>Scene</h2>\n<pre>{}</pre>\n", escape(&toml));
-    format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>bumpmap compare · {}</title>\
-         <style>{STYLE}</style></head>\n{BODY}\n{body}{IMAGE_CHECK_SCRIPT}</body></html>\n",
-        escape(name)
-    )
+    page += "</ul>\n";
+    page += &format!("<h2>Scene</h2>\n<pre>{}</pre>\n", escape(&toml));
+    page + IMAGE_CHECK_SCRIPT + "</body></html>\n"
 }
 
 /// The metric table for the terminal.

@@ -190,6 +190,13 @@ pub struct Data {
 }
 
 impl Data {
+    /// The bytes of what it embeds (the images' and the heatmaps' base64, the
+    /// `(s, t)` map's): nearly all of its JSON.
+    pub fn embedded_len(&self) -> usize {
+        let pngs = self.images.iter().chain(&self.heatmaps).map(|e| e.id.len() + e.png.len());
+        pngs.sum::<usize>() + self.st.as_ref().map_or(0, |st| st.zlib_f32.len())
+    }
+
     /// A viewer of `images` and `pairs` with `modes`, nothing embedded yet.
     pub fn new(images: Vec<Slot>, pairs: Vec<PairSlot>, modes: Vec<Mode>) -> Data {
         Data {
@@ -256,7 +263,39 @@ pub fn st_bytes(st: &[[f32; 2]]) -> Vec<u8> {
 /// `value` as JSON that may stand inside a `<script>` element: every `<` is
 /// written `\u003c` (valid JSON, and no `</script>` can end the element early).
 pub fn script_json(value: &impl Serialize) -> String {
-    serde_json::to_string(value).expect("plain data").replace('<', "\\u003c")
+    let mut out = String::new();
+    push_script_json(&mut out, value, 0);
+    out
+}
+
+/// [`script_json`] appended to `out`, with room for `size_hint` bytes made first: the
+/// JSON is written, `<` escaped, straight into `out` (a page's embedded images make
+/// it megabytes; a whole 4096² comparison, 156 MB), not into a string of its own,
+/// then a copy with the escapes, then the page.
+pub fn push_script_json(out: &mut String, value: &impl Serialize, size_hint: usize) {
+    /// Bytes in, with every `<` written as `\u003c`: inside a string (the only place
+    /// JSON has one) the same character, and never the start of `</script>`.
+    struct Escaping<'a>(&'a mut Vec<u8>);
+    impl std::io::Write for Escaping<'_> {
+        fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+            let mut pieces = bytes.split(|&b| b == b'<');
+            if let Some(first) = pieces.next() {
+                self.0.extend_from_slice(first);
+            }
+            for piece in pieces {
+                self.0.extend_from_slice(b"\\u003c");
+                self.0.extend_from_slice(piece);
+            }
+            Ok(bytes.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let mut bytes = std::mem::take(out).into_bytes();
+    bytes.reserve(size_hint);
+    serde_json::to_writer(Escaping(&mut bytes), value).expect("plain data into memory");
+    *out = String::from_utf8(bytes).expect("JSON is UTF-8 and `out` was a string");
 }
 
 /// The HTML of a viewer: its element (`id`), its data in a JSON block
@@ -265,13 +304,21 @@ pub fn script_json(value: &impl Serialize) -> String {
 /// the promise `started`, which resolves to the viewer). The page carries
 /// [`SCRIPT`] once, for all its viewers.
 pub fn element(id: &str, data: &Data, init: &str) -> String {
-    format!(
-        "<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">{}</script>\n<script>\n\
+    let mut out = String::new();
+    push_element(&mut out, id, data, init);
+    out
+}
+
+/// [`element`] appended to `out`, its data written straight into it.
+pub fn push_element(out: &mut String, id: &str, data: &Data, init: &str) {
+    out.push_str(&format!("<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">"));
+    push_script_json(out, data, data.embedded_len() + (64 << 10));
+    out.push_str(&format!(
+        "</script>\n<script>\n\
          document.addEventListener(\"DOMContentLoaded\", () => {{\n  \
          const data = JSON.parse(document.getElementById(\"{id}-data\").textContent);\n  \
-         const started = BumpmapViewer.fromData(document.getElementById(\"{id}\"), data);\n{init}\n}});\n</script>\n",
-        script_json(data)
-    )
+         const started = BumpmapViewer.fromData(document.getElementById(\"{id}\"), data);\n{init}\n}});\n</script>\n"
+    ));
 }
 
 /// [`SCRIPT`] as the element a page carries once.
