@@ -339,6 +339,15 @@ mod tests {
     }
 
     #[test]
+    fn json_appended_to_a_page_keeps_the_page_and_escapes_every_less_than_sign() {
+        let mut page = String::from("<p>before</p>");
+        let value = serde_json::json!({"a": "<<x<", "b": ["</script>", 3]});
+        push_script_json(&mut page, &value, 1 << 20);
+        assert_eq!(page, r#"<p>before</p>{"a":"\u003c\u003cx\u003c","b":["\u003c/script>",3]}"#);
+        assert!(page.capacity() >= 1 << 20, "the room asked for is made once");
+    }
+
+    #[test]
     fn the_st_map_is_embedded_as_zlib_compressed_little_endian_floats() {
         let st = [[0.25f32, 0.5], [f32::NAN, f32::NAN], [1.0, -2.0]];
         let e = embed_st(3, 1, &st);
