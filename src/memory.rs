@@ -22,7 +22,9 @@ pub const FRAME_BYTES_PER_PIXEL: u64 = 16;
 
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
 /// levels, the difference maps of three pairs, their level images and heatmaps
-/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px).
+/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; since the
+/// page's (s, t) come from the reference, 3.24 GB with glibc's malloc and 3.66 to
+/// 3.76 GB with mimalloc, the binary's allocator).
 pub const COMPARE_BYTES_PER_PIXEL: u64 = 227;
 
 /// More bytes a pixel for each GPU image `compare --ablate` adds (an image, its
