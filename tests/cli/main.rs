@@ -12,6 +12,7 @@ mod compare;
 mod diff;
 mod docs;
 mod faults;
+mod floor;
 mod generated;
 mod jobs;
 mod new_user;
