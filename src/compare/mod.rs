@@ -399,9 +399,9 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 ///
 /// Every thread the reference needs is running before the device is opened. Opening
 /// it `dlopen`s the driver (lavapipe: 117 MB of libLLVM to map and relocate) under
-/// glibc's loader lock, and a thread that starts meanwhile waits for that lock too
-/// (`pthread_create` allocates its TLS under it, and its first thread-local with a
-/// destructor registers under it): a scheduler trace of `compare` on the default
+/// glibc's loader locks, which creating a thread meanwhile waits for too
+/// (`pthread_create` allocates the new thread's TLS under one, and a thread's first
+/// thread-local with a destructor registers under another): a scheduler trace of `compare` on the default
 /// scene showed rayon's pool, started by the reference's first parallel loop, held
 /// up for 33 ms of the open, one core idle.
 pub fn compare_opening(

@@ -312,7 +312,9 @@ pub fn element(id: &str, data: &Data, init: &str) -> String {
 /// [`element`] appended to `out`, its data written straight into it.
 pub fn push_element(out: &mut String, id: &str, data: &Data, init: &str) {
     out.push_str(&format!("<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">"));
-    push_script_json(out, data, data.embedded_len() + (64 << 10));
+    // Room for the data and what follows it on a page: the viewer's script and the
+    // page's tail, beside which the rest of the JSON (the config, the metrics) is small.
+    push_script_json(out, data, data.embedded_len() + SCRIPT.len() + (256 << 10));
     out.push_str(&format!(
         "</script>\n<script>\n\
          document.addEventListener(\"DOMContentLoaded\", () => {{\n  \

@@ -235,9 +235,10 @@ proptest! {
 /// most h²/8 · |f''| at the 8th step: (1/4096)² / 8 · (2/9)(8/4096)^(−5/3) = 5.43e-5 in
 /// each of l, m and s. Through OKLab's second matrix (row sums of magnitudes 1.008 for
 /// L, 4.857 for a, 1.617 for b) and the toe (dLr/dL ≤ 1.2) that moves a HyAB distance by
-/// at most 1.2 · 1.008 · 5.43e-5 + √(4.857² + 1.617²) · 5.43e-5 = 3.4e-4; only the darker
-/// colour of a pair whose distance is near 1 can be that close to black, so this bounds
-/// the pair. Rounded up.
+/// at most 1.2 · 1.008 · 5.43e-5 + √(4.857² + 1.617²) · 5.43e-5 = 3.4e-4 a colour, so a
+/// pair's by at most twice that. Measured over all 2²⁴ colours (a review, 2026-12-24):
+/// the table errs by at most 4.91e-5 in a channel and moves one colour's distance by at
+/// most 1.49e-4 (#040805), a pair's by at most 2.97e-4. Rounded up.
 const CBRT_TABLE_ERROR: f64 = 4e-4;
 
 /// The pair CI's proptest run found (2026-12-24): 0.9999978 apart by the formula, yet
