@@ -47,8 +47,9 @@ pub const BAKE_BYTES_PER_TEXEL: u64 = 8;
 /// Copies of a mesh held at once: the CPU mesh and its device buffers (the sphere
 /// with `segments = [4096, 4096]`, 16.8 M vertices, peaked at 2.49 GB: 2 × (48 B a
 /// vertex + 24 B a quad's indices) = 2.42 GB, and the frames; 2.59 GB since the
-/// binary allocates with mimalloc, which returns freed memory a while later). The
-/// other figures here were measured under glibc's malloc unless they say otherwise.
+/// binary allocates with mimalloc, which returns freed memory at its next call, so
+/// the uploaded CPU mesh is only given back when the render ends). The other figures
+/// here were measured under glibc's malloc unless they say otherwise.
 pub const MESH_COPIES: u64 = 2;
 
 /// One part of an estimate: how many bytes, for what, and the key that sizes it.
