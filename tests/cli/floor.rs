@@ -24,13 +24,13 @@ fn the_lavapipe_floor_builds_renders_its_frame_and_times_both_floors_beside_bump
 fn the_lavapipe_floor_refuses_no_rounds_and_a_missing_binary_saying_what_to_do() {
     let run = |args: &[&str]| Command::new("scripts/lavapipe-floor").args(args).output().unwrap();
     let zero = run(&["--rounds", "0", "--no-bumpmap"]);
-    assert!(!zero.status.success());
-    assert_eq!(String::from_utf8_lossy(&zero.stderr).trim(), "--rounds: at least 1");
+    assert_eq!(zero.status.code(), Some(2), "a usage error");
+    assert!(String::from_utf8_lossy(&zero.stderr).ends_with("error: --rounds 0: at least 1\n"));
     let missing = run(&["--rounds", "1", "--bumpmap", "/nonexistent/bumpmap"]);
-    assert!(!missing.status.success());
+    assert_eq!(missing.status.code(), Some(2), "a usage error");
+    let said = String::from_utf8_lossy(&missing.stderr);
     assert!(
-        String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/bumpmap: not built (cargo build --release)"),
-        "{}",
-        String::from_utf8_lossy(&missing.stderr)
+        said.contains("--bumpmap /nonexistent/bumpmap: not built (cargo build --release), or pass --no-bumpmap"),
+        "{said}"
     );
 }
