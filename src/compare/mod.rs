@@ -397,13 +397,13 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 /// cores instead of taking turns. The assets are loaded first, once, for both: the
 /// renderer gets their cache ([`Renderer::adopt_assets`]). Returns the renderer too.
 ///
-/// Every thread the reference needs is running before the device is opened. Opening
-/// it `dlopen`s the driver (lavapipe: 117 MB of libLLVM to map and relocate) under
-/// glibc's loader locks, which creating a thread meanwhile waits for too
-/// (`pthread_create` allocates the new thread's TLS under one, and a thread's first
-/// thread-local with a destructor registers under another): a scheduler trace of `compare` on the default
-/// scene showed rayon's pool, started by the reference's first parallel loop, held
-/// up for 33 ms of the open, one core idle.
+/// Every thread the reference needs is running before the device is opened. Opening it
+/// `dlopen`s the driver (lavapipe: 117 MB of libLLVM to map and relocate) under glibc's
+/// loader locks, which creating a thread meanwhile waits for too (`pthread_create`
+/// allocates the new thread's TLS under one, and a thread's first thread-local with a
+/// destructor registers under another): a scheduler trace of `compare` on the default
+/// scene showed rayon's pool, started by the reference's first parallel loop, held up
+/// for 33 ms of the open, one core idle.
 pub fn compare_opening(
     open: impl FnOnce() -> Result<Renderer, RenderError>,
     scene: &Scene,

@@ -448,12 +448,12 @@ impl Slot {
         // is the only one of the slot's pool, so resetting the pool resets nothing
         // else; only this thread records into it (the ring is borrowed mutably).
         // Between begin and end: rendering begins and ends around the draw
-        // (`Target::begin`/`end`); the pipeline, its layout, the slot's descriptor set
-        // and the geometry's buffers are live objects of this device; the set matches
-        // set 0 of the layout every pipeline shares; the target has a depth attachment
-        // exactly when the pipeline tests depth (`prepare_target`); viewport, scissor
-        // and front face, the pipelines' dynamic state, are set before the draw; every index names a whole vertex
-        // (`submit` checked `fits_stride`). The material's set matches set 1 of the
+        // (`Target::begin`/`end`); the pipeline, its layout, the slot's descriptor set and
+        // the geometry's buffers are live objects of this device; the set matches set 0 of
+        // the layout every pipeline shares; the target has a depth attachment exactly when
+        // the pipeline tests depth (`prepare_target`); viewport, scissor and front face,
+        // the pipelines' dynamic state, are set before the draw; every index names a whole
+        // vertex (`submit` checked `fits_stride`). The material's set matches set 1 of the
         // layout, and its images were uploaded (and waited for) when it was made.
         unsafe {
             d.reset_command_pool(self.pool, vk::CommandPoolResetFlags::empty()).vk("vkResetCommandPool")?;
