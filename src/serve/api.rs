@@ -253,6 +253,15 @@ impl ServerTiming {
         self
     }
 
+    /// `name`'s entry: cached, or the milliseconds it took.
+    fn took(&mut self, name: &str, cached: bool, ms: f64) -> &mut Self {
+        if cached {
+            self.cached(name)
+        } else {
+            self.add(name, ms)
+        }
+    }
+
     fn finish(mut self, start: Instant, mut r: Response<Body>) -> Response<Body> {
         self.add("total", start.elapsed().as_secs_f64() * 1e3);
         r.headers_mut()
@@ -605,11 +614,7 @@ impl App {
             }
             Endpoint::Reference => {
                 let (reference, cached) = self.reference(client, &scene).await?;
-                if cached {
-                    timing.cached("reference");
-                } else {
-                    timing.add("reference", reference.ms);
-                }
+                timing.took("reference", cached, reference.ms);
                 let image = reference.value.image.clone();
                 let encode = Instant::now();
                 let png =
@@ -638,11 +643,7 @@ impl App {
                 } else {
                     let t = &comparison.timings;
                     timing.add("render", t.gpu_ms);
-                    if compared.reference_cached {
-                        timing.cached("reference");
-                    } else {
-                        timing.add("reference", t.reference_ms);
-                    }
+                    timing.took("reference", compared.reference_cached, t.reference_ms);
                     timing.add("metrics", t.metrics_ms);
                 }
                 match pair {
@@ -669,11 +670,7 @@ impl App {
                 // trace for /reference.png, /metrics.json, the heatmaps and this, which a
                 // page asks for together.
                 let (reference, cached) = self.reference(client, &scene).await?;
-                if cached {
-                    timing.cached("reference");
-                } else {
-                    timing.add("reference", reference.ms);
-                }
+                timing.took("reference", cached, reference.ms);
                 let st = reference.value.st.as_deref().expect("a reference of one sample a pixel keeps its (s, t)");
                 let bytes = crate::report::viewer::st_bytes(st);
                 let mut r = response(StatusCode::OK, "application/octet-stream", bytes);
