@@ -298,18 +298,11 @@ pub fn push_script_json(out: &mut String, value: &impl Serialize, size_hint: usi
     *out = String::from_utf8(bytes).expect("JSON is UTF-8 and `out` was a string");
 }
 
-/// The HTML of a viewer: its element (`id`), its data in a JSON block
-/// (`id-data`), and a script that starts it (`BumpmapViewer.fromData`) once the
-/// page is parsed, then runs `init`, the page's own script (it may use `data` and
-/// the promise `started`, which resolves to the viewer). The page carries
-/// [`SCRIPT`] once, for all its viewers.
-pub fn element(id: &str, data: &Data, init: &str) -> String {
-    let mut out = String::new();
-    push_element(&mut out, id, data, init);
-    out
-}
-
-/// [`element`] appended to `out`, its data written straight into it.
+/// The HTML of a viewer appended to `out`: its element (`id`), its data in a JSON
+/// block (`id-data`, written straight into `out`), and a script that starts it
+/// (`BumpmapViewer.fromData`) once the page is parsed, then runs `init`, the page's
+/// own script (it may use `data` and the promise `started`, which resolves to the
+/// viewer). The page carries [`SCRIPT`] once, for all its viewers.
 pub fn push_element(out: &mut String, id: &str, data: &Data, init: &str) {
     out.push_str(&format!("<div id=\"{id}\"></div>\n<script type=\"application/json\" id=\"{id}-data\">"));
     // Room for the data and what follows it on a page: the viewer's script and the
