@@ -36,7 +36,6 @@ pub struct ServeArgs {
 
 pub fn run(args: ServeArgs, options: RendererOptions) -> Result<Outcome> {
     interrupt::stops_itself();
-    small_pages_only();
     let scene = server_scene(&args)?;
     let root = match (&args.root, &args.input.scene) {
         (Some(root), _) => root.clone(),
@@ -123,16 +122,4 @@ fn open_browser(url: &str) {
     if let Err(e) = spawned {
         eprintln!("bumpmap: --open: cannot run xdg-open: {e}");
     }
-}
-
-/// A long-running server keeps its memory in 4 KB pages. The binary's allocator
-/// (mimalloc, src/main.rs) asks for transparent huge pages, which make the one-shot
-/// commands faster, but a server's RSS then moves in 2 MB steps and sits higher:
-/// 1,000 requests from 50 clients measured 204 to 210 MB, ±9 MB, against 170 MB, ±4 MB,
-/// without them (the debug build, `tests/cli/serve`). Off for this process alone.
-fn small_pages_only() {
-    // SAFETY: PR_SET_THP_DISABLE takes no pointers; it only changes how the kernel
-    // backs this process's later page faults. A kernel without it returns an error,
-    // which leaves the process as it was.
-    let _ = unsafe { libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0) };
 }
