@@ -22,9 +22,8 @@ pub const FRAME_BYTES_PER_PIXEL: u64 = 16;
 
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
 /// levels, the difference maps of three pairs, their level images and heatmaps
-/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; since the
-/// page's (s, t) come from the reference, 3.24 GB with glibc's malloc and 3.66 to
-/// 3.76 GB with mimalloc, the binary's allocator).
+/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; 3.24 GB since
+/// the page's (s, t) come from the reference).
 pub const COMPARE_BYTES_PER_PIXEL: u64 = 227;
 
 /// More bytes a pixel for each GPU image `compare --ablate` adds (an image, its
@@ -46,10 +45,7 @@ pub const BAKE_BYTES_PER_TEXEL: u64 = 8;
 
 /// Copies of a mesh held at once: the CPU mesh and its device buffers (the sphere
 /// with `segments = [4096, 4096]`, 16.8 M vertices, peaked at 2.49 GB: 2 × (48 B a
-/// vertex + 24 B a quad's indices) = 2.42 GB, and the frames; 2.59 GB since the
-/// binary allocates with mimalloc, which returns freed memory at its next call, so
-/// the uploaded CPU mesh is only given back when the render ends). The other figures
-/// here were measured under glibc's malloc unless they say otherwise.
+/// vertex + 24 B a quad's indices) = 2.42 GB, and the frames).
 pub const MESH_COPIES: u64 = 2;
 
 /// One part of an estimate: how many bytes, for what, and the key that sizes it.
