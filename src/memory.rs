@@ -21,14 +21,20 @@ use crate::scene::{MeshSpec, Scene};
 pub const FRAME_BYTES_PER_PIXEL: u64 = 16;
 
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
-/// levels, the difference maps of three pairs, their level images and heatmaps
-/// (measured: `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; 3.24 GB since
-/// the page's (s, t) come from the reference).
-pub const COMPARE_BYTES_PER_PIXEL: u64 = 227;
+/// levels, the difference maps of three pairs and heatmaps (measured:
+/// `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; 3.24 GB since the
+/// page's (s, t) come from the reference; 2.60 GB, 159 B/px, since the pairs read
+/// the images in place instead of as three level images).
+pub const COMPARE_BYTES_PER_PIXEL: u64 = 160;
 
 /// More bytes a pixel for each GPU image `compare --ablate` adds (an image, its
 /// level image and its difference map).
 pub const ABLATION_BYTES_PER_PIXEL: u64 = 44;
+
+/// More bytes a pixel `compare --ablate` holds for the attribution's level images of
+/// surface-local, eye and the reference (24 B of f64 levels and 1 B of coverage
+/// each), which a plain `compare` reads in place.
+pub const ATTRIBUTION_LEVELS_BYTES_PER_PIXEL: u64 = 3 * 25;
 
 /// Bytes the full in-memory reference holds a pixel ([`crate::reference::Reference`]:
 /// f64 levels and coverage, the covered flags, the RGBA8 image and, with one sample,
@@ -53,7 +59,7 @@ pub const MESH_COPIES: u64 = 2;
 pub struct Part {
     /// Bytes.
     pub bytes: u64,
-    /// What they hold, in words (`8192×8192 pixels at 227 B`).
+    /// What they hold, in words (`8192×8192 pixels at 160 B`).
     pub what: String,
     /// The key or flag to lower to make it smaller (`width/height`, `mesh.segments`).
     pub key: String,
@@ -269,7 +275,8 @@ pub fn reference(scene: &Scene) -> Estimate {
 /// `compare` (and each point of `sweep`): the GPU images, the full reference, the
 /// metrics' images; `ablate` adds the attribution's GPU steps.
 pub fn compare(scene: &Scene, ablate: bool) -> Estimate {
-    let per_pixel = COMPARE_BYTES_PER_PIXEL + if ablate { 3 * ABLATION_BYTES_PER_PIXEL } else { 0 };
+    let per_pixel = COMPARE_BYTES_PER_PIXEL
+        + if ablate { 3 * ABLATION_BYTES_PER_PIXEL + ATTRIBUTION_LEVELS_BYTES_PER_PIXEL } else { 0 };
     let pixels = pixels_part(scene, image_pixels(scene), per_pixel, "the images and maps");
     estimate(format!("comparing a {}×{} scene", scene.width, scene.height), [pixels], scene)
 }
@@ -370,11 +377,11 @@ mod tests {
     fn a_compare_at_8192_is_refused_naming_the_estimate_and_width_height() {
         let s = scene(&["width=8192", "height=8192"]);
         let e = compare(&s, false);
-        // 8192² × 227 B = 15.2 GB, and the default plane (8×8 quads): 2 × (81 × 48 + 64 × 24) B.
-        assert_eq!(e.bytes(), 8192 * 8192 * 227 + 2 * (81 * 48 + 64 * 24));
+        // 8192² × 160 B = 10.7 GB, and the default plane (8×8 quads): 2 × (81 × 48 + 64 × 24) B.
+        assert_eq!(e.bytes(), 8192 * 8192 * 160 + 2 * (81 * 48 + 64 * 24));
         let budget = Budget { bytes: 1 << 30, origin: "--max-memory 1GiB".into() };
         let err = budget.check(&e).unwrap_err().to_string();
-        assert!(err.starts_with("comparing a 8192×8192 scene needs about 15.2 GB ("), "{err}");
+        assert!(err.starts_with("comparing a 8192×8192 scene needs about 10.7 GB ("), "{err}");
         assert!(err.contains("over the memory budget of 1.1 GB (--max-memory 1GiB): lower width/height"), "{err}");
         assert!(Budget { bytes: e.bytes(), origin: String::new() }.check(&e).is_ok(), "the budget is inclusive");
     }

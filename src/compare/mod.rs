@@ -250,11 +250,10 @@ pub struct AcrossDrivers {
 pub fn add_across_drivers(c: &mut Comparison, other: &mut Renderer) -> Result<(), CompareError> {
     let mut images = Vec::with_capacity(2);
     renderer_stream(other, &c.scene, &[Variant::SURFACE_LOCAL, Variant::EYE], &mut images)?;
-    let levels = |img: &image::RgbaImage| LevelImage::from_rgba(img);
     c.across_drivers = Some(AcrossDrivers {
         device: DeviceSummary::from_info(other.device_info()),
-        surface_local: metrics::compare(&levels(&c.surface_local), &levels(&images[0]))?.metrics,
-        eye: metrics::compare(&levels(&c.eye), &levels(&images[1]))?.metrics,
+        surface_local: metrics::compare(&c.surface_local, &images[0])?.metrics,
+        eye: metrics::compare(&c.eye, &images[1])?.metrics,
     });
     Ok(())
 }
@@ -537,15 +536,11 @@ pub fn measure(
         (None, Some(own)) => (None, own, None),
         (None, None) => panic!("measure: neither the scene's own reference nor a truth"),
     };
-    // The three images' levels, then the three pairs, each set in parallel (the
+    // The three pairs in parallel, each reading the images where they lie (the
     // same sums in the same order as one after the other).
-    let ((local_levels, eye_levels), exact) = rayon::join(
-        || rayon::join(|| LevelImage::from_rgba(&surface_local), || LevelImage::from_rgba(&eye)),
-        || LevelImage::from_reference(&reference),
-    );
     let (local_vs_exact, (eye_vs_exact, local_vs_eye)) = rayon::join(
-        || metrics::compare(&local_levels, &exact),
-        || rayon::join(|| metrics::compare(&eye_levels, &exact), || metrics::compare(&local_levels, &eye_levels)),
+        || metrics::compare(&surface_local, &reference),
+        || rayon::join(|| metrics::compare(&eye, &reference), || metrics::compare(&surface_local, &eye)),
     );
     let pairs = Pairs {
         surface_local_vs_reference: local_vs_exact?,
@@ -554,6 +549,7 @@ pub fn measure(
     };
     let ablation = match steps {
         Some(steps) => {
+            let exact = LevelImage::from_reference(&reference);
             let own_levels = match (&own, &truth_scene) {
                 (Some(own), _) => Some(LevelImage::from_reference(own)),
                 (None, None) => None,
@@ -561,7 +557,8 @@ pub fn measure(
             };
             let own = own_levels.as_ref().unwrap_or(&exact);
             let truth = truth_scene.as_ref().map(|_| &exact);
-            let chain = Chain { local: &local_levels, eye: &eye_levels, own, truth };
+            let (local, eye) = (LevelImage::from_rgba(&surface_local), LevelImage::from_rgba(&eye));
+            let chain = Chain { local: &local, eye: &eye, own, truth };
             Some(attribute(scene, &chain, steps)?)
         }
         None => None,

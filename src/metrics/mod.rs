@@ -1,8 +1,10 @@
 //! How far apart two images are, in 8-bit levels, over the pixels both cover.
 //!
-//! Pure functions on [`LevelImage`]s: an image as colour levels (`255·c`, f64, so
+//! Pure functions on images seen as [`Levels`]: colour levels (`255·c`, f64, so
 //! the exact reference keeps its unquantized values) with a coverage mask (the
-//! GPU's alpha, the reference's hits). Where only one of the two images covers a
+//! GPU's alpha, the reference's hits). A GPU image and the reference are read
+//! where they lie, not converted into a [`LevelImage`] first: at 512² the three
+//! copies were 20 MB of fresh pages, half the page faults of a `compare`. Where only one of the two images covers a
 //! pixel, its colour is not compared at all: such pixels are counted on their own
 //! ([`CoverageMismatch`]), never mixed into the errors, because a silhouette that
 //! moves by a pixel is a different error (geometry) from a wrong colour (lighting).
@@ -30,7 +32,54 @@ pub enum MetricsError {
     Size(u32, u32, u32, u32),
 }
 
-/// An image as colour levels with a coverage mask. Pixel `(col, row)` is entry
+/// An image as [`compare`] reads it: its size, and pixel `i` (`row·width + col`)
+/// as RGB levels and whether the surface covers it.
+pub trait Levels: Sync {
+    /// Width and height in pixels.
+    fn size(&self) -> (u32, u32);
+    /// Pixel `i`'s RGB levels (`255·c`) and coverage. `i < width·height`.
+    fn pixel(&self, i: usize) -> ([f64; 3], bool);
+}
+
+/// A rendered image: its RGB bytes as levels, covered where alpha is not 0 (the
+/// renderer clears alpha to 0 and its shaders write 1).
+impl Levels for image::RgbaImage {
+    fn size(&self) -> (u32, u32) {
+        self.dimensions()
+    }
+
+    #[inline]
+    fn pixel(&self, i: usize) -> ([f64; 3], bool) {
+        let p = &self.as_raw()[4 * i..4 * i + 4];
+        ([p[0] as f64, p[1] as f64, p[2] as f64], p[3] != 0)
+    }
+}
+
+/// The exact reference: its unquantized levels and its coverage.
+impl Levels for crate::reference::Reference {
+    fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    #[inline]
+    fn pixel(&self, i: usize) -> ([f64; 3], bool) {
+        (self.levels[i], self.covered[i])
+    }
+}
+
+impl Levels for LevelImage {
+    fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    #[inline]
+    fn pixel(&self, i: usize) -> ([f64; 3], bool) {
+        (self.levels[i], self.covered[i])
+    }
+}
+
+/// An image as colour levels with a coverage mask, held: what the attribution's
+/// steps and a rounded reference are. Pixel `(col, row)` is entry
 /// `row·width + col`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LevelImage {
@@ -48,7 +97,7 @@ impl LevelImage {
     /// A rendered image: its RGB bytes as levels, covered where alpha is not 0 (the
     /// renderer clears alpha to 0 and its shaders write 1).
     pub fn from_rgba(image: &image::RgbaImage) -> LevelImage {
-        let (levels, covered) = image.pixels().map(|p| ([p[0] as f64, p[1] as f64, p[2] as f64], p[3] != 0)).unzip();
+        let (levels, covered) = (0..image.len() / 4).map(|i| image.pixel(i)).unzip();
         LevelImage { width: image.width(), height: image.height(), levels, covered }
     }
 
@@ -180,20 +229,26 @@ pub struct Pair {
 /// The bin edges of the histogram, in levels: 0, 1, 2, 4, …, 128, 256.
 pub const HISTOGRAM_EDGES: [f64; 10] = [0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0];
 
-fn check_size(a: &LevelImage, b: &LevelImage) -> Result<(), MetricsError> {
-    if (a.width, a.height) != (b.width, b.height) {
-        return Err(MetricsError::Size(a.width, a.height, b.width, b.height));
+fn check_size(a: &(impl Levels + ?Sized), b: &(impl Levels + ?Sized)) -> Result<(u32, u32), MetricsError> {
+    let ((aw, ah), (bw, bh)) = (a.size(), b.size());
+    if (aw, ah) != (bw, bh) {
+        return Err(MetricsError::Size(aw, ah, bw, bh));
     }
-    Ok(())
+    Ok((aw, ah))
 }
 
 /// Compares `a` with `b` (the pair is "a vs b": `first_only` counts pixels only `a`
 /// covers).
-pub fn compare(a: &LevelImage, b: &LevelImage) -> Result<Pair, MetricsError> {
-    check_size(a, b)?;
+pub fn compare(a: &(impl Levels + ?Sized), b: &(impl Levels + ?Sized)) -> Result<Pair, MetricsError> {
+    let (width, height) = check_size(a, b)?;
     let mut sums = PairSums::default();
-    let pixels = (0..a.levels.len()).map(|i| sums.add(a.levels[i], a.covered[i], b.levels[i], b.covered[i])).collect();
-    Ok(Pair { metrics: sums.finish(), map: DifferenceMap { width: a.width, height: a.height, pixels } })
+    let pixels = (0..width as usize * height as usize)
+        .map(|i| {
+            let ((la, ca), (lb, cb)) = (a.pixel(i), b.pixel(i));
+            sums.add(la, ca, lb, cb)
+        })
+        .collect();
+    Ok(Pair { metrics: sums.finish(), map: DifferenceMap { width, height, pixels } })
 }
 
 /// A pair's metrics accumulated pixel by pixel, so that an image too large to hold
@@ -372,6 +427,24 @@ mod tests {
         assert_eq!((l.covered.clone(), l.covered_count()), (vec![true, false], 1));
         let exact = LevelImage { levels: vec![[0.49, 0.5, 254.6], [300.0, -2.0, 7.5]], ..l };
         assert_eq!(exact.quantized().levels, [[0.0, 1.0, 255.0], [255.0, 0.0, 8.0]]);
+    }
+
+    #[test]
+    fn an_rgba_image_read_in_place_compares_as_its_level_image() {
+        // Pixel 0 differs by (4, 0, 1), pixel 1 is covered by `a` only (alpha 0 in
+        // `b`), pixel 2 by neither: the same metrics and map either way.
+        let a = image::RgbaImage::from_raw(3, 1, vec![10, 20, 30, 255, 5, 5, 5, 255, 0, 0, 0, 0]).unwrap();
+        let b = image::RgbaImage::from_raw(3, 1, vec![14, 20, 29, 255, 5, 5, 5, 0, 1, 1, 1, 0]).unwrap();
+        let in_place = compare(&a, &b).unwrap();
+        assert_eq!(in_place, compare(&LevelImage::from_rgba(&a), &LevelImage::from_rgba(&b)).unwrap());
+        assert_eq!(
+            in_place.map.pixels,
+            [PixelDifference::Value(4.0), PixelDifference::Mismatch, PixelDifference::Outside]
+        );
+        assert_eq!((in_place.metrics.compared, in_place.metrics.coverage_mismatch.first_only), (1, 1));
+        assert!((in_place.metrics.mean_abs - 5.0 / 3.0).abs() < 1e-12);
+        let small = image::RgbaImage::new(1, 1);
+        assert_eq!(compare(&a, &small).unwrap_err(), MetricsError::Size(3, 1, 1, 1));
     }
 
     #[test]

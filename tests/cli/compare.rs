@@ -418,7 +418,7 @@ fn compare_runs_on_either_driver_records_it_and_measures_the_drivers_own_differe
 
 #[test]
 fn over_the_budget_compare_runs_in_bands_and_writes_the_whole_runs_pixels_and_numbers() {
-    // The 512² sphere: whole images need 59.5 MB (227 B a pixel); under --max-memory
+    // The 512² sphere: whole images need 42 MB (160 B a pixel); under --max-memory
     // 10M the bands get what the sheet's pictures (4.7 MB) leave: 89 rows of 512
     // pixels at 108 B, 6 bands. On SwiftShader a band's pixels are the whole frame's
     // byte for byte, so every file holds the same pixels and metrics.json the same
@@ -472,7 +472,7 @@ fn over_the_budget_compare_runs_in_bands_and_writes_the_whole_runs_pixels_and_nu
 
 #[test]
 fn a_sweep_over_the_budget_compares_its_points_in_bands_with_the_same_numbers() {
-    // The sphere 128 and 256 wide, 256 high: whole, 7.4 and 14.9 MB (227 B a pixel),
+    // The sphere 128 and 256 wide, 256 high: whole, 5.2 and 10.5 MB (160 B a pixel) and the mesh,
     // both over --max-memory 5M, so both points run in bands. On SwiftShader the
     // bands' pixels are the whole frames', so sweep.csv is the whole run's, byte for
     // byte; the points' viewer files embed the sheet's pictures, no (s, t).

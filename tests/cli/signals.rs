@@ -283,8 +283,8 @@ fn over_the_memory_budget_a_command_is_refused_naming_the_estimate_and_the_key()
         common::bumpmap_in(dir.path(), &[&["compare", "--ablate", "--max-memory", "1G", "-o", "c"][..], &big].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    // 8192² × (227 + 3 × 44) B a pixel (measured at 4096²).
-    assert!(e.contains("comparing a 8192×8192 scene needs about 24.1 GB"), "{e}");
+    // 8192² × (160 + 3 × 44 + 3 × 25) B a pixel (measured at 4096²).
+    assert!(e.contains("comparing a 8192×8192 scene needs about 24.6 GB"), "{e}");
     assert!(e.contains("; or drop --ablate, --truth and --across-drivers, which hold whole images"), "{e}");
     assert!(e.contains("over the memory budget of 1.0 GB (--max-memory 1.0 GB): lower width/height"), "{e}");
     let mut dense = vec!["render", "--max-memory", "300M", "-o", "s.png", "--set", "height=64"];
