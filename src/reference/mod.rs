@@ -269,23 +269,32 @@ pub trait Trace: Sync {
 /// Every pixel of `scene`'s image (its size and background) traced by `tracer` with
 /// `n × n` samples, in parallel over rows.
 pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Reference, ReferenceError> {
+    use rayon::prelude::*;
+    check_samples(&ReferenceOptions { samples: n })?;
     let (width, height) = (scene.width as usize, scene.height as usize);
-    let mut levels = Vec::with_capacity(width * height);
-    let mut coverage = Vec::with_capacity(width * height);
-    let mut st = Vec::with_capacity(if n == 1 { width * height } else { 0 });
-    bands_traced(tracer, scene, n, true, &RowHooks::NONE, usize::MAX, &mut |band| {
-        levels.extend_from_slice(band.levels);
-        coverage.extend_from_slice(band.coverage);
-        st.extend_from_slice(band.st);
-        Ok(())
-    })?;
-    let mut raw = Vec::with_capacity(width * height * 4);
-    push_rgba(&levels, &coverage, &mut raw);
+    // Traced straight into the whole image's buffers (no band to copy from), and
+    // the RGBA8 image and the coverage flags made from them in parallel too: at 512²
+    // the copy and the two serial loops had been 15 ms on one core.
+    let mut levels = vec![[0.0; 3]; width * height];
+    let mut coverage = vec![0.0; width * height];
+    let mut st = vec![[f32::NAN; 2]; if n == 1 { width * height } else { 0 }];
+    trace_rows(tracer, scene, n, &RowHooks::NONE, 0, &mut levels, &mut coverage, &mut st)?;
+    let mut raw = vec![0u8; width * height * 4];
+    let mut covered = vec![false; width * height];
+    let row = width.max(1);
+    raw.par_chunks_mut(4 * row)
+        .zip(covered.par_chunks_mut(row))
+        .zip(levels.par_chunks(row).zip(coverage.par_chunks(row)))
+        .for_each(|((rgba, covered), (levels, coverage))| {
+            for (i, (level, &cov)) in levels.iter().zip(coverage).enumerate() {
+                rgba[4 * i..4 * i + 4].copy_from_slice(&rgba_of(*level, cov));
+                covered[i] = cov > 0.0;
+            }
+        });
     let image = image::RgbaImage::from_raw(scene.width, scene.height, raw).ok_or_else(|| {
         ReferenceError::Unsupported { what: format!("an image of {} × {} pixels", scene.width, scene.height) }
     })?;
-    let covered: Vec<bool> = coverage.iter().map(|&c| c > 0.0).collect();
-    let covered_count = covered.iter().filter(|&&c| c).count();
+    let covered_count = covered.par_iter().filter(|&&c| c).count();
     Ok(Reference {
         width: scene.width,
         height: scene.height,
@@ -299,12 +308,18 @@ pub fn render_traced(tracer: &impl Trace, scene: &Scene, n: u32) -> Result<Refer
     })
 }
 
+/// A pixel of [`Reference::image`]: its levels quantized as a UNORM8 write, its
+/// coverage as alpha.
+fn rgba_of(level: [f64; 3], coverage: f64) -> [u8; 4] {
+    let [r, g, b] = level.map(quantize_level);
+    [r, g, b, unorm8(coverage)]
+}
+
 /// Appends the RGBA8 pixels of `levels` and `coverage` to `rgba`, as
 /// [`Reference::image`] has them.
 fn push_rgba(levels: &[[f64; 3]], coverage: &[f64], rgba: &mut Vec<u8>) {
     for (level, &cov) in levels.iter().zip(coverage) {
-        rgba.extend(level.map(quantize_level));
-        rgba.push(unorm8(cov));
+        rgba.extend(rgba_of(*level, cov));
     }
 }
 
@@ -410,7 +425,6 @@ fn bands_traced(
     band_pixels: usize,
     on_band: &mut dyn FnMut(Band<'_>) -> Result<(), ReferenceError>,
 ) -> Result<(), ReferenceError> {
-    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering::Relaxed};
     check_samples(&ReferenceOptions { samples: n })?;
     let (width, height) = (scene.width as usize, scene.height as usize);
     if width == 0 || height == 0 {
@@ -421,37 +435,59 @@ fn bands_traced(
     let mut levels = vec![[0.0; 3]; band_rows * width];
     let mut coverage = vec![0.0; band_rows * width];
     let mut st = vec![[f32::NAN; 2]; if keep_st { band_rows * width } else { 0 }];
-    let done = AtomicU32::new(0);
     for first in (0..height).step_by(band_rows) {
         let rows = band_rows.min(height - first);
         let (levels, coverage) = (&mut levels[..rows * width], &mut coverage[..rows * width]);
         let st = if keep_st { &mut st[..rows * width] } else { &mut [] };
-        let stopped = AtomicBool::new(false);
-        let row = |i: usize, levels: &mut [[f64; 3]], coverage: &mut [f64], mut st: Option<&mut [[f32; 2]]>| {
-            if stopped.load(Relaxed) || (hooks.stop)() {
-                stopped.store(true, Relaxed);
-                return;
-            }
-            for col in 0..width {
-                let (level, cov, at) = pixel(tracer, scene.background, col as u32, (first + i) as u32, n);
-                (levels[col], coverage[col]) = (level, cov);
-                if let Some(st) = st.as_deref_mut() {
-                    st[col] = at;
-                }
-            }
-            done.fetch_add(1, Relaxed);
-            (hooks.row_done)();
-        };
-        let lines = levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate();
-        if keep_st {
-            lines.zip(st.par_chunks_mut(width)).for_each(|((i, (l, c)), st)| row(i, l, c, Some(st)));
-        } else {
-            lines.for_each(|(i, (l, c))| row(i, l, c, None));
-        }
-        if stopped.into_inner() {
-            return Err(ReferenceError::Stopped { rows: done.into_inner(), height: height as u32 });
-        }
+        trace_rows(tracer, scene, n, hooks, first, levels, coverage, st)?;
         on_band(Band { first_row: first as u32, levels, coverage, st })?;
+    }
+    Ok(())
+}
+
+/// Traces the whole rows from `first` that `levels` and `coverage` hold (and the
+/// pixel centres' `(s, t)` into `st` unless it is empty), in parallel over rows.
+#[allow(clippy::too_many_arguments)]
+fn trace_rows(
+    tracer: &impl Trace,
+    scene: &Scene,
+    n: u32,
+    hooks: &RowHooks<'_>,
+    first: usize,
+    levels: &mut [[f64; 3]],
+    coverage: &mut [f64],
+    st: &mut [[f32; 2]],
+) -> Result<(), ReferenceError> {
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering::Relaxed};
+    let width = scene.width as usize;
+    if width == 0 {
+        return Ok(());
+    }
+    let stopped = AtomicBool::new(false);
+    let done = AtomicU32::new(first as u32);
+    let row = |i: usize, levels: &mut [[f64; 3]], coverage: &mut [f64], mut st: Option<&mut [[f32; 2]]>| {
+        if stopped.load(Relaxed) || (hooks.stop)() {
+            stopped.store(true, Relaxed);
+            return;
+        }
+        for col in 0..width {
+            let (level, cov, at) = pixel(tracer, scene.background, col as u32, (first + i) as u32, n);
+            (levels[col], coverage[col]) = (level, cov);
+            if let Some(st) = st.as_deref_mut() {
+                st[col] = at;
+            }
+        }
+        done.fetch_add(1, Relaxed);
+        (hooks.row_done)();
+    };
+    let lines = levels.par_chunks_mut(width).zip(coverage.par_chunks_mut(width)).enumerate();
+    if st.is_empty() {
+        lines.for_each(|(i, (l, c))| row(i, l, c, None));
+    } else {
+        lines.zip(st.par_chunks_mut(width)).for_each(|((i, (l, c)), st)| row(i, l, c, Some(st)));
+    }
+    if stopped.into_inner() {
+        return Err(ReferenceError::Stopped { rows: done.into_inner(), height: scene.height });
     }
     Ok(())
 }
