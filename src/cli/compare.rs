@@ -7,6 +7,7 @@ use anyhow::{Context as _, Result};
 use bumpmap::compare::{self, CompareOptions};
 use bumpmap::output::StagedDir;
 use bumpmap::render::{Renderer, RendererOptions};
+use bumpmap::report::compare::ReferenceParts;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -50,7 +51,13 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let staged = StagedDir::new(&args.output).with_context(|| format!("-o {}", args.output.display()))?;
     interrupt::set_hint(format!("nothing was written to {}", args.output.display()));
     let options_c = CompareOptions { ablate: args.ablate, truth: truth.as_ref() };
-    let (_renderer, mut comparison) = compare::compare_opening(|| Renderer::new(&options), &scene, &options_c)?;
+    // The reference's PNG and (s, t) map are made while the GPU renders.
+    let (_renderer, mut comparison, parts) = compare::compare_opening(
+        || Renderer::new(&options),
+        &scene,
+        &options_c,
+        |references| ReferenceParts::of(&scene, references.against(), references.truth.is_some()),
+    )?;
     if let Some(other) = &args.across_drivers {
         let device = bumpmap::render::DeviceChoice::parse(other);
         let mut other = Renderer::new(&RendererOptions { device, ..options.clone() })
@@ -58,7 +65,7 @@ pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
         compare::add_across_drivers(&mut comparison, &mut other)?;
     }
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
-    bumpmap::report::compare::write(&comparison, &name, staged.path())
+    bumpmap::report::compare::write(&comparison, &name, staged.path(), parts)
         .with_context(|| format!("nothing was written to {}", args.output.display()))?;
     interrupt::check(|| format!("nothing was written to {}", args.output.display()))?;
     staged.commit()?;

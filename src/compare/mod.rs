@@ -394,7 +394,11 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 /// [`compare`] on the renderer that `open` makes, opened while the reference is
 /// computed: opening a device (loading its driver) and the reference then share the
 /// cores instead of taking turns. The assets are loaded first, once, for both: the
-/// renderer gets their cache ([`Renderer::adopt_assets`]). Returns the renderer too.
+/// renderer gets their cache ([`Renderer::adopt_assets`]). Returns the renderer too,
+/// and what `early` made of the references ([`References::against`]): it runs on the
+/// reference's thread as soon as they are traced, while the GPU still renders (a
+/// report's files that need only the reference: the second core is otherwise idle
+/// while the driver compiles and draws on the first).
 ///
 /// Every thread the reference needs is running before the device is opened. Opening it
 /// `dlopen`s the driver (lavapipe: 117 MB of libLLVM to map and relocate) under glibc's
@@ -403,11 +407,12 @@ pub fn compare(renderer: &mut Renderer, scene: &Scene, options: &CompareOptions)
 /// destructor registers under another): a scheduler trace of `compare` on the default
 /// scene showed rayon's pool, started by the reference's first parallel loop, held up
 /// for 33 ms of the open, one core idle.
-pub fn compare_opening(
+pub fn compare_opening<E: Send>(
     open: impl FnOnce() -> Result<Renderer, RenderError>,
     scene: &Scene,
     options: &CompareOptions,
-) -> Result<(Renderer, Comparison), CompareError> {
+    early: impl FnOnce(&References) -> E + Send,
+) -> Result<(Renderer, Comparison, E), CompareError> {
     check_truth(scene, options)?;
     let mut cache = AssetCache::new(Limits::default());
     let own = cache.assets(scene).map_err(RenderError::from)?;
@@ -421,6 +426,7 @@ pub fn compare_opening(
         let exact = s.spawn(move || {
             let _ = started.send(());
             references(scene, &own, truth.as_ref(), options)
+                .map(|(references, ms)| (early(&references), references, ms))
         });
         let _ = running.recv();
         let rendered = open().map(|mut renderer| {
@@ -431,11 +437,11 @@ pub fn compare_opening(
         (rendered, exact.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
     });
     let (renderer, rendered) = rendered?;
-    let ((rendered, gpu_ms), (references, reference_ms)) = (rendered?, references?);
+    let ((rendered, gpu_ms), (made, references, reference_ms)) = (rendered?, references?);
     let timings = Timings { gpu_ms, reference_ms, metrics_ms: 0.0 };
     let device = DeviceSummary::from_info(renderer.device_info());
     let comparison = measure(scene, rendered, references, device, timings)?;
-    Ok((renderer, comparison))
+    Ok((renderer, comparison, made))
 }
 
 /// Refuses a truth of another size than the scene's.
@@ -507,6 +513,22 @@ pub struct References {
     /// Another scene and its exact reference, measured against instead
     /// ([`CompareOptions::truth`]).
     pub truth: Option<(Scene, Reference)>,
+}
+
+impl References {
+    /// The reference everything is measured against: the truth's when there is one,
+    /// else the scene's own ([`Comparison::reference`]).
+    ///
+    /// # Panics
+    ///
+    /// If neither is there.
+    pub fn against(&self) -> &Reference {
+        match (&self.truth, &self.own) {
+            (Some((_, truth)), _) => truth,
+            (None, Some(own)) => own,
+            (None, None) => panic!("References::against: neither the scene's own reference nor a truth"),
+        }
+    }
 }
 
 /// Compares `scene`'s GPU images with the exact references: what [`compare`] does

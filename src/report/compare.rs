@@ -613,9 +613,10 @@ pub fn ablation_html(a: &Ablation) -> String {
 /// steps), bumpmap's three heatmaps at the render's own size, each pixel's exact
 /// `(s, t)`, and `metrics.json` for the table.
 pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
-    let pngs = images(c).iter().map(|(_, img)| encode_rgba(img)).collect::<Vec<_>>();
+    let ReferenceParts { png, st } = ReferenceParts::of_comparison(c);
+    let pngs = image_pngs(&images(c), png);
     let maps = color_maps(c).map(|map| encode_rgb(&map, 1));
-    viewer_data_with(c, name, &pngs, &maps, st_map(c))
+    viewer_data_with(c, name, &pngs, &maps, st)
 }
 
 /// The images a comparison writes and shows, with their files' names, in order:
@@ -647,16 +648,6 @@ fn encode(pixels: &crate::png_io::Pixels<'_>, level: u8) -> Vec<u8> {
     let mut bytes = Vec::new();
     crate::png_io::encode_png(&mut bytes, pixels, level, &Default::default()).expect("encoding an image into memory");
     bytes
-}
-
-/// The page's `(s, t)` map, when the scene has one: the reference's, kept from its
-/// trace, unless it is a truth's (another scene's surface) or had more samples.
-fn st_map(c: &Comparison) -> Option<viewer::EmbeddedSt> {
-    let embed = |st: &[[f32; 2]]| viewer::embed_st(c.scene.width, c.scene.height, st);
-    match (&c.truth, &c.reference.st) {
-        (None, Some(st)) => Some(embed(st)),
-        _ => crate::reference::surface_params(&c.scene).ok().map(|st| embed(&st)),
-    }
 }
 
 /// [`viewer_data`] from the images' PNGs (in [`images`] order), the coloured maps'
@@ -856,14 +847,55 @@ pub fn ablation_table(a: &Ablation) -> String {
     out
 }
 
+/// The parts of [`write`]'s files that the exact reference alone makes: its PNG and
+/// the page's `(s, t)` map. Made apart so that a caller can make them while the GPU
+/// still renders (`compare` does, on the core the finished reference leaves idle:
+/// 20 to 27 ms of the default scene's report).
+#[derive(Clone, Debug)]
+pub struct ReferenceParts {
+    /// `reference.png`'s bytes, which the page embeds too.
+    png: Vec<u8>,
+    /// The page's `(s, t)` map, when the scene has one.
+    st: Option<viewer::EmbeddedSt>,
+}
+
+impl ReferenceParts {
+    /// The parts for a comparison of `scene` measured against `reference` (a truth's
+    /// when `truth`, which the page's `(s, t)` are not taken from: a truth is another
+    /// scene's surface).
+    pub fn of(scene: &Scene, reference: &crate::reference::Reference, truth: bool) -> ReferenceParts {
+        let embed = |st: &[[f32; 2]]| viewer::embed_st(scene.width, scene.height, st);
+        let st = match (truth, &reference.st) {
+            (false, Some(st)) => Some(embed(st)),
+            _ => crate::reference::surface_params(scene).ok().map(|st| embed(&st)),
+        };
+        ReferenceParts { png: encode_rgba(&reference.image), st }
+    }
+
+    /// The parts of `c`.
+    pub fn of_comparison(c: &Comparison) -> ReferenceParts {
+        ReferenceParts::of(&c.scene, &c.reference, c.truth.is_some())
+    }
+}
+
+/// The PNGs of [`images`], in order, the reference's (third) made already.
+fn image_pngs(images: &[(String, &image::RgbaImage)], reference_png: Vec<u8>) -> Vec<Vec<u8>> {
+    let mut pngs: Vec<_> =
+        images.iter().enumerate().filter(|(i, _)| *i != 2).map(|(_, (_, img))| encode_rgba(img)).collect();
+    pngs.insert(2, reference_png);
+    pngs
+}
+
 /// Writes every file of a comparison into `dir` (a staging folder: see
-/// [`crate::output::StagedDir`]); returns their paths.
+/// [`crate::output::StagedDir`]); returns their paths. `parts` are
+/// [`ReferenceParts::of`] `c`'s scene and reference.
 ///
 /// Each piece is made once and the independent ones in parallel: an image's PNG is
 /// its file's bytes and the page's embedded copy, each pair's coloured map serves
 /// its heatmap file, the sheet and the page, and the sheet (the longest piece: a
 /// zlib level-3 PNG of about 1800×1340) is drawn and encoded while the rest is made.
-pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+pub fn write(c: &Comparison, name: &str, dir: &Path, parts: ReferenceParts) -> Result<Vec<PathBuf>, ReportError> {
+    let ReferenceParts { png: reference_png, st } = parts;
     let images = images(c);
     let maps = color_maps(c);
     // The sheet is the file people keep (docs/): zlib level 3 (zlib-rs, adaptive
@@ -873,7 +905,7 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
         || sheet_with(c, name, &maps).map(|img| encode_rgb(&img, 3)),
         || -> Result<_, ReportError> {
             let (pngs, (map_pngs, heatmaps)) = rayon::join(
-                || images.iter().map(|(_, img)| encode_rgba(img)).collect::<Vec<_>>(),
+                || image_pngs(&images, reference_png),
                 || {
                     let map_pngs = [0, 1, 2].map(|i| encode_rgb(&maps[i], 1));
                     let heatmaps = maps.iter().map(|m| heatmap::framed(m).map(|h| encode_rgb(&h, 1)));
@@ -883,7 +915,7 @@ pub fn write(c: &Comparison, name: &str, dir: &Path) -> Result<Vec<PathBuf>, Rep
             let heatmaps = heatmaps?;
             let json = serde_json::to_string_pretty(&metrics_json(c, name))
                 .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
-            let page = page(&Summary::of(c), name, &viewer_data_with(c, name, &pngs, &map_pngs, st_map(c)), None);
+            let page = page(&Summary::of(c), name, &viewer_data_with(c, name, &pngs, &map_pngs, st), None);
             Ok((pngs, heatmaps, json, page))
         },
     );
@@ -1039,8 +1071,8 @@ mod tests {
         };
         let against_truth = measure(References { own: None, truth: Some((truth.clone(), exact(&truth))) });
         assert!(against_truth.reference.st.is_some(), "the guard, not a missing map, is what is tested");
-        assert_eq!(decoded(st_map(&against_truth).unwrap()), bits(&own));
+        assert_eq!(decoded(ReferenceParts::of_comparison(&against_truth).st.unwrap()), bits(&own));
         let against_own = measure(References { own: Some(exact(&scene)), truth: None });
-        assert_eq!(decoded(st_map(&against_own).unwrap()), bits(&own));
+        assert_eq!(decoded(ReferenceParts::of_comparison(&against_own).st.unwrap()), bits(&own));
     }
 }

@@ -281,8 +281,10 @@ fn compare_opening_measures_what_compare_does_and_the_renderer_keeps_the_assets_
     // images and numbers as an open renderer.
     let s = load("scenes/tiles-obj.toml", &["width=96", "height=96"]);
     let options = CompareOptions { ablate: true, truth: None };
-    let (mut opened, c) =
-        compare::compare_opening(|| Ok(renderer(driver)), &s, &options).unwrap_or_else(|e| panic!("{e}"));
+    let (mut opened, c, early) =
+        compare::compare_opening(|| Ok(renderer(driver)), &s, &options, |r| r.against().clone())
+            .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(early, c.reference, "the early hook sees the reference the comparison is measured against");
     let again = run(&mut renderer(driver), &s, true);
     assert_eq!((&c.surface_local, &c.eye), (&again.surface_local, &again.eye));
     assert_eq!(c.reference.levels, again.reference.levels);
