@@ -268,7 +268,8 @@ impl Shrunk {
 
     fn finish(self) -> image::RgbImage {
         match self {
-            Shrunk::Whole { image, smooth, shown } => heatmap::fit(&image, shown, smooth),
+            Shrunk::Whole { image, shown, .. } if image.dimensions() == shown => image,
+            Shrunk::Whole { image, smooth, shown } => heatmap::fit(&image, shown, smooth).into_owned(),
             Shrunk::Mean { sums, shown, .. } => image::RgbImage::from_fn(shown.0, shown.1, |x, y| {
                 let s = sums[(y * shown.0 + x) as usize];
                 let n = s[3].max(1);

@@ -41,19 +41,16 @@ impl Canvas {
 
     /// Copies `image` with its top-left corner at `(x, y)`, clipped to the canvas.
     pub fn blit(&mut self, image: &image::RgbImage, x: u32, y: u32) {
-        for (row, line) in image.rows().enumerate() {
-            let cy = y as usize + row;
-            if cy >= self.height as usize {
-                break;
-            }
-            for (col, p) in line.enumerate() {
-                let cx = x as usize + col;
-                if cx >= self.width as usize {
-                    break;
-                }
-                let i = (cy * self.width as usize + cx) * 3;
-                self.rgb[i..i + 3].copy_from_slice(&p.0);
-            }
+        let (width, x) = (self.width as usize, x as usize);
+        // Row by row as slices: the part of each row that lies on the canvas.
+        let cols = (image.width() as usize).min(width.saturating_sub(x));
+        if cols == 0 {
+            return;
+        }
+        let rows = (image.height() as usize).min((self.height as usize).saturating_sub(y as usize));
+        for (row, line) in image.as_raw().chunks_exact(image.width() as usize * 3).take(rows).enumerate() {
+            let start = ((y as usize + row) * width + x) * 3;
+            self.rgb[start..start + cols * 3].copy_from_slice(&line[..cols * 3]);
         }
     }
 
@@ -103,5 +100,24 @@ impl Canvas {
     /// The finished image.
     pub fn into_image(self) -> image::RgbImage {
         image::RgbImage::from_raw(self.width, self.height, self.rgb).expect("width × height × 3 bytes")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_blit_copies_the_image_at_its_corner_clipped_to_the_canvas() {
+        // A 3×2 image with every pixel distinct, put at (2, 1) on a 4×2 canvas: its
+        // first two columns of its first row land on row 1; the rest is off the canvas.
+        let image = image::RgbImage::from_fn(3, 2, |x, y| image::Rgb([x as u8 + 1, y as u8 + 1, 9]));
+        let mut canvas = Canvas::new(4, 2, [0, 0, 0]);
+        canvas.blit(&image, 2, 1);
+        canvas.blit(&image, 4, 0); // wholly right of the canvas: nothing
+        canvas.blit(&image, 0, 2); // wholly under it: nothing
+        let out = canvas.into_image();
+        let expected: Vec<u8> = [[0; 3], [0; 3], [0; 3], [0; 3], [0; 3], [0; 3], [1, 1, 9], [2, 1, 9]].concat();
+        assert_eq!(out.as_raw(), &expected);
     }
 }

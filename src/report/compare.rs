@@ -178,8 +178,10 @@ pub fn ablation_file(step: crate::render::AblationStep) -> String {
     format!("ablation-{}-{}.png", step.number(), step.name())
 }
 
+/// `img` without its alpha (the coverage), made in one pass.
 fn rgb(img: &image::RgbaImage) -> image::RgbImage {
-    image::DynamicImage::ImageRgba8(img.clone()).to_rgb8()
+    let bytes = img.as_raw().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    image::RgbImage::from_raw(img.width(), img.height(), bytes).expect("width × height × 3 bytes")
 }
 
 fn fmt_psnr(m: &PairMetrics) -> String {
@@ -485,11 +487,23 @@ fn color_maps(c: &Comparison) -> [image::RgbImage; 3] {
 
 /// [`sheet`] with the pairs' coloured maps made already.
 fn sheet_with(c: &Comparison, name: &str, maps: &[image::RgbImage; 3]) -> Result<image::RgbImage, ReportError> {
+    Ok(with_maps(sheet_base(c, name)?, c, maps))
+}
+
+/// `base` finished with the pairs' coloured `maps`, fitted to the size they are shown.
+fn with_maps(base: SheetBase, c: &Comparison, maps: &[image::RgbImage; 3]) -> image::RgbImage {
     let shown = heatmap::display_size(c.scene.width, c.scene.height);
-    let [a, b, r] =
-        [rgb(&c.surface_local), rgb(&c.eye), rgb(&c.reference.image)].map(|img| heatmap::fit(&img, shown, true));
-    let [m0, m1, m2] = [0, 1, 2].map(|i| heatmap::fit(&maps[i], shown, false));
-    draw_sheet(&Summary::of(c), name, &[a, b, r, m0, m1, m2])
+    let [m0, m1, m2] = maps.each_ref().map(|map| heatmap::fit(map, shown, false));
+    base.finish([&m0, &m1, &m2])
+}
+
+/// The sheet of `c` but for the pairs' coloured maps: all that needs only the images
+/// and the numbers, so it is drawn while the maps are coloured.
+fn sheet_base(c: &Comparison, name: &str) -> Result<SheetBase, ReportError> {
+    let shown = heatmap::display_size(c.scene.width, c.scene.height);
+    let images = [&c.surface_local, &c.eye, &c.reference.image].map(rgb);
+    let [a, b, r] = images.each_ref().map(|img| heatmap::fit(img, shown, true));
+    SheetBase::new(&Summary::of(c), name, [&a, &b, &r])
 }
 
 /// The sheet of `c` with its six pictures already at the size they are shown
@@ -499,40 +513,66 @@ pub(super) fn draw_sheet(
     name: &str,
     shown: &[image::RgbImage; 6],
 ) -> Result<image::RgbImage, ReportError> {
-    let text = sheet_text(c, name);
-    let probe = Canvas::new(1, 1, PAPER);
-    let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));
-    let mut canvas = Canvas::new(layout.width, layout.height, PAPER);
-    let write = |canvas: &mut Canvas, t: &Placed| {
-        canvas.text(&t.text, t.rect.x as i32, t.rect.y as i32, t.size, if t.dim { DIM } else { INK }, Align::Left)
-    };
-    for t in &layout.texts {
-        write(&mut canvas, t)?;
-    }
-    for (img, r) in shown.iter().zip(&layout.images) {
-        canvas.blit(img, r.x, r.y);
-    }
-    match layout.scale {
-        ScalePlace::Beside(r) => heatmap::draw_scale(&mut canvas, r.x, r.y, r.h)?,
-        ScalePlace::Under(r) => heatmap::draw_scale_across(&mut canvas, r.x, r.y, r.w)?,
-    }
-    if let Some(a) = c.ablation {
-        for (row, e) in layout.chart.iter().zip(&a.steps) {
-            write(&mut canvas, &row.name)?;
-            write(&mut canvas, &row.description)?;
-            canvas.fill(row.zero, row.bar_y - 2, 1, 20, INK); // the zero line, beside the bar
-            if let Some(share) = e.share {
-                let len = ((share.abs().min(1.0) * row.full as f64).round() as u32).max(1);
-                if share >= 0.0 {
-                    canvas.fill(row.zero, row.bar_y, len, 16, [241, 96, 93]);
-                } else {
-                    canvas.fill(row.zero.saturating_sub(len), row.bar_y, len, 16, [90, 140, 230]);
-                }
-            }
-            write(&mut canvas, &row.numbers)?;
+    let [a, b, r, m0, m1, m2] = shown.each_ref();
+    Ok(SheetBase::new(c, name, [a, b, r])?.finish([m0, m1, m2]))
+}
+
+/// A sheet drawn but for its three maps ([`SheetBase::finish`] puts them in: they go
+/// where nothing else is drawn, so the order does not change a pixel).
+pub(super) struct SheetBase {
+    canvas: Canvas,
+    /// Where the three maps go.
+    maps_at: [Rect; 3],
+}
+
+impl SheetBase {
+    /// The sheet's texts, its three `images` (at their shown size), the maps' scale
+    /// and the attribution's chart.
+    pub(super) fn new(c: &Summary, name: &str, images: [&image::RgbImage; 3]) -> Result<SheetBase, ReportError> {
+        let text = sheet_text(c, name);
+        let probe = Canvas::new(1, 1, PAPER);
+        let layout = SheetLayout::new(c.scene.width, c.scene.height, &text, |t, size| probe.text_width(t, size));
+        let mut canvas = Canvas::new(layout.width, layout.height, PAPER);
+        let write = |canvas: &mut Canvas, t: &Placed| {
+            canvas.text(&t.text, t.rect.x as i32, t.rect.y as i32, t.size, if t.dim { DIM } else { INK }, Align::Left)
+        };
+        for t in &layout.texts {
+            write(&mut canvas, t)?;
         }
+        for (img, r) in images.iter().zip(&layout.images[..3]) {
+            canvas.blit(img, r.x, r.y);
+        }
+        match layout.scale {
+            ScalePlace::Beside(r) => heatmap::draw_scale(&mut canvas, r.x, r.y, r.h)?,
+            ScalePlace::Under(r) => heatmap::draw_scale_across(&mut canvas, r.x, r.y, r.w)?,
+        }
+        if let Some(a) = c.ablation {
+            for (row, e) in layout.chart.iter().zip(&a.steps) {
+                write(&mut canvas, &row.name)?;
+                write(&mut canvas, &row.description)?;
+                canvas.fill(row.zero, row.bar_y - 2, 1, 20, INK); // the zero line, beside the bar
+                if let Some(share) = e.share {
+                    let len = ((share.abs().min(1.0) * row.full as f64).round() as u32).max(1);
+                    if share >= 0.0 {
+                        canvas.fill(row.zero, row.bar_y, len, 16, [241, 96, 93]);
+                    } else {
+                        canvas.fill(row.zero.saturating_sub(len), row.bar_y, len, 16, [90, 140, 230]);
+                    }
+                }
+                write(&mut canvas, &row.numbers)?;
+            }
+        }
+        let maps_at = [layout.images[3], layout.images[4], layout.images[5]];
+        Ok(SheetBase { canvas, maps_at })
     }
-    Ok(canvas.into_image())
+
+    /// The sheet with the three `maps` (at their shown size) in.
+    pub(super) fn finish(mut self, maps: [&image::RgbImage; 3]) -> image::RgbImage {
+        for (map, r) in maps.iter().zip(&self.maps_at) {
+            self.canvas.blit(map, r.x, r.y);
+        }
+        self.canvas.into_image()
+    }
 }
 
 fn covered(img: &image::RgbaImage) -> usize {
@@ -897,12 +937,13 @@ fn image_pngs(images: &[(String, &image::RgbaImage)], reference_png: Vec<u8>) ->
 pub fn write(c: &Comparison, name: &str, dir: &Path, parts: ReferenceParts) -> Result<Vec<PathBuf>, ReportError> {
     let ReferenceParts { png: reference_png, st } = parts;
     let images = images(c);
-    let maps = color_maps(c);
+    // The sheet's texts and images are drawn while the maps are coloured.
+    let (base, maps) = rayon::join(|| sheet_base(c, name), || color_maps(c));
     // The sheet is the file people keep (docs/): zlib level 3 (zlib-rs, adaptive
     // filters) makes the default scene's 751 KB where the fast setting (1) the
     // other images use makes 1227 KB, and level 6 707 KB in 2.5 times the CPU.
     let (sheet_png, rest) = rayon::join(
-        || sheet_with(c, name, &maps).map(|img| encode_rgb(&img, 3)),
+        || base.map(|base| encode_rgb(&with_maps(base, c, &maps), 3)),
         || -> Result<_, ReportError> {
             let (pngs, (map_pngs, heatmaps)) = rayon::join(
                 || image_pngs(&images, reference_png),

@@ -179,18 +179,18 @@ pub fn display_size(width: u32, height: u32) -> (u32, u32) {
     }
 }
 
-/// `img` at `size`: unchanged, enlarged by repeating pixels, or shrunk (smoothly
-/// if `smooth`, else by picking pixels).
-pub fn fit(img: &image::RgbImage, size: (u32, u32), smooth: bool) -> image::RgbImage {
+/// `img` at `size`: unchanged (borrowed, not copied), enlarged by repeating pixels,
+/// or shrunk (smoothly if `smooth`, else by picking pixels).
+pub fn fit(img: &image::RgbImage, size: (u32, u32), smooth: bool) -> std::borrow::Cow<'_, image::RgbImage> {
     if img.dimensions() == size {
-        return img.clone();
+        return std::borrow::Cow::Borrowed(img);
     }
     let filter = if smooth && size.0 < img.width() {
         image::imageops::FilterType::Triangle
     } else {
         image::imageops::FilterType::Nearest
     };
-    image::imageops::resize(img, size.0, size.1, filter)
+    std::borrow::Cow::Owned(image::imageops::resize(img, size.0, size.1, filter))
 }
 
 /// A heatmap file's image: the map at the render's own size, one pixel per pixel
