@@ -887,7 +887,7 @@ pub fn ablation_table(a: &Ablation) -> String {
     out
 }
 
-/// The parts of [`write`]'s files that the exact reference alone makes: its PNG and
+/// The parts of [`write()`]'s files that the exact reference alone makes: its PNG and
 /// the page's `(s, t)` map. Made apart so that a caller can make them while the GPU
 /// still renders (`compare` does, on the core the finished reference leaves idle:
 /// 20 to 27 ms of the default scene's report).
