@@ -71,6 +71,7 @@ pub mod bench;
 pub mod compare;
 pub mod diff;
 pub mod gpu;
+pub mod huge_pages;
 pub mod jobs;
 pub mod math;
 pub mod memory;
