@@ -27,7 +27,8 @@ pub use read::{
 };
 pub use record::Record;
 pub use write::{
-    encode_png, encoder, push_rgb, write_png, write_png_rows, write_rgba, Pixels, PngOptions, RowWriter, MAX_PNG_LEVEL,
+    encode_png, encode_png_parallel, encoder, push_rgb, write_png, write_png_rows, write_rgba, Pixels, PngOptions,
+    RowWriter, MAX_PNG_LEVEL,
 };
 
 use std::path::Path;

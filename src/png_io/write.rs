@@ -82,6 +82,128 @@ pub fn encode_png<W: Write>(out: W, pixels: &Pixels<'_>, level: u8, record: &Rec
     writer.finish().map_err(failed)
 }
 
+/// [`encode_png`] with the compression shared by the cores, for levels 2 and up
+/// (lower levels, which cost little, are [`encode_png`]'s), and the rows not
+/// filtered: for pictures of flat areas, text and many images side by side (the
+/// compare sheet) no filter compresses as well as the adaptive choice or better
+/// (the default scene's sheet at level 3: 673 KB against 751, the sphere's 1128
+/// against 1144) at no cost, while choosing one per row cost more than the
+/// compression saved. The rows are cut into strips, each strip deflated on its own
+/// thread with the 32 KiB before it as its dictionary and ended on a sync flush but
+/// the last, and the strips' streams joined into one zlib stream (pigz's way). The
+/// same pixels as [`encode_png`]'s; the bytes differ. The sheet, about 1800 × 1340,
+/// took 30 ms on one core at level 3.
+pub fn encode_png_parallel<W: Write>(out: W, pixels: &Pixels<'_>, level: u8, record: &Record) -> Result<(), String> {
+    if level < 2 {
+        return encode_png(out, pixels, level, record);
+    }
+    let strips = rayon::current_num_threads().min(pixels.bytes.len() / MIN_STRIP_BYTES).max(1);
+    encode_in_strips(out, pixels, level, record, strips)
+}
+
+/// [`encode_png_parallel`] in `strips` strips.
+fn encode_in_strips<W: Write>(
+    out: W,
+    pixels: &Pixels<'_>,
+    level: u8,
+    record: &Record,
+    strips: usize,
+) -> Result<(), String> {
+    let zlib = zlib_in_strips(pixels, level.clamp(2, MAX_PNG_LEVEL), strips)?;
+    let failed = |e: png::EncodingError| format!("PNG encoding: {e}");
+    let mut encoder = encoder(out, pixels.width, pixels.height, pixels.color, level);
+    record.add_to(&mut encoder).map_err(failed)?;
+    let mut writer = encoder.write_header().map_err(failed)?;
+    writer.write_chunk(png::chunk::IDAT, &zlib).map_err(failed)?;
+    writer.finish().map_err(failed)
+}
+
+/// A strip smaller than this is not worth a thread of its own.
+const MIN_STRIP_BYTES: usize = 256 << 10;
+
+/// The deflate window: what a strip's dictionary holds of the data before it.
+const WINDOW: usize = 32 << 10;
+
+/// `pixels` filtered and zlib-compressed at `level` (2 to 9) in `strips` strips of
+/// whole rows, as one zlib stream.
+fn zlib_in_strips(pixels: &Pixels<'_>, level: u8, strips: usize) -> Result<Vec<u8>, String> {
+    use rayon::prelude::*;
+    let bpp = if pixels.color == ColorType::Rgba { 4 } else { 3 };
+    let row = pixels.width as usize * bpp;
+    let height = pixels.height as usize;
+    if pixels.bytes.len() != row * height {
+        return Err(format!("PNG encoding: {} bytes for {height} rows of {row}", pixels.bytes.len()));
+    }
+    // Each row after its filter type byte, 0: none.
+    let mut filtered = vec![0u8; height * (row + 1)];
+    if row > 0 {
+        for (out, line) in filtered.chunks_exact_mut(row + 1).zip(pixels.bytes.chunks_exact(row)) {
+            out[1..].copy_from_slice(line);
+        }
+    }
+    let rows_each = height.div_ceil(strips.max(1)).max(1);
+    let bounds: Vec<(usize, usize)> =
+        (0..height).step_by(rows_each).map(|y| (y * (row + 1), (y + rows_each).min(height) * (row + 1))).collect();
+    let last = bounds.len().saturating_sub(1);
+    let streams: Vec<Result<Vec<u8>, String>> = bounds
+        .par_iter()
+        .enumerate()
+        .map(|(k, &(start, end))| {
+            let dictionary = &filtered[start.saturating_sub(WINDOW)..start];
+            deflate_strip(&filtered[start..end], dictionary, level, k == last)
+        })
+        .collect();
+    // The zlib header: deflate with a 32 KiB window, FLEVEL from the level, no
+    // preset dictionary, FCHECK making it a multiple of 31 (RFC 1950 § 2.2).
+    let flevel: u8 = match level {
+        0..=1 => 0,
+        2..=5 => 1,
+        6 => 2,
+        _ => 3,
+    };
+    let cmf = 0x78u8;
+    let flg = flevel << 6;
+    let flg = flg + (31 - ((cmf as u16 * 256 + flg as u16) % 31) as u8) % 31;
+    let mut zlib = vec![cmf, flg];
+    if bounds.is_empty() {
+        // No rows: an empty final stored block.
+        zlib.extend(deflate_strip(&[], &[], level, true)?);
+    }
+    for stream in streams {
+        zlib.extend(stream?);
+    }
+    let mut adler = simd_adler32::Adler32::new();
+    adler.write(&filtered);
+    zlib.extend(adler.finish().to_be_bytes());
+    Ok(zlib)
+}
+
+/// `data` as raw deflate at `level`, after `dictionary` (the data just before it),
+/// ended on a sync flush (byte-aligned, not final: another strip follows) or, for
+/// the `last`, finished.
+fn deflate_strip(data: &[u8], dictionary: &[u8], level: u8, last: bool) -> Result<Vec<u8>, String> {
+    use flate2::{Compress, Compression, FlushCompress, Status};
+    let failed = |e: flate2::CompressError| format!("PNG encoding: deflate: {e}");
+    let mut z = Compress::new(Compression::new(level as u32), false);
+    if !dictionary.is_empty() {
+        z.set_dictionary(dictionary).map_err(failed)?;
+    }
+    let flush = if last { FlushCompress::Finish } else { FlushCompress::Sync };
+    let mut out = Vec::with_capacity(data.len() / 2 + 64);
+    loop {
+        let consumed = z.total_in() as usize;
+        let status = z.compress_vec(&data[consumed..], &mut out, flush).map_err(failed)?;
+        let done_in = z.total_in() as usize == data.len();
+        match status {
+            Status::StreamEnd => break,
+            // A sync flush is complete once all input is in and room was left over.
+            _ if !last && done_in && out.len() < out.capacity() => break,
+            _ => out.reserve(out.capacity().max(64)),
+        }
+    }
+    Ok(out)
+}
+
 /// Writes `pixels` with `record` as a PNG to `path` atomically, creating missing
 /// parent folders.
 pub fn write_png(path: &Path, pixels: &Pixels<'_>, options: &PngOptions, record: &Record) -> Result<(), OutputError> {
@@ -167,6 +289,63 @@ pub fn push_rgb(rgba: &[u8], rgb: &mut Vec<u8>) {
 mod tests {
     use super::*;
     use crate::png_io::read_png;
+
+    /// A `width × height` image of `bpp` channels whose rows differ and repeat (so
+    /// that long matches across strips occur).
+    fn pattern(width: u32, height: u32, bpp: usize) -> Vec<u8> {
+        (0..width as usize * height as usize * bpp)
+            .map(|i| {
+                let (px, c) = (i / bpp, i % bpp);
+                let (x, y) = (px % width as usize, px / width as usize);
+                ((x * 7 + (y % 5) * 13 + c * 50) % 251) as u8 ^ if y % 7 == 3 { 0x55 } else { 0 }
+            })
+            .collect()
+    }
+
+    /// The IDAT chunks' data of a PNG, joined.
+    fn idat(png: &[u8]) -> Vec<u8> {
+        let (mut at, mut data) = (8, Vec::new());
+        while at + 8 <= png.len() {
+            let len = u32::from_be_bytes(png[at..at + 4].try_into().unwrap()) as usize;
+            if &png[at + 4..at + 8] == b"IDAT" {
+                data.extend_from_slice(&png[at + 8..at + 8 + len]);
+            }
+            at += 12 + len;
+        }
+        data
+    }
+
+    #[test]
+    fn the_strips_compressed_apart_decode_to_the_same_pixels_and_record_as_the_serial_encoder() {
+        let record =
+            Record { scene: Some("width = 16\n".into()), software: Some("bumpmap".into()), ..Record::default() };
+        for (width, height, color) in
+            [(97, 61, ColorType::Rgb), (64, 300, ColorType::Rgba), (1, 1, ColorType::Rgb), (3, 2, ColorType::Rgba)]
+        {
+            let bpp = if color == ColorType::Rgba { 4 } else { 3 };
+            let bytes = pattern(width, height, bpp);
+            let pixels = Pixels { width, height, color, bytes: &bytes };
+            let mut serial = Vec::new();
+            encode_png(&mut serial, &pixels, 6, &record).unwrap();
+            let serial = crate::png_io::decode_png(&serial).unwrap();
+            // More strips than rows too: a strip a row.
+            for (strips, level) in [(1, 2), (3, 6), (7, 9), (400, 3)] {
+                let mut parallel = Vec::new();
+                encode_in_strips(&mut parallel, &pixels, level, &record, strips).unwrap();
+                let at = format!("{width}×{height} {color:?}, {strips} strips, level {level}");
+                // One zlib stream with its checksum right (which the png crate's
+                // decoder does not check): inflated whole, a filter byte a row.
+                let idat = idat(&parallel);
+                let mut inflated = Vec::new();
+                std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&idat[..]), &mut inflated)
+                    .unwrap_or_else(|e| panic!("{at}: {e}"));
+                assert_eq!(inflated.len(), height as usize * (width as usize * bpp + 1), "{at}");
+                let parallel = crate::png_io::decode_png(&parallel).unwrap_or_else(|e| panic!("{at}: {e}"));
+                assert_eq!(parallel.image, serial.image, "{at}");
+                assert_eq!(parallel.record, record, "{at}");
+            }
+        }
+    }
 
     #[test]
     fn rgb_output_drops_alpha_and_round_trips_with_its_record_at_every_level() {

@@ -686,7 +686,9 @@ fn encode_rgb(img: &image::RgbImage, level: u8) -> Vec<u8> {
 
 fn encode(pixels: &crate::png_io::Pixels<'_>, level: u8) -> Vec<u8> {
     let mut bytes = Vec::new();
-    crate::png_io::encode_png(&mut bytes, pixels, level, &Default::default()).expect("encoding an image into memory");
+    // The sheet's level 3 on every core: it is the last piece to finish.
+    crate::png_io::encode_png_parallel(&mut bytes, pixels, level, &Default::default())
+        .expect("encoding an image into memory");
     bytes
 }
 
@@ -939,11 +941,19 @@ pub fn write(c: &Comparison, name: &str, dir: &Path, parts: ReferenceParts) -> R
     let images = images(c);
     // The sheet's texts and images are drawn while the maps are coloured.
     let (base, maps) = rayon::join(|| sheet_base(c, name), || color_maps(c));
-    // The sheet is the file people keep (docs/): zlib level 3 (zlib-rs, adaptive
-    // filters) makes the default scene's 751 KB where the fast setting (1) the
-    // other images use makes 1227 KB, and level 6 707 KB in 2.5 times the CPU.
-    let (sheet_png, rest) = rayon::join(
-        || base.map(|base| encode_rgb(&with_maps(base, c, &maps), 3)),
+    // The sheet is the file people keep (docs/): zlib level 3, its rows unfiltered
+    // and compressed in strips on both cores (png_io::encode_png_parallel), makes
+    // the default scene's 673 KB where the fast setting (1) the other images use
+    // makes 1443 KB (the png crate's level 3 with adaptive filters, on one core, had
+    // made 751 KB).
+    // Each file is written as soon as it is made: the rest while the sheet is encoded.
+    let write = |file: &str, bytes: &[u8]| -> Result<PathBuf, ReportError> {
+        let path = dir.join(file);
+        crate::output::write_file(&path, bytes)?;
+        Ok(path)
+    };
+    let (sheet, rest) = rayon::join(
+        || base.and_then(|base| write("compare.png", &encode_rgb(&with_maps(base, c, &maps), 3))),
         || -> Result<_, ReportError> {
             let (pngs, (map_pngs, heatmaps)) = rayon::join(
                 || image_pngs(&images, reference_png),
@@ -954,26 +964,23 @@ pub fn write(c: &Comparison, name: &str, dir: &Path, parts: ReferenceParts) -> R
                 },
             );
             let heatmaps = heatmaps?;
+            let mut written = Vec::with_capacity(images.len() + 6);
+            for ((file, _), png) in images.iter().zip(&pngs) {
+                written.push(write(file, png)?);
+            }
+            for (kind, png) in PairKind::ALL.iter().zip(&heatmaps) {
+                written.push(write(kind.heatmap_file(), png)?);
+            }
             let json = serde_json::to_string_pretty(&metrics_json(c, name))
                 .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
             let page = page(&Summary::of(c), name, &viewer_data_with(c, name, &pngs, &map_pngs, st), None);
-            Ok((pngs, heatmaps, json, page))
+            let json = write("metrics.json", (json + "\n").as_bytes())?;
+            let page = write("index.html", page.as_bytes())?;
+            Ok((written, [json, page]))
         },
     );
-    let (sheet_png, (pngs, heatmaps, json, page)) = (sheet_png?, rest?);
-    let mut files: Vec<(String, &[u8])> =
-        images.iter().map(|(file, _)| file.clone()).zip(pngs.iter().map(Vec::as_slice)).collect();
-    files.extend(PairKind::ALL.iter().map(|k| k.heatmap_file().to_string()).zip(heatmaps.iter().map(Vec::as_slice)));
-    files.push(("compare.png".into(), &sheet_png));
-    let json = json + "\n";
-    files.push(("metrics.json".into(), json.as_bytes()));
-    files.push(("index.html".into(), page.as_bytes()));
-    let mut written = Vec::with_capacity(files.len());
-    for (file, bytes) in files {
-        let path = dir.join(file);
-        crate::output::write_file(&path, bytes)?;
-        written.push(path);
-    }
+    let (sheet, (mut written, [json, page])) = (sheet?, rest?);
+    written.extend([sheet, json, page]);
     Ok(written)
 }
 
