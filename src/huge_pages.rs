@@ -10,9 +10,13 @@
 //! few of at most [`CACHE_BYTES`] together, kept for the next block of the same size
 //! (a render job's frame buffers, which would otherwise be mapped and faulted in
 //! afresh every frame); so a long `serve` gives its memory back as it did (its RSS
-//! test holds it to 8 MB over 1,000 requests). The cost is up to 2 MiB of address
-//! space a block, of which only what is written becomes resident. Where the kernel has transparent huge pages off, or
-//! none free, the mapping is ordinary pages: the same as glibc's own large blocks.
+//! test holds it to 8 MB over 1,000 requests). A block's mapping is its size in
+//! base pages, starting on a 2 MiB boundary: its whole 2 MiB stretches get huge
+//! pages, its last partial one base pages, so no more becomes resident than is
+//! written (the cost is up to 2 MiB of address space a block, mapped and trimmed).
+//! Where the kernel has transparent huge pages off, or none free, the mapping is
+//! ordinary pages: the same as glibc's own large blocks. A failed mapping is a
+//! failed allocation (glibc would try its heap instead).
 //!
 //! Linux only (elsewhere this is glibc's, or the platform's, allocator unchanged).
 
@@ -79,16 +83,22 @@ fn huge(len: usize, zeroed: bool) -> *mut u8 {
     kept
 }
 
-/// `size` rounded up to whole huge pages.
+/// `size` rounded up to whole base pages: a block's mapping. It starts on a huge-page
+/// boundary, so the kernel backs its whole 2 MiB stretches with huge pages and its
+/// partial last one with base pages (a huge page is only ever used where the mapping
+/// holds all of it): no more becomes resident than is written.
 fn rounded(size: usize) -> usize {
-    size.div_ceil(HUGE_PAGE) * HUGE_PAGE
+    size.div_ceil(BASE_PAGE) * BASE_PAGE
 }
+
+/// The base page (x86-64, AArch64 with 4 KiB pages).
+const BASE_PAGE: usize = 4 << 10;
 
 fn is_huge(layout: &Layout) -> bool {
     cfg!(target_os = "linux") && layout.size() >= THRESHOLD && layout.align() <= HUGE_PAGE
 }
 
-/// `len` bytes (whole huge pages) of fresh zeroed memory at a huge-page boundary, or
+/// `len` bytes (whole base pages) of fresh zeroed memory at a huge-page boundary, or
 /// null.
 #[cfg(target_os = "linux")]
 fn map(len: usize) -> *mut u8 {
@@ -198,8 +208,23 @@ unsafe impl GlobalAlloc for HugePageAlloc {
 mod tests {
     use super::*;
 
+    /// The cache is the process's: these tests take turns, each starting with it empty.
+    fn alone() -> std::sync::MutexGuard<'static, ()> {
+        static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let turn = TURN.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        for slot in cache().iter_mut() {
+            let (ptr, len) = std::mem::take(slot);
+            if len > 0 {
+                // SAFETY: a kept block, mapped by `map`, used by nothing.
+                unsafe { libc::munmap(ptr as *mut libc::c_void, len) };
+            }
+        }
+        turn
+    }
+
     #[test]
     fn huge_blocks_are_aligned_zeroed_and_keep_their_bytes_through_realloc() {
+        let _alone = alone();
         let a = HugePageAlloc;
         let small = Layout::from_size_align(100, 8).unwrap();
         let big = Layout::from_size_align(THRESHOLD + 5, 64).unwrap();
@@ -230,14 +255,15 @@ mod tests {
 
     #[test]
     fn a_freed_huge_block_is_handed_out_again_for_the_same_size_and_zeroed_when_asked() {
+        let _alone = alone();
         let a = HugePageAlloc;
-        // A size no other test uses, so no other thread's block is in the cache for it.
         let layout = Layout::from_size_align(5 * HUGE_PAGE + 3, 8).unwrap();
         // SAFETY: as above.
         unsafe {
             let p = a.alloc(layout);
             *p.add(17) = 5;
             a.dealloc(p, layout);
+            assert_eq!(cache().iter().filter(|&&(at, _)| at == p as usize).count(), 1, "kept");
             let q = a.alloc_zeroed(layout);
             assert_eq!(q, p, "kept and reused");
             assert_eq!(*q.add(17), 0, "zeroed when alloc_zeroed reuses it");

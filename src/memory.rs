@@ -23,8 +23,8 @@ pub const FRAME_BYTES_PER_PIXEL: u64 = 16;
 /// Bytes `compare` holds a pixel: two or more GPU images, the reference's f64
 /// levels, the difference maps of three pairs and heatmaps (measured:
 /// `scenes/torus.toml` at 4096², 3.81 GB peak RSS, 227 B/px; 3.24 GB since the
-/// page's (s, t) come from the reference; 2.60 GB, 159 B/px, since the pairs read
-/// the images in place instead of as three level images).
+/// page's (s, t) come from the reference; 2,597,840 KiB, 159 B/px, since the pairs
+/// read the images in place instead of as three level images).
 pub const COMPARE_BYTES_PER_PIXEL: u64 = 160;
 
 /// More bytes a pixel for each GPU image `compare --ablate` adds (an image, its

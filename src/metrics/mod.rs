@@ -97,7 +97,7 @@ impl LevelImage {
     /// A rendered image: its RGB bytes as levels, covered where alpha is not 0 (the
     /// renderer clears alpha to 0 and its shaders write 1).
     pub fn from_rgba(image: &image::RgbaImage) -> LevelImage {
-        let (levels, covered) = (0..image.len() / 4).map(|i| image.pixel(i)).unzip();
+        let (levels, covered) = (0..image.width() as usize * image.height() as usize).map(|i| image.pixel(i)).unzip();
         LevelImage { width: image.width(), height: image.height(), levels, covered }
     }
 

@@ -114,7 +114,10 @@ fn encode_in_strips<W: Write>(
     let mut encoder = encoder(out, pixels.width, pixels.height, pixels.color, level);
     record.add_to(&mut encoder).map_err(failed)?;
     let mut writer = encoder.write_header().map_err(failed)?;
-    writer.write_chunk(png::chunk::IDAT, &zlib).map_err(failed)?;
+    // In chunks of at most 1 GiB (a chunk holds less than 2³¹ bytes).
+    for idat in zlib.chunks(1 << 30) {
+        writer.write_chunk(png::chunk::IDAT, idat).map_err(failed)?;
+    }
     writer.finish().map_err(failed)
 }
 
