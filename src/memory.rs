@@ -36,6 +36,11 @@ pub const ABLATION_BYTES_PER_PIXEL: u64 = 44;
 /// each), which a plain `compare` reads in place.
 pub const ATTRIBUTION_LEVELS_BYTES_PER_PIXEL: u64 = 3 * 25;
 
+/// More bytes a pixel `compare --ablate --truth` holds: the scene's own reference
+/// ([`REFERENCE_BYTES_PER_PIXEL`]), which the attribution measures beside the truth's,
+/// and its level image (25 B).
+pub const TRUTH_ATTRIBUTION_BYTES_PER_PIXEL: u64 = REFERENCE_BYTES_PER_PIXEL + 25;
+
 /// Bytes the full in-memory reference holds a pixel ([`crate::reference::Reference`]:
 /// f64 levels and coverage, the covered flags, the RGBA8 image and, with one sample,
 /// the f32 (s, t)).
@@ -273,10 +278,16 @@ pub fn reference(scene: &Scene) -> Estimate {
 }
 
 /// `compare` (and each point of `sweep`): the GPU images, the full reference, the
-/// metrics' images; `ablate` adds the attribution's GPU steps.
-pub fn compare(scene: &Scene, ablate: bool) -> Estimate {
+/// metrics' images; `ablate` adds the attribution's GPU steps and level images, and
+/// with a `truth` too the scene's own reference beside the truth's.
+pub fn compare(scene: &Scene, ablate: bool, truth: bool) -> Estimate {
+    let attribution = 3 * ABLATION_BYTES_PER_PIXEL + ATTRIBUTION_LEVELS_BYTES_PER_PIXEL;
     let per_pixel = COMPARE_BYTES_PER_PIXEL
-        + if ablate { 3 * ABLATION_BYTES_PER_PIXEL + ATTRIBUTION_LEVELS_BYTES_PER_PIXEL } else { 0 };
+        + match (ablate, truth) {
+            (false, _) => 0,
+            (true, false) => attribution,
+            (true, true) => attribution + TRUTH_ATTRIBUTION_BYTES_PER_PIXEL,
+        };
     let pixels = pixels_part(scene, image_pixels(scene), per_pixel, "the images and maps");
     estimate(format!("comparing a {}×{} scene", scene.width, scene.height), [pixels], scene)
 }
@@ -376,7 +387,7 @@ mod tests {
     #[test]
     fn a_compare_at_8192_is_refused_naming_the_estimate_and_width_height() {
         let s = scene(&["width=8192", "height=8192"]);
-        let e = compare(&s, false);
+        let e = compare(&s, false, false);
         // 8192² × 160 B = 10.7 GB, and the default plane (8×8 quads): 2 × (81 × 48 + 64 × 24) B.
         assert_eq!(e.bytes(), 8192 * 8192 * 160 + 2 * (81 * 48 + 64 * 24));
         let budget = Budget { bytes: 1 << 30, origin: "--max-memory 1GiB".into() };
@@ -384,6 +395,16 @@ mod tests {
         assert!(err.starts_with("comparing a 8192×8192 scene needs about 10.7 GB ("), "{err}");
         assert!(err.contains("over the memory budget of 1.1 GB (--max-memory 1GiB): lower width/height"), "{err}");
         assert!(Budget { bytes: e.bytes(), origin: String::new() }.check(&e).is_ok(), "the budget is inclusive");
+    }
+
+    #[test]
+    fn the_attribution_against_a_truth_counts_the_own_reference_beside_the_truths() {
+        let s = scene(&["width=100", "height=10"]);
+        let [plain, ablate, truth, both] =
+            [(false, false), (true, false), (false, true), (true, true)].map(|(a, t)| compare(&s, a, t).bytes());
+        assert_eq!(ablate - plain, 1000 * (3 * 44 + 75));
+        assert_eq!(truth, plain, "a truth alone replaces the own reference");
+        assert_eq!(both - ablate, 1000 * (45 + 25));
     }
 
     #[test]

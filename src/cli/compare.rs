@@ -33,7 +33,7 @@ pub struct CompareArgs {
 pub fn run(args: CompareArgs, options: RendererOptions) -> Result<Outcome> {
     let (scene, name) = args.input.load()?;
     let truth = args.truth.load(&args.input.overrides)?;
-    let whole = bumpmap::memory::compare(&scene, args.ablate);
+    let whole = bumpmap::memory::compare(&scene, args.ablate, truth.is_some());
     // Whole images when they fit the budget; in bands when they do not (what holds
     // whole images, the attribution, a truth and another driver, is refused then).
     let plain = !args.ablate && truth.is_none() && args.across_drivers.is_none();

@@ -51,7 +51,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
     // (as `compare` is), unless the attribution or a truth needs its whole images.
     let plain = !args.ablate && truth.is_none();
     let band_rows = |scene: &bumpmap::scene::Scene| {
-        let whole = bumpmap::memory::compare(scene, args.ablate);
+        let whole = bumpmap::memory::compare(scene, args.ablate, truth.is_some());
         (plain && super::budget().check(&whole).is_err())
             .then(|| bumpmap::memory::compare_banded(scene, super::budget().bytes).1)
     };
@@ -60,7 +60,7 @@ pub fn run(args: SweepArgs, options: RendererOptions) -> Result<Outcome> {
         let scene = grid.scene(&text, &origin, None, &args.input.overrides, n)?;
         let estimate = match band_rows(&scene) {
             Some(_) => bumpmap::memory::compare_banded(&scene, super::budget().bytes).0,
-            None => bumpmap::memory::compare(&scene, args.ablate),
+            None => bumpmap::memory::compare(&scene, args.ablate, truth.is_some()),
         };
         if heaviest.as_ref().is_none_or(|h| estimate.bytes() > h.bytes()) {
             heaviest = Some(estimate);
