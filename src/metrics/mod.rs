@@ -3,11 +3,12 @@
 //! Pure functions on images seen as [`Levels`]: colour levels (`255·c`, f64, so
 //! the exact reference keeps its unquantized values) with a coverage mask (the
 //! GPU's alpha, the reference's hits). A GPU image and the reference are read
-//! where they lie, not converted into a [`LevelImage`] first: at 512² the three
-//! copies were 20 MB of fresh pages, half the page faults of a `compare`. Where only one of the two images covers a
-//! pixel, its colour is not compared at all: such pixels are counted on their own
-//! ([`CoverageMismatch`]), never mixed into the errors, because a silhouette that
-//! moves by a pixel is a different error (geometry) from a wrong colour (lighting).
+//! where they lie, not converted into a [`LevelImage`] first: the three copies
+//! were 20 MB at 512² and 0.64 GB of a 4096² `compare`'s 3.24 GB peak. Where only
+//! one of the two images covers a pixel, its colour is not compared at all: such
+//! pixels are counted on their own ([`CoverageMismatch`]), never mixed into the
+//! errors, because a silhouette that moves by a pixel is a different error
+//! (geometry) from a wrong colour (lighting).
 //!
 //! Definitions (per pair, over the `compared` pixels, those covered in both):
 //! - per channel `d = |a − b|` in levels;

@@ -109,11 +109,12 @@ fn encode_in_strips<W: Write>(
     record: &Record,
     strips: usize,
 ) -> Result<(), String> {
-    let zlib = zlib_in_strips(pixels, level.clamp(2, MAX_PNG_LEVEL), strips)?;
     let failed = |e: png::EncodingError| format!("PNG encoding: {e}");
     let mut encoder = encoder(out, pixels.width, pixels.height, pixels.color, level);
     record.add_to(&mut encoder).map_err(failed)?;
+    // The header first: it refuses an image without rows or columns.
     let mut writer = encoder.write_header().map_err(failed)?;
+    let zlib = zlib_in_strips(pixels, level.clamp(2, MAX_PNG_LEVEL), strips)?;
     // In chunks of at most 1 GiB (a chunk holds less than 2³¹ bytes).
     for idat in zlib.chunks(1 << 30) {
         writer.write_chunk(png::chunk::IDAT, idat).map_err(failed)?;
@@ -127,8 +128,9 @@ const MIN_STRIP_BYTES: usize = 256 << 10;
 /// The deflate window: what a strip's dictionary holds of the data before it.
 const WINDOW: usize = 32 << 10;
 
-/// `pixels` filtered and zlib-compressed at `level` (2 to 9) in `strips` strips of
-/// whole rows, as one zlib stream.
+/// `pixels`' rows, each after its filter type byte (0, none), zlib-compressed at
+/// `level` (2 to 9) in `strips` strips of whole rows, as one zlib stream. At least
+/// one row.
 fn zlib_in_strips(pixels: &Pixels<'_>, level: u8, strips: usize) -> Result<Vec<u8>, String> {
     use rayon::prelude::*;
     let bpp = if pixels.color == ColorType::Rgba { 4 } else { 3 };
@@ -159,8 +161,7 @@ fn zlib_in_strips(pixels: &Pixels<'_>, level: u8, strips: usize) -> Result<Vec<u
     // The zlib header: deflate with a 32 KiB window, FLEVEL from the level, no
     // preset dictionary, FCHECK making it a multiple of 31 (RFC 1950 § 2.2).
     let flevel: u8 = match level {
-        0..=1 => 0,
-        2..=5 => 1,
+        ..=5 => 1,
         6 => 2,
         _ => 3,
     };
@@ -168,10 +169,6 @@ fn zlib_in_strips(pixels: &Pixels<'_>, level: u8, strips: usize) -> Result<Vec<u
     let flg = flevel << 6;
     let flg = flg + (31 - ((cmf as u16 * 256 + flg as u16) % 31) as u8) % 31;
     let mut zlib = vec![cmf, flg];
-    if bounds.is_empty() {
-        // No rows: an empty final stored block.
-        zlib.extend(deflate_strip(&[], &[], level, true)?);
-    }
     for stream in streams {
         zlib.extend(stream?);
     }
@@ -347,6 +344,12 @@ mod tests {
                 assert_eq!(parallel.image, serial.image, "{at}");
                 assert_eq!(parallel.record, record, "{at}");
             }
+        }
+        // No rows: refused by the header, as the serial encoder refuses it.
+        let empty = Pixels { width: 5, height: 0, color: ColorType::Rgba, bytes: &[] };
+        for strips in [1, 2] {
+            let err = encode_in_strips(&mut Vec::new(), &empty, 3, &record, strips).unwrap_err();
+            assert_eq!(err, encode_png(&mut Vec::new(), &empty, 6, &record).unwrap_err());
         }
     }
 
