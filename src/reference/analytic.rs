@@ -70,14 +70,16 @@ impl<'a> Tracer<'a> {
         let model_hit = intersect::nearest(&self.surface, &model_ray, f.near, f.far)?;
         let st = intersect::surface_params(&self.surface, model_hit.point);
         let local = self.surface.frame(st.x, st.y);
-        let st_derivatives = st_derivatives(
-            &model_ray,
-            &self.view.ray_derivatives,
-            model_hit.depth,
-            local.normal,
-            [self.surface.dp_ds(st.x, st.y), self.surface.dp_dt(st.x, st.y)],
-            [DVec2::X, DVec2::Y],
-        );
+        let st_derivatives = self.shader.samples().then(|| {
+            st_derivatives(
+                &model_ray,
+                &self.view.ray_derivatives,
+                model_hit.depth,
+                local.normal,
+                [self.surface.dp_ds(st.x, st.y), self.surface.dp_dt(st.x, st.y)],
+                [DVec2::X, DVec2::Y],
+            )
+        });
         let frame = Frame::from_normal_tangent(
             self.view.normal_matrix * local.normal,
             self.view.linear * local.tangent_s,

@@ -107,14 +107,16 @@ impl<'a> MeshTracer<'a> {
         let st = w.x * a.st + w.y * b.st + w.z * c.st;
         let (e1, e2) = (b.position - a.position, c.position - a.position);
         let winding = e1.cross(e2);
-        let st_derivatives = st_derivatives(
-            &model_ray,
-            &self.view.ray_derivatives,
-            hit.distance,
-            winding,
-            [e1, e2],
-            [b.st - a.st, c.st - a.st],
-        );
+        let st_derivatives = self.shader.samples().then(|| {
+            st_derivatives(
+                &model_ray,
+                &self.view.ray_derivatives,
+                hit.distance,
+                winding,
+                [e1, e2],
+                [b.st - a.st, c.st - a.st],
+            )
+        });
         let normal = mix(|v| v.normal);
         let tangent = mix(|v| v.tangent);
         let handedness = w.x * a.handedness + w.y * b.handedness + w.z * c.handedness;

@@ -39,8 +39,10 @@ pub struct Hit {
     /// The (s, t) of the hit point (on an analytic surface exact, periodic parameters
     /// in `[0, 1)`; on a mesh interpolated barycentrically).
     pub st: DVec2,
-    /// How `st` changes per pixel to the right and per pixel down, at this point.
-    pub st_derivatives: [DVec2; 2],
+    /// How `st` changes per pixel to the right and per pixel down, at this point;
+    /// `None` from a tracer whose [`Shader`] samples no texture (nothing reads them:
+    /// a procedural bump under a plain colour skips their ray differentials).
+    pub st_derivatives: Option<[DVec2; 2]>,
     /// The front frame at the hit, in eye coordinates: on an analytic surface its
     /// exact, orthonormal frame; on a mesh the interpolated vertex vectors as they
     /// are (see `reference::mesh`).
@@ -111,7 +113,7 @@ impl<'a> Sampled<'a> {
 
     /// The filtered texel at `hit`'s (s, t), at the LOD its derivatives give.
     pub fn sample(&self, hit: &Hit) -> DVec4 {
-        let [dx, dy] = hit.st_derivatives;
+        let [dx, dy] = hit.st_derivatives.expect("a tracer whose shader samples a texture gives its hits derivatives");
         self.sampler.sample(self.chain, hit.st, dx, dy)
     }
 }
@@ -167,6 +169,12 @@ impl<'a> Shader<'a> {
             (None, pattern) => Bump::Pattern(pattern),
         };
         Ok(Shader { scene, bump, color: assets.base_color.as_deref().map(Sampled::of) })
+    }
+
+    /// Whether it samples a texture (a normal map, a base colour texture), which
+    /// reads the hits' [`Hit::st_derivatives`] for its level of detail.
+    pub fn samples(&self) -> bool {
+        matches!(self.bump, Bump::Map { .. }) || self.color.is_some()
     }
 
     /// The colour at `hit`, each channel in `[0, 1]`: the bump normal goes to eye
