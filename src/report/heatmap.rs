@@ -48,15 +48,22 @@ pub fn pixel_color(p: PixelDifference) -> Rgb {
     }
 }
 
-/// The map as an image, its rows coloured in parallel (each pixel's colour is a
-/// spline evaluation: 20 ms a 512² map on one core).
+/// The map as an image, its rows coloured in parallel. A colour is a spline
+/// evaluation (20 ms a 512² map on one core); a difference of whole levels (every
+/// pixel of a pair of two 8-bit images) is looked up instead, in the 256 colours
+/// [`color`] gives those levels, computed once (3 ms).
 pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
     use rayon::prelude::*;
+    let levels: [Rgb; 256] = std::array::from_fn(|d| color(d as f64));
     let width = map.width as usize;
     let mut rgb = vec![0u8; width * map.height as usize * 3];
     rgb.par_chunks_mut((width * 3).max(1)).zip(map.pixels.par_chunks(width.max(1))).for_each(|(line, pixels)| {
         for (out, pixel) in line.chunks_exact_mut(3).zip(pixels) {
-            out.copy_from_slice(&pixel_color(*pixel));
+            let color = match *pixel {
+                PixelDifference::Value(v) if v.fract() == 0.0 && (0.0..=255.0).contains(&v) => levels[v as usize],
+                p => pixel_color(p),
+            };
+            out.copy_from_slice(&color);
         }
     });
     image::RgbImage::from_raw(map.width, map.height, rgb).expect("width × height × 3 bytes")
@@ -246,6 +253,22 @@ mod tests {
         assert_eq!(display_size(1024, 512), (512, 256));
         assert_eq!(display_size(64, 64), (256, 256));
         assert_eq!(display_size(100, 50), (300, 150));
+    }
+
+    #[test]
+    fn a_map_image_colours_every_pixel_as_pixel_color_does_whole_levels_from_its_table() {
+        // Every half level from 0 to 300 (whole ones in the table and above it), the
+        // values nearest whole ones, and the legend's two.
+        let mut pixels: Vec<PixelDifference> = (0..=600).map(|i| PixelDifference::Value(i as f64 * 0.5)).collect();
+        pixels.extend([1.0 - 1e-12, 1.0 + 1e-12, 254.999_999_9, 255.0 + 1e-9, 1e9, -0.0].map(PixelDifference::Value));
+        pixels.extend([PixelDifference::Outside, PixelDifference::Mismatch]);
+        let mut map = DifferenceMap { width: 16, height: pixels.len().div_ceil(16) as u32, pixels: pixels.clone() };
+        map.pixels.resize((map.width * map.height) as usize, PixelDifference::Outside);
+        let image = map_image(&map);
+        for (i, p) in map.pixels.iter().enumerate() {
+            assert_eq!(image.get_pixel(i as u32 % 16, i as u32 / 16).0, pixel_color(*p), "{p:?}");
+        }
+        assert_ne!(pixel_color(pixels[2]), pixel_color(pixels[3]), "1 and 1.5 levels differ in colour");
     }
 
     #[test]
