@@ -1093,13 +1093,7 @@ mod tests {
         let truth = parse(&["width=40", "height=30", "model.translate=[0.3, 0.1, -3.2]"]);
         let exact = |s: &crate::scene::Scene| crate::reference::render(s, &Default::default()).unwrap();
         let bits = |st: &[[f32; 2]]| viewer::st_bytes(st);
-        let decoded = |e: viewer::EmbeddedSt| {
-            use base64::Engine as _;
-            let z = base64::engine::general_purpose::STANDARD.decode(e.zlib_f32).unwrap();
-            let mut raw = Vec::new();
-            std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&z[..]), &mut raw).unwrap();
-            raw
-        };
+        let decoded = |e: viewer::EmbeddedSt| viewer::embedded_st_bytes(&e);
         let own = crate::reference::surface_params(&scene).unwrap();
         let truths = exact(&truth).st.unwrap();
         assert_ne!(bits(&own), bits(&truths), "the moved plane has other (s, t)");

@@ -8,7 +8,8 @@
 //! ([`Data`]), and the viewer decodes them (its own PNG decoder, the browser's
 //! inflate): what it shows is the file's RGB, byte for byte, with no colour
 //! management or premultiplied alpha in between. The exact `(s, t)` of each pixel
-//! centre travels the same way, as zlib-compressed little-endian `f32` pairs.
+//! centre travels the same way, as zlib-compressed little-endian `f32`s in byte
+//! planes ([`EmbeddedSt`]).
 
 use super::heatmap::{self, Scale};
 use crate::compare::PairKind;
@@ -162,16 +163,18 @@ pub struct Embedded {
     pub png: String,
 }
 
-/// The exact `(s, t)` of every pixel centre, zlib-compressed `f32` pairs, base64.
+/// The exact `(s, t)` of every pixel centre, as `f32` byte planes, zlib-compressed,
+/// base64.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EmbeddedSt {
     /// The image's width, in pixels.
     pub width: u32,
     /// The image's height, in pixels.
     pub height: u32,
-    /// Per pixel, row 0 (the top) first, `s` then `t` as little-endian `f32`
-    /// (`NaN, NaN` where the ray misses), zlib-compressed, in standard base64.
-    pub zlib_f32: String,
+    /// Per pixel, row 0 (the top) first, `s` and `t` as little-endian `f32` (`NaN,
+    /// NaN` where the ray misses) in eight byte planes ([`st_planes`]),
+    /// zlib-compressed, in standard base64.
+    pub zlib_planes: String,
 }
 
 /// What a page written to disk embeds for its viewer.
@@ -194,7 +197,7 @@ impl Data {
     /// `(s, t)` map's): nearly all of its JSON.
     pub fn embedded_len(&self) -> usize {
         let pngs = self.images.iter().chain(&self.heatmaps).map(|e| e.id.len() + e.png.len());
-        pngs.sum::<usize>() + self.st.as_ref().map_or(0, |st| st.zlib_f32.len())
+        pngs.sum::<usize>() + self.st.as_ref().map_or(0, |st| st.zlib_planes.len())
     }
 
     /// A viewer of `images` and `pairs` with `modes`, nothing embedded yet.
@@ -238,13 +241,42 @@ pub fn rgb_base64(image: &image::RgbImage) -> String {
 pub fn embed_st(width: u32, height: u32, st: &[[f32; 2]]) -> EmbeddedSt {
     // One write of the whole map: flate2 zero-fills its output's spare capacity on
     // every write, so 4-byte writes cost far more than the compression (0.4 s at 512²).
-    // Level 2: zlib-rs's level 1 (its quick strategy) leaves the default scene's map at
-    // 602 KB in 6 ms, level 2 at 469 KB in 10 ms, level 6 at 469 KB in 30 ms (the
-    // compression alone, measured 2026-12-24 on an idle core).
-    let raw = st_bytes(st);
-    let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(raw.len() / 4), flate2::Compression::new(2));
-    z.write_all(&raw).expect("into memory");
-    EmbeddedSt { width, height, zlib_f32: base64(&z.finish().expect("into memory")) }
+    // In planes, zlib-rs' level 1 (its quick strategy) leaves the default scene's map
+    // at 317 KB in 3.3 ms; the pairs as they are took level 2 to make 469 KB in 9.5 ms
+    // (level 1: 602 KB, 5.4 ms; the compression alone, measured 2026-12-24 on an
+    // idle core).
+    let planes = st_planes(st);
+    let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(planes.len() / 4), flate2::Compression::new(1));
+    z.write_all(&planes).expect("into memory");
+    EmbeddedSt { width, height, zlib_planes: base64(&z.finish().expect("into memory")) }
+}
+
+/// An `(s, t)` map as eight byte planes of `n = st.len()` bytes each: plane `4c + b`
+/// holds byte `b` (little-endian) of channel `c` (0: `s`, 1: `t`) of every pixel in
+/// turn. Neighbouring pixels' floats share their sign, exponent and high mantissa
+/// bytes, so those planes are long runs where the pairs interleaved are not: the
+/// compression is faster and the map a third smaller (see [`embed_st`]).
+pub fn st_planes(st: &[[f32; 2]]) -> Vec<u8> {
+    let n = st.len();
+    let mut planes = vec![0u8; n * 8];
+    for (i, pair) in st.iter().enumerate() {
+        for (c, value) in pair.iter().enumerate() {
+            for (b, byte) in value.to_le_bytes().into_iter().enumerate() {
+                planes[(4 * c + b) * n + i] = byte;
+            }
+        }
+    }
+    planes
+}
+
+/// The [`st_bytes`] of an embedded map: what the viewer's `load` makes of it.
+#[cfg(test)]
+pub(crate) fn embedded_st_bytes(e: &EmbeddedSt) -> Vec<u8> {
+    let z = base64::engine::general_purpose::STANDARD.decode(&e.zlib_planes).unwrap();
+    let mut planes = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&z[..]), &mut planes).unwrap();
+    let n = planes.len() / 8;
+    (0..n * 8).map(|k| planes[(k % 8) * n + k / 8]).collect()
 }
 
 /// An `(s, t)` map as the pages read it (the embedded map inflated, `serve`'s
@@ -343,16 +375,19 @@ mod tests {
     }
 
     #[test]
-    fn the_st_map_is_embedded_as_zlib_compressed_little_endian_floats() {
+    fn the_st_map_is_embedded_as_zlib_compressed_byte_planes_of_little_endian_floats() {
         let st = [[0.25f32, 0.5], [f32::NAN, f32::NAN], [1.0, -2.0]];
         let e = embed_st(3, 1, &st);
-        let bytes = base64::engine::general_purpose::STANDARD.decode(&e.zlib_f32).unwrap();
-        let mut raw = Vec::new();
-        std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&bytes[..]), &mut raw).unwrap();
-        let floats: Vec<f32> = raw.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
-        assert_eq!((floats[0], floats[1], floats[4], floats[5]), (0.25, 0.5, 1.0, -2.0));
-        assert!(floats[2].is_nan() && floats[3].is_nan());
+        assert_eq!(embedded_st_bytes(&e), st_bytes(&st), "the pairs back, bit for bit");
         assert_eq!((e.width, e.height), (3, 1));
+        // Plane 4c + b: byte b of channel c for each pixel. 0.25 = 0x3e800000,
+        // 0.5 = 0x3f000000, 1.0 = 0x3f800000, -2.0 = 0xc0000000, NaN = 0x7fc00000.
+        // Plane p is bytes 3p to 3p + 2 here.
+        let planes = st_planes(&st);
+        assert_eq!(planes.len(), 24);
+        assert_eq!(planes[6..12], [0x80, 0xc0, 0x80, 0x3e, 0x7f, 0x3f], "s's bytes 2 and 3");
+        assert_eq!(planes[18..24], [0x00, 0xc0, 0x00, 0x3f, 0x7f, 0xc0], "t's bytes 2 and 3");
+        assert!(planes[..6].iter().chain(&planes[12..18]).all(|&b| b == 0), "the low bytes");
     }
 
     #[test]

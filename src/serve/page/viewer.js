@@ -869,7 +869,7 @@
 
   /**
    * Starts a viewer in `root` from the data a report embeds (`bumpmap::report::viewer::Data`): images and
-   * heatmaps as base64 PNGs, (s, t) as base64 zlib-compressed little-endian f32 pairs. Sets
+   * heatmaps as base64 PNGs, (s, t) as base64 zlib-compressed byte planes of little-endian f32s (`stOfPlanes`). Sets
    * `root.dataset.viewer` to `ready N` once its N images are decoded, or `error: …`.
    */
   async function fromData(root, data, extra) {
@@ -891,9 +891,24 @@
     data.images.forEach((i, k) => viewer.setImage(i.id, images[k]));
     (data.heatmaps || []).forEach((h, k) => viewer.setHeatmap(h.id, heatmaps[k]));
     if (data.st) {
-      const bytes = await inflate([base64Bytes(data.st.zlib_f32)]);
-      viewer.setSt({ width: data.st.width, height: data.st.height, data: new Float32Array(bytes.buffer) });
+      const planes = await inflate([base64Bytes(data.st.zlib_planes)]);
+      viewer.setSt({ width: data.st.width, height: data.st.height, data: stOfPlanes(planes) });
     }
+  }
+
+  /**
+   * (s, t) pairs, s then t for each pixel, from the eight byte planes a report embeds
+   * (`bumpmap::report::viewer::st_planes`): plane 4c + b holds byte b (little-endian) of
+   * channel c (0: s, 1: t) of every pixel in turn.
+   */
+  function stOfPlanes(planes) {
+    const n = planes.length / 8;
+    const bytes = new Uint8Array(planes.length);
+    for (let p = 0; p < 8; p++) {
+      const plane = planes.subarray(p * n, (p + 1) * n);
+      for (let i = 0, k = p; i < n; i++, k += 8) bytes[k] = plane[i];
+    }
+    return new Float32Array(bytes.buffer);
   }
 
   /** The data of a script file beside a page (`points/0003.js` calls `deliver`), loaded on request. */
