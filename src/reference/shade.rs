@@ -1,6 +1,6 @@
-//! What both tracers share once a ray has hit: the [`Hit`] (point, (s, t) and how
-//! it changes per pixel, frame, side), the bump normal there (a procedural pattern
-//! or a sampled normal map) and the lighting.
+//! What both tracers share once a ray has hit: the [`Hit`] (point, (s, t) and, for
+//! a shader that samples a texture, how it changes per pixel; frame, side), the bump
+//! normal there (a procedural pattern or a sampled normal map) and the lighting.
 //!
 //! Texture LOD. The GPU picks a mip level from the screen-space derivatives of the
 //! interpolated (s, t) over a 2×2 quad; the reference takes the exact derivatives at
@@ -39,9 +39,11 @@ pub struct Hit {
     /// The (s, t) of the hit point (on an analytic surface exact, periodic parameters
     /// in `[0, 1)`; on a mesh interpolated barycentrically).
     pub st: DVec2,
-    /// How `st` changes per pixel to the right and per pixel down, at this point;
-    /// `None` from a tracer whose [`Shader`] samples no texture (nothing reads them:
-    /// a procedural bump under a plain colour skips their ray differentials).
+    /// How `st` changes per pixel to the right and per pixel down, at this point:
+    /// `Some` exactly when the tracer that made the hit has a [`Shader`] that
+    /// [samples](Shader::samples) a texture, the one reader of them (a procedural
+    /// bump under a plain colour skips their ray differentials). Shade a hit with the
+    /// tracer that made it.
     pub st_derivatives: Option<[DVec2; 2]>,
     /// The front frame at the hit, in eye coordinates: on an analytic surface its
     /// exact, orthonormal frame; on a mesh the interpolated vertex vectors as they

@@ -48,13 +48,19 @@ pub fn pixel_color(p: PixelDifference) -> Rgb {
     }
 }
 
+/// The colours of differences of whole levels, `0..=255`: what a pair of two 8-bit
+/// images has at every pixel.
+pub fn level_colors() -> [Rgb; 256] {
+    std::array::from_fn(|d| color(d as f64))
+}
+
 /// The map as an image, its rows coloured in parallel. A colour is a spline
-/// evaluation (20 ms a 512² map on one core); a difference of whole levels (every
-/// pixel of a pair of two 8-bit images) is looked up instead, in the 256 colours
-/// [`color`] gives those levels, computed once (3 ms).
+/// evaluation; a difference of whole levels is looked up instead in
+/// [`level_colors`] (a 512² map on one core: 14.5 ms of fractional levels, 2.5 ms
+/// of whole ones).
 pub fn map_image(map: &DifferenceMap) -> image::RgbImage {
     use rayon::prelude::*;
-    let levels: [Rgb; 256] = std::array::from_fn(|d| color(d as f64));
+    let levels = level_colors();
     let width = map.width as usize;
     let mut rgb = vec![0u8; width * map.height as usize * 3];
     rgb.par_chunks_mut((width * 3).max(1)).zip(map.pixels.par_chunks(width.max(1))).for_each(|(line, pixels)| {
@@ -101,7 +107,7 @@ pub fn scale() -> Scale {
         formula: "log2(1 + d) / 8",
         ticks: TICKS.iter().map(|&t| t as u32).collect(),
         colors: (0..256).map(|i| at(i as f64 / 255.0)).collect(),
-        levels: (0..256).map(|d| color(d as f64)).collect(),
+        levels: level_colors().to_vec(),
         outside: OUTSIDE,
         mismatch: MISMATCH,
     }
@@ -258,9 +264,13 @@ mod tests {
     #[test]
     fn a_map_image_colours_every_pixel_as_pixel_color_does_whole_levels_from_its_table() {
         // Every half level from 0 to 300 (whole ones in the table and above it), the
-        // values nearest whole ones, and the legend's two.
-        let mut pixels: Vec<PixelDifference> = (0..=600).map(|i| PixelDifference::Value(i as f64 * 0.5)).collect();
-        pixels.extend([1.0 - 1e-12, 1.0 + 1e-12, 254.999_999_9, 255.0 + 1e-9, 1e9, -0.0].map(PixelDifference::Value));
+        // floats either side of each whole level, the special values, and the
+        // legend's two.
+        let mut values: Vec<f64> = (0..=600).map(|i| i as f64 * 0.5).collect();
+        values.extend((0..=256).flat_map(|d| [(d as f64).next_down(), (d as f64).next_up()]));
+        values.extend([-0.0, -1.0, -0.5, f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        values.extend([f64::MIN_POSITIVE / 2.0, 2f64.powi(52), 1e300]);
+        let mut pixels: Vec<PixelDifference> = values.into_iter().map(PixelDifference::Value).collect();
         pixels.extend([PixelDifference::Outside, PixelDifference::Mismatch]);
         let mut map = DifferenceMap { width: 16, height: pixels.len().div_ceil(16) as u32, pixels: pixels.clone() };
         map.pixels.resize((map.width * map.height) as usize, PixelDifference::Outside);

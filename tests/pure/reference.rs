@@ -875,3 +875,47 @@ fn a_one_sample_reference_keeps_the_surface_params_bit_for_bit_and_more_samples_
         assert!(render(&s, 2).st.is_none(), "{path}: no sample lies on a pixel centre with 2×2");
     }
 }
+
+#[test]
+fn a_hit_carries_its_st_derivatives_exactly_when_its_tracer_samples_a_texture() {
+    use bumpmap::asset::bvh::Bvh;
+    use bumpmap::asset::cache::AssetCache;
+    use bumpmap::asset::Limits;
+    use bumpmap::math::camera::PixelCamera;
+    use bumpmap::reference::MeshTracer;
+    // A procedural bump under a plain colour samples nothing; a normal map (a height
+    // map is made one) or a base colour texture samples.
+    let cases: [(&str, &[&str], bool); 6] = [
+        ("scenes/default.toml", &[], false),
+        ("scenes/height-map.toml", &[], true),
+        ("scenes/height-map.toml", &["bump.pattern=ripple-radial"], true),
+        ("scenes/normal-mapped-plane.toml", &[], true),
+        ("scenes/tiles-obj.toml", &[], true),
+        ("scenes/tiles-obj.toml", &["bump.pattern=ripple-radial"], false),
+    ];
+    for (path, overrides, samples) in cases {
+        let s = load(path, overrides);
+        let assets = AssetCache::new(Limits::default()).assets(&s).unwrap();
+        let camera = PixelCamera::new(&s.camera, s.width, s.height);
+        // The first pixel of the middle row, from the centre out, that sees the surface.
+        let first_hit = |hit: &dyn Fn(&Ray) -> Option<bumpmap::reference::Hit>| {
+            (0..s.width / 2).find_map(|dx| hit(&camera.pixel_ray(s.width / 2 + dx, s.height / 2)))
+        };
+        let hit = match &assets.mesh {
+            Some(loaded) => {
+                let bvh = Bvh::build(&loaded.mesh).unwrap();
+                let tracer = MeshTracer::new(&s, &loaded.mesh, &bvh, &assets).unwrap();
+                first_hit(&|ray| tracer.hit(ray))
+            }
+            None => {
+                let tracer = Tracer::with_assets(&s, &assets).unwrap();
+                first_hit(&|ray| tracer.hit(ray))
+            }
+        };
+        let hit = hit.unwrap_or_else(|| panic!("{path} {overrides:?}: the middle row misses"));
+        assert_eq!(hit.st_derivatives.is_some(), samples, "{path} {overrides:?}");
+        if let Some([dx, dy]) = hit.st_derivatives {
+            assert!(dx.is_finite() && dy.is_finite() && dx.length() > 0.0 && dy.length() > 0.0, "{path}: {dx} {dy}");
+        }
+    }
+}
