@@ -558,14 +558,18 @@ fn load(served: &Served, round: usize) -> Vec<u16> {
 fn fifty_clients_over_a_thousand_requests_are_all_answered_with_the_memory_flat() {
     let served = Served::start(&[]);
     let pid = served.pid();
-    // A first round of 500 warms every pool, cache and allocator arena up; then 1000
-    // more in two rounds, the RSS sampled after each. A leak grows each round alike.
-    let warm_up = load(&served, 0);
-    assert!(warm_up.iter().all(|&s| s == 200 || s == 503), "{warm_up:?}");
+    // Two first rounds of 500 warm every pool, cache and allocator arena up (after
+    // one, the RSS could still step up once by 8 MB: 129.7, then 138.2 and 136.6 MB
+    // after the next two); then 1000 more in two rounds, the RSS sampled after each.
+    // A leak grows each round alike.
+    for round in 0..2 {
+        let warm_up = load(&served, round);
+        assert!(warm_up.iter().all(|&s| s == 200 || s == 503), "{warm_up:?}");
+    }
     let mut rss = vec![rss_kb(pid)];
     let start = Instant::now();
     let mut statuses = Vec::new();
-    for round in 1..=2 {
+    for round in 2..=3 {
         statuses.extend(load(&served, round));
         rss.push(rss_kb(pid));
     }
