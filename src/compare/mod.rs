@@ -526,10 +526,27 @@ impl References {
         match (&self.truth, &self.own) {
             (Some((_, truth)), _) => truth,
             (None, Some(own)) => own,
-            (None, None) => panic!("References::against: neither the scene's own reference nor a truth"),
+            (None, None) => panic!("{NO_REFERENCE}"),
+        }
+    }
+
+    /// [`against`](Self::against)'s reference, moved out, not copied, with the
+    /// truth's scene and the scene's own reference beside it when there is a truth
+    /// (what the attribution needs of them).
+    ///
+    /// # Panics
+    ///
+    /// If neither is there.
+    fn split(self) -> (Option<Scene>, Reference, Option<Reference>) {
+        match (self.truth, self.own) {
+            (Some((truth_scene, truth)), own) => (Some(truth_scene), truth, own),
+            (None, Some(own)) => (None, own, None),
+            (None, None) => panic!("{NO_REFERENCE}"),
         }
     }
 }
+
+const NO_REFERENCE: &str = "References: neither the scene's own reference nor a truth";
 
 /// Compares `scene`'s GPU images with the exact references: what [`compare`] does
 /// after rendering, for callers that render the images and the references apart
@@ -550,14 +567,7 @@ pub fn measure(
 ) -> Result<Comparison, CompareError> {
     let start = Instant::now();
     let Rendered { surface_local, eye, steps } = rendered;
-    let References { own, truth } = references;
-    // Without a truth the scene's own reference is what everything is measured
-    // against: moved, not copied (`own` stays for the attribution only with a truth).
-    let (truth_scene, reference, own) = match (truth, own) {
-        (Some((truth_scene, reference)), own) => (Some(truth_scene), reference, own),
-        (None, Some(own)) => (None, own, None),
-        (None, None) => panic!("measure: neither the scene's own reference nor a truth"),
-    };
+    let (truth_scene, reference, own) = references.split();
     // The three pairs in parallel, each reading the images where they lie (the
     // same sums in the same order as one after the other).
     let (local_vs_exact, (eye_vs_exact, local_vs_eye)) = rayon::join(

@@ -656,7 +656,7 @@ pub fn viewer_data(c: &Comparison, name: &str) -> viewer::Data {
     let ReferenceParts { png, st } = ReferenceParts::of_comparison(c);
     let pngs = image_pngs(&images(c), png);
     let maps = color_maps(c).map(|map| encode_rgb(&map, 1));
-    viewer_data_with(c, name, &pngs, &maps, st)
+    viewer_data_with(c, &pngs, &maps, st, metrics_json(c, name))
 }
 
 /// The images a comparison writes and shows, with their files' names, in order:
@@ -693,13 +693,14 @@ fn encode(pixels: &crate::png_io::Pixels<'_>, level: u8) -> Vec<u8> {
 }
 
 /// [`viewer_data`] from the images' PNGs (in [`images`] order), the coloured maps'
-/// PNGs (in [`PairKind::ALL`] order) and the `(s, t)` map, made already.
+/// PNGs (in [`PairKind::ALL`] order), the `(s, t)` map and [`metrics_json`], made
+/// already.
 fn viewer_data_with(
     c: &Comparison,
-    name: &str,
     pngs: &[Vec<u8>],
     maps: &[Vec<u8>; 3],
     st: Option<viewer::EmbeddedSt>,
+    metrics: serde_json::Value,
 ) -> viewer::Data {
     let (slots, pairs, modes) = viewer_config(&Summary::of(c));
     let mut ids = vec!["surface-local".to_string(), "eye".into(), "reference".into()];
@@ -714,7 +715,7 @@ fn viewer_data_with(
         .map(|(k, png)| Embedded { id: k.key().into(), png: viewer::base64(png) })
         .collect();
     data.st = st;
-    data.metrics = Some(metrics_json(c, name));
+    data.metrics = Some(metrics);
     data
 }
 
@@ -971,9 +972,11 @@ pub fn write(c: &Comparison, name: &str, dir: &Path, parts: ReferenceParts) -> R
             for (kind, png) in PairKind::ALL.iter().zip(&heatmaps) {
                 written.push(write(kind.heatmap_file(), png)?);
             }
-            let json = serde_json::to_string_pretty(&metrics_json(c, name))
+            // metrics.json, which the page embeds too.
+            let metrics = metrics_json(c, name);
+            let json = serde_json::to_string_pretty(&metrics)
                 .map_err(|e| ReportError::Encode { what: "metrics.json".into(), message: e.to_string() })?;
-            let page = page(&Summary::of(c), name, &viewer_data_with(c, name, &pngs, &map_pngs, st), None);
+            let page = page(&Summary::of(c), name, &viewer_data_with(c, &pngs, &map_pngs, st, metrics), None);
             let json = write("metrics.json", (json + "\n").as_bytes())?;
             let page = write("index.html", page.as_bytes())?;
             Ok((written, [json, page]))
